@@ -1,0 +1,1 @@
+"""Behaviour-tree leaves: waiting on the operator, perception, proposal and motion."""

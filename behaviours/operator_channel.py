@@ -1,0 +1,283 @@
+"""The one interface between the behaviour tree and its human (or scripted) operator.
+
+Why one interface: the same tree runs with an in-process scripted operator (simulated approval
+scripts), an embedded VR headset (``vr_bridge`` server in this process) or a headset reached over
+ROS 2 (``vr_bridge`` relay). Behaviours only ever see an :class:`OperatorChannel`.
+
+Threading contract (py_trees_ros ``subscribers.py`` style): the operator side runs in its own
+threads (sockets, ROS callbacks, a scripted operator) and hands decisions over through a
+lock-guarded queue; the tree consumes them only from ``update()`` via :meth:`poll`, which never
+blocks. Publishing to the operator never blocks either: a slow headset must not stall a tick.
+
+Exactly-once decisions: every :class:`Decision` carries a ``seq`` assigned by the operator side,
+strictly increasing per session. A channel drops a decision whose ``seq`` it has already
+delivered (a headset that re-sends after a reconnect), and :meth:`poll` removes a decision only
+when it hands it out, so a disconnect neither loses nor repeats one. While
+:meth:`is_connected` is false, waiting behaviours pause (RUNNING, timeouts suspended); on
+reconnect the channel re-sends the latest update of each kind (:meth:`latest_updates`).
+"""
+
+from __future__ import annotations
+
+import threading
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+
+from skeleton.errors import InputError
+from skeleton.graph import XY, SkeletonGraph
+
+
+class DecisionKind(StrEnum):
+    """What the operator can do (the buttons of the paper's interface)."""
+
+    ACCEPT_REPRESENTATION = "accept_representation"
+    REJECT_REPRESENTATION = "reject_representation"
+    MOVE_NODE = "move_node"  # node_id, xy
+    PROPOSE_ACTION = "propose_action"  # ask the robot for the next proposal
+    SEND_ACTION_TO_ROBOT = "send_action_to_robot"  # accept the displayed (proposed/defined) action
+    RESET_ACTION = "reset_action"  # reject the proposal: the operator will define it
+    DEFINE_ACTION = "define_action"  # pick_node, place_node, lift_height_m (+ optional xy)
+    SET_LIFT_HEIGHT = "set_lift_height"  # lift_height_m of the displayed action (middle node)
+    ADD_ACTION_TO_PLAN = "add_action_to_plan"  # append the defined action to the plan being built
+    SAVE_PLAN = "save_plan"  # the new plan is complete (representation-error branch)
+    STOP = "stop"  # stop the robot now (brakes smoothly) and halt the run
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One operator event. Unused fields stay ``None``.
+
+    ``pick_xy``/``place_xy`` [px] override the node positions when the operator placed a point
+    off the skeleton.
+    """
+
+    kind: DecisionKind
+    seq: int
+    node_id: int | None = None
+    xy: XY | None = None
+    pick_node: int | None = None
+    place_node: int | None = None
+    pick_xy: XY | None = None
+    place_xy: XY | None = None
+    lift_height_m: float | None = None
+
+    def to_json_dict(self) -> dict[str, Any]:
+        doc: dict[str, Any] = {"kind": self.kind.value, "seq": self.seq}
+        for name in ("node_id", "xy", "pick_node", "place_node", "pick_xy", "place_xy",
+                     "lift_height_m"):
+            value = getattr(self, name)
+            if value is not None:
+                doc[name] = list(value) if isinstance(value, tuple) else value
+        return doc
+
+    @staticmethod
+    def from_json_dict(doc: dict[str, Any]) -> Decision:
+        try:
+            kind = DecisionKind(doc["kind"])
+        except KeyError:
+            raise InputError("decision is missing the field 'kind'") from None
+        except ValueError:
+            valid = ", ".join(k.value for k in DecisionKind)
+            raise InputError(f"decision kind {doc['kind']!r} is not one of: {valid}") from None
+
+        def xy(name: str) -> XY | None:
+            v = doc.get(name)
+            if v is None:
+                return None
+            if not (isinstance(v, list | tuple) and len(v) == 2):
+                raise InputError(f"decision field {name!r} must be [x, y], got {v!r}")
+            return (float(v[0]), float(v[1]))
+
+        def opt_int(name: str) -> int | None:
+            v = doc.get(name)
+            if v is None:
+                return None
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise InputError(f"decision field {name!r} must be an integer, got {v!r}")
+            return v
+
+        seq = doc.get("seq")
+        if isinstance(seq, bool) or not isinstance(seq, int):
+            raise InputError(f"decision field 'seq' must be an integer, got {seq!r}")
+        lift = doc.get("lift_height_m")
+        if lift is not None and not isinstance(lift, int | float):
+            raise InputError(f"decision field 'lift_height_m' must be a number, got {lift!r}")
+        return Decision(
+            kind=kind,
+            seq=seq,
+            node_id=opt_int("node_id"),
+            xy=xy("xy"),
+            pick_node=opt_int("pick_node"),
+            place_node=opt_int("place_node"),
+            pick_xy=xy("pick_xy"),
+            place_xy=xy("place_xy"),
+            lift_height_m=None if lift is None else float(lift),
+        )
+
+
+# -- what the operator is shown ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SkeletonUpdate:
+    garment_index: int
+    skeleton: SkeletonGraph
+
+
+@dataclass(frozen=True)
+class ProposalUpdate:
+    """An action shown to the operator (proposed by the robot or defined by the operator)."""
+
+    garment_index: int
+    step: int
+    pick_node: int
+    place_node: int
+    pick_xy: XY
+    place_xy: XY
+    lift_height_m: float
+    confidence: float
+    source: str = "proposal"  # "proposal" | "operator"
+
+
+@dataclass(frozen=True)
+class ProgressUpdate:
+    garment_index: int
+    step: int
+    phase: str  # e.g. "planning", "pre_grasp", "grasp", "lift", "place", "release", "done"
+    fraction: float  # 0..1 of the current action
+
+
+@dataclass(frozen=True)
+class CameraImageUpdate:
+    image_rgb: np.ndarray = field(repr=False)  # (H, W, 3) uint8
+    stamp_s: float
+
+
+@dataclass(frozen=True)
+class TreeStatusUpdate:
+    """The tree's state: ``tip`` is the running leaf, ``ascii`` the py_trees unicode tree."""
+
+    status: str
+    tip: str
+    feedback: str
+    ascii: str = ""
+
+
+OperatorUpdate = (
+    SkeletonUpdate | ProposalUpdate | ProgressUpdate | CameraImageUpdate | TreeStatusUpdate
+)
+
+
+class OperatorChannel(ABC):
+    """Tree side of the operator connection. All methods are non-blocking and thread safe."""
+
+    @abstractmethod
+    def poll(self) -> Decision | None:
+        """Hand out the next undelivered decision, or ``None``."""
+
+    @abstractmethod
+    def publish(self, update: OperatorUpdate) -> None:
+        """Show something to the operator; never blocks (drops/coalesces if the link is slow)."""
+
+    @abstractmethod
+    def is_connected(self) -> bool:
+        """Whether an operator is attached right now (waits pause while it is not)."""
+
+    @abstractmethod
+    def latest_updates(self) -> list[OperatorUpdate]:
+        """The most recent update of each kind, re-sent to an operator that (re)connects."""
+
+
+class DecisionInbox:
+    """The lock-guarded handoff shared by channel implementations: dedupes by ``seq``."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._queue: deque[Decision] = deque()
+        self._highest_seq = -1
+
+    def put(self, decision: Decision) -> bool:
+        """Queue a decision; returns ``False`` (and drops it) when its seq was already seen."""
+        with self._lock:
+            if decision.seq <= self._highest_seq:
+                return False
+            self._highest_seq = decision.seq
+            self._queue.append(decision)
+            return True
+
+    def get(self) -> Decision | None:
+        with self._lock:
+            return self._queue.popleft() if self._queue else None
+
+    @property
+    def highest_seq(self) -> int:
+        with self._lock:
+            return self._highest_seq
+
+
+class LatestUpdates:
+    """Keeps the newest update per type so a reconnecting operator gets the current state."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._latest: dict[type, OperatorUpdate] = {}
+
+    def record(self, update: OperatorUpdate) -> None:
+        with self._lock:
+            self._latest[type(update)] = update
+
+    def snapshot(self) -> list[OperatorUpdate]:
+        with self._lock:
+            return list(self._latest.values())
+
+
+class InProcessChannel(OperatorChannel):
+    """Channel for an operator living in this process (scripted operators, tests).
+
+    The operator side calls :meth:`submit` (from any thread) and receives updates through the
+    ``on_update`` callback, which runs in the tree's thread and so must return quickly.
+    """
+
+    def __init__(self, on_update: Callable[[OperatorUpdate], None] | None = None) -> None:
+        self._inbox = DecisionInbox()
+        self._latest = LatestUpdates()
+        self._on_update = on_update
+        self._connected = threading.Event()
+        self._connected.set()
+
+    # operator side
+    def submit(self, decision: Decision) -> bool:
+        return self._inbox.put(decision)
+
+    def set_on_update(self, on_update: Callable[[OperatorUpdate], None] | None) -> None:
+        self._on_update = on_update
+
+    def set_connected(self, connected: bool) -> None:
+        if connected and not self._connected.is_set():
+            self._connected.set()
+            if self._on_update is not None:
+                for update in self._latest.snapshot():
+                    self._on_update(update)
+        elif not connected:
+            self._connected.clear()
+
+    # tree side
+    def poll(self) -> Decision | None:
+        return self._inbox.get()
+
+    def publish(self, update: OperatorUpdate) -> None:
+        self._latest.record(update)
+        if self._on_update is not None and self._connected.is_set():
+            self._on_update(update)
+
+    def is_connected(self) -> bool:
+        return self._connected.is_set()
+
+    def latest_updates(self) -> list[OperatorUpdate]:
+        return self._latest.snapshot()

@@ -1,0 +1,37 @@
+"""Shared fixtures: ROS 2 stays on loopback with a test-specific domain, py_trees' global
+blackboard is reset around every test, and the real garment photos are located (or skipped)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+# A domain per test run, so that parallel runs on one machine do not see each other.
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+SHARED_PHOTOS = REPO_ROOT.parent / "shared" / "data" / "real_garments"
+
+
+@pytest.fixture(autouse=True)
+def _reset_py_trees_blackboard() -> Iterator[None]:
+    import py_trees
+
+    py_trees.blackboard.Blackboard.enable_activity_stream(maximum_size=100)
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+    py_trees.blackboard.Blackboard.disable_activity_stream()
+
+
+@pytest.fixture(scope="session")
+def real_photos_dir() -> Path:
+    """The CC0 photos in ../shared/data/real_garments; skips when the folder is absent."""
+    if not (SHARED_PHOTOS / "manifest.csv").is_file():
+        pytest.skip(f"real garment photos not found at {SHARED_PHOTOS}")
+    return SHARED_PHOTOS

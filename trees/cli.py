@@ -1,0 +1,72 @@
+"""The ``foldtree`` command line.
+
+Each package contributes its subcommands through a ``register(subparsers)`` function in its own
+``cli`` module. Those modules import only the standard library at module level, so that
+``foldtree --help`` is instant; heavy imports happen inside the command handlers.
+
+Exit codes: 0 success, 2 bad input (a message on stderr names the file and the problem),
+1 any other foldtree failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+from collections.abc import Sequence
+
+_COMMAND_MODULES = (
+    "skeleton.cli",
+    "baxter.cli",
+    "trees.plan_cli",
+    "trees.run_cli",
+    "vr_bridge.cli",
+)
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_BAD_INPUT = 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="foldtree",
+        description="Behaviour-tree driven human-robot collaboration for robotic cloth folding.",
+    )
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in _COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue  # that package has no commands (yet)
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    from skeleton.errors import FoldtreeError, InputError
+
+    try:
+        code: int = args.handler(args)
+    except InputError as exc:
+        print(f"foldtree {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except FoldtreeError as exc:
+        print(f"foldtree {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        print(f"foldtree {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
