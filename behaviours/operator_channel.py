@@ -69,8 +69,15 @@ class Decision:
 
     def to_json_dict(self) -> dict[str, Any]:
         doc: dict[str, Any] = {"kind": self.kind.value, "seq": self.seq}
-        for name in ("node_id", "xy", "pick_node", "place_node", "pick_xy", "place_xy",
-                     "lift_height_m"):
+        for name in (
+            "node_id",
+            "xy",
+            "pick_node",
+            "place_node",
+            "pick_xy",
+            "place_xy",
+            "lift_height_m",
+        ):
             value = getattr(self, name)
             if value is not None:
                 doc[name] = list(value) if isinstance(value, tuple) else value

@@ -120,7 +120,9 @@ class SkeletonGraph:
     def __post_init__(self) -> None:
         for i, node in enumerate(self.nodes):
             if node.id != i:
-                raise SchemaError(f"node ids must be 0..n-1 in order; position {i} has id {node.id}")
+                raise SchemaError(
+                    f"node ids must be 0..n-1 in order; position {i} has id {node.id}"
+                )
         n = len(self.nodes)
         for e in self.edges:
             if not (0 <= e.u < n and 0 <= e.v < n):
