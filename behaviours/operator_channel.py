@@ -176,8 +176,46 @@ class TreeStatusUpdate:
     ascii: str = ""
 
 
+class WaitingFor(StrEnum):
+    """What the tree is waiting for from the operator right now."""
+
+    REPRESENTATION = "representation"  # accept/reject the skeleton (moving nodes allowed)
+    PROPOSE_REQUEST = "propose_request"  # press "Propose Action" (moving nodes allowed)
+    PROPOSAL_DECISION = "proposal_decision"  # send the shown action to the robot, or reset it
+    OPERATOR_ACTION = "operator_action"  # define an action (after a reset), then send it
+    NEW_PLAN = "new_plan"  # representation rejected: define actions, add to plan, save plan
+    NOTHING = "nothing"  # the robot is busy or the run is over
+
+
+@dataclass(frozen=True)
+class PromptUpdate:
+    """Tells the operator which decision the tree waits for (drives UIs and scripted
+    operators alike)."""
+
+    garment_index: int
+    step: int
+    waiting_for: WaitingFor
+    message: str = ""
+
+
+@dataclass(frozen=True)
+class GroundTruthUpdate:
+    """Simulation only: where the garment's semantic parts really are in the camera image
+    [px]. A scripted operator plays the human who sees the garment; a real run never sends it."""
+
+    garment_index: int
+    garment_class: str
+    points_xy: dict[str, XY]
+
+
 OperatorUpdate = (
-    SkeletonUpdate | ProposalUpdate | ProgressUpdate | CameraImageUpdate | TreeStatusUpdate
+    SkeletonUpdate
+    | ProposalUpdate
+    | ProgressUpdate
+    | CameraImageUpdate
+    | TreeStatusUpdate
+    | PromptUpdate
+    | GroundTruthUpdate
 )
 
 

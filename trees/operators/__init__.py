@@ -1,0 +1,1 @@
+"""Simulated approval scripts: operator models that drive whole runs unattended."""
