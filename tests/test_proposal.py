@@ -1,0 +1,241 @@
+"""Proposals: replicating a plan's actions on the skeleton of a new garment."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from _plan_testdata import SHIRT_EDGES, SHIRT_NODES, UVNode, make_skeleton, shirt, trousers
+
+from skeleton.garment_classes import GarmentClass
+from skeleton.graph import SkeletonGraph
+from trees.plans import FoldAction, FoldingPlan
+from trees.proposal import (
+    ProposalError,
+    match_nodes,
+    propose,
+    propose_action,
+    propose_by_adjacency,
+)
+from trees.proposal_check import action_is_correct, reference_part_of_node
+
+SLEEVES_IN = (FoldAction(1, 3, 0.12), FoldAction(2, 3, 0.12))
+
+
+def _shirt_plan(actions: tuple[FoldAction, ...] = SLEEVES_IN) -> FoldingPlan:
+    return FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(), actions, name="sleeves")
+
+
+def _parts_xy(sk: SkeletonGraph) -> dict[str, tuple[float, float]]:
+    return {nd.part: nd.xy for nd in sk.nodes if nd.part is not None}
+
+
+def _xy_of_part(sk: SkeletonGraph, part: str) -> tuple[float, float]:
+    node = sk.node_by_part(part)
+    assert node is not None
+    return node.xy
+
+
+def _variant(nodes: list[UVNode], edges: list[tuple[int, int]], **kw: object) -> SkeletonGraph:
+    return make_skeleton(nodes, edges, **kw)  # type: ignore[arg-type]
+
+
+def test_identical_skeleton_uses_the_adjacency_fast_path_with_high_confidence() -> None:
+    plan = _shirt_plan()
+    p = propose(plan, shirt())
+    assert p.representation == "matched"
+    assert p.method == "adjacency"
+    assert [(a.pick_node, a.place_node) for a in p.actions] == [(1, 3), (2, 3)]
+    assert all(a.confidence > 0.95 for a in p.actions)
+
+
+@pytest.mark.parametrize("angle_deg", [-30.0, 17.0, 30.0])
+def test_proposal_maps_sleeve_end_on_rotated_shirt(angle_deg: float) -> None:
+    new = shirt(angle_deg=angle_deg, origin_xy=(300.0, 260.0))
+    p = propose(_shirt_plan(), new)
+    assert p.representation == "matched"
+    assert p.actions[0].pick_xy == pytest.approx(_xy_of_part(new, "left_sleeve_end"))
+    assert p.actions[0].place_xy == pytest.approx(_xy_of_part(new, "chest"))
+    assert p.actions[1].pick_xy == pytest.approx(_xy_of_part(new, "right_sleeve_end"))
+
+
+def test_proposal_maps_sleeve_end_on_rescaled_shirt_with_other_proportions() -> None:
+    nodes = list(SHIRT_NODES)
+    nodes[1] = ((-0.40, 0.18), "end", "left_sleeve_end")  # shorter, higher sleeves
+    nodes[2] = ((0.41, 0.17), "end", "right_sleeve_end")
+    new = _variant(nodes, SHIRT_EDGES, size_px=120.0)
+    p = propose(_shirt_plan(), new)
+    assert p.representation == "matched"
+    assert p.actions[0].pick_node == 1
+    assert p.actions[0].pick_xy == pytest.approx(_xy_of_part(new, "left_sleeve_end"))
+
+
+def test_offsets_are_applied_in_the_new_garments_frame() -> None:
+    plan = _shirt_plan((FoldAction(4, 0, pick_offset_uv=(-0.1, 0.0), place_offset_uv=(0.0, 0.05)),))
+    new = shirt(angle_deg=90.0, size_px=150.0)  # garment "up" points to image -x
+    a = propose(plan, new).actions[0]
+    hem, neck = _xy_of_part(new, "hem"), _xy_of_part(new, "neck")
+    # Garment -u (its left) is image +y after a 90° counter-clockwise turn; 0.1 * 150 px.
+    assert a.pick_xy == pytest.approx((hem[0], hem[1] + 15.0), abs=1e-6)
+    assert a.place_xy == pytest.approx((neck[0] - 7.5, neck[1]), abs=1e-6)
+    assert a.pick_offset_px == pytest.approx((0.0, 15.0), abs=1e-6)
+
+
+def test_extra_spur_is_still_matched_to_the_right_parts() -> None:
+    # A wrinkle spur off the body between chest and hem: two extra nodes, another adjacency.
+    nodes = [*SHIRT_NODES, ((0.0, -0.12), "junction", None), ((0.22, -0.20), "end", None)]
+    edges = [(0, 3), (1, 3), (2, 3), (3, 5), (5, 4), (5, 6)]
+    new = _variant(nodes, edges, angle_deg=-20.0)
+    plan = _shirt_plan((*SLEEVES_IN, FoldAction(4, 0)))
+    assert propose_by_adjacency(plan, new).representation == "mismatch"
+    p = propose(plan, new)
+    assert p.representation == "matched", p.reason
+    assert p.method == "matching"
+    assert [(a.pick_node, a.place_node) for a in p.actions] == [(1, 3), (2, 3), (4, 0)]
+    assert all(action_is_correct(plan, a, _parts_xy(new), 200.0) for a in p.actions)
+    assert min(a.confidence for a in p.actions) > 0.6
+
+
+def test_unlabelled_and_reindexed_skeleton_is_matched_by_position_and_structure() -> None:
+    order = [4, 2, 0, 3, 1]  # new id k holds reference node order[k]
+    nodes = [(SHIRT_NODES[r][0], SHIRT_NODES[r][1], None) for r in order]
+    inv = {r: k for k, r in enumerate(order)}
+    edges = [(inv[u], inv[v]) for u, v in SHIRT_EDGES]
+    new = _variant(nodes, edges, angle_deg=25.0, size_px=260.0)  # type: ignore[arg-type]
+    p = propose(_shirt_plan(), new)
+    assert p.representation == "matched"
+    assert p.node_map == inv
+    assert p.actions[0].pick_node == inv[1] and p.actions[0].place_node == inv[3]
+
+
+def test_missing_junction_is_still_matched_with_lower_confidence() -> None:
+    # The chest junction is split in two (sleeves join the body at different heights) and no
+    # node carries the "chest" label: the chest maps to the nearer junction, less confidently.
+    nodes: list[UVNode] = [
+        ((0.0, 0.32), "end", "neck"),
+        ((-0.48, 0.12), "end", "left_sleeve_end"),
+        ((0.48, 0.12), "end", "right_sleeve_end"),
+        ((0.0, 0.16), "junction", None),
+        ((0.0, -0.38), "end", "hem"),
+        ((0.0, 0.02), "junction", None),
+    ]
+    edges = [(0, 3), (1, 3), (3, 5), (2, 5), (5, 4)]
+    new = _variant(nodes, edges)
+    plan = _shirt_plan()
+    clean = propose(plan, shirt())
+    p = propose(plan, new)
+    assert p.representation == "matched", p.reason
+    assert p.actions[0].place_node in (3, 5)
+    assert all(action_is_correct(plan, a, {**_parts_xy(shirt())}, 200.0) for a in p.actions)
+    assert max(a.confidence for a in p.actions) < min(a.confidence for a in clean.actions)
+    assert min(a.confidence for a in p.actions) > 0.2
+
+
+def test_merged_nodes_let_needed_nodes_share_a_partner() -> None:
+    # Trousers whose legs were extracted as one (a single leg end in the middle): the plan
+    # "left leg end onto right leg end" needs two distinct partners but only one exists.
+    nodes: list[UVNode] = [
+        ((0.0, 0.42), "end", "waist"),
+        ((0.0, 0.05), "junction", "crotch"),
+        ((0.0, -0.45), "end", None),
+    ]
+    new = _variant(nodes, [(0, 1), (1, 2)], garment_class=GarmentClass.TROUSERS)
+    plan = FoldingPlan(GarmentClass.TROUSERS, trousers(), (FoldAction(1, 2), FoldAction(2, 0)))
+    m = match_nodes(plan.reference, new, needed=plan.used_nodes())
+    assert m.node_map[1] == m.node_map[2] == 2
+    assert m.node_map[0] == 0 and m.node_map[3] == 1
+    # One leg end got the node in the one-to-one assignment, the other shares it, less sure.
+    assert m.confidence[1] != m.confidence[2]
+    assert min(m.confidence[1], m.confidence[2]) > 0.0
+    assert propose(plan, new).representation == "matched"
+
+
+def test_wrong_class_is_a_representation_mismatch() -> None:
+    p = propose(_shirt_plan(), trousers())
+    assert p.representation == "mismatch"
+    assert p.actions == ()
+    assert "trousers" in p.reason and "short_sleeve_top" in p.reason
+
+
+def test_missing_needed_part_is_a_representation_mismatch_naming_the_node() -> None:
+    # A sleeveless top: nothing anywhere near the reference sleeve ends.
+    nodes: list[UVNode] = [
+        ((0.0, 0.32), "end", "neck"),
+        ((0.0, 0.10), "along", None),
+        ((0.0, -0.38), "end", "hem"),
+    ]
+    new = _variant(nodes, [(0, 1), (1, 2)])
+    p = propose(_shirt_plan(), new)
+    assert p.representation == "mismatch"
+    assert "1 (left_sleeve_end)" in p.reason and "2 (right_sleeve_end)" in p.reason
+    with pytest.raises(ProposalError, match="representation mismatch"):
+        propose_action(_shirt_plan(), new, 0)
+
+
+def test_propose_action_returns_one_step_and_rejects_unknown_steps() -> None:
+    new = shirt(angle_deg=10.0)
+    a = propose_action(_shirt_plan(), new, 1)
+    assert a.step == 1 and a.pick_node == 2
+    with pytest.raises(
+        ProposalError, match=r"step 2 is not in the plan 'sleeves' \(steps 0\.\.1\)"
+    ):
+        propose_action(_shirt_plan(), new, 2)
+
+
+def test_operator_moved_node_changes_the_proposed_point() -> None:
+    new = shirt().with_node_moved(1, (150.0, 230.0))
+    a = propose_action(_shirt_plan(), new, 0)
+    assert a.pick_xy == pytest.approx((150.0, 230.0))
+
+
+def test_action_check_accepts_right_parts_and_rejects_wrong_ones() -> None:
+    plan = _shirt_plan()
+    new = shirt(angle_deg=30.0)
+    good = propose(plan, new).actions[0]
+    parts = _parts_xy(new)
+    assert action_is_correct(plan, good, parts, 200.0)
+    # Picking the right sleeve instead of the left one is wrong.
+    wrong = replace(good, pick_xy=parts["right_sleeve_end"])
+    assert not action_is_correct(plan, wrong, parts, 200.0)
+    # Nearest to the right part but farther than 10 % of the garment size is wrong too.
+    lx, ly = parts["left_sleeve_end"]
+    assert not action_is_correct(plan, replace(good, pick_xy=(lx - 25.0, ly)), parts, 200.0)
+    assert action_is_correct(plan, replace(good, pick_xy=(lx - 15.0, ly)), parts, 200.0)
+
+
+def test_action_check_removes_the_plans_offset_before_judging() -> None:
+    plan = _shirt_plan((FoldAction(4, 0, pick_offset_uv=(-0.2, 0.0)),))
+    new = shirt(angle_deg=-25.0)
+    a = propose(plan, new).actions[0]
+    parts = _parts_xy(new)
+    assert math.dist(a.pick_xy, parts["hem"]) == pytest.approx(40.0)
+    assert action_is_correct(plan, a, parts, 200.0)
+
+
+def test_reference_part_of_an_along_node_is_the_nearest_labelled_part() -> None:
+    nodes = [*SHIRT_NODES, ((-0.38, 0.12), "along", None)]
+    ref = _variant(nodes, [(0, 3), (1, 5), (5, 3), (2, 3), (3, 4)])
+    plan = FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, ref, (FoldAction(5, 3),))
+    assert reference_part_of_node(plan, 5) == "left_sleeve_end"
+    assert reference_part_of_node(plan, 3) == "chest"
+    new = _variant(nodes, [(0, 3), (1, 5), (5, 3), (2, 3), (3, 4)], angle_deg=20.0)
+    a = propose(plan, new).actions[0]
+    assert action_is_correct(plan, a, _parts_xy(new), 200.0, frame=new.frame)
+
+
+def test_confidences_stay_in_unit_interval_under_random_perturbations() -> None:
+    rng = np.random.default_rng(7)
+    plan = _shirt_plan((*SLEEVES_IN, FoldAction(4, 0)))
+    for _ in range(30):
+        jitter = rng.normal(0.0, 0.03, size=(len(SHIRT_NODES), 2))
+        nodes = [
+            ((uv[0] + float(d[0]), uv[1] + float(d[1])), kind, part)
+            for (uv, kind, part), d in zip(SHIRT_NODES, jitter, strict=True)
+        ]
+        new = _variant(nodes, SHIRT_EDGES, angle_deg=float(rng.uniform(-30, 30)))
+        p = propose(plan, new)
+        assert p.representation == "matched"
+        assert all(0.0 <= a.confidence <= 1.0 for a in p.actions)
+        assert all(action_is_correct(plan, a, _parts_xy(new), 200.0) for a in p.actions)
