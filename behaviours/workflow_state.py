@@ -1,0 +1,189 @@
+"""The small values the folding tree keeps on its blackboard.
+
+Why here and not in the behaviours: the waits, the proposal leaf, the motion leaf and the report
+all speak about the same things (the garment being folded, the action shown to the operator,
+what was executed), so the values live in one module that imports nothing of py_trees.
+
+Pixel coordinates are ``(x, y)`` [px], x to the right, y down.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from behaviours.operator_channel import ProposalUpdate
+from skeleton.errors import InputError
+from skeleton.garment_classes import GarmentClass
+from skeleton.graph import XY
+
+ActionSource = Literal["proposal", "operator", "new_plan"]
+
+
+@dataclass(frozen=True)
+class GarmentJob:
+    """One garment placed in front of the robot ("for every garment in class").
+
+    ``index`` counts garments over the whole run (it is the ``garment_index`` of every update);
+    ``item`` names the physical item (Table I's "purple", "pois"), ``repeat`` its repetition.
+    The remaining fields describe the generated garment to a simulated stage; a real stage
+    ignores them.
+    """
+
+    index: int
+    item: str
+    repeat: int
+    garment_class: GarmentClass
+    seed: int = 0
+    size_scale: float = 1.0
+    colour_rgb: tuple[int, int, int] | None = None
+    pattern: str | None = None
+    rotation_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.index < 0 or self.repeat < 0:
+            raise InputError(
+                f"garment job index/repeat must be >= 0, got {self.index}/{self.repeat}"
+            )
+        if not self.size_scale > 0:
+            raise InputError(f"garment job size_scale must be > 0, got {self.size_scale}")
+
+    def to_json_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "item": self.item,
+            "repeat": self.repeat,
+            "garment_class": self.garment_class.value,
+            "seed": self.seed,
+            "size_scale": self.size_scale,
+            "colour_rgb": list(self.colour_rgb) if self.colour_rgb else None,
+            "pattern": self.pattern,
+            "rotation_deg": self.rotation_deg,
+        }
+
+
+@dataclass(frozen=True)
+class ShownAction:
+    """A pick-lift-place action as shown to the operator and executed by the robot.
+
+    ``pick_node``/``place_node`` are skeleton node ids, ``None`` when the operator placed the
+    point off the skeleton; ``pick_xy``/``place_xy`` [px] are always the points the robot uses.
+    """
+
+    step: int
+    pick_node: int | None
+    place_node: int | None
+    pick_xy: XY
+    place_xy: XY
+    lift_height_m: float
+    confidence: float = 1.0
+    source: ActionSource = "proposal"
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.lift_height_m <= 1.0:
+            raise InputError(
+                f"lift height {self.lift_height_m!r} m is outside 0..1 m; give the height of "
+                "the middle node above the table in metres"
+            )
+
+    def to_update(self, garment_index: int) -> ProposalUpdate:
+        return ProposalUpdate(
+            garment_index=garment_index,
+            step=self.step,
+            pick_node=-1 if self.pick_node is None else self.pick_node,
+            place_node=-1 if self.place_node is None else self.place_node,
+            pick_xy=self.pick_xy,
+            place_xy=self.place_xy,
+            lift_height_m=self.lift_height_m,
+            confidence=self.confidence,
+            source="proposal" if self.source == "proposal" else "operator",
+        )
+
+    def to_json_dict(self) -> dict[str, Any]:
+        return {
+            "step": self.step,
+            "pick": {"node": self.pick_node, "xy": list(self.pick_xy)},
+            "place": {"node": self.place_node, "xy": list(self.place_xy)},
+            "lift_height_m": self.lift_height_m,
+            "confidence": self.confidence,
+            "source": self.source,
+        }
+
+
+@dataclass(frozen=True)
+class ExecutedAction:
+    """What the robot did with one action (``error`` is set when execution failed)."""
+
+    action: ShownAction
+    completed: bool
+    arm: str = ""
+    duration_s: float = 0.0
+    wall_time_s: float = 0.0
+    error: str = ""
+
+    def to_json_dict(self) -> dict[str, Any]:
+        return {
+            **self.action.to_json_dict(),
+            "completed": self.completed,
+            "arm": self.arm,
+            "trajectory_duration_s": self.duration_s,
+            "wall_time_s": self.wall_time_s,
+            "error": self.error,
+        }
+
+
+@dataclass
+class GarmentTally:
+    """Mutable record of the garment being folded (only the tree's thread touches it)."""
+
+    job: GarmentJob
+    plan_steps: int
+    started_s: float
+    representation_accepted: bool | None = None
+    proposals_shown: int = 0
+    proposal_errors: int = 0
+    executed: list[ExecutedAction] = field(default_factory=list)
+    new_plan: list[ShownAction] = field(default_factory=list)
+    skeleton_error: str = ""
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class GarmentOutcome:
+    """A finished garment: Table I counts plus what was executed.
+
+    Counting follows the paper: a representation error makes every proposal of that repetition
+    wrong (the operator redefined the whole plan); otherwise a proposal is right when the operator
+    sent it to the robot unchanged.
+    """
+
+    job: GarmentJob
+    plan_steps: int
+    representation_accepted: bool
+    proposal_errors: int
+    executed: tuple[ExecutedAction, ...]
+    duration_s: float
+    skeleton_error: str = ""
+    before_image: np.ndarray | None = field(default=None, repr=False, compare=False)
+    after_image: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def proposals_correct(self) -> int:
+        if not self.representation_accepted:
+            return 0
+        return self.plan_steps - self.proposal_errors
+
+    def to_json_dict(self) -> dict[str, Any]:
+        return {
+            "job": self.job.to_json_dict(),
+            "plan_steps": self.plan_steps,
+            "representation_accepted": self.representation_accepted,
+            "representation_error": not self.representation_accepted,
+            "proposal_errors": self.proposal_errors,
+            "proposals_correct": self.proposals_correct,
+            "duration_s": self.duration_s,
+            "skeleton_error": self.skeleton_error,
+            "executed": [e.to_json_dict() for e in self.executed],
+        }
