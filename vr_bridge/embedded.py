@@ -1,0 +1,175 @@
+"""Embedded mode: the bridge runs inside the engine's process and is the tree's operator channel.
+
+Why embedded: the decision travels headset -> TCP -> this process -> ``DecisionInbox`` with no
+ROS hop, so the operator's button press reaches the waiting behaviour's ``poll()`` in well under
+a millisecond on loopback.
+
+Exactly-once: the headset numbers its decisions (``seq``); the inbox drops a seq it has seen, and
+after every decision (and on every (re)connect) the bridge sends ``/foldtree/operator/next_seq``,
+so a headset can re-send every decision it holds no acknowledgement for without duplicating one.
+While no headset is attached :meth:`HeadsetChannel.is_connected` is false (waiting behaviours
+pause); a headset that (re)connects and subscribes gets the latest message of every topic.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+from behaviours.operator_channel import (
+    Decision,
+    DecisionInbox,
+    LatestUpdates,
+    OperatorChannel,
+    OperatorUpdate,
+)
+from skeleton.errors import InputError
+from vr_bridge import headset_interface as hi
+from vr_bridge import protocol as p
+from vr_bridge.outbox import CoalescingOutbox
+from vr_bridge.server import BridgeError, BridgeServer, ServerConfig
+
+log = logging.getLogger(__name__)
+
+
+class HeadsetChannel(OperatorChannel):
+    """An :class:`OperatorChannel` whose operator is a headset connected over TCP.
+
+    Create it with :func:`open_headset_channel`; :meth:`close` stops the server.
+    """
+
+    def __init__(self, config: ServerConfig, *, jpeg_quality: int = 85) -> None:
+        if not 1 <= jpeg_quality <= 100:
+            raise InputError(f"jpeg_quality must be in 1..100, got {jpeg_quality}")
+        self._inbox = DecisionInbox()
+        self._latest = LatestUpdates()
+        self._jpeg_quality = jpeg_quality
+        self._connected = threading.Event()
+        self.duplicates_dropped = 0
+        self._server = BridgeServer(
+            config,
+            on_message=self._on_headset_message,
+            on_clients_changed=self._on_clients_changed,
+            on_client_ready=lambda _cid: self._publish_next_seq(),
+        )
+        self._outbox = CoalescingOutbox(self._send_update, name="headset-outbox")
+        try:
+            self._server.start()
+        except BridgeError:
+            self._outbox.close()
+            raise
+        self._publish_next_seq()
+
+    # -- tree side -------------------------------------------------------------------------
+    def poll(self) -> Decision | None:
+        return self._inbox.get()
+
+    def publish(self, update: OperatorUpdate) -> None:
+        self._latest.record(update)
+        self._outbox.put(update)
+
+    def is_connected(self) -> bool:
+        return self._connected.is_set()
+
+    def latest_updates(self) -> list[OperatorUpdate]:
+        return self._latest.snapshot()
+
+    # -- extras ----------------------------------------------------------------------------
+    @property
+    def port(self) -> int:
+        return self._server.port
+
+    @property
+    def server(self) -> BridgeServer:
+        return self._server
+
+    def wait_connected(self, timeout_s: float) -> bool:
+        """Block until a headset is attached (for CLIs and tests, never in a tick)."""
+        return self._connected.wait(timeout_s)
+
+    def flush(self, timeout_s: float = 5.0) -> bool:
+        """Wait until every published update has been encoded and handed to the server."""
+        return self._outbox.flush(timeout_s)
+
+    def ping_headset(self, *, timeout_s: float = 2.0) -> str:
+        """Call the headset's ``/foldtree/headset/ping``; returns its message (blocking).
+
+        Raises :class:`~vr_bridge.server.BridgeError` (or its subclass
+        :class:`~vr_bridge.server.ServiceTimeoutError`) when no headset answers in time.
+        """
+        from std_srvs.srv import Trigger
+
+        fut = self._server.call_unity_service(
+            hi.PING_SERVICE, hi.serialize(Trigger.Request()), timeout_s=timeout_s
+        )
+        data = fut.result(timeout=timeout_s + 1.0)
+        resp = hi.deserialize(data, Trigger.Response)
+        if not resp.success:
+            raise BridgeError(f"the headset answered the ping with failure: {resp.message!r}")
+        return str(resp.message)
+
+    def close(self) -> None:
+        self._outbox.close()
+        self._server.close()
+        self._connected.clear()
+
+    def __enter__(self) -> HeadsetChannel:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- server side (loop thread) ---------------------------------------------------------
+    def _on_headset_message(self, client_id: int, topic: str, payload: bytes) -> None:
+        if not hi.is_decision_topic(topic):
+            raise InputError(f"topic {topic!r} carries no decision")
+        try:
+            msg = hi.deserialize(payload, hi.topic_message_class(topic))
+        except InputError as exc:
+            raise p.ProtocolError(str(exc)) from None
+        decision = hi.decision_from_message(topic, msg)
+        if self._inbox.put(decision):
+            log.debug("decision %s seq %d from client %d", decision.kind, decision.seq, client_id)
+        else:
+            self.duplicates_dropped += 1
+            log.info("dropped re-sent decision %s seq %d", decision.kind.value, decision.seq)
+        self._publish_next_seq()
+
+    def _on_clients_changed(self, count: int) -> None:
+        if count > 0:
+            self._connected.set()
+        else:
+            self._connected.clear()
+            log.info("headset disconnected: waiting behaviours pause")
+
+    def _publish_next_seq(self) -> None:
+        msg = hi.next_seq_message(self._inbox.highest_seq + 1)
+        self._server.publish(hi.NEXT_SEQ_TOPIC, hi.serialize(msg))
+
+    def _send_update(self, update: OperatorUpdate) -> None:
+        for topic, msg in hi.update_to_messages(update, jpeg_quality=self._jpeg_quality):
+            self._server.publish(topic, hi.serialize(msg))
+
+
+def open_headset_channel(
+    *,
+    host: str = "127.0.0.1",
+    port: int = 10000,
+    secret: str | None = None,
+    max_frame_bytes: int = p.DEFAULT_MAX_FRAME_BYTES,
+    service_timeout_s: float = 2.0,
+    jpeg_quality: int = 85,
+) -> HeadsetChannel:
+    """Start the embedded bridge on ``host:port`` and return the tree's channel.
+
+    ``port=0`` picks a free port (read it back from :attr:`HeadsetChannel.port`). Raises
+    :class:`~vr_bridge.server.BridgeError` when the port cannot be bound.
+    """
+    config = ServerConfig(
+        host=host,
+        port=port,
+        secret=secret,
+        max_frame_bytes=max_frame_bytes,
+        service_timeout_s=service_timeout_s,
+    )
+    return HeadsetChannel(config, jpeg_quality=jpeg_quality)

@@ -1,0 +1,75 @@
+"""A coalescing outbox: the tree hands updates over without waiting; a worker thread encodes
+them (JPEG, CDR) and sends them.
+
+Why: encoding a 640x480 camera frame takes milliseconds, and ``OperatorChannel.publish`` must
+never block a tick. Every update the operator sees is *state*, so when the worker falls behind
+only the newest update of each kind is worth sending: the outbox keeps one slot per update type,
+ordered by the time of its latest publish (so the operator still sees a skeleton before the
+prompt that refers to it).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import OrderedDict
+from collections.abc import Callable
+
+from behaviours.operator_channel import OperatorUpdate
+from skeleton.errors import FoldtreeError
+
+log = logging.getLogger(__name__)
+
+
+class CoalescingOutbox:
+    """One pending slot per update type, drained in order by a daemon thread."""
+
+    def __init__(self, send: Callable[[OperatorUpdate], None], *, name: str = "outbox") -> None:
+        self._send = send
+        self._cond = threading.Condition()
+        self._pending: OrderedDict[type, OperatorUpdate] = OrderedDict()
+        self._closed = False
+        self._busy = False
+        self.coalesced = 0
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def put(self, update: OperatorUpdate) -> None:
+        """Queue ``update``; replaces a pending update of the same type. Never blocks long."""
+        with self._cond:
+            if self._closed:
+                return
+            key = type(update)
+            if key in self._pending:
+                self.coalesced += 1
+            self._pending[key] = update
+            self._pending.move_to_end(key)
+            self._cond.notify()
+
+    def flush(self, timeout_s: float = 5.0) -> bool:
+        """Wait until everything queued so far has been sent (tests, shutdown)."""
+        with self._cond:
+            return self._cond.wait_for(lambda: not self._pending and not self._busy, timeout_s)
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+        self._thread.join(timeout=5.0)
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                self._busy = False
+                self._cond.notify_all()
+                self._cond.wait_for(lambda: self._pending or self._closed)
+                if self._closed:
+                    return
+                _, update = self._pending.popitem(last=False)
+                self._busy = True
+            try:
+                self._send(update)
+            except FoldtreeError as exc:
+                log.warning("could not send %s to the operator: %s", type(update).__name__, exc)
+            except Exception:
+                log.exception("sending %s to the operator failed", type(update).__name__)
