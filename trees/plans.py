@@ -22,6 +22,7 @@ import contextlib
 import json
 import math
 import os
+import stat
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -308,7 +309,18 @@ class FoldingPlan:
 
 
 def plan_to_json(plan: FoldingPlan) -> str:
-    return json.dumps(plan.to_json_dict(), indent=1) + "\n"
+    """The plan document as text: one line per field and per action (readable and diffable),
+    the reference skeleton on one line."""
+    doc = plan.to_json_dict()
+    lines = []
+    for key, value in doc.items():
+        if key == "actions":
+            items = [f"  {json.dumps(a)}" for a in value]
+            body = "[\n" + ",\n".join(items) + "\n ]" if items else "[]"
+            lines.append(f' "actions": {body}')
+        else:
+            lines.append(f" {json.dumps(key)}: {json.dumps(value)}")
+    return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
 def save_plan(plan: FoldingPlan, path: str | os.PathLike[str]) -> Path:
@@ -326,6 +338,13 @@ def save_plan(plan: FoldingPlan, path: str | os.PathLike[str]) -> Path:
     directory = target.parent if str(target.parent) else Path(".")
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     try:
+        # mkstemp creates the file private (0600); a plan is a shareable document, so keep an
+        # existing file's permissions, or use the usual 0644.
+        try:
+            mode = stat.S_IMODE(os.stat(target).st_mode)
+        except FileNotFoundError:
+            mode = 0o644
+        os.fchmod(fd, mode)
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
             fh.flush()

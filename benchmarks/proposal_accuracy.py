@@ -1,0 +1,83 @@
+"""Proposal accuracy on synthetic held-out garments, beside the paper's adjacency-only rule.
+
+For every example plan in ``plans/`` (or the plans given), N new garments of its class are
+generated (new seeds; rotated within ±30°, rescaled, recoloured, patterned, on varied
+backgrounds), skeletonised from the image, and every proposed action is checked against the
+ground-truth parts (:func:`trees.proposal_check.action_is_correct`). Both methods run in the
+same process on the same skeletons: ``matching`` (:func:`trees.proposal.propose`) and
+``adjacency_only`` (the paper's rule, :func:`trees.proposal.propose_by_adjacency`).
+
+Run: ``.venv/bin/python benchmarks/proposal_accuracy.py [--garments N] [PLAN.json ...]``.
+Goal: >= 95 % of actions right with ``matching``. The paper's Table I: 25/30 representations,
+69/84 proposals (82 %).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from trees.plans import load_plan
+from trees.proposal_eval import HELDOUT_SEED, evaluate_plans, totals
+
+PLANS_DIR = Path(__file__).resolve().parents[1] / "plans"
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("plans", nargs="*", help="plan files (default: plans/*.json)")
+    ap.add_argument("--garments", type=int, default=40, help="held-out garments per class")
+    ap.add_argument("--seed", type=int, default=HELDOUT_SEED, help="held-out seed root")
+    args = ap.parse_args(argv)
+    paths = [Path(p) for p in args.plans] or sorted(PLANS_DIR.glob("*.json"))
+    plans = [load_plan(p) for p in paths]
+    t0 = time.perf_counter()
+    scores = evaluate_plans(plans, garments_per_class=args.garments, seed=args.seed)
+    wall = time.perf_counter() - t0
+
+    head = (
+        f"{'plan':<26} {'steps':>5} {'garm':>5} {'skel fail':>9} | "
+        f"{'repr ok (ours/paper)':>21} | {'actions ok (ours / paper rule)':>34}"
+    )
+    print(head)
+    print("-" * len(head))
+    for s in scores:
+        m, b = s.methods["matching"], s.methods["adjacency_only"]
+        print(
+            f"{s.plan_name:<26} {s.n_steps:>5} {m.garments:>5} {s.extraction_failures:>9} | "
+            f"{m.representations_ok:>9}/{b.representations_ok:<11} | "
+            f"{m.actions_ok:>4}/{m.actions:<4} {100 * m.accuracy:5.1f}%  /  "
+            f"{b.actions_ok:>4}/{b.actions:<4} {100 * b.accuracy:5.1f}%"
+        )
+    ok, n = totals(scores, "matching")
+    bok, bn = totals(scores, "adjacency_only")
+    print("-" * len(head))
+    print(f"matching (ours):        {ok}/{n} actions right = {100 * ok / max(n, 1):.1f}%")
+    print(f"adjacency only (paper): {bok}/{bn} actions right = {100 * bok / max(bn, 1):.1f}%")
+    print("paper Table I (real garments, real robot): 69/84 proposals = 82.1%")
+    conf_ok = [c for s in scores for c in s.methods["matching"].confidence_ok]
+    conf_bad = [c for s in scores for c in s.methods["matching"].confidence_wrong]
+    if conf_ok:
+        print(
+            f"confidence of right actions: median {np.median(conf_ok):.2f}, "
+            f"10th pct {np.percentile(conf_ok, 10):.2f}"
+        )
+    if conf_bad:
+        print(f"confidence of wrong actions: median {np.median(conf_bad):.2f} (n={len(conf_bad)})")
+    t_m = sum(s.methods["matching"].seconds for s in scores)
+    t_b = sum(s.methods["adjacency_only"].seconds for s in scores)
+    n_calls = sum(s.methods["matching"].garments for s in scores)
+    print(
+        f"time per proposal: matching {1e3 * t_m / max(n_calls, 1):.2f} ms, adjacency only "
+        f"{1e3 * t_b / max(n_calls, 1):.3f} ms (ratio {t_m / max(t_b, 1e-9):.0f}x); "
+        f"whole run {wall:.1f} s incl. generation and skeleton extraction"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

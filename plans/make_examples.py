@@ -1,0 +1,128 @@
+"""Regenerate the example folding plans in this folder.
+
+Each plan is defined on the skeleton that :func:`skeleton.pipeline.extract_skeleton` finds in a
+generated reference garment (fixed seed, upright, plain, on a table), so the node ids are the
+canonical ones (``0..k-1`` = the class's parts in :data:`skeleton.garment_classes.PARTS` order).
+
+The plans follow the paper's experiment (section IV-A, Table I) where it names them (short
+sleeve top 2 and 4 steps, long sleeve top 3 steps, trousers 2 steps) and the obvious folds for
+the other two classes:
+
+- short sleeve top, 2 steps: left sleeve onto the chest, right sleeve onto the chest;
+- short sleeve top, 4 steps: both sleeves in, then the hem onto the neck in two halves (left
+  half of the hem onto the left of the neck, then the right half), using garment-frame offsets
+  so each half is grasped off-centre;
+- long sleeve top, 3 steps: both sleeves onto the chest, then the hem onto the neck;
+- trousers, 2 steps: the left leg onto the right one, then the leg ends onto the waist;
+- shorts, 2 steps: as trousers; skirt, 1 step: the hem onto the waist.
+
+Run: ``.venv/bin/python plans/make_examples.py [OUT_DIR]`` (default: this folder).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from skeleton.garment_classes import PARTS, GarmentClass
+from skeleton.pipeline import extract_skeleton
+from skeleton.synthetic import generate_garment
+from trees.plans import FoldAction, FoldingPlan, save_plan
+
+SEED = 20261213
+HERE = Path(__file__).resolve().parent
+
+#: (file stem, class, actions as (pick part, place part, lift [m], pick offset, place offset)).
+_Step = tuple[str, str, float, tuple[float, float], tuple[float, float]]
+_NONE = (0.0, 0.0)
+EXAMPLES: tuple[tuple[str, GarmentClass, tuple[_Step, ...]], ...] = (
+    (
+        "short_sleeve_top_2step",
+        GarmentClass.SHORT_SLEEVE_TOP,
+        (
+            ("left_sleeve_end", "chest", 0.10, _NONE, _NONE),
+            ("right_sleeve_end", "chest", 0.10, _NONE, _NONE),
+        ),
+    ),
+    (
+        "short_sleeve_top_4step",
+        GarmentClass.SHORT_SLEEVE_TOP,
+        (
+            ("left_sleeve_end", "chest", 0.10, _NONE, _NONE),
+            ("right_sleeve_end", "chest", 0.10, _NONE, _NONE),
+            ("hem", "neck", 0.15, (-0.12, 0.0), (-0.12, 0.0)),
+            ("hem", "neck", 0.15, (0.12, 0.0), (0.12, 0.0)),
+        ),
+    ),
+    (
+        "long_sleeve_top_3step",
+        GarmentClass.LONG_SLEEVE_TOP,
+        (
+            ("left_sleeve_end", "chest", 0.12, _NONE, _NONE),
+            ("right_sleeve_end", "chest", 0.12, _NONE, _NONE),
+            ("hem", "neck", 0.15, _NONE, _NONE),
+        ),
+    ),
+    (
+        "trousers_2step",
+        GarmentClass.TROUSERS,
+        (
+            ("left_leg_end", "right_leg_end", 0.12, _NONE, _NONE),
+            ("right_leg_end", "waist", 0.15, _NONE, _NONE),
+        ),
+    ),
+    (
+        "shorts_2step",
+        GarmentClass.SHORTS,
+        (
+            ("left_leg_end", "right_leg_end", 0.10, _NONE, _NONE),
+            ("right_leg_end", "waist", 0.12, _NONE, _NONE),
+        ),
+    ),
+    (
+        "skirt_1step",
+        GarmentClass.SKIRT,
+        (("hem", "waist", 0.12, _NONE, _NONE),),
+    ),
+)
+
+
+def make_plan(
+    stem: str, garment_class: GarmentClass, steps: tuple[_Step, ...], *, seed: int = SEED
+) -> FoldingPlan:
+    """One example plan on the reference garment of ``garment_class`` drawn from ``seed``."""
+    garment = generate_garment(
+        garment_class,
+        np.random.default_rng(seed),
+        rotation_deg=0.0,
+        pattern="plain",
+        background="table",
+    )
+    reference = extract_skeleton(garment.image_rgb, garment_class=garment_class)
+    index = PARTS[garment_class].index  # canonical node id of a part
+    actions = [
+        FoldAction(
+            index(pick),
+            index(place),
+            lift,
+            pick_offset_uv=pick_off,
+            place_offset_uv=place_off,
+        )
+        for pick, place, lift, pick_off, place_off in steps
+    ]
+    return FoldingPlan.create(garment_class, reference, actions, name=stem)
+
+
+def main(argv: list[str]) -> int:
+    out_dir = Path(argv[0]) if argv else HERE
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for stem, garment_class, steps in EXAMPLES:
+        path = save_plan(make_plan(stem, garment_class, steps), out_dir / f"{stem}.json")
+        print(f"wrote {path}")  # noqa: T201 - a script's output
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,169 @@
+"""``foldtree plan new`` and ``foldtree propose``: record a folding plan on a reference image,
+and propose it on new garment images.
+
+Only the standard library is imported at module level (``foldtree --help`` stays instant); the
+skeleton pipeline and the matcher are imported inside the handlers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from typing import Any
+
+_ACTION_RE = re.compile(r"^\s*(\d+)\s*:\s*(\d+)\s*(?::\s*([^:\s]+)\s*)?$")
+
+DEFAULT_HEIGHT_M = 0.10  # mirrors trees.plans.DEFAULT_LIFT_HEIGHT_M (kept stdlib-only here)
+
+
+def register(subparsers: Any) -> None:
+    """Add ``plan`` (with ``plan new``) and ``propose`` to the ``foldtree`` dispatcher."""
+    plan = subparsers.add_parser(
+        "plan",
+        help="record folding plans",
+        description="Record folding plans on the skeleton of a reference garment image.",
+    )
+    plan_sub = plan.add_subparsers(dest="plan_command", metavar="PLAN_COMMAND", required=True)
+    new = plan_sub.add_parser(
+        "new",
+        help="record a plan from node ids of a reference image's skeleton",
+        description=(
+            "Extract the skeleton of REF_IMAGE (as `foldtree skeleton REF_IMAGE --json` prints "
+            "it, with --class) and store it with the given actions as a folding plan."
+        ),
+    )
+    new.add_argument("--class", dest="garment_class", required=True, help="garment class")
+    new.add_argument("--image", required=True, help="reference garment image")
+    new.add_argument(
+        "--action",
+        action="append",
+        required=True,
+        metavar="PICK:PLACE[:HEIGHT_M]",
+        help=f"one fold: pick and place node ids, lift height [m] (default {DEFAULT_HEIGHT_M})",
+    )
+    new.add_argument("--out", required=True, help="plan file to write (atomically)")
+    new.add_argument("--name", default=None, help="plan name (default: the output file's stem)")
+    new.set_defaults(handler=_handle_plan_new)
+
+    propose = subparsers.add_parser(
+        "propose",
+        help="propose a plan's actions on new garment images",
+        description=(
+            "For every IMAGE, extract its skeleton and propose each action of the plan on it. "
+            "With --json, print one JSON object per image per line."
+        ),
+    )
+    propose.add_argument("--plan", required=True, help="plan file (foldtree.plan/1)")
+    propose.add_argument("images", nargs="+", metavar="IMAGE", help="garment images")
+    propose.add_argument("--json", action="store_true", help="JSON Lines output")
+    propose.set_defaults(handler=_handle_propose)
+
+
+def parse_action_spec(spec: str) -> tuple[int, int, float]:
+    """Parse ``PICK:PLACE[:HEIGHT_M]``; raises :class:`InputError` naming the bad value."""
+    from skeleton.errors import InputError
+
+    m = _ACTION_RE.match(spec)
+    if m is None:
+        raise InputError(
+            f"--action {spec!r} is not PICK:PLACE[:HEIGHT_M] (node ids as printed by "
+            "`foldtree skeleton IMAGE --json`, e.g. 1:3 or 1:3:0.12)"
+        )
+    height = DEFAULT_HEIGHT_M
+    if m.group(3) is not None:
+        try:
+            height = float(m.group(3))
+        except ValueError:
+            raise InputError(
+                f"--action {spec!r}: height {m.group(3)!r} is not a number in metres"
+            ) from None
+    return int(m.group(1)), int(m.group(2)), height
+
+
+def _handle_plan_new(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from skeleton.garment_classes import parse_garment_class
+    from skeleton.pipeline import extract_skeleton, load_image
+    from trees.plans import FoldAction, FoldingPlan, PlanError, save_plan
+
+    garment_class = parse_garment_class(args.garment_class)
+    specs = [parse_action_spec(s) for s in args.action]  # all syntax errors before the work
+    actions = []
+    for k, (pick, place, height) in enumerate(specs):
+        try:
+            actions.append(FoldAction(pick, place, height))
+        except PlanError as exc:
+            raise PlanError(f"--action {args.action[k]!r}: {exc}") from None
+    image = load_image(args.image)
+    skeleton = extract_skeleton(image, garment_class=garment_class)
+    n = len(skeleton.nodes)
+    for spec, (pick, place, _) in zip(args.action, specs, strict=True):
+        for what, node_id in (("pick", pick), ("place", place)):
+            if node_id >= n:
+                raise PlanError(
+                    f"--action {spec!r}: {what} node {node_id} is not a node of the skeleton "
+                    f"of {args.image} (nodes 0..{n - 1}; see `foldtree skeleton "
+                    f"{args.image} --json`)"
+                )
+    out = Path(args.out)
+    try:
+        plan = FoldingPlan.create(
+            garment_class, skeleton, actions, name=args.name if args.name else out.stem
+        )
+    except PlanError as exc:
+        raise PlanError(f"{args.image}: {exc}") from None
+    if not out.parent.is_dir():
+        raise PlanError(f"--out {args.out!r}: the directory {str(out.parent)!r} does not exist")
+    save_plan(plan, out)
+    sys.stderr.write(
+        f"wrote {out}: {len(plan.actions)} action(s) for {garment_class.value} on a skeleton "
+        f"with {n} nodes\n"
+    )
+    return 0
+
+
+def _handle_propose(args: argparse.Namespace) -> int:
+    from skeleton.errors import FoldtreeError, InputError
+    from skeleton.pipeline import extract_skeleton, load_image
+    from trees.plans import load_plan
+    from trees.proposal import propose
+
+    plan = load_plan(args.plan)
+    code = 0
+    for path in args.images:
+        try:
+            image = load_image(path)
+        except InputError as exc:
+            sys.stderr.write(f"foldtree propose: error: {path}: {exc}\n")
+            code = 2
+            continue
+        try:
+            skeleton = extract_skeleton(image, garment_class=plan.garment_class)
+            doc: dict[str, Any] = {"path": path, **propose(plan, skeleton).to_json_dict()}
+        except InputError as exc:
+            sys.stderr.write(f"foldtree propose: error: {path}: {exc}\n")
+            code = 2
+            continue
+        except FoldtreeError as exc:
+            # No usable skeleton (e.g. no garment found) is a representation failure, which is
+            # a result for this image, not bad input.
+            doc = {"path": path, "representation": "mismatch", "actions": [], "reason": str(exc)}
+        sys.stdout.write((json.dumps(doc) if args.json else _describe(doc)) + "\n")
+        sys.stdout.flush()
+    return code
+
+
+def _describe(doc: dict[str, Any]) -> str:
+    lines = [f"{doc['path']}: {doc['representation']} ({doc.get('reason', '')})"]
+    for a in doc["actions"]:
+        px, py = a["pick"]["xy"]
+        qx, qy = a["place"]["xy"]
+        lines.append(
+            f"  step {a['step']}: pick node {a['pick']['node']} at ({px:.1f}, {py:.1f}) -> "
+            f"place node {a['place']['node']} at ({qx:.1f}, {qy:.1f}), lift "
+            f"{a['lift_height_m']:.3f} m, confidence {a['confidence']:.2f}"
+        )
+    return "\n".join(lines)
