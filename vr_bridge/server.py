@@ -148,7 +148,7 @@ class BridgeServer:
         self._thread: threading.Thread | None = None
         self._server: asyncio.AbstractServer | None = None
         self._clients: dict[int, _Client] = {}
-        self._latched: dict[str, bytes] = {}
+        self._latched: OrderedDict[str, bytes] = OrderedDict()  # in latest-publish order
         self._ids = itertools.count(1)
         self._srv_ids = itertools.count(p.FIRST_SERVER_SRV_ID)
         self._ready_count = 0
@@ -293,6 +293,7 @@ class BridgeServer:
     def _publish_in_loop(self, spec: hi.TopicSpec, frame: bytes) -> None:
         if spec.latched:
             self._latched[spec.name] = frame
+            self._latched.move_to_end(spec.name)
         for client in self._clients.values():
             if client.authenticated and spec.name in client.subscriptions:
                 self._queue_topic(client, spec.name, frame)
@@ -331,13 +332,21 @@ class BridgeServer:
         with self._count_lock:
             self._ready_count += 1
             count = self._ready_count
-        for topic in sorted(client.subscriptions):
-            if topic in self._latched:
-                self._queue_topic(client, topic, self._latched[topic])
+        self._replay_latched(client)
         if self._on_clients_changed is not None:
             self._on_clients_changed(count)
         if self._on_client_ready is not None:
             self._on_client_ready(client.id)
+
+    def _replay_latched(self, client: _Client) -> int:
+        """Queue the latest message of every subscribed topic, in the order they were last
+        published (a skeleton before the prompt that refers to it)."""
+        n = 0
+        for topic, frame in self._latched.items():
+            if topic in client.subscriptions:
+                self._queue_topic(client, topic, frame)
+                n += 1
+        return n
 
     def _close_client(self, client: _Client, reason: str, *, error: bool = True) -> None:
         if client.closing:
@@ -666,12 +675,7 @@ class BridgeServer:
         from std_srvs.srv import Trigger
 
         client = self._clients.get(client_id)
-        n = 0
-        if client is not None:
-            for topic in sorted(client.subscriptions):
-                if topic in self._latched:
-                    self._queue_topic(client, topic, self._latched[topic])
-                    n += 1
+        n = 0 if client is None else self._replay_latched(client)
         return hi.serialize(Trigger.Response(success=True, message=f"re-sent {n} topics"))
 
     def _handle_service_request(self, client: _Client, srv_id: int, frame: p.Frame) -> None:
