@@ -1,8 +1,10 @@
 """Regenerate the example folding plans in this folder.
 
 Each plan is defined on the skeleton that :func:`skeleton.pipeline.extract_skeleton` finds in a
-generated reference garment (fixed seed, upright, plain, on a table), so the node ids are the
-canonical ones (``0..k-1`` = the class's parts in :data:`skeleton.garment_classes.PARTS` order).
+generated reference garment (upright, plain, on a table; the first seed from a fixed one whose
+skeleton puts every part node on its ground-truth part, as a user would accept it), so the node
+ids are the canonical ones (``0..k-1`` = the class's parts in
+:data:`skeleton.garment_classes.PARTS` order).
 
 The plans follow the paper's experiment (section IV-A, Table I) where it names them (short
 sleeve top 2 and 4 steps, long sleeve top 3 steps, trousers 2 steps) and the obvious folds for
@@ -21,12 +23,15 @@ Run: ``.venv/bin/python plans/make_examples.py [OUT_DIR]`` (default: this folder
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from skeleton.errors import FoldtreeError, SkeletonError
 from skeleton.garment_classes import PARTS, GarmentClass
+from skeleton.graph import SkeletonGraph
 from skeleton.pipeline import extract_skeleton
 from skeleton.synthetic import generate_garment
 from trees.plans import FoldAction, FoldingPlan, save_plan
@@ -89,18 +94,62 @@ EXAMPLES: tuple[tuple[str, GarmentClass, tuple[_Step, ...]], ...] = (
 )
 
 
+#: A reference skeleton is accepted when every canonical node lies within this fraction of the
+#: garment size of its ground-truth part (the user accepts the representation, Algorithm 1).
+REFERENCE_TOLERANCE_FRAC = 0.10
+MAX_REFERENCE_TRIES = 50
+
+
+def reference_skeleton(
+    garment_class: GarmentClass, needed_parts: tuple[str, ...], *, seed: int = SEED
+) -> SkeletonGraph:
+    """The skeleton of the first generated reference garment (seeds ``seed, seed+1, ...``)
+    whose nodes for ``needed_parts`` (the plan's) sit on their ground-truth parts.
+
+    Why: the user defines a plan on a representation they accepted; a plan recorded on a
+    skeleton with a misplaced node would teach the proposals the wrong part.
+    """
+    problems = []
+    for s in range(seed, seed + MAX_REFERENCE_TRIES):
+        garment = generate_garment(
+            garment_class,
+            np.random.default_rng(s),
+            rotation_deg=0.0,
+            pattern="plain",
+            background="table",
+        )
+        try:
+            skeleton = extract_skeleton(garment.image_rgb, garment_class=garment_class)
+        except FoldtreeError as exc:
+            problems.append(f"seed {s}: {exc}")
+            continue
+        size_px = float(np.sqrt(np.count_nonzero(garment.mask)))
+        off = [
+            part
+            for i, part in enumerate(PARTS[garment_class])
+            if part in needed_parts
+            and (
+                i >= len(skeleton.nodes)
+                or skeleton.nodes[i].part != part
+                or math.dist(skeleton.nodes[i].xy, garment.parts_xy[part])
+                > REFERENCE_TOLERANCE_FRAC * size_px
+            )
+        ]
+        if not off:
+            return skeleton
+        problems.append(f"seed {s}: parts off their ground truth: {off}")
+    raise SkeletonError(
+        f"no acceptable reference {garment_class.value} in {MAX_REFERENCE_TRIES} seeds from "
+        f"{seed}: " + "; ".join(problems[-3:])
+    )
+
+
 def make_plan(
     stem: str, garment_class: GarmentClass, steps: tuple[_Step, ...], *, seed: int = SEED
 ) -> FoldingPlan:
-    """One example plan on the reference garment of ``garment_class`` drawn from ``seed``."""
-    garment = generate_garment(
-        garment_class,
-        np.random.default_rng(seed),
-        rotation_deg=0.0,
-        pattern="plain",
-        background="table",
-    )
-    reference = extract_skeleton(garment.image_rgb, garment_class=garment_class)
+    """One example plan on the first acceptable reference garment of ``garment_class``."""
+    needed = tuple(dict.fromkeys(part for step in steps for part in step[:2]))
+    reference = reference_skeleton(garment_class, needed, seed=seed)
     index = PARTS[garment_class].index  # canonical node id of a part
     actions = [
         FoldAction(
