@@ -1,0 +1,535 @@
+"""Garment frame, class inference and canonical node indices.
+
+Why canonical indices: the paper's folding plans name pick and place nodes by index, so that a
+plan demonstrated on one shirt replays on the next. That only works if "node 1" is the same
+part (the left sleeve end, say) on every garment of the class, wherever and however the garment
+lies. This module decides which skeleton node is which part.
+
+The garment frame (:func:`estimate_frame`)
+    Origin = mask centroid; size = sqrt(mask area). The up axis is the principal axis of the
+    mask (second moments) that is nearer to image vertical: every garment we handle is
+    mirror-symmetric, and the symmetry axis of a symmetric shape is always one of its principal
+    axes, whatever the elongation. When the two second moments are nearly equal the principal
+    axes are ill-defined, so the axis is refined by maximising the mirror symmetry of the
+    outline within +-35 deg around it. The sign is the one pointing to image -y, then a class
+    cue may flip it when it is strong (tops: the sleeves' junction lies above the centroid;
+    trousers and shorts: the legs split below the waist, i.e. the crotch junction lies above
+    the bottom of the leg gap; skirts: the waist is narrower than the hem). This is exact for
+    rotations up to +-45 deg; beyond that it is best effort (upside-down garments are recovered
+    by the class cue when it is clear).
+
+Class inference (:func:`infer_garment_class`), used when the caller does not give the class
+    In the garment frame (u right, v up, unit = size):
+
+    * leg gap: the ray from the centroid straight down leaves the mask at ``v_gap``; the mask
+      continues below that on both sides of the axis down to ``v_bottom``. ``gap = (v_gap -
+      v_bottom) / height``. ``gap >= 0.42`` -> trousers, ``gap >= 0.18`` -> shorts;
+    * otherwise a top has sleeves: the mask is much wider in its upper half than at its
+      bottom (``width_upper / width_bottom >= 1.25``), a skirt is not (its waist is narrower
+      than its hem);
+    * long vs short sleeves: a sleeve end farther than 0.62 size from the chest junction (or
+      lower than the chest by more than 0.2 size) is a long sleeve.
+
+Canonical indices (:func:`assign_parts`, :func:`canonical_order`)
+    The canonical index of a part is its position in ``PARTS[cls]``
+    (:mod:`skeleton.garment_classes`); those nodes carry ``part=``. Left/right are the viewer's
+    left/right in the garment frame (``u < 0`` is left). Per class:
+
+    * tops: ``left_sleeve_end`` / ``right_sleeve_end`` = the end nodes most to the left /
+      right (score ``u -+ 0.25 v``, so a higher end wins a tie); ``chest`` = the junction on the
+      skeleton path between the two sleeve ends nearest to the up axis; ``neck`` / ``hem`` =
+      the end node where the ray from the chest along +v / -v leaves the mask (re-using an end
+      node within 6 % of the size, else adding a straight branch);
+    * trousers, shorts: ``left_leg_end`` / ``right_leg_end`` = the lowest end nodes on each
+      side (score ``v +- 0.3 u``); ``crotch`` = the junction on the path between them nearest
+      to the axis, moved down the axis to the top of the leg gap (the crotch point of the
+      outline, where a fold picks); ``waist`` = where the ray from the crotch up leaves the
+      mask;
+    * skirt: ``waist`` / ``hem`` = where the rays from the centroid along +v / -v leave the mask.
+
+    All other nodes (spur ends, extra junctions, ``along`` nodes) follow in a deterministic
+    order: by their garment-frame angle ``atan2(u, v)`` (clockwise from up, as seen on screen),
+    rounded to 5 deg, then by distance from the origin.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable
+from dataclasses import dataclass
+
+import cv2
+import networkx as nx
+import numpy as np
+
+from skeleton.errors import SegmentationError, SkeletonError
+from skeleton.extension import cast_ray, ensure_end_node, move_end_to, split_edge_at
+from skeleton.garment_classes import PARTS, GarmentClass
+from skeleton.pixel_graph import refresh_kinds, set_node_xy
+
+#: Thresholds of the class inference rule (see the module docstring).
+TROUSERS_MIN_GAP = 0.42
+SHORTS_MIN_GAP = 0.18
+TOP_MIN_WIDTH_RATIO = 1.25
+LONG_SLEEVE_MIN_REACH = 0.62
+#: End nodes within this fraction of the size of a ray's outline hit are re-used.
+REUSE_END_TOL_FRAC = 0.06
+SNAP_FRAC = 0.03
+_ANISOTROPY_FOR_SYMMETRY = 0.15
+_SYMMETRY_SEARCH_DEG = 35.0
+
+
+@dataclass(frozen=True)
+class Frame2D:
+    """The garment frame in working-resolution pixels (see :class:`skeleton.graph.GarmentFrame`)."""
+
+    origin: np.ndarray  # (2,) [px]
+    up: np.ndarray  # (2,) unit image direction of garment +v
+    size: float  # [px]
+
+    @property
+    def right(self) -> np.ndarray:
+        return np.array([-self.up[1], self.up[0]])
+
+    @property
+    def angle_rad(self) -> float:
+        return math.atan2(-float(self.up[0]), -float(self.up[1]))
+
+    def uv(self, xy: np.ndarray) -> np.ndarray:
+        """(..., 2) image points [px] -> garment coordinates (u right, v up) [size units]."""
+        d = np.asarray(xy, dtype=float) - self.origin
+        return np.stack([d @ self.right, d @ self.up], axis=-1) / self.size
+
+    def flipped(self) -> Frame2D:
+        return Frame2D(self.origin, -self.up, self.size)
+
+
+def _outline_points(mask: np.ndarray) -> np.ndarray:
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        raise SegmentationError("the mask is empty")
+    c = max(contours, key=cv2.contourArea)
+    return c[:, 0, :].astype(float)
+
+
+def _symmetry_cost(
+    pts: np.ndarray, dist: np.ndarray, origin: np.ndarray, axis: np.ndarray
+) -> float:
+    """Mean distance [px] of the outline mirrored about the line (origin, axis) to the outline."""
+    d = pts - origin
+    along = d @ axis
+    mirrored = origin + 2.0 * along[:, None] * axis[None, :] - d
+    h, w = dist.shape
+    xi = np.clip(np.rint(mirrored[:, 0]).astype(int), 0, w - 1)
+    yi = np.clip(np.rint(mirrored[:, 1]).astype(int), 0, h - 1)
+    return float(dist[yi, xi].mean())
+
+
+def estimate_frame(mask: np.ndarray) -> Frame2D:
+    """Class-agnostic garment frame of a (working-resolution) mask, up = towards image -y."""
+    m = mask.astype(np.uint8)
+    mom = cv2.moments(m, binaryImage=True)
+    area = mom["m00"]
+    if area < 1:
+        raise SegmentationError("the mask is empty")
+    origin = np.array([mom["m10"] / area, mom["m01"] / area])
+    mu20, mu02, mu11 = mom["mu20"], mom["mu02"], mom["mu11"]
+    theta = 0.5 * math.atan2(2.0 * mu11, mu20 - mu02)
+    e1 = np.array([math.cos(theta), math.sin(theta)])
+    e2 = np.array([-math.sin(theta), math.cos(theta)])
+    axis = e1 if abs(e1[1]) >= abs(e2[1]) else e2
+    lam = np.sqrt((mu20 - mu02) ** 2 + 4 * mu11**2)
+    anisotropy = lam / max(mu20 + mu02, 1e-9)
+    if anisotropy < _ANISOTROPY_FOR_SYMMETRY:
+        pts = _outline_points(m)
+        if len(pts) > 400:
+            pts = pts[:: len(pts) // 400 + 1]
+        edge = np.full(m.shape, 255, dtype=np.uint8)
+        edge[np.rint(pts[:, 1]).astype(int), np.rint(pts[:, 0]).astype(int)] = 0
+        dist = cv2.distanceTransform(edge, cv2.DIST_L2, 3)
+        base = math.atan2(axis[1], axis[0])
+        best = (np.inf, axis)
+        for deg in np.arange(-_SYMMETRY_SEARCH_DEG, _SYMMETRY_SEARCH_DEG + 0.1, 2.5):
+            a = base + math.radians(deg)
+            cand = np.array([math.cos(a), math.sin(a)])
+            cost = _symmetry_cost(pts, dist, origin, cand)
+            if cost < best[0]:
+                best = (cost, cand)
+        axis = best[1]
+    if axis[1] > 0:
+        axis = -axis
+    return Frame2D(origin=origin, up=axis / np.linalg.norm(axis), size=math.sqrt(area))
+
+
+# -- class inference ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ShapeFeatures:
+    """Garment-frame measurements behind the class rule (all in size units)."""
+
+    gap: float  # leg gap as a fraction of the garment's height
+    width_ratio: float  # width of the upper half / width at the bottom
+    height: float
+
+
+def shape_features(mask: np.ndarray, frame: Frame2D) -> ShapeFeatures:
+    ys, xs = np.nonzero(mask)
+    uv = frame.uv(np.stack([xs, ys], axis=1).astype(float))
+    v_top, v_bottom = float(uv[:, 1].max()), float(uv[:, 1].min())
+    height = max(v_top - v_bottom, 1e-6)
+    hit = cast_ray(mask, frame.origin, -frame.up)
+    v_gap = float(frame.uv(hit)[1])
+    below = uv[:, 1] < v_gap - 0.02
+    left = below & (uv[:, 0] < -0.02)
+    right = below & (uv[:, 0] > 0.02)
+    if left.any() and right.any():
+        v_low = max(float(uv[left, 1].min()), float(uv[right, 1].min()))
+        gap = max(v_gap - v_low, 0.0) / height
+    else:
+        gap = 0.0
+
+    def width(lo: float, hi: float) -> float:
+        sel = (uv[:, 1] >= v_bottom + lo * height) & (uv[:, 1] <= v_bottom + hi * height)
+        if not sel.any():
+            return 1e-6
+        return float(uv[sel, 0].max() - uv[sel, 0].min())
+
+    ratio = width(0.5, 0.95) / max(width(0.0, 0.15), 1e-6)
+    return ShapeFeatures(gap=gap, width_ratio=ratio, height=height)
+
+
+def infer_garment_class(
+    g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D, *, strict_mask: np.ndarray | None = None
+) -> GarmentClass:
+    """Class from shape and skeleton (rule in the module docstring).
+
+    ``strict_mask`` (pixels fully covered by the garment) keeps a narrow leg gap open; the
+    gap is measured on it when given.
+    """
+    f = shape_features(mask if strict_mask is None else strict_mask, frame)
+    f = ShapeFeatures(
+        gap=f.gap, width_ratio=shape_features(mask, frame).width_ratio, height=f.height
+    )
+    if f.gap >= TROUSERS_MIN_GAP:
+        return GarmentClass.TROUSERS
+    if f.gap >= SHORTS_MIN_GAP:
+        return GarmentClass.SHORTS
+    if f.width_ratio < TOP_MIN_WIDTH_RATIO:
+        return GarmentClass.SKIRT
+    parts = _top_sleeves_and_chest(g.copy(), frame)
+    if parts is None:
+        return GarmentClass.SHORT_SLEEVE_TOP
+    left, right, chest = parts
+    c = frame.uv(np.asarray(chest))
+    reach = []
+    for s in (left, right):
+        uv = frame.uv(np.asarray(s))
+        reach.append((float(np.hypot(*(uv - c))), float(c[1] - uv[1])))
+    long_sleeve = (
+        np.mean([r for r, _ in reach]) >= LONG_SLEEVE_MIN_REACH or min(d for _, d in reach) >= 0.2
+    )
+    return GarmentClass.LONG_SLEEVE_TOP if long_sleeve else GarmentClass.SHORT_SLEEVE_TOP
+
+
+# -- part assignment ---------------------------------------------------------------------------
+def _ends(g: nx.MultiGraph) -> list[Hashable]:
+    return [v for v in g.nodes if g.degree(v) == 1]
+
+
+def _xy(g: nx.MultiGraph, v: Hashable) -> np.ndarray:
+    return np.asarray(g.nodes[v]["xy"], dtype=float)
+
+
+def _inside(mask: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    h, w = mask.shape
+    xi = np.rint(pts[..., 0]).astype(np.int64)
+    yi = np.rint(pts[..., 1]).astype(np.int64)
+    ok = (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
+    out = np.zeros(xi.shape, dtype=bool)
+    out[ok] = mask[yi[ok], xi[ok]] > 0
+    return out
+
+
+def axis_runs(
+    mask: np.ndarray, frame: Frame2D, *, step_px: float = 0.5
+) -> list[tuple[float, float]]:
+    """Runs of the garment along its up axis: ``[(v_top, v_bottom), ...]`` from the top down.
+
+    The axis through the centroid crosses a top once (neck to hem) and trousers twice only if
+    the legs cross it; normally trousers give one run from the waist down to the crotch.
+    """
+    half = float(np.hypot(*mask.shape))
+    t = np.arange(half, -half, -step_px)
+    pts = frame.origin[None, :] + t[:, None] * frame.up[None, :]
+    inside = _inside(mask, pts)
+    if not inside.any():
+        return []
+    d = np.diff(np.concatenate([[0], inside.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
+    return [(t[a] / frame.size, t[b] / frame.size) for a, b in zip(starts, ends, strict=True)]
+
+
+def row_widths(mask: np.ndarray, frame: Frame2D, vs: np.ndarray) -> np.ndarray:
+    """Width [size units] of the mask run that crosses the axis at each ``v`` (0 if outside)."""
+    reach = float(np.hypot(*mask.shape))
+    t = np.arange(0.0, reach, 0.5)
+    centres = frame.origin[None, :] + (vs * frame.size)[:, None] * frame.up[None, :]
+    widths = np.zeros(len(vs))
+    for sign in (1.0, -1.0):
+        pts = centres[:, None, :] + sign * t[None, :, None] * frame.right[None, None, :]
+        inside = _inside(mask, pts)
+        first_out = np.where(inside.all(axis=1), len(t), np.argmin(inside, axis=1))
+        widths += t[np.maximum(first_out - 1, 0)] * (first_out > 0)
+    return widths / frame.size
+
+
+def armpit_level(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float) -> float | None:
+    """``v`` of the armpits of a top: where the width through the axis drops to the body's.
+
+    Scanning down from the neck, rows across the sleeves are much wider than the body; the
+    armpits are at the lowest row of that first wide stretch. ``None`` when there is no clear
+    drop (sleeves lying along the body, not spread).
+    """
+    vs = np.linspace(v_top, v_bottom, 60)
+    w = row_widths(mask, frame, vs)
+    body = float(np.median(w[int(0.55 * len(w)) : int(0.9 * len(w))]))
+    wide = w > 1.3 * body
+    if not wide[: len(w) // 2].any():
+        return None
+    first = int(np.argmax(wide))
+    last = first
+    while last + 1 < len(w) and wide[last + 1]:
+        last += 1
+    if last >= int(0.7 * len(w)):
+        return None
+    return float(vs[last])
+
+
+def sleeve_opening(
+    mask: np.ndarray, frame: Frame2D, chest_xy: np.ndarray, side: float, body_half_w: float
+) -> np.ndarray | None:
+    """Centre [px] of a top's sleeve opening on one side (``side`` -1 left, +1 right).
+
+    The sleeve is the part of the mask outside the body's column (``side * u > body_half_w``).
+    The opening is the slab of sleeve pixels farthest along the direction ``side * right -
+    0.6 * up`` (out and down); the slab's mean is returned.
+    ``None`` when there is no sleeve region of reasonable size.
+    """
+    ys, xs = np.nonzero(mask)
+    pts = np.stack([xs, ys], axis=1).astype(float)
+    uv = frame.uv(pts)
+    sel = side * uv[:, 0] > body_half_w + 0.03
+    if np.count_nonzero(sel) < max(20, 0.01 * len(pts)):
+        return None
+    p = pts[sel]
+    c = p.mean(axis=0)
+    # The sleeve's direction, lateral and somewhat down: a short sleeve is wider than long
+    # (its principal axis runs along the opening) and its centroid lies up at the shoulder,
+    # so neither gives the direction; sleeves of flat garments point out and down.
+    a = side * frame.right - 0.6 * frame.up
+    a /= float(np.hypot(a[0], a[1]))
+    proj = (p - c) @ a
+    slab = p[proj >= proj.max() - 0.04 * frame.size]
+    return np.asarray(slab.mean(axis=0), dtype=float)
+
+
+def _axis_point(frame: Frame2D, v: float) -> np.ndarray:
+    return np.asarray(frame.origin + v * frame.size * frame.up, dtype=float)
+
+
+def _pick_pair(
+    g: nx.MultiGraph, frame: Frame2D, left_score: float, right_score: float, w_v: float
+) -> tuple[Hashable, Hashable] | None:
+    """Two distinct end nodes: the one minimising ``u*left_score + w_v*v`` and the mirror."""
+    ends = _ends(g)
+    if len(ends) < 2:
+        return None
+    uv = {v: frame.uv(_xy(g, v)) for v in ends}
+    left = min(ends, key=lambda v: left_score * uv[v][0] + w_v * uv[v][1])
+    rest = [v for v in ends if v != left]
+    right = min(rest, key=lambda v: right_score * uv[v][0] + w_v * uv[v][1])
+    if uv[left][0] > uv[right][0]:
+        left, right = right, left
+    return left, right
+
+
+def _junction_between(
+    g: nx.MultiGraph, frame: Frame2D, a: Hashable, b: Hashable, *, prefer_high: bool
+) -> Hashable:
+    """The node on the path a..b nearest to the up axis (an edge is split when needed)."""
+    try:
+        path = nx.shortest_path(
+            g, a, b, weight=lambda _u, _v, d: min(len(x["path"]) for x in d.values())
+        )
+    except nx.NetworkXNoPath as exc:
+        raise SkeletonError("the skeleton is not connected between its two side ends") from exc
+    inner = path[1:-1]
+    if inner:
+        uv = {v: frame.uv(_xy(g, v)) for v in inner}
+        sign = -1.0 if prefer_high else 1.0
+        return min(inner, key=lambda v: (round(abs(uv[v][0]) / 0.05), sign * uv[v][1]))
+    # A single edge joins the two ends: split it where it crosses the axis.
+    k = min(g[a][b], key=lambda kk: len(g[a][b][kk]["path"]))
+    pts = g.edges[a, b, k]["path"]
+    i = int(np.argmin(np.abs(frame.uv(pts)[:, 0])))
+    i = min(max(i, 1), len(pts) - 2)
+    new_id = max(int(v) for v in g.nodes) + 1
+    return split_edge_at(g, (a, b, k), i, new_id)
+
+
+def _add_leg_ends(
+    g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D, v_crotch: float, *, tol: float, snap: float
+) -> tuple[Hashable, Hashable]:
+    """Leg ends when the skeleton has none below the crotch (the legs fused at the working
+    resolution): rays straight down the two leg columns, 0.12 size either side of the axis."""
+    ends: list[Hashable] = []
+    for side in (-1.0, 1.0):
+        start = _axis_point(frame, v_crotch + 0.02) + side * 0.12 * frame.size * frame.right
+        ends.append(
+            ensure_end_node(
+                g, mask, start, -frame.up, tol_px=tol, snap_px=snap, exclude=frozenset(ends)
+            )
+        )
+    if ends[0] == ends[1]:
+        raise SkeletonError("could not place two leg ends")
+    return ends[0], ends[1]
+
+
+def _top_sleeves_and_chest(
+    g: nx.MultiGraph, frame: Frame2D
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    pair = _pick_pair(g, frame, 1.0, -1.0, -0.25)
+    if pair is None:
+        return None
+    chest = _junction_between(g, frame, *pair, prefer_high=True)
+    return _xy(g, pair[0]), _xy(g, pair[1]), _xy(g, chest)
+
+
+def assign_parts(
+    g: nx.MultiGraph,
+    mask: np.ndarray,
+    frame: Frame2D,
+    garment_class: GarmentClass,
+    *,
+    strict_mask: np.ndarray | None = None,
+) -> dict[str, Hashable]:
+    """Find (or add) the node of every part of ``PARTS[garment_class]``; edits ``g``.
+
+    ``strict_mask`` (pixels fully covered by the garment) is used to find the crotch, whose
+    narrow wedge the working mask tends to fill in.
+
+    Returns ``{part name: node id}`` covering every part of the class.
+    """
+    tol = REUSE_END_TOL_FRAC * frame.size
+    snap = max(SNAP_FRAC * frame.size, 1.5)
+    parts: dict[str, Hashable] = {}
+    if garment_class in (GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP):
+        pair = _pick_pair(g, frame, 1.0, -1.0, -0.25)
+        if pair is None:
+            raise SkeletonError("the skeleton has fewer than two ends: no sleeves found")
+        parts["left_sleeve_end"], parts["right_sleeve_end"] = pair
+        chest = _junction_between(g, frame, *pair, prefer_high=True)
+        runs = axis_runs(mask, frame)
+        if runs:
+            v_top, v_bottom = max(runs, key=lambda r: r[0] - r[1])
+            v_arm = armpit_level(mask, frame, v_top, v_bottom)
+            if v_arm is not None:
+                p = _axis_point(frame, v_arm)
+                set_node_xy(g, chest, (float(p[0]), float(p[1])))
+            vs = np.linspace(v_top, v_bottom, 20)[11:18]
+            body_half_w = 0.5 * float(np.median(row_widths(mask, frame, vs)))
+            for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end")):
+                end = sleeve_opening(mask, frame, _xy(g, chest), side, body_half_w)
+                if end is not None:
+                    move_end_to(g, parts[name], end)
+        parts["chest"] = chest
+        taken = frozenset(pair)
+        parts["neck"] = ensure_end_node(
+            g, mask, _xy(g, chest), frame.up, tol_px=tol, snap_px=snap, exclude=taken
+        )
+        parts["hem"] = ensure_end_node(
+            g,
+            mask,
+            _xy(g, chest),
+            -frame.up,
+            tol_px=tol,
+            snap_px=snap,
+            exclude=taken | {parts["neck"]},
+        )
+    elif garment_class in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+        runs = axis_runs(mask if strict_mask is None else strict_mask, frame)
+        v_crotch = runs[0][1] if runs else 0.0
+        pair = _pick_pair(g, frame, 0.3, -0.3, 1.0)
+        if pair is None or any(frame.uv(_xy(g, v))[1] > v_crotch - 0.05 for v in pair):
+            pair = _add_leg_ends(g, mask, frame, v_crotch, tol=tol, snap=snap)
+        parts["left_leg_end"], parts["right_leg_end"] = pair
+        crotch = _junction_between(g, frame, *pair, prefer_high=False)
+        # The fold picks at the crotch point of the outline: the bottom of the axis's top run
+        # (from the waist down to the top of the leg gap), measured on the strict mask.
+        hit = _axis_point(frame, v_crotch) if runs else cast_ray(mask, _xy(g, crotch), -frame.up)
+        set_node_xy(g, crotch, (float(hit[0]), float(hit[1])))
+        parts["crotch"] = crotch
+        parts["waist"] = ensure_end_node(
+            g, mask, _xy(g, crotch), frame.up, tol_px=tol, snap_px=snap, exclude=frozenset(pair)
+        )
+    elif garment_class is GarmentClass.SKIRT:
+        parts["waist"] = ensure_end_node(g, mask, frame.origin, frame.up, tol_px=tol, snap_px=snap)
+        parts["hem"] = ensure_end_node(
+            g,
+            mask,
+            frame.origin,
+            -frame.up,
+            tol_px=tol,
+            snap_px=snap,
+            exclude=frozenset({parts["waist"]}),
+        )
+    else:  # pragma: no cover - GarmentClass is closed
+        raise SkeletonError(f"no part rule for class {garment_class!r}")
+    refresh_kinds(g)
+    missing = [p for p in PARTS[garment_class] if p not in parts]
+    if missing:  # pragma: no cover - every branch above fills all parts
+        raise SkeletonError(f"parts {missing} of {garment_class.value} were not found")
+    return parts
+
+
+def orient_frame(
+    g: nx.MultiGraph,
+    mask: np.ndarray,
+    frame: Frame2D,
+    cls: GarmentClass,
+    *,
+    strict_mask: np.ndarray | None = None,
+) -> Frame2D:
+    """Flip the up sign when the class cue clearly says the garment lies upside down."""
+    flipped = frame.flipped()
+    if cls in (GarmentClass.SKIRT,):
+        f_up, f_down = shape_features(mask, frame), shape_features(mask, flipped)
+        # A skirt's waist (top) is narrower than its hem: width_ratio < 1 when upright.
+        if f_up.width_ratio > 1.15 and f_down.width_ratio < 1.0 / 1.15:
+            return flipped
+        return frame
+    if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+        m = mask if strict_mask is None else strict_mask
+        up_gap, down_gap = shape_features(m, frame).gap, shape_features(m, flipped).gap
+        return flipped if down_gap > up_gap + 0.15 else frame
+    # Tops: the sleeves' junction lies above the centroid.
+    trial = _top_sleeves_and_chest(g.copy(), frame)
+    if trial is not None and frame.uv(trial[2])[1] < -0.15:
+        return flipped
+    return frame
+
+
+def canonical_order(
+    g: nx.MultiGraph, parts: dict[str, Hashable], frame: Frame2D, cls: GarmentClass
+) -> list[Hashable]:
+    """Node ids in canonical order: the parts of ``PARTS[cls]`` first, then the rest."""
+    head = [parts[p] for p in PARTS[cls]]
+    if len(set(head)) != len(head):
+        raise SkeletonError(f"two parts of {cls.value} fell on the same skeleton node")
+    rest = [v for v in g.nodes if v not in set(head)]
+
+    def key(v: Hashable) -> tuple[float, float]:
+        u, vv = frame.uv(_xy(g, v))
+        ang = math.degrees(math.atan2(u, vv)) % 360.0
+        return (round(ang / 5.0), float(np.hypot(u, vv)))
+
+    return head + sorted(rest, key=key)

@@ -1,0 +1,256 @@
+"""Making the skeleton reach the places where folds pick: the garment's outline.
+
+A plain Lee skeleton stops well inside the garment: thinning peels the shape from all sides, so
+a branch ends about half a sleeve-width before the sleeve opening, and the trunk of a t-shirt
+reaches neither the hem nor the neckline. Two operations fix that:
+
+* :func:`extend_ends_to_outline` continues every end node along the local direction of its
+  branch (the chord over the last ``direction_px`` of the path) until the ray leaves the mask;
+* :func:`ensure_end_node` makes sure there is an end node where a ray from a given point (the
+  chest junction along the garment's up axis, say) meets the outline: it re-uses an end node
+  already within ``tol_px`` of that point, or attaches a new straight branch to the skeleton
+  point nearest to the ray (splitting an edge when needed).
+
+Both work in the pixel coordinates of the mask they are given (the pipeline's working
+resolution). The semantic decisions (which rays to cast for which class) live in
+:mod:`skeleton.canonical`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+
+import networkx as nx
+import numpy as np
+
+from skeleton.pixel_graph import oriented_path, path_length, refresh_kinds, set_node_xy
+
+_RAY_STEP_PX = 0.5
+
+
+def cast_ray(
+    mask: np.ndarray,
+    start_xy: tuple[float, float] | np.ndarray,
+    direction: tuple[float, float] | np.ndarray,
+    *,
+    max_len_px: float | None = None,
+) -> np.ndarray:
+    """Last point inside ``mask`` on the ray from ``start_xy`` along ``direction``.
+
+    The ray is sampled every 0.5 px; it stops at the first sample outside the mask or the
+    image. If the start itself is outside, the start is returned.
+
+    Returns
+    -------
+    (2,) float array, ``(x, y)`` [px].
+    """
+    start = np.asarray(start_xy, dtype=float)
+    d = np.asarray(direction, dtype=float)
+    norm = float(np.hypot(d[0], d[1]))
+    if norm < 1e-12:
+        return start.copy()
+    d = d / norm
+    h, w = mask.shape
+    if max_len_px is None:
+        max_len_px = float(np.hypot(h, w))
+    t = np.arange(0.0, max_len_px + _RAY_STEP_PX, _RAY_STEP_PX)
+    pts = start[None, :] + t[:, None] * d[None, :]
+    xi = np.rint(pts[:, 0]).astype(np.int64)
+    yi = np.rint(pts[:, 1]).astype(np.int64)
+    inside = (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
+    ok = np.zeros(len(t), dtype=bool)
+    ok[inside] = mask[yi[inside], xi[inside]] > 0
+    out = np.flatnonzero(~ok)
+    if out.size == 0:
+        return pts[-1]
+    first_out = int(out[0])
+    return pts[max(first_out - 1, 0)].copy()
+
+
+def end_direction(path_from_end: np.ndarray, *, direction_px: float) -> np.ndarray:
+    """Unit direction in which a branch points at its end.
+
+    ``path_from_end`` starts at the end node. The chord from the path point ``direction_px``
+    (arc length) inside to the end is used rather than the last pixel step, which on a
+    digital skeleton is one of only eight directions.
+    """
+    seg = np.linalg.norm(np.diff(path_from_end, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    i = int(np.searchsorted(cum, direction_px))
+    i = min(max(i, 1), len(path_from_end) - 1)
+    d = path_from_end[0] - path_from_end[i]
+    n = float(np.hypot(d[0], d[1]))
+    return d / n if n > 1e-12 else np.zeros(2)
+
+
+def extend_ends_to_outline(
+    g: nx.MultiGraph,
+    mask: np.ndarray,
+    *,
+    direction_px: float,
+    retract_px: float = 0.0,
+    skip: frozenset[Hashable] = frozenset(),
+) -> None:
+    """Continue every end node (degree 1) along its branch direction up to the outline.
+
+    The branch is first cut back by ``retract_px`` (never by more than half its length), then
+    its direction is measured over ``direction_px`` and the end node moves to the last mask
+    pixel on the ray. The straight continuation is appended to the edge path, so edge lengths
+    include the extension.
+    """
+    for v in list(g.nodes):
+        if v in skip or g.degree(v) != 1:
+            continue
+        (_, u, _k, d) = next(iter(g.edges(v, keys=True, data=True)))
+        if u == v:
+            continue
+        path = oriented_path(d, v)  # v -> u
+        if len(path) < 2:
+            continue
+        if retract_px > 0:
+            seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+            cum = np.concatenate([[0.0], np.cumsum(seg)])
+            cut = min(retract_px, 0.5 * float(cum[-1]))
+            i = int(np.searchsorted(cum, cut))
+            path = path[min(i, len(path) - 2) :]
+        direction = end_direction(path, direction_px=direction_px)
+        if not direction.any():
+            continue
+        hit = cast_ray(mask, path[0], direction)
+        ext = float(np.hypot(*(hit - path[0])))
+        if ext < 0.5:
+            continue
+        n_pts = max(int(ext), 1)
+        seg = np.linspace(hit, path[0], n_pts + 1)[:-1]  # hit ... (excluding old end)
+        new_path = np.vstack([seg, path])  # v(new) -> u
+        d["path"] = new_path if d["start"] == v else new_path[::-1].copy()
+        g.nodes[v]["xy"] = (float(hit[0]), float(hit[1]))
+
+
+def nearest_path_point(
+    g: nx.MultiGraph, xy: np.ndarray
+) -> tuple[float, tuple[Hashable, Hashable, int] | None, int, np.ndarray]:
+    """The skeleton point (a path vertex) nearest to ``xy``.
+
+    Returns ``(distance, edge_key_or_None, vertex_index_in_stored_path, point)``; the edge key is
+    ``None`` when the graph has no edges (then the nearest node is reported with index -1).
+    """
+    best: tuple[float, tuple[Hashable, Hashable, int] | None, int, np.ndarray] = (
+        np.inf,
+        None,
+        -1,
+        np.zeros(2),
+    )
+    for a, b, k, d in g.edges(keys=True, data=True):
+        path = d["path"]
+        dist = np.hypot(path[:, 0] - xy[0], path[:, 1] - xy[1])
+        i = int(np.argmin(dist))
+        if dist[i] < best[0]:
+            best = (float(dist[i]), (a, b, k), i, path[i].copy())
+    if best[1] is None:
+        for _v, data in g.nodes(data=True):
+            p = np.asarray(data["xy"], dtype=float)
+            dd = float(np.hypot(*(p - xy)))
+            if dd < best[0]:
+                best = (dd, None, -1, p)
+    return best
+
+
+def split_edge_at(
+    g: nx.MultiGraph, edge: tuple[Hashable, Hashable, int], index: int, new_node: Hashable
+) -> Hashable:
+    """Split an edge at vertex ``index`` of its stored path; returns the node there.
+
+    When the vertex is (within 1.5 px of) an end of the edge, that end node is returned and
+    nothing is split.
+    """
+    a, b, k = edge
+    d = g.edges[a, b, k]
+    path = d["path"]
+    start = d["start"]
+    other = b if start == a else a
+    if path_length(path[: index + 1]) < 1.5:
+        return start
+    if path_length(path[index:]) < 1.5:
+        return other
+    pt = path[index]
+    g.remove_edge(a, b, k)
+    g.add_node(new_node, xy=(float(pt[0]), float(pt[1])), kind="junction")
+    g.add_edge(start, new_node, path=path[: index + 1].copy(), start=start)
+    g.add_edge(new_node, other, path=path[index:].copy(), start=new_node)
+    return new_node
+
+
+def ensure_end_node(
+    g: nx.MultiGraph,
+    mask: np.ndarray,
+    origin_xy: np.ndarray,
+    direction: np.ndarray,
+    *,
+    tol_px: float,
+    snap_px: float,
+    exclude: frozenset[Hashable] = frozenset(),
+) -> Hashable:
+    """An end node where the ray ``origin_xy + t * direction`` leaves the mask.
+
+    1. ``P`` = the last mask point on the ray.
+    2. If an end node (not in ``exclude``) lies within ``tol_px`` of ``P``, it is returned
+       as it is.
+    3. Otherwise the ray is walked back from ``P`` towards the origin and the first ray
+       point within ``snap_px`` of the skeleton picks the attachment point ``Q`` (the skeleton
+       point nearest to the origin when none is that close); the edge there is split if
+       needed and a new straight branch ``Q -> P`` with a new end node at ``P`` is added.
+
+    Returns the end node's id.
+    """
+    origin = np.asarray(origin_xy, dtype=float)
+    hit = cast_ray(mask, origin, direction)
+    best_v, best_d = None, np.inf
+    for v, data in g.nodes(data=True):
+        if v in exclude or g.degree(v) != 1:
+            continue
+        dd = float(np.hypot(*(np.asarray(data["xy"]) - hit)))
+        if dd < best_d:
+            best_v, best_d = v, dd
+    if best_v is not None and best_d <= tol_px:
+        return best_v
+
+    next_id = max((int(v) for v in g.nodes), default=-1) + 1
+    span = float(np.hypot(*(hit - origin)))
+    attach = None
+    edges = list(g.edges(keys=True, data=True))
+    if edges:
+        # All path vertices at once, and the ray sampled every pixel from P back to the origin.
+        pts = np.vstack([d["path"] for *_e, d in edges])
+        owner = np.repeat(np.arange(len(edges)), [len(d["path"]) for *_e, d in edges])
+        offsets = np.concatenate([[0], np.cumsum([len(d["path"]) for *_e, d in edges])])
+        n_samples = max(int(span), 1) + 1
+        ray = np.linspace(hit, origin, n_samples)
+        dist = np.hypot(ray[:, None, 0] - pts[None, :, 0], ray[:, None, 1] - pts[None, :, 1])
+        near = dist.min(axis=1) <= snap_px
+        row = int(np.argmax(near)) if near.any() else n_samples - 1
+        j = int(np.argmin(dist[row]))
+        a, b, k, _d = edges[owner[j]]
+        attach = split_edge_at(g, (a, b, k), j - int(offsets[owner[j]]), next_id)
+    else:
+        attach = min(
+            g.nodes, key=lambda v: float(np.hypot(*(np.asarray(g.nodes[v]["xy"]) - origin)))
+        )
+    q_xy = np.asarray(g.nodes[attach]["xy"], dtype=float)
+    end_id = max(int(v) for v in g.nodes) + 1
+    n_pts = max(int(np.hypot(*(hit - q_xy))), 1)
+    g.add_node(end_id, xy=(float(hit[0]), float(hit[1])), kind="end")
+    g.add_edge(attach, end_id, path=np.linspace(q_xy, hit, n_pts + 1), start=attach)
+    refresh_kinds(g)
+    return end_id
+
+
+def move_end_to(g: nx.MultiGraph, v: Hashable, xy: np.ndarray) -> None:
+    """Move an end node to ``xy``, extending/shortening its edge path by a straight piece."""
+    (_, _u, _k, d) = next(iter(g.edges(v, keys=True, data=True)))
+    path = oriented_path(d, v)
+    n_pts = max(int(np.hypot(*(np.asarray(xy) - path[0]))), 1)
+    seg = np.linspace(np.asarray(xy, dtype=float), path[0], n_pts + 1)[:-1]
+    new_path = np.vstack([seg, path])
+    d["path"] = new_path if d["start"] == v else new_path[::-1].copy()
+    set_node_xy(g, v, (float(xy[0]), float(xy[1])))

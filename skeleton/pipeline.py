@@ -1,0 +1,310 @@
+"""Image -> canonically indexed :class:`~skeleton.graph.SkeletonGraph` (the paper's section III-A).
+
+Stages, all but the first and last at a small working resolution (longest side
+``max_side_px``) because a garment's skeleton is a coarse structure and thinning cost grows
+with the number of pixels peeled (see :mod:`skeleton.thinning`):
+
+1. mask: :func:`skeleton.segmentation.segment_garment_lowres`, or the caller's mask reduced
+   with :func:`skeleton.thinning.downscale_mask`; the largest blob is kept;
+2. Lee thinning (:func:`skeleton.thinning.thin_lee`);
+3. pixel graph, spur pruning relative to the garment's size, contraction of junctions that are
+   a few pixels apart (:mod:`skeleton.pixel_graph`);
+4. branch ends extended to the outline (:mod:`skeleton.extension`);
+5. garment frame, class (given or inferred) and the semantic parts, adding end nodes at neck,
+   hem and waist where the skeleton has none, then canonical ordering (:mod:`skeleton.canonical`);
+6. coordinates mapped back to full resolution [px] (x right, y down).
+
+At 640x480 the whole pipeline takes a few milliseconds on one core (``benchmarks/skeleton.py``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import networkx as nx
+import numpy as np
+
+from skeleton.canonical import (
+    Frame2D,
+    assign_parts,
+    canonical_order,
+    estimate_frame,
+    infer_garment_class,
+    orient_frame,
+)
+from skeleton.errors import InputError, SegmentationError
+from skeleton.extension import extend_ends_to_outline
+from skeleton.garment_classes import PARTS, GarmentClass
+from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
+from skeleton.pixel_graph import (
+    add_along_nodes,
+    contract_short_edges,
+    keep_largest_component,
+    oriented_path,
+    prune_spurs,
+    skeleton_to_graph,
+)
+from skeleton.thinning import crop_and_downscale, lowres_to_fullres, thin_lee
+
+#: Fewer garment pixels than this at the working resolution is "no garment".
+MIN_MASK_PX_LOWRES = 60
+
+
+@dataclass(frozen=True)
+class SkeletonOptions:
+    """Options of :func:`extract_skeleton` (fractions are of the garment size sqrt(area)).
+
+    Parameters
+    ----------
+    max_side_px : int
+        Longest image side of the working resolution [px] (16..1024).
+    min_branch_frac : float
+        Spurs (end branches) shorter than this fraction of the size are pruned (0..0.5).
+    merge_junction_frac : float
+        Junctions closer than this (along the skeleton) become one (0..0.5).
+    direction_frac : float
+        Arc length over which an end branch's direction is measured for the extension.
+    retract_frac : float
+        Before extending, an end branch is cut back by this much: Lee's skeleton forks
+        towards the two corners of an opening and the surviving fork points at a corner; cut
+        back to the centre line, the extension follows the branch's axis to the middle of the
+        opening (the sleeve or leg end).
+    extend_ends : bool
+        Extend branch ends to the outline.
+    along_spacing_frac : float or None
+        If set, extra ``along`` nodes are spaced this far apart on long edges (0.02..1).
+    outline_tolerance_px : float
+        Douglas-Peucker tolerance of the reported outline, at working resolution [px].
+    """
+
+    max_side_px: int = 128
+    min_branch_frac: float = 0.12
+    merge_junction_frac: float = 0.08
+    direction_frac: float = 0.15
+    retract_frac: float = 0.08
+    extend_ends: bool = True
+    along_spacing_frac: float | None = None
+    outline_tolerance_px: float = 0.75
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.max_side_px, int) or not 16 <= self.max_side_px <= 1024:
+            raise InputError(f"max_side_px must be an int in 16..1024, got {self.max_side_px!r}")
+        for name, lo, hi in (
+            ("min_branch_frac", 0.0, 0.5),
+            ("merge_junction_frac", 0.0, 0.5),
+            ("direction_frac", 0.005, 0.5),
+            ("retract_frac", 0.0, 0.3),
+            ("outline_tolerance_px", 0.0, 10.0),
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and lo <= value <= hi):
+                raise InputError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
+        if self.along_spacing_frac is not None and not (
+            isinstance(self.along_spacing_frac, int | float)
+            and 0.02 <= self.along_spacing_frac <= 1
+        ):
+            raise InputError(
+                f"along_spacing_frac must be None or in [0.02, 1], got {self.along_spacing_frac!r}"
+            )
+
+
+def load_image(path: str | os.PathLike[str]) -> np.ndarray:
+    """Read an image file as an (H, W, 3) uint8 RGB array.
+
+    Raises
+    ------
+    InputError
+        Naming the file, when it does not exist, is not a file, or cannot be decoded.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{path}: no such file")
+    if not p.is_file():
+        raise InputError(f"{path}: is not a file")
+    data = np.fromfile(str(p), dtype=np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if img is None:
+        raise InputError(f"{path}: not an image (cannot decode it as PNG/JPEG/...)")
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+def _largest_blob(mask: np.ndarray) -> np.ndarray:
+    m = mask.astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n <= 2:
+        return mask.astype(bool)
+    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return labels == best
+
+
+def _working_mask(
+    image_rgb: np.ndarray, mask: np.ndarray | None, max_side_px: int
+) -> tuple[np.ndarray, np.ndarray, float, tuple[float, float], int]:
+    """Working-resolution masks of the garment's box: (mask, strict, scale, offset, area)."""
+    if mask is None:
+        from skeleton.segmentation import segment_garment_lowres
+
+        # Segment at twice the working resolution, then crop to the garment and reduce.
+        seg_low, seg_scale = segment_garment_lowres(image_rgb, max_side_px=2 * max_side_px)
+        seg_low = _largest_blob(seg_low)
+        area = round(float(np.count_nonzero(seg_low)) / (seg_scale * seg_scale))
+        coverage, crop_scale, (ox, oy) = crop_and_downscale(seg_low, max_side_px=max_side_px)
+        scale = crop_scale * seg_scale
+        # Crop offset (in segmentation pixels) -> full-resolution pixel corner.
+        # low -> crop (seg px) -> seg px -> full px composes to an offset of ox / seg_scale.
+        offset = (ox / seg_scale, oy / seg_scale)
+    else:
+        if mask.shape[:2] != image_rgb.shape[:2]:
+            raise InputError(
+                f"mask shape {mask.shape[:2]} does not match image shape {image_rgb.shape[:2]}"
+            )
+        full = _largest_blob(mask > 0) if mask.any() else mask > 0
+        area = int(np.count_nonzero(full))
+        coverage, scale, (ox, oy) = crop_and_downscale(full, max_side_px=max_side_px)
+        offset = (float(ox), float(oy))
+    mask_low = _fill_holes(_largest_blob(coverage >= 128))
+    strict = (coverage >= 230) & mask_low
+    if np.count_nonzero(mask_low) < MIN_MASK_PX_LOWRES:
+        raise SegmentationError(
+            "no garment found: the garment mask is empty or tiny "
+            f"({np.count_nonzero(mask_low)} px at the working resolution)"
+        )
+    return mask_low, strict, scale, offset, area
+
+
+def _fill_holes(mask: np.ndarray) -> np.ndarray:
+    """Fill holes (a hole makes a ring in the skeleton): flood the background from outside."""
+    m = np.pad(mask.astype(np.uint8), 1)
+    flood = m.copy()
+    ff_mask = np.zeros((m.shape[0] + 2, m.shape[1] + 2), dtype=np.uint8)
+    cv2.floodFill(flood, ff_mask, (0, 0), 1)
+    return np.asarray((m | (1 - flood))[1:-1, 1:-1] > 0)
+
+
+def _outline(
+    mask_low: np.ndarray, scale: float, offset: tuple[float, float], tol: float
+) -> tuple[tuple[float, float], ...]:
+    contours, _ = cv2.findContours(
+        mask_low.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE
+    )
+    if not contours:
+        return ()
+    c = max(contours, key=cv2.contourArea)
+    if tol > 0:
+        c = cv2.approxPolyDP(c, tol, True)
+    pts = lowres_to_fullres(c[:, 0, :].astype(float), scale, offset)
+    return tuple((float(x), float(y)) for x, y in pts)
+
+
+def build_graph(mask_low: np.ndarray, options: SkeletonOptions) -> tuple[nx.MultiGraph, Frame2D]:
+    """Stages 2-4 on a working-resolution mask: the pruned, extended skeleton graph."""
+    skel = thin_lee(mask_low)
+    g = skeleton_to_graph(skel)
+    keep_largest_component(g)
+    frame = estimate_frame(mask_low)
+    prune_spurs(g, min_branch_px=options.min_branch_frac * frame.size)
+    contract_short_edges(g, max_edge_px=options.merge_junction_frac * frame.size)
+    if options.extend_ends:
+        extend_ends_to_outline(
+            g,
+            mask_low,
+            direction_px=options.direction_frac * frame.size,
+            retract_px=options.retract_frac * frame.size,
+        )
+    return g, frame
+
+
+def extract_skeleton(
+    image_rgb: np.ndarray,
+    *,
+    mask: np.ndarray | None = None,
+    garment_class: GarmentClass | None = None,
+    options: SkeletonOptions | None = None,
+) -> SkeletonGraph:
+    """The canonically indexed skeleton of the garment in an image.
+
+    Parameters
+    ----------
+    image_rgb : (H, W, 3) uint8 array
+        The photo (RGB).
+    mask : (H, W) array, optional
+        The caller's garment mask (non-zero = garment); segmentation is skipped.
+    garment_class : GarmentClass, optional
+        When omitted the class is inferred (rule in :mod:`skeleton.canonical`).
+    options : SkeletonOptions, optional
+
+    Returns
+    -------
+    SkeletonGraph
+        Node ids are canonical: ``0..len(PARTS[cls])-1`` are the parts of the class in
+        ``PARTS`` order (with ``part`` set), extra nodes follow. Coordinates [px] at full
+        resolution, x right, y down.
+
+    Raises
+    ------
+    InputError
+        The image or mask is malformed.
+    SegmentationError
+        No garment found in the image.
+    SkeletonError
+        The skeleton could not be indexed (e.g. a blob without branches as a top).
+    """
+    opts = options or SkeletonOptions()
+    img = np.asarray(image_rgb)
+    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] < 8 or img.shape[1] < 8:
+        raise InputError(f"expected an (H, W, 3) RGB image of at least 8x8 px, got {img.shape}")
+    h, w = img.shape[:2]
+    mask_low, strict, scale, offset, area = _working_mask(img, mask, opts.max_side_px)
+    g, frame = build_graph(mask_low, opts)
+    cls = (
+        garment_class
+        if garment_class is not None
+        else infer_garment_class(g, mask_low, frame, strict_mask=strict)
+    )
+    frame = orient_frame(g, mask_low, frame, cls, strict_mask=strict)
+    parts = assign_parts(g, mask_low, frame, cls, strict_mask=strict)
+    if opts.along_spacing_frac is not None:
+        add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
+    order = canonical_order(g, parts, frame, cls)
+    new_id = {v: i for i, v in enumerate(order)}
+    part_of = {v: p for p, v in parts.items()}
+
+    nodes = []
+    for v in order:
+        xy = lowres_to_fullres(np.asarray(g.nodes[v]["xy"]), scale, offset)
+        kind = g.nodes[v]["kind"]
+        if kind not in ("end", "junction", "along"):
+            kind = "junction"
+        nodes.append(
+            SkeletonNode(
+                id=new_id[v], xy=(float(xy[0]), float(xy[1])), kind=kind, part=part_of.get(v)
+            )
+        )
+    edges = []
+    for a, b, _k, d in g.edges(keys=True, data=True):
+        u, v = sorted((a, b), key=lambda n: new_id[n])
+        path = lowres_to_fullres(oriented_path(d, u), scale, offset)
+        edges.append(SkeletonEdge.from_path(new_id[u], new_id[v], path.tolist()))
+    edges.sort(key=lambda e: (e.u, e.v, e.length_px))
+
+    origin_full = lowres_to_fullres(frame.origin, scale, offset)
+    return SkeletonGraph(
+        image_size=(w, h),
+        nodes=tuple(nodes),
+        edges=tuple(edges),
+        mask_area_px=int(area),
+        frame=GarmentFrame(
+            origin_xy=(float(origin_full[0]), float(origin_full[1])),
+            angle_rad=frame.angle_rad,
+            size_px=math.sqrt(area),
+        ),
+        garment_class=cls,
+        outline_xy=_outline(mask_low, scale, offset, opts.outline_tolerance_px),
+    )
+
+
+__all__ = ["PARTS", "SkeletonOptions", "build_graph", "extract_skeleton", "load_image"]

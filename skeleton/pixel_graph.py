@@ -1,0 +1,315 @@
+"""From skeleton pixels to a graph, and the graph edits the pipeline needs.
+
+The graph is a :class:`networkx.MultiGraph` (two junctions can be joined by two different
+paths, and a ring is a self-loop). Conventions, used by every function here:
+
+* node attributes: ``xy`` (``(x, y)`` floats [px], x right, y down) and ``kind``
+  (``"end"``, ``"junction"`` or ``"along"``);
+* edge attributes: ``path`` ((N, 2) float array of ``(x, y)`` [px]) running from node
+  ``start`` to the other end; the path's first and last points are the two nodes' ``xy``.
+  Use :func:`oriented_path` to read it from a given end, :func:`path_length` for its length.
+
+Nodes sit at skeleton endpoints (one neighbour) and at junctions; a connected cluster of
+junction pixels (3+ neighbours) is ONE node at the cluster's centroid, which is how the thin
+"staircase" corners of an 8-connected skeleton collapse into a single branching point.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from typing import Any
+
+import cv2
+import networkx as nx
+import numpy as np
+
+# The 8 neighbours as (dy, dx).
+_OFFSETS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+_MIN_SELF_LOOP_PX = 4.0
+
+
+def neighbour_count(skeleton: np.ndarray) -> np.ndarray:
+    """Number of 8-neighbours of every pixel that are skeleton pixels ((H, W) uint8)."""
+    sk = (skeleton > 0).astype(np.uint8)
+    kernel = np.ones((3, 3), dtype=np.float32)
+    kernel[1, 1] = 0
+    counts = cv2.filter2D(sk, cv2.CV_16S, kernel, borderType=cv2.BORDER_CONSTANT)
+    return (counts * sk).astype(np.uint8)
+
+
+def path_length(path: np.ndarray) -> float:
+    """Polyline length [px] of an (N, 2) path."""
+    if len(path) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def oriented_path(data: dict[str, Any], from_node: Hashable) -> np.ndarray:
+    """The edge's path read starting at ``from_node``."""
+    path: np.ndarray = data["path"]
+    return path if data["start"] == from_node else path[::-1]
+
+
+def skeleton_to_graph(skeleton: np.ndarray) -> nx.MultiGraph:
+    """Build the graph of a one-pixel-wide skeleton.
+
+    Parameters
+    ----------
+    skeleton : (H, W) array
+        Non-zero = skeleton pixel (8-connected, e.g. from :func:`skeleton.thinning.thin_lee`).
+
+    Returns
+    -------
+    networkx.MultiGraph
+        Nodes ``0..n-1`` at endpoints and junction clusters (an isolated pixel is a node
+        without edges; a ring without branches gets one node with a self-loop), edges with
+        their pixel paths. See the module docstring for the attribute conventions.
+    """
+    # Strategy: give every skeleton pixel an index, gather the indices of its 8 neighbours
+    # with 8 shifted views of a padded index image (vectorised), classify pixels by neighbour
+    # count, label junction clusters with one connected-components call, and only then walk
+    # the chains of 2-neighbour pixels in a tight Python loop over plain lists (a garment
+    # skeleton at the working resolution has a few hundred pixels).
+    sk = skeleton > 0
+    h, w = sk.shape
+    ys, xs = np.nonzero(sk)
+    n = len(ys)
+    g = nx.MultiGraph()
+    if n == 0:
+        return g
+    index = np.full((h + 2, w + 2), -1, dtype=np.int64)
+    index[ys + 1, xs + 1] = np.arange(n)
+    nbrs = np.stack([index[ys + 1 + dy, xs + 1 + dx] for dy, dx in _OFFSETS], axis=1)
+    count = (nbrs >= 0).sum(axis=1)
+
+    node_of = np.full(n, -1, dtype=np.int64)
+    node_xy: list[tuple[float, float]] = []
+    node_kind: list[str] = []
+    junction_img = np.zeros((h, w), dtype=np.uint8)
+    is_j = count >= 3
+    junction_img[ys[is_j], xs[is_j]] = 1
+    if is_j.any():
+        n_lab, labels = cv2.connectedComponents(junction_img, connectivity=8)
+        lab = labels[ys[is_j], xs[is_j]] - 1
+        jidx = np.flatnonzero(is_j)
+        sums_x = np.bincount(lab, weights=xs[is_j], minlength=n_lab - 1)
+        sums_y = np.bincount(lab, weights=ys[is_j], minlength=n_lab - 1)
+        cnt = np.bincount(lab, minlength=n_lab - 1)
+        for k in range(n_lab - 1):
+            node_xy.append((float(sums_x[k] / cnt[k]), float(sums_y[k] / cnt[k])))
+            node_kind.append("junction")
+        node_of[jidx] = lab
+    for e in np.flatnonzero(count <= 1).tolist():
+        node_of[e] = len(node_xy)
+        node_xy.append((float(xs[e]), float(ys[e])))
+        node_kind.append("end")
+    for i, (xy, kind) in enumerate(zip(node_xy, node_kind, strict=True)):
+        g.add_node(i, xy=xy, kind=kind)
+
+    nb = [[q for q in row if q >= 0] for row in nbrs.tolist()]
+    owner = node_of.tolist()
+    px = list(zip(xs.tolist(), ys.tolist(), strict=True))
+    visited = bytearray(n)
+    direct_seen: set[tuple[int, int]] = set()
+
+    def add_edge(a: int, b: int, chain: list[int]) -> None:
+        pts = [node_xy[a], *(px[i] for i in chain), node_xy[b]]
+        path = np.asarray(pts, dtype=float)
+        if a == b and path_length(path) < _MIN_SELF_LOOP_PX:
+            return
+        g.add_edge(a, b, path=path, start=a)
+
+    for p_node in np.flatnonzero(node_of >= 0).tolist():
+        p = int(p_node)
+        a = owner[p]
+        for q in nb[p]:
+            b = owner[q]
+            if b >= 0:
+                key = (min(p, q), max(p, q))
+                if b != a and key not in direct_seen:
+                    direct_seen.add(key)
+                    add_edge(a, b, [])
+                continue
+            if visited[q]:
+                continue
+            visited[q] = 1
+            chain = [q]
+            prev, cur = p, q
+            end = -1
+            while True:
+                n1, n2 = nb[cur]
+                nxt = n2 if n1 == prev else n1
+                if owner[nxt] >= 0:
+                    end = owner[nxt]
+                    break
+                if visited[nxt]:
+                    break
+                visited[nxt] = 1
+                chain.append(nxt)
+                prev, cur = cur, nxt
+            if end >= 0:
+                add_edge(a, end, chain)
+
+    # Rings without any endpoint or junction: one node on the ring with a self-loop.
+    for p_ring in range(n):
+        p = p_ring
+        if visited[p] or owner[p] >= 0:
+            continue
+        node = len(node_xy)
+        node_xy.append(px[p])
+        g.add_node(node, xy=px[p], kind="along")
+        visited[p] = 1
+        chain = []
+        prev, cur = p, nb[p][0]
+        while cur != p and not visited[cur]:
+            visited[cur] = 1
+            chain.append(cur)
+            n1, n2 = nb[cur]
+            prev, cur = cur, (n2 if n1 == prev else n1)
+        add_edge(node, node, chain)
+    return g
+
+
+def refresh_kinds(g: nx.MultiGraph) -> None:
+    """Set ``kind`` from the degree (``along`` nodes keep their kind while degree is 2)."""
+    for v in g.nodes:
+        d = g.degree(v)
+        if d == 1:
+            g.nodes[v]["kind"] = "end"
+        elif d >= 3:
+            g.nodes[v]["kind"] = "junction"
+        elif g.nodes[v].get("kind") != "along":
+            g.nodes[v]["kind"] = "junction" if d == 0 else "along"
+
+
+def keep_largest_component(g: nx.MultiGraph) -> None:
+    """Drop every connected component but the one with the longest total path length."""
+    comps = list(nx.connected_components(g))
+    if len(comps) <= 1:
+        return
+
+    def total(c: set[Hashable]) -> float:
+        return sum(path_length(d["path"]) for _, _, d in g.subgraph(c).edges(data=True)) + len(c)
+
+    best = max(comps, key=total)
+    g.remove_nodes_from([v for c in comps if c is not best for v in c])
+
+
+def merge_degree2_nodes(g: nx.MultiGraph, *, keep: frozenset[Hashable] = frozenset()) -> None:
+    """Remove nodes with exactly two (non-loop) edges, joining their paths into one edge."""
+    for v in list(g.nodes):
+        if v in keep or g.degree(v) != 2 or g.nodes[v].get("kind") == "along":
+            continue
+        inc = list(g.edges(v, keys=True, data=True))
+        if len(inc) != 2 or any(a == b for a, b, _, _ in inc):
+            continue
+        (_, a, _ka, da), (_, b, _kb, db) = inc
+        p1 = oriented_path(da, a)  # a -> v
+        p2 = oriented_path(db, v)  # v -> b
+        g.remove_node(v)
+        g.add_edge(a, b, path=np.vstack([p1, p2[1:]]), start=a)
+
+
+def prune_spurs(g: nx.MultiGraph, *, min_branch_px: float) -> None:
+    """Remove branches shorter than ``min_branch_px`` that hang off a junction.
+
+    A spur is an edge from an end node to a junction (degree >= 3). The shortest spurs go
+    first and every removal re-checks the junction's degree, so of two short branches at a
+    fork the longer survives (a bare segment is never pruned away). Afterwards nodes left with
+    two edges are merged, and the procedure repeats until nothing changes, because merging can
+    create new short spurs.
+    """
+    while True:
+        spurs = []
+        for v in g.nodes:
+            if g.degree(v) != 1:
+                continue
+            (_, u, k, d) = next(iter(g.edges(v, keys=True, data=True)))
+            length = path_length(d["path"])
+            if u != v and length < min_branch_px:
+                spurs.append((length, v, u, k))
+        removed = False
+        for _, v, u, _k in sorted(spurs, key=lambda s: s[0]):
+            if g.has_node(v) and g.has_node(u) and g.degree(u) >= 3 and g.degree(v) == 1:
+                g.remove_node(v)
+                removed = True
+        if not removed:
+            break
+        merge_degree2_nodes(g)
+    refresh_kinds(g)
+
+
+def set_node_xy(g: nx.MultiGraph, v: Hashable, xy: tuple[float, float]) -> None:
+    """Move a node and the matching end point of every incident edge path."""
+    g.nodes[v]["xy"] = (float(xy[0]), float(xy[1]))
+    for a, b, _k, d in g.edges(v, keys=True, data=True):
+        path = d["path"].copy()
+        if d["start"] == v or a == b:
+            path[0] = xy
+        if d["start"] != v or a == b:
+            path[-1] = xy
+        d["path"] = path
+
+
+def contract_short_edges(g: nx.MultiGraph, *, max_edge_px: float) -> None:
+    """Contract junction-to-junction edges shorter than ``max_edge_px`` into one junction.
+
+    Two sleeves that leave the trunk a few pixels apart form two junctions joined by a tiny
+    edge; for indexing they are one branching point (at the midpoint).
+    """
+    while True:
+        best = None
+        for a, b, k, d in g.edges(keys=True, data=True):
+            if a == b or g.degree(a) < 3 or g.degree(b) < 3:
+                continue
+            length = path_length(d["path"])
+            if length < max_edge_px and (best is None or length < best[0]):
+                best = (length, a, b, k)
+        if best is None:
+            break
+        _, a, b, k = best
+        mid = tuple(0.5 * (np.asarray(g.nodes[a]["xy"]) + np.asarray(g.nodes[b]["xy"])))
+        g.remove_edge(a, b, k)
+        for _, other, _k2, d in list(g.edges(b, keys=True, data=True)):
+            path = oriented_path(d, b) if other != b else d["path"]
+            start_other = other if other != b else a
+            new_path = path[::-1].copy() if other != b else path.copy()
+            # new_path now runs other -> b; reattach its b end to a.
+            g.add_edge(start_other, a, path=new_path, start=start_other)
+        g.remove_node(b)
+        set_node_xy(g, a, (float(mid[0]), float(mid[1])))
+    merge_degree2_nodes(g)
+    refresh_kinds(g)
+
+
+def add_along_nodes(g: nx.MultiGraph, *, spacing_px: float) -> None:
+    """Split every edge longer than ``2 * spacing_px`` with evenly spaced ``along`` nodes.
+
+    An edge of length L gets ``floor(L / spacing_px) - 1`` interior nodes at equal arc-length
+    steps, so that a plan can pick part-way along a sleeve or a leg.
+    """
+    if spacing_px <= 0:
+        raise ValueError(f"spacing_px must be > 0, got {spacing_px}")
+    next_id = max((int(v) for v in g.nodes), default=-1) + 1
+    for a, b, k, d in list(g.edges(keys=True, data=True)):
+        path = oriented_path(d, a)
+        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        length = float(cum[-1])
+        n_new = int(length // spacing_px) - 1
+        if n_new < 1:
+            continue
+        g.remove_edge(a, b, k)
+        targets = np.linspace(0.0, length, n_new + 2)[1:-1]
+        prev_node, prev_i, prev_pt = a, 0, path[0]
+        for t in targets:
+            i = int(np.searchsorted(cum, t, side="right"))  # path[i-1] <= t < path[i]
+            frac = (t - cum[i - 1]) / max(seg[i - 1], 1e-12)
+            pt = path[i - 1] + frac * (path[i] - path[i - 1])
+            v = next_id
+            next_id += 1
+            g.add_node(v, xy=(float(pt[0]), float(pt[1])), kind="along")
+            piece = np.vstack([prev_pt, path[prev_i + 1 : i], pt])
+            g.add_edge(prev_node, v, path=piece, start=prev_node)
+            prev_node, prev_i, prev_pt = v, i - 1, pt
+        g.add_edge(prev_node, b, path=np.vstack([prev_pt, path[prev_i + 1 :]]), start=prev_node)
