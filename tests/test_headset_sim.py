@@ -1,0 +1,207 @@
+"""The simulated headset drives real operator models through a real TCP bridge."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+from behaviours.operator_channel import Decision, DecisionKind, PromptUpdate, WaitingFor
+from trees.operators.factory import make_operator
+from vr_bridge import headset_interface as hi
+from vr_bridge.embedded import HeadsetChannel, open_headset_channel
+from vr_bridge.headset_sim import HeadsetConnectionError, HeadsetSimulator
+
+WAIT_S = 5.0
+REPO = Path(__file__).resolve().parents[1]
+
+
+def wait_until(pred: Callable[[], bool], timeout_s: float = WAIT_S) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not pred():
+        if time.monotonic() > deadline:
+            raise AssertionError("condition not reached")
+        time.sleep(0.002)
+
+
+def collect(ch: HeadsetChannel, n: int) -> list[Decision]:
+    out: list[Decision] = []
+
+    def got() -> bool:
+        d = ch.poll()
+        if d is not None:
+            out.append(d)
+        return len(out) >= n
+
+    wait_until(got)
+    return out
+
+
+@pytest.fixture
+def replay_file(tmp_path: Path) -> Path:
+    decisions = [
+        Decision(DecisionKind.MOVE_NODE, seq=0, node_id=2, xy=(10.0, 20.0)),
+        Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=1),
+        Decision(DecisionKind.PROPOSE_ACTION, seq=2),
+        Decision(DecisionKind.SEND_ACTION_TO_ROBOT, seq=3),
+    ]
+    path = tmp_path / "session.jsonl"
+    path.write_text("".join(json.dumps(d.to_json_dict()) + "\n" for d in decisions))
+    return path
+
+
+@pytest.fixture
+def running_sim(replay_file: Path) -> Iterator[tuple[HeadsetChannel, HeadsetSimulator]]:
+    ch = open_headset_channel(port=0)
+    sim = HeadsetSimulator(make_operator(f"replay:{replay_file}"), port=ch.port)
+    stop = threading.Event()
+    thread = threading.Thread(target=sim.run, kwargs={"stop": stop}, daemon=True)
+    thread.start()
+    yield ch, sim
+    stop.set()
+    thread.join(WAIT_S)
+    ch.close()
+
+
+def test_replay_operator_answers_prompts_over_tcp_in_recorded_order(
+    running_sim: tuple[HeadsetChannel, HeadsetSimulator],
+) -> None:
+    ch, sim = running_sim
+    wait_until(ch.is_connected)
+    ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+    first = collect(ch, 2)
+    assert [d.kind for d in first] == [DecisionKind.MOVE_NODE, DecisionKind.ACCEPT_REPRESENTATION]
+    assert first[0].node_id == 2 and first[0].xy == (10.0, 20.0)
+    ch.publish(PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST))
+    rest = collect(ch, 1)
+    ch.publish(PromptUpdate(0, 0, WaitingFor.PROPOSAL_DECISION))
+    rest += collect(ch, 1)
+    assert [d.kind for d in rest] == [
+        DecisionKind.PROPOSE_ACTION,
+        DecisionKind.SEND_ACTION_TO_ROBOT,
+    ]
+    assert [d.seq for d in first + rest] == [0, 1, 2, 3]
+    assert sim.errors == []
+
+
+def test_headset_sim_reconnects_after_the_bridge_restarts(replay_file: Path) -> None:
+    ch = open_headset_channel(port=0)
+    port = ch.port
+    sim = HeadsetSimulator(make_operator(f"replay:{replay_file}"), port=port, backoff_s=(0.02, 0.1))
+    stop = threading.Event()
+    thread = threading.Thread(target=sim.run, kwargs={"stop": stop}, daemon=True)
+    thread.start()
+    try:
+        ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+        assert [d.seq for d in collect(ch, 2)] == [0, 1]
+        ch.close()
+        ch = open_headset_channel(port=port)  # the engine restarted on the same port
+        ch.publish(PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST))
+        (d,) = collect(ch, 1)
+        assert d.kind is DecisionKind.PROPOSE_ACTION and d.seq == 2
+        assert sim.connects >= 2
+    finally:
+        stop.set()
+        thread.join(WAIT_S)
+        ch.close()
+
+
+def test_decision_made_while_disconnected_is_resent_once_after_reconnect(
+    replay_file: Path,
+) -> None:
+    model = make_operator(f"replay:{replay_file}")
+    with open_headset_channel(port=0) as ch:
+        sim = HeadsetSimulator(model, port=ch.port)
+        sim.connect()
+        wait_until(lambda: (sim.pump(0.01), sim._base is not None)[1])
+        sim.client.close()  # the link drops
+        model.send(Decision(DecisionKind.STOP, seq=model.next_seq()))
+        with pytest.raises(HeadsetConnectionError):
+            sim.pump(0.01)
+        sim.connect()
+        deadline = time.monotonic() + WAIT_S
+        got: list[Decision] = []
+        while time.monotonic() < deadline and not got:
+            sim.pump(0.01)
+            d = ch.poll()
+            if d is not None:
+                got.append(d)
+        assert [d.kind for d in got] == [DecisionKind.STOP]
+        for _ in range(5):
+            sim.pump(0.01)
+        assert ch.poll() is None
+        sim.client.close()
+
+
+def test_headset_sim_answers_the_bridge_ping(
+    running_sim: tuple[HeadsetChannel, HeadsetSimulator],
+) -> None:
+    ch, _ = running_sim
+    wait_until(ch.is_connected)
+    time.sleep(0.1)  # the service registration follows the connect
+    assert ch.ping_headset(timeout_s=2.0) == "foldtree headset-sim"
+
+
+def test_secret_protected_bridge_accepts_the_sim_with_the_right_secret(
+    replay_file: Path,
+) -> None:
+    with open_headset_channel(port=0, secret="pw") as ch:
+        sim = HeadsetSimulator(make_operator(f"replay:{replay_file}"), port=ch.port, secret="pw")
+        sim.connect()
+        wait_until(lambda: (sim.pump(0.01), ch.is_connected())[1])
+        ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+        got: list[Decision] = []
+        deadline = time.monotonic() + WAIT_S
+        while len(got) < 2 and time.monotonic() < deadline:
+            sim.pump(0.01)
+            d = ch.poll()
+            if d is not None:
+                got.append(d)
+        assert [d.kind for d in got] == [DecisionKind.MOVE_NODE, DecisionKind.ACCEPT_REPRESENTATION]
+        sim.client.close()
+
+
+def test_cli_headset_sim_runs_until_the_bridge_goes_away(replay_file: Path) -> None:
+    ch = open_headset_channel(port=0)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "trees.cli",
+            "headset-sim",
+            "--port",
+            str(ch.port),
+            "--operator",
+            f"replay:{replay_file}",
+            "--no-camera",
+            "--give-up-after",
+            "0.3",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+        assert [d.kind for d in collect(ch, 2)][-1] is DecisionKind.ACCEPT_REPRESENTATION
+    finally:
+        ch.close()
+    _, err = proc.communicate(timeout=15)
+    assert proc.returncode == 0, err
+    assert "decisions sent" in err
+
+
+def test_headset_topics_subscribed_by_the_sim_are_all_in_the_interface() -> None:
+    from vr_bridge.headset_sim import _SUBSCRIBE_ORDER
+
+    assert set(_SUBSCRIBE_ORDER) == {
+        t.name for t in hi.headset_topics(hi.Direction.BRIDGE_TO_HEADSET)
+    }
+    assert _SUBSCRIBE_ORDER[-1] == hi.PROMPT_TOPIC
