@@ -1,0 +1,481 @@
+"""The default execution backend: Baxter folds a simulated garment in PyBullet.
+
+What it does with a :class:`~baxter.backend.FoldRequest`: plan the pick-lift-place motion from
+the current joints (:func:`baxter.trajectory.plan_fold`: IK + ruckig timing), then play the
+trajectory in *simulated* time: at every physics step the arm's joints are set to the
+trajectory's state at that instant (kinematic control, exactly the planned motion), the physics
+advances the cloth, and the gripper events close/open the gripper, which anchors/releases the
+cloth nodes between the finger tips. After the fold the arm returns to its park pose, out of
+the overhead camera's view, so the next image shows the garment unoccluded.
+
+Why simulated time: the workflow wants results, not a real-time show; the cloth simulation
+runs a few times faster than real time on one core at the default mesh and step. Wall-clock
+figures are kept in :attr:`PyBulletBackend.stats` (and ``benchmarks/sim_speed.py``).
+
+Operator stop: ``stop`` is checked at every physics step. When it is set, the arm brakes from
+its current state (position, velocity, acceleration) to rest with ruckig's velocity interface
+(jerk-limited, within the acceleration limits), the gripper opens so the garment drops, and
+:class:`~baxter.backend.FoldResult` comes back with ``completed=False``.
+
+Thread safety: PyBullet clients are not thread-safe, so every method takes one lock; the
+behaviour tree calls them from its worker thread.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
+from baxter.cloth import Cloth, ClothParams, garment_to_world, triangulate_outline
+from baxter.sim_scene import SceneConfig, SimScene, park_q
+from skeleton.camera import CameraModel
+from skeleton.errors import InputError
+
+if TYPE_CHECKING:
+    from baxter.joint_trajectory import JointTrajectory
+    from baxter.model import ArmModel, BaxterModel
+    from baxter.trajectory import FoldPlan, PlanOptions
+    from skeleton.garment_shapes import GarmentShape
+
+_log = logging.getLogger(__name__)
+
+#: Saturated garment colours (RGBA) a new garment is drawn from; the table is a light neutral.
+GARMENT_COLOURS: tuple[tuple[float, float, float, float], ...] = (
+    (0.15, 0.30, 0.75, 1.0),  # blue
+    (0.75, 0.15, 0.15, 1.0),  # red
+    (0.10, 0.50, 0.25, 1.0),  # green
+    (0.45, 0.20, 0.55, 1.0),  # purple
+    (0.85, 0.45, 0.10, 1.0),  # orange
+    (0.10, 0.45, 0.50, 1.0),  # teal
+)
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Settings of the simulated workcell and of how motions are played.
+
+    mesh_edge_m : target triangle edge of the garment mesh [m] (coarser = faster).
+    settle_max_s / settle_speed_mps : a new garment is simulated until no vertex moves faster
+        than ``settle_speed_mps`` [m/s], for at most ``settle_max_s`` [s] of simulated time.
+    grasp_radius_m : cloth nodes within this horizontal distance of the finger tips are grasped.
+    check_every_steps : the cloth stability guard runs every this many physics steps.
+    park_after_fold : return the arm to its park pose (out of the camera's view) after a fold.
+    """
+
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    cloth: ClothParams = field(default_factory=ClothParams)
+    mesh_edge_m: float = 0.04
+    settle_max_s: float = 1.5
+    settle_speed_mps: float = 0.03
+    grasp_radius_m: float = 0.05
+    check_every_steps: int = 4
+    park_after_fold: bool = True
+
+    def __post_init__(self) -> None:
+        if not 0.01 <= self.mesh_edge_m <= 0.2:
+            raise InputError(f"mesh_edge_m must be in [0.01, 0.2] m, got {self.mesh_edge_m}")
+        if self.settle_max_s < 0 or self.settle_speed_mps <= 0:
+            raise InputError("settle_max_s must be >= 0 and settle_speed_mps > 0")
+        if self.grasp_radius_m <= 0:
+            raise InputError(f"grasp_radius_m must be > 0, got {self.grasp_radius_m}")
+        if self.check_every_steps < 1:
+            raise InputError(f"check_every_steps must be >= 1, got {self.check_every_steps}")
+
+
+@dataclass
+class SimStats:
+    """Simulated and wall-clock time spent stepping the physics (for speed reports)."""
+
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    steps: int = 0
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+
+def _no_progress(phase: str, fraction: float) -> None:
+    return None
+
+
+def brake_trajectory(
+    arm: ArmModel,
+    q: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    *,
+    dt_s: float,
+) -> JointTrajectory:
+    """A jerk-limited stop from the state ``(q, v, a)`` to rest (ruckig velocity interface).
+
+    The current acceleration is clipped to the arm's limit first (ruckig requires a feasible
+    start); the samples are ``dt_s`` apart and labelled with the phase ``"brake"``.
+    """
+    from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
+
+    from baxter.errors import TrajectoryError
+    from baxter.joint_trajectory import JointTrajectory, PhaseSpan
+
+    otg = Ruckig(7, dt_s)
+    inp = InputParameter(7)
+    inp.control_interface = ControlInterface.Velocity
+    inp.current_position = np.asarray(q, dtype=float).tolist()
+    inp.current_velocity = np.asarray(v, dtype=float).tolist()
+    inp.current_acceleration = np.clip(a, -arm.a_max, arm.a_max).tolist()
+    inp.target_velocity = [0.0] * 7
+    inp.target_acceleration = [0.0] * 7
+    inp.max_velocity = arm.v_max.tolist()
+    inp.max_acceleration = arm.a_max.tolist()
+    inp.max_jerk = arm.j_max.tolist()
+    out = OutputParameter(7)
+    times, pos, vel, acc = (
+        [0.0],
+        [np.asarray(q, float)],
+        [np.asarray(v, float)],
+        [inp.current_acceleration],
+    )
+    result = Result.Working
+    for _ in range(100_000):
+        result = otg.update(inp, out)
+        if result not in (Result.Working, Result.Finished):
+            raise TrajectoryError(f"ruckig could not brake from v={np.round(v, 3)}: {result}")
+        times.append(times[-1] + dt_s)
+        pos.append(np.array(out.new_position))
+        vel.append(np.array(out.new_velocity))
+        acc.append(np.array(out.new_acceleration))
+        if result == Result.Finished:
+            break
+        out.pass_to_input(inp)
+    return JointTrajectory(
+        joint_names=arm.joint_names,
+        times_s=np.array(times),
+        positions=np.array(pos),
+        velocities=np.array(vel),
+        accelerations=np.array(acc, dtype=float),
+        phases=(PhaseSpan("brake", 0.0, times[-1]),),
+    )
+
+
+def joint_move_trajectory(
+    arm: ArmModel, q0: np.ndarray, q1: np.ndarray, *, dt_s: float, label: str = "retreat"
+) -> JointTrajectory:
+    """A jerk-limited point-to-point joint motion from rest at ``q0`` to rest at ``q1``."""
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    from baxter.errors import TrajectoryError
+    from baxter.joint_trajectory import JointTrajectory, PhaseSpan
+
+    otg = Ruckig(7)
+    inp = InputParameter(7)
+    inp.current_position = np.asarray(q0, dtype=float).tolist()
+    inp.current_velocity = [0.0] * 7
+    inp.current_acceleration = [0.0] * 7
+    inp.target_position = np.asarray(q1, dtype=float).tolist()
+    inp.target_velocity = [0.0] * 7
+    inp.target_acceleration = [0.0] * 7
+    inp.max_velocity = arm.v_max.tolist()
+    inp.max_acceleration = arm.a_max.tolist()
+    inp.max_jerk = arm.j_max.tolist()
+    traj = Trajectory(7)
+    result = otg.calculate(inp, traj)
+    if result not in (Result.Working, Result.Finished):
+        raise TrajectoryError(f"ruckig could not time the move to {np.round(q1, 3)}: {result}")
+    duration = max(float(traj.duration), dt_s)
+    times = np.linspace(0.0, duration, max(2, math.ceil(duration / dt_s) + 1))
+    states = [traj.at_time(float(t)) for t in times]
+    return JointTrajectory(
+        joint_names=arm.joint_names,
+        times_s=times,
+        positions=np.array([s[0] for s in states]),
+        velocities=np.array([s[1] for s in states]),
+        accelerations=np.array([s[2] for s in states]),
+        phases=(PhaseSpan(label, 0.0, float(times[-1])),),
+    )
+
+
+class PyBulletBackend:
+    """:class:`~baxter.backend.ExecutionBackend` on a simulated Baxter and a cloth garment.
+
+    Parameters
+    ----------
+    options : scene, cloth and playback settings.
+    model : Baxter's kinematic model (default: the URDF the scene loads).
+    plan_options : options of :func:`baxter.trajectory.plan_fold`.
+    """
+
+    def __init__(
+        self,
+        options: SimOptions | None = None,
+        *,
+        model: BaxterModel | None = None,
+        plan_options: PlanOptions | None = None,
+    ) -> None:
+        from baxter.model import default_model
+
+        self.options = options if options is not None else SimOptions()
+        self.model = model if model is not None else default_model()
+        self.plan_options = plan_options
+        self.scene = SimScene(self.options.scene, urdf_path=str(self.model.urdf_path))
+        self.cloth: Cloth | None = None
+        self.shape: GarmentShape | None = None
+        self.stats = SimStats()
+        self.last_plan: FoldPlan | None = None
+        self.grasped_vertices = 0
+        self._lock = threading.RLock()
+
+    # -- ExecutionBackend -----------------------------------------------------------------------
+
+    def camera(self) -> CameraModel:
+        return self.scene.camera
+
+    def capture_image(self) -> np.ndarray:
+        """The overhead camera's current RGB image (H, W, 3) uint8."""
+        with self._lock:
+            return self.scene.render()
+
+    def close(self) -> None:
+        with self._lock:
+            self.scene.close()
+
+    def joint_state(self) -> dict[str, float]:
+        """Commanded positions [rad] of all 14 arm joints, by name."""
+        with self._lock:
+            state: dict[str, float] = {}
+            for arm in ("left", "right"):
+                names = self.model.arm(arm).joint_names
+                state.update(zip(names, self.scene.arm_q(arm).tolist(), strict=True))
+            return state
+
+    def execute_fold(
+        self,
+        request: FoldRequest,
+        *,
+        progress: ProgressCallback = _no_progress,
+        stop: threading.Event | None = None,
+    ) -> FoldResult:
+        """Plan and play one fold; brakes and returns ``completed=False`` when ``stop`` is set.
+
+        Raises
+        ------
+        IKError, TrajectoryError : the fold cannot be planned (nothing moved).
+        ClothSimulationError : the cloth simulation blew up.
+        """
+        from baxter.trajectory import plan_fold
+
+        stop = stop if stop is not None else threading.Event()
+        with self._lock:
+            if self.cloth is not None and self.cloth.is_grasped:
+                self.cloth.release()
+            plan = plan_fold(
+                request, self.joint_state(), model=self.model, options=self.plan_options
+            )
+            self.last_plan = plan
+            arm = plan.arm
+            self.grasped_vertices = 0
+            t_stop = self._play(arm, plan.trajectory, progress=progress, stop=stop)
+            if t_stop is not None:
+                braked = self._brake(arm, plan.trajectory, t_stop, progress)
+                if self.cloth is not None:
+                    self.cloth.release()
+                self.scene.set_gripper(arm, closed=False)
+                return plan.result(completed=False, duration_s=t_stop + braked)
+            if self.options.park_after_fold:
+                park = joint_move_trajectory(
+                    self.model.arm(arm), self.scene.arm_q(arm), park_q(arm), dt_s=self.scene.dt_s
+                )
+                t_park = self._play(arm, park, progress=lambda ph, f: progress(ph, 1.0), stop=stop)
+                if t_park is not None:  # the fold itself is complete; only the parking stops
+                    self._brake(arm, park, t_park, progress)
+            progress("done", 1.0)
+            return plan.result(completed=True)
+
+    def park(self, *, stop: threading.Event | None = None) -> None:
+        """Move both arms to their park poses (out of the camera's view) in simulated time."""
+        stop = stop if stop is not None else threading.Event()
+        with self._lock:
+            for arm in ("left", "right"):
+                q0 = self.scene.arm_q(arm)
+                if np.allclose(q0, park_q(arm), atol=1e-6):
+                    continue
+                move = joint_move_trajectory(
+                    self.model.arm(arm), q0, park_q(arm), dt_s=self.scene.dt_s
+                )
+                t_stop = self._play(arm, move, progress=_no_progress, stop=stop)
+                if t_stop is not None:
+                    self._brake(arm, move, t_stop, _no_progress)
+                    return
+
+    # -- garments -------------------------------------------------------------------------------
+
+    def reset_garment(
+        self,
+        garment: GarmentShape | str,
+        rng: np.random.Generator | None = None,
+        *,
+        yaw_rad: float = 0.0,
+        centre_m: tuple[float, float] | None = None,
+        size_scale: float = 1.0,
+        rgba: tuple[float, float, float, float] | None = None,
+    ) -> GarmentShape:
+        """Lay a new garment flat on the table (removing the old one) and let it settle.
+
+        ``garment`` is a :class:`~skeleton.garment_shapes.GarmentShape` or a class name, whose
+        shape is then drawn with ``rng`` (:func:`skeleton.garment_shapes.garment_shape`). The
+        garment's centre goes to ``centre_m`` (default: the scene's garment centre) with its
+        "up" pointing away from the robot turned by ``yaw_rad``. Both arms jump to their park
+        poses first (the garment is placed while the robot waits).
+        """
+        from skeleton.garment_classes import parse_garment_class
+        from skeleton.garment_shapes import GarmentShape, garment_shape
+
+        rng = rng if rng is not None else np.random.default_rng(0)
+        if isinstance(garment, GarmentShape):
+            shape = garment
+        else:
+            shape = garment_shape(parse_garment_class(str(garment)), rng, size_scale=size_scale)
+        if rgba is None:
+            rgba = GARMENT_COLOURS[int(rng.integers(len(GARMENT_COLOURS)))]
+        cfg = self.options.scene
+        cx, cy = centre_m if centre_m is not None else cfg.garment_centre_m
+        with self._lock:
+            if self.cloth is not None:
+                self.cloth.remove()
+                self.cloth = None
+            for arm in ("left", "right"):
+                self.scene.set_arm_state(arm, park_q(arm))
+                self.scene.set_gripper(arm, closed=False)
+            mesh = triangulate_outline(shape.outline_m, edge_m=self.options.mesh_edge_m)
+            lift = 2 * self.options.cloth.collision_margin_m + 0.002
+            T = garment_to_world(
+                p_world_centre=(cx, cy, cfg.table_height_m + lift), yaw_rad=yaw_rad
+            )
+            self.cloth = Cloth(
+                self.scene.client_id,
+                mesh,
+                T_world_garment=T,
+                parts_m=shape.parts_m,
+                params=self.options.cloth,
+                rgba=rgba,
+            )
+            self.shape = shape
+            self.settle()
+        return shape
+
+    def settle(self, *, max_s: float | None = None) -> float:
+        """Step until the cloth is at rest (see :class:`SimOptions`); returns the simulated time."""
+        max_s = self.options.settle_max_s if max_s is None else max_s
+        with self._lock:
+            if self.cloth is None:
+                return 0.0
+            n_check = self.options.check_every_steps
+            t = 0.0
+            prev = self.cloth.check_stable(self.scene.sim_time_s)
+            while t < max_s:
+                self._step(n_check)
+                t += n_check * self.scene.dt_s
+                pos = self.cloth.check_stable(self.scene.sim_time_s)
+                speed = float(np.linalg.norm(pos - prev, axis=1).max()) / (
+                    n_check * self.scene.dt_s
+                )
+                prev = pos
+                if speed < self.options.settle_speed_mps:
+                    break
+            return t
+
+    def ground_truth_parts_world(self) -> dict[str, tuple[float, float, float]]:
+        """Where each semantic part of the garment is now [m] (simulation ground truth)."""
+        with self._lock:
+            if self.cloth is None:
+                raise InputError("no garment on the table; call reset_garment() first")
+            return self.cloth.ground_truth_parts_world()
+
+    def ground_truth_parts_px(self) -> dict[str, tuple[float, float]]:
+        """The ground-truth parts projected into the camera image ``(x, y)`` [px]."""
+        with self._lock:
+            if self.cloth is None:
+                raise InputError("no garment on the table; call reset_garment() first")
+            return self.cloth.ground_truth_parts_px(self.scene.camera)
+
+    # -- playback -------------------------------------------------------------------------------
+
+    def _step(self, n: int) -> None:
+        t0 = time.perf_counter()
+        self.scene.step(n)
+        self.stats.wall_time_s += time.perf_counter() - t0
+        self.stats.sim_time_s += n * self.scene.dt_s
+        self.stats.steps += n
+
+    def _play(
+        self,
+        arm: Arm,
+        traj: JointTrajectory,
+        *,
+        progress: ProgressCallback,
+        stop: threading.Event,
+    ) -> float | None:
+        """Play ``traj`` on ``arm`` in simulated time; returns the time of a stop, else None."""
+        dt = self.scene.dt_s
+        duration = traj.duration_s
+        n_steps = max(1, math.ceil(duration / dt - 1e-9))
+        events = sorted(traj.gripper_events, key=lambda e: e.time_s)
+        next_event = 0
+        check = self.options.check_every_steps
+        last_phase = ""
+        for k in range(1, n_steps + 1):
+            t = min(k * dt, duration)
+            if stop.is_set():
+                return (k - 1) * dt
+            q, v, _ = traj.state_at(t)
+            self.scene.set_arm_state(arm, q, v)
+            while next_event < len(events) and events[next_event].time_s <= t + 1e-9:
+                self._gripper(arm, close=events[next_event].command == "close")
+                next_event += 1
+            self._step(1)
+            if self.cloth is not None and k % check == 0:
+                self.cloth.check_stable(self.scene.sim_time_s)
+            phase = traj.phase_at(t)
+            if phase != last_phase or k % 12 == 0 or k == n_steps:
+                progress(phase, t / duration)
+                last_phase = phase
+        return None
+
+    def _brake(
+        self, arm: Arm, traj: JointTrajectory, t_s: float, progress: ProgressCallback
+    ) -> float:
+        q, v, a = traj.state_at(t_s)
+        brake = brake_trajectory(self.model.arm(arm), q, v, a, dt_s=self.scene.dt_s)
+        self._play(arm, brake, progress=lambda ph, f: progress("brake", f), stop=threading.Event())
+        # Hold the final pose at rest.
+        self.scene.set_arm_state(arm, brake.positions[-1], np.zeros(7))
+        return brake.duration_s
+
+    def _gripper(self, arm: Arm, *, close: bool) -> None:
+        self.scene.set_gripper(arm, closed=close)
+        if self.cloth is None:
+            return
+        if close:
+            tip = self.scene.gripper_position(arm)
+            self.grasped_vertices = self.cloth.grasp(
+                tip,
+                body_id=self.scene.robot_id,
+                link_index=self.scene.gripper_link(arm),
+                radius_m=self.options.grasp_radius_m,
+            )
+            _log.info("grasped %d cloth vertices at %s", self.grasped_vertices, np.round(tip, 3))
+        else:
+            self.cloth.release()
+
+    def __enter__(self) -> PyBulletBackend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
