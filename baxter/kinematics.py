@@ -133,6 +133,10 @@ def solve_batch(
         Jw = J[:, 3:]
         Jw = Jw - z[:, :, None] * np.einsum("ni,nij->nj", z, Jw)[:, None, :]
         Jf = np.concatenate([J[:, :3], Jw], axis=1)
+        # Far from the target a full Gauss-Newton step overshoots: clamp the task-space error
+        # per iteration (12 cm, 0.4 rad), the usual trick for DLS IK.
+        e_p = e_p * np.minimum(1.0, 0.12 / np.maximum(_norm(e_p), 1e-12))[:, None]
+        e_w = e_w * np.minimum(1.0, 0.4 / np.maximum(_norm(e_w), 1e-12))[:, None]
         e = np.concatenate([e_p, e_w], axis=1)
         dq = _dls_step(Jf, e, lam2, eye6)
         # Active set: joints that would leave their range are frozen and the rest re-solved.
@@ -146,6 +150,11 @@ def solve_batch(
         dq *= np.minimum(1.0, options.max_step_rad / np.maximum(step, 1e-12))
         q[active] = arm.clip(qa + dq)
     return q, ok
+
+
+def _norm(x: np.ndarray) -> np.ndarray:
+    """Row norms of an (N, 3) array (cheaper than np.linalg.norm for tiny arrays)."""
+    return np.sqrt(np.einsum("ij,ij->i", x, x))
 
 
 def _dls_step(J: np.ndarray, e: np.ndarray, lam2: float, eye6: np.ndarray) -> np.ndarray:

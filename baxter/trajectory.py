@@ -28,7 +28,14 @@ import numpy as np
 from baxter.backend import Arm, FoldRequest, FoldResult
 from baxter.errors import TrajectoryError
 from baxter.joint_trajectory import GripperEvent, JointTrajectory, PhaseSpan
-from baxter.kinematics import IKOptions, choose_arm, current_arm_q, ik_path, ik_top_down
+from baxter.kinematics import (
+    IKOptions,
+    choose_arm,
+    current_arm_q,
+    ik_path,
+    ik_top_down,
+    solve_batch,
+)
 from baxter.model import ArmModel, BaxterModel, default_model
 
 
@@ -39,7 +46,8 @@ class PlanOptions:
     approach_height_m : pre-grasp and retreat height above pick and place [m].
     grasp_offset_m : the tool frame (finger tips) stops this far above the pick/place point [m].
     max_deviation_m : largest allowed distance of the gripper from the Cartesian path [m].
-    sample_spacing_m : initial spacing of via points along the Cartesian path [m].
+    sample_spacing_m : initial spacing of via points along the lift arc [m] (straight moves
+        start as one segment); refinement adds via points where the path deviates.
     via_velocity_scale : via velocities are at most this fraction of each joint's v_max.
     gripper_dwell_s : time the arm holds still while the gripper closes / opens [s].
     sample_rate_hz : rate of the output samples [Hz].
@@ -50,7 +58,7 @@ class PlanOptions:
     approach_height_m: float = 0.10
     grasp_offset_m: float = 0.0
     max_deviation_m: float = 0.01
-    sample_spacing_m: float = 0.06
+    sample_spacing_m: float = 0.10
     via_velocity_scale: float = 0.8
     gripper_dwell_s: float = 0.4
     sample_rate_hz: float = 100.0
@@ -161,6 +169,71 @@ class _Chain:
     velocity_scale: float = 1.0
 
 
+def _path_derivatives(s: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """First, second and third derivatives (m+1, 7) of q(s) at the knots s (m+1,), m >= 2.
+
+    Three-point non-uniform finite differences inside; one-sided (copied) at the ends.
+    """
+    h0 = (s[1:-1] - s[:-2])[:, None]
+    h1 = (s[2:] - s[1:-1])[:, None]
+    qm, q0, qp = q[:-2], q[1:-1], q[2:]
+    d1 = np.empty_like(q)
+    d2 = np.empty_like(q)
+    d1[1:-1] = (
+        (-h1 / (h0 * (h0 + h1))) * qm + ((h1 - h0) / (h0 * h1)) * q0 + (h0 / (h1 * (h0 + h1))) * qp
+    )
+    d2[1:-1] = 2.0 * (h1 * qm - (h0 + h1) * q0 + h0 * qp) / (h0 * h1 * (h0 + h1))
+    d1[0] = (q[1] - q[0]) / (s[1] - s[0])
+    d1[-1] = (q[-1] - q[-2]) / (s[-1] - s[-2])
+    d2[0], d2[-1] = d2[1], d2[-2]
+    d3 = np.gradient(d2, s, axis=0)
+    return d1, d2, d3
+
+
+def _profile_arrays(traj: object) -> tuple[np.ndarray, ...] | None:
+    """Per-dof constant-jerk phases of a ruckig trajectory: cum (dof, 8) phase start times,
+    j (dof, 7), and a, v, p (dof, 8) at the phase starts; None if it has a brake pre-phase."""
+    profiles = traj.profiles[0]  # type: ignore[attr-defined]
+    if any(pr.brake.duration > 0 for pr in profiles):
+        return None
+    t = np.array([pr.t for pr in profiles])
+    cum = np.concatenate([np.zeros((t.shape[0], 1)), np.cumsum(t, axis=1)], axis=1)
+    j = np.array([pr.j for pr in profiles])
+    a = np.array([pr.a for pr in profiles])
+    v = np.array([pr.v for pr in profiles])
+    p = np.array([pr.p for pr in profiles])
+    return cum, j, a, v, p
+
+
+def _sample_segment(traj: object, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions, velocities, accelerations (n, dof) of a ruckig trajectory at times taus (n,).
+
+    Strategy: ruckig's profiles are 7 constant-jerk phases per dof; we locate each sample's phase
+    with one searchsorted per dof and evaluate the cubic in numpy, instead of one at_time() call
+    per sample.
+    """
+    arrays = _profile_arrays(traj)
+    if arrays is None:
+        rows = [traj.at_time(float(t)) for t in taus]  # type: ignore[attr-defined]
+        return (
+            np.array([r[0] for r in rows]),
+            np.array([r[1] for r in rows]),
+            np.array([r[2] for r in rows]),
+        )
+    cum, j, a, v, p = arrays
+    dof = cum.shape[0]
+    k = np.empty((taus.size, dof), dtype=int)
+    for d in range(dof):
+        k[:, d] = np.searchsorted(cum[d, 1:7], taus, side="right")
+    cols = np.arange(dof)[None, :]
+    dt = np.maximum(taus[:, None] - cum[cols, k], 0.0)
+    jk, ak, vk, pk = j[cols, k], a[cols, k], v[cols, k], p[cols, k]
+    pos = pk + dt * (vk + dt * (ak / 2.0 + dt * jk / 6.0))
+    vel = vk + dt * (ak + dt * jk / 2.0)
+    acc = ak + dt * jk
+    return pos, vel, acc
+
+
 def _via_states(arm: ArmModel, q: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
     """Velocities and accelerations (m+1, 7) at the via points of a chain, zero at both ends.
 
@@ -179,12 +252,9 @@ def _via_states(arm: ArmModel, q: np.ndarray, scale: float) -> tuple[np.ndarray,
     a = np.zeros_like(q)
     if m < 2 or scale <= 0:
         return v, a
-    from scipy.interpolate import CubicSpline
-
     chord = np.linalg.norm(np.diff(q, axis=0) / arm.v_max, axis=1)
     s = np.concatenate([[0.0], np.cumsum(np.maximum(chord, 1e-9))])
-    spline = CubicSpline(s, q, axis=0)
-    d1, d2, d3 = spline(s, 1), spline(s, 2), spline(s, 3)
+    d1, d2, d3 = _path_derivatives(s, q)
     sig_v = scale / np.max(np.abs(d1) / arm.v_max, axis=1)
     sig_a = np.sqrt(0.5 / np.maximum(np.max(np.abs(d2) / arm.a_max, axis=1), 1e-12))
     sig_j = np.cbrt(0.5 / np.maximum(np.max(np.abs(d3) / arm.j_max, axis=1), 1e-12))
@@ -210,7 +280,7 @@ class _Timer:
     """One ruckig instance reused for all segments; wraps its errors into TrajectoryError."""
 
     def __init__(self, arm: ArmModel) -> None:
-        from ruckig import InputParameter, Ruckig, Trajectory
+        from ruckig import InputParameter, Ruckig, Synchronization, Trajectory
 
         self._arm = arm
         self._otg = Ruckig(7)
@@ -218,6 +288,10 @@ class _Timer:
         self._inp.max_velocity = arm.v_max.tolist()
         self._inp.max_acceleration = arm.a_max.tolist()
         self._inp.max_jerk = arm.j_max.tolist()
+        # Phase synchronisation makes all joints' profiles proportional when the boundary
+        # states allow it (rest to rest): a straight line in joint space, the closest a single
+        # segment gets to a short straight Cartesian move. Ruckig falls back to time sync.
+        self._inp.synchronization = Synchronization.Phase
         self._Trajectory = Trajectory
 
     def segment(
@@ -288,7 +362,10 @@ def _time_chain(timer: _Timer, arm: ArmModel, chain: _Chain, scale: float) -> _T
 
 
 def _sample_curve(curve: _Curve, spacing_m: float) -> np.ndarray:
-    n = max(1, int(np.ceil(curve.length_m / spacing_m)))
+    # A straight move in one phase-synchronised segment is a straight joint-space line, which
+    # stays close to the Cartesian line; via points there only add curvature.
+    straight = curve.label in ("descend", "retreat")
+    n = 1 if straight else max(1, int(np.ceil(curve.length_m / spacing_m)))
     s = np.linspace(0.0, 1.0, n + 1)
     if curve.must_include:
         s = np.unique(np.concatenate([s, np.asarray(curve.must_include)]))
@@ -372,26 +449,39 @@ def plan_fold(
 
     timer = _Timer(arm)
     scale = options.via_velocity_scale
+    timed: list[_TimedChain] = [_time_chain(timer, arm, c, scale) for c in chains]
+    dirty = list(range(len(chains)))
+    chain_worst = [0.0] * len(chains)
     for _round in range(options.max_refinements + 1):
-        timed = [_time_chain(timer, arm, c, scale) for c in chains]
-        worst, refine = _check_deviation(arm, chains, timed, options.max_deviation_m)
+        refine: dict[int, list[int]] = {}
+        for ci in dirty:
+            chain_worst[ci], bad = _check_deviation(arm, chains[ci], timed[ci], options)
+            if bad:
+                refine[ci] = bad
+        worst = max(chain_worst)
         if not refine:
             break
         for ci, seg_ids in refine.items():
             chains[ci] = _refine_chain(arm, chains[ci], seg_ids, options)
+            timed[ci] = _time_chain(timer, arm, chains[ci], scale)
+        dirty = list(refine)
     else:
         raise TrajectoryError(
             f"the gripper deviates {worst:.4f} m from the Cartesian path after "
             f"{options.max_refinements} refinements (allowed {options.max_deviation_m} m)"
         )
 
-    traj = _assemble(arm, chains, timed, options)
-    cart_mask = traj.phase_mask("descend", "lift", "lower", "retreat")
-    deviation = 0.0
-    if np.any(cart_mask):
-        p = arm.fk_position(traj.positions[cart_mask])
-        ref = np.vstack([c.curve.fn(np.linspace(0, 1, 129)) for c in chains if c.curve is not None])
-        deviation = float(np.max(_polyline_distance(p, ref)))
+    traj, chain_windows = _assemble(arm, chains, timed, options)
+    # Final figure on the output samples: each Cartesian chain's samples against its own curve.
+    deviation = worst
+    for chain, (t0, t1) in zip(chains, chain_windows, strict=True):
+        if chain.curve is None:
+            continue
+        inside = (traj.times_s >= t0) & (traj.times_s <= t1)
+        if np.any(inside):
+            p = arm.fk_position(traj.positions[inside])
+            d = _polyline_distance(p, chain.curve.fn(_REF_S))
+            deviation = max(deviation, float(d.max()))
     waypoints = np.vstack([arm.fk_position(c.q) for c in chains])
     phases = tuple(lab for c in chains for lab in [c.label_of_segment[0], *c.label_of_segment])
     return FoldPlan(
@@ -399,53 +489,73 @@ def plan_fold(
         trajectory=traj,
         cartesian_waypoints=waypoints,
         waypoint_phases=phases,
-        gripper_path_deviation_m=max(deviation, worst),
+        gripper_path_deviation_m=deviation,
         max_velocity_ratio=traj.max_velocity_ratio(arm.v_max),
         max_acceleration_ratio=traj.max_acceleration_ratio(arm.a_max),
         p_world_top=(float(top[0]), float(top[1]), float(top[2])),
     )
 
 
+#: Curve parameters of the reference polylines (chord error of the arcs < 0.1 mm).
+_REF_S = np.linspace(0.0, 1.0, 49)
+_CHECK_FRACTIONS = np.array([0.15, 0.3, 0.5, 0.7, 0.85])
+#: Segments are refined above this fraction of the tolerance: the probes may miss the maximum.
+_CHECK_MARGIN = 0.8
+
+
 def _check_deviation(
-    arm: ArmModel, chains: list[_Chain], timed: list[_TimedChain], tol: float
-) -> tuple[float, dict[int, list[int]]]:
-    """Max deviation over the Cartesian chains, and the segments exceeding ``tol``."""
-    worst = 0.0
-    refine: dict[int, list[int]] = {}
-    fractions = np.array([0.2, 0.4, 0.5, 0.6, 0.8])
-    for ci, (chain, tc) in enumerate(zip(chains, timed, strict=True)):
-        if chain.curve is None:
-            continue
-        qs = []
-        for seg, dur in zip(tc.segments, tc.durations, strict=True):
-            for f in fractions:
-                qs.append(seg.at_time(f * dur)[0])  # type: ignore[attr-defined]
-        p = arm.fk_position(np.array(qs))
-        ref = chain.curve.fn(np.linspace(0.0, 1.0, 129))
-        d = _polyline_distance(p, ref).reshape(len(tc.segments), len(fractions)).max(axis=1)
-        worst = max(worst, float(d.max()))
-        bad = np.nonzero(d > tol)[0]
-        if bad.size:
-            refine[ci] = bad.tolist()
-    return worst, refine
+    arm: ArmModel, chain: _Chain, tc: _TimedChain, options: PlanOptions
+) -> tuple[float, list[int]]:
+    """Max deviation of one chain from its Cartesian curve, and the segments to refine.
+
+    Each segment is probed at five instants between its via points, where a jerk-limited
+    segment strays furthest from the path, against the stretch of the curve between those via
+    points (a conservative distance); the probes can miss the maximum slightly, so segments
+    above ``_CHECK_MARGIN * max_deviation_m`` are refined.
+    """
+    if chain.curve is None:
+        return 0.0, []
+    nseg = len(tc.segments)
+    qs = np.concatenate(
+        [
+            _sample_segment(seg, _CHECK_FRACTIONS * dur)[0]
+            for seg, dur in zip(tc.segments, tc.durations, strict=True)
+        ]
+    )
+    p = arm.fk_position(qs).reshape(nseg, _CHECK_FRACTIONS.size, 3)
+    # Reference stretch of each segment: 9 points of the curve between its via points.
+    u = np.linspace(0.0, 1.0, 9)
+    s_ref = chain.s[:-1, None] + (chain.s[1:] - chain.s[:-1])[:, None] * u[None, :]
+    ref = chain.curve.fn(s_ref.ravel()).reshape(nseg, u.size, 3)
+    a, b = ref[:, :-1], ref[:, 1:]  # (nseg, 8, 3)
+    ab = b - a
+    denom = np.maximum(np.einsum("skj,skj->sk", ab, ab), 1e-18)
+    ap = p[:, :, None, :] - a[:, None]  # (nseg, 5, 8, 3)
+    t = np.clip(np.einsum("sfkj,skj->sfk", ap, ab) / denom[:, None], 0.0, 1.0)
+    diff = ap - t[..., None] * ab[:, None]
+    d = np.sqrt(np.min(np.einsum("sfkj,sfkj->sfk", diff, diff), axis=2)).max(axis=1)
+    bad = np.nonzero(d > _CHECK_MARGIN * options.max_deviation_m)[0]
+    return float(d.max()), bad.tolist()
 
 
 def _refine_chain(arm: ArmModel, chain: _Chain, seg_ids: list[int], options: PlanOptions) -> _Chain:
     """Insert a via point in the middle of each deviating segment; soften via velocities."""
     if chain.curve is None:  # only Cartesian chains are refined
         raise TrajectoryError("internal: cannot refine a joint-space chain")
-    s_new = 0.5 * (chain.s[np.array(seg_ids)] + chain.s[np.array(seg_ids) + 1])
+    ids = np.array(seg_ids)
+    s_new = 0.5 * (chain.s[ids] + chain.s[ids + 1])
+    seeds = 0.5 * (chain.q[ids] + chain.q[ids + 1])
+    q_new, ok = solve_batch(arm, chain.curve.fn(s_new), seeds, options=options.ik)
+    for i in np.nonzero(~ok)[0]:
+        q_new[i] = ik_top_down(
+            arm, chain.curve.fn(s_new[i : i + 1])[0], seeds[i], options=options.ik
+        )
     s_all = np.concatenate([chain.s, s_new])
     order = np.argsort(s_all)
-    q_new = np.empty((len(s_new), 7))
-    for i, (k, s) in enumerate(zip(seg_ids, s_new, strict=True)):
-        p = chain.curve.fn(np.array([s]))[0]
-        q_new[i] = ik_top_down(arm, p, 0.5 * (chain.q[k] + chain.q[k + 1]), options=options.ik)
-    q_all = np.vstack([chain.q, q_new])[order]
     s_sorted = s_all[order]
     return _Chain(
         _labels_for(chain.curve, s_sorted),
-        q_all,
+        np.vstack([chain.q, q_new])[order],
         chain.curve,
         s_sorted,
         velocity_scale=chain.velocity_scale * 0.85,
@@ -454,55 +564,55 @@ def _refine_chain(arm: ArmModel, chain: _Chain, seg_ids: list[int], options: Pla
 
 def _assemble(
     arm: ArmModel, chains: list[_Chain], timed: list[_TimedChain], options: PlanOptions
-) -> JointTrajectory:
-    """Concatenate chains and gripper dwells into samples at ``sample_rate_hz``."""
-    # Timeline of pieces: (t_start, duration, label, sampler)
-    pieces: list[tuple[float, float, str, Callable[[float], tuple[list[float], ...]] | None]] = []
-    t = 0.0
+) -> tuple[JointTrajectory, list[tuple[float, float]]]:
+    """Concatenate chains and gripper dwells into samples at ``sample_rate_hz``.
+
+    Returns the trajectory and the time window of each chain.
+    """
+    # Timeline: (t_start, duration, label, ruckig segment or the held joint position).
+    pieces: list[tuple[float, float, str, object]] = []
+    windows: list[tuple[float, float]] = []
     events: list[GripperEvent] = []
-    holds: dict[int, np.ndarray] = {}
+    t = 0.0
     for chain, tc in zip(chains, timed, strict=True):
+        t_chain = t
         for seg, dur, label in zip(tc.segments, tc.durations, chain.label_of_segment, strict=True):
-            pieces.append((t, float(dur), label, seg.at_time))  # type: ignore[attr-defined]
+            pieces.append((t, float(dur), label, seg))
             t += float(dur)
-        last_label = chain.label_of_segment[-1]
-        if last_label in ("descend", "lower") and options.gripper_dwell_s > 0:
-            dwell = "grasp" if last_label == "descend" else "release"
-            events.append(GripperEvent(t, "close" if dwell == "grasp" else "open"))
-            holds[len(pieces)] = chain.q[-1]
-            pieces.append((t, options.gripper_dwell_s, dwell, None))
-            t += options.gripper_dwell_s
-        elif last_label in ("descend", "lower"):
-            events.append(GripperEvent(t, "close" if last_label == "descend" else "open"))
+        windows.append((t_chain, t))
+        last = chain.label_of_segment[-1]
+        if last in ("descend", "lower"):
+            events.append(GripperEvent(t, "close" if last == "descend" else "open"))
+            if options.gripper_dwell_s > 0:
+                label = "grasp" if last == "descend" else "release"
+                pieces.append((t, options.gripper_dwell_s, label, chain.q[-1]))
+                t += options.gripper_dwell_s
     duration = t
-    dt = 1.0 / options.sample_rate_hz
-    times = np.arange(0.0, duration, dt)
+    times = np.arange(0.0, duration, 1.0 / options.sample_rate_hz)
     if duration - times[-1] > 1e-6:
         times = np.append(times, duration)
     else:
         times[-1] = duration
-    n = times.size
-    P = np.empty((n, 7))
-    V = np.zeros((n, 7))
-    A = np.zeros((n, 7))
-    starts = np.array([p[0] for p in pieces])
+    P = np.empty((times.size, 7))
+    V = np.zeros((times.size, 7))
+    A = np.zeros((times.size, 7))
+    starts = np.array([pc[0] for pc in pieces])
     idx = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(pieces) - 1)
-    for i in range(n):
-        k = int(idx[i])
-        t0, dur, _label, sampler = pieces[k]
-        if sampler is None:
-            P[i] = holds[k]
+    for k, (t0, dur, _label, what) in enumerate(pieces):
+        rows = np.nonzero(idx == k)[0]
+        if rows.size == 0:
             continue
-        pos, vel, acc = sampler(min(times[i] - t0, dur))
-        P[i], V[i], A[i] = pos, vel, acc
-    # Phase spans: merge consecutive pieces with equal labels.
+        if isinstance(what, np.ndarray):
+            P[rows] = what
+            continue
+        P[rows], V[rows], A[rows] = _sample_segment(what, np.minimum(times[rows] - t0, dur))
     spans: list[PhaseSpan] = []
     for t0, dur, label, _ in pieces:
         if spans and spans[-1].label == label:
             spans[-1] = PhaseSpan(label, spans[-1].t_start_s, t0 + dur)
         else:
             spans.append(PhaseSpan(label, t0, t0 + dur))
-    return JointTrajectory(
+    traj = JointTrajectory(
         joint_names=arm.joint_names,
         times_s=times,
         positions=P,
@@ -511,3 +621,4 @@ def _assemble(
         gripper_events=tuple(events),
         phases=tuple(spans),
     )
+    return traj, windows
