@@ -166,6 +166,7 @@ class GarmentOutcome:
     executed: tuple[ExecutedAction, ...]
     duration_s: float
     skeleton_error: str = ""
+    new_plan: tuple[ShownAction, ...] = ()
     before_image: np.ndarray | None = field(default=None, repr=False, compare=False)
     after_image: np.ndarray | None = field(default=None, repr=False, compare=False)
 
@@ -186,4 +187,5 @@ class GarmentOutcome:
             "duration_s": self.duration_s,
             "skeleton_error": self.skeleton_error,
             "executed": [e.to_json_dict() for e in self.executed],
+            "new_plan": [a.to_json_dict() for a in self.new_plan],
         }

@@ -68,7 +68,12 @@ class DecisionRecorder:
 
 
 class RecordingChannel(OperatorChannel):
-    """Passes everything through to ``inner``; records (and reports) each delivered decision."""
+    """Passes everything through to ``inner``; records (and reports) each delivered decision.
+
+    ``on_decision`` sees every decision the tree receives, ``on_update`` every update it
+    publishes (both in the tree's thread: keep them quick). The runner uses them for its
+    progress display.
+    """
 
     def __init__(
         self,
@@ -76,10 +81,12 @@ class RecordingChannel(OperatorChannel):
         *,
         recorder: DecisionRecorder | None = None,
         on_decision: Callable[[Decision], None] | None = None,
+        on_update: Callable[[OperatorUpdate], None] | None = None,
     ) -> None:
         self._inner = inner
         self._recorder = recorder
         self._on_decision = on_decision
+        self._on_update = on_update
 
     @property
     def inner(self) -> OperatorChannel:
@@ -96,6 +103,8 @@ class RecordingChannel(OperatorChannel):
 
     def publish(self, update: OperatorUpdate) -> None:
         self._inner.publish(update)
+        if self._on_update is not None:
+            self._on_update(update)
 
     def is_connected(self) -> bool:
         return self._inner.is_connected()

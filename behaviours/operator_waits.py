@@ -1,0 +1,565 @@
+"""Leaves that wait for the operator's decisions without ever blocking the tick.
+
+How a wait works: ``initialise()`` publishes a :class:`PromptUpdate` saying what the tree waits
+for; every ``update()`` consumes the decisions the :class:`~behaviours.operator_inbox.OperatorInbox`
+queued on the blackboard, in arrival order, until one answers the prompt (SUCCESS, the verdict on
+the blackboard). Decisions that belong to a later wait (the operator pressed "Propose Action"
+while the representation was shown, which accepts it) are left in the queue for that wait;
+decisions that make no sense now are dropped with a warning in the feedback.
+
+Timeouts use the injected clock, count only while an operator is connected ("paused: operator
+disconnected" otherwise, and the queue is left untouched, so a disconnect neither loses nor
+repeats a decision), and follow a :class:`TimeoutPolicy`: fail, re-prompt, or take a default
+decision. STOP never reaches a wait: the inbox raises the stop flag and the stop branch preempts.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar, Literal
+
+import py_trees
+from py_trees.common import Status
+
+from behaviours import blackboard_keys as K
+from behaviours.operator_channel import (
+    Decision,
+    DecisionKind,
+    OperatorChannel,
+    PromptUpdate,
+    SkeletonUpdate,
+    WaitingFor,
+)
+from behaviours.perception import apply_move_node
+from behaviours.worker import get_or, register_keys
+from behaviours.workflow_state import ActionSource, ShownAction
+from skeleton.errors import FoldtreeError, InputError
+from skeleton.graph import SkeletonGraph
+
+_log = logging.getLogger(__name__)
+
+Clock = Callable[[], float]
+TimeoutAction = Literal["fail", "retry_prompt", "default"]
+
+#: Lift height of an operator-defined action when neither the decision nor the plan gives one [m].
+DEFAULT_LIFT_HEIGHT_M = 0.10
+
+
+@dataclass(frozen=True)
+class TimeoutPolicy:
+    """What a wait does when the operator does not answer.
+
+    ``timeout_s`` [s of connected time] ``None`` waits forever. ``on_timeout``: ``"fail"``
+    (the wait fails and with it the run), ``"retry_prompt"`` (prompt again, up to
+    ``max_prompts`` prompts in all, then fail; ``None`` = forever), ``"default"`` (act as if the
+    operator had sent ``default_decision``).
+    """
+
+    timeout_s: float | None = None
+    on_timeout: TimeoutAction = "retry_prompt"
+    default_decision: DecisionKind | None = None
+    max_prompts: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.timeout_s is not None and not (
+            math.isfinite(self.timeout_s) and self.timeout_s > 0
+        ):
+            raise InputError(
+                f"timeout_s must be a positive number of seconds, got {self.timeout_s!r}"
+            )
+        if self.on_timeout not in ("fail", "retry_prompt", "default"):
+            raise InputError(
+                f"on_timeout {self.on_timeout!r} is not one of: fail, retry_prompt, default"
+            )
+        if self.on_timeout == "default" and self.default_decision is None:
+            raise InputError("on_timeout='default' needs a default_decision")
+        if self.max_prompts is not None and self.max_prompts < 1:
+            raise InputError(f"max_prompts must be >= 1, got {self.max_prompts!r}")
+
+
+class Handling(enum.Enum):
+    """What a wait did with one decision."""
+
+    CONSUMED = "consumed"  # used (e.g. a node moved); keep waiting
+    DONE = "done"  # consumed and it answers the prompt
+    DEFER_DONE = "defer_done"  # answers the prompt but belongs to the next wait: leave it queued
+    IGNORED = "ignored"  # makes no sense now: dropped with a warning
+
+
+def action_from_decision(
+    decision: Decision,
+    skeleton: SkeletonGraph | None,
+    *,
+    step: int,
+    source: ActionSource,
+    default_lift_height_m: float,
+) -> ShownAction:
+    """The action an operator defined (DEFINE_ACTION); xy overrides the node position."""
+
+    def point(node: int | None, xy: tuple[float, float] | None, what: str) -> tuple[float, float]:
+        if xy is not None:
+            return (float(xy[0]), float(xy[1]))
+        if node is None:
+            raise InputError(
+                f"define_action (seq {decision.seq}) gives neither {what}_node nor {what}_xy"
+            )
+        if skeleton is None or not 0 <= node < len(skeleton.nodes):
+            n = 0 if skeleton is None else len(skeleton.nodes)
+            raise InputError(
+                f"define_action (seq {decision.seq}): {what}_node {node} is not a skeleton node "
+                f"(there are {n}); give {what}_xy instead"
+            )
+        return skeleton.node(node).xy
+
+    lift = decision.lift_height_m
+    return ShownAction(
+        step=step,
+        pick_node=decision.pick_node,
+        place_node=decision.place_node,
+        pick_xy=point(decision.pick_node, decision.pick_xy, "pick"),
+        place_xy=point(decision.place_node, decision.place_xy, "place"),
+        lift_height_m=default_lift_height_m if lift is None else lift,
+        confidence=1.0,
+        source=source,
+    )
+
+
+class OperatorWait(py_trees.behaviour.Behaviour):
+    """Base of the waiting leaves (see the module docstring).
+
+    Reads: ``OPERATOR_CONNECTED``, ``CURRENT_JOB``, ``STEP``, ``PLAN``. Writes:
+    ``PENDING_DECISIONS`` (consumes), ``SKELETON`` (MOVE_NODE), plus each subclass's verdict.
+    """
+
+    waiting_for: ClassVar[WaitingFor]
+    default_message: ClassVar[str] = ""
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        channel: OperatorChannel | None,
+        clock: Clock,
+        timeout: TimeoutPolicy | None = None,
+        message: str = "",
+    ) -> None:
+        super().__init__(name=name)
+        self._channel = channel
+        self._clock = clock
+        self._policy = timeout or TimeoutPolicy()
+        self._message = message or self.default_message
+        self.blackboard = self.attach_blackboard_client(name=name)
+        register_keys(
+            self.blackboard,
+            reads=(K.OPERATOR_CONNECTED, K.CURRENT_JOB, K.STEP, K.PLAN),
+            writes=(K.PENDING_DECISIONS, K.SKELETON, K.CURRENT_ACTION),
+        )
+        self._elapsed_s = 0.0
+        self._last_s = 0.0
+        self._prompts = 0
+        self._skip_reason = ""
+        self.decisions_handled = 0
+
+    @property
+    def policy(self) -> TimeoutPolicy:
+        return self._policy
+
+    # -- lifecycle ----------------------------------------------------------------------------
+    def setup(self, **kwargs: Any) -> None:
+        if self._channel is None:
+            raise FoldtreeError(f"{self.name!r} needs an operator channel")
+
+    def initialise(self) -> None:
+        self._elapsed_s = 0.0
+        self._last_s = self._clock()
+        self._prompts = 0
+        self._skip_reason = self.on_start()
+        if not self._skip_reason:
+            self._prompt()
+
+    def update(self) -> Status:
+        if self._skip_reason:
+            self.feedback_message = self._skip_reason
+            return Status.SUCCESS
+        now = self._clock()
+        dt = max(0.0, now - self._last_s)
+        self._last_s = now
+        if not get_or(self.blackboard, K.OPERATOR_CONNECTED, True):
+            self.feedback_message = (
+                f"paused: operator disconnected (waiting for {self.waiting_for})"
+            )
+            return Status.RUNNING
+        self._elapsed_s += dt
+        pending: deque[Decision] = get_or(self.blackboard, K.PENDING_DECISIONS, deque())
+        notes: list[str] = []
+        while pending:
+            decision = pending[0]
+            handling = self._handle_safely(decision, notes)
+            if handling is not Handling.DEFER_DONE:
+                pending.popleft()
+            if handling in (Handling.DONE, Handling.DEFER_DONE):
+                self.decisions_handled += 1
+                self.feedback_message = self.verdict() + "".join(f"; {n}" for n in notes)
+                return Status.SUCCESS
+            if handling is Handling.CONSUMED:
+                self.decisions_handled += 1
+        timeout = self._policy.timeout_s
+        if timeout is not None and self._elapsed_s >= timeout:
+            return self._on_timeout()
+        limit = "" if timeout is None else f" ({self._elapsed_s:.1f}/{timeout:.1f} s)"
+        self.feedback_message = f"waiting for {self.waiting_for}{limit}" + "".join(
+            f"; {n}" for n in notes
+        )
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.feedback_message = "interrupted"
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _handle_safely(self, decision: Decision, notes: list[str]) -> Handling:
+        try:
+            handling = self.handle(decision)
+        except InputError as exc:
+            handling = Handling.IGNORED
+            notes.append(f"ignored {decision.kind} (seq {decision.seq}): {exc}")
+            _log.warning("%s: ignored %s: %s", self.name, decision.kind, exc)
+            return handling
+        if handling is Handling.IGNORED:
+            notes.append(
+                f"ignored {decision.kind} (seq {decision.seq}) while waiting for {self.waiting_for}"
+            )
+            _log.warning(
+                "%s: ignored %s (seq %d) while waiting for %s",
+                self.name,
+                decision.kind,
+                decision.seq,
+                self.waiting_for,
+            )
+        return handling
+
+    def _on_timeout(self) -> Status:
+        policy = self._policy
+        what = f"no answer for {self.waiting_for} within {policy.timeout_s:.1f} s"
+        if policy.on_timeout == "fail":
+            self.feedback_message = f"timed out: {what}"
+            return Status.FAILURE
+        if policy.on_timeout == "default" and policy.default_decision is not None:
+            synthetic = Decision(kind=policy.default_decision, seq=-1)
+            notes: list[str] = []
+            handling = self._handle_safely(synthetic, notes)
+            if handling in (Handling.DONE, Handling.DEFER_DONE):
+                self.feedback_message = (
+                    f"timed out, default {policy.default_decision}: " + self.verdict()
+                )
+                return Status.SUCCESS
+            self.feedback_message = (
+                f"timed out and the default {policy.default_decision} does not answer "
+                f"{self.waiting_for}" + "".join(f"; {n}" for n in notes)
+            )
+            return Status.FAILURE
+        if policy.max_prompts is not None and self._prompts >= policy.max_prompts:
+            self.feedback_message = f"timed out after {self._prompts} prompts: {what}"
+            return Status.FAILURE
+        self._elapsed_s = 0.0
+        self._prompt(reminder=True)
+        self.feedback_message = f"{what}: prompted again ({self._prompts})"
+        return Status.RUNNING
+
+    def _prompt(self, *, reminder: bool = False) -> None:
+        self._prompts += 1
+        if self._channel is None:
+            return
+        message = self._message + (" (reminder)" if reminder else "")
+        self._channel.publish(
+            PromptUpdate(
+                garment_index=self.garment_index,
+                step=self.step,
+                waiting_for=self.waiting_for,
+                message=message,
+            )
+        )
+
+    @property
+    def garment_index(self) -> int:
+        job = get_or(self.blackboard, K.CURRENT_JOB, None)
+        return 0 if job is None else int(job.index)
+
+    @property
+    def step(self) -> int:
+        return int(get_or(self.blackboard, K.STEP, 0))
+
+    @property
+    def skeleton(self) -> SkeletonGraph | None:
+        skeleton: SkeletonGraph | None = get_or(self.blackboard, K.SKELETON, None)
+        return skeleton
+
+    def move_node(self, decision: Decision) -> Handling:
+        skeleton = self.skeleton
+        if skeleton is None:
+            raise InputError("there is no skeleton to move a node of")
+        moved = apply_move_node(skeleton, decision)
+        self.blackboard.set(K.SKELETON, moved)
+        if self._channel is not None:
+            self._channel.publish(SkeletonUpdate(garment_index=self.garment_index, skeleton=moved))
+        return Handling.CONSUMED
+
+    def plan_lift_height_m(self, step: int) -> float:
+        plan = get_or(self.blackboard, K.PLAN, None)
+        if plan is not None and 0 <= step < len(plan.actions):
+            return float(plan.actions[step].lift_height_m)
+        return DEFAULT_LIFT_HEIGHT_M
+
+    def show_action(self, action: ShownAction | None) -> None:
+        self.blackboard.set(K.CURRENT_ACTION, action)
+        if action is not None and self._channel is not None:
+            self._channel.publish(action.to_update(self.garment_index))
+
+    # -- for subclasses -----------------------------------------------------------------------
+    def on_start(self) -> str:
+        """Reset the verdict; return a non-empty reason to finish at once without prompting."""
+        return ""
+
+    def handle(self, decision: Decision) -> Handling:
+        raise NotImplementedError
+
+    def verdict(self) -> str:
+        return "answered"
+
+
+class WaitForRepresentation(OperatorWait):
+    """U: accepts or rejects the skeleton representation (moving nodes meanwhile).
+
+    "Propose Action" also accepts it (the decision stays queued for the next wait). Without a
+    skeleton (extraction failed) the representation is rejected at once.
+
+    Writes: ``REPRESENTATION_ACCEPTED``.
+    """
+
+    waiting_for = WaitingFor.REPRESENTATION
+    default_message = "accept or reject the skeleton (move nodes if needed)"
+
+    def __init__(self, name: str = "Accept or reject representation", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        register_keys(
+            self.blackboard, writes=(K.REPRESENTATION_ACCEPTED,), reads=(K.SKELETON_ERROR,)
+        )
+
+    def on_start(self) -> str:
+        self.blackboard.set(K.REPRESENTATION_ACCEPTED, None)
+        if self.skeleton is None:
+            self.blackboard.set(K.REPRESENTATION_ACCEPTED, False)
+            error = get_or(self.blackboard, K.SKELETON_ERROR, "")
+            return f"rejected: no skeleton ({error or 'extraction failed'})"
+        return ""
+
+    def handle(self, decision: Decision) -> Handling:
+        kind = decision.kind
+        if kind is DecisionKind.MOVE_NODE:
+            return self.move_node(decision)
+        if kind is DecisionKind.ACCEPT_REPRESENTATION:
+            self.blackboard.set(K.REPRESENTATION_ACCEPTED, True)
+            return Handling.DONE
+        if kind is DecisionKind.REJECT_REPRESENTATION:
+            self.blackboard.set(K.REPRESENTATION_ACCEPTED, False)
+            return Handling.DONE
+        if kind is DecisionKind.PROPOSE_ACTION:
+            self.blackboard.set(K.REPRESENTATION_ACCEPTED, True)
+            return Handling.DEFER_DONE
+        return Handling.IGNORED
+
+    def verdict(self) -> str:
+        accepted = get_or(self.blackboard, K.REPRESENTATION_ACCEPTED, None)
+        return "representation accepted" if accepted else "representation rejected"
+
+
+class WaitForProposeRequest(OperatorWait):
+    """U: adjusts node positions (if needed) and presses "Propose Action"."""
+
+    waiting_for = WaitingFor.PROPOSE_REQUEST
+    default_message = "adjust nodes if needed, then press Propose Action"
+
+    def __init__(self, name: str = "Adjust nodes, request proposal", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+
+    def handle(self, decision: Decision) -> Handling:
+        if decision.kind is DecisionKind.MOVE_NODE:
+            return self.move_node(decision)
+        if decision.kind is DecisionKind.PROPOSE_ACTION:
+            return Handling.DONE
+        return Handling.IGNORED
+
+    def verdict(self) -> str:
+        return "proposal requested"
+
+
+class WaitForProposalDecision(OperatorWait):
+    """U: sends the proposed action to the robot, or resets it (a proposal error).
+
+    A lift-height change keeps the proposal (the pick and place were right); DEFINE_ACTION
+    implies a reset and stays queued for :class:`WaitForOperatorAction`. With nothing to show
+    (no credible proposal) the proposal is rejected at once.
+
+    Reads/writes: ``CURRENT_ACTION``. Writes: ``PROPOSAL_ACCEPTED``.
+    """
+
+    waiting_for = WaitingFor.PROPOSAL_DECISION
+    default_message = "send the proposed action to the robot, or reset it"
+
+    def __init__(self, name: str = "Accept or reset proposal", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        register_keys(self.blackboard, writes=(K.PROPOSAL_ACCEPTED,))
+
+    def on_start(self) -> str:
+        self.blackboard.set(K.PROPOSAL_ACCEPTED, None)
+        if get_or(self.blackboard, K.CURRENT_ACTION, None) is None:
+            self.blackboard.set(K.PROPOSAL_ACCEPTED, False)
+            return "rejected: the robot has no proposal for this step"
+        return ""
+
+    def handle(self, decision: Decision) -> Handling:
+        kind = decision.kind
+        action: ShownAction | None = get_or(self.blackboard, K.CURRENT_ACTION, None)
+        if kind is DecisionKind.SEND_ACTION_TO_ROBOT:
+            self.blackboard.set(K.PROPOSAL_ACCEPTED, True)
+            return Handling.DONE
+        if kind is DecisionKind.RESET_ACTION:
+            self.blackboard.set(K.PROPOSAL_ACCEPTED, False)
+            return Handling.DONE
+        if kind is DecisionKind.DEFINE_ACTION:
+            self.blackboard.set(K.PROPOSAL_ACCEPTED, False)
+            return Handling.DEFER_DONE
+        if kind is DecisionKind.SET_LIFT_HEIGHT and action is not None:
+            if decision.lift_height_m is None:
+                raise InputError(f"set_lift_height (seq {decision.seq}) needs lift_height_m")
+            self.show_action(replace(action, lift_height_m=decision.lift_height_m))
+            return Handling.CONSUMED
+        if kind is DecisionKind.MOVE_NODE:
+            return self.move_node(decision)  # for later steps; the shown action keeps its points
+        return Handling.IGNORED
+
+    def verdict(self) -> str:
+        accepted = get_or(self.blackboard, K.PROPOSAL_ACCEPTED, None)
+        return "proposal accepted" if accepted else "proposal rejected"
+
+
+class WaitForOperatorAction(OperatorWait):
+    """U: defines the folding action (pick, place, height) and sends it to the robot.
+
+    Writes: ``CURRENT_ACTION`` (the operator's action, ``source="operator"``).
+    """
+
+    waiting_for = WaitingFor.OPERATOR_ACTION
+    default_message = "define the action (pick, place, height), then send it to the robot"
+
+    def __init__(self, name: str = "Operator defines action", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+
+    def on_start(self) -> str:
+        self.blackboard.set(K.CURRENT_ACTION, None)
+        return ""
+
+    def handle(self, decision: Decision) -> Handling:
+        kind = decision.kind
+        action: ShownAction | None = get_or(self.blackboard, K.CURRENT_ACTION, None)
+        if kind is DecisionKind.DEFINE_ACTION:
+            self.show_action(
+                action_from_decision(
+                    decision,
+                    self.skeleton,
+                    step=self.step,
+                    source="operator",
+                    default_lift_height_m=self.plan_lift_height_m(self.step),
+                )
+            )
+            return Handling.CONSUMED
+        if kind is DecisionKind.SET_LIFT_HEIGHT:
+            if action is None or decision.lift_height_m is None:
+                raise InputError("set_lift_height needs a defined action and lift_height_m")
+            self.show_action(replace(action, lift_height_m=decision.lift_height_m))
+            return Handling.CONSUMED
+        if kind is DecisionKind.RESET_ACTION:
+            self.blackboard.set(K.CURRENT_ACTION, None)
+            return Handling.CONSUMED
+        if kind is DecisionKind.MOVE_NODE:
+            return self.move_node(decision)
+        if kind is DecisionKind.SEND_ACTION_TO_ROBOT:
+            if action is None:
+                raise InputError("send_action_to_robot before an action was defined")
+            return Handling.DONE
+        return Handling.IGNORED
+
+    def verdict(self) -> str:
+        return "operator action sent to the robot"
+
+
+class WaitForNewPlan(OperatorWait):
+    """U: adjusts the representation and defines a new folding plan (representation error).
+
+    DEFINE_ACTION (+ SET_LIFT_HEIGHT) drafts an action, ADD_ACTION_TO_PLAN appends it, SAVE_PLAN
+    ends the wait once the plan has at least one action.
+
+    Writes: ``NEW_PLAN_ACTIONS``, ``CURRENT_ACTION`` (the draft).
+    """
+
+    waiting_for = WaitingFor.NEW_PLAN
+    default_message = "adjust the skeleton, define actions and add them to the plan, then save it"
+
+    def __init__(self, name: str = "Operator defines new plan", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        register_keys(self.blackboard, writes=(K.NEW_PLAN_ACTIONS, K.TALLY))
+
+    def on_start(self) -> str:
+        self.blackboard.set(K.NEW_PLAN_ACTIONS, [])
+        self.blackboard.set(K.CURRENT_ACTION, None)
+        return ""
+
+    def handle(self, decision: Decision) -> Handling:
+        kind = decision.kind
+        actions: list[ShownAction] = self.blackboard.get(K.NEW_PLAN_ACTIONS)
+        draft: ShownAction | None = get_or(self.blackboard, K.CURRENT_ACTION, None)
+        if kind is DecisionKind.MOVE_NODE:
+            return self.move_node(decision)
+        if kind is DecisionKind.DEFINE_ACTION:
+            step = len(actions)
+            self.show_action(
+                action_from_decision(
+                    decision,
+                    self.skeleton,
+                    step=step,
+                    source="new_plan",
+                    default_lift_height_m=self.plan_lift_height_m(step),
+                )
+            )
+            return Handling.CONSUMED
+        if kind is DecisionKind.SET_LIFT_HEIGHT:
+            if draft is None or decision.lift_height_m is None:
+                raise InputError("set_lift_height needs a drafted action and lift_height_m")
+            self.show_action(replace(draft, lift_height_m=decision.lift_height_m))
+            return Handling.CONSUMED
+        if kind is DecisionKind.RESET_ACTION:
+            self.blackboard.set(K.CURRENT_ACTION, None)
+            return Handling.CONSUMED
+        if kind is DecisionKind.ADD_ACTION_TO_PLAN:
+            if draft is None:
+                raise InputError("add_action_to_plan before an action was defined")
+            actions.append(replace(draft, step=len(actions)))
+            self.blackboard.set(K.CURRENT_ACTION, None)
+            return Handling.CONSUMED
+        if kind is DecisionKind.SAVE_PLAN:
+            if not actions:
+                raise InputError("save_plan with no actions in the plan; add at least one")
+            tally = get_or(self.blackboard, K.TALLY, None)
+            if tally is not None:
+                tally.new_plan = list(actions)
+            return Handling.DONE
+        return Handling.IGNORED
+
+    def verdict(self) -> str:
+        n = len(get_or(self.blackboard, K.NEW_PLAN_ACTIONS, []))
+        return f"new plan saved with {n} action(s)"

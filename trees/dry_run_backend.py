@@ -1,0 +1,176 @@
+"""The dry-run backend: rehearse a plan with real motion planning but without cloth physics.
+
+Why: before running a plan on the robot (or spending minutes in the cloth simulation) a
+researcher wants to see that every fold of every garment is reachable and what the robot would
+do. The dry run renders each garment with the synthetic generator (:mod:`skeleton.synthetic`)
+at the camera's true scale, plans every fold with the real planner
+(:func:`baxter.trajectory.plan_fold`: IK + ruckig timing, the same as the simulation and the
+real robot use) and walks through the planned trajectory, reporting its phases. The cloth does
+not move: the "after" image is the garment with the executed folds drawn on it (pick point,
+arc to the place point).
+
+``time_scale`` 0 walks the trajectory instantly (tests, quick rehearsals), 1 in real time.
+STOP is honoured between samples; the result then says how far the trajectory got.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Mapping
+
+import cv2
+import numpy as np
+
+from baxter.backend import FoldRequest, FoldResult, ProgressCallback
+from behaviours.workflow_state import GarmentJob
+from skeleton.camera import CameraModel
+from skeleton.errors import FoldtreeError, InputError
+from skeleton.graph import XY
+
+_log = logging.getLogger(__name__)
+
+
+def workcell_camera() -> CameraModel:
+    """The simulated workcell's overhead camera (the PyBullet scene's, so that a dry run sees
+    the garment exactly where the simulation and its reachable workspace put it)."""
+    try:
+        from baxter.sim_scene import SceneConfig
+    except ImportError:  # pragma: no cover - the simulation package is part of foldtree
+        return CameraModel.overhead(
+            fov_y_deg=52.0,
+            p_world_eye=(0.68, 0.0, 1.05),
+            p_world_target=(0.68, 0.0, -0.2),
+            table_height_m=-0.2,
+        )
+    return SceneConfig().camera_model()
+
+
+class DryRunBackend:
+    """:class:`~baxter.backend.ExecutionBackend` that plans for real and renders garments.
+
+    Parameters
+    ----------
+    camera
+        The overhead camera (default :func:`workcell_camera`).
+    time_scale
+        0: walk each trajectory instantly; 1: in real time (sleeps in the worker thread).
+    """
+
+    def __init__(self, *, camera: CameraModel | None = None, time_scale: float = 0.0) -> None:
+        if not (time_scale >= 0 and np.isfinite(time_scale)):
+            raise InputError(f"time_scale must be >= 0, got {time_scale!r}")
+        self._camera = camera or workcell_camera()
+        self._time_scale = float(time_scale)
+        self._lock = threading.Lock()
+        self._image: np.ndarray | None = None
+        self._overlay: np.ndarray | None = None
+        self._q: np.ndarray | None = None  # (14,) joints: left arm s0..w2, then right arm
+        self.folds_planned = 0
+
+    # -- the stage side (laying garments) ---------------------------------------------------
+    def scale_px_per_m(self) -> float:
+        return 1.0 / self._camera.metres_per_pixel_on_table()
+
+    def reset_garment(self, job: GarmentJob) -> dict[str, XY]:
+        """Render the garment of ``job`` on the table; return its true part positions [px]."""
+        from skeleton.synthetic import generate_garment
+
+        rng = np.random.default_rng(job.seed)
+        w, h = self._camera.width, self._camera.height
+        jitter = rng.uniform(-0.03, 0.03, size=2) * min(w, h)
+        scene = generate_garment(
+            job.garment_class,
+            rng,
+            image_size=(w, h),
+            rotation_deg=job.rotation_deg,
+            scale_px_per_m=self.scale_px_per_m(),
+            size_scale=job.size_scale,
+            centre_xy=(float((w - 1) / 2 + jitter[0]), float((h - 1) / 2 + jitter[1])),
+            pattern=job.pattern,  # type: ignore[arg-type]
+            colour_rgb=job.colour_rgb,
+        )
+        with self._lock:
+            self._image = scene.image_rgb.copy()
+            self._overlay = scene.image_rgb.copy()
+        return dict(scene.parts_xy)
+
+    # -- ExecutionBackend ---------------------------------------------------------------------
+    def camera(self) -> CameraModel:
+        return self._camera
+
+    def capture_image(self) -> np.ndarray:
+        with self._lock:
+            if self._overlay is None:
+                raise FoldtreeError("dry run: no garment has been laid yet (reset_garment first)")
+            return self._overlay.copy()
+
+    def execute_fold(
+        self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
+    ) -> FoldResult:
+        from baxter.model import NEUTRAL_Q
+        from baxter.trajectory import plan_fold
+
+        if self._q is None:
+            self._q = np.concatenate([NEUTRAL_Q, NEUTRAL_Q])
+        q = self._q
+        progress("planning", 0.0)
+        plan = plan_fold(request, q)
+        self.folds_planned += 1
+        traj = plan.trajectory
+        times = np.asarray(traj.times_s)
+        duration = float(traj.duration_s)
+        t_prev = 0.0
+        stopped_at: float | None = None
+        last_phase = ""
+        for i, t in enumerate(times):
+            if stop.is_set():
+                stopped_at = float(t)
+                break
+            phase = traj.phase_at(float(t))
+            if phase != last_phase or i % 10 == 0:
+                progress(phase, float(t) / duration if duration > 0 else 1.0)
+                last_phase = phase
+            if self._time_scale > 0:
+                time.sleep(self._time_scale * max(0.0, float(t) - t_prev))
+            t_prev = float(t)
+        arm_slice = slice(0, 7) if plan.arm == "left" else slice(7, 14)
+        k = len(times) - 1 if stopped_at is None else int(np.searchsorted(times, stopped_at))
+        q[arm_slice] = np.asarray(traj.positions[min(k, len(times) - 1)])
+        if stopped_at is not None:
+            progress("stopped", stopped_at / duration if duration > 0 else 0.0)
+            return plan.result(completed=False, duration_s=stopped_at)
+        self._draw_fold(request)
+        progress("done", 1.0)
+        return plan.result()
+
+    def close(self) -> None:
+        with self._lock:
+            self._image = self._overlay = None
+
+    # -- the drawing of executed folds ----------------------------------------------------------
+    def _draw_fold(self, request: FoldRequest) -> None:
+        cam = self._camera
+        pick = cam.world_to_pixel(request.p_world_pick)
+        place = cam.world_to_pixel(request.p_world_place)
+        with self._lock:
+            if self._overlay is None:
+                return
+            img = self._overlay
+            p = (round(pick[0]), round(pick[1]))
+            q = (round(place[0]), round(place[1]))
+            cv2.circle(img, p, 6, (80, 200, 255), 2, cv2.LINE_AA)
+            cv2.arrowedLine(img, p, q, (30, 60, 220), 2, cv2.LINE_AA, tipLength=0.08)
+            cv2.circle(img, q, 6, (30, 60, 220), -1, cv2.LINE_AA)
+
+
+class BackendStage:
+    """A :class:`~behaviours.bookkeeping.GarmentStage` for backends with ``reset_garment(job)``
+    (the dry run; the PyBullet adapter in :mod:`trees.run` wraps its own)."""
+
+    def __init__(self, backend: DryRunBackend) -> None:
+        self._backend = backend
+
+    def lay(self, job: GarmentJob) -> Mapping[str, XY] | None:
+        return self._backend.reset_garment(job)

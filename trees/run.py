@@ -1,0 +1,481 @@
+"""The main job: run Algorithm 1 over generated garments and write a Table-I-style report.
+
+``foldtree run`` (see :mod:`trees.run_cli`) builds a :class:`RunOptions` and calls
+:func:`run_main_job`, which
+
+1. builds the execution backend (PyBullet cloth simulation, or the dry run) and the garment
+   stage that lays generated garments of the class (differing in size, colour, pattern, pose);
+2. connects the operator: an in-process operator model (``oracle``, ``noisy``, ``replay:FILE``)
+   or the VR headset bridge; every decision the tree receives is recorded to
+   ``DIR/decisions.jsonl`` (replayable with ``--operator replay:DIR/decisions.jsonl``);
+3. ticks the Algorithm 1 tree (:func:`trees.algorithm1.create_root`) until it finishes, showing a
+   progress bar on stderr and one line per decision (and the live tree with ``--show-tree``);
+   Ctrl-C acts as the operator's STOP (the robot brakes, then the run ends);
+4. writes per-garment results (``DIR/garments/NNN_ITEM_rR/result.json``, ``before.png``,
+   ``after.png``) from a writer thread, and at the end ``DIR/report.md``, ``DIR/report.csv`` and
+   ``DIR/run.json``, all atomically.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import logging
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal, TextIO
+
+import numpy as np
+import py_trees
+from py_trees.common import Status
+
+from baxter.backend import ExecutionBackend
+from behaviours import blackboard_keys as K
+from behaviours.operator_channel import (
+    Decision,
+    InProcessChannel,
+    OperatorChannel,
+    OperatorUpdate,
+    ProgressUpdate,
+    PromptUpdate,
+    WaitingFor,
+)
+from behaviours.workflow_state import GarmentJob, GarmentOutcome
+from skeleton.errors import FoldtreeError, InputError
+from skeleton.garment_classes import GarmentClass
+from skeleton.graph import XY
+from trees.algorithm1 import WaitTimeouts, create_root
+from trees.operators.base import OperatorModel
+from trees.operators.recorder import DecisionRecorder, RecordingChannel
+from trees.report import ItemRow, item_rows, write_atomic, write_png, write_report
+from trees.tree_monitor import TreeMonitor
+
+if TYPE_CHECKING:
+    from trees.plans import FoldingPlan
+
+_log = logging.getLogger(__name__)
+
+BackendName = Literal["pybullet", "dry-run"]
+BACKENDS: tuple[str, ...] = ("pybullet", "dry-run")
+
+#: Distinct garment colours [RGB] for generated items (named like the paper's items).
+PALETTE: tuple[tuple[str, tuple[int, int, int]], ...] = (
+    ("purple", (120, 60, 150)),
+    ("green", (60, 140, 70)),
+    ("white", (235, 235, 230)),
+    ("red", (190, 40, 45)),
+    ("blue", (50, 80, 170)),
+    ("yellow", (225, 190, 60)),
+    ("black", (35, 35, 38)),
+    ("orange", (230, 120, 40)),
+)
+PATTERN_CYCLE: tuple[str, ...] = ("plain", "stripes", "dots", "print")
+
+
+@dataclass(frozen=True)
+class ItemSpec:
+    """A physical garment item: its name and what distinguishes it from its siblings."""
+
+    name: str
+    size_scale: float = 1.0
+    colour_rgb: tuple[int, int, int] | None = None
+    pattern: str | None = None
+
+    def __post_init__(self) -> None:
+        if not self.name or "/" in self.name:
+            raise InputError(f"item name {self.name!r} must be non-empty and contain no '/'")
+        if not 0.5 <= self.size_scale <= 1.6:
+            raise InputError(f"item {self.name!r}: size_scale {self.size_scale} not in 0.5..1.6")
+
+
+def default_items(n: int, *, seed: int = 0) -> list[ItemSpec]:
+    """``n`` items differing in size, colour and pattern (deterministic in ``seed``)."""
+    if n < 1:
+        raise InputError(f"--garments must be >= 1, got {n}")
+    rng = np.random.default_rng(seed)
+    sizes = np.linspace(0.9, 1.1, n) if n > 1 else np.array([1.0])
+    order = rng.permutation(len(PALETTE))
+    items = []
+    for i in range(n):
+        name, rgb = PALETTE[int(order[i % len(PALETTE)])]
+        if i >= len(PALETTE):
+            name = f"{name}{i // len(PALETTE) + 1}"
+        items.append(
+            ItemSpec(
+                name=name,
+                size_scale=float(sizes[i]),
+                colour_rgb=rgb,
+                pattern=PATTERN_CYCLE[i % len(PATTERN_CYCLE)],
+            )
+        )
+    return items
+
+
+def make_jobs(
+    garment_class: GarmentClass,
+    items: Sequence[ItemSpec],
+    repeats: int,
+    *,
+    seed: int = 0,
+    first_index: int = 0,
+) -> list[GarmentJob]:
+    """Every item ``repeats`` times (item after item, as in the paper); each repetition is laid
+    in a new pose (its own seed)."""
+    if repeats < 1:
+        raise InputError(f"--repeats must be >= 1, got {repeats}")
+    jobs: list[GarmentJob] = []
+    for item in items:
+        for r in range(repeats):
+            index = first_index + len(jobs)
+            jobs.append(
+                GarmentJob(
+                    index=index,
+                    item=item.name,
+                    repeat=r,
+                    garment_class=garment_class,
+                    seed=seed * 100_003 + index,
+                    size_scale=item.size_scale,
+                    colour_rgb=item.colour_rgb,
+                    pattern=item.pattern,
+                )
+            )
+    return jobs
+
+
+class SimulationStage:
+    """Lays generated garments in the PyBullet simulation and reads their true parts back."""
+
+    def __init__(self, backend: Any) -> None:
+        self._backend = backend
+
+    def lay(self, job: GarmentJob) -> Mapping[str, XY] | None:
+        parts: Mapping[str, XY] | None = self._backend.reset_garment(job)
+        return parts
+
+
+def create_backend(name: str, *, seed: int = 0) -> tuple[ExecutionBackend, Any]:
+    """The backend ``name`` and its garment stage."""
+    if name == "dry-run":
+        from trees.dry_run_backend import BackendStage, DryRunBackend
+
+        dry = DryRunBackend()
+        return dry, BackendStage(dry)
+    if name == "pybullet":
+        try:
+            from baxter.sim_backend import PyBulletBackend
+        except ImportError as exc:
+            raise FoldtreeError(
+                f"the PyBullet backend is not available ({exc}); use --backend dry-run"
+            ) from None
+        sim = PyBulletBackend()
+        return sim, SimulationStage(sim)
+    raise InputError(f"unknown backend {name!r}; valid: {', '.join(BACKENDS)}")
+
+
+def open_headset(host: str, port: int) -> OperatorChannel:
+    """The VR headset bridge as the operator channel (imported only when asked for)."""
+    try:
+        from vr_bridge.embedded import open_headset_channel
+    except ImportError as exc:
+        raise FoldtreeError(f"the VR headset bridge is not available: {exc}") from None
+    return open_headset_channel(host=host, port=port)
+
+
+@dataclass
+class RunOptions:
+    """Everything ``foldtree run`` needs (see :mod:`trees.run_cli` for the flags)."""
+
+    garment_class: GarmentClass
+    plan: FoldingPlan
+    out_dir: Path
+    items: Sequence[ItemSpec]
+    repeats: int = 1
+    operator: str | None = "oracle"
+    seed: int = 0
+    backend: str = "pybullet"
+    show_tree: bool = False
+    headset: bool = False
+    host: str = "127.0.0.1"
+    port: int = 10000
+    timeouts: WaitTimeouts | None = None
+    tick_period_s: float = 0.005
+    title: str = ""
+    first_index: int = 0
+    extra_report_rows: Sequence[ItemRow] = field(default_factory=tuple)
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    status: Literal["completed", "stopped", "failed"]
+    message: str
+    outcomes: tuple[GarmentOutcome, ...]
+    rows: tuple[ItemRow, ...]
+    wall_time_s: float
+    out_dir: Path
+
+
+class ConsoleProgress:
+    """A progress bar on stderr and one line per operator decision."""
+
+    def __init__(self, stream: TextIO, *, total: int, label: str = "") -> None:
+        self._stream = stream
+        self._total = total
+        self._label = label
+        self._done = 0
+        self._status = ""
+        self._tty = bool(getattr(stream, "isatty", lambda: False)())
+        self._last_draw = 0.0
+        self._bar_visible = False
+
+    def _clear(self) -> None:
+        if self._tty and self._bar_visible:
+            self._stream.write("\r\x1b[2K")
+            self._bar_visible = False
+
+    def line(self, text: str) -> None:
+        self._clear()
+        self._stream.write(text + "\n")
+        self._stream.flush()
+        self.draw(force=True)
+
+    def on_decision(self, decision: Decision) -> None:
+        fields = {k: v for k, v in decision.to_json_dict().items() if k not in ("kind", "seq")}
+        extra = " ".join(f"{k}={v}" for k, v in fields.items())
+        self.line(f"decision #{decision.seq}: {decision.kind.value} {extra}".rstrip())
+
+    def on_update(self, update: OperatorUpdate) -> None:
+        if isinstance(update, ProgressUpdate):
+            self._status = (
+                f"garment {update.garment_index} step {update.step}: {update.phase} "
+                f"{update.fraction:.0%}"
+            )
+            self.draw()
+        elif isinstance(update, PromptUpdate):
+            if update.waiting_for is WaitingFor.NOTHING:
+                self._status = update.message
+            else:
+                self._status = f"garment {update.garment_index}: waiting for {update.waiting_for}"
+            self.draw()
+
+    def garment_done(self, outcome: GarmentOutcome) -> None:
+        self._done += 1
+        rep = "accepted" if outcome.representation_accepted else "REJECTED"
+        self.line(
+            f"garment {outcome.job.index} ({outcome.job.item}, repeat {outcome.job.repeat + 1}): "
+            f"representation {rep}, proposals {outcome.proposals_correct}/{outcome.plan_steps}, "
+            f"{sum(e.completed for e in outcome.executed)}/{len(outcome.executed)} folds "
+            f"completed, {outcome.duration_s:.1f} s"
+        )
+
+    def draw(self, *, force: bool = False) -> None:
+        if not self._tty:
+            return
+        now = time.monotonic()
+        if not force and now - self._last_draw < 0.1:
+            return
+        self._last_draw = now
+        width = 24
+        filled = round(width * self._done / max(1, self._total))
+        bar = "#" * filled + "-" * (width - filled)
+        text = f"{self._label}[{bar}] {self._done}/{self._total} {self._status}"
+        self._stream.write("\r\x1b[2K" + text[:160])
+        self._stream.flush()
+        self._bar_visible = True
+
+    def finish(self) -> None:
+        self._clear()
+        self._stream.flush()
+
+
+def _garment_dir(out_dir: Path, job: GarmentJob) -> Path:
+    return out_dir / "garments" / f"{job.index:03d}_{job.item}_r{job.repeat + 1}"
+
+
+def write_garment(out_dir: Path, outcome: GarmentOutcome) -> Path:
+    """``result.json``, ``before.png``, ``after.png`` of one garment (atomic writes)."""
+    folder = _garment_dir(out_dir, outcome.job)
+    doc = outcome.to_json_dict()
+    if outcome.before_image is not None:
+        write_png(folder / "before.png", outcome.before_image)
+        doc["before_image"] = "before.png"
+    if outcome.after_image is not None:
+        write_png(folder / "after.png", outcome.after_image)
+        doc["after_image"] = "after.png"
+    write_atomic(folder / "result.json", json.dumps(doc, indent=1) + "\n")
+    return folder
+
+
+Clock = Callable[[], float]
+
+
+def run_main_job(
+    options: RunOptions,
+    *,
+    err: TextIO | None = None,
+    backend: ExecutionBackend | None = None,
+    stage: Any = None,
+    operator_model: OperatorModel | None = None,
+    clock: Clock = time.monotonic,
+) -> RunSummary:
+    """Run Algorithm 1 over ``options.items`` x ``options.repeats`` garments (see the module
+    docstring). ``backend``/``stage``/``operator_model`` override the ones built from the
+    options (the experiment reuses one simulator for all its configurations)."""
+    stream = err if err is not None else sys.stderr
+    out_dir = Path(options.out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the output folder {out_dir}: {exc.strerror}") from None
+    plan = options.plan
+    if plan.garment_class != options.garment_class:
+        raise InputError(
+            f"the plan is for {plan.garment_class.value!r} but --class is "
+            f"{options.garment_class.value!r}"
+        )
+    jobs = make_jobs(
+        options.garment_class,
+        options.items,
+        options.repeats,
+        seed=options.seed,
+        first_index=options.first_index,
+    )
+
+    own_backend = backend is None
+    if backend is None:
+        backend, stage = create_backend(options.backend, seed=options.seed)
+    elif stage is None:
+        raise InputError("run_main_job: a backend was given without its garment stage")
+
+    model = operator_model
+    inner: OperatorChannel
+    in_process: InProcessChannel | None = None
+    if options.headset:
+        inner = open_headset(options.host, options.port)
+        _log.info("waiting for the headset on %s:%d", options.host, options.port)
+    else:
+        if model is None:
+            if not options.operator:
+                raise InputError("give --operator (oracle, noisy or replay:FILE) or --headset")
+            from trees.operators.factory import make_operator
+
+            model = make_operator(options.operator, rng_seed=options.seed, plan=plan)
+        in_process = InProcessChannel(on_update=model.on_update)
+        model.attach(in_process.submit)
+        inner = in_process
+
+    progress = ConsoleProgress(stream, total=len(jobs), label=options.title and f"{options.title} ")
+    recorder = DecisionRecorder(out_dir / "decisions.jsonl")
+    channel = RecordingChannel(
+        inner, recorder=recorder, on_decision=progress.on_decision, on_update=progress.on_update
+    )
+    writer = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="writer")
+    writes: list[concurrent.futures.Future[Path]] = []
+
+    def garment_done(outcome: GarmentOutcome) -> None:
+        progress.garment_done(outcome)
+        writes.append(writer.submit(write_garment, out_dir, outcome))
+
+    root = create_root(
+        plan=plan,
+        jobs=jobs,
+        channel=channel,
+        backend=backend,
+        stage=stage,
+        clock=clock,
+        timeouts=options.timeouts,
+        on_garment_done=garment_done,
+    )
+    tree = py_trees.trees.BehaviourTree(root)
+    monitor = TreeMonitor(tree, channel=channel)
+    if options.show_tree:
+        monitor.add_change_listener(lambda text: progress.line(text))
+    started = time.monotonic()
+    status: Literal["completed", "stopped", "failed"] = "completed"
+    message = ""
+    try:
+        tree.setup(timeout=15.0)
+        stop_requests = 0
+        while True:
+            try:
+                now = clock()
+                if model is not None:
+                    model.tick(now)
+                    if in_process is not None:
+                        in_process.set_connected(model.wants_connection)
+                tree.tick()
+                if root.status in (Status.SUCCESS, Status.FAILURE):
+                    break
+                time.sleep(options.tick_period_s)
+            except KeyboardInterrupt:
+                stop_requests += 1
+                if stop_requests > 1:
+                    raise
+                progress.line("interrupted: stopping the robot (Ctrl-C again to abort)")
+                py_trees.blackboard.Blackboard.set(K.STOP_REQUESTED, True)
+        stopped = bool(py_trees.blackboard.Blackboard.get(K.STOP_REQUESTED))
+        if root.status == Status.FAILURE:
+            status = "failed"
+            tip = tree.tip()
+            message = f"{tip.name}: {tip.feedback_message}" if tip is not None else "failed"
+        elif stopped:
+            status, message = "stopped", "stopped by the operator"
+        else:
+            message = "all garments folded"
+    finally:
+        tree.shutdown()
+        for f in writes:
+            f.result()
+        writer.shutdown(wait=True)
+        recorder.close()
+        progress.finish()
+        close = getattr(inner, "close", None)
+        if options.headset and callable(close):
+            close()
+        if own_backend:
+            backend.close()
+
+    results: list[GarmentOutcome] = list(
+        py_trees.blackboard.Blackboard.storage.get(K.RESULTS) or []
+    )
+    plan_name = plan.name or "plan"
+    rows = [*options.extra_report_rows]
+    rows += item_rows(results, plan=plan_name, plan_steps=len(plan.actions))
+    title = options.title or (
+        f"foldtree run: {options.garment_class.value}, {len(plan.actions)}-step plan "
+        f"{plan_name!r}, operator {options.operator if not options.headset else 'headset'}"
+    )
+    write_report(out_dir, rows, title=title)
+    wall = time.monotonic() - started
+    write_atomic(
+        out_dir / "run.json",
+        json.dumps(
+            {
+                "status": status,
+                "message": message,
+                "garment_class": options.garment_class.value,
+                "plan": plan_name,
+                "plan_steps": len(plan.actions),
+                "operator": "headset" if options.headset else options.operator,
+                "backend": options.backend,
+                "seed": options.seed,
+                "garments": len(jobs),
+                "garments_finished": len(results),
+                "wall_time_s": wall,
+                "decisions_recorded": recorder.count,
+                "tree_changes": monitor.changes,
+            },
+            indent=1,
+        )
+        + "\n",
+    )
+    return RunSummary(
+        status=status,
+        message=message,
+        outcomes=tuple(results),
+        rows=tuple(rows),
+        wall_time_s=wall,
+        out_dir=out_dir,
+    )

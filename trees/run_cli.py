@@ -1,0 +1,133 @@
+"""``foldtree run``, ``foldtree experiment table1`` and ``foldtree tree render``.
+
+Only the standard library is imported at module level (``foldtree --help`` stays instant).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+FORMATS = ("ascii", "dot", "svg")
+
+
+def register(subparsers: Any) -> None:
+    run = subparsers.add_parser(
+        "run",
+        help="run Algorithm 1 (the main job) on generated garments and write a Table-I report",
+        description=(
+            "Run the paper's Algorithm 1 as a behaviour tree on N generated garments of a class "
+            "(differing in size, colour, pattern and pose), each folded R times, with a "
+            "simulated operator or the VR headset; writes DIR/report.md, DIR/report.csv, "
+            "per-garment results and before/after images, and DIR/decisions.jsonl."
+        ),
+    )
+    run.add_argument("--class", dest="garment_class", required=True, help="garment class")
+    run.add_argument("--plan", required=True, type=Path, help="folding plan JSON")
+    run.add_argument("--garments", type=int, default=1, help="number of items (default 1)")
+    run.add_argument("--repeats", type=int, default=1, help="repetitions per item (default 1)")
+    run.add_argument(
+        "--operator",
+        default=None,
+        help="oracle | noisy[:mistake=P,delay=A-B,disconnect=RATE,disconnect_s=A-B] | "
+        "replay:FILE (default oracle; not with --headset)",
+    )
+    run.add_argument("--out", required=True, type=Path, help="output folder")
+    run.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    run.add_argument(
+        "--backend", choices=("pybullet", "dry-run"), default="pybullet", help="executor"
+    )
+    run.add_argument("--show-tree", action="store_true", help="print the tree when it changes")
+    run.add_argument("--headset", action="store_true", help="operator = VR headset bridge")
+    run.add_argument("--host", default="127.0.0.1", help="headset bridge address")
+    run.add_argument("--port", type=int, default=10000, help="headset bridge port")
+    run.set_defaults(handler=_run)
+
+    exp = subparsers.add_parser("experiment", help="reproduce the paper's experiments")
+    exp_sub = exp.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
+    t1 = exp_sub.add_parser(
+        "table1", help="Table I (automatic folding execution) in simulation, beside the paper"
+    )
+    t1.add_argument("--out", required=True, type=Path, help="output folder")
+    t1.add_argument("--repeats", type=int, default=3, help="repetitions per item (default 3)")
+    t1.add_argument("--operator", default="oracle", help="operator spec (default oracle)")
+    t1.add_argument("--backend", choices=("pybullet", "dry-run"), default="pybullet")
+    t1.add_argument("--seed", type=int, default=0)
+    t1.add_argument("--plans-dir", type=Path, default=None, help="folder of the plan files")
+    t1.set_defaults(handler=_table1)
+
+    tree = subparsers.add_parser("tree", help="inspect the behaviour tree")
+    tree_sub = tree.add_subparsers(dest="tree_command", metavar="SUBCOMMAND", required=True)
+    render = tree_sub.add_parser("render", help="render the Algorithm 1 tree")
+    render.add_argument("--format", choices=FORMATS, default="ascii", help="default ascii")
+    render.add_argument("--out", type=Path, default=None, help="file (default stdout)")
+    render.set_defaults(handler=_render)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from skeleton.errors import InputError
+    from skeleton.garment_classes import parse_garment_class
+    from trees.plans import load_plan
+    from trees.run import RunOptions, default_items, run_main_job
+
+    if args.headset and args.operator:
+        raise InputError("--operator and --headset exclude each other (the headset operates)")
+    garment_class = parse_garment_class(args.garment_class)
+    if args.garments < 1:
+        raise InputError(f"--garments must be >= 1, got {args.garments}")
+    if not 0 <= args.port <= 65535:
+        raise InputError(f"--port must be in 0..65535, got {args.port}")
+    plan = load_plan(args.plan)
+    summary = run_main_job(
+        RunOptions(
+            garment_class=garment_class,
+            plan=plan,
+            out_dir=args.out,
+            items=default_items(args.garments, seed=args.seed),
+            repeats=args.repeats,
+            operator=None if args.headset else (args.operator or "oracle"),
+            seed=args.seed,
+            backend=args.backend,
+            show_tree=args.show_tree,
+            headset=args.headset,
+            host=args.host,
+            port=args.port,
+        )
+    )
+    sys.stdout.write(
+        f"{summary.status}: {summary.message}; {len(summary.outcomes)} garment(s) in "
+        f"{summary.wall_time_s:.1f} s; report: {summary.out_dir / 'report.md'}\n"
+    )
+    return 0 if summary.status != "failed" else 1
+
+
+def _table1(args: argparse.Namespace) -> int:
+    from trees.experiment import PLANS_DIR, run_table1
+
+    _rows, wall, table = run_table1(
+        args.out,
+        repeats=args.repeats,
+        operator=args.operator,
+        backend_name=args.backend,
+        seed=args.seed,
+        plans_dir=args.plans_dir or PLANS_DIR,
+    )
+    sys.stdout.write(table + "\n")
+    sys.stdout.write(f"wall time {wall / 60:.1f} min; report: {args.out / 'report.md'}\n")
+    return 0
+
+
+def _render(args: argparse.Namespace) -> int:
+    from trees.tree_render import render_tree
+
+    text = render_tree(args.format)
+    if args.out is None:
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    else:
+        from trees.report import write_atomic
+
+        write_atomic(args.out, text)
+        sys.stdout.write(f"wrote {args.out}\n")
+    return 0
