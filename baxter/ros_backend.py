@@ -1,0 +1,396 @@
+"""Execution on a real Baxter (or anything speaking ros2_control) over ROS 2.
+
+What goes over the wire:
+
+* the planned motion as ``trajectory_msgs/JointTrajectory`` on
+  ``trajectory_topic.format(arm=...)`` (default ``/{arm}_arm_controller/joint_trajectory``, the
+  topic interface of a ros2_control ``joint_trajectory_controller``). Every point carries
+  positions, velocities and accelerations, so the controller's quintic interpolation
+  reproduces the jerk-limited ruckig timing. The header stamp is zero: "start now, replace
+  whatever runs", which is how the operator stop swaps in its braking trajectory;
+* gripper commands as ``std_msgs/Float64MultiArray`` ``[finger_position_m]`` on
+  ``gripper_topic.format(arm=...)`` (default ``/{arm}_gripper_controller/commands``, a
+  ros2_control forward command controller; 0.0 closed, 0.020833 open, the URDF's finger range);
+* the robot state is read from ``sensor_msgs/JointState`` on ``joint_state_topic`` (default
+  ``/robot/joint_states``, Baxter's own topic), and plans start from it;
+* camera images from ``sensor_msgs/Image`` on ``image_topic``; their geometry is the
+  :class:`~skeleton.camera.CameraModel` passed in (calibrated offline).
+
+See ``docs/real_robot.md`` for reaching a real Baxter (ROS 1) through baxter_bridge.
+
+Threading: the backend owns an ``rclpy.Context`` of its own (it never touches the global one),
+one node, and a single-threaded executor spinning in a daemon thread. Subscription callbacks only
+store the latest message under a lock; the methods below are called from a worker thread of the
+behaviour tree and may block.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
+from baxter.errors import BackendError, TrajectoryError
+from baxter.joint_trajectory import JointTrajectory, PhaseSpan
+from baxter.model import ArmModel, BaxterModel, default_model
+from baxter.trajectory import FoldPlan, PlanOptions, plan_fold
+from skeleton.camera import CameraModel
+
+_LOG = logging.getLogger(__name__)
+
+#: Finger joint positions [m] of the electric gripper (URDF l_gripper_l_finger_joint range).
+GRIPPER_OPEN_M = 0.020833
+GRIPPER_CLOSED_M = 0.0
+
+
+@dataclass(frozen=True)
+class RosBackendConfig:
+    """Topics, timeouts and the camera of a ROS 2 robot.
+
+    trajectory_topic / gripper_topic : format strings with ``{arm}`` ("left"/"right").
+    joint_state_topic : where the robot's joint states arrive.
+    image_topic : the table camera's ``sensor_msgs/Image`` topic.
+    camera_model : calibrated geometry of that camera (None: ``camera()`` raises).
+    joint_state_timeout_s : how long to wait for a first joint state before planning.
+    image_timeout_s : how long ``capture_image`` waits for a fresh image.
+    goal_tolerance_rad : final joint error accepted when checking that the robot followed.
+    settle_timeout_s : extra time after the trajectory's end for the robot to arrive.
+    node_name : the ROS node name.
+    """
+
+    trajectory_topic: str = "/{arm}_arm_controller/joint_trajectory"
+    gripper_topic: str = "/{arm}_gripper_controller/commands"
+    joint_state_topic: str = "/robot/joint_states"
+    image_topic: str = "/cameras/table_camera/image"
+    camera_model: CameraModel | None = None
+    joint_state_timeout_s: float = 2.0
+    image_timeout_s: float = 2.0
+    goal_tolerance_rad: float = 0.02
+    settle_timeout_s: float = 1.0
+    node_name: str = "foldtree_baxter"
+
+    def __post_init__(self) -> None:
+        for name in ("trajectory_topic", "gripper_topic"):
+            value = getattr(self, name)
+            try:
+                value.format(arm="left")
+            except (KeyError, IndexError) as exc:
+                raise BackendError(f"{name} {value!r} may only contain the field {{arm}}") from exc
+        for name in ("joint_state_timeout_s", "image_timeout_s", "settle_timeout_s"):
+            if not getattr(self, name) > 0:
+                raise BackendError(f"RosBackendConfig.{name} must be positive")
+
+
+def braking_trajectory(
+    arm: ArmModel,
+    q: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    *,
+    sample_rate_hz: float = 100.0,
+) -> JointTrajectory:
+    """A jerk-limited stop from the state (q, v, a) to rest, within the velocity, acceleration
+    and jerk limits (ruckig's velocity interface with target velocity zero).
+
+    Raises :class:`TrajectoryError` if ruckig fails or the stop would leave the position limits.
+    """
+    from ruckig import ControlInterface, InputParameter, Result, Ruckig, RuckigError, Trajectory
+
+    otg = Ruckig(arm.dof)
+    inp = InputParameter(arm.dof)
+    inp.control_interface = ControlInterface.Velocity
+    inp.current_position = np.asarray(q, dtype=float).tolist()
+    inp.current_velocity = np.asarray(v, dtype=float).tolist()
+    inp.current_acceleration = np.asarray(a, dtype=float).tolist()
+    inp.target_velocity = [0.0] * arm.dof
+    inp.target_acceleration = [0.0] * arm.dof
+    inp.max_velocity = arm.v_max.tolist()
+    inp.max_acceleration = arm.a_max.tolist()
+    inp.max_jerk = arm.j_max.tolist()
+    traj = Trajectory(arm.dof)
+    try:
+        result = otg.calculate(inp, traj)
+    except RuckigError as exc:
+        raise TrajectoryError(f"ruckig could not compute the braking motion: {exc}") from exc
+    if result not in (Result.Working, Result.Finished):
+        raise TrajectoryError(f"ruckig rejected the braking motion ({result.name})")
+    lo = np.array([b.min for b in traj.position_extrema])
+    hi = np.array([b.max for b in traj.position_extrema])
+    if np.any(lo < arm.q_min - 1e-6) or np.any(hi > arm.q_max + 1e-6):
+        raise TrajectoryError(
+            f"braking from {np.round(q, 3)} would leave the position limits of the {arm.arm} arm"
+        )
+    duration = max(float(traj.duration), 1.0 / sample_rate_hz)
+    times = np.arange(0.0, duration, 1.0 / sample_rate_hz)
+    times = np.append(times, duration) if duration - times[-1] > 1e-6 else times
+    rows = [traj.at_time(float(t)) for t in times]
+    P = np.array([r[0] for r in rows])
+    V = np.array([r[1] for r in rows])
+    A = np.array([r[2] for r in rows])
+    V[-1] = 0.0
+    A[-1] = 0.0
+    return JointTrajectory(
+        joint_names=arm.joint_names,
+        times_s=times,
+        positions=P,
+        velocities=V,
+        accelerations=A,
+        phases=(PhaseSpan("brake", 0.0, duration),),
+    )
+
+
+@dataclass
+class _Latest:
+    """The last message of a topic and how many have arrived (guarded by the backend's lock)."""
+
+    msg: Any = None
+    count: int = 0
+    stamp: float = 0.0
+
+
+@dataclass
+class RosBackend:
+    """An :class:`~baxter.backend.ExecutionBackend` that drives the robot over ROS 2.
+
+    ``clock`` (monotonic seconds) and ``sleep`` are injectable for tests; by default real time.
+    """
+
+    config: RosBackendConfig = field(default_factory=RosBackendConfig)
+    model: BaxterModel = field(default_factory=default_model)
+    plan_options: PlanOptions = field(default_factory=PlanOptions)
+    clock: Callable[[], float] = time.monotonic
+
+    def __post_init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import qos_profile_sensor_data
+        from sensor_msgs.msg import Image, JointState
+        from std_msgs.msg import Float64MultiArray
+        from trajectory_msgs.msg import JointTrajectory as RosJointTrajectory
+
+        self._lock = threading.Condition()
+        self._joint_state = _Latest()
+        self._image = _Latest()
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context)
+        try:
+            self._node = rclpy.create_node(self.config.node_name, context=self._context)
+            self._traj_pubs = {
+                arm: self._node.create_publisher(
+                    RosJointTrajectory, self.config.trajectory_topic.format(arm=arm), 10
+                )
+                for arm in ("left", "right")
+            }
+            self._gripper_pubs = {
+                arm: self._node.create_publisher(
+                    Float64MultiArray, self.config.gripper_topic.format(arm=arm), 10
+                )
+                for arm in ("left", "right")
+            }
+            self._node.create_subscription(
+                JointState,
+                self.config.joint_state_topic,
+                lambda m: self._store(self._joint_state, m),
+                qos_profile_sensor_data,
+            )
+            self._node.create_subscription(
+                Image,
+                self.config.image_topic,
+                lambda m: self._store(self._image, m),
+                qos_profile_sensor_data,
+            )
+            self._executor = SingleThreadedExecutor(context=self._context)
+            self._executor.add_node(self._node)
+        except Exception:
+            self._context.try_shutdown()
+            raise
+        self._spin_thread = threading.Thread(
+            target=self._spin, name="foldtree-ros-backend", daemon=True
+        )
+        self._spin_thread.start()
+        self._closed = False
+        #: Every trajectory published, in order (the last one is what the robot runs).
+        self.published: list[JointTrajectory] = []
+
+    # ---------------------------------------------------------------- infrastructure
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while self._context.ok():
+                self._executor.spin_once(timeout_sec=0.05)
+        except ExternalShutdownException:
+            pass
+        except Exception:  # the executor dies with the context on close()
+            if self._context.ok():
+                _LOG.exception("ROS executor thread failed")
+
+    def _store(self, slot: _Latest, msg: Any) -> None:
+        with self._lock:
+            slot.msg = msg
+            slot.count += 1
+            slot.stamp = self.clock()
+            self._lock.notify_all()
+
+    def close(self) -> None:
+        """Stop spinning, destroy the node and shut the private context down (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        self._executor.shutdown(timeout_sec=1.0)
+        self._node.destroy_node()
+        self._context.try_shutdown()
+        self._spin_thread.join(timeout=2.0)
+
+    def __enter__(self) -> RosBackend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ---------------------------------------------------------------- robot state
+    def joint_positions(self, *, timeout_s: float | None = None) -> dict[str, float]:
+        """The latest joint state as ``{name: position}``; waits for the first one."""
+        timeout = self.config.joint_state_timeout_s if timeout_s is None else timeout_s
+        with self._lock:
+            if not self._lock.wait_for(lambda: self._joint_state.count > 0, timeout=timeout):
+                raise BackendError(
+                    f"no sensor_msgs/JointState on {self.config.joint_state_topic!r} within "
+                    f"{timeout} s; is the robot (or baxter_bridge) running on ROS_DOMAIN_ID "
+                    "of this process?"
+                )
+            msg = self._joint_state.msg
+        return {str(n): float(p) for n, p in zip(msg.name, msg.position, strict=False)}
+
+    def camera(self) -> CameraModel:
+        if self.config.camera_model is None:
+            raise BackendError(
+                "RosBackend has no camera model: pass RosBackendConfig(camera_model=...) with "
+                "the calibrated table camera"
+            )
+        return self.config.camera_model
+
+    def capture_image(self) -> np.ndarray:
+        """The next image arriving on ``image_topic`` as RGB (H, W, 3) uint8."""
+        with self._lock:
+            seen = self._image.count
+            if not self._lock.wait_for(
+                lambda: self._image.count > seen, timeout=self.config.image_timeout_s
+            ):
+                raise BackendError(
+                    f"no sensor_msgs/Image on {self.config.image_topic!r} within "
+                    f"{self.config.image_timeout_s} s; check the camera driver and the topic name"
+                )
+            msg = self._image.msg
+        return image_to_rgb(msg)
+
+    # ---------------------------------------------------------------- motion
+    def plan(self, request: FoldRequest) -> FoldPlan:
+        """Plan ``request`` from the robot's current joints."""
+        return plan_fold(
+            request, self.joint_positions(), model=self.model, options=self.plan_options
+        )
+
+    def publish_trajectory(self, arm: Arm, trajectory: JointTrajectory) -> None:
+        self._traj_pubs[arm].publish(trajectory.to_ros_msg())
+        self.published.append(trajectory)
+
+    def command_gripper(self, arm: Arm, command: str) -> None:
+        from std_msgs.msg import Float64MultiArray
+
+        value = GRIPPER_CLOSED_M if command == "close" else GRIPPER_OPEN_M
+        self._gripper_pubs[arm].publish(Float64MultiArray(data=[value]))
+
+    def execute_fold(
+        self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
+    ) -> FoldResult:
+        """Plan from the current joints, publish, follow; brake smoothly if ``stop`` is set."""
+        plan = self.plan(request)
+        return self.execute_plan(plan, progress=progress, stop=stop)
+
+    def execute_plan(
+        self, plan: FoldPlan, *, progress: ProgressCallback, stop: threading.Event
+    ) -> FoldResult:
+        """Send a planned fold and follow it by time; gripper events at their times."""
+        traj = plan.trajectory
+        arm = self.model.arm(plan.arm)
+        self.publish_trajectory(plan.arm, traj)
+        t0 = self.clock()
+        events = list(traj.gripper_events)
+        period = 0.02
+        while True:
+            t = self.clock() - t0
+            while events and events[0].time_s <= t:
+                self.command_gripper(plan.arm, events.pop(0).command)
+            if stop.is_set():
+                return self._brake(plan, arm, min(t, traj.duration_s), progress)
+            if t >= traj.duration_s:
+                break
+            progress(traj.phase_at(t), t / traj.duration_s)
+            stop.wait(period)
+        for event in events:
+            self.command_gripper(plan.arm, event.command)
+        progress(traj.phase_at(traj.duration_s), 1.0)
+        self._await_arrival(arm, traj.positions[-1])
+        return plan.result(completed=True)
+
+    def _brake(
+        self, plan: FoldPlan, arm: ArmModel, t_stop: float, progress: ProgressCallback
+    ) -> FoldResult:
+        q, v, a = plan.trajectory.state_at(t_stop)
+        brake = braking_trajectory(arm, q, v, a)
+        self.publish_trajectory(plan.arm, brake)
+        _LOG.info("operator stop at t=%.2f s: braking for %.2f s", t_stop, brake.duration_s)
+        progress("brake", t_stop / plan.duration_s)
+        return FoldResult(
+            completed=False,
+            arm=plan.arm,
+            duration_s=t_stop + brake.duration_s,
+            max_velocity_ratio=plan.max_velocity_ratio,
+            max_acceleration_ratio=plan.max_acceleration_ratio,
+            gripper_path_deviation_m=plan.gripper_path_deviation_m,
+        )
+
+    def _await_arrival(self, arm: ArmModel, q_goal: np.ndarray) -> None:
+        """Feedback check: the joint states reach the final point within the goal tolerance."""
+        deadline = self.clock() + self.config.settle_timeout_s
+        err = np.inf
+        while self.clock() < deadline:
+            state = self.joint_positions()
+            if all(n in state for n in arm.joint_names):
+                q = np.array([state[n] for n in arm.joint_names])
+                err = float(np.max(np.abs(q - q_goal)))
+                if err <= self.config.goal_tolerance_rad:
+                    return
+            time.sleep(0.02)
+        raise BackendError(
+            f"the {arm.arm} arm did not reach the end of the trajectory (joint error {err:.3f} "
+            f"rad > {self.config.goal_tolerance_rad} rad after {self.config.settle_timeout_s} s); "
+            f"is the controller listening on {self.config.trajectory_topic.format(arm=arm.arm)!r}?"
+        )
+
+
+def image_to_rgb(msg: Any) -> np.ndarray:
+    """``sensor_msgs/Image`` (rgb8, bgr8, rgba8, bgra8, mono8) -> RGB (H, W, 3) uint8."""
+    enc = str(msg.encoding).lower()
+    channels = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4, "mono8": 1}.get(enc)
+    if channels is None:
+        raise BackendError(
+            f"unsupported image encoding {msg.encoding!r}; use rgb8, bgr8, rgba8, bgra8 or mono8"
+        )
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    buf = np.frombuffer(bytes(msg.data), dtype=np.uint8)
+    if buf.size < h * step or step < w * channels:
+        raise BackendError(f"image data too short: {buf.size} bytes for {h}x{w} step {step}")
+    img = buf[: h * step].reshape(h, step)[:, : w * channels].reshape(h, w, channels)
+    if enc == "mono8":
+        return np.repeat(img, 3, axis=2)
+    if enc.startswith("bgr"):
+        img = img[:, :, [2, 1, 0]]
+    return np.ascontiguousarray(img[:, :, :3])

@@ -1,0 +1,145 @@
+"""A stand-in Baxter on ROS 2: a real node that executes trajectories perfectly.
+
+Why: to exercise :class:`~baxter.ros_backend.RosBackend` end to end without hardware (tests,
+dry runs of a study setup). It subscribes to the same topics as the real robot's controllers
+(``trajectory_topic`` per arm, ``gripper_topic`` per arm), follows the latest trajectory like a
+ros2_control ``joint_trajectory_controller`` does (a new message replaces the running one from
+the moment it arrives), and publishes ``sensor_msgs/JointState`` of all 14 arm joints at
+``rate_hz``. It can also publish camera images.
+
+It runs in its own ``rclpy.Context`` with its own executor thread, like the backend.
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from baxter.joint_trajectory import JointTrajectory
+from baxter.model import NEUTRAL_Q, BaxterModel, default_model
+from baxter.ros_backend import RosBackendConfig
+
+
+@dataclass(frozen=True)
+class ReceivedTrajectory:
+    arm: str
+    trajectory: JointTrajectory
+    received_s: float
+
+
+class FakeBaxterRobot:
+    """A perfectly tracking Baxter on ROS 2 (see module docstring)."""
+
+    def __init__(
+        self,
+        *,
+        config: RosBackendConfig | None = None,
+        model: BaxterModel | None = None,
+        q_initial: dict[str, float] | None = None,
+        rate_hz: float = 100.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import Image, JointState
+        from std_msgs.msg import Float64MultiArray
+        from trajectory_msgs.msg import JointTrajectory as RosJointTrajectory
+
+        self.config = config if config is not None else RosBackendConfig()
+        self.model = model if model is not None else default_model()
+        self._clock = clock
+        self._lock = threading.Lock()
+        names = self.model.joint_names
+        self._q = {n: float(v) for n, v in zip(names, np.tile(NEUTRAL_Q, 2), strict=True)}
+        if q_initial:
+            self._q.update(q_initial)
+        self._active: dict[str, ReceivedTrajectory] = {}
+        self.received: list[ReceivedTrajectory] = []
+        self.gripper_commands: list[tuple[str, float]] = []
+        self._JointState = JointState
+        self._Image = Image
+
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context)
+        self._node = rclpy.create_node("fake_baxter", context=self._context)
+        for arm in ("left", "right"):
+            self._node.create_subscription(
+                RosJointTrajectory,
+                self.config.trajectory_topic.format(arm=arm),
+                functools.partial(self._on_trajectory, arm),
+                10,
+            )
+            self._node.create_subscription(
+                Float64MultiArray,
+                self.config.gripper_topic.format(arm=arm),
+                functools.partial(self._on_gripper, arm),
+                10,
+            )
+        self._state_pub = self._node.create_publisher(JointState, self.config.joint_state_topic, 10)
+        self._image_pub = self._node.create_publisher(Image, self.config.image_topic, 10)
+        self._node.create_timer(1.0 / rate_hz, self._publish_state)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self._thread = threading.Thread(target=self._spin, name="fake-baxter", daemon=True)
+        self._thread.start()
+        self._closed = False
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while self._context.ok():
+                self._executor.spin_once(timeout_sec=0.05)
+        except (ExternalShutdownException, Exception):  # ends with the context
+            pass
+
+    def _on_trajectory(self, arm: str, msg: object) -> None:
+        rec = ReceivedTrajectory(arm, JointTrajectory.from_ros_msg(msg), self._clock())
+        with self._lock:
+            self._active[arm] = rec
+            self.received.append(rec)
+
+    def _on_gripper(self, arm: str, msg: object) -> None:
+        with self._lock:
+            self.gripper_commands.append((arm, float(msg.data[0])))  # type: ignore[attr-defined]
+
+    def joint_positions(self) -> dict[str, float]:
+        """The simulated joints now (advancing the active trajectories)."""
+        now = self._clock()
+        with self._lock:
+            for rec in self._active.values():
+                q, _, _ = rec.trajectory.state_at(now - rec.received_s)
+                self._q.update(zip(rec.trajectory.joint_names, q.tolist(), strict=True))
+            return dict(self._q)
+
+    def _publish_state(self) -> None:
+        q = self.joint_positions()
+        msg = self._JointState()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        msg.name = list(q)
+        msg.position = list(q.values())
+        self._state_pub.publish(msg)
+
+    def publish_image(self, rgb: np.ndarray) -> None:
+        """Publish an RGB (H, W, 3) uint8 image as ``rgb8`` on the image topic."""
+        img = np.ascontiguousarray(rgb, dtype=np.uint8)
+        msg = self._Image()
+        msg.height, msg.width = int(img.shape[0]), int(img.shape[1])
+        msg.encoding = "rgb8"
+        msg.step = int(img.shape[1] * 3)
+        msg.data = img.tobytes()
+        self._image_pub.publish(msg)
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._executor.shutdown(timeout_sec=1.0)
+        self._node.destroy_node()
+        self._context.try_shutdown()
+        self._thread.join(timeout=2.0)
