@@ -1,0 +1,212 @@
+"""Relay mode, tree side: the tree reaches its operator over ROS 2.
+
+:class:`RosOperatorChannel` publishes what the headset shows on the headset interface's topics
+and takes decisions from its decision topics, the same table the TCP bridge uses, so
+``foldtree bridge`` (the relay) on another machine joins the headset to it. The relay announces
+``/foldtree/headset/connected``; on every reconnect this channel re-publishes the latest update
+of each kind.
+
+Why a reorder buffer: each decision kind has its own topic, and DDS orders messages per topic
+only, so "move node (seq 4)" may arrive after "accept (seq 5)". Handing seq 5 to the inbox first
+would make it drop seq 4 as a re-send. Decisions are therefore released in seq order; a gap
+(a seq that never arrives) is given up after ``gap_timeout_s`` and the waiting decisions are
+released in order.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from behaviours.operator_channel import (
+    Decision,
+    DecisionInbox,
+    LatestUpdates,
+    OperatorChannel,
+    OperatorUpdate,
+)
+from skeleton.errors import FoldtreeError, InputError
+from vr_bridge import headset_interface as hi
+from vr_bridge.outbox import CoalescingOutbox
+from vr_bridge.ros_node import RosNodeThread, qos_for
+
+log = logging.getLogger(__name__)
+
+
+class RosOperatorChannel(OperatorChannel):
+    """An :class:`OperatorChannel` over ROS 2 topics (see the module docstring)."""
+
+    def __init__(
+        self,
+        *,
+        node_name: str = "foldtree_operator_channel",
+        domain_id: int | None = None,
+        jpeg_quality: int = 85,
+        gap_timeout_s: float = 0.5,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        from std_msgs.msg import Bool
+        from std_srvs.srv import Trigger
+
+        self._inbox = DecisionInbox()
+        self._latest = LatestUpdates()
+        self._jpeg_quality = jpeg_quality
+        self._connected = threading.Event()
+        self.duplicates_dropped = 0
+        self.gaps_skipped = 0
+        self._gap_timeout_s = gap_timeout_s
+        self._clock = clock
+        self._order_lock = threading.Lock()
+        self._early: dict[int, tuple[Decision, float]] = {}  # seq -> (decision, arrival time)
+        self._ros = RosNodeThread(node_name, domain_id=domain_id)
+        node = self._ros.node
+        self._pubs: dict[str, Any] = {}
+        for spec in hi.headset_topics(hi.Direction.BRIDGE_TO_HEADSET):
+            cls = hi.message_class(spec.message_name)
+            self._pubs[spec.name] = node.create_publisher(cls, spec.name, qos_for(spec.name))
+        self._subs = [
+            node.create_subscription(
+                hi.topic_message_class(topic),
+                topic,
+                functools.partial(self._on_decision, topic),
+                qos_for(topic),
+            )
+            for topic in hi.DECISION_TOPICS.values()
+        ]
+        self._subs.append(
+            node.create_subscription(
+                Bool, hi.HEADSET_CONNECTED_TOPIC, self._on_connected, qos_for("")
+            )
+        )
+        self._resend = node.create_service(Trigger, hi.RESEND_STATE_SERVICE, self._on_resend)
+        self._ping = node.create_client(Trigger, hi.PING_SERVICE)
+        self._outbox = CoalescingOutbox(self._send_update, name="ros-operator-outbox")
+        self._gap_timer = node.create_timer(min(0.05, gap_timeout_s / 4), self.release_overdue)
+        self._publish_next_seq()
+
+    # -- OperatorChannel ---------------------------------------------------------------------
+    def poll(self) -> Decision | None:
+        return self._inbox.get()
+
+    def publish(self, update: OperatorUpdate) -> None:
+        self._latest.record(update)
+        self._outbox.put(update)
+
+    def is_connected(self) -> bool:
+        return self._connected.is_set()
+
+    def latest_updates(self) -> list[OperatorUpdate]:
+        return self._latest.snapshot()
+
+    # -- extras ------------------------------------------------------------------------------
+    def wait_connected(self, timeout_s: float) -> bool:
+        return self._connected.wait(timeout_s)
+
+    def flush(self, timeout_s: float = 5.0) -> bool:
+        return self._outbox.flush(timeout_s)
+
+    def ping_headset(self, *, timeout_s: float = 2.0) -> str:
+        """Call the headset's ping through the relay (blocking; not for a tick)."""
+        from std_srvs.srv import Trigger
+
+        if not self._ping.wait_for_service(timeout_sec=timeout_s):
+            raise FoldtreeError(
+                f"no relay offers {hi.PING_SERVICE} (is `foldtree bridge` running?)"
+            )
+        fut = self._ping.call_async(Trigger.Request())
+        done = threading.Event()
+        fut.add_done_callback(lambda _f: done.set())
+        if not done.wait(timeout_s + 1.0):
+            fut.cancel()
+            raise FoldtreeError(f"{hi.PING_SERVICE} got no answer within {timeout_s} s")
+        resp = fut.result()
+        if resp is None or not resp.success:
+            raise FoldtreeError(f"the headset ping failed: {getattr(resp, 'message', 'no reply')}")
+        return str(resp.message)
+
+    def close(self) -> None:
+        self._outbox.close()
+        self._ros.close()
+        self._connected.clear()
+
+    def __enter__(self) -> RosOperatorChannel:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- callbacks (executor threads) ----------------------------------------------------
+    def _on_decision(self, topic: str, msg: Any) -> None:
+        try:
+            decision = hi.decision_from_message(topic, msg)
+        except InputError as exc:
+            log.warning("ignored a bad decision on %s: %s", topic, exc)
+            return
+        with self._order_lock:
+            expected = self._inbox.highest_seq + 1
+            if decision.seq < expected or decision.seq in self._early:
+                self.duplicates_dropped += 1
+            elif decision.seq > expected:
+                self._early[decision.seq] = (decision, self._clock())
+                return
+            else:
+                self._inbox.put(decision)
+                self._release_contiguous()
+        self._publish_next_seq()
+
+    def _release_contiguous(self) -> None:
+        nxt = self._inbox.highest_seq + 1
+        while nxt in self._early:
+            self._inbox.put(self._early.pop(nxt)[0])
+            nxt += 1
+
+    def release_overdue(self) -> None:
+        """Give up on a missing seq once the decisions after it waited ``gap_timeout_s``."""
+        with self._order_lock:
+            if not self._early:
+                return
+            oldest = min(t for _, t in self._early.values())
+            if self._clock() - oldest < self._gap_timeout_s:
+                return
+            first = min(self._early)
+            log.warning(
+                "decisions %d..%d never arrived; releasing the later ones",
+                self._inbox.highest_seq + 1,
+                first - 1,
+            )
+            self.gaps_skipped += 1
+            self._inbox.put(self._early.pop(first)[0])
+            self._release_contiguous()
+        self._publish_next_seq()
+
+    def _on_connected(self, msg: Any) -> None:
+        if msg.data and not self._connected.is_set():
+            self._connected.set()
+            log.info("headset attached through the relay: re-sending the latest state")
+            self._republish_latest()
+        elif not msg.data:
+            self._connected.clear()
+
+    def _on_resend(self, request: Any, response: Any) -> Any:
+        n = self._republish_latest()
+        response.success = True
+        response.message = f"re-sent {n} updates"
+        return response
+
+    def _republish_latest(self) -> int:
+        latest = self._latest.snapshot()
+        for update in latest:
+            self._outbox.put(update)
+        self._publish_next_seq()
+        return len(latest)
+
+    def _publish_next_seq(self) -> None:
+        self._pubs[hi.NEXT_SEQ_TOPIC].publish(hi.next_seq_message(self._inbox.highest_seq + 1))
+
+    def _send_update(self, update: OperatorUpdate) -> None:
+        for topic, msg in hi.update_to_messages(update, jpeg_quality=self._jpeg_quality):
+            self._pubs[topic].publish(msg)
