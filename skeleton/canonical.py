@@ -21,14 +21,19 @@ The garment frame (:func:`estimate_frame`)
 Class inference (:func:`infer_garment_class`), used when the caller does not give the class
     In the garment frame (u right, v up, unit = size):
 
-    * leg gap: the ray from the centroid straight down leaves the mask at ``v_gap``; the mask
-      continues below that on both sides of the axis down to ``v_bottom``. ``gap = (v_gap -
-      v_bottom) / height``. ``gap >= 0.42`` -> trousers, ``gap >= 0.18`` -> shorts;
-    * otherwise a top has sleeves: the mask is much wider in its upper half than at its
-      bottom (``width_upper / width_bottom >= 1.25``), a skirt is not (its waist is narrower
-      than its hem);
-    * long vs short sleeves: a sleeve end farther than 0.62 size from the chest junction (or
-      lower than the chest by more than 0.2 size) is a long sleeve.
+    * leg gap: on the strict mask (pixels fully covered, so that a narrow gap between the legs
+      stays open) the ray from the centroid straight down leaves the mask at ``v_gap``; the
+      mask continues below that on both sides of the axis. ``gap = (v_gap - v_low) / height``
+      where ``v_low`` is the higher of the two legs' lowest points. ``gap >= 0.18`` -> legs;
+      then ``leg_ratio = gap length / width at the top >= 0.9`` -> trousers, else shorts
+      (generated trousers 1.07-1.55, shorts 0.3-0.7);
+    * otherwise a skirt has neither sleeves nor a neckline: it is a skirt when the mask is not
+      much wider in its upper half than at its bottom (``width_ratio < 1.25``; sleeves make a
+      top 1.5-3.5 times wider) AND the outline does not dip at the top of the axis
+      (``neck_dip < 0.025`` of the height; necklines dip 0.04-0.13). Sleeves lying along the
+      body fail the first test but not the second;
+    * a top is long-sleeved when the mean distance from the chest to its sleeve ends is at
+      least 0.75 size (generated short sleeves 0.49-0.59, long 0.91-1.11).
 
 Canonical indices (:func:`assign_parts`, :func:`canonical_order`)
     The canonical index of a part is its position in ``PARTS[cls]``
@@ -68,10 +73,11 @@ from skeleton.garment_classes import PARTS, GarmentClass
 from skeleton.pixel_graph import refresh_kinds, set_node_xy
 
 #: Thresholds of the class inference rule (see the module docstring).
-TROUSERS_MIN_GAP = 0.42
-SHORTS_MIN_GAP = 0.18
+LEGGED_MIN_GAP = 0.18
+TROUSERS_MIN_LEG_RATIO = 0.9
 TOP_MIN_WIDTH_RATIO = 1.25
-LONG_SLEEVE_MIN_REACH = 0.62
+TOP_MIN_NECK_DIP = 0.025
+LONG_SLEEVE_MIN_REACH = 0.75
 #: End nodes within this fraction of the size of a ray's outline hit are re-used.
 REUSE_END_TOL_FRAC = 0.06
 SNAP_FRAC = 0.03
@@ -169,6 +175,8 @@ class ShapeFeatures:
     gap: float  # leg gap as a fraction of the garment's height
     width_ratio: float  # width of the upper half / width at the bottom
     height: float
+    leg_ratio: float  # length of the leg gap / width of the garment at its top
+    neck_dip: float  # how far the outline dips at the top of the axis, fraction of height
 
 
 def shape_features(mask: np.ndarray, frame: Frame2D) -> ShapeFeatures:
@@ -194,7 +202,14 @@ def shape_features(mask: np.ndarray, frame: Frame2D) -> ShapeFeatures:
         return float(uv[sel, 0].max() - uv[sel, 0].min())
 
     ratio = width(0.5, 0.95) / max(width(0.0, 0.15), 1e-6)
-    return ShapeFeatures(gap=gap, width_ratio=ratio, height=height)
+    top_hit = cast_ray(mask, frame.origin, frame.up)
+    near_axis = np.abs(uv[:, 0]) < 0.15
+    v_top_axis = float(uv[near_axis, 1].max()) if near_axis.any() else v_top
+    neck_dip = max(v_top_axis - float(frame.uv(top_hit)[1]), 0.0) / height
+    leg_ratio = gap * height / max(width(0.85, 1.0), 1e-6)
+    return ShapeFeatures(
+        gap=gap, width_ratio=ratio, height=height, leg_ratio=leg_ratio, neck_dip=neck_dip
+    )
 
 
 def infer_garment_class(
@@ -206,28 +221,34 @@ def infer_garment_class(
     gap is measured on it when given.
     """
     f = shape_features(mask if strict_mask is None else strict_mask, frame)
-    f = ShapeFeatures(
-        gap=f.gap, width_ratio=shape_features(mask, frame).width_ratio, height=f.height
-    )
-    if f.gap >= TROUSERS_MIN_GAP:
-        return GarmentClass.TROUSERS
-    if f.gap >= SHORTS_MIN_GAP:
+    loose = shape_features(mask, frame)
+    if f.gap >= LEGGED_MIN_GAP:
+        if f.leg_ratio >= TROUSERS_MIN_LEG_RATIO:
+            return GarmentClass.TROUSERS
         return GarmentClass.SHORTS
-    if f.width_ratio < TOP_MIN_WIDTH_RATIO:
+    if loose.width_ratio < TOP_MIN_WIDTH_RATIO and loose.neck_dip < TOP_MIN_NECK_DIP:
         return GarmentClass.SKIRT
-    parts = _top_sleeves_and_chest(g.copy(), frame)
-    if parts is None:
-        return GarmentClass.SHORT_SLEEVE_TOP
-    left, right, chest = parts
-    c = frame.uv(np.asarray(chest))
-    reach = []
-    for s in (left, right):
-        uv = frame.uv(np.asarray(s))
-        reach.append((float(np.hypot(*(uv - c))), float(c[1] - uv[1])))
-    long_sleeve = (
-        np.mean([r for r, _ in reach]) >= LONG_SLEEVE_MIN_REACH or min(d for _, d in reach) >= 0.2
+    return (
+        GarmentClass.LONG_SLEEVE_TOP
+        if sleeve_reach(g, mask, frame) >= LONG_SLEEVE_MIN_REACH
+        else GarmentClass.SHORT_SLEEVE_TOP
     )
-    return GarmentClass.LONG_SLEEVE_TOP if long_sleeve else GarmentClass.SHORT_SLEEVE_TOP
+
+
+def sleeve_reach(g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D) -> float:
+    """Mean distance from the chest to the two sleeve ends [size units] (on a copy of ``g``)."""
+    h = g.copy()
+    try:
+        parts = assign_parts(h, mask, frame, GarmentClass.LONG_SLEEVE_TOP)
+    except SkeletonError:
+        return 0.0
+    c = _xy(h, parts["chest"])
+    return float(
+        np.mean(
+            [np.hypot(*(_xy(h, parts[k]) - c)) for k in ("left_sleeve_end", "right_sleeve_end")]
+        )
+        / frame.size
+    )
 
 
 # -- part assignment ---------------------------------------------------------------------------

@@ -167,6 +167,9 @@ def skeleton_to_graph(skeleton: np.ndarray) -> nx.MultiGraph:
             n1, n2 = nb[cur]
             prev, cur = cur, (n2 if n1 == prev else n1)
         add_edge(node, node, chain)
+    # A 4-connected corner makes a "junction" of two pixels with three neighbours each but only
+    # two real branches: merge such degree-2 junctions into their edge.
+    merge_degree2_nodes(g)
     return g
 
 

@@ -1,0 +1,81 @@
+"""extract_skeleton end to end: options, inputs, errors, and the structure of the output."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from skeleton.errors import InputError, SegmentationError
+from skeleton.garment_classes import PARTS, GarmentClass
+from skeleton.graph import SkeletonGraph
+from skeleton.pipeline import SkeletonOptions, extract_skeleton, load_image
+from skeleton.synthetic import generate_garment
+
+
+def test_options_are_validated() -> None:
+    with pytest.raises(InputError, match="min_branch_frac"):
+        SkeletonOptions(min_branch_frac=2.0)
+    with pytest.raises(InputError, match="max_side_px"):
+        SkeletonOptions(max_side_px=4)
+    with pytest.raises(InputError, match="along_spacing_frac"):
+        SkeletonOptions(along_spacing_frac=0.0)
+
+
+def test_given_mask_gives_full_resolution_graph_with_canonical_parts_first() -> None:
+    gm = generate_garment(GarmentClass.SHORT_SLEEVE_TOP, np.random.default_rng(1))
+    sk = extract_skeleton(gm.image_rgb, mask=gm.mask, garment_class=GarmentClass.SHORT_SLEEVE_TOP)
+    assert sk.image_size == (640, 480)
+    assert sk.mask_area_px == int(gm.mask.sum())
+    assert [n.part for n in sk.nodes[:5]] == list(PARTS[GarmentClass.SHORT_SLEEVE_TOP])
+    assert all(n.part is None for n in sk.nodes[5:])
+    assert abs(sk.frame.size_px - np.sqrt(gm.mask.sum())) < 1e-6
+    for n in sk.nodes:  # every node lies on (or within 3 px of) the garment
+        x, y = round(n.xy[0]), round(n.xy[1])
+        assert gm.mask[max(y - 3, 0) : y + 4, max(x - 3, 0) : x + 4].any()
+    assert len(sk.outline_xy) >= 8
+    assert SkeletonGraph.from_json_dict(sk.to_json_dict()) == sk
+
+
+def test_along_nodes_are_extra_nodes_after_the_parts() -> None:
+    gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(2))
+    plain = extract_skeleton(gm.image_rgb, mask=gm.mask, garment_class=GarmentClass.TROUSERS)
+    along = extract_skeleton(
+        gm.image_rgb,
+        mask=gm.mask,
+        garment_class=GarmentClass.TROUSERS,
+        options=SkeletonOptions(along_spacing_frac=0.1),
+    )
+    assert len(along.nodes) > len(plain.nodes)
+    assert [n.xy for n in along.nodes[:4]] == [n.xy for n in plain.nodes[:4]]
+    assert any(n.kind == "along" for n in along.nodes[4:])
+
+
+def test_segmentation_path_finds_the_garment_without_a_mask() -> None:
+    gm = generate_garment(GarmentClass.SKIRT, np.random.default_rng(5))
+    sk = extract_skeleton(gm.image_rgb, garment_class=GarmentClass.SKIRT)
+    assert abs(sk.mask_area_px - gm.mask.sum()) / gm.mask.sum() < 0.15
+    size = np.sqrt(gm.mask.sum())
+    for k, part in enumerate(PARTS[GarmentClass.SKIRT]):
+        assert np.hypot(*(np.asarray(sk.nodes[k].xy) - gm.parts_xy[part])) < 0.1 * size
+
+
+def test_empty_mask_is_no_garment() -> None:
+    img = np.zeros((100, 100, 3), np.uint8)
+    with pytest.raises(SegmentationError, match="no garment"):
+        extract_skeleton(img, mask=np.zeros((100, 100), bool))
+
+
+def test_mask_of_the_wrong_shape_is_rejected() -> None:
+    with pytest.raises(InputError, match="does not match"):
+        extract_skeleton(np.zeros((100, 100, 3), np.uint8), mask=np.ones((50, 50), bool))
+
+
+def test_load_image_names_the_missing_or_undecodable_file(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match=r"nope\.png: no such file"):
+        load_image(tmp_path / "nope.png")
+    bad = tmp_path / "bad.png"
+    bad.write_text("not an image")
+    with pytest.raises(InputError, match=r"bad\.png: not an image"):
+        load_image(bad)

@@ -1,0 +1,98 @@
+"""``foldtree skeleton`` as other tools use it: a subprocess with JSON lines on stdout."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from skeleton.garment_classes import GarmentClass
+from skeleton.synthetic import generate_garment
+
+FOLDTREE = Path(sys.executable).with_name("foldtree")
+
+
+@pytest.fixture(scope="module")
+def images(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("cli")
+    out = {}
+    for i, cls in enumerate([GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.TROUSERS]):
+        gm = generate_garment(cls, np.random.default_rng(40 + i))
+        p = d / f"{cls.value}.png"
+        cv2.imwrite(str(p), cv2.cvtColor(gm.image_rgb, cv2.COLOR_RGB2BGR))
+        out[cls.value] = p
+    bad = d / "bad.png"
+    bad.write_text("not an image")
+    out["bad"] = bad
+    blank = d / "blank.png"
+    cv2.imwrite(str(blank), np.full((120, 160, 3), 200, np.uint8))
+    out["blank"] = blank
+    return out
+
+
+def _run(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [str(FOLDTREE), "skeleton", *map(str, args)], capture_output=True, text=True, timeout=60
+    )
+
+
+def test_json_lines_follow_the_contract(images: dict[str, Path]) -> None:
+    paths = [images["short_sleeve_top"], images["trousers"]]
+    r = _run(*paths, "--json")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert len(lines) == 2
+    for path, line in zip(paths, lines, strict=True):
+        doc = json.loads(line)
+        assert doc["path"] == str(path)
+        assert doc["image"] == {"width": 640, "height": 480}
+        assert [n["id"] for n in doc["nodes"]] == list(range(len(doc["nodes"])))
+        for n in doc["nodes"]:
+            assert isinstance(n["xy"][0], float) and isinstance(n["degree"], int)
+        n_nodes = len(doc["nodes"])
+        assert all(0 <= a < n_nodes and 0 <= b < n_nodes for a, b in doc["edges"])
+        degrees = np.zeros(n_nodes, int)
+        for a, b in doc["edges"]:
+            degrees[a] += 1
+            degrees[b] += 1
+        assert degrees.tolist() == [n["degree"] for n in doc["nodes"]]
+        assert doc["mask_area_px"] > 1000
+    assert json.loads(lines[0])["nodes"][1]["part"] == "left_sleeve_end"
+
+
+def test_bad_inputs_are_reported_and_the_others_still_processed(images: dict[str, Path]) -> None:
+    missing = images["bad"].with_name("missing.jpg")
+    r = _run(missing, images["bad"], images["short_sleeve_top"], images["blank"], "--json")
+    assert r.returncode == 2
+    assert len(r.stdout.splitlines()) == 1
+    assert f"{missing}: no such file" in r.stderr
+    assert f"{images['bad']}: not an image" in r.stderr
+    assert f"{images['blank']}:" in r.stderr
+
+
+def test_overlay_is_written_for_one_image(images: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "overlay.png"
+    r = _run(images["trousers"], "--overlay", out, "--class", "trousers")
+    assert r.returncode == 0, r.stderr
+    img = cv2.imread(str(out))
+    assert img is not None and img.shape == (480, 640, 3)
+    assert "trousers" in r.stdout
+
+
+def test_overlay_with_several_images_needs_a_directory(
+    images: dict[str, Path], tmp_path: Path
+) -> None:
+    paths = [images["short_sleeve_top"], images["trousers"]]
+    r = _run(*paths, "--overlay", tmp_path / "x.png")
+    assert r.returncode == 2 and "directory" in r.stderr
+    r = _run(*paths, "--overlay", tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in tmp_path.glob("*.overlay.png")) == [
+        "short_sleeve_top.overlay.png",
+        "trousers.overlay.png",
+    ]
