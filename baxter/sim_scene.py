@@ -62,11 +62,11 @@ class SceneConfig:
     """
 
     table_height_m: float = -0.2
-    table_centre_x_m: float = 0.75
-    table_size_m: tuple[float, float] = (0.9, 1.6)  # extent along world x, y
+    table_centre_x_m: float = 0.72
+    table_size_m: tuple[float, float] = (1.2, 1.9)  # extent along world x, y
     garment_centre_m: tuple[float, float] = (0.68, 0.0)
     camera_height_m: float = 1.25
-    camera_fov_y_deg: float = 52.0
+    camera_fov_y_deg: float = 48.0
     image_size_px: tuple[int, int] = (640, 480)
     physics_dt_s: float = 1.0 / 120.0
     solver_iterations: int = 10
@@ -120,7 +120,9 @@ def projection_matrix(
     P[0, 0] = 2 * camera.fx / W
     P[0, 2] = 1 - 2 * (camera.cx + 0.5) / W
     P[1, 1] = 2 * camera.fy / H
-    P[1, 2] = -(1 - 2 * (camera.cy + 0.5) / H)
+    # TinyRenderer writes image rows one pixel higher than the OpenGL convention (measured with
+    # rendered markers, see tests/test_sim_scene.py), hence + 1.5 rather than + 0.5.
+    P[1, 2] = -(1 - 2 * (camera.cy + 1.5) / H)
     P[2, 2] = -(far_m + near_m) / (far_m - near_m)
     P[2, 3] = -2 * far_m * near_m / (far_m - near_m)
     P[3, 2] = -1.0

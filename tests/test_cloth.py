@@ -1,0 +1,219 @@
+"""The garment cloth: meshes tile the outline, the soft body lies flat, tracks its semantic
+parts, can be grasped (anchored to Baxter's finger tips) and released, and a blow-up stops with
+a clear error."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from baxter.cloth import (
+    Cloth,
+    ClothMesh,
+    ClothParams,
+    ClothSimulationError,
+    garment_to_world,
+    polygon_area_m2,
+    triangulate_outline,
+)
+from baxter.sim_scene import SceneConfig, SimScene
+from skeleton.errors import InputError
+from skeleton.garment_classes import PARTS, GarmentClass
+from skeleton.garment_shapes import garment_shape
+
+
+def _shape(cls: GarmentClass, seed: int = 0):  # type: ignore[no-untyped-def]
+    return garment_shape(cls, np.random.default_rng(seed))
+
+
+# -- mesh -----------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("cls", list(GarmentClass))
+@pytest.mark.parametrize("edge_m", [0.03, 0.05])
+def test_mesh_tiles_the_garment_outline_without_gaps(cls: GarmentClass, edge_m: float) -> None:
+    from skimage.measure import points_in_poly
+
+    outline = _shape(cls).outline_m
+    mesh = triangulate_outline(outline, edge_m=edge_m)
+    # All triangles counter-clockwise, non-degenerate, inside the outline.
+    areas = mesh.triangle_areas_m2()
+    assert np.all(areas > 0)
+    a, b, c = (mesh.vertices_m[mesh.triangles[:, k]] for k in range(3))
+    assert np.all(points_in_poly((a + b + c) / 3, outline))
+    # Area matches the polygon (the boundary is resampled, so curves lose a little).
+    assert mesh.area_m2() == pytest.approx(polygon_area_m2(outline), rel=0.01)
+    # The boundary is one closed loop: every boundary vertex has exactly two boundary edges.
+    g = nx.Graph()
+    g.add_edges_from(mesh.boundary_edges().tolist())
+    assert nx.number_connected_components(g) == 1
+    assert set(dict(g.degree()).values()) == {2}
+    # Edges are near the requested length (no long slivers across notches).
+    lengths = mesh.edge_lengths_m()
+    assert lengths.max() < 2.0 * edge_m
+    assert np.median(lengths) == pytest.approx(edge_m, rel=0.25)
+
+
+def test_vertex_count_follows_the_edge_length() -> None:
+    outline = _shape(GarmentClass.SHORT_SLEEVE_TOP).outline_m
+    coarse = triangulate_outline(outline, edge_m=0.05)
+    fine = triangulate_outline(outline, edge_m=0.025)
+    # Interior density of a hexagonal lattice: 1 / (edge^2 * sqrt(3)/2) per m^2.
+    expected = polygon_area_m2(outline) / (0.025**2 * np.sqrt(3) / 2)
+    assert fine.n_vertices == pytest.approx(expected, rel=0.25)
+    assert 3.0 < fine.n_vertices / coarse.n_vertices < 5.0
+
+
+def test_clockwise_outline_gives_the_same_mesh_area() -> None:
+    outline = _shape(GarmentClass.SKIRT).outline_m
+    ccw = triangulate_outline(outline, edge_m=0.05)
+    cw = triangulate_outline(outline[::-1], edge_m=0.05)
+    assert cw.area_m2() == pytest.approx(ccw.area_m2(), rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("outline", "edge_m", "match"),
+    [
+        (np.zeros((2, 2)), 0.04, "polygon"),
+        (np.array([[0, 0], [1, 0], [np.nan, 1]]), 0.04, "NaN"),
+        (np.array([[0, 0], [1, 0], [1, 1], [0, 1]]), 0.0001, "edge_m"),
+        (np.array([[0, 0], [0.05, 0], [0.05, 0.05], [0, 0.05]]), 0.04, "too small"),
+    ],
+)
+def test_bad_outline_is_an_input_error(outline: np.ndarray, edge_m: float, match: str) -> None:
+    with pytest.raises(InputError, match=match):
+        triangulate_outline(outline, edge_m=edge_m)
+
+
+def test_mesh_rejects_triangles_that_reference_missing_vertices() -> None:
+    with pytest.raises(InputError, match="do not exist"):
+        ClothMesh(vertices_m=np.zeros((3, 2)), triangles=np.array([[0, 1, 3]]))
+
+
+def test_cloth_params_are_validated() -> None:
+    with pytest.raises(InputError, match="mass_kg"):
+        ClothParams(mass_kg=0.0)
+
+
+def test_garment_frame_points_up_away_from_the_robot() -> None:
+    T = garment_to_world(p_world_centre=(0.7, 0.0, -0.2))
+    neck = T @ np.array([0.0, 0.3, 0.0, 1.0])
+    right = T @ np.array([0.3, 0.0, 0.0, 1.0])
+    assert neck[:3] == pytest.approx([1.0, 0.0, -0.2])
+    assert right[:3] == pytest.approx([0.7, -0.3, -0.2])
+
+
+# -- soft body ------------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def scene() -> Iterator[SimScene]:
+    s = SimScene()
+    yield s
+    s.close()
+
+
+def _lay(scene: SimScene, cls: GarmentClass, params: ClothParams | None = None) -> Cloth:
+    shape = _shape(cls)
+    mesh = triangulate_outline(shape.outline_m, edge_m=0.05)
+    z = scene.config.table_height_m + 0.01
+    gx, gy = scene.config.garment_centre_m
+    return Cloth(
+        scene.client_id,
+        mesh,
+        T_world_garment=garment_to_world(p_world_centre=(gx, gy, z)),
+        parts_m=shape.parts_m,
+        params=params,
+    )
+
+
+def _run(scene: SimScene, cloth: Cloth, seconds: float) -> np.ndarray:
+    pos = cloth.check_stable(scene.sim_time_s)
+    for _ in range(round(seconds / scene.dt_s / 4)):
+        scene.step(4)
+        pos = cloth.check_stable(scene.sim_time_s)
+    return pos
+
+
+@pytest.mark.sim
+def test_cloth_settles_flat_on_the_table_and_keeps_its_shape(scene: SimScene) -> None:
+    cloth = _lay(scene, GarmentClass.SHORT_SLEEVE_TOP)
+    pos = _run(scene, cloth, 0.5)
+    table = scene.config.table_height_m
+    assert np.all(pos[:, 2] > table - 0.01) and np.all(pos[:, 2] < table + 0.02)
+    # In-plane shape preserved: the vertices barely moved horizontally.
+    assert np.abs(pos[:, :2] - cloth.p_world_rest[:, :2]).max() < 0.01
+
+
+@pytest.mark.sim
+def test_ground_truth_parts_are_the_part_vertices_seen_by_the_camera(scene: SimScene) -> None:
+    cloth = _lay(scene, GarmentClass.TROUSERS)
+    _run(scene, cloth, 0.2)
+    assert set(cloth.part_names) == set(PARTS[GarmentClass.TROUSERS])
+    world = cloth.ground_truth_parts_world()
+    px = cloth.ground_truth_parts_px(scene.camera)
+    pos = cloth.positions_world()
+    for part in cloth.part_names:
+        assert world[part] == pytest.approx(tuple(pos[cloth.part_vertex(part)]))
+        assert px[part] == pytest.approx(scene.camera.world_to_pixel(world[part]))
+    # Viewer's left leg end is at smaller image x, the waist above the crotch.
+    assert px["left_leg_end"][0] < px["right_leg_end"][0]
+    assert px["waist"][1] < px["crotch"][1]
+    with pytest.raises(InputError, match="waist"):
+        cloth.part_vertex("sleeve")
+
+
+@pytest.mark.sim
+def test_grasped_vertices_follow_the_gripper_and_fall_back_when_released(
+    scene: SimScene,
+) -> None:
+    from baxter.kinematics import ik_top_down
+    from baxter.model import default_model
+
+    cloth = _lay(scene, GarmentClass.SHORTS)
+    _run(scene, cloth, 0.2)
+    arm = default_model().arm("left")
+    p_pick = np.array(cloth.ground_truth_parts_world()["left_leg_end"])
+    q_pick = ik_top_down(arm, p_pick, scene.arm_q("left"))
+    scene.set_arm_state("left", q_pick)
+    scene.set_gripper("left", closed=True)
+    tip = scene.gripper_position("left")
+    assert tip == pytest.approx(p_pick, abs=2e-3)
+    n = cloth.grasp(tip, body_id=scene.robot_id, link_index=scene.gripper_link("left"))
+    assert n >= 1 and cloth.is_grasped
+    grasped = cloth.anchored_vertices.copy()
+    # Lift 15 cm in small steps (a slow kinematic motion).
+    q = q_pick
+    for k in range(1, 31):
+        q = ik_top_down(arm, p_pick + np.array([0.0, 0.0, 0.005 * k]), q)
+        scene.set_arm_state("left", q)
+        scene.step(2)
+    pos = _run(scene, cloth, 0.3)
+    assert pos[grasped, 2].min() > scene.config.table_height_m + 0.12
+    assert np.linalg.norm(pos[grasped] - scene.gripper_position("left"), axis=1).max() < 0.06
+    cloth.release()
+    assert not cloth.is_grasped and cloth.anchored_vertices.size == 0
+    held_z = pos[grasped, 2].copy()
+    pos = _run(scene, cloth, 1.5)
+    # Released, the corner drops onto the crumpled leg below it (not held at the gripper).
+    assert np.all(pos[grasped, 2] < held_z - 0.08)
+    assert np.linalg.norm(pos[grasped] - scene.gripper_position("left"), axis=1).min() > 0.08
+
+
+@pytest.mark.sim
+def test_gripper_closing_on_air_grasps_nothing(scene: SimScene) -> None:
+    cloth = _lay(scene, GarmentClass.SKIRT)
+    far = np.array([0.7, 0.0, 0.3])
+    assert cloth.grasp(far, body_id=scene.robot_id, link_index=scene.gripper_link("left")) == 0
+    assert not cloth.is_grasped
+
+
+@pytest.mark.sim
+def test_stability_guard_stops_an_exploding_cloth_with_a_clear_error() -> None:
+    with SimScene(SceneConfig(physics_dt_s=1 / 120)) as scene:
+        cloth = _lay(scene, GarmentClass.SHORTS, ClothParams(elastic_stiffness=5000.0))
+        with pytest.raises(ClothSimulationError, match=r"diverged.*reduce the time step"):
+            _run(scene, cloth, 2.0)
