@@ -21,6 +21,7 @@ from __future__ import annotations
 import concurrent.futures
 import json
 import logging
+import math
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -146,13 +147,34 @@ def make_jobs(
 
 
 class SimulationStage:
-    """Lays generated garments in the PyBullet simulation and reads their true parts back."""
+    """Lays generated garments in the PyBullet simulation and reads their true parts back.
+
+    Each job gets its own pose (yaw within +-15 deg, centre within +-3 cm) drawn from its seed;
+    size and colour come from the item (the simulated cloth is plain: patterns are rendered by
+    the dry run only).
+    """
 
     def __init__(self, backend: Any) -> None:
         self._backend = backend
 
     def lay(self, job: GarmentJob) -> Mapping[str, XY] | None:
-        parts: Mapping[str, XY] | None = self._backend.reset_garment(job)
+        rng = np.random.default_rng(job.seed)
+        yaw_deg = job.rotation_deg if job.rotation_deg is not None else rng.uniform(-15, 15)
+        cx, cy = self._backend.options.scene.garment_centre_m
+        dx, dy = rng.uniform(-0.03, 0.03, size=2)
+        rgba = None
+        if job.colour_rgb is not None:
+            r, g, b = (c / 255.0 for c in job.colour_rgb)
+            rgba = (r, g, b, 1.0)
+        self._backend.reset_garment(
+            job.garment_class.value,
+            rng,
+            yaw_rad=math.radians(float(yaw_deg)),
+            centre_m=(float(cx + dx), float(cy + dy)),
+            size_scale=job.size_scale,
+            rgba=rgba,
+        )
+        parts: Mapping[str, XY] = self._backend.ground_truth_parts_px()
         return parts
 
 

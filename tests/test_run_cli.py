@@ -1,0 +1,99 @@
+"""The main job end to end: ``foldtree run`` on generated garments (dry run and PyBullet),
+its report files, the recorded decisions replayed, and bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from trees.cli import main
+
+PLANS = Path(__file__).resolve().parents[1] / "plans"
+PLAN2 = str(PLANS / "short_sleeve_top_2step.json")
+
+
+def _run(tmp: Path, *extra: str, out: str = "out") -> tuple[int, Path]:
+    out_dir = tmp / out
+    argv = ["run", "--class", "short_sleeve_top", "--plan", PLAN2, "--out", str(out_dir)]
+    return main([*argv, *extra]), out_dir
+
+
+def test_dry_run_writes_report_results_images_and_a_replayable_decision_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out = _run(tmp_path, "--backend", "dry-run", "--garments", "2", "--repeats", "1")
+    assert code == 0
+    captured = capsys.readouterr()
+    assert "decision #0: accept_representation" in captured.err  # one line per decision
+    assert "completed" in captured.out
+    report = (out / "report.md").read_text()
+    assert "| Class | Folding plan | Item |" in report
+    rows = list(csv.DictReader((out / "report.csv").open()))
+    assert len(rows) == 2 and all(r["repetitions"] == "1" for r in rows)
+    garments = sorted((out / "garments").iterdir())
+    assert len(garments) == 2
+    for g in garments:
+        result = json.loads((g / "result.json").read_text())
+        assert result["plan_steps"] == 2
+        assert (g / "before.png").stat().st_size > 0 and (g / "after.png").stat().st_size > 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "completed" and run["garments_finished"] == 2
+
+    # the recorded session replays to the same counts
+    code, again = _run(
+        tmp_path,
+        "--backend",
+        "dry-run",
+        "--garments",
+        "2",
+        "--operator",
+        f"replay:{out / 'decisions.jsonl'}",
+        out="again",
+    )
+    assert code == 0
+    assert list(csv.DictReader((again / "report.csv").open())) == rows
+    assert (again / "decisions.jsonl").read_text() == (out / "decisions.jsonl").read_text()
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragment"),
+    [
+        (["--class", "jumper"], "unknown garment class"),
+        (["--class", "trousers"], "the plan is for 'short_sleeve_top'"),
+        (["--operator", "wizard"], "unknown operator"),
+        (["--garments", "0"], "--garments must be >= 1"),
+        (["--headset", "--operator", "oracle"], "exclude each other"),
+    ],
+)
+def test_bad_input_exits_2_with_a_message(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], fragment: str
+) -> None:
+    code, _ = _run(tmp_path, "--backend", "dry-run", *extra)
+    assert code == 2
+    assert fragment in capsys.readouterr().err
+
+
+def test_a_missing_plan_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["run", "--class", "skirt", "--plan", str(tmp_path / "no.json"), "--out", str(tmp_path)]
+    assert main([*argv, "--backend", "dry-run"]) == 2
+    assert "no.json" in capsys.readouterr().err
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_main_job_folds_one_garment_in_the_pybullet_simulation(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out = _run(tmp_path, "--backend", "pybullet", "--show-tree")
+    assert code == 0
+    err = capsys.readouterr().err
+    assert "Algorithm 1" in err  # --show-tree printed the live tree
+    run = json.loads((out / "run.json").read_text())
+    assert run["backend"] == "pybullet" and run["garments_finished"] == 1
+    (garment,) = (out / "garments").iterdir()
+    result = json.loads((garment / "result.json").read_text())
+    assert len(result["executed"]) >= 1
+    assert (garment / "after.png").stat().st_size > 0
