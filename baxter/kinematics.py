@@ -81,13 +81,21 @@ def jacobian(
     return T, J
 
 
-def _residual(T: np.ndarray, p_target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position error (N,3), tilt error as a rotation vector (N,3) and tilt angle (N,)."""
-    e_p = p_target - T[:, :3, 3]
-    z = T[:, :3, 2]
-    e_w = np.cross(z, Z_DOWN)  # rotating z toward Z_DOWN, |e_w| = sin(angle)
-    cos_a = np.clip(z @ Z_DOWN, -1.0, 1.0)
-    return e_p, e_w, np.arccos(cos_a)
+def _topdown_system(arm: ArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tool position (N, 3), tool z axis (N, 3) and the 6x7 task Jacobian (N, 6, 7) whose
+    angular rows have the free yaw (rotation about the tool z axis) projected out."""
+    frames = arm.joint_frames(q)
+    T = frames[:, 6] @ arm.frame_offset("gripper")
+    pe, ze = T[:, :3, 3], T[:, :3, 2]
+    z = frames[:, :, :3, 2]  # (N, 7, 3) joint axes
+    d = pe[:, None, :] - frames[:, :, :3, 3]
+    J = np.empty((q.shape[0], 6, 7))
+    J[:, 0] = z[:, :, 1] * d[:, :, 2] - z[:, :, 2] * d[:, :, 1]
+    J[:, 1] = z[:, :, 2] * d[:, :, 0] - z[:, :, 0] * d[:, :, 2]
+    J[:, 2] = z[:, :, 0] * d[:, :, 1] - z[:, :, 1] * d[:, :, 0]
+    along = np.einsum("ni,nji->nj", ze, z)  # (N, 7) yaw component of each joint axis
+    J[:, 3:] = z.transpose(0, 2, 1) - ze[:, :, None] * along[:, None, :]
+    return pe, ze, J
 
 
 def solve_batch(
@@ -96,6 +104,7 @@ def solve_batch(
     q_seeds: np.ndarray,
     *,
     options: IKOptions = IKOptions(),
+    stop_at_first: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Damped-least-squares IK for N top-down targets at once.
 
@@ -103,6 +112,7 @@ def solve_batch(
     ----------
     p_targets : (N, 3) tool-frame positions in the base frame [m].
     q_seeds : (N, 7) starting joint angles [rad] (clipped to the limits).
+    stop_at_first : stop as soon as one target converged (random restarts of one target).
 
     Returns
     -------
@@ -110,42 +120,42 @@ def solve_batch(
     ok : (N,) bool, True where both tolerances are met.
     """
     p_targets = np.atleast_2d(np.asarray(p_targets, dtype=float))
-    q = arm.clip(np.atleast_2d(np.asarray(q_seeds, dtype=float)).copy())
+    q = arm.clip(np.atleast_2d(np.asarray(q_seeds, dtype=float)))
     n = q.shape[0]
     ok = np.zeros(n, dtype=bool)
-    lam2 = options.damping**2
-    eye6 = np.eye(6)
+    lam2_eye = options.damping**2 * np.eye(6)
+    tol2 = options.position_tol_m**2
+    cos_tol = np.cos(options.tilt_tol_rad)
     active = np.arange(n)
+    e = np.empty((n, 6))
     for _ in range(options.max_iterations):
         qa = q[active]
-        T, J = jacobian(arm, qa)
-        e_p, e_w, tilt = _residual(T, p_targets[active])
-        done = (np.linalg.norm(e_p, axis=1) < options.position_tol_m) & (
-            tilt < options.tilt_tol_rad
-        )
-        ok[active[done]] = True
-        keep = ~done
-        if not np.any(keep):
-            break
-        active, qa, T, J, e_p, e_w = active[keep], qa[keep], T[keep], J[keep], e_p[keep], e_w[keep]
-        # Yaw is free: remove the angular rows' component about the current gripper z axis.
-        z = T[:, :3, 2]
-        Jw = J[:, 3:]
-        Jw = Jw - z[:, :, None] * np.einsum("ni,nij->nj", z, Jw)[:, None, :]
-        Jf = np.concatenate([J[:, :3], Jw], axis=1)
+        pe, ze, J = _topdown_system(arm, qa)
+        e_p = p_targets[active] - pe
+        done = (np.einsum("ij,ij->i", e_p, e_p) < tol2) & (-ze[:, 2] > cos_tol)
+        if np.any(done):
+            ok[active[done]] = True
+            if stop_at_first:
+                break
+            keep = ~done
+            if not np.any(keep):
+                break
+            active, qa, J, e_p, ze = active[keep], qa[keep], J[keep], e_p[keep], ze[keep]
+        m = active.size
+        ea = e[:m]
         # Far from the target a full Gauss-Newton step overshoots: clamp the task-space error
-        # per iteration (12 cm, 0.4 rad), the usual trick for DLS IK.
-        e_p = e_p * np.minimum(1.0, 0.12 / np.maximum(_norm(e_p), 1e-12))[:, None]
-        e_w = e_w * np.minimum(1.0, 0.4 / np.maximum(_norm(e_w), 1e-12))[:, None]
-        e = np.concatenate([e_p, e_w], axis=1)
-        dq = _dls_step(Jf, e, lam2, eye6)
+        # per iteration (12 cm, 0.4 rad), the usual trick for DLS IK. The tilt error is the
+        # rotation vector ze x (0, 0, -1) = (-ze_y, ze_x, 0).
+        ea[:, :3] = e_p * np.minimum(1.0, 0.12 / np.maximum(_norm(e_p), 1e-12))[:, None]
+        ea[:, 3], ea[:, 4], ea[:, 5] = -ze[:, 1], ze[:, 0], 0.0
+        ea[:, 3:] *= np.minimum(1.0, 0.4 / np.maximum(_norm(ea[:, 3:]), 1e-12))[:, None]
+        dq = _dls_step(J, ea, lam2_eye)
         # Active set: joints that would leave their range are frozen and the rest re-solved.
         q_new = qa + dq
         blocked = (q_new < arm.q_min) | (q_new > arm.q_max)
         if np.any(blocked):
             rows = np.any(blocked, axis=1)
-            Jb = Jf[rows] * (~blocked[rows])[:, None, :]
-            dq[rows] = _dls_step(Jb, e[rows], lam2, eye6)
+            dq[rows] = _dls_step(J[rows] * (~blocked[rows])[:, None, :], ea[rows], lam2_eye)
         step = np.max(np.abs(dq), axis=1, keepdims=True)
         dq *= np.minimum(1.0, options.max_step_rad / np.maximum(step, 1e-12))
         q[active] = arm.clip(qa + dq)
@@ -157,11 +167,11 @@ def _norm(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ij,ij->i", x, x))
 
 
-def _dls_step(J: np.ndarray, e: np.ndarray, lam2: float, eye6: np.ndarray) -> np.ndarray:
+def _dls_step(J: np.ndarray, e: np.ndarray, lam2_eye: np.ndarray) -> np.ndarray:
     """dq = J^T (J J^T + lambda^2 I)^-1 e, batched: J (N,6,7), e (N,6) -> (N,7)."""
-    JJt = J @ J.transpose(0, 2, 1) + lam2 * eye6
-    y = np.linalg.solve(JJt, e[:, :, None])
-    return (J.transpose(0, 2, 1) @ y)[:, :, 0]
+    Jt = J.transpose(0, 2, 1)
+    y = np.linalg.solve(J @ Jt + lam2_eye, e[:, :, None])
+    return (Jt @ y)[:, :, 0]
 
 
 def _fmt(p: np.ndarray) -> str:
@@ -197,7 +207,9 @@ def ik_top_down(
     if options.restarts > 0:
         rng = rng if rng is not None else np.random.default_rng(0)
         seeds = np.vstack([NEUTRAL_Q, _random_seeds(arm, options.restarts, rng)])
-        qs, oks = solve_batch(arm, np.repeat(p, len(seeds), axis=0), seeds, options=options)
+        qs, oks = solve_batch(
+            arm, np.repeat(p, len(seeds), axis=0), seeds, options=options, stop_at_first=True
+        )
         if np.any(oks):
             cand = qs[oks]
             return cand[np.argmin(np.max(np.abs(cand - seed), axis=1))]
@@ -217,8 +229,12 @@ def ik_path(
     *,
     options: IKOptions = IKOptions(),
     rng: np.random.Generator | None = None,
+    seed_solves_first: bool = False,
 ) -> np.ndarray:
     """Continuous joint solutions (N, 7) [rad] for a sampled Cartesian path (N, 3) [m].
+
+    ``seed_solves_first`` says that ``q_seed`` already solves the first point (a path that
+    continues the previous one), which is then taken as is.
 
     Strategy: solve the first point from ``q_seed``, then all remaining points in one batch
     seeded with the previous solution extrapolated along the path (first-order continuation);
@@ -228,7 +244,10 @@ def ik_path(
     P = np.atleast_2d(np.asarray(p_world_path, dtype=float))
     n = P.shape[0]
     q_out = np.empty((n, 7))
-    q_out[0] = ik_top_down(arm, P[0], q_seed, options=options, rng=rng)
+    if seed_solves_first:
+        q_out[0] = q_seed
+    else:
+        q_out[0] = ik_top_down(arm, P[0], q_seed, options=options, rng=rng)
     if n == 1:
         return q_out
     # Seeds: q0 plus the Jacobian pseudo-inverse prediction for each point's offset from P[0].

@@ -190,48 +190,53 @@ def _path_derivatives(s: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, ...]:
     return d1, d2, d3
 
 
-def _profile_arrays(traj: object) -> tuple[np.ndarray, ...] | None:
-    """Per-dof constant-jerk phases of a ruckig trajectory: cum (dof, 8) phase start times,
-    j (dof, 7), and a, v, p (dof, 8) at the phase starts; None if it has a brake pre-phase."""
-    profiles = traj.profiles[0]  # type: ignore[attr-defined]
-    if any(pr.brake.duration > 0 for pr in profiles):
-        return None
-    t = np.array([pr.t for pr in profiles])
-    cum = np.concatenate([np.zeros((t.shape[0], 1)), np.cumsum(t, axis=1)], axis=1)
-    j = np.array([pr.j for pr in profiles])
-    a = np.array([pr.a for pr in profiles])
-    v = np.array([pr.v for pr in profiles])
-    p = np.array([pr.p for pr in profiles])
-    return cum, j, a, v, p
+class _ProfileBank:
+    """Vectorised sampling of many ruckig trajectories (same dof) at once.
 
-
-def _sample_segment(traj: object, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Positions, velocities, accelerations (n, dof) of a ruckig trajectory at times taus (n,).
-
-    Strategy: ruckig's profiles are 7 constant-jerk phases per dof; we locate each sample's phase
-    with one searchsorted per dof and evaluate the cubic in numpy, instead of one at_time() call
-    per sample.
+    Strategy: each dof of a ruckig trajectory is 7 phases of constant jerk; we copy the phase
+    tables of all segments into arrays once, then any set of (segment, time) samples is a
+    phase lookup and a cubic evaluation in numpy, instead of one ``at_time()`` call per sample.
+    Segments with a brake pre-phase (never produced by our inputs) fall back to ``at_time``.
     """
-    arrays = _profile_arrays(traj)
-    if arrays is None:
-        rows = [traj.at_time(float(t)) for t in taus]  # type: ignore[attr-defined]
-        return (
-            np.array([r[0] for r in rows]),
-            np.array([r[1] for r in rows]),
-            np.array([r[2] for r in rows]),
-        )
-    cum, j, a, v, p = arrays
-    dof = cum.shape[0]
-    k = np.empty((taus.size, dof), dtype=int)
-    for d in range(dof):
-        k[:, d] = np.searchsorted(cum[d, 1:7], taus, side="right")
-    cols = np.arange(dof)[None, :]
-    dt = np.maximum(taus[:, None] - cum[cols, k], 0.0)
-    jk, ak, vk, pk = j[cols, k], a[cols, k], v[cols, k], p[cols, k]
-    pos = pk + dt * (vk + dt * (ak / 2.0 + dt * jk / 6.0))
-    vel = vk + dt * (ak + dt * jk / 2.0)
-    acc = ak + dt * jk
-    return pos, vel, acc
+
+    def __init__(self, trajs: list[object]) -> None:
+        self._trajs = list(trajs)
+        prof = [t.profiles[0] for t in trajs]  # type: ignore[attr-defined]
+        self._braked = np.array([any(pr.brake.duration > 0 for pr in ps) for ps in prof])
+        t = np.array([[pr.t for pr in ps] for ps in prof])  # (S, dof, 7)
+        self._cum = np.concatenate([np.zeros((*t.shape[:2], 1)), np.cumsum(t, axis=2)], axis=2)
+        j = np.array([[pr.j for pr in ps] for ps in prof])
+        self._j = np.concatenate([j, np.zeros((*j.shape[:2], 1))], axis=2)  # (S, dof, 8)
+        self._a = np.array([[pr.a for pr in ps] for ps in prof])
+        self._v = np.array([[pr.v for pr in ps] for ps in prof])
+        self._p = np.array([[pr.p for pr in ps] for ps in prof])
+
+    @staticmethod
+    def concat(banks: list[_ProfileBank]) -> _ProfileBank:
+        """One bank of all segments of ``banks``, in order."""
+        out = object.__new__(_ProfileBank)
+        out._trajs = [t for b in banks for t in b._trajs]
+        for name in ("_braked", "_cum", "_j", "_a", "_v", "_p"):
+            setattr(out, name, np.concatenate([getattr(b, name) for b in banks]))
+        return out
+
+    def sample(self, seg: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """States (n, dof) of segments ``seg`` (n,) at local times ``tau`` (n,) [s]."""
+        cum = self._cum[seg]  # (n, dof, 8)
+        k = np.sum(tau[:, None, None] >= cum[:, :, 1:7], axis=2)  # (n, dof) phase index
+        rows = np.arange(seg.size)[:, None]
+        cols = np.arange(cum.shape[1])[None, :]
+        dt = np.maximum(tau[:, None] - cum[rows, cols, k], 0.0)
+        sk = seg[:, None]
+        jk, ak = self._j[sk, cols, k], self._a[sk, cols, k]
+        vk, pk = self._v[sk, cols, k], self._p[sk, cols, k]
+        pos = pk + dt * (vk + dt * (ak / 2.0 + dt * jk / 6.0))
+        vel = vk + dt * (ak + dt * jk / 2.0)
+        acc = ak + dt * jk
+        for i in np.nonzero(self._braked[seg])[0]:
+            state = self._trajs[int(seg[i])].at_time(float(tau[i]))  # type: ignore[attr-defined]
+            pos[i], vel[i], acc[i] = state
+        return pos, vel, acc
 
 
 def _via_states(arm: ArmModel, q: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
@@ -329,6 +334,7 @@ class _Timer:
 class _TimedChain:
     segments: list[object]  # ruckig Trajectory per segment
     durations: np.ndarray
+    bank: _ProfileBank
 
 
 def _time_chain(timer: _Timer, arm: ArmModel, chain: _Chain, scale: float) -> _TimedChain:
@@ -350,7 +356,8 @@ def _time_chain(timer: _Timer, arm: ArmModel, chain: _Chain, scale: float) -> _T
                 break
             segs.append(traj)
         if not bad:
-            return _TimedChain(segs, np.array([t.duration for t in segs]))  # type: ignore[attr-defined]
+            durations = np.array([t.duration for t in segs])  # type: ignore[attr-defined]
+            return _TimedChain(segs, durations, _ProfileBank(segs))
     raise TrajectoryError(
         f"could not keep the {arm.arm} arm inside its position limits on the "
         f"{chain.label_of_segment[0]} phase; the via points lie too close to a limit"
@@ -367,9 +374,13 @@ def _sample_curve(curve: _Curve, spacing_m: float) -> np.ndarray:
     straight = curve.label in ("descend", "retreat")
     n = 1 if straight else max(1, int(np.ceil(curve.length_m / spacing_m)))
     s = np.linspace(0.0, 1.0, n + 1)
+    if not straight and n >= 2:
+        # The first and last segments leave / reach a stop; with jerk-limited acceleration
+        # from rest they bend the most, so they start out half as long.
+        s = np.concatenate([s, [0.5 * s[1], 0.5 * (s[-2] + 1.0)]])
     if curve.must_include:
-        s = np.unique(np.concatenate([s, np.asarray(curve.must_include)]))
-    return s
+        s = np.concatenate([s, np.asarray(curve.must_include)])
+    return np.unique(s)
 
 
 def _labels_for(curve: _Curve, s: np.ndarray) -> list[str]:
@@ -443,7 +454,7 @@ def plan_fold(
         if curve.length_m < 1e-6:
             continue
         s = _sample_curve(curve, options.sample_spacing_m)
-        Q = ik_path(arm, curve.fn(s), q_seed, options=options.ik, rng=rng)
+        Q = ik_path(arm, curve.fn(s), q_seed, options=options.ik, rng=rng, seed_solves_first=True)
         chains.append(_Chain(_labels_for(curve, s), Q, curve, s))
         q_seed = Q[-1]
 
@@ -480,7 +491,8 @@ def plan_fold(
         inside = (traj.times_s >= t0) & (traj.times_s <= t1)
         if np.any(inside):
             p = arm.fk_position(traj.positions[inside])
-            d = _polyline_distance(p, chain.curve.fn(_REF_S))
+            ref_s = _REF_S if chain.curve.label == "lift" else np.array([0.0, 1.0])
+            d = _polyline_distance(p, chain.curve.fn(ref_s))
             deviation = max(deviation, float(d.max()))
     waypoints = np.vstack([arm.fk_position(c.q) for c in chains])
     phases = tuple(lab for c in chains for lab in [c.label_of_segment[0], *c.label_of_segment])
@@ -497,7 +509,7 @@ def plan_fold(
 
 
 #: Curve parameters of the reference polylines (chord error of the arcs < 0.1 mm).
-_REF_S = np.linspace(0.0, 1.0, 49)
+_REF_S = np.linspace(0.0, 1.0, 33)
 _CHECK_FRACTIONS = np.array([0.15, 0.3, 0.5, 0.7, 0.85])
 #: Segments are refined above this fraction of the tolerance: the probes may miss the maximum.
 _CHECK_MARGIN = 0.8
@@ -516,12 +528,10 @@ def _check_deviation(
     if chain.curve is None:
         return 0.0, []
     nseg = len(tc.segments)
-    qs = np.concatenate(
-        [
-            _sample_segment(seg, _CHECK_FRACTIONS * dur)[0]
-            for seg, dur in zip(tc.segments, tc.durations, strict=True)
-        ]
-    )
+    nf = _CHECK_FRACTIONS.size
+    seg = np.repeat(np.arange(nseg), nf)
+    tau = (tc.durations[:, None] * _CHECK_FRACTIONS[None, :]).ravel()
+    qs = tc.bank.sample(seg, tau)[0]
     p = arm.fk_position(qs).reshape(nseg, _CHECK_FRACTIONS.size, 3)
     # Reference stretch of each segment: 9 points of the curve between its via points.
     u = np.linspace(0.0, 1.0, 9)
@@ -574,10 +584,12 @@ def _assemble(
     windows: list[tuple[float, float]] = []
     events: list[GripperEvent] = []
     t = 0.0
+    n_seg = 0
     for chain, tc in zip(chains, timed, strict=True):
         t_chain = t
-        for seg, dur, label in zip(tc.segments, tc.durations, chain.label_of_segment, strict=True):
-            pieces.append((t, float(dur), label, seg))
+        for dur, label in zip(tc.durations, chain.label_of_segment, strict=True):
+            pieces.append((t, float(dur), label, n_seg))  # index into the concatenated bank
+            n_seg += 1
             t += float(dur)
         windows.append((t_chain, t))
         last = chain.label_of_segment[-1]
@@ -598,14 +610,17 @@ def _assemble(
     A = np.zeros((times.size, 7))
     starts = np.array([pc[0] for pc in pieces])
     idx = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(pieces) - 1)
-    for k, (t0, dur, _label, what) in enumerate(pieces):
-        rows = np.nonzero(idx == k)[0]
-        if rows.size == 0:
-            continue
+    seg_of_piece = np.full(len(pieces), -1)
+    for k, (_t0, _dur, _label, what) in enumerate(pieces):
         if isinstance(what, np.ndarray):
-            P[rows] = what
-            continue
-        P[rows], V[rows], A[rows] = _sample_segment(what, np.minimum(times[rows] - t0, dur))
+            P[idx == k] = what
+        else:
+            seg_of_piece[k] = int(what)  # type: ignore[call-overload]
+    moving = seg_of_piece[idx] >= 0
+    durs = np.array([pc[1] for pc in pieces])
+    tau = np.minimum(times[moving] - starts[idx[moving]], durs[idx[moving]])
+    bank = _ProfileBank.concat([tc.bank for tc in timed])
+    P[moving], V[moving], A[moving] = bank.sample(seg_of_piece[idx[moving]], tau)
     spans: list[PhaseSpan] = []
     for t0, dur, label, _ in pieces:
         if spans and spans[-1].label == label:
