@@ -36,7 +36,7 @@ def _red_blob_centre(img: np.ndarray) -> tuple[float, float]:
 def test_marker_renders_where_the_camera_model_projects_it(
     scene: SimScene, p_world: tuple[float, float, float]
 ) -> None:
-    marker = scene.add_marker(p_world, radius_m=0.012, rgba=(1, 0, 0, 1))
+    marker = scene.add_marker(p_world, radius_m=0.008, rgba=(1, 0, 0, 1))
     try:
         img = scene.render()
     finally:
@@ -44,7 +44,8 @@ def test_marker_renders_where_the_camera_model_projects_it(
     assert img.shape == (480, 640, 3) and img.dtype == np.uint8
     x, y = _red_blob_centre(img)
     ex, ey = scene.camera.world_to_pixel(p_world)
-    assert abs(x - ex) < 0.6 and abs(y - ey) < 0.6
+    # Within a pixel (an off-axis sphere projects to an ellipse whose centroid shifts outwards).
+    assert abs(x - ex) < 0.8 and abs(y - ey) < 0.8
 
 
 def test_pixels_back_project_onto_the_rendered_table_plane(scene: SimScene) -> None:

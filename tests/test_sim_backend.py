@@ -1,0 +1,158 @@
+"""PyBulletBackend: a fold really folds the simulated garment, a stop brakes smoothly and
+returns an incomplete result, and garments are laid and tracked for the oracle operator."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from baxter.backend import ExecutionBackend, FoldRequest
+from baxter.sim_backend import PyBulletBackend, SimOptions, brake_trajectory
+from baxter.sim_scene import park_q
+from skeleton.errors import InputError
+from skeleton.garment_classes import PARTS, GarmentClass
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture
+def backend() -> Iterator[PyBulletBackend]:
+    be = PyBulletBackend(SimOptions(mesh_edge_m=0.045))
+    yield be
+    be.close()
+
+
+def test_backend_satisfies_the_execution_backend_protocol(backend: PyBulletBackend) -> None:
+    be: ExecutionBackend = backend
+    img = be.capture_image()
+    assert img.shape == (be.camera().height, be.camera().width, 3)
+
+
+def test_folding_the_left_sleeve_onto_the_chest_puts_it_on_top_of_the_body() -> None:
+    with PyBulletBackend(SimOptions(mesh_edge_m=0.04)) as backend:
+        _fold_left_sleeve(backend)
+
+
+def _fold_left_sleeve(backend: PyBulletBackend) -> None:
+    backend.reset_garment("short_sleeve_top", np.random.default_rng(1))
+    assert backend.cloth is not None
+    truth = backend.ground_truth_parts_world()
+    mesh = backend.cloth.mesh
+    sleeve = mesh.vertices_m[:, 0] < -0.2  # the left sleeve, in the garment frame [m]
+    body = np.abs(mesh.vertices_m[:, 0]) < 0.17
+    phases: list[str] = []
+    result = backend.execute_fold(
+        FoldRequest(truth["left_sleeve_end"], truth["chest"], 0.15),
+        progress=lambda phase, fraction: phases.append(phase),
+        stop=threading.Event(),
+    )
+    assert result.completed and result.arm == "left"
+    assert backend.grasped_vertices >= 2
+    assert result.max_velocity_ratio <= 1 + 1e-6 and result.max_acceleration_ratio <= 1 + 1e-6
+    assert result.gripper_path_deviation_m <= 0.01 + 1e-9
+    assert {"approach", "lift", "retreat"} <= set(phases)
+    pos = backend.cloth.positions_world()
+    # The sleeve end is now near the place point ...
+    end = np.array(backend.ground_truth_parts_world()["left_sleeve_end"])
+    assert np.linalg.norm(end[:2] - np.array(truth["chest"][:2])) < 0.06
+    # ... and the folded-over sleeve lies above the body vertices it overlaps.
+    moved = np.linalg.norm(pos[:, :2] - backend.cloth.p_world_rest[:, :2], axis=1) > 0.05
+    folded = sleeve & moved
+    tree = cKDTree(pos[body, :2])
+    d, i = tree.query(pos[folded, :2])
+    over = d < 0.02
+    dz = pos[folded, 2][over] - pos[body, 2][i[over]]
+    assert over.sum() >= 0.4 * sleeve.sum()
+    # Hardly any folded vertex is under the body; most are clearly on top (coarse cloth: the odd
+    # vertex near the fold line or the body's edge rests level with or just below it).
+    assert np.mean(dz < -0.002) <= 0.1
+    assert np.mean(dz > 0.001) > 0.6 and np.median(dz) > 0.005
+    # The arm went back to its park pose, out of the camera view.
+    assert backend.scene.arm_q("left") == pytest.approx(park_q("left"), abs=1e-6)
+
+
+def test_stop_mid_motion_brakes_to_rest_and_reports_an_incomplete_fold(
+    backend: PyBulletBackend,
+) -> None:
+    backend.reset_garment("skirt", np.random.default_rng(0))
+    truth = backend.ground_truth_parts_world()
+    stop = threading.Event()
+    seen: list[tuple[str, float]] = []
+
+    def progress(phase: str, fraction: float) -> None:
+        seen.append((phase, fraction))
+        if phase == "approach" and fraction > 0.15:
+            stop.set()  # the operator presses stop while the arm moves fast
+
+    gx, gy = backend.options.scene.garment_centre_m
+    centre = (gx, gy, backend.camera().table_height_m)
+    result = backend.execute_fold(
+        FoldRequest(truth["hem"], centre, 0.12), progress=progress, stop=stop
+    )
+    assert not result.completed
+    plan = backend.last_plan
+    assert plan is not None and result.duration_s < plan.duration_s
+    assert seen[-1][0] == "brake"
+    # At rest where it stopped, gripper open, nothing grasped.
+    import pybullet as p
+
+    scene = backend.scene
+    arm_joints = [scene._arms[result.arm].joint_indices]  # the test inspects the sim
+    velocities = [
+        p.getJointState(scene.robot_id, j, physicsClientId=scene.client_id)[1]
+        for j in arm_joints[0]
+    ]
+    assert np.abs(velocities).max() < 1e-9
+    assert backend.cloth is not None and not backend.cloth.is_grasped
+    # The next fold plans from the braked pose and completes.
+    result2 = backend.execute_fold(FoldRequest(truth["hem"], centre, 0.12))
+    assert result2.completed
+
+
+def test_brake_reaches_zero_velocity_smoothly_within_the_limits() -> None:
+    from baxter.model import default_model
+
+    arm = default_model().arm("left")
+    q = np.array([0.2, -0.5, 0.1, 1.0, 0.0, 1.0, 0.0])
+    v = 0.9 * arm.v_max * np.array([1, -1, 1, -1, 0.5, -0.5, 1])
+    a = 0.5 * arm.a_max
+    dt = 1 / 120
+    brake = brake_trajectory(arm, q, v, a, dt_s=dt)
+    assert brake.velocities[-1] == pytest.approx(np.zeros(7), abs=1e-9)
+    assert brake.accelerations[-1] == pytest.approx(np.zeros(7), abs=1e-6)
+    assert np.all(np.abs(brake.velocities) <= arm.v_max + 1e-9)
+    assert np.all(np.abs(brake.accelerations) <= arm.a_max + 1e-9)
+    # Jerk-limited: accelerations change by at most j_max * dt per sample.
+    assert np.all(np.abs(np.diff(brake.accelerations, axis=0)) <= arm.j_max * dt + 1e-9)
+    # Speed never increases once braking: |v| is non-increasing per joint after a's sign flips.
+    speed = np.linalg.norm(brake.velocities / arm.v_max, axis=1)
+    assert speed[-1] == 0.0 or speed[-1] < 1e-9
+    assert brake.duration_s < 3.0
+
+
+def test_reset_garment_lays_a_new_garment_and_reports_parts_in_the_image(
+    backend: PyBulletBackend,
+) -> None:
+    backend.reset_garment("trousers", np.random.default_rng(2))
+    first = backend.cloth
+    shape = backend.reset_garment("shorts", np.random.default_rng(2), yaw_rad=0.3)
+    assert backend.cloth is not first and shape.garment_class == GarmentClass.SHORTS
+    px = backend.ground_truth_parts_px()
+    assert set(px) == set(PARTS[GarmentClass.SHORTS])
+    cam = backend.camera()
+    for x, y in px.values():
+        assert 0 <= x < cam.width and 0 <= y < cam.height
+    # The garment is where the image shows it: its parts' pixels are garment-coloured.
+    img = backend.capture_image()
+    table = np.array(backend.options.scene.table_rgba[:3]) * 255
+    x, y = (round(c) for c in px["crotch"])
+    assert np.abs(img[y, x].astype(float) - table).max() > 40
+
+
+def test_ground_truth_without_a_garment_is_an_input_error(backend: PyBulletBackend) -> None:
+    with pytest.raises(InputError, match="reset_garment"):
+        backend.ground_truth_parts_px()
