@@ -38,8 +38,10 @@ NEUTRAL_Q.setflags(write=False)
 #: and the trajectory controller never has to clip. Shoulder/elbow joints carry the arm's mass
 #: and get half the wrist's values.
 DEFAULT_A_MAX: tuple[float, ...] = (1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0)
-#: Jerk limits [rad/s^3] per joint s0..w2 (conservative, see :data:`DEFAULT_A_MAX`).
-DEFAULT_J_MAX: tuple[float, ...] = (6.0, 6.0, 6.0, 6.0, 16.0, 16.0, 16.0)
+#: Jerk limits [rad/s^3] per joint s0..w2 (our choice as well, see :data:`DEFAULT_A_MAX`): the
+#: acceleration ramps from zero to a_max in 0.15 s, smooth enough for the series-elastic
+#: actuators and the cloth in the gripper.
+DEFAULT_J_MAX: tuple[float, ...] = (10.0, 10.0, 10.0, 10.0, 25.0, 25.0, 25.0)
 
 DEFAULT_URDF_PATH: Path = Path(__file__).resolve().parent / "urdf" / "baxter.urdf"
 

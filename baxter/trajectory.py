@@ -58,7 +58,7 @@ class PlanOptions:
     approach_height_m: float = 0.10
     grasp_offset_m: float = 0.0
     max_deviation_m: float = 0.01
-    sample_spacing_m: float = 0.10
+    sample_spacing_m: float = 0.07
     via_velocity_scale: float = 0.8
     gripper_dwell_s: float = 0.4
     sample_rate_hz: float = 100.0
@@ -81,7 +81,9 @@ class PlanOptions:
 class FoldPlan:
     """A planned fold: the arm, its timed joint trajectory and quality figures.
 
-    cartesian_waypoints : (K, 3) the via points [m] (base frame) the motion passes exactly.
+    cartesian_waypoints : (K, 3) the via points [m] (base frame) the motion passes exactly,
+        chain by chain (a chain's first point repeats the previous chain's last).
+    joint_waypoints : (K, 7) the joint angles [rad] at those via points.
     waypoint_phases : phase label of each via point.
     gripper_path_deviation_m : max distance of the tool frame from the Cartesian path [m]
         over the Cartesian phases (descend, lift, lower, retreat).
@@ -92,6 +94,7 @@ class FoldPlan:
     arm: Arm
     trajectory: JointTrajectory
     cartesian_waypoints: np.ndarray = field(repr=False)
+    joint_waypoints: np.ndarray = field(repr=False)
     waypoint_phases: tuple[str, ...]
     gripper_path_deviation_m: float
     max_velocity_ratio: float
@@ -239,18 +242,20 @@ class _ProfileBank:
         return pos, vel, acc
 
 
-def _via_states(arm: ArmModel, q: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+def _via_states(
+    arm: ArmModel, q: np.ndarray, scale: float, slowdown: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Velocities and accelerations (m+1, 7) at the via points of a chain, zero at both ends.
 
     Strategy: per-joint velocities chosen independently make neighbouring segments disagree
     (a jerk-limited joint cannot change its velocity within a short segment and overshoots),
     so we derive all via states from ONE smooth time parameterisation of the chain: a cubic
     spline q(s) through the via points (s = cumulative joint-space chord), traversed at a path
-    speed sigma(s) that ramps up from the first stop and down to the last under a constant path
-    acceleration, and is capped so that sigma |dq/ds| <= scale v_max, sigma^2 |d2q/ds2| <=
-    a_max / 2 and sigma^3 |d3q/ds3| <= j_max / 2. Then v = sigma dq/ds and
-    a = sigma^2 d2q/ds2 + sdd dq/ds, so consecutive ruckig segments agree and each lasts about
-    delta_s / sigma.
+    speed sigma(s) capped at every via point so that sigma |dq/ds| <= scale v_max,
+    sigma^2 |d2q/ds2| <= a_max / 2 and sigma^3 |d3q/ds3| <= j_max / 2, and limited by forward
+    and backward passes to a bounded path acceleration (zero at both stops). Then
+    v = sigma dq/ds and a = sigma^2 d2q/ds2 + sdd dq/ds, so consecutive ruckig segments agree
+    and each lasts about delta_s / sigma.
     """
     m = q.shape[0] - 1
     v = np.zeros_like(q)
@@ -263,14 +268,21 @@ def _via_states(arm: ArmModel, q: np.ndarray, scale: float) -> tuple[np.ndarray,
     sig_v = scale / np.max(np.abs(d1) / arm.v_max, axis=1)
     sig_a = np.sqrt(0.5 / np.maximum(np.max(np.abs(d2) / arm.a_max, axis=1), 1e-12))
     sig_j = np.cbrt(0.5 / np.maximum(np.max(np.abs(d3) / arm.j_max, axis=1), 1e-12))
-    sigma_cap = float(np.min(np.minimum(np.minimum(sig_v, sig_a), sig_j)))
-    # Constant path acceleration for the ramps: alpha |dq/ds| <= a_max / 2.
+    # Path speed: the local caps, then forward/backward passes so that sigma^2 changes by at
+    # most alpha * delta_s between via points (v^2 = v0^2 + 2 a d with a margin of 2), where
+    # alpha bounds the path acceleration by a_max / 2 on every joint.
+    sig2 = np.minimum(np.minimum(sig_v, sig_a), sig_j) ** 2
+    sig2[0] = sig2[-1] = 0.0
     alpha = 0.5 / float(np.max(np.abs(d1) / arm.a_max))
-    dist = np.minimum(s, s[-1] - s)
-    sigma = np.minimum(sigma_cap, np.sqrt(alpha * dist))  # v^2 = alpha d (half of 2 a d)
-    ramp_up = (np.sqrt(alpha * s) < sigma_cap) & (s < 0.5 * s[-1])
-    ramp_down = (np.sqrt(alpha * (s[-1] - s)) < sigma_cap) & (s >= 0.5 * s[-1])
-    sdd = np.where(ramp_up, 0.5 * alpha, np.where(ramp_down, -0.5 * alpha, 0.0))
+    ds = np.diff(s)
+    for i in range(1, m + 1):
+        sig2[i] = min(sig2[i], sig2[i - 1] + alpha * ds[i - 1])
+    for i in range(m - 1, -1, -1):
+        sig2[i] = min(sig2[i], sig2[i + 1] + alpha * ds[i])
+    sig2 *= slowdown**2  # a refined chain that still deviates is traversed more slowly
+    sigma = np.sqrt(sig2)
+    sdd = np.zeros(m + 1)
+    sdd[1:-1] = (sig2[2:] - sig2[:-2]) / (2.0 * (s[2:] - s[:-2]))  # sdd = d(sigma^2)/ds / 2
     v = sigma[:, None] * d1
     a = (sigma**2)[:, None] * d2 + sdd[:, None] * d1
     v[0] = v[-1] = 0.0
@@ -339,7 +351,7 @@ class _TimedChain:
 
 def _time_chain(timer: _Timer, arm: ArmModel, chain: _Chain, scale: float) -> _TimedChain:
     """Time one chain; via velocities that make a joint leave its limits are zeroed."""
-    v, a = _via_states(arm, chain.q, scale * chain.velocity_scale)
+    v, a = _via_states(arm, chain.q, scale, chain.velocity_scale)
     for _attempt in range(8):
         segs: list[object] = []
         bad = False
@@ -494,12 +506,19 @@ def plan_fold(
             ref_s = _REF_S if chain.curve.label == "lift" else np.array([0.0, 1.0])
             d = _polyline_distance(p, chain.curve.fn(ref_s))
             deviation = max(deviation, float(d.max()))
-    waypoints = np.vstack([arm.fk_position(c.q) for c in chains])
+    # The Cartesian targets of the via points (FK of the start pose for the approach).
+    waypoints = np.vstack(
+        [
+            np.vstack([arm.fk_position(c.q[0]), pre]) if c.curve is None else c.curve.fn(c.s)
+            for c in chains
+        ]
+    )
     phases = tuple(lab for c in chains for lab in [c.label_of_segment[0], *c.label_of_segment])
     return FoldPlan(
         arm=arm_name,
         trajectory=traj,
         cartesian_waypoints=waypoints,
+        joint_waypoints=np.vstack([c.q for c in chains]),
         waypoint_phases=phases,
         gripper_path_deviation_m=deviation,
         max_velocity_ratio=traj.max_velocity_ratio(arm.v_max),
