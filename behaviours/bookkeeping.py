@@ -209,7 +209,8 @@ class FinishGarment(py_trees.behaviour.Behaviour):
     """Closes the garment: builds its :class:`GarmentOutcome`, appends it to ``RESULTS`` and
     hands it to ``on_done`` (which must return quickly: the runner queues file writes).
 
-    Reads: ``TALLY``, ``BEFORE_IMAGE``, ``AFTER_IMAGE``, ``REPRESENTATION_ACCEPTED``.
+    Reads: ``TALLY``, ``BEFORE_IMAGE``, ``AFTER_IMAGE``, ``REPRESENTATION_ACCEPTED``,
+    ``SKELETON``.
     Writes: ``RESULTS``.
     """
 
@@ -226,7 +227,7 @@ class FinishGarment(py_trees.behaviour.Behaviour):
         self.blackboard = self.attach_blackboard_client(name=name)
         register_keys(
             self.blackboard,
-            reads=(K.TALLY, K.BEFORE_IMAGE, K.AFTER_IMAGE, K.REPRESENTATION_ACCEPTED),
+            reads=(K.TALLY, K.BEFORE_IMAGE, K.AFTER_IMAGE, K.REPRESENTATION_ACCEPTED, K.SKELETON),
             writes=(K.RESULTS,),
         )
 
@@ -247,6 +248,7 @@ class FinishGarment(py_trees.behaviour.Behaviour):
             duration_s=self._clock() - tally.started_s,
             skeleton_error=tally.skeleton_error,
             new_plan=tuple(tally.new_plan),
+            skeleton=get_or(self.blackboard, K.SKELETON, None),
             before_image=get_or(self.blackboard, K.BEFORE_IMAGE, None),
             after_image=get_or(self.blackboard, K.AFTER_IMAGE, None),
         )

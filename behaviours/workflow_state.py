@@ -17,7 +17,7 @@ import numpy as np
 from behaviours.operator_channel import ProposalUpdate
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
-from skeleton.graph import XY
+from skeleton.graph import XY, SkeletonGraph
 
 ActionSource = Literal["proposal", "operator", "new_plan"]
 
@@ -167,6 +167,7 @@ class GarmentOutcome:
     duration_s: float
     skeleton_error: str = ""
     new_plan: tuple[ShownAction, ...] = ()
+    skeleton: SkeletonGraph | None = field(default=None, repr=False, compare=False)
     before_image: np.ndarray | None = field(default=None, repr=False, compare=False)
     after_image: np.ndarray | None = field(default=None, repr=False, compare=False)
 

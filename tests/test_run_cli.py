@@ -97,3 +97,36 @@ def test_main_job_folds_one_garment_in_the_pybullet_simulation(
     result = json.loads((garment / "result.json").read_text())
     assert len(result["executed"]) >= 1
     assert (garment / "after.png").stat().st_size > 0
+
+
+def test_a_noisy_operator_run_saves_the_operators_new_plan_and_counts_errors(
+    tmp_path: Path,
+) -> None:
+    from trees.plans import load_plan
+
+    code, out = _run(
+        tmp_path,
+        "--backend",
+        "dry-run",
+        "--garments",
+        "1",
+        "--repeats",
+        "3",
+        "--operator",
+        "noisy:mistake=0.5",
+        "--seed",
+        "4",
+    )
+    assert code == 0
+    results = [
+        json.loads((g / "result.json").read_text()) for g in sorted((out / "garments").iterdir())
+    ]
+    rejected = [r for r in results if r["representation_error"]]
+    errors = sum(r["proposal_errors"] for r in results) + len(rejected)
+    assert errors > 0  # with a 50 % mistake rate over 3 repetitions some verdict flipped
+    for g, r in zip(sorted((out / "garments").iterdir()), results, strict=True):
+        if r["representation_error"]:
+            plan = load_plan(g / "new_plan.json")  # the operator's plan, valid and reloadable
+            assert len(plan.actions) == len(r["new_plan"]) == 2
+    (row,) = list(csv.DictReader((out / "report.csv").open()))
+    assert int(row["representations_correct"]) == 3 - len(rejected)

@@ -12,7 +12,8 @@
    progress bar on stderr and one line per decision (and the live tree with ``--show-tree``);
    Ctrl-C acts as the operator's STOP (the robot brakes, then the run ends);
 4. writes per-garment results (``DIR/garments/NNN_ITEM_rR/result.json``, ``before.png``,
-   ``after.png``) from a writer thread, and at the end ``DIR/report.md``, ``DIR/report.csv`` and
+   ``after.png``, and ``new_plan.json`` when the operator defined a new plan) from a writer
+   thread, and at the end ``DIR/report.md``, ``DIR/report.csv`` and
    ``DIR/run.json``, all atomically.
 """
 
@@ -326,6 +327,18 @@ def write_garment(out_dir: Path, outcome: GarmentOutcome) -> Path:
     if outcome.after_image is not None:
         write_png(folder / "after.png", outcome.after_image)
         doc["after_image"] = "after.png"
+    if outcome.new_plan and outcome.skeleton is not None:
+        from trees.new_plan import plan_from_actions
+        from trees.plans import save_plan
+
+        plan = plan_from_actions(
+            outcome.job.garment_class,
+            outcome.skeleton,
+            outcome.new_plan,
+            name=f"{outcome.job.item}_r{outcome.job.repeat + 1}_operator_plan",
+        )
+        save_plan(plan, folder / "new_plan.json")
+        doc["new_plan_file"] = "new_plan.json"
     write_atomic(folder / "result.json", json.dumps(doc, indent=1) + "\n")
     return folder
 
