@@ -130,3 +130,32 @@ def test_a_noisy_operator_run_saves_the_operators_new_plan_and_counts_errors(
             assert len(plan.actions) == len(r["new_plan"]) == 2
     (row,) = list(csv.DictReader((out / "report.csv").open()))
     assert int(row["representations_correct"]) == 3 - len(rejected)
+
+
+def test_headset_run_over_real_tcp_with_the_simulated_headset(tmp_path: Path) -> None:
+    import socket
+    import threading
+
+    from trees.operators.factory import make_operator
+    from trees.plans import load_plan
+    from vr_bridge.headset_sim import HeadsetSimulator
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    headset = HeadsetSimulator(make_operator("oracle", plan=load_plan(PLAN2)), port=port)
+    stop = threading.Event()
+    thread = threading.Thread(
+        target=headset.run, kwargs={"stop": stop, "give_up_after_s": 60.0}, daemon=True
+    )
+    thread.start()
+    try:
+        code, out = _run(tmp_path, "--backend", "dry-run", "--headset", "--port", str(port))
+    finally:
+        stop.set()
+        thread.join(10.0)
+        headset.client.close()
+    assert code == 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["operator"] == "headset" and run["garments_finished"] == 1
+    assert run["decisions_recorded"] == 5  # accept, then propose + send for each of 2 steps
