@@ -15,14 +15,18 @@ Goal: >= 95 % of actions right with ``matching``. The paper's Table I: 25/30 rep
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+# benchmarks/skeleton.py is named like the package: keep this folder off the import path.
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != os.path.dirname(__file__)]
 
-from trees.plans import load_plan
-from trees.proposal_eval import HELDOUT_SEED, evaluate_plans, totals
+import numpy as np  # noqa: E402
+
+from trees.plans import load_plan  # noqa: E402
+from trees.proposal_eval import HELDOUT_SEED, evaluate_plans, totals  # noqa: E402
 
 PLANS_DIR = Path(__file__).resolve().parents[1] / "plans"
 
@@ -41,7 +45,8 @@ def main(argv: list[str]) -> int:
 
     head = (
         f"{'plan':<26} {'steps':>5} {'garm':>5} {'skel fail':>9} | "
-        f"{'repr ok (ours/paper)':>21} | {'actions ok (ours / paper rule)':>34}"
+        f"{'repr ok (ours/paper)':>21} | {'actions ok (ours / paper rule)':>34} | "
+        f"{'skeleton allows':>15} {'ours there':>10}"
     )
     print(head)
     print("-" * len(head))
@@ -51,13 +56,21 @@ def main(argv: list[str]) -> int:
             f"{s.plan_name:<26} {s.n_steps:>5} {m.garments:>5} {s.extraction_failures:>9} | "
             f"{m.representations_ok:>9}/{b.representations_ok:<11} | "
             f"{m.actions_ok:>4}/{m.actions:<4} {100 * m.accuracy:5.1f}%  /  "
-            f"{b.actions_ok:>4}/{b.actions:<4} {100 * b.accuracy:5.1f}%"
+            f"{b.actions_ok:>4}/{b.actions:<4} {100 * b.accuracy:5.1f}% | "
+            f"{100 * m.achievable / max(m.actions, 1):14.1f}% "
+            f"{100 * m.accuracy_when_achievable:9.1f}%"
         )
     ok, n = totals(scores, "matching")
     bok, bn = totals(scores, "adjacency_only")
     print("-" * len(head))
     print(f"matching (ours):        {ok}/{n} actions right = {100 * ok / max(n, 1):.1f}%")
     print(f"adjacency only (paper): {bok}/{bn} actions right = {100 * bok / max(bn, 1):.1f}%")
+    aok, an = totals(scores, "matching", achievable_only=True)
+    print(
+        f"skeleton has a node on every needed part for {an}/{n} actions "
+        f"({100 * an / max(n, 1):.1f}%); matching gets {aok}/{an} of those right "
+        f"({100 * aok / max(an, 1):.1f}%)"
+    )
     print("paper Table I (real garments, real robot): 69/84 proposals = 82.1%")
     conf_ok = [c for s in scores for c in s.methods["matching"].confidence_ok]
     conf_bad = [c for s in scores for c in s.methods["matching"].confidence_wrong]

@@ -100,11 +100,16 @@ REFERENCE_TOLERANCE_FRAC = 0.10
 MAX_REFERENCE_TRIES = 50
 
 
+def _nearest_node(skeleton: SkeletonGraph, xy: tuple[float, float]) -> int:
+    return min(range(len(skeleton.nodes)), key=lambda i: math.dist(skeleton.nodes[i].xy, xy))
+
+
 def reference_skeleton(
     garment_class: GarmentClass, needed_parts: tuple[str, ...], *, seed: int = SEED
 ) -> SkeletonGraph:
     """The skeleton of the first generated reference garment (seeds ``seed, seed+1, ...``)
-    whose nodes for ``needed_parts`` (the plan's) sit on their ground-truth parts.
+    whose nodes for ``needed_parts`` (the plan's) sit on their ground-truth parts, each being
+    the node nearest to its part (the one a user would select for it).
 
     Why: the user defines a plan on a representation they accepted; a plan recorded on a
     skeleton with a misplaced node would teach the proposals the wrong part.
@@ -133,6 +138,7 @@ def reference_skeleton(
                 or skeleton.nodes[i].part != part
                 or math.dist(skeleton.nodes[i].xy, garment.parts_xy[part])
                 > REFERENCE_TOLERANCE_FRAC * size_px
+                or _nearest_node(skeleton, garment.parts_xy[part]) != i
             )
         ]
         if not off:

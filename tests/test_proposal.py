@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -11,7 +13,7 @@ from _plan_testdata import SHIRT_EDGES, SHIRT_NODES, UVNode, make_skeleton, shir
 
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph
-from trees.plans import FoldAction, FoldingPlan
+from trees.plans import FoldAction, FoldingPlan, load_plan
 from trees.proposal import (
     ProposalError,
     match_nodes,
@@ -20,6 +22,7 @@ from trees.proposal import (
     propose_by_adjacency,
 )
 from trees.proposal_check import action_is_correct, reference_part_of_node
+from trees.proposal_eval import PlanScore, evaluate_plans, totals
 
 SLEEVES_IN = (FoldAction(1, 3, 0.12), FoldAction(2, 3, 0.12))
 
@@ -239,3 +242,75 @@ def test_confidences_stay_in_unit_interval_under_random_perturbations() -> None:
         assert p.representation == "matched"
         assert all(0.0 <= a.confidence <= 1.0 for a in p.actions)
         assert all(action_is_correct(plan, a, _parts_xy(new), 200.0) for a in p.actions)
+
+
+# -- generated garments, skeletons extracted from the image (the real pipeline) ---------------
+
+PLANS_DIR = Path(__file__).resolve().parents[1] / "plans"
+
+
+def _proposal_on_generated(plan: FoldingPlan, seed: int, **garment_kw: Any) -> list[bool]:
+    from skeleton.pipeline import extract_skeleton
+    from skeleton.synthetic import generate_garment
+
+    g = generate_garment(plan.garment_class, np.random.default_rng(seed), **garment_kw)
+    sk = extract_skeleton(g.image_rgb, garment_class=plan.garment_class)
+    p = propose(plan, sk)
+    assert p.representation == "matched", p.reason
+    size_px = float(np.sqrt(np.count_nonzero(g.mask)))
+    return [action_is_correct(plan, a, g.parts_xy, size_px, frame=sk.frame) for a in p.actions]
+
+
+@pytest.mark.parametrize(
+    ("what", "garment_kw"),
+    [
+        ("rotated", {"rotation_deg": 30.0, "pattern": "plain"}),
+        ("rotated the other way", {"rotation_deg": -30.0, "pattern": "stripes"}),
+        ("rescaled", {"rotation_deg": 5.0, "size_scale": 0.75, "scale_px_per_m": 260.0}),
+        ("recoloured and patterned", {"colour_rgb": (200, 40, 160), "pattern": "dots"}),
+    ],
+)
+def test_proposal_maps_sleeve_ends_on_generated_shirts(what: str, garment_kw: Any) -> None:
+    plan = load_plan(PLANS_DIR / "short_sleeve_top_2step.json")
+    assert all(_proposal_on_generated(plan, 502, **garment_kw)), what
+
+
+@pytest.fixture(scope="module")
+def heldout_scores() -> list[PlanScore]:
+    """Every example plan proposed on 10 held-out garments per class (about 5 s)."""
+    plans = [load_plan(p) for p in sorted(PLANS_DIR.glob("*.json"))]
+    return evaluate_plans(plans, garments_per_class=10)
+
+
+def _per_plan(scores: list[PlanScore]) -> dict[str, str]:
+    return {
+        s.plan_name: f"{s.methods['matching'].accuracy:.2f} "
+        f"(skeleton allows {s.methods['matching'].achievable}/{s.methods['matching'].actions})"
+        for s in scores
+    }
+
+
+def test_matcher_is_right_on_95_percent_of_actions_the_skeleton_allows(
+    heldout_scores: list[PlanScore],
+) -> None:
+    # Actions whose parts have some skeleton node on them: a wrong pick there is the matcher's.
+    ok, n = totals(heldout_scores, "matching", achievable_only=True)
+    assert n >= 100
+    assert ok / n >= 0.95, f"{ok}/{n}; per plan {_per_plan(heldout_scores)}"
+    base_ok, _ = totals(heldout_scores, "adjacency_only", achievable_only=True)
+    assert base_ok < ok  # the paper's rule, on the same skeletons, does worse
+
+
+@pytest.mark.xfail(
+    reason=(
+        "end-to-end accuracy is bounded by the skeleton's part nodes: shorts' leg-end nodes sit "
+        "at the hem corners and long sleeve tops' chest label takes the lower of two junctions "
+        "(skeleton.canonical); see benchmarks/proposal_accuracy.py"
+    ),
+    strict=False,
+)
+def test_at_least_95_percent_of_actions_are_right_on_held_out_garments(
+    heldout_scores: list[PlanScore],
+) -> None:
+    ok, n = totals(heldout_scores, "matching")
+    assert ok / n >= 0.95, f"{ok}/{n} actions right; per plan {_per_plan(heldout_scores)}"

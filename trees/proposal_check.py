@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from skeleton.graph import XY, GarmentFrame
+from skeleton.graph import XY, GarmentFrame, SkeletonGraph
 from trees.plans import FoldingPlan
 from trees.proposal import ProposedAction
 
@@ -121,5 +121,38 @@ def action_is_correct(
             if best != part:
                 return False
         elif not point_is_on_part(point, part, parts_xy, size_px, tolerance_frac=tolerance_frac):
+            return False
+    return True
+
+
+def skeleton_can_serve_action(
+    plan: FoldingPlan,
+    step: int,
+    skeleton: SkeletonGraph,
+    parts_xy: Mapping[str, Sequence[float]],
+    size_px: float,
+    *,
+    tolerance_frac: float = DEFAULT_TOLERANCE_FRAC,
+) -> bool:
+    """True when some node of ``skeleton`` lies on each part the plan's step picks and places
+    at (same rule as :func:`action_is_correct`, before offsets).
+
+    Why: separates the two sources of proposal errors. When no node sits on the needed part,
+    no node-based proposal can be right (the skeleton is the problem, as in the paper's
+    representation errors); when one does, picking another is the matcher's fault.
+    """
+    action = plan.actions[step]
+    for node_id in (action.pick_node, action.place_node):
+        part, disp = _part_and_displacement(plan, node_id)
+        if not any(
+            point_is_on_part(
+                _corrected(nd.xy, (0.0, 0.0), disp, skeleton.frame),
+                part,
+                parts_xy,
+                size_px,
+                tolerance_frac=tolerance_frac,
+            )
+            for nd in skeleton.nodes
+        ):
             return False
     return True

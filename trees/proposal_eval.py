@@ -26,7 +26,7 @@ from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph
 from trees.plans import FoldingPlan
 from trees.proposal import Proposal, propose, propose_by_adjacency
-from trees.proposal_check import action_is_correct
+from trees.proposal_check import action_is_correct, skeleton_can_serve_action
 
 _log = logging.getLogger(__name__)
 
@@ -50,12 +50,20 @@ class MethodScore:
     actions_ok: int = 0
     actions: int = 0
     seconds: float = 0.0
+    #: Actions for which the extracted skeleton has a node on every needed part.
+    achievable: int = 0
+    achievable_ok: int = 0
     confidence_ok: list[float] = field(default_factory=list)
     confidence_wrong: list[float] = field(default_factory=list)
 
     @property
     def accuracy(self) -> float:
         return self.actions_ok / self.actions if self.actions else float("nan")
+
+    @property
+    def accuracy_when_achievable(self) -> float:
+        """Accuracy over the actions the skeleton made possible (the matcher's own share)."""
+        return self.achievable_ok / self.achievable if self.achievable else float("nan")
 
 
 @dataclass
@@ -113,6 +121,11 @@ def evaluate_plans(
                     ms.actions += len(plan.actions)
                     if skeleton is None:
                         continue
+                    possible = [
+                        skeleton_can_serve_action(plan, k, skeleton, garment.parts_xy, size_px)
+                        for k in range(len(plan.actions))
+                    ]
+                    ms.achievable += sum(possible)
                     t0 = time.perf_counter()
                     proposal = proposer(plan, skeleton)
                     ms.seconds += time.perf_counter() - t0
@@ -124,12 +137,17 @@ def evaluate_plans(
                             plan, a, garment.parts_xy, size_px, frame=skeleton.frame
                         )
                         ms.actions_ok += ok
+                        ms.achievable_ok += ok and possible[a.step]
                         (ms.confidence_ok if ok else ms.confidence_wrong).append(a.confidence)
     return scores
 
 
-def totals(scores: Sequence[PlanScore], method: str) -> tuple[int, int]:
-    """(correct actions, all actions) of ``method`` over ``scores``."""
-    ok = sum(s.methods[method].actions_ok for s in scores)
-    n = sum(s.methods[method].actions for s in scores)
-    return ok, n
+def totals(
+    scores: Sequence[PlanScore], method: str, *, achievable_only: bool = False
+) -> tuple[int, int]:
+    """(correct actions, all actions) of ``method`` over ``scores``; with ``achievable_only``
+    only the actions whose parts the skeleton had a node on."""
+    ms = [s.methods[method] for s in scores]
+    if achievable_only:
+        return sum(m.achievable_ok for m in ms), sum(m.achievable for m in ms)
+    return sum(m.actions_ok for m in ms), sum(m.actions for m in ms)
