@@ -14,8 +14,9 @@ What makes the scenes hard on purpose: patterned garments (stripes, dots, prints
 inside the garment, backgrounds are textured (wood grain, bed sheets with folds, blankets, tiles
 with grout, patterned floors), the light is uneven (gradient, vignette), the garment casts a
 soft shadow and has soft wrinkle shading, and there is sensor noise and sometimes blur. What is
-avoided on purpose: a garment of the same colour as its background (the mean colours differ by
-at least :data:`MIN_CONTRAST_LAB` in CIE Lab), which no colour-based method can separate.
+avoided on purpose: a garment of the same colour as its background (the garment's main colour
+is at least :data:`MIN_CONTRAST_LAB` in CIE Lab from 98% of the surface's colours, pattern colours
+at least 20), which no colour-based method can separate.
 
 Everything is drawn from the ``rng`` passed in, so one seed gives one image; rendering a
 640x480 scene takes a few milliseconds (low-resolution noise fields upscaled with OpenCV,
@@ -228,9 +229,9 @@ def generate_garment(
     f = 2 if w * h > 120_000 else 1
     wl, hl = -(-w // f), -(-h // f)
     bg_low = _BACKGROUND_PAINTERS[background_name](rng, wl, hl)
-    bg_mean = np.array(cv2.mean(bg_low)[:3], np.float32)
+    bg_palette = _palette_lab(bg_low)
     if colour_rgb is None:
-        colour = _contrasting_colour(rng, bg_mean)
+        colour = _contrasting_colour(rng, bg_palette)
     else:
         colour = np.clip(np.asarray(colour_rgb, dtype=np.float32), 0, 255)
         if colour.shape != (3,):
@@ -248,7 +249,7 @@ def generate_garment(
             _View(lx0, ly0, lx1 - lx0, ly1 - ly0, f),
             pattern_name,
             colour,
-            bg_mean,
+            bg_palette,
             np.asarray(centre_xy, dtype=float),
             parts_xy,
             rotation_deg,
@@ -275,7 +276,7 @@ def generate_garment(
         m_shadow = np.array([[1, 0, off[0]], [0, 1, off[1]]], dtype=np.float32)
         sh = cv2.warpAffine(alpha_low_f, m_shadow, (wl, hl))
         sh = cv2.GaussianBlur(sh, (0, 0), float(rng.uniform(4, 10)) / f)
-        strength = float(rng.uniform(0.2, 0.45))
+        strength = float(rng.uniform(0.1, 0.3))
         light_low = light_low * (1.0 - strength * sh * (1.0 - alpha_low_f))
     light = cv2.resize(light_low, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else light_low
     img *= light[..., None]
@@ -373,19 +374,27 @@ def _random_colour(rng: np.random.Generator) -> np.ndarray:
     return cv2.cvtColor(hsv_u8, cv2.COLOR_HSV2RGB).reshape(3).astype(np.float32)
 
 
+def _palette_lab(bg: np.ndarray) -> np.ndarray:
+    """The background's colours: a regular 16x16 grid of its pixels, in Lab ``(256, 3)``."""
+    h, w = bg.shape[:2]
+    ys = np.linspace(0, h - 1, 16).astype(int)
+    xs = np.linspace(0, w - 1, 16).astype(int)
+    return _rgb_to_lab(np.clip(bg[np.ix_(ys, xs)], 0, 255))
+
+
 def _contrasting_colour(
-    rng: np.random.Generator, against_rgb: np.ndarray, min_delta: float = MIN_CONTRAST_LAB
+    rng: np.random.Generator, palette_lab: np.ndarray, min_delta: float = MIN_CONTRAST_LAB
 ) -> np.ndarray:
-    ref = _rgb_to_lab(against_rgb)[0]
-    best, best_d = None, -1.0
+    """A random colour at least ``min_delta`` (Lab) from nearly all (98%) background colours:
+    a multi-coloured surface (tartan, checkerboard) must not contain the garment's colour."""
+    best, best_d = _random_colour(rng), -1.0
     for _ in range(40):
         c = _random_colour(rng)
-        d = float(np.linalg.norm(_rgb_to_lab(c)[0] - ref))
+        d = float(np.percentile(np.linalg.norm(palette_lab - _rgb_to_lab(c)[0], axis=1), 2))
         if d >= min_delta:
             return c
         if d > best_d:
             best, best_d = c, d
-    assert best is not None
     return best
 
 
@@ -504,7 +513,7 @@ def _paint_garment(
     view: _View,
     pattern: str,
     colour: np.ndarray,
-    bg_mean: np.ndarray,
+    bg_palette: np.ndarray,
     centre_xy: np.ndarray,
     parts_xy: dict[str, XY],
     rotation_deg: float,
@@ -524,7 +533,7 @@ def _paint_garment(
     v_m = (-s * dx - c * dy) * inv
     img = np.broadcast_to(colour.reshape(1, 1, 3), (h, w, 3)).astype(np.float32)
     if pattern != "plain":
-        second = _contrasting_colour(rng, bg_mean, 20.0)
+        second = _contrasting_colour(rng, bg_palette, 20.0)
         if np.linalg.norm(_rgb_to_lab(second)[0] - _rgb_to_lab(colour)[0]) < 15.0:
             second = np.clip(255.0 - second, 0, 255).astype(np.float32)
         if pattern == "stripes":
@@ -548,7 +557,7 @@ def _paint_garment(
         if pattern == "print":
             img = np.ascontiguousarray(img)
             parts_view = {n: tuple(view.to_view(np.array(p))) for n, p in parts_xy.items()}
-            _draw_logo(rng, img, parts_view, rotation_deg, scale_px_per_m / view.f, bg_mean)
+            _draw_logo(rng, img, parts_view, rotation_deg, scale_px_per_m / view.f, bg_palette)
     wrinkles = 1.0 + 0.06 * _smooth_noise(rng, w, h, float(rng.uniform(5, 12)))
     return img * wrinkles[..., None]
 
@@ -559,7 +568,7 @@ def _draw_logo(
     parts_xy: dict[str, XY],
     rotation_deg: float,
     scale_px_per_m: float,
-    bg_mean: np.ndarray,
+    bg_palette: np.ndarray,
 ) -> None:
     """A printed logo: a few rotated boxes and discs between the garment's centre parts."""
     names = [n for n in ("chest", "crotch", "waist", "neck", "hem") if n in parts_xy]
@@ -568,7 +577,7 @@ def _draw_logo(
     right = np.array([math.cos(a), -math.sin(a)])
     up = np.array([-math.sin(a), -math.cos(a)])
     for _ in range(int(rng.integers(2, 5))):
-        col = tuple(float(v) for v in _contrasting_colour(rng, bg_mean, 20.0))
+        col = tuple(float(v) for v in _contrasting_colour(rng, bg_palette, 20.0))
         centre = anchor + scale_px_per_m * (
             rng.uniform(-0.06, 0.06) * right + rng.uniform(-0.08, 0.04) * up
         )

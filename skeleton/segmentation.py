@@ -1,0 +1,706 @@
+"""Garment segmentation: one mask of the flat garment lying on a table, bed, blanket, tiles or
+a patterned floor.
+
+Why this design: the whole image -> skeleton pipeline has a budget of a few milliseconds per
+640x480 image, so segmentation gets about one. GrabCut or a full-resolution clustering takes
+tens of milliseconds. A garment's outline is a coarse structure, so the work happens on a
+small copy of the image (longest side ``max_side_px``, 128-200 px) and only the final,
+smoothed mask is scaled back up.
+
+Strategy
+--------
+1. Downscale with area averaging and blur slightly: fine textures (wood grain, weave, sensor
+   noise, small dots) average out.
+2. Model the background from the image border, which a photo of a garment lying on a surface
+   shows (the garment is the subject, roughly centred). Border pixels in CIE Lab (lightness
+   down-weighted, shadows and uneven light change mostly lightness) are clustered with a
+   small deterministic k-means, so multi-coloured surfaces (tiles and grout, tartan blankets,
+   checkerboard floors) are several clusters, each with its own spread. A smooth (quadratic)
+   lightness field fitted to the border residuals removes gradients and vignetting.
+3. Each pixel's distance to the nearest background cluster, in units of that cluster's spread,
+   is thresholded (an absolute floor keeps sensor noise out; Otsu's threshold on the distance
+   raises it when the garment is far from the background).
+4. Clean-up (:func:`clean_mask`): close gaps (stripes or dots that happen to match the
+   background), keep the one component that best looks like the garment (large, central, not
+   hugging the image border), fill its holes, smooth the outline.
+5. When the kept component touches the border, the garment may reach into the border sample
+   and have been taken for background: the border clusters that lie mostly under the garment
+   are dropped and the mask is recomputed.
+
+No garment found (uniform image, everything foreground, tiny blob) raises
+:class:`~skeleton.errors.SegmentationError` saying which check failed.
+
+Pixel coordinates are ``(x, y)`` [px], x to the right, y down; masks are ``(H, W)`` bool.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from skeleton.errors import InputError, SegmentationError
+
+_log = logging.getLogger(__name__)
+
+#: Border clusters covering less than this fraction of the border are not background.
+MIN_BORDER_SHARE = 0.03
+#: Default working resolution (longest side) [px].
+DEFAULT_MAX_SIDE_PX = 160
+
+
+@dataclass(frozen=True)
+class SegmentationOptions:
+    """Tuning of :func:`segment_garment`; the defaults work on the photos in ``../shared``.
+
+    Attributes
+    ----------
+    border_frac:
+        Width of the border strip sampled as background, as a fraction of the smaller side.
+    n_clusters:
+        Number of background colour clusters.
+    lightness_weight:
+        Weight of CIE L relative to a and b (shadows and light gradients change mostly L).
+    min_delta_lab:
+        Absolute floor of the colour distance from the background [Lab units].
+    spread_factor:
+        A pixel is foreground beyond this many cluster spreads from every background cluster.
+    refine_px:
+        Half-width [px, working resolution] of the band along the outline that is re-decided
+        by local colours (0 = no refinement).
+    texture_factor, texture_floor:
+        A pixel is also foreground where its local grey-level standard deviation exceeds
+        ``texture_factor`` times the border's 95th percentile and ``texture_floor`` [grey
+        levels]; ``texture_factor = 0`` disables the texture cue.
+    close_frac, smooth_frac:
+        Morphological closing radius and outline smoothing sigma, as fractions of the
+        working resolution's longest side.
+    """
+
+    border_frac: float = 0.05
+    n_clusters: int = 6
+    lightness_weight: float = 0.7
+    min_delta_lab: float = 9.0
+    spread_factor: float = 2.5
+    close_frac: float = 0.006
+    smooth_frac: float = 0.004
+    refine_px: int = 2
+    texture_factor: float = 1.5
+    texture_floor: float = 8.0
+
+    def __post_init__(self) -> None:
+        checks = (
+            ("border_frac", self.border_frac, 0.005, 0.3),
+            ("lightness_weight", self.lightness_weight, 0.0, 2.0),
+            ("min_delta_lab", self.min_delta_lab, 0.0, 100.0),
+            ("spread_factor", self.spread_factor, 0.1, 20.0),
+            ("close_frac", self.close_frac, 0.0, 0.2),
+            ("smooth_frac", self.smooth_frac, 0.0, 0.1),
+            ("texture_factor", self.texture_factor, 0.0, 10.0),
+            ("texture_floor", self.texture_floor, 0.0, 255.0),
+        )
+        for name, value, lo, hi in checks:
+            if not (isinstance(value, int | float) and lo <= value <= hi):
+                raise InputError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
+        if not (isinstance(self.refine_px, int) and 0 <= self.refine_px <= 8):
+            raise InputError(f"refine_px must be an int in 0..8, got {self.refine_px!r}")
+        if not (isinstance(self.n_clusters, int) and 1 <= self.n_clusters <= 16):
+            raise InputError(f"n_clusters must be an int in 1..16, got {self.n_clusters!r}")
+
+
+_DEFAULT_OPTIONS = SegmentationOptions()
+_TEXTURE_RADIUS = 3
+_CROSS3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+
+
+def segment_garment(
+    image_rgb: np.ndarray,
+    *,
+    max_side_px: int = DEFAULT_MAX_SIDE_PX,
+    min_area_frac: float = 0.01,
+    max_area_frac: float = 0.95,
+    options: SegmentationOptions | None = None,
+) -> np.ndarray:
+    """The garment's mask at the input's full resolution.
+
+    Parameters
+    ----------
+    image_rgb:
+        ``(H, W, 3)`` uint8 RGB photo of one garment lying flat.
+    max_side_px:
+        Longest side of the working resolution [px] (32..1024).
+    min_area_frac, max_area_frac:
+        The garment must cover this fraction of the image or more / or less.
+    options:
+        Tuning, see :class:`SegmentationOptions`.
+
+    Returns
+    -------
+    np.ndarray
+        ``(H, W)`` bool mask, one 8-connected component without holes.
+
+    Raises
+    ------
+    InputError
+        The image is not an ``(H, W, 3)`` uint8 array of at least 16x16 px.
+    SegmentationError
+        No garment could be separated from the background.
+    """
+    img = _check_image(image_rgb)
+    soft, _ = _segment_soft(img, max_side_px, min_area_frac, max_area_frac, options)
+    h, w = img.shape[:2]
+    full = cv2.resize(soft, (w, h), interpolation=cv2.INTER_LINEAR)
+    mask = full >= 0.5
+    return _largest_component(mask) if mask.any() else mask
+
+
+def segment_garment_lowres(
+    image_rgb: np.ndarray,
+    *,
+    max_side_px: int = DEFAULT_MAX_SIDE_PX,
+    min_area_frac: float = 0.01,
+    max_area_frac: float = 0.95,
+    options: SegmentationOptions | None = None,
+) -> tuple[np.ndarray, float]:
+    """The garment's mask at the working resolution, for callers that work there anyway.
+
+    Returns
+    -------
+    mask_lowres:
+        ``(h, w)`` bool mask with ``max(h, w) == min(max_side_px, max(H, W))``; sizes are
+        ``round(W * s), round(H * s)`` for ``s = max_side_px / max(H, W)``.
+    scale:
+        Working / full resolution (the mean of the two axes' exact ratios); a low-res pixel
+        ``(x, y)`` maps to ``((x + 0.5) / scale - 0.5, (y + 0.5) / scale - 0.5)`` at full res.
+
+    See :func:`segment_garment` for the parameters and errors.
+    """
+    img = _check_image(image_rgb)
+    soft, scale = _segment_soft(img, max_side_px, min_area_frac, max_area_frac, options)
+    return soft >= 0.5, scale
+
+
+def clean_mask(
+    mask: np.ndarray,
+    *,
+    min_area_frac: float = 0.0,
+    fill_holes: bool = True,
+    close_px: int = 0,
+    smooth_px: float = 0.0,
+) -> np.ndarray:
+    """Clean a garment mask from any source: keep one component, fill holes, smooth.
+
+    Parameters
+    ----------
+    mask:
+        ``(H, W)`` array, bool or integer (non-zero = garment).
+    min_area_frac:
+        Raise when the kept component covers less than this fraction of the image.
+    fill_holes:
+        Fill regions not connected to the image border.
+    close_px:
+        Radius [px] of a morphological closing applied first (0 = none).
+    smooth_px:
+        Sigma [px] of a Gaussian smoothing of the outline (0 = none).
+
+    Returns
+    -------
+    np.ndarray
+        ``(H, W)`` bool mask: the best garment-like component (large, central).
+
+    Raises
+    ------
+    InputError
+        ``mask`` is not a 2-D bool or integer array.
+    SegmentationError
+        The mask is empty or its kept component is below ``min_area_frac``.
+    """
+    m = np.asarray(mask)
+    if m.ndim != 2 or m.shape[0] < 2 or m.shape[1] < 2:
+        raise InputError(f"mask must be a 2-D (H, W) array, got shape {m.shape}")
+    if m.dtype != bool and not np.issubdtype(m.dtype, np.integer):
+        raise InputError(f"mask must be bool or integer (non-zero = garment), got dtype {m.dtype}")
+    if not (isinstance(close_px, int) and close_px >= 0):
+        raise InputError(f"close_px must be an int >= 0, got {close_px!r}")
+    if not (isinstance(smooth_px, int | float) and 0 <= smooth_px <= 100):
+        raise InputError(f"smooth_px must be a number in [0, 100], got {smooth_px!r}")
+    if not (isinstance(min_area_frac, int | float) and 0 <= min_area_frac < 1):
+        raise InputError(f"min_area_frac must be in [0, 1), got {min_area_frac!r}")
+    u8 = (m != 0).astype(np.uint8)
+    if not u8.any():
+        raise SegmentationError("the mask is empty: no garment pixels")
+    soft = _clean_u8(u8, close_px=close_px, smooth_sigma=float(smooth_px), fill=fill_holes)
+    out = soft >= 0.5
+    if not out.any():
+        raise SegmentationError("the mask has no component left after cleaning")
+    out = _largest_component(out)
+    frac = float(out.mean())
+    if frac < min_area_frac:
+        raise SegmentationError(
+            f"the garment mask covers {100 * frac:.2f}% of the image, less than the "
+            f"minimum {100 * min_area_frac:.2f}%"
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class MaskQuality:
+    """Simple shape statistics of a garment mask, to tell a plausible mask from a failure.
+
+    Attributes
+    ----------
+    components: number of 8-connected components.
+    area_frac: mask area / image area.
+    sides_touched: image sides along which the mask covers more than 20% of the side.
+    solidity: area of the largest component / area of its convex hull.
+    """
+
+    components: int
+    area_frac: float
+    sides_touched: int
+    solidity: float
+
+    #: Thresholds of :attr:`plausible` (a long-sleeve top with its arms down has a solidity
+    #: of about 0.5-0.6; a blob of texture or a strip along the border fails one of them).
+    MIN_AREA_FRAC = 0.03
+    MAX_AREA_FRAC = 0.90
+    MAX_SIDES = 2
+    MIN_SOLIDITY = 0.45
+
+    @property
+    def plausible(self) -> bool:
+        """One component, 3-90% of the image, heavily touching at most two sides, solid."""
+        return (
+            self.components == 1
+            and self.MIN_AREA_FRAC <= self.area_frac <= self.MAX_AREA_FRAC
+            and self.sides_touched <= self.MAX_SIDES
+            and self.solidity >= self.MIN_SOLIDITY
+        )
+
+
+def assess_mask(mask: np.ndarray) -> MaskQuality:
+    """Shape statistics of a garment mask (see :class:`MaskQuality`)."""
+    m = np.asarray(mask)
+    if m.ndim != 2 or m.size == 0:
+        raise InputError(f"mask must be a non-empty 2-D array, got shape {m.shape}")
+    u8 = (m != 0).astype(np.uint8)
+    n, _ = cv2.connectedComponents(u8, connectivity=8)
+    sides = sum(float(line.mean()) > 0.2 for line in (u8[0], u8[-1], u8[:, 0], u8[:, -1]))
+    solidity = 0.0
+    if u8.any():
+        contours, _ = cv2.findContours(u8, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        c = max(contours, key=cv2.contourArea)
+        hull = float(cv2.contourArea(cv2.convexHull(c)))
+        solidity = float(cv2.contourArea(c)) / hull if hull > 0 else 0.0
+    return MaskQuality(
+        components=int(n - 1),
+        area_frac=float(u8.mean()),
+        sides_touched=int(sides),
+        solidity=solidity,
+    )
+
+
+# -- internals -----------------------------------------------------------------------------
+def _check_image(image_rgb: np.ndarray) -> np.ndarray:
+    img = np.asarray(image_rgb)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise InputError(f"expected an (H, W, 3) RGB image, got an array of shape {img.shape}")
+    if img.dtype != np.uint8:
+        raise InputError(f"expected a uint8 image (0-255), got dtype {img.dtype}")
+    if img.shape[0] < 16 or img.shape[1] < 16:
+        raise InputError(f"image of {img.shape[1]}x{img.shape[0]} px is too small (min 16x16)")
+    return img
+
+
+def _downscale(img: np.ndarray, max_side_px: int) -> tuple[np.ndarray, float]:
+    if not (isinstance(max_side_px, int) and 32 <= max_side_px <= 1024):
+        raise InputError(f"max_side_px must be an int in 32..1024, got {max_side_px!r}")
+    h, w = img.shape[:2]
+    s = max_side_px / max(h, w)
+    if s >= 1.0:
+        return img, 1.0
+    size = (max(1, round(w * s)), max(1, round(h * s)))
+    small = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+    return small, 0.5 * (size[0] / w + size[1] / h)
+
+
+def _sq_dist(x: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Squared distances ``(n, k)`` between rows of ``x`` and ``c`` (one BLAS product)."""
+    d2 = (x * x).sum(axis=1)[:, None] - 2.0 * (x @ c.T) + (c * c).sum(axis=1)[None, :]
+    return np.maximum(d2, 0.0)
+
+
+def _kmeans(x: np.ndarray, k: int, iters: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Deterministic k-means: farthest-point initialisation from the median, then OpenCV's
+    Lloyd iterations from those initial labels (no random restarts).
+
+    Returns centres ``(k', 3)`` (empty clusters dropped) and labels ``(n,)``."""
+    centres = [np.median(x, axis=0)]
+    d2 = np.sum((x - centres[0]) ** 2, axis=1)
+    for _ in range(1, k):
+        i = int(np.argmax(d2))
+        if d2[i] < 4.0:  # everything within 2 Lab units of a centre: enough clusters
+            break
+        centres.append(x[i])
+        d2 = np.minimum(d2, np.sum((x - x[i]) ** 2, axis=1))
+    c = np.array(centres, dtype=np.float32)
+    labels = np.argmin(_sq_dist(x, c), axis=1).astype(np.int32).reshape(-1, 1)
+    if len(c) > 1:
+        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, iters, 0.1)
+        _, labels, _ = cv2.kmeans(
+            np.ascontiguousarray(x, dtype=np.float32),
+            len(c),
+            labels,
+            criteria,
+            1,
+            cv2.KMEANS_USE_INITIAL_LABELS,
+        )
+    lab = labels.ravel().astype(np.intp)
+    counts = np.bincount(lab, minlength=len(c))
+    keep = np.flatnonzero(counts > 0)
+    remap = np.full(len(c), -1, dtype=np.intp)
+    remap[keep] = np.arange(len(keep))
+    lab = remap[lab]
+    out = np.empty((len(keep), 3), dtype=np.float32)
+    for j in range(3):
+        out[:, j] = np.bincount(lab, weights=x[:, j], minlength=len(keep)) / counts[keep]
+    return out, lab
+
+
+def _border_index(h: int, w: int, b: int) -> np.ndarray:
+    band = np.zeros((h, w), dtype=bool)
+    band[:b] = band[-b:] = True
+    band[:, :b] = band[:, -b:] = True
+    return np.flatnonzero(band)
+
+
+def _lab(small: np.ndarray, opts: SegmentationOptions) -> np.ndarray:
+    """CIE Lab ``(h, w, 3)`` float32 with L scaled by ``lightness_weight``."""
+    lab = np.asarray(
+        cv2.cvtColor(small.astype(np.float32) * np.float32(1 / 255), cv2.COLOR_RGB2LAB),
+        dtype=np.float32,
+    )
+    lab[..., 0] *= np.float32(opts.lightness_weight)
+    return lab
+
+
+def _features(small: np.ndarray, opts: SegmentationOptions) -> np.ndarray:
+    """Lab of the slightly blurred image: weave, grain and noise average out."""
+    return _lab(cv2.GaussianBlur(small, (0, 0), 1.0), opts)
+
+
+def _refine_boundary(
+    lab: np.ndarray, comp: np.ndarray, r: int, *, keep: np.ndarray | None = None
+) -> np.ndarray:
+    """Re-decide the pixels within ``r`` px of the mask's outline by the local colours.
+
+    Why: the global decision (far enough from every background colour) puts the outline where
+    a blend of garment and surface *starts* to differ from the surface, which dilates the mask
+    by about a pixel of the working resolution and fills narrow gaps (between trouser legs,
+    under the arms). Here each pixel near the outline goes to whichever is nearer: the mean
+    colour of the sure garment pixels around it, or that of the sure background pixels around
+    it (a local two-class decision, which puts the outline where the blend is half-half).
+
+    Parameters
+    ----------
+    lab: ``(h, w, 3)`` float32 features, unblurred.
+    comp: ``(h, w)`` uint8 0/1 mask.
+    r: band half-width [px].
+    keep: optional ``(h, w)`` uint8 0/1 pixels that stay garment (textured ones: their
+        local mean colour says nothing).
+    """
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    inner = np.asarray(cv2.erode(comp, k, borderType=cv2.BORDER_REPLICATE), dtype=np.uint8)
+    outer = np.asarray(cv2.erode(1 - comp, k, borderType=cv2.BORDER_REPLICATE), dtype=np.uint8)
+    band = (inner | outer) == 0
+    if not band.any():
+        return comp
+    win = (4 * r + 3, 4 * r + 3)
+    fi, fo = inner.astype(np.float32), outer.astype(np.float32)
+    n_in = cv2.boxFilter(fi, -1, win, normalize=False)
+    n_out = cv2.boxFilter(fo, -1, win, normalize=False)
+    g = cv2.boxFilter(lab * fi[..., None], -1, win, normalize=False)
+    b = cv2.boxFilter(lab * fo[..., None], -1, win, normalize=False)
+    valid = band & (n_in > 0) & (n_out > 0)
+    sel = lab[valid]
+    g_mean = g[valid] / n_in[valid][:, None]
+    b_mean = b[valid] / n_out[valid][:, None]
+    # Only where the garment is locally uniform compared to its contrast with the surface: on
+    # a striped or printed garment the local mean is no garment colour at all, and a stripe
+    # near the surface's colour would be cut out of the outline.
+    g_sq = cv2.boxFilter(lab * lab * fi[..., None], -1, win, normalize=False)[valid]
+    g_var = (g_sq / n_in[valid][:, None] - g_mean**2).sum(axis=1)
+    uniform = ((g_mean - b_mean) ** 2).sum(axis=1) > 6.0 * np.maximum(g_var, 1.0)
+    to_garment = ((sel - g_mean) ** 2).sum(axis=1) < ((sel - b_mean) ** 2).sum(axis=1)
+    to_garment |= ~uniform & (comp[valid] > 0)
+    if keep is not None:
+        to_garment |= keep[valid] > 0
+    out = comp.copy()
+    out[valid] = to_garment.astype(np.uint8)
+    return out
+
+
+def _quadratic_design(xn: np.ndarray, yn: np.ndarray) -> np.ndarray:
+    return np.stack([np.ones_like(xn), xn, yn, xn * xn, yn * yn, xn * yn], axis=-1)
+
+
+_DESIGN_CACHE: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _image_design(h: int, w: int) -> np.ndarray:
+    """The quadratic design matrix ``(h * w, 6)`` of every pixel (cached per size)."""
+    hit = _DESIGN_CACHE.get((h, w))
+    if hit is None:
+        gy, gx = np.mgrid[0:h, 0:w].astype(np.float32)
+        s = np.float32(1.0 / max(w, h))
+        hit = _quadratic_design(((gx - w / 2) * s).ravel(), ((gy - h / 2) * s).ravel())
+        hit.setflags(write=False)
+        if len(_DESIGN_CACHE) > 16:
+            _DESIGN_CACHE.clear()
+        _DESIGN_CACHE[(h, w)] = hit
+    return hit
+
+
+_CENTRE_CACHE: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _centre_index(h: int, w: int) -> np.ndarray:
+    """Flat indices of the central box (middle half of each side), cached per size."""
+    hit = _CENTRE_CACHE.get((h, w))
+    if hit is None:
+        box = np.zeros((h, w), dtype=bool)
+        box[h // 4 : h - h // 4, w // 4 : w - w // 4] = True
+        hit = np.flatnonzero(box)
+        if len(_CENTRE_CACHE) > 16:
+            _CENTRE_CACHE.clear()
+        _CENTRE_CACHE[(h, w)] = hit
+    return hit
+
+
+def _background_distance(
+    feat: np.ndarray, border_idx: np.ndarray, opts: SegmentationOptions
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-pixel distance to the background model in spread units, and in Lab units."""
+    h, w = feat.shape[:2]
+    x = feat.reshape(-1, 3)
+    # A regular subsample of the border is plenty for a handful of clusters.
+    step = max(1, len(border_idx) // 800)
+    sample = border_idx[::step]
+    xb = x[sample]
+    centres, labels = _kmeans(xb, opts.n_clusters)
+    k = len(centres)
+    # Lightness field: residual L of border pixels vs. their cluster, fitted by a quadratic in
+    # normalised image coordinates, then removed from every pixel (light gradients, vignette).
+    design = _image_design(h, w)
+    res_l = xb[:, 0] - centres[labels, 0]
+    coef, *_ = np.linalg.lstsq(design[sample], res_l, rcond=None)
+    limit = 15.0 * opts.lightness_weight
+    field = np.clip(design @ coef.astype(np.float32), -limit, limit)
+    planes = [np.ascontiguousarray(x[:, j]) for j in range(3)]
+    planes[0] = planes[0] - field
+    xbc = np.stack([p[sample] for p in planes], axis=1)
+    # Spread of each cluster: 1.6x the RMS distance of its members (~90th percentile of a
+    # Gaussian cluster's distances), never below 1.5 Lab units.
+    d2_members = ((xbc - centres[labels]) ** 2).sum(axis=1)
+    counts = np.bincount(labels, minlength=k)
+    rms = np.sqrt(np.bincount(labels, weights=d2_members, minlength=k) / np.maximum(counts, 1))
+    spreads = np.maximum(1.6 * rms, 1.5).astype(np.float32)
+    # Strategy: per cluster, one pass over contiguous channel planes: squared distance (k, n).
+    d2 = np.empty((k, len(field)), dtype=np.float32)
+    for j, c in enumerate(centres):
+        row = d2[j]
+        np.subtract(planes[0], c[0], out=row)
+        row *= row
+        for ch in (1, 2):
+            t = planes[ch] - c[ch]
+            t *= t
+            row += t
+    d2n = d2 * (1.0 / (spreads * spreads))[:, None]
+    keep = _background_clusters(d2n, labels, k, h, w, opts)
+    if not keep.all():
+        d2, d2n = d2[keep], d2n[keep]
+    d_norm = np.sqrt(d2n.min(axis=0))
+    d_abs = np.sqrt(d2.min(axis=0))
+    return d_norm.reshape(h, w), d_abs.reshape(h, w)
+
+
+def _background_clusters(
+    d2n: np.ndarray, labels: np.ndarray, k: int, h: int, w: int, opts: SegmentationOptions
+) -> np.ndarray:
+    """Which border clusters are background: not the garment reaching into the border.
+
+    A background colour covers at least as much of the border as of the image's centre (the
+    garment lies in the middle). A colour that fills the centre far more than the border is the
+    garment touching the image edge; it is dropped (the cluster covering most of the border is
+    always kept). So is a colour on less than :data:`MIN_BORDER_SHARE` of the border."""
+    if k == 1:
+        return np.ones(1, dtype=bool)
+    border_share = np.bincount(labels, minlength=k) / len(labels)
+    centre = d2n[:, _centre_index(h, w)]
+    nearest = np.argmin(centre, axis=0)
+    close = centre[nearest, np.arange(centre.shape[1])] <= opts.spread_factor**2
+    centre_share = np.bincount(nearest[close], minlength=k) / centre.shape[1]
+    garment_like = (
+        (centre_share > 0.04) & (centre_share > 2.0 * border_share) & (border_share < 0.35)
+    )
+    # Colours on a sliver of the border are no reliable background either: blends at the
+    # garment's edge where it meets the image border, clutter, knots in the wood.
+    keep = ~garment_like & (border_share >= MIN_BORDER_SHARE)
+    keep[int(np.argmax(border_share))] = True
+    if not keep.all():
+        _log.debug(
+            "dropped border clusters %s (border share %s, centre share %s)",
+            np.flatnonzero(~keep).tolist(),
+            np.round(border_share, 3).tolist(),
+            np.round(centre_share, 3).tolist(),
+        )
+    return keep
+
+
+def _texture_foreground(
+    small: np.ndarray, border_idx: np.ndarray, opts: SegmentationOptions
+) -> np.ndarray:
+    """Pixels whose local grey-level texture exceeds the background's (uint8 0/1).
+
+    Why: a printed or patterned garment on a surface of similar mean colour (a white shirt
+    with a black print on a white table) differs from it by its texture, not its colour.
+    The background's texture level is a high percentile over the border; the result is eroded
+    by the window's radius, because the window straddling the garment's edge is textured on
+    the background side too."""
+    grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    r = _TEXTURE_RADIUS
+    k = (2 * r + 1, 2 * r + 1)
+    mean = cv2.boxFilter(grey, -1, k)
+    mean_sq = cv2.boxFilter(grey * grey, -1, k)
+    std = np.sqrt(np.maximum(mean_sq - mean * mean, 0.0))
+    t = max(
+        opts.texture_floor, opts.texture_factor * float(np.percentile(std.ravel()[border_idx], 95))
+    )
+    tex = (std > t).astype(np.uint8)
+    return cv2.erode(tex, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 3, 2 * r + 3)))
+
+
+def _otsu(values: np.ndarray) -> float:
+    v = np.clip(values, 0, 255).astype(np.uint8)
+    t, _ = cv2.threshold(v, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    return float(t)
+
+
+def _fill_holes(u8: np.ndarray) -> np.ndarray:
+    """Fill the regions of background not connected to the image border (uint8 0/1)."""
+    h, w = u8.shape
+    padded = np.zeros((h + 2, w + 2), np.uint8)
+    padded[1:-1, 1:-1] = u8
+    flood_mask = np.zeros((h + 4, w + 4), np.uint8)
+    cv2.floodFill(padded, flood_mask, (0, 0), 2)
+    return (padded[1:-1, 1:-1] != 2).astype(np.uint8)
+
+
+def _largest_component(mask: np.ndarray) -> np.ndarray:
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if n <= 2:
+        return mask.astype(bool)
+    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return labels == best
+
+
+def _pick_component(u8: np.ndarray) -> tuple[np.ndarray, int]:
+    """The component most like a garment: large and central, not a strip along the border.
+
+    Returns the component as uint8 0/1 and the number of image sides it touches."""
+    h, w = u8.shape
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(u8, connectivity=8)
+    if n <= 1:
+        return np.zeros_like(u8), 0
+    best, best_score = 0, -1.0
+    diag = math.hypot(w, h)
+    for i in range(1, n):
+        x, y, cw, ch, area = (int(v) for v in stats[i])
+        off = math.hypot(centroids[i][0] - w / 2, centroids[i][1] - h / 2) / diag
+        sides = (x == 0) + (y == 0) + (x + cw == w) + (y + ch == h)
+        score = area * (1.0 - off) * (0.6 if sides >= 3 else 1.0)
+        if score > best_score:
+            best, best_score = i, score
+    x, y, cw, ch, _ = (int(v) for v in stats[best])
+    sides = (x == 0) + (y == 0) + (x + cw == w) + (y + ch == h)
+    return (labels == best).astype(np.uint8), int(sides)
+
+
+def _clean_u8(u8: np.ndarray, *, close_px: int, smooth_sigma: float, fill: bool) -> np.ndarray:
+    """Close, pick one component, fill holes, smooth. Returns a float32 soft mask (0..1)."""
+    if close_px > 0:
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * close_px + 1, 2 * close_px + 1))
+        # Pad so that closing does not glue the garment to the image border.
+        p = close_px + 1
+        padded = cv2.copyMakeBorder(u8, p, p, p, p, cv2.BORDER_CONSTANT, value=0)
+        u8 = cv2.morphologyEx(padded, cv2.MORPH_CLOSE, k)[p:-p, p:-p]
+    comp, _ = _pick_component(u8)
+    if fill:
+        comp = _fill_holes(comp)
+    soft = comp.astype(np.float32)
+    if smooth_sigma > 0:
+        soft = np.asarray(cv2.GaussianBlur(soft, (0, 0), smooth_sigma), dtype=np.float32)
+    return soft
+
+
+def _segment_soft(
+    img: np.ndarray,
+    max_side_px: int,
+    min_area_frac: float,
+    max_area_frac: float,
+    options: SegmentationOptions | None,
+) -> tuple[np.ndarray, float]:
+    opts = options or _DEFAULT_OPTIONS
+    if not (0.0 <= min_area_frac < max_area_frac <= 1.0):
+        raise InputError(
+            "need 0 <= min_area_frac < max_area_frac <= 1, got "
+            f"{min_area_frac!r} and {max_area_frac!r}"
+        )
+    small, scale = _downscale(img, max_side_px)
+    h, w = small.shape[:2]
+    feat = _features(small, opts)
+    b = max(2, round(opts.border_frac * min(h, w)))
+    border_idx = _border_index(h, w, b)
+    d_norm, d_abs = _background_distance(feat, border_idx, opts)
+    fg = _threshold(d_norm, d_abs, opts)
+    tex = None
+    if opts.texture_factor > 0:
+        tex = _texture_foreground(small, border_idx, opts)
+        fg |= tex
+    close_px = max(1, round(opts.close_frac * max(h, w)))
+    smooth = opts.smooth_frac * max(h, w)
+    comp = (_clean_u8(fg, close_px=close_px, smooth_sigma=0.0, fill=True) >= 0.5).astype(np.uint8)
+    if opts.refine_px > 0 and comp.any():
+        comp = _refine_boundary(_lab(small, opts), comp, opts.refine_px, keep=tex)
+    soft = _clean_u8(comp, close_px=0, smooth_sigma=smooth, fill=True)
+    mask = soft >= 0.5
+    frac = float(mask.mean())
+    if frac < min_area_frac:
+        fg_frac = float(fg.mean())
+        raise SegmentationError(
+            f"no garment found: the largest region that differs from the background covers "
+            f"{100 * frac:.2f}% of the image (minimum {100 * min_area_frac:.1f}%; "
+            f"{100 * fg_frac:.2f}% of the pixels differ at all). Is the garment in view and "
+            "does its colour differ from the surface?"
+        )
+    if frac > max_area_frac:
+        raise SegmentationError(
+            f"no garment found: the foreground covers {100 * frac:.1f}% of the image "
+            f"(maximum {100 * max_area_frac:.0f}%); the garment must lie inside the image "
+            "with some surface visible around it"
+        )
+    return soft, scale
+
+
+def _threshold(d_norm: np.ndarray, d_abs: np.ndarray, opts: SegmentationOptions) -> np.ndarray:
+    # Otsu on the absolute distance raises the floor when garment and background are far
+    # apart in colour (clean separation, fewer speckles from texture).
+    t_otsu = _otsu(d_abs * 2.0) / 2.0
+    t_abs = max(opts.min_delta_lab, min(t_otsu * 0.5, 3.0 * opts.min_delta_lab))
+    fg = (d_norm > opts.spread_factor) & (d_abs > t_abs)
+    u8 = fg.astype(np.uint8)
+    # Speckles (isolated texture pixels) go before closing can glue them to the garment.
+    return cv2.morphologyEx(u8, cv2.MORPH_OPEN, _CROSS3)
