@@ -27,7 +27,7 @@ def test_dry_run_writes_report_results_images_and_a_replayable_decision_file(
     code, out = _run(tmp_path, "--backend", "dry-run", "--garments", "2", "--repeats", "1")
     assert code == 0
     captured = capsys.readouterr()
-    assert "decision #0: accept_representation" in captured.err  # one line per decision
+    assert "decision #0 (garment 0): accept_representation" in captured.err  # one per decision
     assert "completed" in captured.out
     report = (out / "report.md").read_text()
     assert "| Class | Folding plan | Item |" in report

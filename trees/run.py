@@ -252,6 +252,7 @@ class ConsoleProgress:
         self._tty = bool(getattr(stream, "isatty", lambda: False)())
         self._last_draw = 0.0
         self._bar_visible = False
+        self._garment: int | None = None
 
     def _clear(self) -> None:
         if self._tty and self._bar_visible:
@@ -267,7 +268,8 @@ class ConsoleProgress:
     def on_decision(self, decision: Decision) -> None:
         fields = {k: v for k, v in decision.to_json_dict().items() if k not in ("kind", "seq")}
         extra = " ".join(f"{k}={v}" for k, v in fields.items())
-        self.line(f"decision #{decision.seq}: {decision.kind.value} {extra}".rstrip())
+        where = "" if self._garment is None else f" (garment {self._garment})"
+        self.line(f"decision #{decision.seq}{where}: {decision.kind.value} {extra}".rstrip())
 
     def on_update(self, update: OperatorUpdate) -> None:
         if isinstance(update, ProgressUpdate):
@@ -277,6 +279,7 @@ class ConsoleProgress:
             )
             self.draw()
         elif isinstance(update, PromptUpdate):
+            self._garment = update.garment_index
             if update.waiting_for is WaitingFor.NOTHING:
                 self._status = update.message
             else:
