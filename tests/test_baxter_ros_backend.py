@@ -13,6 +13,7 @@ pytest.importorskip("rclpy")
 
 from baxter.backend import FoldRequest
 from baxter.errors import BackendError
+from baxter.joint_trajectory import JointTrajectory
 from baxter.kinematics import ik_top_down
 from baxter.model import NEUTRAL_Q, default_model
 from baxter.ros_backend import RosBackend, RosBackendConfig
@@ -149,3 +150,79 @@ def test_no_joint_states_is_a_clear_error(config: RosBackendConfig) -> None:
         pytest.raises(BackendError, match="no sensor_msgs/JointState"),
     ):
         b.joint_positions()
+
+
+def _min_jerk(q0: np.ndarray, q1: np.ndarray, duration_s: float) -> JointTrajectory:
+    """A minimum-jerk joint move sampled at 100 Hz (positions, velocities, accelerations)."""
+    t = np.linspace(0.0, duration_s, int(duration_s * 100) + 1)
+    u = (t / duration_s)[:, None]
+    d = q1 - q0
+    return JointTrajectory(
+        joint_names=MODEL.left.joint_names,
+        times_s=t,
+        positions=q0 + d * (10 * u**3 - 15 * u**4 + 6 * u**5),
+        velocities=d * (30 * u**2 - 60 * u**3 + 30 * u**4) / duration_s,
+        accelerations=d * (60 * u - 180 * u**2 + 120 * u**3) / duration_s**2,
+    )
+
+
+def test_streamer_turns_the_trajectory_into_a_position_stream(config: RosBackendConfig) -> None:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from baxter.ros_trajectory_streamer import TrajectoryStreamer
+
+    command_topic = config.trajectory_topic.replace("joint_trajectory", "position_commands")
+    streamer = TrajectoryStreamer(config=config, output="joint_state", command_topic=command_topic)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("stream_listener", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    got: list[tuple[float, np.ndarray]] = []
+    node.create_subscription(
+        JointState,
+        command_topic.format(arm="left"),
+        lambda m: got.append((time.monotonic(), np.array(m.position))),
+        100,
+    )
+    backend = RosBackend(config=config)
+    try:
+        q0 = np.array([_start_q()[n] for n in MODEL.left.joint_names])
+        q1 = q0 + np.array([0.1, -0.1, 0.05, 0.1, 0.0, -0.1, 0.2])
+        traj = _min_jerk(q0, q1, 1.0)
+        for _ in range(10):  # discovery
+            executor.spin_once(timeout_sec=0.03)
+        backend.publish_trajectory("left", traj)
+        t_sent = time.monotonic()
+        while time.monotonic() < t_sent + traj.duration_s + 2.0:
+            executor.spin_once(timeout_sec=0.05)
+            if got and got[-1][0] > t_sent + traj.duration_s + 0.3:
+                break
+        after = [(t - t_sent, q) for t, q in got if t >= t_sent]
+        assert after, "no position commands streamed"
+        np.testing.assert_allclose(after[-1][1], q1, atol=1e-9)  # holds the last point
+        moving = [(t, q) for t, q in after if 0.1 < t < traj.duration_s - 0.1]
+        assert len(moving) > 20  # about 100 Hz
+        for t, q in moving:  # follows the trajectory, allowing up to 60 ms of transport delay
+            lags = np.linspace(0.0, 0.06, 7)
+            assert min(np.max(np.abs(q - traj.state_at(t - lag)[0])) for lag in lags) < 0.01
+    finally:
+        backend.close()
+        streamer.close()
+        executor.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def test_streamer_without_baxter_messages_names_the_missing_package() -> None:
+    try:
+        import baxter_core_msgs  # type: ignore[import-not-found]  # noqa: F401
+    except ImportError:
+        from baxter.ros_trajectory_streamer import TrajectoryStreamer
+
+        with pytest.raises(BackendError, match="baxter_core_msgs"):
+            TrajectoryStreamer(output="baxter")
+    else:
+        pytest.skip("baxter_core_msgs is installed here")
