@@ -1,0 +1,231 @@
+"""VR bridge latency and camera throughput, beside a plain-socket baseline in the same process.
+
+Measured:
+
+* ``socket echo``: the baseline, a loopback TCP round trip of an 8-byte frame through a plain
+  Python echo thread (what the OS and interpreter cost, nothing of ours).
+* ``embedded decision``: a Unity-style frame (button press, ``std_msgs/UInt64``) sent by the
+  headset client -> bridge server -> ``DecisionInbox`` -> the tree's ``poll()`` sees it.
+* ``relay decision`` (``--relay``): headset -> relay -> ROS 2 (DDS, loopback) ->
+  ``RosOperatorChannel.poll()``.
+* ``camera``: 640x480 frames published by the tree at 30 fps (JPEG-encoded in the bridge's
+  outbox thread), received by one headset; dropped = published - received. Then the same
+  flat out, for the headroom.
+
+Reference (paper setup, Unity's stock endpoint + DDS): topic round trip p50 1.5 ms, p99 8.9 ms;
+service call p50 8.7 ms, p99 22 ms. Goal embedded: decisions p50 <= 0.5 ms, p99 <= 2 ms;
+30 fps with no dropped frame for one headset.
+
+Run: ``.venv/bin/python benchmarks/bridge.py [--n 2000] [--camera-s 5] [--relay]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+
+# Other scripts in benchmarks/ are named like our packages (skeleton.py): keep this directory
+# off the import path so that `skeleton` is the package.
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [e for e in sys.path if Path(e or ".").resolve() != _HERE]
+
+import numpy as np  # noqa: E402
+
+from behaviours.operator_channel import CameraImageUpdate, DecisionKind  # noqa: E402
+from vr_bridge import headset_interface as hi  # noqa: E402
+from vr_bridge import protocol as p  # noqa: E402
+from vr_bridge.embedded import open_headset_channel  # noqa: E402
+from vr_bridge.headset_sim import HeadsetClient  # noqa: E402
+
+
+def pct(samples_s: list[float]) -> tuple[float, float]:
+    a = np.asarray(samples_s) * 1e3
+    return float(np.percentile(a, 50)), float(np.percentile(a, 99))
+
+
+def socket_echo(n: int) -> list[float]:
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+
+    def echo() -> None:
+        conn, _ = srv.accept()
+        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        while data := conn.recv(64):
+            conn.sendall(data)
+        conn.close()
+
+    t = threading.Thread(target=echo, daemon=True)
+    t.start()
+    c = socket.create_connection(srv.getsockname())
+    c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    out = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        c.sendall(p.KEEPALIVE)
+        got = 0
+        while got < 8:
+            got += len(c.recv(64))
+        out.append(time.perf_counter() - t0)
+    c.close()
+    t.join(2)
+    srv.close()
+    return out
+
+
+def decision_latency(
+    channel: object,
+    client: HeadsetClient,
+    n: int,
+    *,
+    first_seq: int = 0,
+    poll_period_s: float = 1e-4,
+) -> list[float]:
+    """The tree polls every ``poll_period_s`` (sleeping between polls releases the GIL, as a
+    ticking tree does; a busy-polling loop would starve the bridge threads of the GIL)."""
+    topic = hi.DECISION_TOPICS[DecisionKind.PROPOSE_ACTION]
+    from std_msgs.msg import UInt64
+
+    out = []
+    poll = channel.poll  # type: ignore[attr-defined]
+    for seq in range(first_seq, first_seq + n):
+        frame = p.encode_frame(topic, hi.serialize(UInt64(data=seq)), null_terminate=True)
+        t0 = time.perf_counter()
+        client.send_raw(frame)
+        while (d := poll()) is None:
+            time.sleep(poll_period_s)
+        out.append(time.perf_counter() - t0)
+        if d.seq != seq:
+            raise RuntimeError(f"expected seq {seq}, got {d.seq}")
+        if seq % 64 == 0:
+            client.read(0.0)  # drain acknowledgements so our receive buffer never fills
+    return out
+
+
+def headset_for(port: int, *, camera: bool = False) -> HeadsetClient:
+    c = HeadsetClient("127.0.0.1", port)
+    c.connect()
+    for t in hi.DECISION_TOPICS.values():
+        c.register_publisher(t, hi.TOPICS_BY_NAME[t].message_name)
+    c.subscribe(hi.NEXT_SEQ_TOPIC, "std_msgs/UInt64")
+    if camera:
+        c.subscribe(hi.CAMERA_TOPIC, "sensor_msgs/CompressedImage")
+    return c
+
+
+def camera_image(rng: np.random.Generator) -> np.ndarray:
+    """A 640x480 scene-like image (gradient, texture, noise) so the JPEG has a realistic size."""
+    yy, xx = np.mgrid[0:480, 0:640]
+    base = np.stack([xx / 640 * 200, yy / 480 * 200, (xx + yy) % 97 * 2], axis=-1)
+    noise = rng.normal(0, 12, size=(480, 640, 3))
+    return np.clip(base + noise, 0, 255).astype(np.uint8)
+
+
+def camera_run(fps: float | None, duration_s: float) -> tuple[int, int, float, float]:
+    """Returns (published, received, receive rate [fps], mean JPEG size [kB])."""
+    rng = np.random.default_rng(0)
+    frames = [camera_image(rng) for _ in range(4)]
+    with open_headset_channel(port=0) as ch:
+        client = headset_for(ch.port, camera=True)
+        ch.wait_connected(5.0)
+        time.sleep(0.2)
+        received: list[tuple[float, int]] = []
+        done = threading.Event()
+
+        def reader() -> None:
+            while not done.is_set() or time.perf_counter() < stop_at:
+                for f in client.read(0.05):
+                    if isinstance(f, p.Frame) and f.destination == hi.CAMERA_TOPIC:
+                        received.append((time.perf_counter(), len(f.payload)))
+
+        stop_at = time.perf_counter() + duration_s + 1.0
+        t = threading.Thread(target=reader, daemon=True)
+        t.start()
+        published = 0
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < duration_s:
+            ch.publish(CameraImageUpdate(image_rgb=frames[published % 4], stamp_s=float(published)))
+            published += 1
+            if fps is not None:
+                next_t = t0 + published / fps
+                while time.perf_counter() < next_t:
+                    time.sleep(0.0005)
+        ch.flush(5.0)
+        time.sleep(0.3)
+        done.set()
+        stop_at = 0.0
+        t.join(5.0)
+        client.close()
+        span = (received[-1][0] - received[0][0]) if len(received) > 1 else float("nan")
+        rate = (len(received) - 1) / span if len(received) > 1 else 0.0
+        size_kb = float(np.mean([s for _, s in received])) / 1e3 if received else 0.0
+        return published, len(received), rate, size_kb
+
+
+def relay_latency(n: int) -> list[float]:
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from vr_bridge.relay import BridgeRelay
+    from vr_bridge.ros_channel import RosOperatorChannel
+    from vr_bridge.server import ServerConfig
+
+    with (
+        RosOperatorChannel(node_name="bench_tree") as ch,
+        BridgeRelay(ServerConfig(port=0), node_name="bench_bridge") as relay,
+    ):
+        client = headset_for(relay.port)
+        ch.wait_connected(10.0)
+        time.sleep(0.5)
+        decision_latency(ch, client, 100)  # warm-up
+        out = decision_latency(ch, client, n, first_seq=100)
+        client.close()
+        return out
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", type=int, default=2000, help="decisions per latency run")
+    ap.add_argument("--camera-s", type=float, default=5.0, help="camera run length [s]")
+    ap.add_argument("--relay", action="store_true", help="also measure relay mode (ROS 2)")
+    args = ap.parse_args(argv)
+
+    base = socket_echo(args.n)
+    b50, b99 = pct(base)
+    with open_headset_channel(port=0) as ch:
+        client = headset_for(ch.port)
+        ch.wait_connected(5.0)
+        decision_latency(ch, client, 200)  # warm-up (imports, allocator)
+        emb = decision_latency(ch, client, args.n, first_seq=200)
+        client.close()
+    e50, e99 = pct(emb)
+    print(f"{'path':<28} {'p50 [ms]':>9} {'p99 [ms]':>9} {'p50/base':>9} {'goal':>16}")
+    print(f"{'socket echo (baseline)':<28} {b50:9.3f} {b99:9.3f} {1.0:9.2f}")
+    print(
+        f"{'embedded decision':<28} {e50:9.3f} {e99:9.3f} {e50 / b50:9.2f} "
+        f"{'p50<=0.5 p99<=2':>16}  {'OK' if e50 <= 0.5 and e99 <= 2.0 else 'MISSED'}"
+    )
+    if args.relay:
+        r50, r99 = pct(relay_latency(min(args.n, 1000)))
+        print(f"{'relay decision (DDS)':<28} {r50:9.3f} {r99:9.3f} {r50 / b50:9.2f}")
+    print("reference, stock endpoint + DDS: topic round trip p50 1.5 ms, p99 8.9 ms")
+
+    pub, got, rate, kb = camera_run(30.0, args.camera_s)
+    print(
+        f"camera 640x480 JPEG @30 fps: published {pub}, received {got}, dropped {pub - got}, "
+        f"receive rate {rate:.1f} fps, {kb:.0f} kB/frame  "
+        f"{'OK' if got == pub else 'MISSED'}"
+    )
+    pub, got, rate, kb = camera_run(None, min(args.camera_s, 2.0))
+    print(
+        f"camera flat out: published {pub}, received {got} (newest kept, rest coalesced), "
+        f"receive rate {rate:.1f} fps"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
