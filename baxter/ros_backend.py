@@ -106,7 +106,6 @@ def braking_trajectory(
     inp = InputParameter(arm.dof)
     inp.control_interface = ControlInterface.Velocity
     inp.current_position = np.asarray(q, dtype=float).tolist()
-    inp.current_velocity = np.asarray(v, dtype=float).tolist()
     # An interpolated state can exceed a limit by rounding; ruckig needs a feasible start.
     inp.current_velocity = np.clip(v, -arm.v_max, arm.v_max).tolist()
     inp.current_acceleration = np.clip(a, -arm.a_max, arm.a_max).tolist()

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from baxter.backend import FoldRequest
 from baxter.errors import IKError, TrajectoryError
@@ -97,3 +99,37 @@ def test_ros_message_round_trip_keeps_samples(plan: FoldPlan) -> None:
     np.testing.assert_allclose(back.times_s, plan.trajectory.times_s, atol=1e-9)
     np.testing.assert_allclose(back.positions, plan.trajectory.positions)
     np.testing.assert_allclose(back.velocities, plan.trajectory.velocities)
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    pick_x=st.floats(0.50, 0.78),
+    pick_y=st.floats(0.05, 0.40),
+    place_x=st.floats(0.50, 0.78),
+    place_y=st.floats(0.0, 0.35),
+    table_z=st.floats(-0.20, -0.05),
+    lift=st.floats(0.03, 0.25),
+)
+def test_random_table_folds_stay_within_limits_and_near_the_path(
+    pick_x: float, pick_y: float, place_x: float, place_y: float, table_z: float, lift: float
+) -> None:
+    req = FoldRequest((pick_x, pick_y, table_z), (place_x, place_y, table_z), lift, arm="left")
+    plan = plan_fold(req, NEUTRAL_Q)
+    arm = MODEL.left
+    tr = plan.trajectory
+    assert np.all(tr.positions >= arm.q_min - 1e-9) and np.all(tr.positions <= arm.q_max + 1e-9)
+    assert plan.max_velocity_ratio <= 1.0 + 1e-6 and plan.max_acceleration_ratio <= 1.0 + 1e-6
+    assert plan.gripper_path_deviation_m <= 0.01
+    top = arm.fk_position(tr.positions[tr.phase_mask("lift", "lower")])[:, 2].max()
+    assert top == pytest.approx(table_z + lift, abs=2e-3)
+
+
+def test_ik_from_neutral_converges_to_far_targets_regression() -> None:
+    # Regression: undamped full Gauss-Newton steps from the neutral pose diverged for targets
+    # 0.5 m away; the per-iteration error clamp makes the warm start converge.
+    from baxter.kinematics import IKOptions, solve_batch
+
+    _q, ok = solve_batch(
+        MODEL.left, np.array([[0.65, 0.25, -0.05]]), NEUTRAL_Q[None], options=IKOptions()
+    )
+    assert ok[0]
