@@ -10,6 +10,8 @@ from typing import Any
 
 import pytest
 from _plan_testdata import shirt
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from skeleton.errors import InputError, SchemaError
 from skeleton.garment_classes import GarmentClass
@@ -19,6 +21,7 @@ from trees.plans import (
     FoldingPlan,
     PlanError,
     load_plan,
+    plan_to_json,
     save_plan,
 )
 
@@ -216,3 +219,27 @@ def test_every_example_plan_loads_and_matches_its_class() -> None:
         assert plan.reference.garment_class == plan.garment_class
         seen.add(plan.garment_class)
     assert seen == set(GarmentClass)
+
+
+finite_uv = st.tuples(st.floats(-1.0, 1.0, allow_nan=False), st.floats(-1.0, 1.0, allow_nan=False))
+
+
+@st.composite
+def fold_actions(draw: st.DrawFn) -> FoldAction:
+    pick = draw(st.integers(0, 4))
+    place = draw(st.integers(0, 4).filter(lambda n: n != pick))
+    return FoldAction(
+        pick,
+        place,
+        draw(st.floats(1e-3, 0.5, allow_nan=False)),
+        pick_offset_uv=draw(finite_uv),
+        place_offset_uv=draw(finite_uv),
+        arm=draw(st.sampled_from([None, "left", "right"])),
+    )
+
+
+@settings(max_examples=40, deadline=None)
+@given(actions=st.lists(fold_actions(), max_size=5))
+def test_any_valid_plan_round_trips_exactly_through_json(actions: list[FoldAction]) -> None:
+    plan = _plan(actions=tuple(actions))
+    assert FoldingPlan.from_json_dict(json.loads(plan_to_json(plan))) == plan

@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 import pytest
 from _plan_testdata import SHIRT_EDGES, SHIRT_NODES, UVNode, make_skeleton, shirt, trousers
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph
@@ -242,6 +244,28 @@ def test_confidences_stay_in_unit_interval_under_random_perturbations() -> None:
         assert p.representation == "matched"
         assert all(0.0 <= a.confidence <= 1.0 for a in p.actions)
         assert all(action_is_correct(plan, a, _parts_xy(new), 200.0) for a in p.actions)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    angle_deg=st.floats(-180.0, 180.0),
+    size_px=st.floats(40.0, 600.0),
+    origin=st.tuples(st.floats(-500.0, 1500.0), st.floats(-500.0, 1500.0)),
+    drop_labels=st.booleans(),
+)
+def test_matching_is_invariant_to_the_garments_pose_and_scale_in_the_image(
+    angle_deg: float, size_px: float, origin: tuple[float, float], drop_labels: bool
+) -> None:
+    # Same garment shape (with an extra spur, so the matcher, not the fast path, runs)
+    # anywhere in the image, at any angle and scale: same correspondence.
+    nodes = [*SHIRT_NODES, ((0.0, -0.12), "junction", None), ((0.22, -0.20), "end", None)]
+    if drop_labels:
+        nodes = [(uv, kind, None) for uv, kind, _ in nodes]
+    edges = [(0, 3), (1, 3), (2, 3), (3, 5), (5, 4), (5, 6)]
+    new = _variant(nodes, edges, angle_deg=angle_deg, size_px=size_px, origin_xy=origin)
+    p = propose(_shirt_plan((*SLEEVES_IN, FoldAction(4, 0))), new)
+    assert p.representation == "matched"
+    assert {k: p.node_map[k] for k in (0, 1, 2, 3, 4)} == {0: 0, 1: 1, 2: 2, 3: 3, 4: 4}
 
 
 # -- generated garments, skeletons extracted from the image (the real pipeline) ---------------

@@ -34,8 +34,10 @@ def register(subparsers: Any) -> None:
             "it, with --class) and store it with the given actions as a folding plan."
         ),
     )
-    new.add_argument("--class", dest="garment_class", required=True, help="garment class")
-    new.add_argument("--image", required=True, help="reference garment image")
+    new.add_argument(
+        "--class", dest="garment_class", required=True, metavar="CLASS", help="garment class"
+    )
+    new.add_argument("--image", required=True, metavar="REF_IMAGE", help="reference image")
     new.add_argument(
         "--action",
         action="append",
@@ -43,7 +45,9 @@ def register(subparsers: Any) -> None:
         metavar="PICK:PLACE[:HEIGHT_M]",
         help=f"one fold: pick and place node ids, lift height [m] (default {DEFAULT_HEIGHT_M})",
     )
-    new.add_argument("--out", required=True, help="plan file to write (atomically)")
+    new.add_argument(
+        "--out", required=True, metavar="PLAN.json", help="plan file to write (atomically)"
+    )
     new.add_argument("--name", default=None, help="plan name (default: the output file's stem)")
     new.set_defaults(handler=_handle_plan_new)
 
@@ -55,7 +59,9 @@ def register(subparsers: Any) -> None:
             "With --json, print one JSON object per image per line."
         ),
     )
-    propose.add_argument("--plan", required=True, help="plan file (foldtree.plan/1)")
+    propose.add_argument(
+        "--plan", required=True, metavar="PLAN.json", help="plan file (foldtree.plan/1)"
+    )
     propose.add_argument("images", nargs="+", metavar="IMAGE", help="garment images")
     propose.add_argument("--json", action="store_true", help="JSON Lines output")
     propose.set_defaults(handler=_handle_propose)
@@ -137,14 +143,14 @@ def _handle_propose(args: argparse.Namespace) -> int:
         try:
             image = load_image(path)
         except InputError as exc:
-            sys.stderr.write(f"foldtree propose: error: {path}: {exc}\n")
+            _report_bad_image(path, exc)
             code = 2
             continue
         try:
             skeleton = extract_skeleton(image, garment_class=plan.garment_class)
             doc: dict[str, Any] = {"path": path, **propose(plan, skeleton).to_json_dict()}
         except InputError as exc:
-            sys.stderr.write(f"foldtree propose: error: {path}: {exc}\n")
+            _report_bad_image(path, exc)
             code = 2
             continue
         except FoldtreeError as exc:
@@ -154,6 +160,12 @@ def _handle_propose(args: argparse.Namespace) -> int:
         sys.stdout.write((json.dumps(doc) if args.json else _describe(doc)) + "\n")
         sys.stdout.flush()
     return code
+
+
+def _report_bad_image(path: str, exc: Exception) -> None:
+    msg = str(exc)
+    where = "" if msg.startswith(path) else f"{path}: "
+    sys.stderr.write(f"foldtree propose: error: {where}{msg}\n")
 
 
 def _describe(doc: dict[str, Any]) -> str:
