@@ -456,19 +456,25 @@ def plan_fold(
     ]
     curves[1] = _Curve("lift", curves[1].fn, _curve_length(curves[1].fn), (0.5,))
 
-    # IK of the via points; each phase warm-starts from the previous phase's end.
+    # IK of the via points: the phases form one continuous path from the pre-grasp point, so
+    # all its via points are solved in one batch (continuation from q_pre, see ik_path) and
+    # then split into chains that share their end points.
     q_pre = ik_top_down(arm, pre, q0, options=options.ik, rng=rng)
     chains: list[_Chain] = [
         _Chain(["approach"], np.vstack([q0, q_pre]), None, np.array([0.0, 1.0]))
     ]
-    q_seed = q_pre
-    for curve in curves:
-        if curve.length_m < 1e-6:
-            continue
-        s = _sample_curve(curve, options.sample_spacing_m)
-        Q = ik_path(arm, curve.fn(s), q_seed, options=options.ik, rng=rng, seed_solves_first=True)
-        chains.append(_Chain(_labels_for(curve, s), Q, curve, s))
-        q_seed = Q[-1]
+    used = [c for c in curves if c.length_m >= 1e-6]
+    params = [_sample_curve(c, options.sample_spacing_m) for c in used]
+    if used:
+        points = [pre[None]] + [c.fn(sp[1:]) for c, sp in zip(used, params, strict=True)]
+        Q_all = ik_path(
+            arm, np.vstack(points), q_pre, options=options.ik, rng=rng, seed_solves_first=True
+        )
+        start = 0
+        for curve, sp in zip(used, params, strict=True):
+            Q = Q_all[start : start + sp.size]
+            chains.append(_Chain(_labels_for(curve, sp), Q, curve, sp))
+            start += sp.size - 1
 
     timer = _Timer(arm)
     scale = options.via_velocity_scale
