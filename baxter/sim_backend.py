@@ -67,6 +67,11 @@ class SimOptions:
     grasp_radius_m : cloth nodes within this horizontal distance of the finger tips are grasped.
     check_every_steps : the cloth stability guard runs every this many physics steps.
     park_after_fold : return the arm to its park pose (out of the camera's view) after a fold.
+    reach_depth_m / fit_to_reach : Baxter's top-down reach on the table spans only about 0.6 m
+        in x (towards/away from it), so with ``fit_to_reach`` a garment longer than
+        ``reach_depth_m`` (neck/waist to hem/leg ends; adult trousers are 0.9 m) is scaled down
+        to that length; otherwise its ends would be out of reach. (Turning it by 90 degrees
+        would fit the reach too, but the skeleton pipeline expects garments roughly upright.)
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -77,6 +82,8 @@ class SimOptions:
     grasp_radius_m: float = 0.05
     check_every_steps: int = 4
     park_after_fold: bool = True
+    reach_depth_m: float = 0.62
+    fit_to_reach: bool = True
 
     def __post_init__(self) -> None:
         if not 0.01 <= self.mesh_edge_m <= 0.2:
@@ -331,8 +338,10 @@ class PyBulletBackend:
         ``garment`` is a :class:`~skeleton.garment_shapes.GarmentShape` or a class name, whose
         shape is then drawn with ``rng`` (:func:`skeleton.garment_shapes.garment_shape`). The
         garment's centre goes to ``centre_m`` (default: the scene's garment centre) with its
-        "up" pointing away from the robot turned by ``yaw_rad``. Both arms jump to their park
-        poses first (the garment is placed while the robot waits).
+        "up" pointing away from the robot turned counter-clockwise by ``yaw_rad``; garments
+        longer than :attr:`SimOptions.reach_depth_m` are scaled to fit (``fit_to_reach``), and
+        the returned shape is the one laid. Both arms jump to their park poses first (the
+        garment is placed while the robot waits).
         """
         from skeleton.garment_classes import parse_garment_class
         from skeleton.garment_shapes import GarmentShape, garment_shape
@@ -344,6 +353,14 @@ class PyBulletBackend:
             shape = garment_shape(parse_garment_class(str(garment)), rng, size_scale=size_scale)
         if rgba is None:
             rgba = GARMENT_COLOURS[int(rng.integers(len(GARMENT_COLOURS)))]
+        length = shape.extent_m[1]
+        if self.options.fit_to_reach and length > self.options.reach_depth_m:
+            k = self.options.reach_depth_m / length
+            shape = GarmentShape(
+                garment_class=shape.garment_class,
+                outline_m=shape.outline_m * k,
+                parts_m={name: (x * k, y * k) for name, (x, y) in shape.parts_m.items()},
+            )
         cfg = self.options.scene
         cx, cy = centre_m if centre_m is not None else cfg.garment_centre_m
         with self._lock:

@@ -59,13 +59,19 @@ class SceneConfig:
     above the floor, so -0.2 m is a standard 0.7 m table) and its centre ``table_centre_x_m`` in
     front of the robot. The camera looks straight down from ``camera_height_m`` above the table
     at the garment's usual position, image "up" pointing away from the robot.
+
+    Why these numbers: with the gripper pointing down, Baxter reaches the table plane at
+    z = -0.2 m for x in about [0.2, 0.8] m and |y| <= 0.6 m (``benchmarks/baxter_planning.py
+    --workspace``), so garments are laid around x = 0.52 m; the camera's view of the table
+    (x in [0.05, 0.99] m, |y| <= 0.62 m) ends inside the table top, so the image background
+    is table only, and the robot's torso stays outside it.
     """
 
     table_height_m: float = -0.2
-    table_centre_x_m: float = 0.72
-    table_size_m: tuple[float, float] = (1.2, 1.9)  # extent along world x, y
-    garment_centre_m: tuple[float, float] = (0.68, 0.0)
-    camera_height_m: float = 1.25
+    table_centre_x_m: float = 0.57
+    table_size_m: tuple[float, float] = (1.06, 1.9)  # extent along world x, y
+    garment_centre_m: tuple[float, float] = (0.52, 0.0)
+    camera_height_m: float = 1.05
     camera_fov_y_deg: float = 48.0
     image_size_px: tuple[int, int] = (640, 480)
     physics_dt_s: float = 1.0 / 120.0

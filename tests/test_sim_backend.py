@@ -78,8 +78,9 @@ def _fold_left_sleeve(backend: PyBulletBackend) -> None:
 def test_stop_mid_motion_brakes_to_rest_and_reports_an_incomplete_fold(
     backend: PyBulletBackend,
 ) -> None:
-    backend.reset_garment("skirt", np.random.default_rng(0))
+    backend.reset_garment("short_sleeve_top", np.random.default_rng(0))
     truth = backend.ground_truth_parts_world()
+    request = FoldRequest(truth["right_sleeve_end"], truth["chest"], 0.12)
     stop = threading.Event()
     seen: list[tuple[str, float]] = []
 
@@ -88,11 +89,7 @@ def test_stop_mid_motion_brakes_to_rest_and_reports_an_incomplete_fold(
         if phase == "approach" and fraction > 0.15:
             stop.set()  # the operator presses stop while the arm moves fast
 
-    gx, gy = backend.options.scene.garment_centre_m
-    centre = (gx, gy, backend.camera().table_height_m)
-    result = backend.execute_fold(
-        FoldRequest(truth["hem"], centre, 0.12), progress=progress, stop=stop
-    )
+    result = backend.execute_fold(request, progress=progress, stop=stop)
     assert not result.completed
     plan = backend.last_plan
     assert plan is not None and result.duration_s < plan.duration_s
@@ -109,7 +106,7 @@ def test_stop_mid_motion_brakes_to_rest_and_reports_an_incomplete_fold(
     assert np.abs(velocities).max() < 1e-9
     assert backend.cloth is not None and not backend.cloth.is_grasped
     # The next fold plans from the braked pose and completes.
-    result2 = backend.execute_fold(FoldRequest(truth["hem"], centre, 0.12))
+    result2 = backend.execute_fold(request)
     assert result2.completed
 
 
@@ -137,7 +134,9 @@ def test_brake_reaches_zero_velocity_smoothly_within_the_limits() -> None:
 def test_reset_garment_lays_a_new_garment_and_reports_parts_in_the_image(
     backend: PyBulletBackend,
 ) -> None:
-    backend.reset_garment("trousers", np.random.default_rng(2))
+    trousers = backend.reset_garment("trousers", np.random.default_rng(2))
+    # Adult trousers (0.9 m) are scaled to Baxter's reach depth on the table.
+    assert trousers.extent_m[1] == pytest.approx(backend.options.reach_depth_m)
     first = backend.cloth
     shape = backend.reset_garment("shorts", np.random.default_rng(2), yaw_rad=0.3)
     assert backend.cloth is not first and shape.garment_class == GarmentClass.SHORTS
