@@ -81,9 +81,11 @@ def _as_frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ArmModel:
     """The serial chain and limits of one 7-DoF arm (s0..w2), in the base frame.
+
+    Compared and hashed by identity (it holds arrays); build it with :func:`load_model`.
 
     Attributes
     ----------
@@ -189,7 +191,7 @@ class ArmModel:
         return np.clip(q, self.q_min, self.q_max)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BaxterModel:
     """Both arms of Baxter, parsed from one URDF."""
 

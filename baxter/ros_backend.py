@@ -26,6 +26,7 @@ behaviour tree and may block.
 
 from __future__ import annotations
 
+import collections
 import logging
 import threading
 import time
@@ -216,8 +217,8 @@ class RosBackend:
         )
         self._spin_thread.start()
         self._closed = False
-        #: Every trajectory published, in order (the last one is what the robot runs).
-        self.published: list[JointTrajectory] = []
+        #: The last trajectories published, in order (the last one is what the robot runs).
+        self.published: collections.deque[JointTrajectory] = collections.deque(maxlen=16)
 
     # ---------------------------------------------------------------- infrastructure
     def _spin(self) -> None:

@@ -77,7 +77,7 @@ class PlanOptions:
             raise TrajectoryError("gripper_dwell_s and max_refinements must be >= 0")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FoldPlan:
     """A planned fold: the arm, its timed joint trajectory and quality figures.
 
@@ -430,6 +430,14 @@ def plan_fold(
     options = options if options is not None else PlanOptions()
     if request.lift_height_m < 0:
         raise TrajectoryError(f"lift_height_m must be >= 0, got {request.lift_height_m}")
+    if (
+        np.allclose(request.p_world_pick, request.p_world_place, atol=1e-4)
+        and request.lift_height_m < 1e-4
+    ):
+        raise TrajectoryError(
+            f"pick and place coincide at {request.p_world_pick} and the lift height is 0: "
+            "there is nothing to fold; move the place point or lift the garment"
+        )
     arm_name: Arm = (
         request.arm
         if request.arm is not None

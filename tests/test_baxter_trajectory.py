@@ -133,3 +133,15 @@ def test_ik_from_neutral_converges_to_far_targets_regression() -> None:
         MODEL.left, np.array([[0.65, 0.25, -0.05]]), NEUTRAL_Q[None], options=IKOptions()
     )
     assert ok[0]
+
+
+def test_fold_without_motion_is_rejected() -> None:
+    with pytest.raises(TrajectoryError, match="nothing to fold"):
+        plan_fold(FoldRequest((0.65, 0.3, -0.15), (0.65, 0.3, -0.15), 0.0), NEUTRAL_Q)
+
+
+def test_zero_lift_drags_along_the_table() -> None:
+    plan = plan_fold(FoldRequest((0.65, 0.3, -0.15), (0.65, 0.15, -0.15), 0.0), NEUTRAL_Q)
+    arm = MODEL.arm(plan.arm)
+    z = arm.fk_position(plan.trajectory.positions[plan.trajectory.phase_mask("lift", "lower")])
+    assert np.all(np.abs(z[:, 2] + 0.15) <= 0.01)
