@@ -12,7 +12,17 @@ from pathlib import Path
 
 import pytest
 
-from behaviours.operator_channel import Decision, DecisionKind, PromptUpdate, WaitingFor
+from behaviours.operator_channel import (
+    Decision,
+    DecisionKind,
+    OperatorUpdate,
+    PromptUpdate,
+    ProposalUpdate,
+    SkeletonUpdate,
+    WaitingFor,
+)
+from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
+from trees.operators.base import OperatorModel
 from trees.operators.factory import make_operator
 from vr_bridge import headset_interface as hi
 from vr_bridge.embedded import HeadsetChannel, open_headset_channel
@@ -41,6 +51,30 @@ def collect(ch: HeadsetChannel, n: int) -> list[Decision]:
 
     wait_until(got)
     return out
+
+
+def skeleton_update(garment_index: int) -> SkeletonUpdate:
+    nodes = (SkeletonNode(0, (10.0, 10.0), "end"), SkeletonNode(1, (50.0, 10.0), "end"))
+    graph = SkeletonGraph(
+        image_size=(64, 48),
+        nodes=nodes,
+        edges=(SkeletonEdge.from_path(0, 1, [(10, 10), (50, 10)]),),
+        mask_area_px=900,
+        frame=GarmentFrame((30.0, 10.0), 0.0, 30.0),
+    )
+    return SkeletonUpdate(garment_index, graph)
+
+
+def proposal_update(garment_index: int, step: int) -> ProposalUpdate:
+    return ProposalUpdate(garment_index, step, 0, 1, (10.0, 10.0), (50.0, 10.0), 0.1, 0.9)
+
+
+def show(ch: HeadsetChannel, prompt: PromptUpdate) -> None:
+    """Publish what a tree publishes before a prompt, then the prompt."""
+    ch.publish(skeleton_update(prompt.garment_index))
+    if prompt.waiting_for is WaitingFor.PROPOSAL_DECISION:
+        ch.publish(proposal_update(prompt.garment_index, prompt.step))
+    ch.publish(prompt)
 
 
 @pytest.fixture
@@ -74,13 +108,13 @@ def test_replay_operator_answers_prompts_over_tcp_in_recorded_order(
 ) -> None:
     ch, sim = running_sim
     wait_until(ch.is_connected)
-    ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+    show(ch, PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
     first = collect(ch, 2)
     assert [d.kind for d in first] == [DecisionKind.MOVE_NODE, DecisionKind.ACCEPT_REPRESENTATION]
     assert first[0].node_id == 2 and first[0].xy == (10.0, 20.0)
-    ch.publish(PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST))
+    show(ch, PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST))
     rest = collect(ch, 1)
-    ch.publish(PromptUpdate(0, 0, WaitingFor.PROPOSAL_DECISION))
+    show(ch, PromptUpdate(0, 0, WaitingFor.PROPOSAL_DECISION))
     rest += collect(ch, 1)
     assert [d.kind for d in rest] == [
         DecisionKind.PROPOSE_ACTION,
@@ -98,11 +132,11 @@ def test_headset_sim_reconnects_after_the_bridge_restarts(replay_file: Path) -> 
     thread = threading.Thread(target=sim.run, kwargs={"stop": stop}, daemon=True)
     thread.start()
     try:
-        ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+        show(ch, PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
         assert [d.seq for d in collect(ch, 2)] == [0, 1]
         ch.close()
         ch = open_headset_channel(port=port)  # the engine restarted on the same port
-        ch.publish(PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST))
+        show(ch, PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST))
         (d,) = collect(ch, 1)
         assert d.kind is DecisionKind.PROPOSE_ACTION and d.seq == 2
         assert sim.connects >= 2
@@ -155,7 +189,7 @@ def test_secret_protected_bridge_accepts_the_sim_with_the_right_secret(
         sim = HeadsetSimulator(make_operator(f"replay:{replay_file}"), port=ch.port, secret="pw")
         sim.connect()
         wait_until(lambda: (sim.pump(0.01), ch.is_connected())[1])
-        ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+        show(ch, PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
         got: list[Decision] = []
         deadline = time.monotonic() + WAIT_S
         while len(got) < 2 and time.monotonic() < deadline:
@@ -189,7 +223,7 @@ def test_cli_headset_sim_runs_until_the_bridge_goes_away(replay_file: Path) -> N
         text=True,
     )
     try:
-        ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+        show(ch, PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
         assert [d.kind for d in collect(ch, 2)][-1] is DecisionKind.ACCEPT_REPRESENTATION
     finally:
         ch.close()
@@ -205,3 +239,49 @@ def test_headset_topics_subscribed_by_the_sim_are_all_in_the_interface() -> None
         t.name for t in hi.headset_topics(hi.Direction.BRIDGE_TO_HEADSET)
     }
     assert _SUBSCRIBE_ORDER[-1] == hi.PROMPT_TOPIC
+
+
+class OrderRecorder(OperatorModel):
+    """A model that only records what it is shown, in order."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.seen: list[OperatorUpdate] = []
+
+    def on_update(self, update: OperatorUpdate) -> None:
+        self.seen.append(update)
+
+
+def test_prompt_is_held_until_the_state_it_refers_to_arrived() -> None:
+    model = OrderRecorder()
+    with open_headset_channel(port=0) as ch:
+        sim = HeadsetSimulator(model, port=ch.port, subscribe_camera=False)
+        sim.connect()
+        wait_until(lambda: (sim.pump(0.01), ch.is_connected())[1])
+        ch.publish(PromptUpdate(4, 1, WaitingFor.PROPOSAL_DECISION))  # overtakes its state
+        ch.publish(skeleton_update(4))
+        ch.publish(proposal_update(4, 1))
+        wait_until(
+            lambda: (sim.pump(0.01), any(isinstance(u, PromptUpdate) for u in model.seen))[1]
+        )
+        kinds = [type(u).__name__ for u in model.seen]
+        assert kinds.index("PromptUpdate") > kinds.index("ProposalUpdate")
+        assert kinds.index("PromptUpdate") > kinds.index("SkeletonUpdate")
+        sim.client.close()
+
+
+def test_prompt_whose_state_never_comes_is_released_after_the_hold_time() -> None:
+    model = OrderRecorder()
+    now = [0.0]
+    with open_headset_channel(port=0) as ch:
+        sim = HeadsetSimulator(
+            model, port=ch.port, subscribe_camera=False, prompt_hold_s=1.0, clock=lambda: now[0]
+        )
+        sim.connect()
+        ch.publish(PromptUpdate(9, 0, WaitingFor.REPRESENTATION))
+        wait_until(lambda: (sim.pump(0.01), sim._held_prompt is not None)[1])
+        assert not any(isinstance(u, PromptUpdate) for u in model.seen)
+        now[0] = 1.5
+        sim.pump(0.0)
+        assert isinstance(model.seen[-1], PromptUpdate)
+        sim.client.close()

@@ -24,7 +24,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from behaviours.operator_channel import Decision
+from behaviours.operator_channel import (
+    Decision,
+    GroundTruthUpdate,
+    OperatorUpdate,
+    PromptUpdate,
+    ProposalUpdate,
+    SkeletonUpdate,
+    WaitingFor,
+)
 from skeleton.errors import FoldtreeError, InputError
 from trees.operators.base import OperatorModel
 from vr_bridge import headset_interface as hi
@@ -260,6 +268,11 @@ class HeadsetSimulator:
     ``base + model_seq`` where ``base`` is the first ``next_seq`` the bridge announced, so a
     restarted simulator continues above what the bridge already accepted. Decisions stay in an
     unacknowledged list until ``next_seq`` passes them and are re-sent after a reconnect.
+
+    Prompt gating: through the relay, topics travel over DDS, which orders messages per topic
+    only, so a prompt may overtake the skeleton or proposal it refers to. A prompt is therefore
+    handed to the model only once the skeleton of its garment (the proposal of its step, the
+    simulation's ground truth if any is sent) has arrived, or after ``prompt_hold_s``.
     """
 
     def __init__(
@@ -271,6 +284,7 @@ class HeadsetSimulator:
         secret: str | None = None,
         subscribe_camera: bool = True,
         backoff_s: tuple[float, float] = (0.05, 2.0),
+        prompt_hold_s: float = 1.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.model = model
@@ -286,6 +300,11 @@ class HeadsetSimulator:
         self.decisions_sent = 0
         self.connects = 0
         self.errors: list[str] = []
+        self._prompt_hold_s = prompt_hold_s
+        self._held_prompt: tuple[PromptUpdate, float] | None = None
+        self._skeleton_garments: set[int] = set()
+        self._truth_garments: set[int] = set()
+        self._proposal_steps: set[tuple[int, int]] = set()
         model.attach(self._submit)
 
     # -- the model's submit function -------------------------------------------------------
@@ -347,6 +366,7 @@ class HeadsetSimulator:
                 self._answer(item)
             else:
                 self._handle(item)
+        self._release_prompt()
         self.model.tick(self._clock())
         self.client.keepalive_if_idle()
 
@@ -379,7 +399,41 @@ class HeadsetSimulator:
             return
         update = hi.update_from_message(topic, msg)
         if update is not None:
+            self._deliver(update)
+
+    def _deliver(self, update: OperatorUpdate) -> None:
+        if isinstance(update, PromptUpdate):
+            self._held_prompt = (update, self._clock())
+        else:
+            if isinstance(update, SkeletonUpdate):
+                self._skeleton_garments.add(update.garment_index)
+            elif isinstance(update, GroundTruthUpdate):
+                self._truth_garments.add(update.garment_index)
+            elif isinstance(update, ProposalUpdate):
+                self._proposal_steps.add((update.garment_index, update.step))
             self.model.on_update(update)
+        self._release_prompt()
+
+    def _prompt_ready(self, prompt: PromptUpdate) -> bool:
+        g = prompt.garment_index
+        if prompt.waiting_for is WaitingFor.NOTHING:
+            return True
+        if self._truth_garments and g not in self._truth_garments:
+            return False
+        if prompt.waiting_for is WaitingFor.PROPOSAL_DECISION:
+            return (g, prompt.step) in self._proposal_steps
+        return g in self._skeleton_garments
+
+    def _release_prompt(self) -> None:
+        if self._held_prompt is None:
+            return
+        prompt, since = self._held_prompt
+        if not self._prompt_ready(prompt):
+            if self._clock() - since < self._prompt_hold_s:
+                return
+            log.info("prompt %s: its state did not arrive; handing it over anyway", prompt)
+        self._held_prompt = None
+        self.model.on_update(prompt)
 
     def run(
         self,
