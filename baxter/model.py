@@ -39,9 +39,10 @@ NEUTRAL_Q.setflags(write=False)
 #: and get half the wrist's values.
 DEFAULT_A_MAX: tuple[float, ...] = (1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0)
 #: Jerk limits [rad/s^3] per joint s0..w2 (our choice as well, see :data:`DEFAULT_A_MAX`): the
-#: acceleration ramps from zero to a_max in 0.15 s, smooth enough for the series-elastic
-#: actuators and the cloth in the gripper.
-DEFAULT_J_MAX: tuple[float, ...] = (10.0, 10.0, 10.0, 10.0, 25.0, 25.0, 25.0)
+#: acceleration ramps from zero to a_max in 0.25 s, gentle for the series-elastic actuators
+#: and for the cloth hanging from the gripper (faster ramps, 10/25 rad/s^3, shorten a fold by
+#: about 10 % but let the cloth swing more in simulation).
+DEFAULT_J_MAX: tuple[float, ...] = (6.0, 6.0, 6.0, 6.0, 16.0, 16.0, 16.0)
 
 DEFAULT_URDF_PATH: Path = Path(__file__).resolve().parent / "urdf" / "baxter.urdf"
 
