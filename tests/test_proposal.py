@@ -327,9 +327,9 @@ def test_matcher_is_right_on_95_percent_of_actions_the_skeleton_allows(
 
 @pytest.mark.xfail(
     reason=(
-        "end-to-end accuracy is bounded by the skeleton's part nodes: shorts' leg-end nodes sit "
-        "at the hem corners and long sleeve tops' chest label takes the lower of two junctions "
-        "(skeleton.canonical); see benchmarks/proposal_accuracy.py"
+        "end-to-end accuracy is bounded by how often the extracted skeleton has a node on each "
+        "needed part (skeleton.pipeline; e.g. shorts' leg ends at the hem corners); "
+        "see benchmarks/proposal_accuracy.py"
     ),
     strict=False,
 )

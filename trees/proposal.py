@@ -13,12 +13,13 @@ Matching, in words:
 1. Both skeletons are expressed in their garment frames (:class:`skeleton.graph.GarmentFrame`:
    centred, rotated so the garment points up, divided by the garment size), which removes the
    rotation, position and scale of the garment in the image.
-2. Where both skeletons label semantic parts (the canonical nodes), a 2-D similarity transform
-   fitted on those parts (Umeyama, robust to one mislabelled part) absorbs what the frames
-   leave: a slightly wrong frame angle, longer sleeves, a wider body.
+2. Where both skeletons label semantic parts (the canonical nodes), an affine map (or a
+   similarity, Umeyama, with only two parts) fitted on the shared *end* parts (robust to one
+   mislabelled part) absorbs what the frames leave: a slightly wrong frame angle, longer
+   sleeves, a wider body. Ends anchor it because junctions move, split and merge.
 3. A cost for every (reference node, new node) pair adds the aligned garment-frame distance,
-   part/kind/degree disagreements, and a structural term: how differently far (along the
-   skeleton's edges) the two nodes are from the shared parts.
+   part/kind/degree disagreements (junction labels count less), and a structural term: how
+   differently far (along the skeleton's edges) the two nodes are from the shared end parts.
 4. A Hungarian assignment (:func:`scipy.optimize.linear_sum_assignment`) with a "no match"
    option at cost ``max_cost`` finds the globally consistent one-to-one match; a needed node
    left without a partner (e.g. a junction merged into another) may still share the best
@@ -68,6 +69,14 @@ class MatchOptions:
     max_cost: float = 0.70
     margin_scale: float = 0.15
     shared_node_penalty: float = 0.7
+    #: How much a part label counts when either node is a junction: skeletons split or merge
+    #: junctions, so which of two nearby junctions carries "chest" is a coin toss, while an
+    #: end's label (a sleeve end) is unambiguous.
+    junction_label_weight: float = 0.25
+    #: ``"affine"`` fits the reference-to-new alignment with independent stretch along and
+    #: across the garment (a longer body, shorter sleeves) when three or more parts are
+    #: shared; ``"similarity"`` allows one uniform scale only.
+    alignment: Literal["affine", "similarity"] = "affine"
 
     def __post_init__(self) -> None:
         for name in (
@@ -85,6 +94,15 @@ class MatchOptions:
                 raise ValueError(f"MatchOptions.{name} = {value!r} must be finite and >= 0")
         if self.max_cost <= 0 or self.margin_scale <= 0 or self.max_distance_uv <= 0:
             raise ValueError("MatchOptions.max_cost, margin_scale, max_distance_uv must be > 0")
+        if self.alignment not in ("affine", "similarity"):
+            raise ValueError(
+                f"MatchOptions.alignment = {self.alignment!r} must be 'affine' or 'similarity'"
+            )
+        if not 0 <= self.junction_label_weight <= 1:
+            raise ValueError(
+                f"MatchOptions.junction_label_weight = {self.junction_label_weight!r} "
+                "must be in [0, 1]"
+            )
         if not 0 < self.shared_node_penalty <= 1:
             raise ValueError(
                 f"MatchOptions.shared_node_penalty = {self.shared_node_penalty!r} must be in (0, 1]"
@@ -199,28 +217,54 @@ def _similarity(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np
     return scale, rot, t
 
 
-def _align(ref_uv: np.ndarray, new_uv: np.ndarray, pairs: list[tuple[int, int]]) -> np.ndarray:
+def _affine(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares affine map ``dst ~ A src + t``."""
+    design = np.hstack([src, np.ones((len(src), 1))])
+    sol, *_ = np.linalg.lstsq(design, dst, rcond=None)
+    return sol[:2].T, sol[2]
+
+
+def _plausible(lin: np.ndarray) -> bool:
+    """A garment-to-garment map: no mirror, stretch 0.6-1.6 per axis, turn within 45°."""
+    if np.linalg.det(lin) <= 0:
+        return False
+    u, sv, vt = np.linalg.svd(lin)
+    rot = u @ vt
+    angle = math.atan2(rot[1, 0], rot[0, 0])
+    return bool(0.6 <= sv.min() and sv.max() <= 1.6 and abs(angle) <= math.radians(45))
+
+
+def _fit(src: np.ndarray, dst: np.ndarray, affine: bool) -> tuple[np.ndarray, np.ndarray]:
+    if affine and len(src) >= 3:
+        spread = np.linalg.svd(src - src.mean(axis=0), compute_uv=False)
+        if spread.min() > 0.05:  # not (nearly) collinear
+            return _affine(src, dst)
+    scale, rot, t = _similarity(src, dst)
+    return scale * rot, t
+
+
+def _align(
+    ref_uv: np.ndarray, new_uv: np.ndarray, pairs: list[tuple[int, int]], *, affine: bool
+) -> np.ndarray:
     """Reference garment coordinates mapped onto the new garment's (see module docstring)."""
     if len(pairs) < 2:
         return ref_uv
-    idx_r = [p[0] for p in pairs]
-    idx_n = [p[1] for p in pairs]
-    src, dst = ref_uv[idx_r], new_uv[idx_n]
-    scale, rot, t = _similarity(src, dst)
-    if len(pairs) >= 3:
+    src = ref_uv[[p[0] for p in pairs]]
+    dst = new_uv[[p[1] for p in pairs]]
+    lin, t = _fit(src, dst, affine)
+    if len(pairs) >= 4 or (len(pairs) == 3 and not affine):
         # Strategy: drop the worst-fitting part once if it is an outlier (a mislabelled part),
         # then refit on the rest, so one bad label cannot drag the whole alignment.
-        resid = np.linalg.norm((scale * (rot @ src.T)).T + t - dst, axis=1)
+        resid = np.linalg.norm(src @ lin.T + t - dst, axis=1)
         worst = int(np.argmax(resid))
         if resid[worst] > 0.15:
             keep = [k for k in range(len(pairs)) if k != worst]
-            scale, rot, t = _similarity(src[keep], dst[keep])
-    # A wildly different scale or rotation means the labels, not the garment, are off: fall
-    # back to the frames alone.
-    angle = math.atan2(rot[1, 0], rot[0, 0])
-    if not (0.6 <= scale <= 1.6) or abs(angle) > math.radians(45):
+            lin, t = _fit(src[keep], dst[keep], affine)
+    # A wildly different stretch or rotation means the labels, not the garment, are off:
+    # fall back to the frames alone.
+    if not _plausible(lin):
         return ref_uv
-    aligned: np.ndarray = (scale * (rot @ ref_uv.T)).T + t
+    aligned: np.ndarray = ref_uv @ lin.T + t
     return aligned
 
 
@@ -254,7 +298,13 @@ def _cost_matrix(
     ref_parts, new_parts = _part_index(reference), _part_index(skeleton)
     shared = [p for p in ref_parts if p in new_parts]
     pairs = [(ref_parts[p], new_parts[p]) for p in shared]
-    aligned = _align(ref_uv, new_uv, pairs)
+    # Ends anchor best: a skeleton's ends are where the garment's extremities are, while its
+    # junctions move, split and merge from one garment to the next.
+    end_pairs = [
+        (i, j) for i, j in pairs if reference.nodes[i].kind == "end" == skeleton.nodes[j].kind
+    ]
+    anchors = end_pairs if len(end_pairs) >= 2 else pairs
+    aligned = _align(ref_uv, new_uv, anchors, affine=options.alignment == "affine")
     dist = np.linalg.norm(aligned[:, None, :] - new_uv[None, :, :], axis=2)
 
     r_part = [nd.part for nd in reference.nodes]
@@ -269,14 +319,16 @@ def _cost_matrix(
     r_kind = np.array([nd.kind for nd in reference.nodes])
     n_kind = np.array([nd.kind for nd in skeleton.nodes])
     kind = (r_kind[:, None] != n_kind[None, :]).astype(float)
+    junction = (r_kind == "junction")[:, None] | (n_kind == "junction")[None, :]
+    part_weight = np.where(junction, options.junction_label_weight, 1.0)
     r_deg = np.array([reference.degree(nd.id) for nd in reference.nodes], dtype=float)
     n_deg = np.array([skeleton.degree(nd.id) for nd in skeleton.nodes], dtype=float)
     degree = np.minimum(np.abs(r_deg[:, None] - n_deg[None, :]), 2.0) / 2.0
 
     structure = np.zeros_like(dist)
-    if pairs:
-        g_r = _geodesic(reference)[:, [p[0] for p in pairs]]  # (n_ref, k)
-        g_n = _geodesic(skeleton)[:, [p[1] for p in pairs]]  # (n_new, k)
+    if anchors:
+        g_r = _geodesic(reference)[:, [p[0] for p in anchors]]  # (n_ref, k)
+        g_n = _geodesic(skeleton)[:, [p[1] for p in anchors]]  # (n_new, k)
         diff = np.abs(g_r[:, None, :] - g_n[None, :, :])
         both_inf = np.isinf(g_r)[:, None, :] & np.isinf(g_n)[None, :, :]
         diff = np.where(both_inf, 0.0, diff)
@@ -285,7 +337,7 @@ def _cost_matrix(
 
     cost = (
         options.w_position * dist
-        + options.w_part * part
+        + options.w_part * part_weight * part
         + options.w_kind * kind
         + options.w_degree * degree
         + options.w_structure * structure
