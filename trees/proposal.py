@@ -231,7 +231,7 @@ def _plausible(lin: np.ndarray) -> bool:
     u, sv, vt = np.linalg.svd(lin)
     rot = u @ vt
     angle = math.atan2(rot[1, 0], rot[0, 0])
-    return bool(0.6 <= sv.min() and sv.max() <= 1.6 and abs(angle) <= math.radians(45))
+    return bool(sv.min() >= 0.6 and sv.max() <= 1.6 and abs(angle) <= math.radians(45))
 
 
 def _fit(src: np.ndarray, dst: np.ndarray, affine: bool) -> tuple[np.ndarray, np.ndarray]:
