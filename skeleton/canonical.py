@@ -82,7 +82,7 @@ LONG_SLEEVE_MIN_REACH = 0.75
 REUSE_END_TOL_FRAC = 0.06
 SNAP_FRAC = 0.03
 _ANISOTROPY_FOR_SYMMETRY = 0.15
-_SYMMETRY_SEARCH_DEG = 35.0
+_SYMMETRY_SEARCH_DEG = 50.0
 
 
 @dataclass(frozen=True)
@@ -153,14 +153,17 @@ def estimate_frame(mask: np.ndarray) -> Frame2D:
         edge = np.full(m.shape, 255, dtype=np.uint8)
         edge[np.rint(pts[:, 1]).astype(int), np.rint(pts[:, 0]).astype(int)] = 0
         dist = cv2.distanceTransform(edge, cv2.DIST_L2, 3)
-        base = math.atan2(axis[1], axis[0])
+        # Nearly equal second moments: the principal axes say nothing (a square-ish pair of
+        # shorts, a skirt), so search around image vertical, coarse then fine.
         best = (np.inf, axis)
-        for deg in np.arange(-_SYMMETRY_SEARCH_DEG, _SYMMETRY_SEARCH_DEG + 0.1, 2.5):
-            a = base + math.radians(deg)
-            cand = np.array([math.cos(a), math.sin(a)])
-            cost = _symmetry_cost(pts, dist, origin, cand)
-            if cost < best[0]:
-                best = (cost, cand)
+        for base, half, step in ((-90.0, _SYMMETRY_SEARCH_DEG, 2.5), (None, 2.5, 0.5)):
+            centre = base if base is not None else math.degrees(math.atan2(best[1][1], best[1][0]))
+            for deg in np.arange(centre - half, centre + half + 1e-9, step):
+                a = math.radians(deg)
+                cand = np.array([math.cos(a), math.sin(a)])
+                cost = _symmetry_cost(pts, dist, origin, cand)
+                if cost < best[0]:
+                    best = (cost, cand)
         axis = best[1]
     if axis[1] > 0:
         axis = -axis
@@ -353,6 +356,111 @@ def sleeve_opening(
     return np.asarray(slab.mean(axis=0), dtype=float)
 
 
+def leg_opening(
+    mask: np.ndarray, frame: Frame2D, v_crotch: float, side: float
+) -> np.ndarray | None:
+    """Centre [px] of the leg opening on one side (``side`` -1 left, +1 right) of trousers.
+
+    The leg is the part of the mask below the crotch (``v < v_crotch``) on that side of the
+    axis. Its opening (the hem of the leg) is the slab of leg pixels farthest along the leg:
+    along the leg's principal axis when the leg is clearly elongated (a trouser leg, which
+    may be splayed), else straight down the garment (a short leg is about as wide as it is
+    long, and its hem runs across the garment's axis). The slab's mean is returned: the middle
+    of the opening, not the corner that Lee's forking branch runs to. ``None`` when there is
+    no leg region of reasonable size.
+    """
+    ys, xs = np.nonzero(mask)
+    pts = np.stack([xs, ys], axis=1).astype(float)
+    uv = frame.uv(pts)
+    sel = (uv[:, 1] < v_crotch - 0.02) & (side * uv[:, 0] > 0.0)
+    if np.count_nonzero(sel) < max(20, 0.01 * len(pts)):
+        return None
+    p = pts[sel]
+    c = p.mean(axis=0)
+    down = -frame.up
+    cov = np.cov((p - c).T)
+    evals, evecs = np.linalg.eigh(cov)
+    a = down
+    if evals[1] > 4.0 * max(evals[0], 1e-9):
+        major = evecs[:, 1] * (1.0 if evecs[:, 1] @ down >= 0 else -1.0)
+        if major @ down > math.cos(math.radians(40.0)):
+            a = major
+    proj = (p - c) @ a
+    slab = p[proj >= proj.max() - 0.04 * frame.size]
+    return np.asarray(slab.mean(axis=0), dtype=float)
+
+
+def crotch_apex(
+    coverage: np.ndarray,
+    frame: Frame2D,
+    v_gap: float,
+    *,
+    search_frac: float = 0.3,
+    max_raise_frac: float = 0.2,
+) -> float:
+    """``v`` of the crotch point: the apex of the V between the two inner leg edges.
+
+    When the legs lie close together the gap between them narrows to less than a pixel well
+    below the real crotch, and every thresholded mask shows the gap starting too low
+    (``v_gap``, the top of the gap on the strict mask). The coverage image still holds the
+    gap's width with sub-pixel accuracy: on each row across the axis (in the garment frame)
+    the missing coverage between the two legs' fully covered inner edges adds up to the gap
+    width ``w(v)`` [px]. Between two straight inner edges ``w`` is linear in ``v``; a line
+    fitted to the rows where the gap is open, extrapolated to ``w = 0``, gives the apex. The
+    result stays within ``[v_gap, v_gap + max_raise_frac]`` and falls back to ``v_gap`` when
+    the rows do not show a narrowing gap (legs far apart: then ``v_gap`` is the apex).
+
+    Parameters
+    ----------
+    coverage : (h, w) uint8 array
+        Garment coverage per working-resolution pixel (255 = fully covered).
+    frame : Frame2D
+    v_gap : float
+        Top of the leg gap on the strict mask [size units].
+    """
+    step = 0.5
+    size = frame.size
+    vs = np.arange(v_gap + max_raise_frac, v_gap - search_frac, -step / size)
+    us = np.arange(-0.3 * size, 0.3 * size + 1e-9, step)
+    centres = frame.origin[None, :] + (vs * size)[:, None] * frame.up[None, :]
+    pts = centres[:, None, :] + us[None, :, None] * frame.right[None, None, :]
+    cov = cv2.remap(
+        coverage.astype(np.float32),
+        pts[..., 0].astype(np.float32),
+        pts[..., 1].astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=0.0,
+    ) * np.float32(1 / 255)
+    full = cov >= 0.98
+    mid = len(us) // 2
+    near = max(round(3.0 / step), 1)
+    c0 = mid - near + np.argmin(cov[:, mid - near : mid + near + 1], axis=1)
+    idx = np.arange(len(us))[None, :]
+    right_full = full & (idx >= c0[:, None])
+    left_full = full & (idx <= c0[:, None])
+    has_r, has_l = right_full.any(axis=1), left_full.any(axis=1)
+    r_stop = np.argmax(right_full, axis=1)
+    l_stop = len(us) - 1 - np.argmax(left_full[:, ::-1], axis=1)
+    between = (idx > l_stop[:, None]) & (idx < r_stop[:, None])
+    width = ((1.0 - cov) * between).sum(axis=1) * step  # [px]
+    ok = has_r & has_l
+    open_rows = np.flatnonzero(ok & (width > 0.3))
+    if open_rows.size < 5:
+        return v_gap
+    # The upper stretch of the open gap: the V's straight part next to its apex.
+    first = open_rows[0]
+    sel = open_rows[(open_rows <= first + int(0.2 * size / step)) & ok[open_rows]]
+    sel = sel[width[sel] < 0.1 * size]
+    if sel.size < 5:
+        return v_gap
+    slope, icpt = np.polyfit(vs[sel], width[sel], 1)
+    if slope >= -1e-6:
+        return v_gap
+    v0 = -icpt / slope
+    return float(min(max(v0, v_gap), v_gap + max_raise_frac))
+
+
 def _axis_point(frame: Frame2D, v: float) -> np.ndarray:
     return np.asarray(frame.origin + v * frame.size * frame.up, dtype=float)
 
@@ -432,11 +540,14 @@ def assign_parts(
     garment_class: GarmentClass,
     *,
     strict_mask: np.ndarray | None = None,
+    coverage: np.ndarray | None = None,
 ) -> dict[str, Hashable]:
     """Find (or add) the node of every part of ``PARTS[garment_class]``; edits ``g``.
 
     ``strict_mask`` (pixels fully covered by the garment) is used to find the crotch, whose
-    narrow wedge the working mask tends to fill in.
+    narrow wedge the working mask tends to fill in; ``coverage`` (uint8, 255 = covered, the
+    image the masks were thresholded from) refines it to the apex of the leg gap
+    (:func:`crotch_apex`).
 
     Returns ``{part name: node id}`` covering every part of the class.
     """
@@ -479,11 +590,17 @@ def assign_parts(
     elif garment_class in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         runs = axis_runs(mask if strict_mask is None else strict_mask, frame)
         v_crotch = runs[0][1] if runs else 0.0
+        if runs and coverage is not None:
+            v_crotch = crotch_apex(coverage, frame, v_crotch)
         pair = _pick_pair(g, frame, 0.3, -0.3, 1.0)
         if pair is None or any(frame.uv(_xy(g, v))[1] > v_crotch - 0.05 for v in pair):
             pair = _add_leg_ends(g, mask, frame, v_crotch, tol=tol, snap=snap)
         parts["left_leg_end"], parts["right_leg_end"] = pair
         crotch = _junction_between(g, frame, *pair, prefer_high=False)
+        for side, name in ((-1.0, "left_leg_end"), (1.0, "right_leg_end")):
+            end = leg_opening(mask, frame, v_crotch, side)
+            if end is not None:
+                move_end_to(g, parts[name], end)
         # The fold picks at the crotch point of the outline: the bottom of the axis's top run
         # (from the waist down to the top of the leg gap), measured on the strict mask.
         hit = _axis_point(frame, v_crotch) if runs else cast_ray(mask, _xy(g, crotch), -frame.up)

@@ -143,7 +143,7 @@ def _largest_blob(mask: np.ndarray) -> np.ndarray:
 
 def _working_mask(
     image_rgb: np.ndarray, mask: np.ndarray | None, max_side_px: int
-) -> tuple[np.ndarray, np.ndarray, float, tuple[float, float], int]:
+) -> tuple[np.ndarray, np.ndarray, float, tuple[float, float], int, np.ndarray]:
     """Working-resolution masks of the garment's box: (mask, strict, scale, offset, area)."""
     if mask is None:
         from skeleton.segmentation import segment_garment_lowres
@@ -173,7 +173,7 @@ def _working_mask(
             "no garment found: the garment mask is empty or tiny "
             f"({np.count_nonzero(mask_low)} px at the working resolution)"
         )
-    return mask_low, strict, scale, offset, area
+    return mask_low, strict, scale, offset, area, np.where(mask_low, coverage, 0).astype(np.uint8)
 
 
 def _fill_holes(mask: np.ndarray) -> np.ndarray:
@@ -258,7 +258,7 @@ def extract_skeleton(
     if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] < 8 or img.shape[1] < 8:
         raise InputError(f"expected an (H, W, 3) RGB image of at least 8x8 px, got {img.shape}")
     h, w = img.shape[:2]
-    mask_low, strict, scale, offset, area = _working_mask(img, mask, opts.max_side_px)
+    mask_low, strict, scale, offset, area, coverage = _working_mask(img, mask, opts.max_side_px)
     g, frame = build_graph(mask_low, opts)
     cls = (
         garment_class
@@ -266,7 +266,7 @@ def extract_skeleton(
         else infer_garment_class(g, mask_low, frame, strict_mask=strict)
     )
     frame = orient_frame(g, mask_low, frame, cls, strict_mask=strict)
-    parts = assign_parts(g, mask_low, frame, cls, strict_mask=strict)
+    parts = assign_parts(g, mask_low, frame, cls, strict_mask=strict, coverage=coverage)
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)

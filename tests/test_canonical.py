@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from skeleton.canonical import estimate_frame
+from skeleton.canonical import axis_runs, crotch_apex, estimate_frame, leg_opening
 from skeleton.garment_classes import PARTS, GarmentClass
 from skeleton.pipeline import extract_skeleton
 from skeleton.synthetic import generate_garment
@@ -41,9 +42,7 @@ _SETTINGS = settings(
 
 @_SETTINGS
 @given(
-    cls=st.sampled_from(
-        [GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP, GarmentClass.SKIRT]
-    ),
+    cls=st.sampled_from(list(GarmentClass)),
     seed=st.integers(0, 10_000),
     deg=st.floats(-30, 30),
     cx=st.floats(0.4, 0.6),
@@ -89,10 +88,9 @@ def test_recolouring_does_not_change_the_indexing(
     [
         (GarmentClass.SHORT_SLEEVE_TOP, 0.95),
         (GarmentClass.LONG_SLEEVE_TOP, 0.95),
-        (GarmentClass.SKIRT, 0.9),
-        # Known weak (see docs/skeleton.md): a narrow crotch wedge and fused legs.
-        (GarmentClass.TROUSERS, 0.8),
-        (GarmentClass.SHORTS, 0.7),
+        (GarmentClass.SKIRT, 0.95),
+        (GarmentClass.TROUSERS, 0.95),
+        (GarmentClass.SHORTS, 0.95),
     ],
 )
 def test_every_semantic_part_has_a_node_within_ten_percent_of_the_garment_size(
@@ -119,3 +117,58 @@ def test_class_is_inferred_from_shape_and_skeleton(cls: GarmentClass) -> None:
         gm = generate_garment(cls, np.random.default_rng(seed))
         right += extract_skeleton(gm.image_rgb, mask=gm.mask).garment_class is cls
     assert right / n >= 0.9
+
+
+def _legs_coverage(*, half_angle: float, apex_y: float) -> np.ndarray:
+    """A 60x80 px block split from ``apex_y`` down by a thin V gap, as area coverage (uint8)."""
+    ss = 16
+    h, w = 80 * ss, 60 * ss
+    ys, xs = np.mgrid[0:h, 0:w].astype(float) / ss
+    inside = (xs > 5) & (xs < 55) & (ys > 5) & (ys < 75)
+    gap = (ys > apex_y) & (np.abs(xs - 30.0) < (ys - apex_y) * np.tan(half_angle))
+    fine = ((inside & ~gap) * 255).astype(np.uint8)
+    return cv2.resize(fine, (60, 80), interpolation=cv2.INTER_AREA)
+
+
+def test_crotch_apex_finds_the_top_of_a_leg_gap_narrower_than_a_pixel() -> None:
+    cov = _legs_coverage(half_angle=np.radians(2.0), apex_y=30.0)
+    frame = estimate_frame(cov >= 128)
+    strict = cov >= 230
+    v_gap = axis_runs(strict, frame)[0][1]
+    apex = crotch_apex(cov, frame, v_gap)
+    v_true = float(frame.uv(np.array([30.0 - 0.5, 30.0 - 0.5]))[1])
+    # The thresholded mask sees the gap start many pixels too low; the apex is within 1 px.
+    assert (v_true - v_gap) * frame.size > 3.0
+    assert abs(apex - v_true) * frame.size < 1.0
+
+
+def test_crotch_apex_keeps_the_gap_top_when_the_legs_are_wide_apart() -> None:
+    cov = _legs_coverage(half_angle=np.radians(25.0), apex_y=30.0)
+    frame = estimate_frame(cov >= 128)
+    v_gap = axis_runs(cov >= 230, frame)[0][1]
+    assert abs(crotch_apex(cov, frame, v_gap) - v_gap) * frame.size < 1.0
+
+
+def test_leg_opening_is_the_middle_of_the_hem_not_its_corner() -> None:
+    cov = _legs_coverage(half_angle=np.radians(25.0), apex_y=40.0)
+    mask = cov >= 128
+    frame = estimate_frame(mask)
+    v_gap = axis_runs(cov >= 230, frame)[0][1]
+    left = leg_opening(mask, frame, v_gap, -1.0)
+    right = leg_opening(mask, frame, v_gap, 1.0)
+    assert left is not None and right is not None
+    # Hem of the left leg: from x=5 to where the gap meets the bottom edge.
+    inner = 30.0 - (75.0 - 40.0) * np.tan(np.radians(25.0))
+    assert abs(left[0] - 0.5 * (5.0 + inner)) < 1.5 and left[1] > 72.0
+    assert abs(right[0] - (59.0 - 0.5 * (5.0 + inner))) < 1.5 and right[1] > 72.0
+
+
+@pytest.mark.parametrize(("cls", "seed"), [(GarmentClass.SHORTS, 1028), (GarmentClass.SKIRT, 1024)])
+def test_frame_of_a_nearly_isotropic_garment_follows_its_rotation(
+    cls: GarmentClass, seed: int
+) -> None:
+    # Regression: with equal second moments the principal axis is arbitrary, and the symmetry
+    # search around it missed the true axis by ~50 deg.
+    gm = generate_garment(cls, np.random.default_rng(seed))
+    frame = estimate_frame(gm.mask)
+    assert abs(np.degrees(frame.angle_rad) - gm.rotation_deg) < 6.0
