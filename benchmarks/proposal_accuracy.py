@@ -81,6 +81,14 @@ def main(argv: list[str]) -> int:
         )
     if conf_bad:
         print(f"confidence of wrong actions: median {np.median(conf_bad):.2f} (n={len(conf_bad)})")
+    if conf_ok and conf_bad:
+        for threshold in (0.5, 0.6, 0.7):
+            flagged_bad = sum(c < threshold for c in conf_bad)
+            flagged_ok = sum(c < threshold for c in conf_ok)
+            print(
+                f"  confidence < {threshold}: flags {flagged_bad}/{len(conf_bad)} wrong and "
+                f"{flagged_ok}/{len(conf_ok)} right actions"
+            )
     t_m = sum(s.methods["matching"].seconds for s in scores)
     t_b = sum(s.methods["adjacency_only"].seconds for s in scores)
     n_calls = sum(s.methods["matching"].garments for s in scores)

@@ -179,6 +179,13 @@ def test_missing_needed_part_is_a_representation_mismatch_naming_the_node() -> N
         propose_action(_shirt_plan(), new, 0)
 
 
+def test_skeleton_without_nodes_is_a_mismatch() -> None:
+    empty = replace(shirt(), nodes=(), edges=())
+    p = propose(_shirt_plan(), empty)
+    assert p.representation == "mismatch"
+    assert "1 (left_sleeve_end)" in p.reason
+
+
 def test_propose_action_returns_one_step_and_rejects_unknown_steps() -> None:
     new = shirt(angle_deg=10.0)
     a = propose_action(_shirt_plan(), new, 1)
