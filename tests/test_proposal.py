@@ -332,14 +332,6 @@ def test_matcher_is_right_on_95_percent_of_actions_the_skeleton_allows(
     assert base_ok < ok  # the paper's rule, on the same skeletons, does worse
 
 
-@pytest.mark.xfail(
-    reason=(
-        "end-to-end accuracy is bounded by how often the extracted skeleton has a node on each "
-        "needed part (skeleton.pipeline; e.g. shorts' leg ends at the hem corners); "
-        "see benchmarks/proposal_accuracy.py"
-    ),
-    strict=False,
-)
 def test_at_least_95_percent_of_actions_are_right_on_held_out_garments(
     heldout_scores: list[PlanScore],
 ) -> None:
