@@ -42,11 +42,15 @@ def qos_for(topic: str) -> Any:
 
 
 class RosNodeThread:
-    """Owns context, node and a multi-threaded executor spinning in a daemon thread."""
+    """Owns context, node and an executor spinning in a daemon thread.
 
-    def __init__(self, node_name: str, *, domain_id: int | None = None, threads: int = 2) -> None:
+    ``threads=1`` uses rclpy's single-threaded executor (lowest latency per callback); more
+    threads are for nodes whose callbacks may block (the relay's ping forwards to the headset).
+    """
+
+    def __init__(self, node_name: str, *, domain_id: int | None = None, threads: int = 1) -> None:
         import rclpy
-        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
 
         self.context = rclpy.Context()
         try:
@@ -54,7 +58,11 @@ class RosNodeThread:
         except Exception as exc:  # rclpy raises RCLError/RuntimeError
             raise FoldtreeError(f"cannot initialise ROS 2 for node {node_name!r}: {exc}") from exc
         self.node = rclpy.create_node(node_name, context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=threads, context=self.context)
+        self.executor: Executor = (
+            SingleThreadedExecutor(context=self.context)
+            if threads <= 1
+            else MultiThreadedExecutor(num_threads=threads, context=self.context)
+        )
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name=f"ros-{node_name}", daemon=True)
         self._thread.start()

@@ -27,6 +27,7 @@ import contextlib
 import hmac
 import itertools
 import logging
+import socket
 import threading
 import time
 from collections import OrderedDict, deque
@@ -69,6 +70,7 @@ class ServerConfig:
     idle_timeout_s: float = 10.0
     keepalive_interval_s: float = 1.0
     stall_timeout_s: float = 5.0
+    write_buffer_bytes: int = 256 * 1024
 
     def __post_init__(self) -> None:
         if not 0 <= self.port <= 65535:
@@ -92,7 +94,7 @@ class ServerConfig:
 class _Client:
     id: int
     peer: str
-    writer: asyncio.StreamWriter
+    transport: asyncio.Transport
     authenticated: bool
     connected_at: float
     last_rx: float
@@ -105,7 +107,7 @@ class _Client:
     calls: dict[int, concurrent.futures.Future[bytes]] = field(default_factory=dict)
     fifo: deque[bytes] = field(default_factory=deque)
     latest: OrderedDict[str, bytes] = field(default_factory=OrderedDict)
-    wake: asyncio.Event = field(default_factory=asyncio.Event)
+    paused_since: float | None = None  # the transport's buffer is full (flow control)
     closing: bool = False
 
 
@@ -208,7 +210,9 @@ class BridgeServer:
         asyncio.set_event_loop(loop)
         try:
             self._server = loop.run_until_complete(
-                asyncio.start_server(self._serve_client, self.config.host, self.config.port)
+                loop.create_server(
+                    lambda: _ClientProtocol(self), self.config.host, self.config.port
+                )
             )
             self._port = int(self._server.sockets[0].getsockname()[1])
         except OSError as exc:
@@ -303,7 +307,7 @@ class BridgeServer:
             self._count(topic, self._stats.frames_coalesced)
         client.latest[topic] = frame
         client.latest.move_to_end(topic)
-        client.wake.set()
+        self._flush(client)
 
     def _queue(self, client: _Client, data: bytes) -> None:
         if client.closing:
@@ -316,7 +320,7 @@ class BridgeServer:
             )
             return
         client.fifo.append(data)
-        client.wake.set()
+        self._flush(client)
 
     def _send_log(self, client: _Client, command: str, text: str) -> None:
         self._queue(client, p.encode_syscommand(command, {"text": text}))
@@ -357,11 +361,10 @@ class BridgeServer:
                 self._stats.closed_for_errors += 1
             log.warning("closing connection %d (%s): %s", client.id, client.peer, reason)
             with contextlib.suppress(ConnectionError, RuntimeError):  # best effort
-                client.writer.write(p.encode_syscommand(p.ERROR, {"text": reason}))
+                client.transport.write(p.encode_syscommand(p.ERROR, {"text": reason}))
         else:
             log.info("closing connection %d (%s): %s", client.id, client.peer, reason)
-        client.writer.close()
-        client.wake.set()
+        client.transport.close()
         for fut in client.calls.values():
             if not fut.done():
                 fut.set_exception(BridgeError(f"headset disconnected ({reason})"))
@@ -386,83 +389,67 @@ class BridgeServer:
                     self._close_client(
                         client, f"nothing received for {cfg.idle_timeout_s} s (no keepalive)"
                     )
+                elif (
+                    client.paused_since is not None
+                    and now - client.paused_since > cfg.stall_timeout_s
+                ):
+                    self._close_client(client, f"stalled: not reading for {cfg.stall_timeout_s} s")
                 elif now - client.last_tx > cfg.keepalive_interval_s and not client.fifo:
                     self._queue(client, p.KEEPALIVE)
 
-    async def _writer_task(self, client: _Client) -> None:
-        writer = client.writer
-        try:
-            while not client.closing:
-                await client.wake.wait()
-                client.wake.clear()
-                while (client.fifo or client.latest) and not client.closing:
-                    if client.fifo:
-                        data, topic = client.fifo.popleft(), ""
-                    else:
-                        topic, data = client.latest.popitem(last=False)
-                    writer.write(data)
-                    client.last_tx = time.monotonic()
-                    if topic:
-                        self._count(topic, self._stats.frames_sent)
-                    try:
-                        await asyncio.wait_for(writer.drain(), self.config.stall_timeout_s)
-                    except TimeoutError:
-                        self._close_client(
-                            client, f"stalled: not reading for {self.config.stall_timeout_s} s"
-                        )
-                        return
-        except (ConnectionError, OSError) as exc:
-            self._close_client(client, f"send failed: {exc}", error=False)
+    def _flush(self, client: _Client) -> None:
+        """Write queued frames until the transport asks us to pause (its buffer is full);
+        what stays queued coalesces per topic until :meth:`_resume` flushes again."""
+        transport = client.transport
+        while (client.fifo or client.latest) and client.paused_since is None:
+            if client.closing:
+                return
+            if client.fifo:
+                transport.write(client.fifo.popleft())
+            else:
+                topic, data = client.latest.popitem(last=False)
+                transport.write(data)
+                self._count(topic, self._stats.frames_sent)
+            client.last_tx = time.monotonic()
 
-    async def _serve_client(
-        self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter
-    ) -> None:
-        peername = writer.get_extra_info("peername")
+    def _connection_made(self, transport: asyncio.Transport) -> _Client:
+        peername = transport.get_extra_info("peername")
         peer = f"{peername[0]}:{peername[1]}" if peername else "?"
         now = time.monotonic()
         client = _Client(
             id=next(self._ids),
             peer=peer,
-            writer=writer,
+            transport=transport,
             authenticated=False,
             connected_at=now,
             last_rx=now,
             last_tx=now,
         )
+        transport.set_write_buffer_limits(high=self.config.write_buffer_bytes)
+        sock = transport.get_extra_info("socket")
+        if sock is not None:
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._clients[client.id] = client
         with self._count_lock:
             self._stats.connections += 1
         log.info("headset connection %d from %s", client.id, peer)
-        writer.write(p.encode_handshake())
-        writer_task = asyncio.get_running_loop().create_task(self._writer_task(client))
+        transport.write(p.encode_handshake())
         if self.config.secret is None:
             self._set_ready(client)
-        decoder = p.FrameDecoder(max_frame_bytes=self.config.max_frame_bytes)
+        return client
+
+    def _data_received(self, client: _Client, decoder: p.FrameDecoder, data: bytes) -> None:
+        if client.closing:
+            return
+        client.last_rx = time.monotonic()
         try:
-            while not client.closing:
-                data = await reader.read(1 << 16)
-                if not data:
-                    self._close_client(client, "peer closed the connection", error=False)
-                    break
-                client.last_rx = time.monotonic()
-                try:
-                    for frame in decoder.feed(data):
-                        self._handle_frame(client, frame)
-                        if client.closing:
-                            break
-                except p.ProtocolError as exc:
-                    self._close_client(client, f"protocol error: {exc}")
-        except (ConnectionError, OSError) as exc:
-            self._close_client(client, f"receive failed: {exc}", error=False)
-        except asyncio.CancelledError:
-            self._close_client(client, "server shutting down", error=False)
-            raise
-        finally:
-            writer_task.cancel()
-            with contextlib.suppress(asyncio.CancelledError, Exception):
-                await writer_task
-            with contextlib.suppress(ConnectionError, OSError):
-                await writer.wait_closed()
+            for frame in decoder.feed(data):
+                self._handle_frame(client, frame)
+                if client.closing:
+                    return
+        except p.ProtocolError as exc:
+            self._close_client(client, f"protocol error: {exc}")
 
     # -- frames ----------------------------------------------------------------------------
     def _handle_frame(self, client: _Client, frame: p.Frame) -> None:
@@ -675,7 +662,11 @@ class BridgeServer:
         from std_srvs.srv import Trigger
 
         client = self._clients.get(client_id)
-        n = 0 if client is None else self._replay_latched(client)
+        n = 0
+        if client is not None:
+            n = sum(topic in client.subscriptions for topic in self._latched)
+            # after the response has been queued: the app sees the answer, then the state
+            asyncio.get_running_loop().call_soon(self._replay_latched, client)
         return hi.serialize(Trigger.Response(success=True, message=f"re-sent {n} topics"))
 
     def _handle_service_request(self, client: _Client, srv_id: int, frame: p.Frame) -> None:
@@ -776,3 +767,43 @@ class BridgeServer:
                 pending.set_exception(ServiceTimeoutError(text))
 
         asyncio.get_running_loop().call_later(timeout_s, expire)
+
+
+class _ClientProtocol(asyncio.Protocol):
+    """Glue between one asyncio transport and the server; all logic stays in the server.
+
+    Why a protocol rather than streams: frames are handled inside ``data_received``, without a
+    task switch per read, which keeps an operator decision's path through the bridge short.
+    """
+
+    def __init__(self, server: BridgeServer) -> None:
+        self._server = server
+        self._decoder = p.FrameDecoder(max_frame_bytes=server.config.max_frame_bytes)
+        self._client: _Client | None = None
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        assert isinstance(transport, asyncio.Transport)
+        self._client = self._server._connection_made(transport)
+
+    def data_received(self, data: bytes) -> None:
+        if self._client is not None:
+            self._server._data_received(self._client, self._decoder, data)
+
+    def eof_received(self) -> bool | None:
+        if self._client is not None:
+            self._server._close_client(self._client, "peer closed the connection", error=False)
+        return None
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        if self._client is not None:
+            reason = f"connection lost: {exc}" if exc else "connection closed"
+            self._server._close_client(self._client, reason, error=False)
+
+    def pause_writing(self) -> None:
+        if self._client is not None and self._client.paused_since is None:
+            self._client.paused_since = time.monotonic()
+
+    def resume_writing(self) -> None:
+        if self._client is not None:
+            self._client.paused_since = None
+            self._server._flush(self._client)
