@@ -103,11 +103,20 @@ class Frame2D:
 
     def uv(self, xy: np.ndarray) -> np.ndarray:
         """(..., 2) image points [px] -> garment coordinates (u right, v up) [size units]."""
-        d = np.asarray(xy, dtype=float) - self.origin
-        return np.stack([d @ self.right, d @ self.up], axis=-1) / self.size
+        ux, uy = float(self.up[0]), float(self.up[1])
+        rot = np.array([[-uy, ux], [ux, uy]]) / self.size  # columns: right, up
+        result: np.ndarray = (np.asarray(xy, dtype=float) - self.origin) @ rot
+        return result
 
     def flipped(self) -> Frame2D:
         return Frame2D(self.origin, -self.up, self.size)
+
+
+def mask_points(mask: np.ndarray) -> np.ndarray:
+    """(N, 2) float ``(x, y)`` [px] of the mask's pixels (computed once per mask by callers
+    that ask several questions of the same mask: pass it as ``pts=``)."""
+    ys, xs = np.nonzero(mask)
+    return np.stack([xs, ys], axis=1).astype(float)
 
 
 def _outline_points(mask: np.ndarray) -> np.ndarray:
@@ -148,15 +157,15 @@ def estimate_frame(mask: np.ndarray) -> Frame2D:
     anisotropy = lam / max(mu20 + mu02, 1e-9)
     if anisotropy < _ANISOTROPY_FOR_SYMMETRY:
         pts = _outline_points(m)
-        if len(pts) > 400:
-            pts = pts[:: len(pts) // 400 + 1]
+        if len(pts) > 240:
+            pts = pts[:: len(pts) // 240 + 1]
         edge = np.full(m.shape, 255, dtype=np.uint8)
         edge[np.rint(pts[:, 1]).astype(int), np.rint(pts[:, 0]).astype(int)] = 0
         dist = cv2.distanceTransform(edge, cv2.DIST_L2, 3)
         # Nearly equal second moments: the principal axes say nothing (a square-ish pair of
         # shorts, a skirt), so search around image vertical, coarse then fine.
         best = (np.inf, axis)
-        for base, half, step in ((-90.0, _SYMMETRY_SEARCH_DEG, 2.5), (None, 2.5, 0.5)):
+        for base, half, step in ((-90.0, _SYMMETRY_SEARCH_DEG, 5.0), (None, 4.0, 1.0)):
             centre = base if base is not None else math.degrees(math.atan2(best[1][1], best[1][0]))
             for deg in np.arange(centre - half, centre + half + 1e-9, step):
                 a = math.radians(deg)
@@ -182,9 +191,11 @@ class ShapeFeatures:
     neck_dip: float  # how far the outline dips at the top of the axis, fraction of height
 
 
-def shape_features(mask: np.ndarray, frame: Frame2D) -> ShapeFeatures:
-    ys, xs = np.nonzero(mask)
-    uv = frame.uv(np.stack([xs, ys], axis=1).astype(float))
+def shape_features(
+    mask: np.ndarray, frame: Frame2D, *, pts: np.ndarray | None = None
+) -> ShapeFeatures:
+    """Measurements of the class rule; ``pts`` = :func:`mask_points` of ``mask`` if known."""
+    uv = frame.uv(mask_points(mask) if pts is None else pts)
     v_top, v_bottom = float(uv[:, 1].max()), float(uv[:, 1].min())
     height = max(v_top - v_bottom, 1e-6)
     hit = cast_ray(mask, frame.origin, -frame.up)
@@ -223,18 +234,54 @@ def infer_garment_class(
     ``strict_mask`` (pixels fully covered by the garment) keeps a narrow leg gap open; the
     gap is measured on it when given.
     """
-    f = shape_features(mask if strict_mask is None else strict_mask, frame)
-    loose = shape_features(mask, frame)
+    coarse = infer_coarse_class(mask, frame, strict_mask=strict_mask)
+    if coarse is not None:
+        return coarse
+    return top_class(sleeve_reach(g, mask, frame))
+
+
+def infer_coarse_class(
+    mask: np.ndarray,
+    frame: Frame2D,
+    *,
+    strict_mask: np.ndarray | None = None,
+    pts: np.ndarray | None = None,
+    strict_pts: np.ndarray | None = None,
+) -> GarmentClass | None:
+    """Trousers, shorts or skirt from the shape alone; ``None`` means a top.
+
+    Whether a top is long- or short-sleeved needs its sleeve ends, i.e. the part assignment:
+    the pipeline assigns the parts of a top once and calls :func:`top_class` on the result
+    (:func:`infer_garment_class` does both, on a copy of the graph).
+    """
+    if strict_mask is None:
+        strict_mask, strict_pts = mask, pts
+    f = shape_features(strict_mask, frame, pts=strict_pts)
     if f.gap >= LEGGED_MIN_GAP:
         if f.leg_ratio >= TROUSERS_MIN_LEG_RATIO:
             return GarmentClass.TROUSERS
         return GarmentClass.SHORTS
+    loose = shape_features(mask, frame, pts=pts)
     if loose.width_ratio < TOP_MIN_WIDTH_RATIO and loose.neck_dip < TOP_MIN_NECK_DIP:
         return GarmentClass.SKIRT
-    return (
-        GarmentClass.LONG_SLEEVE_TOP
-        if sleeve_reach(g, mask, frame) >= LONG_SLEEVE_MIN_REACH
-        else GarmentClass.SHORT_SLEEVE_TOP
+    return None
+
+
+def top_class(reach: float) -> GarmentClass:
+    """Long- or short-sleeved top from :func:`sleeve_reach_of_parts` [size units]."""
+    if reach >= LONG_SLEEVE_MIN_REACH:
+        return GarmentClass.LONG_SLEEVE_TOP
+    return GarmentClass.SHORT_SLEEVE_TOP
+
+
+def sleeve_reach_of_parts(g: nx.MultiGraph, parts: dict[str, Hashable], frame: Frame2D) -> float:
+    """Mean distance from the chest to the two sleeve ends [size units] of assigned parts."""
+    c = _xy(g, parts["chest"])
+    return float(
+        np.mean(
+            [np.hypot(*(_xy(g, parts[k]) - c)) for k in ("left_sleeve_end", "right_sleeve_end")]
+        )
+        / frame.size
     )
 
 
@@ -245,13 +292,7 @@ def sleeve_reach(g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D) -> float:
         parts = assign_parts(h, mask, frame, GarmentClass.LONG_SLEEVE_TOP)
     except SkeletonError:
         return 0.0
-    c = _xy(h, parts["chest"])
-    return float(
-        np.mean(
-            [np.hypot(*(_xy(h, parts[k]) - c)) for k in ("left_sleeve_end", "right_sleeve_end")]
-        )
-        / frame.size
-    )
+    return sleeve_reach_of_parts(h, parts, frame)
 
 
 # -- part assignment ---------------------------------------------------------------------------
@@ -329,7 +370,13 @@ def armpit_level(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float
 
 
 def sleeve_opening(
-    mask: np.ndarray, frame: Frame2D, chest_xy: np.ndarray, side: float, body_half_w: float
+    mask: np.ndarray,
+    frame: Frame2D,
+    chest_xy: np.ndarray,
+    side: float,
+    body_half_w: float,
+    *,
+    pts: np.ndarray | None = None,
 ) -> np.ndarray | None:
     """Centre [px] of a top's sleeve opening on one side (``side`` -1 left, +1 right).
 
@@ -338,8 +385,8 @@ def sleeve_opening(
     0.6 * up`` (out and down); the slab's mean is returned.
     ``None`` when there is no sleeve region of reasonable size.
     """
-    ys, xs = np.nonzero(mask)
-    pts = np.stack([xs, ys], axis=1).astype(float)
+    if pts is None:
+        pts = mask_points(mask)
     uv = frame.uv(pts)
     sel = side * uv[:, 0] > body_half_w + 0.03
     if np.count_nonzero(sel) < max(20, 0.01 * len(pts)):
@@ -357,7 +404,12 @@ def sleeve_opening(
 
 
 def leg_opening(
-    mask: np.ndarray, frame: Frame2D, v_crotch: float, side: float
+    mask: np.ndarray,
+    frame: Frame2D,
+    v_crotch: float,
+    side: float,
+    *,
+    pts: np.ndarray | None = None,
 ) -> np.ndarray | None:
     """Centre [px] of the leg opening on one side (``side`` -1 left, +1 right) of trousers.
 
@@ -369,8 +421,8 @@ def leg_opening(
     of the opening, not the corner that Lee's forking branch runs to. ``None`` when there is
     no leg region of reasonable size.
     """
-    ys, xs = np.nonzero(mask)
-    pts = np.stack([xs, ys], axis=1).astype(float)
+    if pts is None:
+        pts = mask_points(mask)
     uv = frame.uv(pts)
     sel = (uv[:, 1] < v_crotch - 0.02) & (side * uv[:, 0] > 0.0)
     if np.count_nonzero(sel) < max(20, 0.01 * len(pts)):
@@ -482,9 +534,19 @@ def _pick_pair(
 
 
 def _junction_between(
-    g: nx.MultiGraph, frame: Frame2D, a: Hashable, b: Hashable, *, prefer_high: bool
+    g: nx.MultiGraph,
+    frame: Frame2D,
+    a: Hashable,
+    b: Hashable,
+    *,
+    prefer_high: bool,
+    split: bool = True,
 ) -> Hashable:
-    """The node on the path a..b nearest to the up axis (an edge is split when needed)."""
+    """The node on the path a..b nearest to the up axis (an edge is split when needed).
+
+    With ``split=False`` the graph is left alone and, when an edge would be split, the
+    ``(x, y)`` tuple of the split point is returned instead of a node id.
+    """
     try:
         path = nx.shortest_path(
             g, a, b, weight=lambda _u, _v, d: min(len(x["path"]) for x in d.values())
@@ -501,6 +563,8 @@ def _junction_between(
     pts = g.edges[a, b, k]["path"]
     i = int(np.argmin(np.abs(frame.uv(pts)[:, 0])))
     i = min(max(i, 1), len(pts) - 2)
+    if not split:
+        return (float(pts[i][0]), float(pts[i][1]))
     new_id = max(int(v) for v in g.nodes) + 1
     return split_edge_at(g, (a, b, k), i, new_id)
 
@@ -523,14 +587,15 @@ def _add_leg_ends(
     return ends[0], ends[1]
 
 
-def _top_sleeves_and_chest(
-    g: nx.MultiGraph, frame: Frame2D
-) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def _top_chest_xy(g: nx.MultiGraph, frame: Frame2D) -> np.ndarray | None:
+    """Where the chest of a top would be, without editing ``g``."""
     pair = _pick_pair(g, frame, 1.0, -1.0, -0.25)
     if pair is None:
         return None
-    chest = _junction_between(g, frame, *pair, prefer_high=True)
-    return _xy(g, pair[0]), _xy(g, pair[1]), _xy(g, chest)
+    chest = _junction_between(g, frame, *pair, prefer_high=True, split=False)
+    if isinstance(chest, tuple):
+        return np.asarray(chest, dtype=float)
+    return _xy(g, chest)
 
 
 def assign_parts(
@@ -541,13 +606,14 @@ def assign_parts(
     *,
     strict_mask: np.ndarray | None = None,
     coverage: np.ndarray | None = None,
+    pts: np.ndarray | None = None,
 ) -> dict[str, Hashable]:
     """Find (or add) the node of every part of ``PARTS[garment_class]``; edits ``g``.
 
     ``strict_mask`` (pixels fully covered by the garment) is used to find the crotch, whose
     narrow wedge the working mask tends to fill in; ``coverage`` (uint8, 255 = covered, the
     image the masks were thresholded from) refines it to the apex of the leg gap
-    (:func:`crotch_apex`).
+    (:func:`crotch_apex`). ``pts``: :func:`mask_points` of ``mask``, when the caller has it.
 
     Returns ``{part name: node id}`` covering every part of the class.
     """
@@ -570,7 +636,7 @@ def assign_parts(
             vs = np.linspace(v_top, v_bottom, 20)[11:18]
             body_half_w = 0.5 * float(np.median(row_widths(mask, frame, vs)))
             for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end")):
-                end = sleeve_opening(mask, frame, _xy(g, chest), side, body_half_w)
+                end = sleeve_opening(mask, frame, _xy(g, chest), side, body_half_w, pts=pts)
                 if end is not None:
                     move_end_to(g, parts[name], end)
         parts["chest"] = chest
@@ -598,7 +664,7 @@ def assign_parts(
         parts["left_leg_end"], parts["right_leg_end"] = pair
         crotch = _junction_between(g, frame, *pair, prefer_high=False)
         for side, name in ((-1.0, "left_leg_end"), (1.0, "right_leg_end")):
-            end = leg_opening(mask, frame, v_crotch, side)
+            end = leg_opening(mask, frame, v_crotch, side, pts=pts)
             if end is not None:
                 move_end_to(g, parts[name], end)
         # The fold picks at the crotch point of the outline: the bottom of the axis's top run
@@ -636,22 +702,29 @@ def orient_frame(
     cls: GarmentClass,
     *,
     strict_mask: np.ndarray | None = None,
+    pts: np.ndarray | None = None,
+    strict_pts: np.ndarray | None = None,
 ) -> Frame2D:
-    """Flip the up sign when the class cue clearly says the garment lies upside down."""
+    """Flip the up sign when the class cue clearly says the garment lies upside down.
+
+    ``pts`` / ``strict_pts``: :func:`mask_points` of the masks, when the caller has them.
+    """
     flipped = frame.flipped()
     if cls in (GarmentClass.SKIRT,):
-        f_up, f_down = shape_features(mask, frame), shape_features(mask, flipped)
+        f_up = shape_features(mask, frame, pts=pts)
+        f_down = shape_features(mask, flipped, pts=pts)
         # A skirt's waist (top) is narrower than its hem: width_ratio < 1 when upright.
         if f_up.width_ratio > 1.15 and f_down.width_ratio < 1.0 / 1.15:
             return flipped
         return frame
     if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
-        m = mask if strict_mask is None else strict_mask
-        up_gap, down_gap = shape_features(m, frame).gap, shape_features(m, flipped).gap
+        m, mp = (mask, pts) if strict_mask is None else (strict_mask, strict_pts)
+        up_gap = shape_features(m, frame, pts=mp).gap
+        down_gap = shape_features(m, flipped, pts=mp).gap
         return flipped if down_gap > up_gap + 0.15 else frame
     # Tops: the sleeves' junction lies above the centroid.
-    trial = _top_sleeves_and_chest(g.copy(), frame)
-    if trial is not None and frame.uv(trial[2])[1] < -0.15:
+    chest_xy = _top_chest_xy(g, frame)
+    if chest_xy is not None and frame.uv(chest_xy)[1] < -0.15:
         return flipped
     return frame
 

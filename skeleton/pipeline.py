@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,8 +34,11 @@ from skeleton.canonical import (
     assign_parts,
     canonical_order,
     estimate_frame,
-    infer_garment_class,
+    infer_coarse_class,
+    mask_points,
     orient_frame,
+    sleeve_reach_of_parts,
+    top_class,
 )
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
@@ -79,6 +83,12 @@ class SkeletonOptions:
         If set, extra ``along`` nodes are spaced this far apart on long edges (0.02..1).
     outline_tolerance_px : float
         Douglas-Peucker tolerance of the reported outline, at working resolution [px].
+    segment_side_px : int or None
+        Longest image side [px] at which the image is segmented when no mask is given
+        (32..1024); ``None`` = ``2 * max_side_px``. The segmentation's cost grows with its
+        pixel count and it is the slowest stage, but at ``max_side_px`` the garment's box
+        keeps too few pixels across a sleeve on real photos (t-shirt structure 9/12 photos
+        at 128 px, 11/12 at 256 px); the box, cropped from it, is reduced to ``max_side_px``.
     """
 
     max_side_px: int = 128
@@ -89,6 +99,7 @@ class SkeletonOptions:
     extend_ends: bool = True
     along_spacing_frac: float | None = None
     outline_tolerance_px: float = 0.75
+    segment_side_px: int | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_side_px, int) or not 16 <= self.max_side_px <= 1024:
@@ -103,6 +114,12 @@ class SkeletonOptions:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and lo <= value <= hi):
                 raise InputError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
+        if self.segment_side_px is not None and not (
+            isinstance(self.segment_side_px, int) and 32 <= self.segment_side_px <= 1024
+        ):
+            raise InputError(
+                f"segment_side_px must be None or an int in 32..1024, got {self.segment_side_px!r}"
+            )
         if self.along_spacing_frac is not None and not (
             isinstance(self.along_spacing_frac, int | float)
             and 0.02 <= self.along_spacing_frac <= 1
@@ -138,42 +155,107 @@ def _largest_blob(mask: np.ndarray) -> np.ndarray:
     if n <= 2:
         return mask.astype(bool)
     best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return labels == best
+    return np.asarray(labels == best)
+
+
+@dataclass(frozen=True)
+class WorkingMask:
+    """The garment at the working resolution (longest side of its box ``max_side_px``).
+
+    Attributes
+    ----------
+    mask : (h, w) bool array
+        Pixels at least half covered by the garment, one blob, holes filled.
+    strict : (h, w) bool array
+        Pixels at least 90 % covered (a narrow gap between two legs stays open).
+    coverage : (h, w) uint8 array
+        Garment coverage per pixel (255 = fully covered; 0 outside ``mask``).
+    scale : float
+        Working / full resolution.
+    offset_xy : (float, float)
+        Full-resolution position [px] of the working crop's top-left pixel corner.
+    area_px : int
+        Garment area at full resolution [px].
+    """
+
+    mask: np.ndarray
+    strict: np.ndarray
+    coverage: np.ndarray
+    scale: float
+    offset_xy: tuple[float, float]
+    area_px: int
+
+
+def _reduce(
+    src: np.ndarray, max_side_px: int
+) -> tuple[np.ndarray, np.ndarray, float, tuple[int, int], bool]:
+    """Crop ``src`` (bool) to its box and reduce it; keep the largest blob at low resolution.
+
+    Strategy: the largest-blob step runs on the small image (a connected-components pass
+    over a full-resolution mask costs as much as the rest of the pipeline). Only when other
+    blobs made the box clearly larger than the kept blob's is the crop redone from the
+    largest blob at the source resolution, so that the garment keeps its working resolution.
+
+    Returns ``(coverage, kept, scale, offset, single)``; ``single`` says that the source had
+    one blob (so its pixel count is the garment's area).
+    """
+    coverage, scale, offset = crop_and_downscale(src, max_side_px=max_side_px)
+    low = (coverage >= 128).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(low, connectivity=8)
+    if n <= 2:
+        return coverage, low > 0, scale, offset, True
+    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    box = max(int(stats[best, cv2.CC_STAT_WIDTH]), int(stats[best, cv2.CC_STAT_HEIGHT]))
+    if box < 0.8 * max(low.shape):
+        coverage, scale, offset = crop_and_downscale(_largest_blob(src), max_side_px=max_side_px)
+        low = (coverage >= 128).astype(np.uint8)
+        return coverage, _largest_blob(low), scale, offset, False
+    return coverage, labels == best, scale, offset, False
 
 
 def _working_mask(
-    image_rgb: np.ndarray, mask: np.ndarray | None, max_side_px: int
-) -> tuple[np.ndarray, np.ndarray, float, tuple[float, float], int, np.ndarray]:
-    """Working-resolution masks of the garment's box: (mask, strict, scale, offset, area)."""
+    image_rgb: np.ndarray, mask: np.ndarray | None, options: SkeletonOptions
+) -> WorkingMask:
+    """The garment's :class:`WorkingMask`, from the caller's mask or by segmentation."""
+    max_side_px = options.max_side_px
     if mask is None:
         from skeleton.segmentation import segment_garment_lowres
 
-        # Segment at twice the working resolution, then crop to the garment and reduce.
-        seg_low, seg_scale = segment_garment_lowres(image_rgb, max_side_px=2 * max_side_px)
-        seg_low = _largest_blob(seg_low)
-        area = round(float(np.count_nonzero(seg_low)) / (seg_scale * seg_scale))
-        coverage, crop_scale, (ox, oy) = crop_and_downscale(seg_low, max_side_px=max_side_px)
+        seg_side = options.segment_side_px or min(2 * max_side_px, 1024)
+        seg_low, seg_scale = segment_garment_lowres(image_rgb, max_side_px=seg_side)
+        coverage, kept, crop_scale, (ox, oy), _single = _reduce(seg_low, max_side_px)
         scale = crop_scale * seg_scale
         # Crop offset (in segmentation pixels) -> full-resolution pixel corner.
-        # low -> crop (seg px) -> seg px -> full px composes to an offset of ox / seg_scale.
         offset = (ox / seg_scale, oy / seg_scale)
+        area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
     else:
         if mask.shape[:2] != image_rgb.shape[:2]:
             raise InputError(
                 f"mask shape {mask.shape[:2]} does not match image shape {image_rgb.shape[:2]}"
             )
-        full = _largest_blob(mask > 0) if mask.any() else mask > 0
-        area = int(np.count_nonzero(full))
-        coverage, scale, (ox, oy) = crop_and_downscale(full, max_side_px=max_side_px)
+        full = np.asarray(mask) > 0
+        coverage, kept, scale, (ox, oy), single = _reduce(full, max_side_px)
         offset = (float(ox), float(oy))
-    mask_low = _fill_holes(_largest_blob(coverage >= 128))
-    strict = (coverage >= 230) & mask_low
-    if np.count_nonzero(mask_low) < MIN_MASK_PX_LOWRES:
+        if single:
+            area = int(np.count_nonzero(full))
+        else:
+            area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
+    mask_low = _fill_holes(kept)
+    n_low = int(np.count_nonzero(mask_low))
+    if n_low < MIN_MASK_PX_LOWRES:
         raise SegmentationError(
             "no garment found: the garment mask is empty or tiny "
-            f"({np.count_nonzero(mask_low)} px at the working resolution)"
+            f"({n_low} px at the working resolution)"
         )
-    return mask_low, strict, scale, offset, area, np.where(mask_low, coverage, 0).astype(np.uint8)
+    cov = np.where(kept, coverage, np.where(mask_low, 255, 0)).astype(np.uint8)
+    return WorkingMask(
+        mask=mask_low,
+        strict=cov >= 230,
+        coverage=cov,
+        scale=float(scale),
+        offset_xy=offset,
+        area_px=int(area),
+    )
 
 
 def _fill_holes(mask: np.ndarray) -> np.ndarray:
@@ -253,58 +335,145 @@ def extract_skeleton(
     SkeletonError
         The skeleton could not be indexed (e.g. a blob without branches as a top).
     """
+    return extract_skeleton_timed(
+        image_rgb, mask=mask, garment_class=garment_class, options=options
+    )[0]
+
+
+#: Stage names reported by :func:`extract_skeleton_timed`, in pipeline order.
+STAGES = ("mask", "thin", "graph", "frame", "extend", "parts", "output")
+
+
+def extract_skeleton_timed(
+    image_rgb: np.ndarray,
+    *,
+    mask: np.ndarray | None = None,
+    garment_class: GarmentClass | None = None,
+    options: SkeletonOptions | None = None,
+) -> tuple[SkeletonGraph, dict[str, float]]:
+    """:func:`extract_skeleton` and the time spent in each stage of :data:`STAGES` [ms].
+
+    ``mask``: segmentation (or reducing the caller's mask) to the working mask; ``thin``:
+    Lee thinning; ``graph``: pixel graph, spur pruning, junction merging; ``frame``: garment
+    frame; ``extend``: branch ends to the outline; ``parts``: class, orientation, semantic
+    parts, canonical order; ``output``: the full-resolution :class:`SkeletonGraph`.
+    """
+    clock = time.perf_counter
+    times: dict[str, float] = {}
+    t0 = clock()
+
+    def lap(name: str) -> None:
+        nonlocal t0
+        t1 = clock()
+        times[name] = (t1 - t0) * 1000.0
+        t0 = t1
+
     opts = options or SkeletonOptions()
     img = np.asarray(image_rgb)
     if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] < 8 or img.shape[1] < 8:
         raise InputError(f"expected an (H, W, 3) RGB image of at least 8x8 px, got {img.shape}")
     h, w = img.shape[:2]
-    mask_low, strict, scale, offset, area, coverage = _working_mask(img, mask, opts.max_side_px)
-    g, frame = build_graph(mask_low, opts)
-    cls = (
-        garment_class
-        if garment_class is not None
-        else infer_garment_class(g, mask_low, frame, strict_mask=strict)
+    wm = _working_mask(img, mask, opts)
+    mask_low, strict = wm.mask, wm.strict
+    lap("mask")
+    skel = thin_lee(mask_low)
+    lap("thin")
+    g = skeleton_to_graph(skel)
+    keep_largest_component(g)
+    lap("graph")
+    frame = estimate_frame(mask_low)
+    lap("frame")
+    prune_spurs(g, min_branch_px=opts.min_branch_frac * frame.size)
+    contract_short_edges(g, max_edge_px=opts.merge_junction_frac * frame.size)
+    times["graph"] += (clock() - t0) * 1000.0
+    t0 = clock()
+    if opts.extend_ends:
+        extend_ends_to_outline(
+            g,
+            mask_low,
+            direction_px=opts.direction_frac * frame.size,
+            retract_px=opts.retract_frac * frame.size,
+        )
+    lap("extend")
+
+    pts, strict_pts = mask_points(mask_low), mask_points(strict)
+    # Class: legs and skirts from the shape; a top's sleeve length from its assigned parts,
+    # so the parts of a top are assigned once (as a top), then the class is settled.
+    cls = garment_class
+    if cls is None:
+        cls = infer_coarse_class(
+            mask_low, frame, strict_mask=strict, pts=pts, strict_pts=strict_pts
+        )
+    work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
+    frame = orient_frame(
+        g, mask_low, frame, work_cls, strict_mask=strict, pts=pts, strict_pts=strict_pts
     )
-    frame = orient_frame(g, mask_low, frame, cls, strict_mask=strict)
-    parts = assign_parts(g, mask_low, frame, cls, strict_mask=strict, coverage=coverage)
+    parts = assign_parts(
+        g, mask_low, frame, work_cls, strict_mask=strict, coverage=wm.coverage, pts=pts
+    )
+    if cls is None:
+        cls = top_class(sleeve_reach_of_parts(g, parts, frame))
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)
+    lap("parts")
+
+    scale, offset = wm.scale, wm.offset_xy
     new_id = {v: i for i, v in enumerate(order)}
     part_of = {v: p for p, v in parts.items()}
-
+    node_xy = lowres_to_fullres(
+        np.array([g.nodes[v]["xy"] for v in order], dtype=float), scale, offset
+    )
     nodes = []
-    for v in order:
-        xy = lowres_to_fullres(np.asarray(g.nodes[v]["xy"]), scale, offset)
+    for i, v in enumerate(order):
         kind = g.nodes[v]["kind"]
         if kind not in ("end", "junction", "along"):
             kind = "junction"
         nodes.append(
             SkeletonNode(
-                id=new_id[v], xy=(float(xy[0]), float(xy[1])), kind=kind, part=part_of.get(v)
+                id=i,
+                xy=(float(node_xy[i, 0]), float(node_xy[i, 1])),
+                kind=kind,
+                part=part_of.get(v),
             )
         )
     edges = []
     for a, b, _k, d in g.edges(keys=True, data=True):
-        u, v = sorted((a, b), key=lambda n: new_id[n])
+        u, v = (a, b) if new_id[a] <= new_id[b] else (b, a)
         path = lowres_to_fullres(oriented_path(d, u), scale, offset)
-        edges.append(SkeletonEdge.from_path(new_id[u], new_id[v], path.tolist()))
+        # The same sum as SkeletonEdge.from_path, so a JSON round trip is exact.
+        length = (
+            float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+        )
+        path_xy = tuple(map(tuple, path.tolist()))
+        edges.append(SkeletonEdge(new_id[u], new_id[v], path_xy, length))
     edges.sort(key=lambda e: (e.u, e.v, e.length_px))
 
     origin_full = lowres_to_fullres(frame.origin, scale, offset)
-    return SkeletonGraph(
+    result = SkeletonGraph(
         image_size=(w, h),
         nodes=tuple(nodes),
         edges=tuple(edges),
-        mask_area_px=int(area),
+        mask_area_px=wm.area_px,
         frame=GarmentFrame(
             origin_xy=(float(origin_full[0]), float(origin_full[1])),
             angle_rad=frame.angle_rad,
-            size_px=math.sqrt(area),
+            size_px=math.sqrt(wm.area_px),
         ),
         garment_class=cls,
         outline_xy=_outline(mask_low, scale, offset, opts.outline_tolerance_px),
     )
+    lap("output")
+    return result, times
 
 
-__all__ = ["PARTS", "SkeletonOptions", "build_graph", "extract_skeleton", "load_image"]
+__all__ = [
+    "PARTS",
+    "STAGES",
+    "SkeletonOptions",
+    "WorkingMask",
+    "build_graph",
+    "extract_skeleton",
+    "extract_skeleton_timed",
+    "load_image",
+]
