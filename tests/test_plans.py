@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -243,3 +245,23 @@ def fold_actions(draw: st.DrawFn) -> FoldAction:
 def test_any_valid_plan_round_trips_exactly_through_json(actions: list[FoldAction]) -> None:
     plan = _plan(actions=tuple(actions))
     assert FoldingPlan.from_json_dict(json.loads(plan_to_json(plan))) == plan
+
+
+def test_example_plan_script_regenerates_the_committed_plans(tmp_path: Path) -> None:
+    # Runs plans/make_examples.py as a user would; the reference skeletons may differ from the
+    # committed ones after skeleton changes, but the plans' classes and actions may not.
+    script = PLANS_DIR / "make_examples.py"
+    r = subprocess.run(
+        [sys.executable, str(script), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert r.returncode == 0, r.stderr
+    made = sorted(p.name for p in tmp_path.glob("*.json"))
+    assert made == sorted(p.name for p in PLANS_DIR.glob("*.json"))
+    for name in made:
+        fresh, committed = load_plan(tmp_path / name), load_plan(PLANS_DIR / name)
+        assert fresh.garment_class == committed.garment_class
+        assert fresh.actions == committed.actions
