@@ -450,3 +450,45 @@ def test_publish_on_a_headset_to_bridge_topic_is_a_programming_error(
 
     with pytest.raises(InputError, match="not a bridge->headset topic"):
         server.publish(stop_topic(), b"")
+
+
+def test_connections_beyond_the_limit_are_refused_and_the_others_keep_working() -> None:
+    srv = BridgeServer(ServerConfig(port=0, max_clients=1)).start()
+    first, second = RawClient(srv.port), RawClient(srv.port)
+    try:
+        assert (
+            "too many connections" in p.parse_syscommand_params(second.wait_dest(p.ERROR))["text"]
+        )
+        second.wait_closed()
+        first.subscribe(hi.PROMPT_TOPIC)
+        srv.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="ok")))
+        assert hi.deserialize(first.wait_dest(hi.PROMPT_TOPIC).payload, String).data == "ok"
+    finally:
+        first.close()
+        second.close()
+        srv.close()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"port": 70000}, "port 70000"),
+        ({"secret": ""}, "secret must not be empty"),
+        ({"service_timeout_s": 0}, "service_timeout_s must be > 0"),
+        ({"max_frame_bytes": 10}, "max_frame_bytes must be >= 64"),
+    ],
+)
+def test_bad_server_configuration_is_rejected_naming_the_option(
+    kwargs: dict[str, object], message: str
+) -> None:
+    from skeleton.errors import InputError
+
+    with pytest.raises(InputError, match=message):
+        ServerConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_second_server_on_a_taken_port_fails_with_a_clear_error(server: BridgeServer) -> None:
+    from vr_bridge.server import BridgeError
+
+    with pytest.raises(BridgeError, match=rf"cannot listen on 127\.0\.0\.1:{server.port}"):
+        BridgeServer(ServerConfig(port=server.port)).start()

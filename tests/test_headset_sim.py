@@ -285,3 +285,39 @@ def test_prompt_whose_state_never_comes_is_released_after_the_hold_time() -> Non
         sim.pump(0.0)
         assert isinstance(model.seen[-1], PromptUpdate)
         sim.client.close()
+
+
+class FlakyHeadset(OrderRecorder):
+    """A model whose operator takes the headset off while ``away`` is set."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.away = threading.Event()
+
+    @property
+    def wants_connection(self) -> bool:
+        return not self.away.is_set()
+
+
+def test_model_disconnect_pauses_the_channel_and_reconnect_resends_the_state() -> None:
+    model = FlakyHeadset()
+    with open_headset_channel(port=0) as ch:
+        sim = HeadsetSimulator(model, port=ch.port, subscribe_camera=False, backoff_s=(0.01, 0.05))
+        stop = threading.Event()
+        thread = threading.Thread(target=sim.run, kwargs={"stop": stop}, daemon=True)
+        thread.start()
+        try:
+            wait_until(ch.is_connected)
+            model.away.set()
+            wait_until(lambda: not ch.is_connected())
+            show(ch, PromptUpdate(1, 0, WaitingFor.REPRESENTATION, "while away"))
+            assert ch.flush()
+            assert not any(isinstance(u, PromptUpdate) for u in model.seen)
+            model.away.clear()
+            wait_until(ch.is_connected)
+            wait_until(lambda: any(isinstance(u, PromptUpdate) for u in model.seen))
+            prompt = next(u for u in model.seen if isinstance(u, PromptUpdate))
+            assert prompt.message == "while away" and sim.connects == 2
+        finally:
+            stop.set()
+            thread.join(WAIT_S)

@@ -238,3 +238,38 @@ def test_decisions_arriving_out_of_order_on_different_topics_are_released_in_seq
         now[0] += 1.0
         channel.release_overdue()
         assert poll_one(channel).seq == 5 and channel.gaps_skipped == 1
+
+
+def test_cli_bridge_serves_a_headset_and_stops_cleanly_on_sigint() -> None:
+    import signal
+    import socket
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    with socket.socket() as s:  # a free port for the child
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "trees.cli", "bridge", "--port", str(port)],
+        cwd=Path(__file__).resolve().parents[1],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        c = HeadsetClient("127.0.0.1", port)
+        deadline = time.monotonic() + WAIT_S
+        while True:
+            try:
+                c.connect()
+                break
+            except Exception:
+                if time.monotonic() > deadline or proc.poll() is not None:
+                    raise
+                time.sleep(0.05)
+        assert c.handshake == {"version": "v0.7.0", "metadata": '{"protocol": "ROS2"}'}
+        c.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=15)
+    assert proc.returncode == 0, err

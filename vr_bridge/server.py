@@ -71,6 +71,7 @@ class ServerConfig:
     keepalive_interval_s: float = 1.0
     stall_timeout_s: float = 5.0
     write_buffer_bytes: int = 256 * 1024
+    max_clients: int = 8
 
     def __post_init__(self) -> None:
         if not 0 <= self.port <= 65535:
@@ -86,6 +87,10 @@ class ServerConfig:
         ):
             if getattr(self, name) <= 0:
                 raise InputError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.max_frame_bytes < 64:
+            raise InputError(f"max_frame_bytes must be >= 64, got {self.max_frame_bytes}")
+        if self.max_clients < 1:
+            raise InputError(f"max_clients must be >= 1, got {self.max_clients}")
         if self.max_queued_frames < 4:
             raise InputError(f"max_queued_frames must be >= 4, got {self.max_queued_frames}")
 
@@ -435,6 +440,11 @@ class BridgeServer:
             self._stats.connections += 1
         log.info("headset connection %d from %s", client.id, peer)
         transport.write(p.encode_handshake())
+        if len(self._clients) > self.config.max_clients:
+            self._close_client(
+                client, f"too many connections (limit {self.config.max_clients}); try later"
+            )
+            return client
         if self.config.secret is None:
             self._set_ready(client)
         return client
