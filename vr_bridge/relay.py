@@ -33,13 +33,16 @@ class BridgeRelay:
         node_name: str = "foldtree_bridge",
         domain_id: int | None = None,
     ) -> None:
-        from rclpy.callback_groups import ReentrantCallbackGroup
+        from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
         from std_msgs.msg import Bool
         from std_srvs.srv import Trigger
 
         self.config = config or ServerConfig()
         self._ros = RosNodeThread(node_name, domain_id=domain_id, threads=3)
         node = self._ros.node
+        # forwarding runs in one group so messages keep their order; the ping (which waits
+        # for the headset) and the resend client run beside it
+        forward = MutuallyExclusiveCallbackGroup()
         group = ReentrantCallbackGroup()
         self._pubs: dict[str, Any] = {
             topic: node.create_publisher(hi.topic_message_class(topic), topic, qos_for(topic))
@@ -63,7 +66,7 @@ class BridgeRelay:
                 functools.partial(self._to_headset, spec.name),
                 qos_for(spec.name),
                 raw=True,
-                callback_group=group,
+                callback_group=forward,
             )
             for spec in hi.headset_topics(hi.Direction.BRIDGE_TO_HEADSET)
         ]
