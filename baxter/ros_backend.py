@@ -99,7 +99,11 @@ def braking_trajectory(
     """A jerk-limited stop from the state (q, v, a) to rest, within the velocity, acceleration
     and jerk limits (ruckig's velocity interface with target velocity zero).
 
-    Raises :class:`TrajectoryError` if ruckig fails or the stop would leave the position limits.
+    Raises :class:`TrajectoryError` if ruckig fails. A stop that cannot avoid passing a
+    position limit (a joint running fast towards it) is still returned, because braking is
+    always better than not braking; it is logged as a warning and the robot's own joint limits
+    take over. Stops from our planned trajectories stay inside: the plans decelerate towards
+    a limit no harder than the brake does.
     """
     from ruckig import ControlInterface, InputParameter, Result, Ruckig, RuckigError, Trajectory
 
@@ -125,8 +129,12 @@ def braking_trajectory(
     lo = np.array([b.min for b in traj.position_extrema])
     hi = np.array([b.max for b in traj.position_extrema])
     if np.any(lo < arm.q_min - 1e-6) or np.any(hi > arm.q_max + 1e-6):
-        raise TrajectoryError(
-            f"braking from {np.round(q, 3)} would leave the position limits of the {arm.arm} arm"
+        _LOG.warning(
+            "braking from %s passes the position limits of the %s arm (range %s..%s)",
+            np.round(q, 3),
+            arm.arm,
+            np.round(lo, 3),
+            np.round(hi, 3),
         )
     duration = max(float(traj.duration), 1.0 / sample_rate_hz)
     times = np.arange(0.0, duration, 1.0 / sample_rate_hz)

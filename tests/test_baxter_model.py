@@ -41,6 +41,7 @@ def test_batched_fk_equals_single_fk() -> None:
         np.testing.assert_allclose(batch[k], arm.fk(Q[k]), atol=1e-12)
 
 
+@pytest.mark.sim
 def test_fk_agrees_with_pybullet_on_random_poses() -> None:
     pybullet = pytest.importorskip("pybullet")
     client = pybullet.connect(pybullet.DIRECT)

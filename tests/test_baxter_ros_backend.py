@@ -226,3 +226,27 @@ def test_streamer_without_baxter_messages_names_the_missing_package() -> None:
             TrajectoryStreamer(output="baxter")
     else:
         pytest.skip("baxter_core_msgs is installed here")
+
+
+def test_braking_from_a_moving_state_ends_at_rest_within_limits() -> None:
+    from baxter.ros_backend import braking_trajectory
+
+    arm = MODEL.left
+    q = 0.5 * (arm.q_min + arm.q_max)
+    v = 0.4 * arm.v_max * np.array([1, -1, 1, -1, 1, -1, 1])
+    a = 0.5 * arm.a_max
+    brake = braking_trajectory(arm, q, v, a)
+    assert np.all(brake.positions >= arm.q_min) and np.all(brake.positions <= arm.q_max)
+    np.testing.assert_allclose(brake.positions[0], q)
+    np.testing.assert_allclose(brake.velocities[-1], 0.0, atol=1e-12)
+    assert brake.max_velocity_ratio(arm.v_max) <= 1.0 + 1e-9
+    assert brake.max_acceleration_ratio(arm.a_max) <= 1.0 + 1e-9
+    assert brake.phases[0].label == "brake"
+
+
+def test_ruckig_failures_become_trajectory_errors() -> None:
+    from baxter.errors import TrajectoryError
+    from baxter.ros_backend import braking_trajectory
+
+    with pytest.raises(TrajectoryError, match="ruckig"):
+        braking_trajectory(MODEL.left, NEUTRAL_Q, np.full(7, np.nan), np.zeros(7))
