@@ -14,6 +14,7 @@ pause); a headset that (re)connects and subscribes gets the latest message of ev
 from __future__ import annotations
 
 import logging
+import os
 import threading
 
 from behaviours.operator_channel import (
@@ -30,6 +31,9 @@ from vr_bridge.outbox import CoalescingOutbox
 from vr_bridge.server import BridgeError, BridgeServer, ServerConfig
 
 log = logging.getLogger(__name__)
+
+#: Environment variable holding the shared secret (also read by ``foldtree bridge``).
+SECRET_ENV = "FOLDTREE_HEADSET_SECRET"
 
 
 class HeadsetChannel(OperatorChannel):
@@ -162,9 +166,13 @@ def open_headset_channel(
 ) -> HeadsetChannel:
     """Start the embedded bridge on ``host:port`` and return the tree's channel.
 
-    ``port=0`` picks a free port (read it back from :attr:`HeadsetChannel.port`). Raises
-    :class:`~vr_bridge.server.BridgeError` when the port cannot be bound.
+    ``port=0`` picks a free port (read it back from :attr:`HeadsetChannel.port`). Without a
+    ``secret`` the environment variable ``FOLDTREE_HEADSET_SECRET`` is used if set (so that
+    ``foldtree run --headset`` can require one); an empty value means no authentication.
+    Raises :class:`~vr_bridge.server.BridgeError` when the port cannot be bound.
     """
+    if secret is None:
+        secret = os.environ.get(SECRET_ENV) or None
     config = ServerConfig(
         host=host,
         port=port,

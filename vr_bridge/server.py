@@ -181,6 +181,12 @@ class BridgeServer:
                 "(is another bridge running? choose another --port)"
             ) from self._start_error
         log.info("headset bridge listening on %s:%d", self.config.host, self._port)
+        if self.config.secret is None and self.config.host not in ("127.0.0.1", "localhost", "::1"):
+            log.warning(
+                "the headset bridge listens on %s without a shared secret: anyone on the "
+                "network can press the operator's buttons (set --secret)",
+                self.config.host,
+            )
         return self
 
     @property
