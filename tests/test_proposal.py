@@ -337,3 +337,45 @@ def test_at_least_95_percent_of_actions_are_right_on_held_out_garments(
 ) -> None:
     ok, n = totals(heldout_scores, "matching")
     assert ok / n >= 0.95, f"{ok}/{n} actions right; per plan {_per_plan(heldout_scores)}"
+
+
+@pytest.mark.photos
+def test_proposals_on_real_photos_are_valid_or_explained_mismatches(real_photos_dir: Path) -> None:
+    import csv
+
+    from skeleton.errors import FoldtreeError
+    from skeleton.pipeline import extract_skeleton, load_image
+
+    plan_of = {
+        "tshirt": "short_sleeve_top_2step",
+        "longsleeve": "long_sleeve_top_3step",
+        "pants": "trousers_2step",
+        "shorts": "shorts_2step",
+        "skirt": "skirt_1step",
+    }
+    plans = {c: load_plan(PLANS_DIR / f"{p}.json") for c, p in plan_of.items()}
+    with open(real_photos_dir / "manifest.csv", newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["class"] in plans]
+    assert rows
+    matched = 0
+    for row in rows:
+        plan = plans[row["class"]]
+        try:
+            sk = extract_skeleton(
+                load_image(real_photos_dir / row["file"]), garment_class=plan.garment_class
+            )
+        except FoldtreeError:
+            continue  # the skeleton's own tests judge extraction
+        p = propose(plan, sk)
+        if p.representation == "mismatch":
+            assert p.actions == () and p.reason, row["file"]
+            continue
+        matched += 1
+        w, h = sk.image_size
+        assert len(p.actions) == len(plan.actions)
+        for a in p.actions:
+            assert 0 <= a.pick_node < len(sk.nodes) and 0 <= a.place_node < len(sk.nodes)
+            for x, y in (a.pick_xy, a.place_xy):
+                assert -0.1 * w <= x <= 1.1 * w and -0.1 * h <= y <= 1.1 * h, row["file"]
+            assert 0.0 <= a.confidence <= 1.0
+    assert matched > 0
