@@ -2,33 +2,45 @@
 a patterned floor.
 
 Why this design: the whole image -> skeleton pipeline has a budget of a few milliseconds per
-640x480 image, so segmentation gets about one. GrabCut or a full-resolution clustering takes
-tens of milliseconds. A garment's outline is a coarse structure, so the work happens on a
+640x480 image, so segmentation gets about one or two. GrabCut or a full-resolution clustering
+takes tens of milliseconds. A garment's outline is a coarse structure, so the work happens on a
 small copy of the image (longest side ``max_side_px``, 128-200 px) and only the final,
-smoothed mask is scaled back up.
+smoothed mask is scaled back up (or used at that size: :func:`segment_garment_lowres`).
 
 Strategy
 --------
-1. Downscale with area averaging and blur slightly: fine textures (wood grain, weave, sensor
-   noise, small dots) average out.
+1. Downscale (exact 2x2 averaging steps) to the working resolution, convert to CIE Lab with
+   lightness down-weighted (shadows and uneven light change mostly lightness), and blur
+   slightly: weave, wood grain, sensor noise and tiny dots average out.
 2. Model the background from the image border, which a photo of a garment lying on a surface
-   shows (the garment is the subject, roughly centred). Border pixels in CIE Lab (lightness
-   down-weighted, shadows and uneven light change mostly lightness) are clustered with a
+   shows (the garment is the subject, roughly centred). Border pixels are clustered with a
    small deterministic k-means, so multi-coloured surfaces (tiles and grout, tartan blankets,
-   checkerboard floors) are several clusters, each with its own spread. A smooth (quadratic)
-   lightness field fitted to the border residuals removes gradients and vignetting.
-3. Each pixel's distance to the nearest background cluster, in units of that cluster's spread,
-   is thresholded (an absolute floor keeps sensor noise out; Otsu's threshold on the distance
-   raises it when the garment is far from the background).
-4. Clean-up (:func:`clean_mask`): close gaps (stripes or dots that happen to match the
-   background), keep the one component that best looks like the garment (large, central, not
-   hugging the image border), fill its holes, smooth the outline.
-5. When the kept component touches the border, the garment may reach into the border sample
-   and have been taken for background: the border clusters that lie mostly under the garment
-   are dropped and the mask is recomputed.
+   checkerboard floors) become several clusters, each with its own covariance (a tartan's
+   blends of two colours make elongated clusters). A quadratic lightness field fitted to the
+   border residuals removes gradients and vignetting.
+3. Reject border clusters that are not background: a colour that fills the image's centre
+   far more than the border is the garment reaching into the border (a dress' straps, trouser
+   legs); a colour on a sliver of the border is a blend or clutter.
+4. Foreground: pixels far from every background cluster, in the cluster's own standard
+   deviations (Mahalanobis) and in Lab units (a floor, raised by Otsu's threshold when garment
+   and surface are far apart), or whose local lightness texture exceeds the border's
+   (a printed garment on a surface of similar mean colour).
+5. Keep the one component that best looks like the garment (large, central, not hugging the
+   image border), close one-pixel gaps, fill its holes.
+6. Re-decide a narrow band along the outline by a local two-class rule (is the pixel's
+   distance nearer to that of the garment or of the surface around it): the global rule puts
+   the outline where a blend *starts* to differ from the surface, one working pixel too far
+   out, and fills narrow gaps between trouser legs and under arms.
+7. Smooth the outline (small Gaussian) and scale up.
 
 No garment found (uniform image, everything foreground, tiny blob) raises
-:class:`~skeleton.errors.SegmentationError` saying which check failed.
+:class:`~skeleton.errors.SegmentationError` saying which check failed. :func:`clean_mask`
+applies the clean-up of steps 5 and 7 to a mask from any source; :func:`assess_mask` tells a
+plausible garment mask from a failure.
+
+Speed note: numpy's matrix products here are small; a multi-threaded BLAS on a loaded machine
+makes them slower, not faster. Processes that run the pipeline in a loop should set
+``OMP_NUM_THREADS=1`` (the benchmarks do).
 
 Pixel coordinates are ``(x, y)`` [px], x to the right, y down; masks are ``(H, W)`` bool.
 """
@@ -67,14 +79,15 @@ class SegmentationOptions:
     min_delta_lab:
         Absolute floor of the colour distance from the background [Lab units].
     spread_factor:
-        A pixel is foreground beyond this many cluster spreads from every background cluster.
+        A pixel is foreground beyond this Mahalanobis distance (standard deviations along the
+        cluster's own axes) from every background cluster.
     refine_px:
         Half-width [px, working resolution] of the band along the outline that is re-decided
         by local colours (0 = no refinement).
     texture_factor, texture_floor:
-        A pixel is also foreground where its local grey-level standard deviation exceeds
-        ``texture_factor`` times the border's 95th percentile and ``texture_floor`` [grey
-        levels]; ``texture_factor = 0`` disables the texture cue.
+        A pixel is also foreground where its local standard deviation of CIE L exceeds
+        ``texture_factor`` times the border's 95th percentile and ``texture_floor`` [L
+        units, 0-100]; ``texture_factor = 0`` disables the texture cue.
     close_frac, smooth_frac:
         Morphological closing radius and outline smoothing sigma, as fractions of the
         working resolution's longest side.
@@ -84,12 +97,12 @@ class SegmentationOptions:
     n_clusters: int = 6
     lightness_weight: float = 0.7
     min_delta_lab: float = 9.0
-    spread_factor: float = 2.5
+    spread_factor: float = 4.0
     close_frac: float = 0.006
     smooth_frac: float = 0.004
     refine_px: int = 2
     texture_factor: float = 1.5
-    texture_floor: float = 8.0
+    texture_floor: float = 3.0
 
     def __post_init__(self) -> None:
         checks = (
@@ -100,7 +113,7 @@ class SegmentationOptions:
             ("close_frac", self.close_frac, 0.0, 0.2),
             ("smooth_frac", self.smooth_frac, 0.0, 0.1),
             ("texture_factor", self.texture_factor, 0.0, 10.0),
-            ("texture_floor", self.texture_floor, 0.0, 255.0),
+            ("texture_floor", self.texture_floor, 0.0, 100.0),
         )
         for name, value, lo, hi in checks:
             if not (isinstance(value, int | float) and lo <= value <= hi):
@@ -113,6 +126,7 @@ class SegmentationOptions:
 
 _DEFAULT_OPTIONS = SegmentationOptions()
 _TEXTURE_RADIUS = 3
+_MIN_SPREAD_LAB = 1.5
 _CROSS3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
 
@@ -153,8 +167,13 @@ def segment_garment(
     soft, _ = _segment_soft(img, max_side_px, min_area_frac, max_area_frac, options)
     h, w = img.shape[:2]
     full = cv2.resize(soft, (w, h), interpolation=cv2.INTER_LINEAR)
-    mask = full >= 0.5
-    return _largest_component(mask) if mask.any() else mask
+    mask_u8 = (full >= 0.5).astype(np.uint8)
+    # Interpolation can cut a diagonal one-pixel bridge of the low-res mask: keep one piece.
+    n, labels = cv2.connectedComponents(mask_u8, connectivity=8)
+    if n <= 2:
+        return mask_u8.astype(bool)
+    areas = np.bincount(labels.ravel(), minlength=n)
+    return labels == 1 + int(np.argmax(areas[1:]))
 
 
 def segment_garment_lowres(
@@ -323,7 +342,16 @@ def _downscale(img: np.ndarray, max_side_px: int) -> tuple[np.ndarray, float]:
     if s >= 1.0:
         return img, 1.0
     size = (max(1, round(w * s)), max(1, round(h * s)))
-    small = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+    # Halving with bilinear interpolation averages exact 2x2 blocks and is several times
+    # faster than INTER_AREA; the last step (a ratio below 2) is bilinear too.
+    small = img
+    while small.shape[1] >= 2 * size[0] and small.shape[0] >= 2 * size[1]:
+        half = (small.shape[1] // 2, small.shape[0] // 2)
+        small = cv2.resize(
+            small[: 2 * half[1], : 2 * half[0]], half, interpolation=cv2.INTER_LINEAR
+        )
+    if (small.shape[1], small.shape[0]) != size:
+        small = cv2.resize(small, size, interpolation=cv2.INTER_LINEAR)
     return small, 0.5 * (size[0] / w + size[1] / h)
 
 
@@ -350,7 +378,7 @@ def _kmeans(x: np.ndarray, k: int, iters: int = 8) -> tuple[np.ndarray, np.ndarr
     labels = np.argmin(_sq_dist(x, c), axis=1).astype(np.int32).reshape(-1, 1)
     if len(c) > 1:
         criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, iters, 0.1)
-        _, labels, _ = cv2.kmeans(
+        _, labels, centres_out = cv2.kmeans(
             np.ascontiguousarray(x, dtype=np.float32),
             len(c),
             labels,
@@ -358,16 +386,15 @@ def _kmeans(x: np.ndarray, k: int, iters: int = 8) -> tuple[np.ndarray, np.ndarr
             1,
             cv2.KMEANS_USE_INITIAL_LABELS,
         )
+        c = np.asarray(centres_out, dtype=np.float32)
     lab = labels.ravel().astype(np.intp)
     counts = np.bincount(lab, minlength=len(c))
+    if np.all(counts > 0):
+        return c, lab
     keep = np.flatnonzero(counts > 0)
     remap = np.full(len(c), -1, dtype=np.intp)
     remap[keep] = np.arange(len(keep))
-    lab = remap[lab]
-    out = np.empty((len(keep), 3), dtype=np.float32)
-    for j in range(3):
-        out[:, j] = np.bincount(lab, weights=x[:, j], minlength=len(keep)) / counts[keep]
-    return out, lab
+    return c[keep], remap[lab]
 
 
 def _border_index(h: int, w: int, b: int) -> np.ndarray:
@@ -387,30 +414,32 @@ def _lab(small: np.ndarray, opts: SegmentationOptions) -> np.ndarray:
     return lab
 
 
-def _features(small: np.ndarray, opts: SegmentationOptions) -> np.ndarray:
-    """Lab of the slightly blurred image: weave, grain and noise average out."""
-    return _lab(cv2.GaussianBlur(small, (0, 0), 1.0), opts)
+def _features(lab: np.ndarray) -> np.ndarray:
+    """Slightly blurred Lab: weave, grain and noise average out."""
+    return np.asarray(cv2.GaussianBlur(lab, (0, 0), 1.0), dtype=np.float32)
 
 
 def _refine_boundary(
-    lab: np.ndarray, comp: np.ndarray, r: int, *, keep: np.ndarray | None = None
+    dist: np.ndarray, comp: np.ndarray, r: int, *, keep: np.ndarray | None = None
 ) -> np.ndarray:
-    """Re-decide the pixels within ``r`` px of the mask's outline by the local colours.
+    """Re-decide the pixels within ``r`` px of the mask's outline by the local distances.
 
     Why: the global decision (far enough from every background colour) puts the outline where
     a blend of garment and surface *starts* to differ from the surface, which dilates the mask
     by about a pixel of the working resolution and fills narrow gaps (between trouser legs,
-    under the arms). Here each pixel near the outline goes to whichever is nearer: the mean
-    colour of the sure garment pixels around it, or that of the sure background pixels around
-    it (a local two-class decision, which puts the outline where the blend is half-half).
+    under the arms). Here each pixel near the outline goes to whichever its distance from the
+    background model is nearer to: the mean distance of the sure garment pixels around it, or
+    that of the sure background pixels around it (a local two-class decision, which puts the
+    outline where the blend is half-half). Scalar distances instead of colours keep this to a
+    few single-channel box filters.
 
     Parameters
     ----------
-    lab: ``(h, w, 3)`` float32 features, unblurred.
+    dist: ``(h, w)`` float32 distance from the background model [Lab units].
     comp: ``(h, w)`` uint8 0/1 mask.
     r: band half-width [px].
     keep: optional ``(h, w)`` uint8 0/1 pixels that stay garment (textured ones: their
-        local mean colour says nothing).
+        local mean says nothing).
     """
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
     inner = np.asarray(cv2.erode(comp, k, borderType=cv2.BORDER_REPLICATE), dtype=np.uint8)
@@ -420,21 +449,23 @@ def _refine_boundary(
         return comp
     win = (4 * r + 3, 4 * r + 3)
     fi, fo = inner.astype(np.float32), outer.astype(np.float32)
+    di = dist * fi
     n_in = cv2.boxFilter(fi, -1, win, normalize=False)
     n_out = cv2.boxFilter(fo, -1, win, normalize=False)
-    g = cv2.boxFilter(lab * fi[..., None], -1, win, normalize=False)
-    b = cv2.boxFilter(lab * fo[..., None], -1, win, normalize=False)
+    s_in = cv2.boxFilter(di, -1, win, normalize=False)
+    q_in = cv2.boxFilter(di * dist, -1, win, normalize=False)
+    s_out = cv2.boxFilter(dist * fo, -1, win, normalize=False)
     valid = band & (n_in > 0) & (n_out > 0)
-    sel = lab[valid]
-    g_mean = g[valid] / n_in[valid][:, None]
-    b_mean = b[valid] / n_out[valid][:, None]
+    ni = n_in[valid]
+    g_mean = s_in[valid] / ni
+    g_var = q_in[valid] / ni - g_mean * g_mean
+    b_mean = s_out[valid] / n_out[valid]
+    d = dist[valid]
+    to_garment = np.abs(d - g_mean) < np.abs(d - b_mean)
     # Only where the garment is locally uniform compared to its contrast with the surface: on
     # a striped or printed garment the local mean is no garment colour at all, and a stripe
     # near the surface's colour would be cut out of the outline.
-    g_sq = cv2.boxFilter(lab * lab * fi[..., None], -1, win, normalize=False)[valid]
-    g_var = (g_sq / n_in[valid][:, None] - g_mean**2).sum(axis=1)
-    uniform = ((g_mean - b_mean) ** 2).sum(axis=1) > 6.0 * np.maximum(g_var, 1.0)
-    to_garment = ((sel - g_mean) ** 2).sum(axis=1) < ((sel - b_mean) ** 2).sum(axis=1)
+    uniform = (g_mean - b_mean) ** 2 > 6.0 * np.maximum(g_var, 1.0)
     to_garment |= ~uniform & (comp[valid] > 0)
     if keep is not None:
         to_garment |= keep[valid] > 0
@@ -464,30 +495,15 @@ def _image_design(h: int, w: int) -> np.ndarray:
     return hit
 
 
-_CENTRE_CACHE: dict[tuple[int, int], np.ndarray] = {}
-
-
-def _centre_index(h: int, w: int) -> np.ndarray:
-    """Flat indices of the central box (middle half of each side), cached per size."""
-    hit = _CENTRE_CACHE.get((h, w))
-    if hit is None:
-        box = np.zeros((h, w), dtype=bool)
-        box[h // 4 : h - h // 4, w // 4 : w - w // 4] = True
-        hit = np.flatnonzero(box)
-        if len(_CENTRE_CACHE) > 16:
-            _CENTRE_CACHE.clear()
-        _CENTRE_CACHE[(h, w)] = hit
-    return hit
-
-
 def _background_distance(
     feat: np.ndarray, border_idx: np.ndarray, opts: SegmentationOptions
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per-pixel distance to the background model in spread units, and in Lab units."""
+    """Per-pixel Mahalanobis distance to the nearest background cluster, and the Euclidean
+    distance to the nearest cluster centre [Lab units], both ``(h, w)``."""
     h, w = feat.shape[:2]
     x = feat.reshape(-1, 3)
     # A regular subsample of the border is plenty for a handful of clusters.
-    step = max(1, len(border_idx) // 800)
+    step = max(1, len(border_idx) // 320)
     sample = border_idx[::step]
     xb = x[sample]
     centres, labels = _kmeans(xb, opts.n_clusters)
@@ -501,24 +517,54 @@ def _background_distance(
     field = np.clip(design @ coef.astype(np.float32), -limit, limit)
     planes = [np.ascontiguousarray(x[:, j]) for j in range(3)]
     planes[0] = planes[0] - field
-    xbc = np.stack([p[sample] for p in planes], axis=1)
-    # Spread of each cluster: 1.6x the RMS distance of its members (~90th percentile of a
-    # Gaussian cluster's distances), never below 1.5 Lab units.
-    d2_members = ((xbc - centres[labels]) ** 2).sum(axis=1)
-    counts = np.bincount(labels, minlength=k)
-    rms = np.sqrt(np.bincount(labels, weights=d2_members, minlength=k) / np.maximum(counts, 1))
-    spreads = np.maximum(1.6 * rms, 1.5).astype(np.float32)
-    # Strategy: per cluster, one pass over contiguous channel planes: squared distance (k, n).
-    d2 = np.empty((k, len(field)), dtype=np.float32)
-    for j, c in enumerate(centres):
-        row = d2[j]
-        np.subtract(planes[0], c[0], out=row)
-        row *= row
-        for ch in (1, 2):
-            t = planes[ch] - c[ch]
-            t *= t
-            row += t
-    d2n = d2 * (1.0 / (spreads * spreads))[:, None]
+    xbc = np.stack([p[sample] for p in planes], axis=1).astype(np.float64)
+    # Distances in units of each cluster's own spread, along its own axes (Mahalanobis): a
+    # patterned surface blends its colours into elongated clusters (the mixes of a tartan's
+    # two colours lie on a line in Lab), which a round spread would inflate to a ball that
+    # swallows garment colours off that line. The covariance gets a floor of 1.5 Lab units.
+    onehot = (labels[None, :] == np.arange(k)[:, None]).astype(np.float64)  # (k, m)
+    counts = np.maximum(onehot.sum(axis=1), 1.0)
+    mean = onehot @ xbc / counts[:, None]
+    dev = xbc[None, :, :] - mean[:, None, :]  # (k, m, 3)
+    cov = np.matmul((dev * onehot[:, :, None]).transpose(0, 2, 1), dev) / counts[:, None, None]
+    inv_cov = np.linalg.inv(cov + np.eye(3) * _MIN_SPREAD_LAB**2)
+    # Strategy: every squared distance is a quadratic form x'Ax - 2(Ac)'x + c'Ac, i.e. a
+    # linear function of the 10 monomials of x. One BLAS product (2k, 10) @ (10, n) gives the
+    # Euclidean (A = I) and the Mahalanobis (A = inverse covariance) distances to all clusters.
+    c = centres.astype(np.float64)
+    mats = np.concatenate([np.broadcast_to(np.eye(3), (k, 3, 3)), inv_cov])  # (2k, 3, 3)
+    cc = np.concatenate([c, c])
+    ac = np.einsum("kij,kj->ki", mats, cc)
+    coef = np.column_stack(
+        [
+            mats[:, 0, 0],
+            mats[:, 1, 1],
+            mats[:, 2, 2],
+            mats[:, 0, 1],
+            mats[:, 0, 2],
+            mats[:, 1, 2],
+            -2.0 * ac,
+            (ac * cc).sum(axis=1),
+        ]
+    ).astype(np.float32)
+    x0, x1, x2 = planes
+    monomials = np.stack(
+        [
+            x0 * x0,
+            x1 * x1,
+            x2 * x2,
+            2 * x0 * x1,
+            2 * x0 * x2,
+            2 * x1 * x2,
+            x0,
+            x1,
+            x2,
+            np.ones_like(x0),
+        ]
+    )
+    d_all = coef @ monomials
+    np.maximum(d_all, 0.0, out=d_all)
+    d2, d2n = d_all[:k], d_all[k:]
     keep = _background_clusters(d2n, labels, k, h, w, opts)
     if not keep.all():
         d2, d2n = d2[keep], d2n[keep]
@@ -539,10 +585,10 @@ def _background_clusters(
     if k == 1:
         return np.ones(1, dtype=bool)
     border_share = np.bincount(labels, minlength=k) / len(labels)
-    centre = d2n[:, _centre_index(h, w)]
+    centre = d2n.reshape(k, h, w)[:, h // 4 : h - h // 4, w // 4 : w - w // 4]
     nearest = np.argmin(centre, axis=0)
-    close = centre[nearest, np.arange(centre.shape[1])] <= opts.spread_factor**2
-    centre_share = np.bincount(nearest[close], minlength=k) / centre.shape[1]
+    close = centre.min(axis=0) <= opts.spread_factor**2
+    centre_share = np.bincount(nearest[close], minlength=k) / close.size
     garment_like = (
         (centre_share > 0.04) & (centre_share > 2.0 * border_share) & (border_share < 0.35)
     )
@@ -561,23 +607,24 @@ def _background_clusters(
 
 
 def _texture_foreground(
-    small: np.ndarray, border_idx: np.ndarray, opts: SegmentationOptions
+    lab: np.ndarray, border_idx: np.ndarray, opts: SegmentationOptions
 ) -> np.ndarray:
-    """Pixels whose local grey-level texture exceeds the background's (uint8 0/1).
+    """Pixels whose local lightness texture exceeds the background's (uint8 0/1).
 
     Why: a printed or patterned garment on a surface of similar mean colour (a white shirt
     with a black print on a white table) differs from it by its texture, not its colour.
     The background's texture level is a high percentile over the border; the result is eroded
     by the window's radius, because the window straddling the garment's edge is textured on
     the background side too."""
-    grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    grey = np.ascontiguousarray(lab[..., 0]) * np.float32(1.0 / max(opts.lightness_weight, 1e-3))
     r = _TEXTURE_RADIUS
     k = (2 * r + 1, 2 * r + 1)
     mean = cv2.boxFilter(grey, -1, k)
     mean_sq = cv2.boxFilter(grey * grey, -1, k)
     std = np.sqrt(np.maximum(mean_sq - mean * mean, 0.0))
     t = max(
-        opts.texture_floor, opts.texture_factor * float(np.percentile(std.ravel()[border_idx], 95))
+        opts.texture_floor,
+        opts.texture_factor * float(np.percentile(std.ravel()[border_idx[::2]], 95)),
     )
     tex = (std > t).astype(np.uint8)
     return cv2.erode(tex, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 3, 2 * r + 3)))
@@ -615,17 +662,13 @@ def _pick_component(u8: np.ndarray) -> tuple[np.ndarray, int]:
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(u8, connectivity=8)
     if n <= 1:
         return np.zeros_like(u8), 0
-    best, best_score = 0, -1.0
-    diag = math.hypot(w, h)
-    for i in range(1, n):
-        x, y, cw, ch, area = (int(v) for v in stats[i])
-        off = math.hypot(centroids[i][0] - w / 2, centroids[i][1] - h / 2) / diag
-        sides = (x == 0) + (y == 0) + (x + cw == w) + (y + ch == h)
-        score = area * (1.0 - off) * (0.6 if sides >= 3 else 1.0)
-        if score > best_score:
-            best, best_score = i, score
-    x, y, cw, ch, _ = (int(v) for v in stats[best])
-    sides = (x == 0) + (y == 0) + (x + cw == w) + (y + ch == h)
+    st = stats[1:].astype(np.float64)
+    x, y, cw, ch, area = st[:, 0], st[:, 1], st[:, 2], st[:, 3], st[:, 4]
+    off = np.hypot(centroids[1:, 0] - w / 2, centroids[1:, 1] - h / 2) / math.hypot(w, h)
+    sides_all = (x == 0).astype(int) + (y == 0) + (x + cw == w) + (y + ch == h)
+    score = area * (1.0 - off) * np.where(sides_all >= 3, 0.6, 1.0)
+    i = int(np.argmax(score))
+    best, sides = i + 1, int(sides_all[i])
     return (labels == best).astype(np.uint8), int(sides)
 
 
@@ -661,20 +704,21 @@ def _segment_soft(
         )
     small, scale = _downscale(img, max_side_px)
     h, w = small.shape[:2]
-    feat = _features(small, opts)
+    lab = _lab(small, opts)
+    feat = _features(lab)
     b = max(2, round(opts.border_frac * min(h, w)))
     border_idx = _border_index(h, w, b)
     d_norm, d_abs = _background_distance(feat, border_idx, opts)
     fg = _threshold(d_norm, d_abs, opts)
     tex = None
     if opts.texture_factor > 0:
-        tex = _texture_foreground(small, border_idx, opts)
+        tex = _texture_foreground(lab, border_idx, opts)
         fg |= tex
     close_px = max(1, round(opts.close_frac * max(h, w)))
     smooth = opts.smooth_frac * max(h, w)
     comp = (_clean_u8(fg, close_px=close_px, smooth_sigma=0.0, fill=True) >= 0.5).astype(np.uint8)
     if opts.refine_px > 0 and comp.any():
-        comp = _refine_boundary(_lab(small, opts), comp, opts.refine_px, keep=tex)
+        comp = _refine_boundary(d_abs, comp, opts.refine_px, keep=tex)
     soft = _clean_u8(comp, close_px=0, smooth_sigma=smooth, fill=True)
     mask = soft >= 0.5
     frac = float(mask.mean())
