@@ -260,7 +260,7 @@ class ClothParams:
     #: stability guard: the cloth's bounding-box diagonal may grow to at most this multiple of
     #: its rest diagonal (plus 0.2 m) and no vertex may move faster than ``max_speed_mps``.
     max_extent_ratio: float = 3.0
-    max_speed_mps: float = 8.0
+    max_speed_mps: float = 25.0
 
     def __post_init__(self) -> None:
         for name in (
