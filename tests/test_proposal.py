@@ -103,6 +103,26 @@ def test_extra_spur_is_still_matched_to_the_right_parts() -> None:
     assert min(a.confidence for a in p.actions) > 0.6
 
 
+@pytest.mark.parametrize("labelled", [True, False])
+def test_extra_along_nodes_on_every_edge_are_not_mistaken_for_parts(labelled: bool) -> None:
+    # Three "along" nodes subdivide every edge (a skeleton extracted with along spacing).
+    nodes: list[UVNode] = [(uv, k, part if labelled else None) for uv, k, part in SHIRT_NODES]
+    edges: list[tuple[int, int]] = []
+    for u, v in SHIRT_EDGES:
+        prev = u
+        for t in (0.25, 0.5, 0.75):
+            (pu, pv), (qu, qv) = SHIRT_NODES[u][0], SHIRT_NODES[v][0]
+            nodes.append(((pu + t * (qu - pu), pv + t * (qv - pv)), "along", None))
+            edges.append((prev, len(nodes) - 1))
+            prev = len(nodes) - 1
+        edges.append((prev, v))
+    new = _variant(nodes, edges, angle_deg=15.0, size_px=170.0)
+    plan = _shirt_plan((*SLEEVES_IN, FoldAction(4, 0)))
+    p = propose(plan, new)
+    assert p.representation == "matched" and p.method == "matching"
+    assert [(a.pick_node, a.place_node) for a in p.actions] == [(1, 3), (2, 3), (4, 0)]
+
+
 def test_unlabelled_and_reindexed_skeleton_is_matched_by_position_and_structure() -> None:
     order = [4, 2, 0, 3, 1]  # new id k holds reference node order[k]
     nodes = [(SHIRT_NODES[r][0], SHIRT_NODES[r][1], None) for r in order]
