@@ -275,7 +275,7 @@ class OperatorWait(py_trees.behaviour.Behaviour):
         self._prompts += 1
         if self._channel is None:
             return
-        message = self._message + (" (reminder)" if reminder else "")
+        message = self.prompt_message() + (" (reminder)" if reminder else "")
         self._channel.publish(
             PromptUpdate(
                 garment_index=self.garment_index,
@@ -321,6 +321,10 @@ class OperatorWait(py_trees.behaviour.Behaviour):
             self._channel.publish(action.to_update(self.garment_index))
 
     # -- for subclasses -----------------------------------------------------------------------
+    def prompt_message(self) -> str:
+        """The text of the prompt (what the operator should do now)."""
+        return self._message
+
     def on_start(self) -> str:
         """Reset the verdict; return a non-empty reason to finish at once without prompting."""
         return ""
@@ -512,7 +516,18 @@ class WaitForNewPlan(OperatorWait):
 
     def __init__(self, name: str = "Operator defines new plan", **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
-        register_keys(self.blackboard, writes=(K.NEW_PLAN_ACTIONS, K.TALLY))
+        register_keys(
+            self.blackboard, writes=(K.NEW_PLAN_ACTIONS, K.TALLY), reads=(K.SKELETON_ERROR,)
+        )
+
+    def prompt_message(self) -> str:
+        if self.skeleton is None:
+            error = get_or(self.blackboard, K.SKELETON_ERROR, "") or "extraction failed"
+            return (
+                f"no skeleton ({error}): define each action by its pick and place points on "
+                "the camera image, add it to the plan, then save the plan"
+            )
+        return super().prompt_message()
 
     def on_start(self) -> str:
         self.blackboard.set(K.NEW_PLAN_ACTIONS, [])

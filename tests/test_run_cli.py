@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -27,7 +28,10 @@ def test_dry_run_writes_report_results_images_and_a_replayable_decision_file(
     code, out = _run(tmp_path, "--backend", "dry-run", "--garments", "2", "--repeats", "1")
     assert code == 0
     captured = capsys.readouterr()
-    assert "decision #0 (garment 0): accept_representation" in captured.err  # one per decision
+    decisions = re.findall(r"^decision #(\d+) \(garment (\d+)\): (\w+)", captured.err, re.M)
+    assert [int(seq) for seq, _, _ in decisions] == list(range(len(decisions)))  # one line each
+    assert {g for _, g, _ in decisions} == {"0", "1"}
+    assert "send_action_to_robot" in {kind for _, _, kind in decisions}
     assert "completed" in captured.out
     report = (out / "report.md").read_text()
     assert "| Class | Folding plan | Item |" in report
@@ -132,6 +136,7 @@ def test_a_noisy_operator_run_saves_the_operators_new_plan_and_counts_errors(
     assert int(row["representations_correct"]) == 3 - len(rejected)
 
 
+@pytest.mark.timeout(120)
 def test_headset_run_over_real_tcp_with_the_simulated_headset(tmp_path: Path) -> None:
     import socket
     import threading
@@ -150,7 +155,10 @@ def test_headset_run_over_real_tcp_with_the_simulated_headset(tmp_path: Path) ->
     )
     thread.start()
     try:
-        code, out = _run(tmp_path, "--backend", "dry-run", "--headset", "--port", str(port))
+        # seed 1: a yellow item, whose skeleton the headset gets before the first prompt
+        code, out = _run(
+            tmp_path, "--backend", "dry-run", "--headset", "--port", str(port), "--seed", "1"
+        )
     finally:
         stop.set()
         thread.join(10.0)

@@ -32,6 +32,20 @@ from skeleton.graph import XY
 _log = logging.getLogger(__name__)
 
 
+#: Baxter's top-down reach on the table spans about this much in x; longer garments are scaled
+#: down to fit (the PyBullet backend's ``SimOptions.reach_depth_m``).
+REACH_DEPTH_M = 0.62
+
+
+def workcell_garment_centre_m() -> tuple[float, float]:
+    """Where the workcell lays garments on the table (x, y) [m], in the robot's reach."""
+    try:
+        from baxter.sim_scene import SceneConfig
+    except ImportError:  # pragma: no cover
+        return (0.52, 0.0)
+    return SceneConfig().garment_centre_m
+
+
 def workcell_camera() -> CameraModel:
     """The simulated workcell's overhead camera (the PyBullet scene's, so that a dry run sees
     the garment exactly where the simulation and its reachable workspace put it)."""
@@ -75,19 +89,30 @@ class DryRunBackend:
 
     def reset_garment(self, job: GarmentJob) -> dict[str, XY]:
         """Render the garment of ``job`` on the table; return its true part positions [px]."""
+        from skeleton.garment_shapes import garment_shape
         from skeleton.synthetic import generate_garment
 
+        # Like the simulated workcell: garments longer than the reach depth are scaled to fit,
+        # laid around the workcell's garment centre (+-3 cm), turned by up to +-15 degrees.
+        size_scale = job.size_scale
+        nominal = garment_shape(job.garment_class, np.random.default_rng(job.seed), size_scale=1.0)
+        length_m = float(nominal.extent_m[1]) * size_scale
+        if length_m > REACH_DEPTH_M:
+            size_scale *= REACH_DEPTH_M / length_m
         rng = np.random.default_rng(job.seed)
-        w, h = self._camera.width, self._camera.height
-        jitter = rng.uniform(-0.03, 0.03, size=2) * min(w, h)
+        gx, gy = workcell_garment_centre_m()
+        dx, dy = rng.uniform(-0.03, 0.03, size=2)
+        cam = self._camera
+        centre = cam.world_to_pixel((gx + dx, gy + dy, cam.table_height_m))
+        rotation = job.rotation_deg if job.rotation_deg is not None else rng.uniform(-15, 15)
         scene = generate_garment(
             job.garment_class,
             rng,
-            image_size=(w, h),
-            rotation_deg=job.rotation_deg,
+            image_size=(cam.width, cam.height),
+            rotation_deg=float(rotation),
             scale_px_per_m=self.scale_px_per_m(),
-            size_scale=job.size_scale,
-            centre_xy=(float((w - 1) / 2 + jitter[0]), float((h - 1) / 2 + jitter[1])),
+            size_scale=size_scale,
+            centre_xy=centre,
             pattern=job.pattern,  # type: ignore[arg-type]
             colour_rgb=job.colour_rgb,
         )
