@@ -70,6 +70,7 @@ def test_dry_run_writes_report_results_images_and_a_replayable_decision_file(
         (["--operator", "wizard"], "unknown operator"),
         (["--garments", "0"], "--garments must be >= 1"),
         (["--headset", "--operator", "oracle"], "exclude each other"),
+        (["--wait-timeout", "-1"], "--wait-timeout must be > 0"),
     ],
 )
 def test_bad_input_exits_2_with_a_message(

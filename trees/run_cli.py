@@ -43,6 +43,20 @@ def register(subparsers: Any) -> None:
     run.add_argument("--headset", action="store_true", help="operator = VR headset bridge")
     run.add_argument("--host", default="127.0.0.1", help="headset bridge address")
     run.add_argument("--port", type=int, default=10000, help="headset bridge port")
+    run.add_argument(
+        "--wait-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="seconds of connected time each operator wait allows (default: 60 s, 120 s for "
+        "defining an action, 300 s for a new plan)",
+    )
+    run.add_argument(
+        "--on-timeout",
+        choices=("retry_prompt", "fail"),
+        default="retry_prompt",
+        help="what a wait does on timeout: prompt again (default) or fail the run",
+    )
     run.set_defaults(handler=_run)
 
     exp = subparsers.add_parser("experiment", help="reproduce the paper's experiments")
@@ -80,6 +94,16 @@ def _run(args: argparse.Namespace) -> int:
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port must be in 0..65535, got {args.port}")
     plan = load_plan(args.plan)
+    timeouts = None
+    if args.wait_timeout is not None or args.on_timeout != "retry_prompt":
+        from behaviours.operator_waits import TimeoutPolicy
+        from trees.algorithm1 import WaitTimeouts
+
+        if args.wait_timeout is not None and not args.wait_timeout > 0:
+            raise InputError(f"--wait-timeout must be > 0 s, got {args.wait_timeout}")
+        timeouts = WaitTimeouts.uniform(
+            TimeoutPolicy(args.wait_timeout or 60.0, on_timeout=args.on_timeout)
+        )
     summary = run_main_job(
         RunOptions(
             garment_class=garment_class,
@@ -94,6 +118,7 @@ def _run(args: argparse.Namespace) -> int:
             headset=args.headset,
             host=args.host,
             port=args.port,
+            timeouts=timeouts,
         )
     )
     sys.stdout.write(
