@@ -1,11 +1,12 @@
 """``foldtree sim ...``: run Baxter on a simulated garment from the command line.
 
-``foldtree sim fold --garment CLASS [--action PICK:PLACE[:HEIGHT_M]] [--seed N] --out DIR
-[--json]`` lays a garment of that class on the simulated table, runs the skeleton pipeline on
-the overhead camera image, executes one fold between two skeleton nodes (pixel -> table point
-through the camera model) and writes ``before.png`` and ``after.png`` to ``DIR``. Without
-``--action`` the left sleeve end (tops) or left leg end (trousers, shorts) goes onto the
-chest/crotch node, a skirt's hem onto the garment frame's origin.
+``foldtree sim fold --garment CLASS [--action PICK:PLACE[:HEIGHT_M]] [--seed N]
+[--pattern P] --out DIR [--json]`` lays a garment of that class on the simulated table, runs
+the skeleton pipeline on the overhead camera image, executes one fold between two skeleton
+nodes (pixel -> table point through the camera model) and writes ``before.png`` and
+``after.png`` to ``DIR``. Without ``--action`` the left sleeve end (tops) or left leg end
+(trousers, shorts) goes onto the chest/crotch node, a skirt's hem onto the garment frame's
+origin.
 
 Only the standard library is imported at module level (``foldtree --help`` stays instant).
 """
@@ -42,6 +43,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="skeleton node ids to pick and place, optional lift height [m]",
     )
     fold.add_argument("--seed", type=int, default=0, help="garment shape/colour seed")
+    fold.add_argument(
+        "--pattern",
+        default="plain",
+        metavar="NAME",
+        help="fabric pattern: plain, stripes, dots or print (default: plain)",
+    )
     fold.add_argument(
         "--mesh-edge",
         type=float,
@@ -128,8 +135,10 @@ def _cmd_fold(args: argparse.Namespace) -> int:
 
     garment_class = parse_garment_class(args.garment)
     action = parse_action(args.action) if args.action is not None else None
+    from baxter.cloth_texture import parse_pattern
     from skeleton.errors import InputError
 
+    parse_pattern(args.pattern)
     if not 0.01 <= args.mesh_edge <= 0.2:
         raise InputError(f"--mesh-edge must be in [0.01, 0.2] m, got {args.mesh_edge}")
     out: Path = args.out
@@ -145,7 +154,7 @@ def _cmd_fold(args: argparse.Namespace) -> int:
 
     wall0 = time.perf_counter()
     with PyBulletBackend(SimOptions(mesh_edge_m=args.mesh_edge)) as backend:
-        backend.reset_garment(garment_class, np.random.default_rng(args.seed))
+        backend.reset_garment(garment_class, np.random.default_rng(args.seed), pattern=args.pattern)
         camera = backend.camera()
         before = backend.capture_image()
         _write_png_atomic(out / "before.png", before)
@@ -185,6 +194,7 @@ def _cmd_fold(args: argparse.Namespace) -> int:
     summary: dict[str, Any] = {
         "garment_class": garment_class.value,
         "seed": args.seed,
+        "pattern": args.pattern,
         "completed": result.completed,
         "arm": result.arm,
         "duration_s": result.duration_s,

@@ -311,7 +311,9 @@ class Cloth:
     T_world_garment : (4, 4) pose of the laid-down garment frame (:func:`garment_to_world`).
     parts_m : ground-truth semantic points in the garment frame [m] (name -> (x, y)).
     params : material and guard settings.
-    rgba : colour of the cloth.
+    rgba : colour of the cloth (multiplies the texture, so white for a textured cloth).
+    texture_rgb : optional (H, W, 3) uint8 fabric texture over the mesh's bounding box in the
+        garment frame (row 0 at the smallest garment y), see :mod:`baxter.cloth_texture`.
     """
 
     def __init__(
@@ -323,6 +325,7 @@ class Cloth:
         parts_m: Mapping[str, tuple[float, float]] | None = None,
         params: ClothParams | None = None,
         rgba: tuple[float, float, float, float] = (0.15, 0.3, 0.75, 1.0),
+        texture_rgb: np.ndarray | None = None,
     ) -> None:
         import pybullet as p
 
@@ -336,6 +339,8 @@ class Cloth:
         self.T_world_garment = T
         xyz = np.column_stack([mesh.vertices_m, np.zeros(mesh.n_vertices)])
         self.p_world_rest = (T[:3, :3] @ xyz.T).T + T[:3, 3]
+        lo, hi = mesh.vertices_m.min(axis=0), mesh.vertices_m.max(axis=0)
+        self.uv = (mesh.vertices_m - lo) / np.maximum(hi - lo, 1e-9)
         self.body_id = self._load(self.p_world_rest)
         p.changeVisualShape(
             self.body_id,
@@ -344,6 +349,8 @@ class Cloth:
             flags=p.VISUAL_SHAPE_DOUBLE_SIDED,
             physicsClientId=client_id,
         )
+        if texture_rgb is not None:
+            self._apply_texture(texture_rgb)
         # Map our vertices to PyBullet's simulation nodes (the obj loader may reorder them).
         from scipy.spatial import cKDTree
 
@@ -371,7 +378,11 @@ class Cloth:
             with os.fdopen(fd, "w") as f:
                 f.write("# foldtree garment mesh\n")
                 f.writelines(f"v {x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in p_world)
-                f.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in self.mesh.triangles)
+                f.writelines(f"vt {u:.6f} {v:.6f}\n" for u, v in self.uv)
+                f.writelines(
+                    f"f {a + 1}/{a + 1} {b + 1}/{b + 1} {c + 1}/{c + 1}\n"
+                    for a, b, c in self.mesh.triangles
+                )
             prm = self.params
             body = p.loadSoftBody(
                 path,
@@ -395,6 +406,30 @@ class Cloth:
         if body < 0:
             raise ClothSimulationError("PyBullet refused to load the cloth soft body")
         return int(body)
+
+    def _apply_texture(self, texture_rgb: np.ndarray) -> None:
+        import cv2
+
+        tex = np.asarray(texture_rgb)
+        if tex.ndim != 3 or tex.shape[2] != 3 or tex.dtype != np.uint8:
+            raise InputError(f"texture_rgb must be (H, W, 3) uint8, got {tex.shape} {tex.dtype}")
+        fd, path = tempfile.mkstemp(prefix="foldtree_cloth_", suffix=".png")
+        os.close(fd)
+        try:
+            # TinyRenderer samples texture rows bottom-up: store row 0 (v = 0) last.
+            if not cv2.imwrite(path, np.ascontiguousarray(tex[::-1, :, ::-1])):
+                raise ClothSimulationError(f"could not write the cloth texture {path}")
+            tex_id = self._p.loadTexture(path, physicsClientId=self._cid)
+        finally:
+            os.unlink(path)
+        self._p.changeVisualShape(
+            self.body_id,
+            -1,
+            textureUniqueId=tex_id,
+            rgbaColor=[1, 1, 1, 1],
+            flags=self._p.VISUAL_SHAPE_DOUBLE_SIDED,
+            physicsClientId=self._cid,
+        )
 
     def _raw_nodes(self) -> np.ndarray:
         _, pos = self._p.getMeshData(

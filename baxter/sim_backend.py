@@ -34,6 +34,7 @@ import numpy as np
 
 from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
 from baxter.cloth import Cloth, ClothParams, garment_to_world, triangulate_outline
+from baxter.cloth_texture import fabric_texture, parse_pattern
 from baxter.sim_scene import SceneConfig, SimScene, park_q
 from skeleton.camera import CameraModel
 from skeleton.errors import InputError
@@ -332,6 +333,7 @@ class PyBulletBackend:
         centre_m: tuple[float, float] | None = None,
         size_scale: float = 1.0,
         rgba: tuple[float, float, float, float] | None = None,
+        pattern: str = "plain",
     ) -> GarmentShape:
         """Lay a new garment flat on the table (removing the old one) and let it settle.
 
@@ -340,8 +342,10 @@ class PyBulletBackend:
         garment's centre goes to ``centre_m`` (default: the scene's garment centre) with its
         "up" pointing away from the robot turned counter-clockwise by ``yaw_rad``; garments
         longer than :attr:`SimOptions.reach_depth_m` are scaled to fit (``fit_to_reach``), and
-        the returned shape is the one laid. Both arms jump to their park poses first (the
-        garment is placed while the robot waits).
+        the returned shape is the one laid. ``rgba`` is the fabric's colour (default: drawn
+        from :data:`GARMENT_COLOURS`), ``pattern`` one of ``plain, stripes, dots, print``
+        (:mod:`baxter.cloth_texture`). Both arms jump to their park poses first (the garment
+        is placed while the robot waits).
         """
         from skeleton.garment_classes import parse_garment_class
         from skeleton.garment_shapes import GarmentShape, garment_shape
@@ -351,6 +355,7 @@ class PyBulletBackend:
             shape = garment
         else:
             shape = garment_shape(parse_garment_class(str(garment)), rng, size_scale=size_scale)
+        pattern_name = parse_pattern(pattern)
         if rgba is None:
             rgba = GARMENT_COLOURS[int(rng.integers(len(GARMENT_COLOURS)))]
         length = shape.extent_m[1]
@@ -371,6 +376,10 @@ class PyBulletBackend:
                 self.scene.set_arm_state(arm, park_q(arm))
                 self.scene.set_gripper(arm, closed=False)
             mesh = triangulate_outline(shape.outline_m, edge_m=self.options.mesh_edge_m)
+            span = np.ptp(mesh.vertices_m, axis=0)
+            texture = fabric_texture(
+                pattern_name, size_m=(float(span[0]), float(span[1])), rgb=rgba[:3], rng=rng
+            )
             lift = 2 * self.options.cloth.collision_margin_m + 0.002
             T = garment_to_world(
                 p_world_centre=(cx, cy, cfg.table_height_m + lift), yaw_rad=yaw_rad
@@ -381,7 +390,8 @@ class PyBulletBackend:
                 T_world_garment=T,
                 parts_m=shape.parts_m,
                 params=self.options.cloth,
-                rgba=rgba,
+                rgba=(1.0, 1.0, 1.0, 1.0),
+                texture_rgb=texture,
             )
             self.shape = shape
             self.settle()

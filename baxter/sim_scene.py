@@ -58,19 +58,21 @@ class SceneConfig:
     The table top is ``table_height_m`` in the base frame (Baxter's base origin sits about 0.9 m
     above the floor, so -0.2 m is a standard 0.7 m table) and its centre ``table_centre_x_m`` in
     front of the robot. The camera looks straight down from ``camera_height_m`` above the table
-    at the garment's usual position, image "up" pointing away from the robot.
+    near the garment's usual position, image "up" pointing away from the robot.
 
     Why these numbers: with the gripper pointing down, Baxter reaches the table plane at
     z = -0.2 m for x in about [0.2, 0.8] m and |y| <= 0.6 m (``benchmarks/baxter_planning.py
-    --workspace``), so garments are laid around x = 0.52 m; the camera's view of the table
-    (x in [0.05, 0.99] m, |y| <= 0.62 m) ends inside the table top, so the image background
-    is table only, and the robot's torso stays outside it.
+    --workspace``), so garments are laid around x = 0.52 m; the camera looks down at
+    ``camera_target_m``, a little further out so that the robot's torso stays outside the
+    image, and its view of the table (x in [0.09, 1.02] m, |y| <= 0.62 m) ends inside the
+    table top, so the image background is table only.
     """
 
     table_height_m: float = -0.2
     table_centre_x_m: float = 0.57
     table_size_m: tuple[float, float] = (1.06, 1.9)  # extent along world x, y
     garment_centre_m: tuple[float, float] = (0.52, 0.0)
+    camera_target_m: tuple[float, float] = (0.555, 0.0)
     camera_height_m: float = 1.05
     camera_fov_y_deg: float = 48.0
     image_size_px: tuple[int, int] = (640, 480)
@@ -92,7 +94,7 @@ class SceneConfig:
             raise InputError(f"image_size_px too small: {self.image_size_px}")
 
     def camera_model(self) -> CameraModel:
-        gx, gy = self.garment_centre_m
+        gx, gy = self.camera_target_m
         width, height = self.image_size_px
         return CameraModel.overhead(
             width=width,

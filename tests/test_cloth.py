@@ -217,3 +217,59 @@ def test_stability_guard_stops_an_exploding_cloth_with_a_clear_error() -> None:
         cloth = _lay(scene, GarmentClass.SHORTS, ClothParams(elastic_stiffness=5000.0))
         with pytest.raises(ClothSimulationError, match=r"diverged.*reduce the time step"):
             _run(scene, cloth, 2.0)
+
+
+@pytest.mark.sim
+def test_texture_is_mapped_in_the_garment_frame(scene: SimScene) -> None:
+    """Row 0 of the texture is the hem end, column 0 the viewer's left (regression: TinyRenderer
+    samples rows bottom-up)."""
+    shape = _shape(GarmentClass.SHORT_SLEEVE_TOP)
+    mesh = triangulate_outline(shape.outline_m, edge_m=0.05)
+    tex = np.zeros((100, 100, 3), np.uint8)
+    tex[:50] = (255, 0, 0)  # lower half of the garment (hem) red
+    tex[50:] = (0, 0, 255)  # upper half blue
+    tex[:, :15] = (0, 255, 0)  # viewer's left edge green
+    gx, gy = scene.config.garment_centre_m
+    cloth = Cloth(
+        scene.client_id,
+        mesh,
+        T_world_garment=garment_to_world(p_world_centre=(gx, gy, -0.19)),
+        parts_m=shape.parts_m,
+        rgba=(1, 1, 1, 1),
+        texture_rgb=tex,
+    )
+    img = scene.render()
+    px = cloth.ground_truth_parts_px(scene.camera)
+
+    def colour(part: str, dy: float = 0.0) -> tuple[int, ...]:
+        x, y = px[part]
+        return tuple(int(c) for c in img[round(y + dy), round(x)])
+
+    assert colour("hem", -5) == (255, 0, 0)
+    assert colour("chest") == (0, 0, 255)
+    x, y = px["left_sleeve_end"]
+    assert tuple(int(c) for c in img[round(y), round(x) + 4]) == (0, 255, 0)
+    x, y = px["right_sleeve_end"]
+    assert tuple(int(c) for c in img[round(y), round(x) - 4]) == (0, 0, 255)
+
+
+@pytest.mark.parametrize("pattern", ["plain", "stripes", "dots", "print"])
+def test_fabric_textures_cover_the_garment_at_400_px_per_m(pattern: str) -> None:
+    from baxter.cloth_texture import fabric_texture
+
+    tex = fabric_texture(
+        pattern,  # type: ignore[arg-type]
+        size_m=(0.5, 0.25),
+        rgb=(0.2, 0.3, 0.7),
+        rng=np.random.default_rng(0),
+    )
+    assert tex.shape == (100, 200, 3) and tex.dtype == np.uint8
+    light = tex.mean(axis=2) > 180  # the contrasting second colour of a dark base
+    assert (light.mean() > 0.05) == (pattern != "plain")
+
+
+def test_unknown_pattern_lists_the_valid_ones() -> None:
+    from baxter.cloth_texture import parse_pattern
+
+    with pytest.raises(InputError, match="stripes, dots, print"):
+        parse_pattern("tartan")

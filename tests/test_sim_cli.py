@@ -36,7 +36,7 @@ def test_sim_fold_writes_images_and_a_json_summary(tmp_path: Path) -> None:
     out = tmp_path / "run"
     proc = _foldtree(
         "sim", "fold", "--garment", "shorts", "--seed", "1", "--mesh-edge", "0.05",
-        "--out", str(out), "--json",
+        "--pattern", "stripes", "--out", str(out), "--json",
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
@@ -69,6 +69,7 @@ def test_sim_fold_writes_images_and_a_json_summary(tmp_path: Path) -> None:
         (["--garment", "skirt", "--action", "a:b"], "integers"),
         (["--garment", "skirt", "--action", "0:1:high"], "HEIGHT_M"),
         (["--garment", "skirt", "--mesh-edge", "1.5"], "--mesh-edge"),
+        (["--garment", "skirt", "--pattern", "tartan"], "valid: plain, stripes"),
     ],
 )
 def test_bad_arguments_exit_with_code_2_before_simulating(

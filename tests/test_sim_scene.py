@@ -53,18 +53,17 @@ def test_pixels_back_project_onto_the_rendered_table_plane(scene: SimScene) -> N
 
     aabb = p.getAABB(scene.table_id, physicsClientId=scene.client_id)
     assert aabb[1][2] == pytest.approx(scene.camera.table_height_m, abs=1e-6)
-    # The image centre looks at the garment centre on the table.
+    # The image centre looks at the camera target on the table.
     centre = scene.camera.pixel_to_table((scene.camera.cx, scene.camera.cy))
-    assert centre[:2] == pytest.approx(scene.config.garment_centre_m, abs=1e-9)
+    assert centre[:2] == pytest.approx(scene.config.camera_target_m, abs=1e-9)
 
 
-def test_table_fills_the_image_around_the_garment_area(scene: SimScene) -> None:
+def test_empty_table_fills_the_whole_image(scene: SimScene) -> None:
     img = scene.render().astype(float)
     table = np.array(scene.config.table_rgba[:3]) * 255
-    centre_patch = img[200:280, 260:380].reshape(-1, 3)
-    # Flat lighting scales the colour a little; hue stays the table's.
-    ratio = centre_patch.mean(axis=0) / table
-    assert np.ptp(ratio) < 0.05
+    # Flat lighting scales the colour evenly; no robot part or floor in view.
+    ratio = img / table
+    assert np.ptp(ratio.reshape(-1, 3), axis=0).max() < 0.05
 
 
 def test_park_pose_keeps_both_arms_out_of_the_camera_view(scene: SimScene) -> None:
