@@ -115,6 +115,9 @@ ALL_DECISIONS = [
         place_xy=(30.0, 40.5),
         lift_height_m=0.1,
     ),
+    Decision(
+        DecisionKind.DEFINE_ACTION, seq=12, pick_xy=(1.0, 2.0), place_node=0, lift_height_m=None
+    ),
     Decision(DecisionKind.SET_LIFT_HEIGHT, seq=8, lift_height_m=0.2),
     Decision(DecisionKind.ADD_ACTION_TO_PLAN, seq=9),
     Decision(DecisionKind.SAVE_PLAN, seq=10),
@@ -140,6 +143,8 @@ def test_every_decision_kind_has_its_own_topic() -> None:
         (DecisionKind.MOVE_NODE, ["seq", "node_id", "x_px"], [1, 2, 3], "missing field 'y_px'"),
         (DecisionKind.MOVE_NODE, ["seq", "node_id", "x_px", "y_px"], [1, 2.5, 3, 4], "integer"),
         (DecisionKind.SET_LIFT_HEIGHT, ["seq", "lift_height_m"], [1, -0.1], "must be > 0"),
+        (DecisionKind.DEFINE_ACTION, ["seq", "pick_node"], [1, 2], "give place_node or"),
+        (DecisionKind.DEFINE_ACTION, ["seq", "pick_x_px", "place_node"], [1, 2, 3], "pick_y_px"),
         (DecisionKind.SET_LIFT_HEIGHT, ["seq", "seq"], [1, 2], "duplicate"),
         (DecisionKind.SET_LIFT_HEIGHT, ["seq", "lift_height_m"], [1, float("nan")], "finite"),
     ],

@@ -161,8 +161,8 @@ TOPICS: Final[tuple[TopicSpec, ...]] = (
         _RECORD_TOPICS[DecisionKind.DEFINE_ACTION],
         "sensor_msgs/JointState",
         Direction.HEADSET_TO_BRIDGE,
-        "define the action: seq, pick_node, place_node, lift_height_m "
-        "[, pick_x_px, pick_y_px, place_x_px, place_y_px]",
+        "define the action: seq, pick_node and/or pick_x_px, pick_y_px, place_node and/or "
+        "place_x_px, place_y_px, optional lift_height_m",
     ),
     TopicSpec(
         _RECORD_TOPICS[DecisionKind.SET_LIFT_HEIGHT],
@@ -363,14 +363,20 @@ def decision_to_message(decision: Decision, *, t_s: float | None = None) -> tupl
             raise InputError(f"move_node decision {decision.seq} needs node_id and xy")
         values |= {"node_id": decision.node_id, "x_px": decision.xy[0], "y_px": decision.xy[1]}
     elif kind is DecisionKind.DEFINE_ACTION:
-        if decision.pick_node is None or decision.place_node is None:
-            raise InputError(f"define_action decision {decision.seq} needs pick and place nodes")
-        values |= {"pick_node": decision.pick_node, "place_node": decision.place_node}
-        if decision.lift_height_m is not None:
-            values["lift_height_m"] = decision.lift_height_m
-        for name, xy in (("pick", decision.pick_xy), ("place", decision.place_xy)):
+        for name, node, xy in (
+            ("pick", decision.pick_node, decision.pick_xy),
+            ("place", decision.place_node, decision.place_xy),
+        ):
+            if node is None and xy is None:
+                raise InputError(
+                    f"define_action decision {decision.seq} gives neither {name}_node nor {name}_xy"
+                )
+            if node is not None:
+                values[f"{name}_node"] = node
             if xy is not None:
                 values |= {f"{name}_x_px": xy[0], f"{name}_y_px": xy[1]}
+        if decision.lift_height_m is not None:
+            values["lift_height_m"] = decision.lift_height_m
     elif kind is DecisionKind.SET_LIFT_HEIGHT:
         if decision.lift_height_m is None:
             raise InputError(f"set_lift_height decision {decision.seq} needs lift_height_m")
@@ -408,13 +414,27 @@ def decision_from_message(topic: str, msg: Any) -> Decision:
         lift = values.get("lift_height_m")
         if lift is not None and lift <= 0.0:
             raise InputError(f"{topic}: lift_height_m must be > 0, got {lift}")
+        ends: dict[str, tuple[int | None, tuple[float, float] | None]] = {}
+        for name in ("pick", "place"):
+            node = (
+                _int_field(values, f"{name}_node", where=topic)
+                if f"{name}_node" in values
+                else None
+            )
+            xy = _opt_xy(values, name, where=topic)
+            if node is None and xy is None:
+                raise InputError(
+                    f"{topic}: give {name}_node or {name}_x_px/{name}_y_px "
+                    f"(fields given: {sorted(values)})"
+                )
+            ends[name] = (node, xy)
         return Decision(
             kind=kind,
             seq=seq,
-            pick_node=_int_field(values, "pick_node", where=topic),
-            place_node=_int_field(values, "place_node", where=topic),
-            pick_xy=_opt_xy(values, "pick", where=topic),
-            place_xy=_opt_xy(values, "place", where=topic),
+            pick_node=ends["pick"][0],
+            place_node=ends["place"][0],
+            pick_xy=ends["pick"][1],
+            place_xy=ends["place"][1],
             lift_height_m=lift,
         )
     lift = _float_field(values, "lift_height_m", where=topic)

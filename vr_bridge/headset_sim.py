@@ -321,7 +321,12 @@ class HeadsetSimulator:
     def _send_decision(self, decision: Decision) -> None:
         if not self.client.connected:
             return  # re-sent after the reconnect
-        topic, msg = hi.decision_to_message(decision)
+        try:
+            topic, msg = hi.decision_to_message(decision)
+        except InputError as exc:
+            log.error("the operator model made a decision the headset cannot send: %s", exc)
+            self.errors.append(str(exc))
+            return
         try:
             self.client.publish(topic, msg)
             self.decisions_sent += 1
