@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import py_trees
 from py_trees.common import Status
@@ -50,7 +51,7 @@ class Rig:
     tree: py_trees.trees.BehaviourTree
     channel: InProcessChannel
     clock: FakeClock
-    backend: DryRunBackend
+    backend: Any
     plan: FoldingPlan
     operator: OperatorModel | None
     published: list[OperatorUpdate] = field(default_factory=list)
@@ -99,7 +100,8 @@ def make_rig(
     garments: int = 1,
     seeds: Sequence[int] = (1, 2, 3),
     timeouts: WaitTimeouts | None = None,
-    backend: DryRunBackend | None = None,
+    backend: Any = None,
+    stage: Any = None,
     delivered: list[Decision] | None = None,
 ) -> Rig:
     """``delivered`` (if given) collects every decision the tree consumes, in order."""
@@ -128,7 +130,7 @@ def make_rig(
         jobs=jobs,
         channel=tree_channel,
         backend=be,
-        stage=BackendStage(be),
+        stage=stage if stage is not None else BackendStage(be),
         clock=clock,
         timeouts=timeouts,
     )

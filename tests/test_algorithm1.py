@@ -292,3 +292,31 @@ def test_tree_builds_without_infrastructure_but_setup_names_what_is_missing() ->
     with pytest.raises(FoldtreeError, match="needs"):
         tree.setup(timeout=5.0)
     tree.shutdown()
+
+
+@pytest.mark.sim
+def test_stop_during_a_simulated_fold_brakes_baxter_and_halts_the_run(rigs: list[Rig]) -> None:
+    from baxter.sim_backend import PyBulletBackend
+    from trees.run import SimulationStage
+
+    sim = PyBulletBackend()
+    try:
+        rig = _rig(
+            rigs, operator=ReplayOperator(ALL_ACCEPTED), backend=sim, stage=SimulationStage(sim)
+        )
+        rig.tick_until(
+            lambda: any(
+                isinstance(u, ProgressUpdate) and u.phase in ("descend", "grasp", "lift")
+                for u in rig.published
+            ),
+            timeout_s=60.0,
+        )
+        future = py_trees.blackboard.Blackboard.get(K.MOTION_FUTURE)
+        rig.channel.submit(Decision(kind=A.STOP, seq=10_000))
+        assert rig.run_to_end(timeout_s=60.0) == Status.SUCCESS
+        fold = future.result()
+        assert not fold.completed
+        assert sim.last_plan is not None and fold.duration_s < sim.last_plan.duration_s
+        assert rig.tree.tip().feedback_message == "stopped by the operator: robot at rest"
+    finally:
+        sim.close()  # the rigs fixture shuts the tree down afterwards
