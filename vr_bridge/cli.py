@@ -62,8 +62,10 @@ def _run_headset_sim(args: argparse.Namespace) -> int:
     give_up = None if args.give_up_after < 0 else args.give_up_after
     sim.run(stop=stop, give_up_after_s=give_up)
     log.warning(
-        "foldtree headset-sim: %d decisions sent over %d connection(s)",
+        "foldtree headset-sim: %d decisions sent (%d of them re-sent after a reconnect) over "
+        "%d connection(s)",
         sim.decisions_sent,
+        sim.decisions_resent,
         sim.connects,
     )
     return 0

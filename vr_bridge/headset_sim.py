@@ -297,7 +297,8 @@ class HeadsetSimulator:
         self._unacked: dict[int, Decision] = {}
         self._held: deque[Decision] = deque()
         self._lock = threading.Lock()
-        self.decisions_sent = 0
+        self.decisions_sent = 0  # publishes, re-sends included
+        self.decisions_resent = 0
         self.connects = 0
         self.errors: list[str] = []
         self._prompt_hold_s = prompt_hold_s
@@ -360,6 +361,7 @@ class HeadsetSimulator:
             self._held.clear()
             resend = sorted(self._unacked.values(), key=lambda d: d.seq) if not first else []
         for d in resend:
+            self.decisions_resent += 1
             self._send_decision(d)
         for d in held:
             self._submit(d)
@@ -427,6 +429,8 @@ class HeadsetSimulator:
             return False
         if prompt.waiting_for is WaitingFor.PROPOSAL_DECISION:
             return (g, prompt.step) in self._proposal_steps
+        if prompt.waiting_for is WaitingFor.NEW_PLAN:
+            return True  # also follows a failed skeleton extraction, when none is sent
         return g in self._skeleton_garments
 
     def _release_prompt(self) -> None:
