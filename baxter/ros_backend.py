@@ -308,7 +308,21 @@ class RosBackend:
         )
 
     def publish_trajectory(self, arm: Arm, trajectory: JointTrajectory) -> None:
-        self._traj_pubs[arm].publish(trajectory.to_ros_msg())
+        """Send ``trajectory`` to the arm's controller (replacing what it runs).
+
+        Waits (up to ``joint_state_timeout_s``) until the controller has subscribed: a
+        trajectory published before the topics are matched would be lost silently.
+        """
+        pub = self._traj_pubs[arm]
+        deadline = self.clock() + self.config.joint_state_timeout_s
+        while pub.get_subscription_count() == 0:
+            if self.clock() > deadline:
+                raise BackendError(
+                    f"nothing subscribes to {pub.topic_name!r}: is the {arm} arm's "
+                    "joint_trajectory_controller (or baxter.ros_trajectory_streamer) running?"
+                )
+            time.sleep(0.01)
+        pub.publish(trajectory.to_ros_msg())
         self.published.append(trajectory)
 
     def command_gripper(self, arm: Arm, command: str) -> None:

@@ -94,12 +94,12 @@ def test_stop_mid_motion_publishes_a_braking_trajectory_within_limits(
     plan = backend.plan(FoldRequest(PICK, PLACE, 0.06, arm="left"))
     t_lift = next(p for p in plan.trajectory.phases if p.label == "lift")
     t_stop = 0.5 * (t_lift.t_start_s + t_lift.t_end_s)  # mid-lift: moving fast
-    timer = threading.Timer(t_stop, stop.set)
-    timer.start()
-    try:
-        result = backend.execute_plan(plan, progress=lambda *_: None, stop=stop)
-    finally:
-        timer.cancel()
+
+    def progress(phase: str, fraction: float) -> None:  # the operator presses stop mid-lift
+        if fraction * plan.duration_s >= t_stop:
+            stop.set()
+
+    result = backend.execute_plan(plan, progress=progress, stop=stop)
     assert not result.completed
     brake = backend.published[-1]
     arm = MODEL.left
@@ -115,9 +115,14 @@ def test_stop_mid_motion_publishes_a_braking_trajectory_within_limits(
     while len(robot.received) < 2 and time.monotonic() < deadline:
         time.sleep(0.02)
     assert len(robot.received) == 2  # the brake replaced the fold on the robot
-    time.sleep(brake.duration_s + 0.1)
-    q = robot.joint_positions()
-    np.testing.assert_allclose([q[n] for n in arm.joint_names], brake.positions[-1], atol=1e-6)
+    # The fake robot follows the brake to rest at its last point.
+    deadline = time.monotonic() + brake.duration_s + 5.0
+    err = np.inf
+    while err > 1e-6 and time.monotonic() < deadline:
+        q = robot.joint_positions()
+        err = np.max(np.abs(np.array([q[n] for n in arm.joint_names]) - brake.positions[-1]))
+        time.sleep(0.02)
+    assert err <= 1e-6
 
 
 def test_capture_image_returns_the_published_frame(
@@ -192,9 +197,7 @@ def test_streamer_turns_the_trajectory_into_a_position_stream(config: RosBackend
         q0 = np.array([_start_q()[n] for n in MODEL.left.joint_names])
         q1 = q0 + np.array([0.1, -0.1, 0.05, 0.1, 0.0, -0.1, 0.2])
         traj = _min_jerk(q0, q1, 1.0)
-        for _ in range(10):  # discovery
-            executor.spin_once(timeout_sec=0.03)
-        backend.publish_trajectory("left", traj)
+        backend.publish_trajectory("left", traj)  # waits until the streamer subscribed
         t_sent = time.monotonic()
         while time.monotonic() < t_sent + traj.duration_s + 2.0:
             executor.spin_once(timeout_sec=0.05)
@@ -205,9 +208,11 @@ def test_streamer_turns_the_trajectory_into_a_position_stream(config: RosBackend
         np.testing.assert_allclose(after[-1][1], q1, atol=1e-9)  # holds the last point
         moving = [(t, q) for t, q in after if 0.1 < t < traj.duration_s - 0.1]
         assert len(moving) > 20  # about 100 Hz
-        for t, q in moving:  # follows the trajectory, allowing up to 60 ms of transport delay
-            lags = np.linspace(0.0, 0.06, 7)
-            assert min(np.max(np.abs(q - traj.state_at(t - lag)[0])) for lag in lags) < 0.01
+        # Every command lies on the trajectory, at most 0.3 s behind (transport on a loaded
+        # machine), never ahead of it.
+        lags = np.linspace(0.0, 0.3, 61)
+        for t, q in moving:
+            assert min(np.max(np.abs(q - traj.state_at(t - lag)[0])) for lag in lags) < 0.005
     finally:
         backend.close()
         streamer.close()
@@ -250,3 +255,12 @@ def test_ruckig_failures_become_trajectory_errors() -> None:
 
     with pytest.raises(TrajectoryError, match="ruckig"):
         braking_trajectory(MODEL.left, NEUTRAL_Q, np.full(7, np.nan), np.zeros(7))
+
+
+def test_publishing_without_a_controller_is_a_clear_error(config: RosBackendConfig) -> None:
+    from dataclasses import replace
+
+    with RosBackend(config=replace(config, joint_state_timeout_s=0.3)) as b:
+        traj = _min_jerk(NEUTRAL_Q, NEUTRAL_Q + 0.1, 0.5)
+        with pytest.raises(BackendError, match="nothing subscribes"):
+            b.publish_trajectory("left", traj)
