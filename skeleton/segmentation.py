@@ -499,12 +499,35 @@ def _background_distance(
     feat: np.ndarray, border_idx: np.ndarray, opts: SegmentationOptions
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-pixel Mahalanobis distance to the nearest background cluster, and the Euclidean
-    distance to the nearest cluster centre [Lab units], both ``(h, w)``."""
+    distance to the nearest cluster centre [Lab units], both ``(h, w)``.
+
+    When a border cluster turns out to be the garment reaching into the border, the border
+    samples on and next to it (blends, its shadow) are left out and the model is fitted again
+    from the rest of the border."""
     h, w = feat.shape[:2]
-    x = feat.reshape(-1, 3)
     # A regular subsample of the border is plenty for a handful of clusters.
     step = max(1, len(border_idx) // 320)
     sample = border_idx[::step]
+    d_norm, d_abs, garment_samples = _distance_pass(feat, sample, opts)
+    if garment_samples.size:
+        r = max(2, round(0.03 * max(h, w)))
+        hit = np.zeros((h, w), np.uint8)
+        hit.ravel()[garment_samples] = 1
+        near = cv2.dilate(hit, np.ones((2 * r + 1, 2 * r + 1), np.uint8)).ravel()
+        rest = sample[near[sample] == 0]
+        if len(rest) >= 0.3 * len(sample):
+            d_norm, d_abs, _ = _distance_pass(feat, rest, opts)
+    return d_norm, d_abs
+
+
+def _distance_pass(
+    feat: np.ndarray, sample: np.ndarray, opts: SegmentationOptions
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One fit of the background model to the border samples ``sample`` (flat indices).
+
+    Returns the two distance maps and the samples of clusters rejected as the garment."""
+    h, w = feat.shape[:2]
+    x = feat.reshape(-1, 3)
     xb = x[sample]
     centres, labels = _kmeans(xb, opts.n_clusters)
     k = len(centres)
@@ -565,25 +588,27 @@ def _background_distance(
     d_all = coef @ monomials
     np.maximum(d_all, 0.0, out=d_all)
     d2, d2n = d_all[:k], d_all[k:]
-    keep = _background_clusters(d2n, labels, k, h, w, opts)
+    keep, garment_like = _background_clusters(d2n, labels, k, h, w, opts)
     if not keep.all():
         d2, d2n = d2[keep], d2n[keep]
     d_norm = np.sqrt(d2n.min(axis=0))
     d_abs = np.sqrt(d2.min(axis=0))
-    return d_norm.reshape(h, w), d_abs.reshape(h, w)
+    return d_norm.reshape(h, w), d_abs.reshape(h, w), sample[garment_like[labels]]
 
 
 def _background_clusters(
     d2n: np.ndarray, labels: np.ndarray, k: int, h: int, w: int, opts: SegmentationOptions
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """Which border clusters are background: not the garment reaching into the border.
 
     A background colour covers at least as much of the border as of the image's centre (the
     garment lies in the middle). A colour that fills the centre far more than the border is the
     garment touching the image edge; it is dropped (the cluster covering most of the border is
-    always kept). So is a colour on less than :data:`MIN_BORDER_SHARE` of the border."""
+    always kept). So is a colour on less than :data:`MIN_BORDER_SHARE` of the border.
+
+    Returns the clusters to keep and the garment-like ones, ``(k,)`` bool each."""
     if k == 1:
-        return np.ones(1, dtype=bool)
+        return np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
     border_share = np.bincount(labels, minlength=k) / len(labels)
     centre = d2n.reshape(k, h, w)[:, h // 4 : h - h // 4, w // 4 : w - w // 4]
     nearest = np.argmin(centre, axis=0)
@@ -603,7 +628,7 @@ def _background_clusters(
             np.round(border_share, 3).tolist(),
             np.round(centre_share, 3).tolist(),
         )
-    return keep
+    return keep, garment_like & ~keep
 
 
 def _texture_foreground(
@@ -740,11 +765,25 @@ def _segment_soft(
 
 
 def _threshold(d_norm: np.ndarray, d_abs: np.ndarray, opts: SegmentationOptions) -> np.ndarray:
-    # Otsu on the absolute distance raises the floor when garment and background are far
-    # apart in colour (clean separation, fewer speckles from texture).
+    """Foreground by hysteresis: regions beyond the floor ``min_delta_lab`` that contain pixels
+    beyond a higher, Otsu-derived threshold.
+
+    Why: when garment and surface are far apart in colour, Otsu's threshold on the distance
+    (half of it) keeps texture speckles out; a garment with one part close to the surface (the
+    white half of a black-and-white shirt on a beige table) is still kept whole, because that
+    part is connected to the strongly different one."""
     t_otsu = _otsu(d_abs * 2.0) / 2.0
-    t_abs = max(opts.min_delta_lab, min(t_otsu * 0.5, 3.0 * opts.min_delta_lab))
-    fg = (d_norm > opts.spread_factor) & (d_abs > t_abs)
-    u8 = fg.astype(np.uint8)
+    t_high = max(opts.min_delta_lab, min(t_otsu * 0.5, 3.0 * opts.min_delta_lab))
+    weak = ((d_norm > opts.spread_factor) & (d_abs > opts.min_delta_lab)).astype(np.uint8)
     # Speckles (isolated texture pixels) go before closing can glue them to the garment.
-    return cv2.morphologyEx(u8, cv2.MORPH_OPEN, _CROSS3)
+    weak = np.asarray(cv2.morphologyEx(weak, cv2.MORPH_OPEN, _CROSS3), dtype=np.uint8)
+    if t_high <= opts.min_delta_lab:
+        return weak
+    n, labels = cv2.connectedComponents(weak, connectivity=8)
+    if n <= 1:
+        return weak
+    strong = labels[(d_abs > t_high) & (weak > 0)]
+    has_strong = np.zeros(n, dtype=bool)
+    has_strong[strong] = True
+    has_strong[0] = False
+    return has_strong[labels].astype(np.uint8)

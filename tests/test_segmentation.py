@@ -117,6 +117,20 @@ def test_garment_touching_the_image_border_is_still_found() -> None:
     assert _iou(mask, truth) > 0.93
 
 
+def test_two_tone_garment_with_one_half_near_the_surface_colour_is_kept_whole() -> None:
+    # Regression: a black-and-white shirt on a beige table lost its white half, because the
+    # black half raised the (Otsu-derived) threshold above the white half's contrast.
+    rng = np.random.default_rng(10)
+    img = _noisy_background(rng, rgb=(205, 190, 170))
+    truth = _rect_mask()
+    left = truth.copy()
+    left[:, 160:] = False
+    img[left] = (20, 20, 25)
+    img[truth & ~left] = (236, 230, 220)  # ~12 (L-weighted) Lab units off
+    mask = segment_garment(_to_u8(img))
+    assert _iou(mask, truth) > 0.9
+
+
 def test_uniform_image_raises_segmentation_error_with_a_message() -> None:
     img = np.full((240, 320, 3), 128, np.uint8)
     with pytest.raises(SegmentationError, match="no garment found"):
@@ -289,6 +303,23 @@ def test_generated_garments_iou_over_many_seeds() -> None:
 
 
 # -- real photos ---------------------------------------------------------------------------
+@pytest.mark.photos
+@pytest.mark.parametrize("max_side_px", [128, 160])
+def test_black_skirt_reaching_the_top_border_comes_out_whole(
+    real_photos_dir: Path, max_side_px: int
+) -> None:
+    # Regression: the skirt's colour and its blends with the white sheet formed border
+    # clusters where the waistband touches the top edge; dropping only the skirt's own cluster
+    # left the blends to swallow most of the skirt (at 128 px: 9% of the image, not 60%).
+    path = real_photos_dir / "skirt" / "cds_ea6195ca-94fd-4ffa-b133-81f56df1d446.jpg"
+    if not path.is_file():
+        pytest.skip(f"{path} not found")
+    img = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+    quality = assess_mask(segment_garment(img, max_side_px=max_side_px))
+    assert quality.plausible
+    assert quality.area_frac > 0.5 and quality.solidity > 0.9
+
+
 @pytest.mark.photos
 def test_real_photos_give_one_plausible_garment_mask(real_photos_dir: Path) -> None:
     with open(real_photos_dir / "manifest.csv", newline="") as f:
