@@ -55,6 +55,8 @@ class Rig:
     plan: FoldingPlan
     operator: OperatorModel | None
     published: list[OperatorUpdate] = field(default_factory=list)
+    #: like the runner: the operator model decides when the link is up (noisy disconnects)
+    follow_operator_link: bool = False
 
     @property
     def root(self) -> py_trees.behaviour.Behaviour:
@@ -66,6 +68,8 @@ class Rig:
     def tick(self) -> None:
         if self.operator is not None:
             self.operator.tick(self.clock())
+            if self.follow_operator_link:
+                self.channel.set_connected(self.operator.wants_connection)
         self.tree.tick()
 
     def tick_until(

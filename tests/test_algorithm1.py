@@ -320,3 +320,29 @@ def test_stop_during_a_simulated_fold_brakes_baxter_and_halts_the_run(rigs: list
         assert rig.tree.tip().feedback_message == "stopped by the operator: robot at rest"
     finally:
         sim.close()  # the rigs fixture shuts the tree down afterwards
+
+
+def test_noisy_operator_with_delays_and_disconnects_still_completes_every_garment(
+    rigs: list[Rig],
+) -> None:
+    from _tree_rig import PLANS
+
+    from trees.operators.factory import make_operator
+    from trees.plans import load_plan
+
+    op = make_operator(
+        "noisy:mistake=0,delay=0.2-0.6,disconnect=0.5,disconnect_s=0.5-1.5",
+        plan=load_plan(PLANS / "short_sleeve_top_2step.json"),
+        rng_seed=7,
+    )
+    delivered: list[Decision] = []
+    rig = _rig(rigs, operator=op, garments=2, delivered=delivered)
+    rig.follow_operator_link = True
+    assert rig.run_to_end(advance_s=0.05, timeout_s=60.0) == Status.SUCCESS
+    assert op.disconnects > 0  # the link really dropped
+    seqs = [x.seq for x in delivered]
+    assert seqs == sorted(set(seqs))  # each decision exactly once, in order
+    first, second = rig.results()
+    for outcome in (first, second):
+        assert outcome.representation_accepted == (outcome.skeleton_error == "")
+        assert len(outcome.executed) == 2
