@@ -321,3 +321,58 @@ def test_model_disconnect_pauses_the_channel_and_reconnect_resends_the_state() -
         finally:
             stop.set()
             thread.join(WAIT_S)
+
+
+@pytest.mark.slow
+def test_foldtree_run_headset_with_the_oracle_sim_runs_the_experiment_over_tcp(
+    tmp_path: Path,
+) -> None:
+    import socket
+
+    plan = REPO / "plans" / "short_sleeve_top_2step.json"
+    if not plan.is_file():
+        pytest.skip(f"example plan {plan} not found")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "trees.cli",
+            "run",
+            "--class",
+            "short_sleeve_top",
+            "--plan",
+            str(plan),
+            "--headset",
+            "--port",
+            str(port),
+            "--backend",
+            "dry-run",
+            "--out",
+            str(out),
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    sim = HeadsetSimulator(make_operator("oracle", plan=plan), port=port, subscribe_camera=False)
+    stop = threading.Event()
+    thread = threading.Thread(
+        target=sim.run, kwargs={"stop": stop, "give_up_after_s": 30.0}, daemon=True
+    )
+    thread.start()
+    try:
+        stdout, err = proc.communicate(timeout=60)
+    finally:
+        stop.set()
+        thread.join(WAIT_S)
+    assert proc.returncode == 0, err
+    assert "all garments folded" in stdout + err
+    recorded = [json.loads(line) for line in (out / "decisions.jsonl").read_text().splitlines()]
+    seqs = [d["seq"] for d in recorded]
+    assert seqs == sorted(set(seqs)) and len(seqs) >= 3  # each decision exactly once
+    assert sim.errors == []
