@@ -193,26 +193,61 @@ def _path_derivatives(s: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, ...]:
     return d1, d2, d3
 
 
+@dataclass(frozen=True, eq=False)
+class _Segment:
+    """One timed ruckig segment and its phase tables (dof, 8), read out of ruckig once."""
+
+    traj: object
+    duration: float
+    cum: np.ndarray  # phase start times
+    j: np.ndarray
+    a: np.ndarray
+    v: np.ndarray
+    p: np.ndarray
+    braked: bool
+    lo: np.ndarray  # (dof,) position extrema
+    hi: np.ndarray
+
+    @staticmethod
+    def of(traj: object) -> _Segment:
+        profiles = traj.profiles[0]  # type: ignore[attr-defined]
+        t = np.array([pr.t for pr in profiles])  # (dof, 7)
+        cum = np.zeros((t.shape[0], 8))
+        np.cumsum(t, axis=1, out=cum[:, 1:])
+        j = np.zeros((t.shape[0], 8))
+        j[:, :7] = [pr.j for pr in profiles]
+        ext = traj.position_extrema  # type: ignore[attr-defined]
+        return _Segment(
+            traj=traj,
+            duration=float(traj.duration),  # type: ignore[attr-defined]
+            cum=cum,
+            j=j,
+            a=np.array([pr.a for pr in profiles]),
+            v=np.array([pr.v for pr in profiles]),
+            p=np.array([pr.p for pr in profiles]),
+            braked=any(pr.brake.duration > 0 for pr in profiles),
+            lo=np.array([b.min for b in ext]),
+            hi=np.array([b.max for b in ext]),
+        )
+
+
 class _ProfileBank:
     """Vectorised sampling of many ruckig trajectories (same dof) at once.
 
-    Strategy: each dof of a ruckig trajectory is 7 phases of constant jerk; we copy the phase
-    tables of all segments into arrays once, then any set of (segment, time) samples is a
-    phase lookup and a cubic evaluation in numpy, instead of one ``at_time()`` call per sample.
+    Strategy: each dof of a ruckig trajectory is 7 phases of constant jerk; we stack the phase
+    tables of all segments into arrays, then any set of (segment, time) samples is a phase
+    lookup and a cubic evaluation in numpy, instead of one ``at_time()`` call per sample.
     Segments with a brake pre-phase (never produced by our inputs) fall back to ``at_time``.
     """
 
-    def __init__(self, trajs: list[object]) -> None:
-        self._trajs = list(trajs)
-        prof = [t.profiles[0] for t in trajs]  # type: ignore[attr-defined]
-        self._braked = np.array([any(pr.brake.duration > 0 for pr in ps) for ps in prof])
-        t = np.array([[pr.t for pr in ps] for ps in prof])  # (S, dof, 7)
-        self._cum = np.concatenate([np.zeros((*t.shape[:2], 1)), np.cumsum(t, axis=2)], axis=2)
-        j = np.array([[pr.j for pr in ps] for ps in prof])
-        self._j = np.concatenate([j, np.zeros((*j.shape[:2], 1))], axis=2)  # (S, dof, 8)
-        self._a = np.array([[pr.a for pr in ps] for ps in prof])
-        self._v = np.array([[pr.v for pr in ps] for ps in prof])
-        self._p = np.array([[pr.p for pr in ps] for ps in prof])
+    def __init__(self, segments: list[_Segment]) -> None:
+        self._trajs = [sg.traj for sg in segments]
+        self._braked = np.array([sg.braked for sg in segments])
+        self._cum = np.stack([sg.cum for sg in segments])
+        self._j = np.stack([sg.j for sg in segments])
+        self._a = np.stack([sg.a for sg in segments])
+        self._v = np.stack([sg.v for sg in segments])
+        self._p = np.stack([sg.p for sg in segments])
 
     @staticmethod
     def concat(banks: list[_ProfileBank]) -> _ProfileBank:
@@ -310,6 +345,9 @@ class _Timer:
         # segment gets to a short straight Cartesian move. Ruckig falls back to time sync.
         self._inp.synchronization = Synchronization.Phase
         self._Trajectory = Trajectory
+        # Refinement re-times whole chains, but most segments keep their exact boundary
+        # states: those are looked up instead of recomputed.
+        self._cache: dict[bytes, _Segment] = {}
 
     def segment(
         self,
@@ -319,9 +357,13 @@ class _Timer:
         q1: np.ndarray,
         v1: np.ndarray,
         a1: np.ndarray,
-    ) -> object:
+    ) -> _Segment:
         from ruckig import Result, RuckigError
 
+        key = np.concatenate([q0, v0, a0, q1, v1, a1]).tobytes()
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
         inp = self._inp
         inp.current_position = q0.tolist()
         inp.current_velocity = v0.tolist()
@@ -339,12 +381,14 @@ class _Timer:
                 f"ruckig rejected a segment ({result.name}) from {np.round(q0, 4)} to "
                 f"{np.round(q1, 4)} with via velocities {np.round(v1, 3)}"
             )
-        return traj
+        seg = _Segment.of(traj)
+        self._cache[key] = seg
+        return seg
 
 
 @dataclass
 class _TimedChain:
-    segments: list[object]  # ruckig Trajectory per segment
+    segments: list[_Segment]
     durations: np.ndarray
     bank: _ProfileBank
 
@@ -353,22 +397,19 @@ def _time_chain(timer: _Timer, arm: ArmModel, chain: _Chain, scale: float) -> _T
     """Time one chain; via velocities that make a joint leave its limits are zeroed."""
     v, a = _via_states(arm, chain.q, scale, chain.velocity_scale)
     for _attempt in range(8):
-        segs: list[object] = []
+        segs: list[_Segment] = []
         bad = False
         for k in range(chain.q.shape[0] - 1):
-            traj = timer.segment(chain.q[k], v[k], a[k], chain.q[k + 1], v[k + 1], a[k + 1])
-            ext = traj.position_extrema  # type: ignore[attr-defined]
-            lo = np.array([b.min for b in ext])
-            hi = np.array([b.max for b in ext])
-            over = (lo < arm.q_min - 1e-9) | (hi > arm.q_max + 1e-9)
+            seg = timer.segment(chain.q[k], v[k], a[k], chain.q[k + 1], v[k + 1], a[k + 1])
+            over = (seg.lo < arm.q_min - 1e-9) | (seg.hi > arm.q_max + 1e-9)
             if np.any(over):
                 v[k, over] = a[k, over] = 0.0
                 v[k + 1, over] = a[k + 1, over] = 0.0
                 bad = True
                 break
-            segs.append(traj)
+            segs.append(seg)
         if not bad:
-            durations = np.array([t.duration for t in segs])  # type: ignore[attr-defined]
+            durations = np.array([sg.duration for sg in segs])
             return _TimedChain(segs, durations, _ProfileBank(segs))
     raise TrajectoryError(
         f"could not keep the {arm.arm} arm inside its position limits on the "
