@@ -273,3 +273,42 @@ def test_cli_bridge_serves_a_headset_and_stops_cleanly_on_sigint() -> None:
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=15)
     assert proc.returncode == 0, err
+
+
+def test_a_relay_that_dies_without_a_word_disconnects_the_tree_after_its_lease() -> None:
+    import signal
+    import socket
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with RosOperatorChannel(node_name="tree_watching_relay") as channel:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "trees.cli", "bridge", "--port", str(port)],
+            cwd=Path(__file__).resolve().parents[1],
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        try:
+            c = HeadsetClient("127.0.0.1", port)
+            deadline = time.monotonic() + WAIT_S
+            while True:
+                try:
+                    c.connect()
+                    break
+                except Exception:
+                    if time.monotonic() > deadline or proc.poll() is not None:
+                        raise
+                    time.sleep(0.05)
+            assert channel.wait_connected(WAIT_S)
+            proc.send_signal(signal.SIGKILL)  # no "disconnected" message can be sent
+            proc.communicate(timeout=10)
+            wait_until(lambda: not channel.is_connected())
+            c.close()
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate(timeout=10)

@@ -48,7 +48,9 @@ class BridgeRelay:
             topic: node.create_publisher(hi.topic_message_class(topic), topic, qos_for(topic))
             for topic in hi.DECISION_TOPICS.values()
         }
-        self._connected_pub = node.create_publisher(Bool, hi.HEADSET_CONNECTED_TOPIC, qos_for(""))
+        self._connected_pub = node.create_publisher(
+            Bool, hi.HEADSET_CONNECTED_TOPIC, qos_for(hi.HEADSET_CONNECTED_TOPIC)
+        )
         self._connected_pub.publish(Bool(data=False))
         self._resend_client = node.create_client(
             Trigger, hi.RESEND_STATE_SERVICE, callback_group=group
@@ -88,7 +90,10 @@ class BridgeRelay:
         return self._server
 
     def close(self) -> None:
+        from std_msgs.msg import Bool
+
         self._server.close()
+        self._connected_pub.publish(Bool(data=False))  # the tree pauses at once
         self._ros.close()
 
     def __enter__(self) -> BridgeRelay:

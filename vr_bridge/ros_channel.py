@@ -77,9 +77,15 @@ class RosOperatorChannel(OperatorChannel):
             )
             for topic in hi.DECISION_TOPICS.values()
         ]
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
         self._subs.append(
             node.create_subscription(
-                Bool, hi.HEADSET_CONNECTED_TOPIC, self._on_connected, qos_for("")
+                Bool,
+                hi.HEADSET_CONNECTED_TOPIC,
+                self._on_connected,
+                qos_for(hi.HEADSET_CONNECTED_TOPIC),
+                event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_relay_liveliness),
             )
         )
         self._resend = node.create_service(Trigger, hi.RESEND_STATE_SERVICE, self._on_resend)
@@ -189,6 +195,11 @@ class RosOperatorChannel(OperatorChannel):
             log.info("headset attached through the relay: re-sending the latest state")
             self._republish_latest()
         elif not msg.data:
+            self._connected.clear()
+
+    def _on_relay_liveliness(self, status: Any) -> None:
+        if status.alive_count == 0 and self._connected.is_set():
+            log.warning("the relay went silent: treating the headset as disconnected")
             self._connected.clear()
 
     def _on_resend(self, request: Any, response: Any) -> Any:

@@ -22,8 +22,30 @@ from vr_bridge import headset_interface as hi
 log = logging.getLogger(__name__)
 
 
+#: How long the tree keeps believing in a headset after the relay went silent [s].
+RELAY_LEASE_S = 2.0
+
+
 def qos_for(topic: str) -> Any:
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.duration import Duration
+    from rclpy.qos import (
+        DurabilityPolicy,
+        HistoryPolicy,
+        LivelinessPolicy,
+        QoSProfile,
+        ReliabilityPolicy,
+    )
+
+    if topic == hi.HEADSET_CONNECTED_TOPIC:
+        # a lease, so that a relay that dies without saying "disconnected" is noticed
+        return QoSProfile(
+            depth=1,
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            liveliness=LivelinessPolicy.AUTOMATIC,
+            liveliness_lease_duration=Duration(seconds=RELAY_LEASE_S),
+        )
 
     if topic == hi.CAMERA_TOPIC:
         return QoSProfile(
