@@ -94,9 +94,11 @@ EXAMPLES: tuple[tuple[str, GarmentClass, tuple[_Step, ...]], ...] = (
 )
 
 
-#: A reference skeleton is accepted when every canonical node lies within this fraction of the
-#: garment size of its ground-truth part (the user accepts the representation, Algorithm 1).
-REFERENCE_TOLERANCE_FRAC = 0.10
+#: A reference skeleton is accepted when every node the plan needs lies within this fraction of
+#: the garment size of its ground-truth part (a user records an exemplary plan on a clean
+#: representation; half the 10 % a proposal is allowed, so the reference's own placement error
+#: does not eat the proposals' tolerance).
+REFERENCE_TOLERANCE_FRAC = 0.05
 MAX_REFERENCE_TRIES = 50
 
 
