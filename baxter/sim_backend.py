@@ -14,7 +14,8 @@ figures are kept in :attr:`PyBulletBackend.stats` (and ``benchmarks/sim_speed.py
 
 Operator stop: ``stop`` is checked at every physics step. When it is set, the arm brakes from
 its current state (position, velocity, acceleration) to rest with ruckig's velocity interface
-(jerk-limited, within the acceleration limits), the gripper opens so the garment drops, and
+(:func:`baxter.ros_backend.braking_trajectory`, the same brake the real robot gets:
+jerk-limited, within the limits), the gripper opens so the garment drops, and
 :class:`~baxter.backend.FoldResult` comes back with ``completed=False``.
 
 Thread safety: PyBullet clients are not thread-safe, so every method takes one lock; the
@@ -115,64 +116,6 @@ def _no_progress(phase: str, fraction: float) -> None:
     return None
 
 
-def brake_trajectory(
-    arm: ArmModel,
-    q: np.ndarray,
-    v: np.ndarray,
-    a: np.ndarray,
-    *,
-    dt_s: float,
-) -> JointTrajectory:
-    """A jerk-limited stop from the state ``(q, v, a)`` to rest (ruckig velocity interface).
-
-    The current acceleration is clipped to the arm's limit first (ruckig requires a feasible
-    start); the samples are ``dt_s`` apart and labelled with the phase ``"brake"``.
-    """
-    from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
-
-    from baxter.errors import TrajectoryError
-    from baxter.joint_trajectory import JointTrajectory, PhaseSpan
-
-    otg = Ruckig(7, dt_s)
-    inp = InputParameter(7)
-    inp.control_interface = ControlInterface.Velocity
-    inp.current_position = np.asarray(q, dtype=float).tolist()
-    inp.current_velocity = np.asarray(v, dtype=float).tolist()
-    inp.current_acceleration = np.clip(a, -arm.a_max, arm.a_max).tolist()
-    inp.target_velocity = [0.0] * 7
-    inp.target_acceleration = [0.0] * 7
-    inp.max_velocity = arm.v_max.tolist()
-    inp.max_acceleration = arm.a_max.tolist()
-    inp.max_jerk = arm.j_max.tolist()
-    out = OutputParameter(7)
-    times, pos, vel, acc = (
-        [0.0],
-        [np.asarray(q, float)],
-        [np.asarray(v, float)],
-        [inp.current_acceleration],
-    )
-    result = Result.Working
-    for _ in range(100_000):
-        result = otg.update(inp, out)
-        if result not in (Result.Working, Result.Finished):
-            raise TrajectoryError(f"ruckig could not brake from v={np.round(v, 3)}: {result}")
-        times.append(times[-1] + dt_s)
-        pos.append(np.array(out.new_position))
-        vel.append(np.array(out.new_velocity))
-        acc.append(np.array(out.new_acceleration))
-        if result == Result.Finished:
-            break
-        out.pass_to_input(inp)
-    return JointTrajectory(
-        joint_names=arm.joint_names,
-        times_s=np.array(times),
-        positions=np.array(pos),
-        velocities=np.array(vel),
-        accelerations=np.array(acc, dtype=float),
-        phases=(PhaseSpan("brake", 0.0, times[-1]),),
-    )
-
-
 def joint_move_trajectory(
     arm: ArmModel, q0: np.ndarray, q1: np.ndarray, *, dt_s: float, label: str = "retreat"
 ) -> JointTrajectory:
@@ -237,6 +180,8 @@ class PyBulletBackend:
         self.shape: GarmentShape | None = None
         self.stats = SimStats()
         self.last_plan: FoldPlan | None = None
+        #: the braking motion of the last stop (for inspection), None before any stop
+        self.last_brake: JointTrajectory | None = None
         self.grasped_vertices = 0
         self._lock = threading.RLock()
 
@@ -478,8 +423,13 @@ class PyBulletBackend:
     def _brake(
         self, arm: Arm, traj: JointTrajectory, t_s: float, progress: ProgressCallback
     ) -> float:
+        from baxter.ros_backend import braking_trajectory
+
         q, v, a = traj.state_at(t_s)
-        brake = brake_trajectory(self.model.arm(arm), q, v, a, dt_s=self.scene.dt_s)
+        brake = braking_trajectory(
+            self.model.arm(arm), q, v, a, sample_rate_hz=1.0 / self.scene.dt_s
+        )
+        self.last_brake = brake
         self._play(arm, brake, progress=lambda ph, f: progress("brake", f), stop=threading.Event())
         # Hold the final pose at rest.
         self.scene.set_arm_state(arm, brake.positions[-1], np.zeros(7))

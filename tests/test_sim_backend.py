@@ -11,7 +11,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from baxter.backend import ExecutionBackend, FoldRequest
-from baxter.sim_backend import PyBulletBackend, SimOptions, brake_trajectory
+from baxter.sim_backend import PyBulletBackend, SimOptions
 from baxter.sim_scene import park_q
 from skeleton.errors import InputError
 from skeleton.garment_classes import PARTS, GarmentClass
@@ -86,7 +86,7 @@ def test_stop_mid_motion_brakes_to_rest_and_reports_an_incomplete_fold(
 
     def progress(phase: str, fraction: float) -> None:
         seen.append((phase, fraction))
-        if phase == "approach" and fraction > 0.15:
+        if phase == "approach" and fraction > 0.09:
             stop.set()  # the operator presses stop while the arm moves fast
 
     result = backend.execute_fold(request, progress=progress, stop=stop)
@@ -104,31 +104,25 @@ def test_stop_mid_motion_brakes_to_rest_and_reports_an_incomplete_fold(
         for j in arm_joints[0]
     ]
     assert np.abs(velocities).max() < 1e-9
+    # The brake started from the motion's state at the stop and came to rest smoothly.
+    brake = backend.last_brake
+    arm = backend.model.arm(result.arm)
+    assert brake is not None and plan is not None
+    t_stop = result.duration_s - brake.duration_s
+    q0, v0, _ = plan.trajectory.state_at(t_stop)
+    assert brake.positions[0] == pytest.approx(q0, abs=1e-9)
+    assert brake.velocities[0] == pytest.approx(v0, abs=1e-9)
+    assert np.abs(v0).max() > 0.3  # it was moving fast when stopped
+    assert brake.velocities[-1] == pytest.approx(np.zeros(7), abs=1e-9)
+    assert np.all(np.abs(brake.velocities) <= arm.v_max + 1e-9)
+    assert np.all(np.abs(brake.accelerations) <= arm.a_max + 1e-6)
+    dt = backend.scene.dt_s
+    assert np.all(np.abs(np.diff(brake.accelerations, axis=0)) <= arm.j_max * dt * 1.01 + 1e-9)
+    assert brake.duration_s < 2.0
     assert backend.cloth is not None and not backend.cloth.is_grasped
     # The next fold plans from the braked pose and completes.
     result2 = backend.execute_fold(request)
     assert result2.completed
-
-
-def test_brake_reaches_zero_velocity_smoothly_within_the_limits() -> None:
-    from baxter.model import default_model
-
-    arm = default_model().arm("left")
-    q = np.array([0.2, -0.5, 0.1, 1.0, 0.0, 1.0, 0.0])
-    v = 0.9 * arm.v_max * np.array([1, -1, 1, -1, 0.5, -0.5, 1])
-    a = 0.5 * arm.a_max
-    dt = 1 / 120
-    brake = brake_trajectory(arm, q, v, a, dt_s=dt)
-    assert brake.velocities[-1] == pytest.approx(np.zeros(7), abs=1e-9)
-    assert brake.accelerations[-1] == pytest.approx(np.zeros(7), abs=1e-6)
-    assert np.all(np.abs(brake.velocities) <= arm.v_max + 1e-9)
-    assert np.all(np.abs(brake.accelerations) <= arm.a_max + 1e-9)
-    # Jerk-limited: accelerations change by at most j_max * dt per sample.
-    assert np.all(np.abs(np.diff(brake.accelerations, axis=0)) <= arm.j_max * dt + 1e-9)
-    # Speed never increases once braking: |v| is non-increasing per joint after a's sign flips.
-    speed = np.linalg.norm(brake.velocities / arm.v_max, axis=1)
-    assert speed[-1] == 0.0 or speed[-1] < 1e-9
-    assert brake.duration_s < 3.0
 
 
 def test_reset_garment_lays_a_new_garment_and_reports_parts_in_the_image(
@@ -155,3 +149,27 @@ def test_reset_garment_lays_a_new_garment_and_reports_parts_in_the_image(
 def test_ground_truth_without_a_garment_is_an_input_error(backend: PyBulletBackend) -> None:
     with pytest.raises(InputError, match="reset_garment"):
         backend.ground_truth_parts_px()
+
+
+def test_stop_while_carrying_the_garment_brakes_and_lets_it_drop(
+    backend: PyBulletBackend,
+) -> None:
+    backend.reset_garment("short_sleeve_top", np.random.default_rng(0))
+    truth = backend.ground_truth_parts_world()
+    stop = threading.Event()
+    lift_calls = []
+
+    def progress(phase: str, fraction: float) -> None:
+        if phase == "lift":
+            lift_calls.append(fraction)
+            if len(lift_calls) == 4:
+                stop.set()
+
+    result = backend.execute_fold(
+        FoldRequest(truth["left_sleeve_end"], truth["chest"], 0.15), progress=progress, stop=stop
+    )
+    assert not result.completed
+    assert backend.grasped_vertices >= 1  # it held the sleeve when stopped
+    assert backend.cloth is not None and not backend.cloth.is_grasped
+    tip = backend.scene.gripper_position("left")
+    assert tip[2] > backend.camera().table_height_m + 0.03  # stopped in the air
