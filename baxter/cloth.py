@@ -28,13 +28,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from baxter.errors import BackendError
 from skeleton.camera import CameraModel
-from skeleton.errors import FoldtreeError, InputError
+from skeleton.errors import InputError
 
 _log = logging.getLogger(__name__)
 
 
-class ClothSimulationError(FoldtreeError):
+class ClothSimulationError(BackendError):
     """The cloth simulation became unstable (NaN, runaway extent or vertex speed)."""
 
 

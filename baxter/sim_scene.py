@@ -25,8 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from baxter.backend import Arm
+from baxter.errors import BackendError
 from skeleton.camera import CameraModel
-from skeleton.errors import FoldtreeError, InputError
+from skeleton.errors import InputError
 
 _log = logging.getLogger(__name__)
 
@@ -47,7 +48,7 @@ def park_q(arm: Arm) -> np.ndarray:
     return q
 
 
-class SimulationError(FoldtreeError):
+class SimulationError(BackendError):
     """The PyBullet scene could not be built (missing URDF, bad configuration)."""
 
 
