@@ -3,9 +3,16 @@
 The reference, run in the same process on the same images: Otsu threshold of the grey image
 (a simple mask), full-resolution scikit-image Lee thinning, and a straightforward networkx
 graph of the skeleton pixels (every pixel a node, 8-neighbour edges) reduced to its endpoints
-and junctions. Single-threaded: ``OMP_NUM_THREADS=1`` and ``cv2.setNumThreads(1)``.
+and junctions. Single-threaded: ``OMP_NUM_THREADS=1`` and ``cv2.setNumThreads(1)``. Times
+are CPU time of this process (``time.process_time``), which the other processes on a shared
+machine do not inflate the way they inflate wall-clock time, the fastest of ``--repeat`` runs
+per image.
 
-Run: ``.venv/bin/python benchmarks/skeleton.py [--n 20]``
+Then the median ms of each stage (``skeleton.pipeline.extract_skeleton_timed``), once with
+segmentation and once with the generator's mask given (the caller-mask path), so that the
+segmentation's share is visible.
+
+Run: ``.venv/bin/python benchmarks/skeleton.py [--n 20] [--repeat 3]``
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ import numpy as np  # noqa: E402
 from skimage.morphology import skeletonize  # noqa: E402
 
 from skeleton.garment_classes import GarmentClass  # noqa: E402
-from skeleton.pipeline import extract_skeleton  # noqa: E402
+from skeleton.pipeline import STAGES, extract_skeleton, extract_skeleton_timed  # noqa: E402
 from skeleton.synthetic import generate_garment  # noqa: E402
 
 
@@ -48,33 +55,66 @@ def reference(image_rgb: np.ndarray) -> nx.Graph:
     return nx.Graph((a, b) for a in keep for b in g[a] if b in keep) if keep else g
 
 
-def median_ms(fn, images) -> float:  # type: ignore[no-untyped-def]
+def median_ms(fn, images, repeat: int) -> float:  # type: ignore[no-untyped-def]
+    """Median over the images of the fastest of ``repeat`` runs [ms]: the minimum drops the
+    runs that another process preempted (the machine is shared), the median the image mix."""
     times = []
     for img in images:
-        t0 = time.perf_counter()
-        fn(img)
-        times.append((time.perf_counter() - t0) * 1000)
+        best = np.inf
+        for _ in range(repeat):
+            t0 = time.process_time()
+            fn(img)
+            best = min(best, (time.process_time() - t0) * 1000)
+        times.append(best)
     return statistics.median(times)
+
+
+def stage_medians(images, masks, repeat: int) -> tuple[dict[str, float], float]:  # type: ignore[no-untyped-def]
+    """Median ms per stage and of the total, each image's fastest of ``repeat`` runs."""
+    per: dict[str, list[float]] = {k: [] for k in STAGES}
+    totals = []
+    for img, m in zip(images, masks, strict=True):
+        runs = [
+            extract_skeleton_timed(img, mask=m, clock=time.process_time)[1] for _ in range(repeat)
+        ]
+        best = min(runs, key=lambda t: sum(t.values()))
+        for k in STAGES:
+            per[k].append(min(t[k] for t in runs))
+        totals.append(sum(best.values()))
+    return {k: statistics.median(v) for k, v in per.items()}, statistics.median(totals)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n", type=int, default=20, help="images per resolution")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per image (the fastest counts)")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     classes = list(GarmentClass)
     print(f"{'resolution':>11} {'pipeline ms':>12} {'reference ms':>13} {'speed-up':>9}")
+    stage_rows = []
     for size in [(640, 480), (1280, 720)]:
         rng = np.random.default_rng(0)
-        images = [
-            generate_garment(classes[i % len(classes)], rng, image_size=size).image_rgb
-            for i in range(args.n)
+        garments = [
+            generate_garment(classes[i % len(classes)], rng, image_size=size) for i in range(args.n)
         ]
+        images = [gm.image_rgb for gm in garments]
         for img in images[:3]:  # warm-up (imports, caches)
             extract_skeleton(img)
-        ours = median_ms(lambda im: extract_skeleton(im), images)
-        ref = median_ms(reference, images)
+        ours = median_ms(lambda im: extract_skeleton(im), images, args.repeat)
+        ref = median_ms(reference, images, args.repeat)
         print(f"{size[0]:>5}x{size[1]:<5} {ours:12.2f} {ref:13.1f} {ref / ours:8.1f}x")
+        for label, masks in (
+            ("segmented", [None] * len(images)),
+            ("mask given", [gm.mask for gm in garments]),
+        ):
+            med, total = stage_medians(images, masks, args.repeat)
+            stage_rows.append((f"{size[0]}x{size[1]} {label}", med, total))
+    print()
+    print("median ms per stage (each stage's fastest run per image; total = fastest run)")
+    for label, med, total in stage_rows:
+        cells = " ".join(f"{k}={med[k]:.2f}" for k in STAGES)
+        print(f"  {label:<22} {cells}  total={total:.2f}")
 
 
 if __name__ == "__main__":

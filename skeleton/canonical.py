@@ -119,6 +119,19 @@ def mask_points(mask: np.ndarray) -> np.ndarray:
     return np.stack([xs, ys], axis=1).astype(float)
 
 
+def boundary_points(mask: np.ndarray) -> np.ndarray:
+    """(N, 2) float ``(x, y)`` [px] of the pixels on the outer outline of every blob.
+
+    The extremes of a region within any band (its width, its lowest point) lie on its
+    outline, so the shape measurements of :func:`shape_features` need only these ~4 sqrt(A)
+    points instead of all A pixels.
+    """
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return np.zeros((0, 2))
+    return np.vstack([c[:, 0, :] for c in contours]).astype(float)
+
+
 def _outline_points(mask: np.ndarray) -> np.ndarray:
     contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
@@ -192,10 +205,14 @@ class ShapeFeatures:
 
 
 def shape_features(
-    mask: np.ndarray, frame: Frame2D, *, pts: np.ndarray | None = None
+    mask: np.ndarray, frame: Frame2D, *, boundary: np.ndarray | None = None
 ) -> ShapeFeatures:
-    """Measurements of the class rule; ``pts`` = :func:`mask_points` of ``mask`` if known."""
-    uv = frame.uv(mask_points(mask) if pts is None else pts)
+    """Measurements of the class rule, from the mask's outline (``boundary`` =
+    :func:`boundary_points` of ``mask``, when the caller has it)."""
+    pts = boundary_points(mask) if boundary is None else boundary
+    if len(pts) == 0:
+        raise SegmentationError("the mask is empty")
+    uv = frame.uv(pts)
     v_top, v_bottom = float(uv[:, 1].max()), float(uv[:, 1].min())
     height = max(v_top - v_bottom, 1e-6)
     hit = cast_ray(mask, frame.origin, -frame.up)
@@ -245,8 +262,8 @@ def infer_coarse_class(
     frame: Frame2D,
     *,
     strict_mask: np.ndarray | None = None,
-    pts: np.ndarray | None = None,
-    strict_pts: np.ndarray | None = None,
+    boundary: np.ndarray | None = None,
+    strict_boundary: np.ndarray | None = None,
 ) -> GarmentClass | None:
     """Trousers, shorts or skirt from the shape alone; ``None`` means a top.
 
@@ -255,13 +272,13 @@ def infer_coarse_class(
     (:func:`infer_garment_class` does both, on a copy of the graph).
     """
     if strict_mask is None:
-        strict_mask, strict_pts = mask, pts
-    f = shape_features(strict_mask, frame, pts=strict_pts)
+        strict_mask, strict_boundary = mask, boundary
+    f = shape_features(strict_mask, frame, boundary=strict_boundary)
     if f.gap >= LEGGED_MIN_GAP:
         if f.leg_ratio >= TROUSERS_MIN_LEG_RATIO:
             return GarmentClass.TROUSERS
         return GarmentClass.SHORTS
-    loose = shape_features(mask, frame, pts=pts)
+    loose = shape_features(mask, frame, boundary=boundary)
     if loose.width_ratio < TOP_MIN_WIDTH_RATIO and loose.neck_dip < TOP_MIN_NECK_DIP:
         return GarmentClass.SKIRT
     return None
@@ -336,7 +353,7 @@ def axis_runs(
 def row_widths(mask: np.ndarray, frame: Frame2D, vs: np.ndarray) -> np.ndarray:
     """Width [size units] of the mask run that crosses the axis at each ``v`` (0 if outside)."""
     reach = float(np.hypot(*mask.shape))
-    t = np.arange(0.0, reach, 0.5)
+    t = np.arange(0.0, reach, 1.0)
     centres = frame.origin[None, :] + (vs * frame.size)[:, None] * frame.up[None, :]
     widths = np.zeros(len(vs))
     for sign in (1.0, -1.0):
@@ -702,25 +719,25 @@ def orient_frame(
     cls: GarmentClass,
     *,
     strict_mask: np.ndarray | None = None,
-    pts: np.ndarray | None = None,
-    strict_pts: np.ndarray | None = None,
+    boundary: np.ndarray | None = None,
+    strict_boundary: np.ndarray | None = None,
 ) -> Frame2D:
     """Flip the up sign when the class cue clearly says the garment lies upside down.
 
-    ``pts`` / ``strict_pts``: :func:`mask_points` of the masks, when the caller has them.
+    ``boundary`` / ``strict_boundary``: :func:`boundary_points` of the masks, if known.
     """
     flipped = frame.flipped()
     if cls in (GarmentClass.SKIRT,):
-        f_up = shape_features(mask, frame, pts=pts)
-        f_down = shape_features(mask, flipped, pts=pts)
+        f_up = shape_features(mask, frame, boundary=boundary)
+        f_down = shape_features(mask, flipped, boundary=boundary)
         # A skirt's waist (top) is narrower than its hem: width_ratio < 1 when upright.
         if f_up.width_ratio > 1.15 and f_down.width_ratio < 1.0 / 1.15:
             return flipped
         return frame
     if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
-        m, mp = (mask, pts) if strict_mask is None else (strict_mask, strict_pts)
-        up_gap = shape_features(m, frame, pts=mp).gap
-        down_gap = shape_features(m, flipped, pts=mp).gap
+        m, mb = (mask, boundary) if strict_mask is None else (strict_mask, strict_boundary)
+        up_gap = shape_features(m, frame, boundary=mb).gap
+        down_gap = shape_features(m, flipped, boundary=mb).gap
         return flipped if down_gap > up_gap + 0.15 else frame
     # Tops: the sleeves' junction lies above the centroid.
     chest_xy = _top_chest_xy(g, frame)

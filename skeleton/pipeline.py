@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,6 +33,7 @@ import numpy as np
 from skeleton.canonical import (
     Frame2D,
     assign_parts,
+    boundary_points,
     canonical_order,
     estimate_frame,
     infer_coarse_class,
@@ -350,6 +352,7 @@ def extract_skeleton_timed(
     mask: np.ndarray | None = None,
     garment_class: GarmentClass | None = None,
     options: SkeletonOptions | None = None,
+    clock: Callable[[], float] = time.perf_counter,
 ) -> tuple[SkeletonGraph, dict[str, float]]:
     """:func:`extract_skeleton` and the time spent in each stage of :data:`STAGES` [ms].
 
@@ -357,8 +360,9 @@ def extract_skeleton_timed(
     Lee thinning; ``graph``: pixel graph, spur pruning, junction merging; ``frame``: garment
     frame; ``extend``: branch ends to the outline; ``parts``: class, orientation, semantic
     parts, canonical order; ``output``: the full-resolution :class:`SkeletonGraph`.
+    ``clock`` returns seconds; ``time.process_time`` measures CPU time, which other
+    processes on a shared machine do not inflate.
     """
-    clock = time.perf_counter
     times: dict[str, float] = {}
     t0 = clock()
 
@@ -396,17 +400,24 @@ def extract_skeleton_timed(
         )
     lap("extend")
 
-    pts, strict_pts = mask_points(mask_low), mask_points(strict)
+    pts = mask_points(mask_low)
+    boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
     # Class: legs and skirts from the shape; a top's sleeve length from its assigned parts,
     # so the parts of a top are assigned once (as a top), then the class is settled.
     cls = garment_class
     if cls is None:
         cls = infer_coarse_class(
-            mask_low, frame, strict_mask=strict, pts=pts, strict_pts=strict_pts
+            mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
         )
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
     frame = orient_frame(
-        g, mask_low, frame, work_cls, strict_mask=strict, pts=pts, strict_pts=strict_pts
+        g,
+        mask_low,
+        frame,
+        work_cls,
+        strict_mask=strict,
+        boundary=boundary,
+        strict_boundary=strict_boundary,
     )
     parts = assign_parts(
         g, mask_low, frame, work_cls, strict_mask=strict, coverage=wm.coverage, pts=pts
