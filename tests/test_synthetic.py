@@ -7,6 +7,8 @@ import math
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from skeleton.errors import InputError
 from skeleton.garment_classes import PARTS, GarmentClass
@@ -272,3 +274,44 @@ def test_generator_rejects_bad_options() -> None:
         generate_garment(GarmentClass.SKIRT, rng, image_size=(10, 10))
     with pytest.raises(InputError, match="scale_px_per_m"):
         generate_garment(GarmentClass.SKIRT, rng, scale_px_per_m=-3.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    garment_class=st.sampled_from(CLASSES),
+    seed=st.integers(0, 2**31 - 1),
+    rotation_deg=st.floats(-30.0, 30.0),
+    scale=st.floats(50.0, 2000.0),
+    cx=st.floats(-500.0, 1500.0),
+    cy=st.floats(-500.0, 1500.0),
+)
+def test_place_shape_is_a_similarity_that_keeps_left_left(
+    garment_class: GarmentClass,
+    seed: int,
+    rotation_deg: float,
+    scale: float,
+    cx: float,
+    cy: float,
+) -> None:
+    shape = garment_shape(garment_class, np.random.default_rng(seed))
+    outline, parts = place_shape_in_image(
+        shape, centre_xy=(cx, cy), rotation_deg=rotation_deg, scale_px_per_m=scale
+    )
+    # Distances scale by exactly scale_px_per_m; the origin (area centroid) goes to centre_xy.
+    d_m = np.linalg.norm(shape.outline_m[1:] - shape.outline_m[:-1], axis=1)
+    d_px = np.linalg.norm(outline[1:] - outline[:-1], axis=1)
+    assert np.allclose(d_px, scale * d_m, rtol=1e-9, atol=1e-6)
+    x, y = outline[:, 0] - cx, outline[:, 1] - cy
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    area = 0.5 * (x * yn - xn * y).sum()
+    centroid = np.array(
+        [((x + xn) * (x * yn - xn * y)).sum(), ((y + yn) * (x * yn - xn * y)).sum()]
+    )
+    assert np.allclose(centroid / (6 * area), 0.0, atol=1e-6 * scale)
+    # Counter-clockwise with y up is clockwise on screen (y down): negative shoelace area.
+    assert area < 0
+    # Within +-30 degrees, the viewer's left part is at smaller image x than the right one.
+    for name in parts:
+        if name.startswith("left_"):
+            right = "right_" + name.removeprefix("left_")
+            assert parts[name][0] < parts[right][0]
