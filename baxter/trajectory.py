@@ -169,7 +169,13 @@ class _Chain:
     q: np.ndarray  # (m+1, 7)
     curve: _Curve | None  # None: free joint-space motion (approach)
     s: np.ndarray  # (m+1,) curve parameters of the via points
-    velocity_scale: float = 1.0
+    #: (m+1,) factor on the path speed at each via point; refinement lowers it where the
+    #: gripper strays from the path.
+    slowdown: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.slowdown is None:
+            self.slowdown = np.ones(self.q.shape[0])
 
 
 def _path_derivatives(s: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -278,7 +284,7 @@ class _ProfileBank:
 
 
 def _via_states(
-    arm: ArmModel, q: np.ndarray, scale: float, slowdown: float = 1.0
+    arm: ArmModel, q: np.ndarray, scale: float, slowdown: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Velocities and accelerations (m+1, 7) at the via points of a chain, zero at both ends.
 
@@ -307,6 +313,8 @@ def _via_states(
     # most alpha * delta_s between via points (v^2 = v0^2 + 2 a d with a margin of 2), where
     # alpha bounds the path acceleration by a_max / 2 on every joint.
     sig2 = np.minimum(np.minimum(sig_v, sig_a), sig_j) ** 2
+    if slowdown is not None:  # a refined chain is traversed more slowly where it deviated
+        sig2 *= slowdown**2
     sig2[0] = sig2[-1] = 0.0
     alpha = 0.5 / float(np.max(np.abs(d1) / arm.a_max))
     ds = np.diff(s)
@@ -314,7 +322,6 @@ def _via_states(
         sig2[i] = min(sig2[i], sig2[i - 1] + alpha * ds[i - 1])
     for i in range(m - 1, -1, -1):
         sig2[i] = min(sig2[i], sig2[i + 1] + alpha * ds[i])
-    sig2 *= slowdown**2  # a refined chain that still deviates is traversed more slowly
     sigma = np.sqrt(sig2)
     sdd = np.zeros(m + 1)
     sdd[1:-1] = (sig2[2:] - sig2[:-2]) / (2.0 * (s[2:] - s[:-2]))  # sdd = d(sigma^2)/ds / 2
@@ -395,7 +402,7 @@ class _TimedChain:
 
 def _time_chain(timer: _Timer, arm: ArmModel, chain: _Chain, scale: float) -> _TimedChain:
     """Time one chain; via velocities that make a joint leave its limits are zeroed."""
-    v, a = _via_states(arm, chain.q, scale, chain.velocity_scale)
+    v, a = _via_states(arm, chain.q, scale, chain.slowdown)
     for _attempt in range(8):
         segs: list[_Segment] = []
         bad = False
@@ -623,10 +630,18 @@ def _check_deviation(
 
 
 def _refine_chain(arm: ArmModel, chain: _Chain, seg_ids: list[int], options: PlanOptions) -> _Chain:
-    """Insert a via point in the middle of each deviating segment; soften via velocities."""
+    """Slow down around each deviating segment and give it a via point in its middle.
+
+    Both help: a slower segment bends less between its via points (ruckig's per-joint
+    profiles disagree less), and a shorter one has less room to bend. Only the deviating
+    stretch changes, so the rest of the chain keeps its speed (and its cached segments).
+    """
     if chain.curve is None:  # only Cartesian chains are refined
         raise TrajectoryError("internal: cannot refine a joint-space chain")
     ids = np.array(seg_ids)
+    slow = np.ones(chain.q.shape[0]) if chain.slowdown is None else chain.slowdown.copy()
+    slow[ids] *= _REFINE_SLOWDOWN
+    slow[ids + 1] *= _REFINE_SLOWDOWN
     s_new = 0.5 * (chain.s[ids] + chain.s[ids + 1])
     seeds = 0.5 * (chain.q[ids] + chain.q[ids + 1])
     q_new, ok = solve_batch(arm, chain.curve.fn(s_new), seeds, options=options.ik)
@@ -642,8 +657,12 @@ def _refine_chain(arm: ArmModel, chain: _Chain, seg_ids: list[int], options: Pla
         np.vstack([chain.q, q_new])[order],
         chain.curve,
         s_sorted,
-        velocity_scale=chain.velocity_scale * 0.85,
+        np.concatenate([slow, np.minimum(slow[ids], slow[ids + 1])])[order],
     )
+
+
+#: Path speed factor applied around a deviating segment per refinement round.
+_REFINE_SLOWDOWN = 0.65
 
 
 def _assemble(
