@@ -126,8 +126,8 @@ def camera_image(rng: np.random.Generator) -> np.ndarray:
     return np.clip(base + noise, 0, 255).astype(np.uint8)
 
 
-def camera_run(fps: float | None, duration_s: float) -> tuple[int, int, float, float]:
-    """Returns (published, received, receive rate [fps], mean JPEG size [kB])."""
+def camera_run(fps: float | None, duration_s: float) -> tuple[int, int, float, float, str]:
+    """Returns (published, received, receive rate [fps], mean JPEG size [kB], where dropped)."""
     rng = np.random.default_rng(0)
     frames = [camera_image(rng) for _ in range(4)]
     with open_headset_channel(port=0) as ch:
@@ -164,7 +164,9 @@ def camera_run(fps: float | None, duration_s: float) -> tuple[int, int, float, f
         span = (received[-1][0] - received[0][0]) if len(received) > 1 else float("nan")
         rate = (len(received) - 1) / span if len(received) > 1 else 0.0
         size_kb = float(np.mean([s for _, s in received])) / 1e3 if received else 0.0
-        return published, len(received), rate, size_kb
+        coalesced = ch.server.stats().frames_coalesced.get(hi.CAMERA_TOPIC, 0)
+        where = f"encoder {ch.updates_coalesced}, socket {coalesced}"
+        return published, len(received), rate, size_kb, where
 
 
 def relay_latency(n: int) -> list[float]:
@@ -236,13 +238,13 @@ def main(argv: list[str]) -> int:
         print(f"{'relay decision (TCP + DDS)':<34} {r50:9.3f} {r99:9.3f} {r50 / b50:9.2f}")
     print("reference, stock endpoint + DDS: topic round trip p50 1.5 ms, p99 8.9 ms")
 
-    pub, got, rate, kb = camera_run(30.0, args.camera_s)
+    pub, got, rate, kb, where = camera_run(30.0, args.camera_s)
     print(
-        f"camera 640x480 JPEG @30 fps: published {pub}, received {got}, dropped {pub - got}, "
-        f"receive rate {rate:.1f} fps, {kb:.0f} kB/frame  "
+        f"camera 640x480 JPEG @30 fps: published {pub}, received {got}, dropped {pub - got} "
+        f"({where}), receive rate {rate:.1f} fps, {kb:.0f} kB/frame  "
         f"{'OK' if got == pub else 'MISSED'}"
     )
-    pub, got, rate, kb = camera_run(None, min(args.camera_s, 2.0))
+    pub, got, rate, kb, _ = camera_run(None, min(args.camera_s, 2.0))
     print(
         f"camera flat out: published {pub}, received {got} (newest kept, rest coalesced), "
         f"receive rate {rate:.1f} fps"

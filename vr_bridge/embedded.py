@@ -27,7 +27,7 @@ from behaviours.operator_channel import (
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
-from vr_bridge.outbox import CoalescingOutbox
+from vr_bridge.outbox import CAMERA_DEPTH, CoalescingOutbox
 from vr_bridge.server import BridgeError, BridgeServer, ServerConfig
 
 log = logging.getLogger(__name__)
@@ -56,7 +56,9 @@ class HeadsetChannel(OperatorChannel):
             on_clients_changed=self._on_clients_changed,
             on_client_ready=lambda _cid: self._publish_next_seq(),
         )
-        self._outbox = CoalescingOutbox(self._send_update, name="headset-outbox")
+        self._outbox = CoalescingOutbox(
+            self._send_update, depth=CAMERA_DEPTH, name="headset-outbox"
+        )
         try:
             self._server.start()
         except BridgeError:
@@ -86,6 +88,11 @@ class HeadsetChannel(OperatorChannel):
     @property
     def server(self) -> BridgeServer:
         return self._server
+
+    @property
+    def updates_coalesced(self) -> int:
+        """Updates replaced by a newer one before the encoder got to them."""
+        return self._outbox.coalesced
 
     def wait_connected(self, timeout_s: float) -> bool:
         """Block until a headset is attached (for CLIs and tests, never in a tick)."""

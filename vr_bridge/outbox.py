@@ -5,29 +5,41 @@ Why: encoding a 640x480 camera frame takes milliseconds, and ``OperatorChannel.p
 never block a tick. Every update the operator sees is *state*, so when the worker falls behind
 only the newest update of each kind is worth sending: the outbox keeps one slot per update type,
 ordered by the time of its latest publish (so the operator still sees a skeleton before the
-prompt that refers to it).
+prompt that refers to it). A type may be given a deeper slot (``depth``): camera frames keep up
+to a few pending so that a worker delayed by a busy CPU catches up instead of dropping one.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
-from collections import OrderedDict
-from collections.abc import Callable
+from collections import OrderedDict, deque
+from collections.abc import Callable, Mapping
 
-from behaviours.operator_channel import OperatorUpdate
+from behaviours.operator_channel import CameraImageUpdate, OperatorUpdate
 from skeleton.errors import FoldtreeError
 
 log = logging.getLogger(__name__)
 
+#: Camera frames may wait 3 deep (100 ms at 30 fps) before the oldest is dropped.
+CAMERA_DEPTH: Mapping[type, int] = {CameraImageUpdate: 3}
+
 
 class CoalescingOutbox:
-    """One pending slot per update type, drained in order by a daemon thread."""
+    """Pending slots per update type (``depth``, default 1), drained in order by a daemon
+    thread."""
 
-    def __init__(self, send: Callable[[OperatorUpdate], None], *, name: str = "outbox") -> None:
+    def __init__(
+        self,
+        send: Callable[[OperatorUpdate], None],
+        *,
+        name: str = "outbox",
+        depth: Mapping[type, int] | None = None,
+    ) -> None:
         self._send = send
+        self._depth = dict(depth or {})
         self._cond = threading.Condition()
-        self._pending: OrderedDict[type, OperatorUpdate] = OrderedDict()
+        self._pending: OrderedDict[type, deque[OperatorUpdate]] = OrderedDict()
         self._closed = False
         self._busy = False
         self.coalesced = 0
@@ -40,9 +52,13 @@ class CoalescingOutbox:
             if self._closed:
                 return
             key = type(update)
-            if key in self._pending:
+            slot = self._pending.get(key)
+            if slot is None:
+                slot = self._pending[key] = deque()
+            slot.append(update)
+            if len(slot) > self._depth.get(key, 1):
+                slot.popleft()
                 self.coalesced += 1
-            self._pending[key] = update
             self._pending.move_to_end(key)
             self._cond.notify()
 
@@ -65,7 +81,10 @@ class CoalescingOutbox:
                 self._cond.wait_for(lambda: self._pending or self._closed)
                 if self._closed:
                     return
-                _, update = self._pending.popitem(last=False)
+                key, slot = next(iter(self._pending.items()))
+                update = slot.popleft()
+                if not slot:
+                    del self._pending[key]
                 self._busy = True
             try:
                 self._send(update)

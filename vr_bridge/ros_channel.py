@@ -31,7 +31,7 @@ from behaviours.operator_channel import (
 )
 from skeleton.errors import FoldtreeError, InputError
 from vr_bridge import headset_interface as hi
-from vr_bridge.outbox import CoalescingOutbox
+from vr_bridge.outbox import CAMERA_DEPTH, CoalescingOutbox
 from vr_bridge.ros_node import RosNodeThread, qos_for
 
 log = logging.getLogger(__name__)
@@ -90,7 +90,9 @@ class RosOperatorChannel(OperatorChannel):
         )
         self._resend = node.create_service(Trigger, hi.RESEND_STATE_SERVICE, self._on_resend)
         self._ping = node.create_client(Trigger, hi.PING_SERVICE)
-        self._outbox = CoalescingOutbox(self._send_update, name="ros-operator-outbox")
+        self._outbox = CoalescingOutbox(
+            self._send_update, depth=CAMERA_DEPTH, name="ros-operator-outbox"
+        )
         self._gap_timer = node.create_timer(min(0.05, gap_timeout_s / 4), self.release_overdue)
         self._publish_next_seq()
 
