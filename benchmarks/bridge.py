@@ -142,6 +142,7 @@ def camera_run(fps: float | None, duration_s: float) -> tuple[int, int, float, f
                 for f in client.read(0.05):
                     if isinstance(f, p.Frame) and f.destination == hi.CAMERA_TOPIC:
                         received.append((time.perf_counter(), len(f.payload)))
+                client.keepalive_if_idle()  # as the Unity connector does
 
         stop_at = time.perf_counter() + duration_s + 1.0
         t = threading.Thread(target=reader, daemon=True)
