@@ -85,5 +85,5 @@ def fabric_texture(
     from scipy.ndimage import gaussian_filter
 
     shade = gaussian_filter(rng.standard_normal((h_px, w_px)), sigma=0.03 * PX_PER_M)
-    shade = 1.0 + 0.05 * shade / max(float(shade.std()), 1e-12)
+    shade = 1.0 - 0.04 * np.abs(shade) / max(float(shade.std()), 1e-12)
     return np.asarray(np.clip(img * shade[..., None], 0.0, 1.0) * 255.0 + 0.5, dtype=np.uint8)

@@ -58,6 +58,34 @@ GARMENT_COLOURS: tuple[tuple[float, float, float, float], ...] = (
     (0.10, 0.45, 0.50, 1.0),  # teal
 )
 
+#: Table surfaces the scene switches between so that the garment always stands out (a user puts
+#: a dark cloth under a white shirt): light beech, dark walnut, mid grey.
+TABLE_COLOURS: tuple[tuple[float, float, float, float], ...] = (
+    (0.80, 0.76, 0.70, 1.0),
+    (0.30, 0.22, 0.16, 1.0),
+    (0.42, 0.44, 0.47, 1.0),
+)
+
+#: Smallest CIE76 colour difference (Lab) between garment and table before the table changes.
+MIN_TABLE_CONTRAST_LAB = 30.0
+
+
+def _lab(rgb: tuple[float, ...]) -> np.ndarray:
+    from skimage.color import rgb2lab
+
+    return np.asarray(rgb2lab(np.asarray(rgb[:3], dtype=float).reshape(1, 1, 3))).reshape(3)
+
+
+def table_colour_for(
+    garment_rgb: tuple[float, ...], current: tuple[float, float, float, float]
+) -> tuple[float, float, float, float]:
+    """``current`` if the garment contrasts with it enough, else the most contrasting of
+    :data:`TABLE_COLOURS` (colours in 0..1)."""
+    g = _lab(garment_rgb)
+    if float(np.linalg.norm(_lab(current) - g)) >= MIN_TABLE_CONTRAST_LAB:
+        return current
+    return max(TABLE_COLOURS, key=lambda c: float(np.linalg.norm(_lab(c) - g)))
+
 
 @dataclass(frozen=True)
 class SimOptions:
@@ -289,8 +317,9 @@ class PyBulletBackend:
         longer than :attr:`SimOptions.reach_depth_m` are scaled to fit (``fit_to_reach``), and
         the returned shape is the one laid. ``rgba`` is the fabric's colour (default: drawn
         from :data:`GARMENT_COLOURS`), ``pattern`` one of ``plain, stripes, dots, print``
-        (:mod:`baxter.cloth_texture`). Both arms jump to their park poses first (the garment
-        is placed while the robot waits).
+        (:mod:`baxter.cloth_texture`). When the colour is too close to the table's, the table
+        changes to a contrasting surface (:func:`table_colour_for`). Both arms jump to their
+        park poses first (the garment is placed while the robot waits).
         """
         from skeleton.garment_classes import parse_garment_class
         from skeleton.garment_shapes import GarmentShape, garment_shape
@@ -320,6 +349,9 @@ class PyBulletBackend:
             for arm in ("left", "right"):
                 self.scene.set_arm_state(arm, park_q(arm))
                 self.scene.set_gripper(arm, closed=False)
+            table = table_colour_for(rgba, self.options.scene.table_rgba)
+            if table != self.scene.table_rgba:
+                self.scene.set_table_colour(table)
             mesh = triangulate_outline(shape.outline_m, edge_m=self.options.mesh_edge_m)
             span = np.ptp(mesh.vertices_m, axis=0)
             texture = fabric_texture(

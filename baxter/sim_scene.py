@@ -195,6 +195,7 @@ class SimScene:
             p.GEOM_BOX, halfExtents=half, rgbaColor=list(cfg.table_rgba), physicsClientId=cid
         )
         self.table_id = p.createMultiBody(0, col, vis, basePosition=centre, physicsClientId=cid)
+        self.table_rgba = cfg.table_rgba
         p.changeDynamics(self.table_id, -1, lateralFriction=0.8, physicsClientId=cid)
         # Floor (visual only, 0.9 m below the base frame) so the image background is not white.
         floor_half = [3.0, 3.0, 0.005]
@@ -361,6 +362,13 @@ class SimScene:
             p.GEOM_SPHERE, radius=radius_m, rgbaColor=list(rgba), physicsClientId=cid
         )
         return int(p.createMultiBody(0, -1, vis, basePosition=list(p_world), physicsClientId=cid))
+
+    def set_table_colour(self, rgba: tuple[float, float, float, float]) -> None:
+        """Change the table top's colour (e.g. a dark cloth under a white garment)."""
+        self._p.changeVisualShape(
+            self.table_id, -1, rgbaColor=list(rgba), physicsClientId=self.client_id
+        )
+        self.table_rgba = rgba
 
     def remove_body(self, body_id: int) -> None:
         self._p.removeBody(body_id, physicsClientId=self.client_id)

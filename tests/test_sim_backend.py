@@ -141,7 +141,7 @@ def test_reset_garment_lays_a_new_garment_and_reports_parts_in_the_image(
         assert 0 <= x < cam.width and 0 <= y < cam.height
     # The garment is where the image shows it: its parts' pixels are garment-coloured.
     img = backend.capture_image()
-    table = np.array(backend.options.scene.table_rgba[:3]) * 255
+    table = np.array(backend.scene.table_rgba[:3]) * 255
     x, y = (round(c) for c in px["crotch"])
     assert np.abs(img[y, x].astype(float) - table).max() > 40
 
@@ -173,3 +173,16 @@ def test_stop_while_carrying_the_garment_brakes_and_lets_it_drop(
     assert backend.cloth is not None and not backend.cloth.is_grasped
     tip = backend.scene.gripper_position("left")
     assert tip[2] > backend.camera().table_height_m + 0.03  # stopped in the air
+
+
+@pytest.mark.parametrize("rgb", [(0.92, 0.92, 0.9), (0.8, 0.75, 0.68), (0.1, 0.1, 0.12)])
+def test_garment_always_contrasts_with_the_table(backend: PyBulletBackend, rgb: tuple) -> None:
+    from skeleton.garment_classes import GarmentClass
+    from skeleton.pipeline import extract_skeleton
+
+    backend.reset_garment("skirt", np.random.default_rng(0), rgba=(*rgb, 1.0))
+    skeleton = extract_skeleton(backend.capture_image(), garment_class=GarmentClass.SKIRT)
+    truth = backend.ground_truth_parts_px()
+    waist = skeleton.node_by_part("waist")
+    assert waist is not None
+    assert np.hypot(*np.subtract(waist.xy, truth["waist"])) < 0.1 * skeleton.frame.size_px
