@@ -107,6 +107,20 @@ def decision_latency(
     return out
 
 
+def service_latency(client: HeadsetClient, n: int) -> list[float]:
+    """Round trips of ``/foldtree/resend_state`` (std_srvs/Trigger) called by the headset."""
+    from std_srvs.srv import Trigger
+
+    client.register_ros_service(hi.RESEND_STATE_SERVICE, "std_srvs/Trigger")
+    request = hi.serialize(Trigger.Request())
+    out = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        client.call_service(hi.RESEND_STATE_SERVICE, request, timeout_s=5.0)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
 def headset_for(port: int, *, camera: bool = False) -> HeadsetClient:
     c = HeadsetClient("127.0.0.1", port)
     c.connect()
@@ -218,6 +232,7 @@ def main(argv: list[str]) -> int:
             e50r, e99r = pct(emb)
             if best is None or e99r < best[0]:
                 best = (e99r, e50r, pct(base)[1])
+        svc = service_latency(client, min(args.n, 1000))
         client.close()
     b50, b99 = pct(base_all)
     e50, e99 = pct(emb_all)
@@ -234,10 +249,15 @@ def main(argv: list[str]) -> int:
         f"{'embedded decision, quietest round':<34} {best[1]:9.3f} {best[0]:9.3f} "
         f"{'':>9}   {verdict} (that round's echo p99 {best[2]:.3f} ms)"
     )
+    s50, s99 = pct(svc)
+    print(f"{'embedded service call (Trigger)':<34} {s50:9.3f} {s99:9.3f} {s50 / b50:9.2f}")
     if args.relay:
         r50, r99 = pct(relay_latency(min(args.n, 1000)))
         print(f"{'relay decision (TCP + DDS)':<34} {r50:9.3f} {r99:9.3f} {r50 / b50:9.2f}")
-    print("reference, stock endpoint + DDS: topic round trip p50 1.5 ms, p99 8.9 ms")
+    print(
+        "reference, stock endpoint + DDS: topic round trip p50 1.5 ms, p99 8.9 ms; "
+        "service call p50 8.7 ms, p99 22 ms"
+    )
 
     pub, got, rate, kb, where = camera_run(30.0, args.camera_s)
     print(

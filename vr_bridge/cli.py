@@ -47,9 +47,16 @@ def _run_bridge(args: argparse.Namespace) -> int:
 
 
 def _run_headset_sim(args: argparse.Namespace) -> int:
+    from skeleton.errors import InputError
     from trees.operators.factory import make_operator
     from vr_bridge.headset_sim import HeadsetSimulator
 
+    name = args.operator.strip().split(":", 1)[0].lower()
+    if name in ("oracle", "noisy") and args.plan is None:
+        raise InputError(
+            f"--operator {args.operator} judges the robot's proposals against the exemplary "
+            "plan: give --plan PLAN.json (the plan `foldtree run` uses)"
+        )
     model = make_operator(args.operator, rng_seed=args.seed, plan=args.plan)
     sim = HeadsetSimulator(
         model,
