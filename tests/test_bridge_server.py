@@ -492,3 +492,24 @@ def test_second_server_on_a_taken_port_fails_with_a_clear_error(server: BridgeSe
 
     with pytest.raises(BridgeError, match=rf"cannot listen on 127\.0\.0\.1:{server.port}"):
         BridgeServer(ServerConfig(port=server.port)).start()
+
+
+def test_a_client_that_stops_reading_is_disconnected_after_the_stall_timeout() -> None:
+    srv = BridgeServer(
+        ServerConfig(port=0, stall_timeout_s=0.3, write_buffer_bytes=64 * 1024)
+    ).start()
+    stalled = RawClient(srv.port)
+    stalled.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    try:
+        stalled.subscribe(hi.CAMERA_TOPIC)
+        wait_until(lambda: srv.client_count() == 1)
+        time.sleep(0.05)
+        deadline = time.monotonic() + WAIT_S
+        while srv.client_count() == 1:  # keep the headset's buffers full until it is dropped
+            srv.publish(hi.CAMERA_TOPIC, bytes(300_000))
+            time.sleep(0.02)
+            assert time.monotonic() < deadline, "the stalled client was never disconnected"
+        assert srv.stats().closed_for_errors == 1
+    finally:
+        stalled.close()
+        srv.close()

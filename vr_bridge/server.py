@@ -375,7 +375,10 @@ class BridgeServer:
                 client.transport.write(p.encode_syscommand(p.ERROR, {"text": reason}))
         else:
             log.info("closing connection %d (%s): %s", client.id, client.peer, reason)
-        client.transport.close()
+        if client.paused_since is not None:
+            client.transport.abort()  # its buffer would never drain: do not wait for it
+        else:
+            client.transport.close()
         for fut in client.calls.values():
             if not fut.done():
                 fut.set_exception(BridgeError(f"headset disconnected ({reason})"))
@@ -410,7 +413,7 @@ class BridgeServer:
 
     def _flush(self, client: _Client) -> None:
         """Write queued frames until the transport asks us to pause (its buffer is full);
-        what stays queued coalesces per topic until :meth:`_resume` flushes again."""
+        what stays queued coalesces per topic until ``resume_writing`` flushes again."""
         transport = client.transport
         while (client.fifo or client.latest) and client.paused_since is None:
             if client.closing:
