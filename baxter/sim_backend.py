@@ -250,15 +250,11 @@ class PyBulletBackend:
         IKError, TrajectoryError : the fold cannot be planned (nothing moved).
         ClothSimulationError : the cloth simulation blew up.
         """
-        from baxter.trajectory import plan_fold
-
         stop = stop if stop is not None else threading.Event()
         with self._lock:
             if self.cloth is not None and self.cloth.is_grasped:
                 self.cloth.release()
-            plan = plan_fold(
-                request, self.joint_state(), model=self.model, options=self.plan_options
-            )
+            plan = self._plan(request)
             self.last_plan = plan
             arm = plan.arm
             self.grasped_vertices = 0
@@ -278,6 +274,34 @@ class PyBulletBackend:
                     self._brake(arm, park, t_park, progress)
             progress("done", 1.0)
             return plan.result(completed=True)
+
+    def _plan(self, request: FoldRequest) -> FoldPlan:
+        """Plan the fold; when the planner's arm choice fails, try each arm explicitly.
+
+        Why: the arm choice judges reachability at the pick and place points; near the robot
+        one arm can reach those but not the pre-grasp point above them, which the other arm
+        reaches (cross-body). Trying both keeps such folds executable.
+        """
+        from dataclasses import replace
+
+        from baxter.errors import IKError
+        from baxter.trajectory import plan_fold
+
+        q = self.joint_state()
+        try:
+            return plan_fold(request, q, model=self.model, options=self.plan_options)
+        except IKError as first:
+            if request.arm is not None:
+                raise
+            reasons = [str(first)]
+            for arm in ("left", "right"):
+                try:
+                    return plan_fold(
+                        replace(request, arm=arm), q, model=self.model, options=self.plan_options
+                    )
+                except IKError as exc:
+                    reasons.append(f"{arm} arm: {exc}")
+            raise IKError("no arm can execute the fold: " + " | ".join(reasons)) from first
 
     def park(self, *, stop: threading.Event | None = None) -> None:
         """Move both arms to their park poses (out of the camera's view) in simulated time."""

@@ -186,3 +186,13 @@ def test_garment_always_contrasts_with_the_table(backend: PyBulletBackend, rgb: 
     waist = skeleton.node_by_part("waist")
     assert waist is not None
     assert np.hypot(*np.subtract(waist.xy, truth["waist"])) < 0.1 * skeleton.frame.size_px
+
+
+def test_fold_near_the_robot_falls_back_to_the_arm_that_reaches_the_pre_grasp(
+    backend: PyBulletBackend,
+) -> None:
+    # Regression: at (0.26, 0.15) the left arm reaches the table but not 10 cm above it.
+    table_z = backend.camera().table_height_m
+    request = FoldRequest((0.263, 0.146, table_z), (0.45, 0.0, table_z), 0.1)
+    result = backend.execute_fold(request)
+    assert result.completed and result.arm == "right"
