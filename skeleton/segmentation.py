@@ -77,13 +77,14 @@ class SegmentationOptions:
     lightness_weight:
         Weight of CIE L relative to a and b (shadows and light gradients change mostly L).
     min_delta_lab:
-        Absolute floor of the colour distance from the background [Lab units].
+        Absolute floor of the colour distance from the background [Lab units]; regions above
+        it are kept when they contain pixels above a higher, Otsu-derived threshold.
     spread_factor:
         A pixel is foreground beyond this Mahalanobis distance (standard deviations along the
         cluster's own axes) from every background cluster.
     refine_px:
         Half-width [px, working resolution] of the band along the outline that is re-decided
-        by local colours (0 = no refinement).
+        by the local distances of garment and surface (0 = no refinement).
     texture_factor, texture_floor:
         A pixel is also foreground where its local standard deviation of CIE L exceeds
         ``texture_factor`` times the border's 95th percentile and ``texture_floor`` [L
@@ -127,6 +128,8 @@ class SegmentationOptions:
 _DEFAULT_OPTIONS = SegmentationOptions()
 _TEXTURE_RADIUS = 3
 _MIN_SPREAD_LAB = 1.5
+#: Closing radius (fraction of the longest side) used when the foreground is fragmented.
+_WIDE_CLOSE_FRAC = 0.03
 _CROSS3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
 
@@ -742,6 +745,13 @@ def _segment_soft(
     close_px = max(1, round(opts.close_frac * max(h, w)))
     smooth = opts.smooth_frac * max(h, w)
     comp = (_clean_u8(fg, close_px=close_px, smooth_sigma=0.0, fill=True) >= 0.5).astype(np.uint8)
+    fg_px = int(np.count_nonzero(fg))
+    if fg_px and np.count_nonzero(comp & fg) < 0.5 * fg_px:
+        # Fragmented: most foreground lies outside the kept piece, as on a garment printed
+        # with dark motifs on a ground close to the surface's colour. Bridge at a larger
+        # scale and pick again.
+        wide = max(close_px + 1, round(_WIDE_CLOSE_FRAC * max(h, w)))
+        comp = (_clean_u8(fg, close_px=wide, smooth_sigma=0.0, fill=True) >= 0.5).astype(np.uint8)
     if opts.refine_px > 0 and comp.any():
         comp = _refine_boundary(d_abs, comp, opts.refine_px, keep=tex)
     soft = _clean_u8(comp, close_px=0, smooth_sigma=smooth, fill=True)
