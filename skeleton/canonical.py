@@ -81,6 +81,8 @@ LONG_SLEEVE_MIN_REACH = 0.75
 #: End nodes within this fraction of the size of a ray's outline hit are re-used.
 REUSE_END_TOL_FRAC = 0.06
 SNAP_FRAC = 0.03
+#: A crotch hidden by legs lying together is put this far [size] above the legs' lowest points.
+MIN_INSEAM_FRAC = 0.12
 _ANISOTROPY_FOR_SYMMETRY = 0.15
 _SYMMETRY_SEARCH_DEG = 50.0
 
@@ -434,9 +436,11 @@ def leg_opening(
     axis. Its opening (the hem of the leg) is the slab of leg pixels farthest along the leg:
     along the leg's principal axis when the leg is clearly elongated (a trouser leg, which
     may be splayed), else straight down the garment (a short leg is about as wide as it is
-    long, and its hem runs across the garment's axis). The slab's mean is returned: the middle
-    of the opening, not the corner that Lee's forking branch runs to. ``None`` when there is
-    no leg region of reasonable size.
+    long, and its hem runs across the garment's axis). For a trouser leg the slab's mean is
+    returned; for a short leg, whose hem may slant, the hem point below the middle of the
+    leg's width over its lowest 0.1 size. Either way the middle of the opening, not the
+    corner that Lee's forking branch runs to. ``None`` when there is no leg region of
+    reasonable size.
     """
     if pts is None:
         pts = mask_points(mask)
@@ -455,6 +459,17 @@ def leg_opening(
         if major @ down > math.cos(math.radians(40.0)):
             a = major
     proj = (p - c) @ a
+    if a is down:
+        # A short leg: its hem may slant (real shorts) and its lowest pixels gather at one
+        # corner, so the opening is the hem point in the middle of the leg's width over its
+        # lowest 0.1 size, found with a ray down from there.
+        band = p[proj >= proj.max() - 0.1 * frame.size]
+        ub = frame.uv(band)
+        u_mid = 0.5 * (float(ub[:, 0].min()) + float(ub[:, 0].max()))
+        v_top = float(ub[:, 1].max())
+        start = frame.origin + frame.size * (u_mid * frame.right + v_top * frame.up)
+        if _inside(mask, start[None, :])[0]:
+            return cast_ray(mask, start, down)
     slab = p[proj >= proj.max() - 0.04 * frame.size]
     return np.asarray(slab.mean(axis=0), dtype=float)
 
@@ -474,8 +489,9 @@ def crotch_apex(
     (``v_gap``, the top of the gap on the strict mask). The coverage image still holds the
     gap's width with sub-pixel accuracy: on each row across the axis (in the garment frame)
     the missing coverage between the two legs' fully covered inner edges adds up to the gap
-    width ``w(v)`` [px]. Between two straight inner edges ``w`` is linear in ``v``; a line
-    fitted to the rows where the gap is open, extrapolated to ``w = 0``, gives the apex. The
+    width ``w(v)`` [px]. Between two straight inner edges ``w`` is linear in ``v``, so the
+    square root of the gap's area above ``v`` is too; a line fitted to it where the gap
+    opens, extrapolated to zero, gives the apex. The
     result stays within ``[v_gap, v_gap + max_raise_frac]`` and falls back to ``v_gap`` when
     the rows do not show a narrowing gap (legs far apart: then ``v_gap`` is the apex).
 
@@ -514,16 +530,21 @@ def crotch_apex(
     between = (idx > l_stop[:, None]) & (idx < r_stop[:, None])
     width = ((1.0 - cov) * between).sum(axis=1) * step  # [px]
     ok = has_r & has_l
-    open_rows = np.flatnonzero(ok & (width > 0.3))
-    if open_rows.size < 5:
+    # Per row the width is noisy (a gap under a pixel wide is a jagged run of partly covered
+    # pixels), so integrate: the gap's area above v, A(v) = k/2 (v0 - v)^2 for a V of apex
+    # v0, has a square root linear in v. Fit it from where the area becomes noticeable down
+    # over 0.2 size (rows up to the first one where the legs' inner edges are out of reach).
+    n_ok = int(np.argmin(ok)) if not ok.all() else len(ok)
+    area = np.cumsum(width[:n_ok]) * step  # [px^2]
+    started = np.flatnonzero(area > 1.0)
+    if started.size < 5:
         return v_gap
-    # The upper stretch of the open gap: the V's straight part next to its apex.
-    first = open_rows[0]
-    sel = open_rows[(open_rows <= first + int(0.2 * size / step)) & ok[open_rows]]
-    sel = sel[width[sel] < 0.1 * size]
-    if sel.size < 5:
+    first = int(started[0])
+    last = min(first + int(0.2 * size / step), n_ok)
+    rows = np.arange(first, last)
+    if rows.size < 5:
         return v_gap
-    slope, icpt = np.polyfit(vs[sel], width[sel], 1)
+    slope, icpt = np.polyfit(vs[rows], np.sqrt(area[rows]), 1)
     if slope >= -1e-6:
         return v_gap
     v0 = -icpt / slope
@@ -675,6 +696,18 @@ def assign_parts(
         v_crotch = runs[0][1] if runs else 0.0
         if runs and coverage is not None:
             v_crotch = crotch_apex(coverage, frame, v_crotch)
+        # Legs lying against each other hide the gap (the outline shows at most a notch at
+        # the hem): the crotch is then put MIN_INSEAM_FRAC above the legs' lowest points, a
+        # prior (an inseam is never shorter than that), not a measurement.
+        if pts is None:
+            pts = mask_points(mask)
+        uv_all = frame.uv(pts)
+        left, right = uv_all[:, 0] < 0, uv_all[:, 0] > 0
+        hidden = False
+        if left.any() and right.any():
+            v_low = max(float(uv_all[left, 1].min()), float(uv_all[right, 1].min()))
+            if v_crotch < v_low + MIN_INSEAM_FRAC:
+                v_crotch, hidden = v_low + MIN_INSEAM_FRAC, True
         pair = _pick_pair(g, frame, 0.3, -0.3, 1.0)
         if pair is None or any(frame.uv(_xy(g, v))[1] > v_crotch - 0.05 for v in pair):
             pair = _add_leg_ends(g, mask, frame, v_crotch, tol=tol, snap=snap)
@@ -686,7 +719,10 @@ def assign_parts(
                 move_end_to(g, parts[name], end)
         # The fold picks at the crotch point of the outline: the bottom of the axis's top run
         # (from the waist down to the top of the leg gap), measured on the strict mask.
-        hit = _axis_point(frame, v_crotch) if runs else cast_ray(mask, _xy(g, crotch), -frame.up)
+        if runs or hidden:
+            hit = _axis_point(frame, v_crotch)
+        else:
+            hit = cast_ray(mask, _xy(g, crotch), -frame.up)
         set_node_xy(g, crotch, (float(hit[0]), float(hit[1])))
         parts["crotch"] = crotch
         parts["waist"] = ensure_end_node(

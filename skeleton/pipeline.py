@@ -249,7 +249,11 @@ def _working_mask(
             "no garment found: the garment mask is empty or tiny "
             f"({n_low} px at the working resolution)"
         )
-    cov = np.where(kept, coverage, np.where(mask_low, 255, 0)).astype(np.uint8)
+    # Partly covered pixels keep their coverage (the crotch search reads a narrow leg gap
+    # from them); filled holes count as covered, other blobs as background.
+    cov = coverage.copy()
+    cov[mask_low & ~kept] = 255
+    cov[(coverage >= 128) & ~mask_low] = 0
     return WorkingMask(
         mask=mask_low,
         strict=cov >= 230,

@@ -70,13 +70,7 @@ def test_photos_give_one_plausible_mask_and_a_skeleton(real_photos_dir: Path) ->
     [
         "longsleeve",
         "pants",
-        pytest.param(
-            "shorts",
-            marks=pytest.mark.xfail(
-                reason="known weak: 7/10 shorts photos (short, wide legs fuse at the crotch)",
-                strict=False,
-            ),
-        ),
+        "shorts",
         "skirt",
         "tshirt",
     ],
