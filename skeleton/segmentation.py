@@ -538,9 +538,11 @@ def _distance_pass(
     # normalised image coordinates, then removed from every pixel (light gradients, vignette).
     design = _image_design(h, w)
     res_l = xb[:, 0] - centres[labels, 0]
-    coef, *_ = np.linalg.lstsq(design[sample], res_l, rcond=None)
+    a = design[sample]
+    _ok, coef_col = cv2.solve(a, res_l.astype(np.float32).reshape(-1, 1), flags=cv2.DECOMP_SVD)
+    coef = np.asarray(coef_col, dtype=np.float32).ravel()
     limit = 15.0 * opts.lightness_weight
-    field = np.clip(design @ coef.astype(np.float32), -limit, limit)
+    field = np.clip(design @ coef, -limit, limit)
     planes = [np.ascontiguousarray(x[:, j]) for j in range(3)]
     planes[0] = planes[0] - field
     xbc = np.stack([p[sample] for p in planes], axis=1).astype(np.float64)
@@ -652,10 +654,16 @@ def _texture_foreground(
     std = np.sqrt(np.maximum(mean_sq - mean * mean, 0.0))
     t = max(
         opts.texture_floor,
-        opts.texture_factor * float(np.percentile(std.ravel()[border_idx[::2]], 95)),
+        opts.texture_factor * _quantile(std.ravel()[border_idx[::2]], 0.95),
     )
     tex = (std > t).astype(np.uint8)
     return cv2.erode(tex, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 3, 2 * r + 3)))
+
+
+def _quantile(values: np.ndarray, q: float) -> float:
+    """The ``q`` quantile (nearest rank) of a 1-D array; cheaper than ``np.percentile``."""
+    i = min(len(values) - 1, max(0, round(q * (len(values) - 1))))
+    return float(np.partition(values, i)[i])
 
 
 def _otsu(values: np.ndarray) -> float:
