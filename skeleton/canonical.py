@@ -185,7 +185,8 @@ def estimate_frame(mask: np.ndarray) -> Frame2D:
             for deg in np.arange(centre - half, centre + half + 1e-9, step):
                 a = math.radians(deg)
                 cand = np.array([math.cos(a), math.sin(a)])
-                cost = _symmetry_cost(pts, dist, origin, cand)
+                # Among equally symmetric axes (a square's four) prefer the most vertical.
+                cost = _symmetry_cost(pts, dist, origin, cand) + 0.01 * abs(deg + 90.0)
                 if cost < best[0]:
                     best = (cost, cand)
         axis = best[1]

@@ -190,7 +190,7 @@ class WorkingMask:
 
 def _reduce(
     src: np.ndarray, max_side_px: int
-) -> tuple[np.ndarray, np.ndarray, float, tuple[int, int], bool]:
+) -> tuple[np.ndarray, np.ndarray, float, tuple[int, int], int | None]:
     """Crop ``src`` (bool) to its box and reduce it; keep the largest blob at low resolution.
 
     Strategy: the largest-blob step runs on the small image (a connected-components pass
@@ -198,21 +198,22 @@ def _reduce(
     blobs made the box clearly larger than the kept blob's is the crop redone from the
     largest blob at the source resolution, so that the garment keeps its working resolution.
 
-    Returns ``(coverage, kept, scale, offset, single)``; ``single`` says that the source had
-    one blob (so its pixel count is the garment's area).
+    Returns ``(coverage, kept, scale, offset, src_px)``; ``src_px`` is the kept blob's pixel
+    count at the source resolution when it is known exactly (else ``None``).
     """
     coverage, scale, offset = crop_and_downscale(src, max_side_px=max_side_px)
     low = (coverage >= 128).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(low, connectivity=8)
     if n <= 2:
-        return coverage, low > 0, scale, offset, True
+        return coverage, low > 0, scale, offset, int(np.count_nonzero(src))
     best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     box = max(int(stats[best, cv2.CC_STAT_WIDTH]), int(stats[best, cv2.CC_STAT_HEIGHT]))
     if box < 0.8 * max(low.shape):
-        coverage, scale, offset = crop_and_downscale(_largest_blob(src), max_side_px=max_side_px)
+        blob = _largest_blob(src)
+        coverage, scale, offset = crop_and_downscale(blob, max_side_px=max_side_px)
         low = (coverage >= 128).astype(np.uint8)
-        return coverage, _largest_blob(low), scale, offset, False
-    return coverage, labels == best, scale, offset, False
+        return coverage, _largest_blob(low), scale, offset, int(np.count_nonzero(blob))
+    return coverage, labels == best, scale, offset, None
 
 
 def _working_mask(
@@ -225,21 +226,24 @@ def _working_mask(
 
         seg_side = options.segment_side_px or min(2 * max_side_px, 1024)
         seg_low, seg_scale = segment_garment_lowres(image_rgb, max_side_px=seg_side)
-        coverage, kept, crop_scale, (ox, oy), _single = _reduce(seg_low, max_side_px)
+        coverage, kept, crop_scale, (ox, oy), seg_px = _reduce(seg_low, max_side_px)
         scale = crop_scale * seg_scale
         # Crop offset (in segmentation pixels) -> full-resolution pixel corner.
         offset = (ox / seg_scale, oy / seg_scale)
-        area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
+        if seg_px is not None:
+            area = round(seg_px / (seg_scale * seg_scale))
+        else:
+            area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
     else:
         if mask.shape[:2] != image_rgb.shape[:2]:
             raise InputError(
                 f"mask shape {mask.shape[:2]} does not match image shape {image_rgb.shape[:2]}"
             )
         full = np.asarray(mask) > 0
-        coverage, kept, scale, (ox, oy), single = _reduce(full, max_side_px)
+        coverage, kept, scale, (ox, oy), full_px = _reduce(full, max_side_px)
         offset = (float(ox), float(oy))
-        if single:
-            area = int(np.count_nonzero(full))
+        if full_px is not None:
+            area = full_px
         else:
             area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
     mask_low = _fill_holes(kept)

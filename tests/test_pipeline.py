@@ -10,7 +10,13 @@ import pytest
 from skeleton.errors import InputError, SegmentationError
 from skeleton.garment_classes import PARTS, GarmentClass
 from skeleton.graph import SkeletonGraph
-from skeleton.pipeline import SkeletonOptions, extract_skeleton, load_image
+from skeleton.pipeline import (
+    STAGES,
+    SkeletonOptions,
+    extract_skeleton,
+    extract_skeleton_timed,
+    load_image,
+)
 from skeleton.synthetic import generate_garment
 
 
@@ -79,3 +85,50 @@ def test_load_image_names_the_missing_or_undecodable_file(tmp_path: Path) -> Non
     bad.write_text("not an image")
     with pytest.raises(InputError, match=r"bad\.png: not an image"):
         load_image(bad)
+
+
+def test_a_far_away_speck_in_the_given_mask_changes_neither_the_skeleton_nor_its_resolution() -> (
+    None
+):
+    # Regression guard for the low-resolution largest-blob step: a speck far from the
+    # garment stretches the crop's box; the crop is then redone from the largest blob.
+    gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(3))
+    clean = extract_skeleton(gm.image_rgb, mask=gm.mask, garment_class=GarmentClass.TROUSERS)
+    specked = gm.mask.copy()
+    specked[2:8, 2:8] = True
+    sk = extract_skeleton(gm.image_rgb, mask=specked, garment_class=GarmentClass.TROUSERS)
+    assert len(sk.nodes) == len(clean.nodes)
+    for a, b in zip(sk.nodes, clean.nodes, strict=True):
+        assert np.hypot(a.xy[0] - b.xy[0], a.xy[1] - b.xy[1]) < 1.0
+    assert abs(sk.mask_area_px - clean.mask_area_px) < 0.01 * clean.mask_area_px
+
+
+def test_shorts_with_legs_lying_together_get_a_crotch_above_both_leg_openings() -> None:
+    # A block with only a small notch at the bottom: the leg gap is hidden, so the crotch is
+    # placed by the inseam prior, above the two leg openings, and the leg ends sit in the
+    # middle of the two halves of the hem.
+    mask = np.zeros((240, 320), bool)
+    mask[40:200, 70:250] = True
+    mask[192:200, 158:162] = False
+    img = np.zeros((240, 320, 3), np.uint8)
+    sk = extract_skeleton(img, mask=mask, garment_class=GarmentClass.SHORTS)
+    waist, left, right, crotch = (np.asarray(n.xy) for n in sk.nodes[:4])
+    assert [n.part for n in sk.nodes[:4]] == list(PARTS[GarmentClass.SHORTS])
+    size = sk.frame.size_px
+    assert crotch[1] < min(left[1], right[1]) - 0.1 * size
+    assert abs(crotch[0] - 160) < 3 and abs(waist[1] - 40) < 3
+    assert abs(left[0] - 115) < 0.06 * size and abs(right[0] - 205) < 0.06 * size
+    assert left[1] > 195 and right[1] > 195
+
+
+def test_timed_extraction_reports_every_stage_and_the_same_skeleton() -> None:
+    gm = generate_garment(GarmentClass.SKIRT, np.random.default_rng(4))
+    sk, times = extract_skeleton_timed(gm.image_rgb, mask=gm.mask)
+    assert tuple(times) == STAGES
+    assert all(t >= 0 for t in times.values())
+    assert sk == extract_skeleton(gm.image_rgb, mask=gm.mask)
+
+
+def test_segment_side_is_validated() -> None:
+    with pytest.raises(InputError, match="segment_side_px"):
+        SkeletonOptions(segment_side_px=8)
