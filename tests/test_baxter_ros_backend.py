@@ -79,8 +79,14 @@ def test_backend_executes_a_fold_on_the_fake_robot(
     assert len(robot.received) == 1
     sent = backend.published[0]
     np.testing.assert_allclose(robot.received[0].trajectory.positions, sent.positions)
-    q = robot.joint_positions()
-    np.testing.assert_allclose([q[n] for n in sent.joint_names], sent.positions[-1], atol=1e-6)
+    # The robot runs a few ms behind the backend's clock (transport): wait for its end.
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline:
+        q = robot.joint_positions()
+        if np.allclose([q[n] for n in sent.joint_names], sent.positions[-1], atol=1e-9):
+            break
+        time.sleep(0.01)
+    np.testing.assert_allclose([q[n] for n in sent.joint_names], sent.positions[-1], atol=1e-9)
     p_end = MODEL.left.fk_position(sent.positions[-1])
     np.testing.assert_allclose(p_end, np.array(PLACE) + np.array([0, 0, 0.04]), atol=1e-3)
     assert [c for _, c in robot.gripper_commands] == [0.0, pytest.approx(0.020833)]
