@@ -28,6 +28,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
 from baxter.errors import BackendError
+from skeleton.errors import FoldtreeError
 from baxter.joint_trajectory import JointTrajectory
 from baxter.ros_backend import GRIPPER_OPEN_M, RosBackendConfig
 
@@ -180,13 +181,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--command-topic", default="/robot/limb/{arm}/joint_command")
     ap.add_argument("--rate-hz", type=float, default=100.0)
     args = ap.parse_args(argv)
+    if not args.rate_hz > 0:
+        ap.error(f"--rate-hz must be positive, got {args.rate_hz}")
     logging.basicConfig(level=logging.INFO)
-    config = RosBackendConfig(
-        trajectory_topic=args.trajectory_topic, gripper_topic=args.gripper_topic
-    )
-    streamer = TrajectoryStreamer(
-        config=config, output=args.output, command_topic=args.command_topic, rate_hz=args.rate_hz
-    )
+    try:
+        config = RosBackendConfig(
+            trajectory_topic=args.trajectory_topic, gripper_topic=args.gripper_topic
+        )
+        streamer = TrajectoryStreamer(
+            config=config,
+            output=args.output,
+            command_topic=args.command_topic,
+            rate_hz=args.rate_hz,
+        )
+    except FoldtreeError as exc:
+        raise SystemExit(f"ros_trajectory_streamer: error: {exc}") from None
     try:
         while True:
             time.sleep(1.0)
