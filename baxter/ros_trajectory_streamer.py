@@ -28,9 +28,9 @@ from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
 from baxter.errors import BackendError
-from skeleton.errors import FoldtreeError
 from baxter.joint_trajectory import JointTrajectory
 from baxter.ros_backend import GRIPPER_OPEN_M, RosBackendConfig
+from skeleton.errors import FoldtreeError
 
 _LOG = logging.getLogger(__name__)
 
