@@ -127,9 +127,12 @@ class SegmentationOptions:
 
 _DEFAULT_OPTIONS = SegmentationOptions()
 _TEXTURE_RADIUS = 3
+#: Floors of a background cluster's standard deviation in a, b and in weighted L [Lab units].
 _MIN_SPREAD_LAB = 1.5
+_MIN_SPREAD_L = 3.0
 #: Closing radius (fraction of the longest side) used when the foreground is fragmented.
 _WIDE_CLOSE_FRAC = 0.03
+_COV_FLOOR = np.diag([_MIN_SPREAD_L**2, _MIN_SPREAD_LAB**2, _MIN_SPREAD_LAB**2])
 _CROSS3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
 
@@ -549,13 +552,15 @@ def _distance_pass(
     # Distances in units of each cluster's own spread, along its own axes (Mahalanobis): a
     # patterned surface blends its colours into elongated clusters (the mixes of a tartan's
     # two colours lie on a line in Lab), which a round spread would inflate to a ball that
-    # swallows garment colours off that line. The covariance gets a floor of 1.5 Lab units.
+    # swallows garment colours off that line. The spread has a floor of 1.5 Lab units in
+    # colour and 3 in (weighted) lightness: a lamp's bright spot or a fold's shading changes
+    # the surface's lightness more than a uniformly lit border shows.
     onehot = (labels[None, :] == np.arange(k)[:, None]).astype(np.float64)  # (k, m)
     counts = np.maximum(onehot.sum(axis=1), 1.0)
     mean = onehot @ xbc / counts[:, None]
     dev = xbc[None, :, :] - mean[:, None, :]  # (k, m, 3)
     cov = np.matmul((dev * onehot[:, :, None]).transpose(0, 2, 1), dev) / counts[:, None, None]
-    inv_cov = np.linalg.inv(cov + np.eye(3) * _MIN_SPREAD_LAB**2)
+    inv_cov = np.linalg.inv(cov + _COV_FLOOR)
     # Strategy: every squared distance is a quadratic form x'Ax - 2(Ac)'x + c'Ac, i.e. a
     # linear function of the 10 monomials of x. One BLAS product (2k, 10) @ (10, n) gives the
     # Euclidean (A = I) and the Mahalanobis (A = inverse covariance) distances to all clusters.
@@ -792,10 +797,11 @@ def _threshold(d_norm: np.ndarray, d_abs: np.ndarray, opts: SegmentationOptions)
     part is connected to the strongly different one."""
     t_otsu = _otsu(d_abs * 2.0) / 2.0
     t_high = max(opts.min_delta_lab, min(t_otsu * 0.5, 3.0 * opts.min_delta_lab))
-    weak = ((d_norm > opts.spread_factor) & (d_abs > opts.min_delta_lab)).astype(np.uint8)
+    t_low = max(opts.min_delta_lab, 0.6 * t_high)
+    weak = ((d_norm > opts.spread_factor) & (d_abs > t_low)).astype(np.uint8)
     # Speckles (isolated texture pixels) go before closing can glue them to the garment.
     weak = np.asarray(cv2.morphologyEx(weak, cv2.MORPH_OPEN, _CROSS3), dtype=np.uint8)
-    if t_high <= opts.min_delta_lab:
+    if t_high <= t_low:
         return weak
     n, labels = cv2.connectedComponents(weak, connectivity=8)
     if n <= 1:

@@ -131,6 +131,25 @@ def test_two_tone_garment_with_one_half_near_the_surface_colour_is_kept_whole() 
     assert _iou(mask, truth) > 0.9
 
 
+def test_bright_spot_of_light_next_to_the_garment_stays_background() -> None:
+    # Regression: a lamp's bright spot on a bed sheet, brighter than anything at the border
+    # and touching the garment, was taken for part of the garment (lightness gets a wider
+    # floor of spread than colour in the background model).
+    rng = np.random.default_rng(12)
+    h, w = 240, 320
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    spot = np.exp(-((xx - 130) ** 2 + (yy - 90) ** 2) / (2 * 40.0**2))
+    img = np.empty((h, w, 3), np.float32)
+    img[:] = (200, 170, 180)
+    img *= (1.0 + 0.3 * spot)[..., None]  # +30% at the centre (+40% still fails)
+    img += rng.normal(0, 3, size=(h, w, 1)).astype(np.float32)
+    truth = np.zeros((h, w), bool)
+    truth[80:200, 170:250] = True
+    img[truth] = (40, 35, 80)
+    mask = segment_garment(_to_u8(img))
+    assert _iou(mask, truth) > 0.9
+
+
 def test_uniform_image_raises_segmentation_error_with_a_message() -> None:
     img = np.full((240, 320, 3), 128, np.uint8)
     with pytest.raises(SegmentationError, match="no garment found"):
