@@ -142,17 +142,19 @@ def _outline_points(mask: np.ndarray) -> np.ndarray:
     return c[:, 0, :].astype(float)
 
 
-def _symmetry_cost(
-    pts: np.ndarray, dist: np.ndarray, origin: np.ndarray, axis: np.ndarray
-) -> float:
-    """Mean distance [px] of the outline mirrored about the line (origin, axis) to the outline."""
-    d = pts - origin
-    along = d @ axis
-    mirrored = origin + 2.0 * along[:, None] * axis[None, :] - d
+def _symmetry_costs(
+    pts: np.ndarray, dist: np.ndarray, origin: np.ndarray, axes: np.ndarray
+) -> np.ndarray:
+    """Mean distance [px] of the outline mirrored about each line (origin, axes[k]) to the
+    outline: (K,) for (K, 2) unit axes, all candidates in one vectorised pass."""
+    d = pts - origin  # (N, 2)
+    along = d @ axes.T  # (N, K)
+    mirrored = origin + 2.0 * along[..., None] * axes[None, :, :] - d[:, None, :]  # (N, K, 2)
     h, w = dist.shape
-    xi = np.clip(np.rint(mirrored[:, 0]).astype(int), 0, w - 1)
-    yi = np.clip(np.rint(mirrored[:, 1]).astype(int), 0, h - 1)
-    return float(dist[yi, xi].mean())
+    xi = np.clip(np.rint(mirrored[..., 0]).astype(np.int64), 0, w - 1)
+    yi = np.clip(np.rint(mirrored[..., 1]).astype(np.int64), 0, h - 1)
+    costs: np.ndarray = dist[yi, xi].mean(axis=0)
+    return costs
 
 
 def estimate_frame(mask: np.ndarray) -> Frame2D:
@@ -179,17 +181,15 @@ def estimate_frame(mask: np.ndarray) -> Frame2D:
         dist = cv2.distanceTransform(edge, cv2.DIST_L2, 3)
         # Nearly equal second moments: the principal axes say nothing (a square-ish pair of
         # shorts, a skirt), so search around image vertical, coarse then fine.
-        best = (np.inf, axis)
-        for base, half, step in ((-90.0, _SYMMETRY_SEARCH_DEG, 5.0), (None, 4.0, 1.0)):
-            centre = base if base is not None else math.degrees(math.atan2(best[1][1], best[1][0]))
-            for deg in np.arange(centre - half, centre + half + 1e-9, step):
-                a = math.radians(deg)
-                cand = np.array([math.cos(a), math.sin(a)])
-                # Among equally symmetric axes (a square's four) prefer the most vertical.
-                cost = _symmetry_cost(pts, dist, origin, cand) + 0.01 * abs(deg + 90.0)
-                if cost < best[0]:
-                    best = (cost, cand)
-        axis = best[1]
+        centre = -90.0
+        for half, step in ((_SYMMETRY_SEARCH_DEG, 5.0), (4.0, 1.0)):
+            degs = np.arange(centre - half, centre + half + 1e-9, step)
+            rad = np.radians(degs)
+            cands = np.stack([np.cos(rad), np.sin(rad)], axis=1)
+            # Among equally symmetric axes (a square's four) prefer the most vertical.
+            costs = _symmetry_costs(pts, dist, origin, cands) + 0.01 * np.abs(degs + 90.0)
+            k = int(np.argmin(costs))
+            centre, axis = float(degs[k]), cands[k]
     if axis[1] > 0:
         axis = -axis
     return Frame2D(origin=origin, up=axis / np.linalg.norm(axis), size=math.sqrt(area))

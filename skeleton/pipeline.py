@@ -93,7 +93,7 @@ class SkeletonOptions:
         at 128 px, 11/12 at 256 px); the box, cropped from it, is reduced to ``max_side_px``.
     """
 
-    max_side_px: int = 128
+    max_side_px: int = 112
     min_branch_frac: float = 0.12
     merge_junction_frac: float = 0.08
     direction_frac: float = 0.15
@@ -239,7 +239,9 @@ def _working_mask(
             raise InputError(
                 f"mask shape {mask.shape[:2]} does not match image shape {image_rgb.shape[:2]}"
             )
-        full = np.asarray(mask) > 0
+        full = np.asarray(mask)
+        if full.dtype != np.bool_:
+            full = full > 0
         coverage, kept, scale, (ox, oy), full_px = _reduce(full, max_side_px)
         offset = (float(ox), float(oy))
         if full_px is not None:

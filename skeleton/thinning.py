@@ -81,11 +81,11 @@ def downscale_coverage(mask: np.ndarray, *, max_side_px: int) -> tuple[np.ndarra
         raise InputError(f"max_side_px must be >= 8, got {max_side_px}")
     h, w = mask.shape[:2]
     scale = min(1.0, max_side_px / max(h, w))
-    binary = (mask > 0).astype(np.uint8)
+    u8 = _as_u8(mask) * np.uint8(255)
     if scale >= 1.0:
-        return binary * 255, 1.0
+        return u8, 1.0
     size = (max(1, round(w * scale)), max(1, round(h * scale)))
-    small = cv2.resize(binary * 255, size, interpolation=cv2.INTER_AREA)
+    small = cv2.resize(u8, size, interpolation=cv2.INTER_AREA)
     # The exact scale per axis differs by rounding; use the mean (error << 1 px at full res).
     scale = 0.5 * (size[0] / w + size[1] / h)
     return small, scale
@@ -120,15 +120,21 @@ def crop_and_downscale(
     offset_xy : (int, int)
         Full-resolution ``(x, y)`` of the crop's top-left corner.
     """
-    binary = mask > 0
-    rows = np.flatnonzero(binary.any(axis=1))
-    if rows.size == 0:
+    binary = _as_u8(mask)
+    x, y, bw, bh = cv2.boundingRect(binary)  # box of the non-zero pixels
+    if bw == 0 or bh == 0:
         return np.zeros((1, 1), dtype=np.uint8), 1.0, (0, 0)
-    cols = np.flatnonzero(binary.any(axis=0))
     h, w = binary.shape
-    extent = max(rows[-1] - rows[0] + 1, cols[-1] - cols[0] + 1)
+    extent = max(bw, bh)
     margin_full = int(np.ceil(margin_px * max(1.0, extent / max_side_px)))
-    r0, r1 = max(rows[0] - margin_full, 0), min(rows[-1] + margin_full + 1, h)
-    c0, c1 = max(cols[0] - margin_full, 0), min(cols[-1] + margin_full + 1, w)
+    r0, r1 = max(y - margin_full, 0), min(y + bh + margin_full, h)
+    c0, c1 = max(x - margin_full, 0), min(x + bw + margin_full, w)
     small, scale = downscale_coverage(binary[r0:r1, c0:c1], max_side_px=max_side_px)
     return small, scale, (int(c0), int(r0))
+
+
+def _as_u8(mask: np.ndarray) -> np.ndarray:
+    """A 0/1 uint8 view (bool input, no copy) or copy of a mask (non-zero = garment)."""
+    if mask.dtype == np.bool_:
+        return np.ascontiguousarray(mask).view(np.uint8)
+    return (mask > 0).astype(np.uint8)
