@@ -403,11 +403,22 @@ def _kmeans(x: np.ndarray, k: int, iters: int = 8) -> tuple[np.ndarray, np.ndarr
     return c[keep], remap[lab]
 
 
+_BORDER_CACHE: dict[tuple[int, int, int], np.ndarray] = {}
+
+
 def _border_index(h: int, w: int, b: int) -> np.ndarray:
-    band = np.zeros((h, w), dtype=bool)
-    band[:b] = band[-b:] = True
-    band[:, :b] = band[:, -b:] = True
-    return np.flatnonzero(band)
+    """Flat indices of the ``b`` px wide frame of an ``(h, w)`` image (cached, read-only)."""
+    hit = _BORDER_CACHE.get((h, w, b))
+    if hit is None:
+        band = np.zeros((h, w), dtype=bool)
+        band[:b] = band[-b:] = True
+        band[:, :b] = band[:, -b:] = True
+        hit = np.flatnonzero(band)
+        hit.setflags(write=False)
+        if len(_BORDER_CACHE) > 32:
+            _BORDER_CACHE.clear()
+        _BORDER_CACHE[(h, w, b)] = hit
+    return hit
 
 
 def _lab(small: np.ndarray, opts: SegmentationOptions) -> np.ndarray:
