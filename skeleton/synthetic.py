@@ -222,9 +222,10 @@ def generate_garment(
     mask = mask_u8 > 0
 
     # -- scene -----------------------------------------------------------------------------
-    # Strategy: textures, the garment's appearance and the light (smooth at the pixel scale)
-    # are painted and lit at half resolution on large images and upscaled as uint8; only the
-    # alpha edge (inside the garment's bounding box) and the sensor noise are full resolution.
+    # Strategy: textures and the garment's appearance are painted at half resolution on large
+    # images and upscaled (they are smooth at the pixel scale anyway); only the alpha edge,
+    # the lighting multiply and the sensor noise are full resolution. The garment is painted
+    # only inside its bounding box.
     f = 2 if w * h > 120_000 else 1
     wl, hl = -(-w // f), -(-h // f)
     bg_low = _BACKGROUND_PAINTERS[background_name](rng, wl, hl)
@@ -235,15 +236,14 @@ def generate_garment(
         colour = np.clip(np.asarray(colour_rgb, dtype=np.float32), 0, 255)
         if colour.shape != (3,):
             raise InputError(f"colour_rgb must be three numbers 0-255, got {colour_rgb!r}")
+    img = cv2.resize(bg_low, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else bg_low
 
     x0, y0 = np.floor(outline_xy.min(axis=0)).astype(int) - 1
     x1, y1 = np.ceil(outline_xy.max(axis=0)).astype(int) + 2
     x0, y0, x1, y1 = max(0, x0), max(0, y0), min(w, x1), min(h, y1)
-    has_crop = x1 > x0 and y1 > y0
-    lx0, ly0 = x0 // f, y0 // f
-    lx1, ly1 = -(-x1 // f), -(-y1 // f)
-    look_low = None
-    if has_crop:
+    if x1 > x0 and y1 > y0:
+        lx0, ly0 = x0 // f, y0 // f
+        lx1, ly1 = -(-x1 // f), -(-y1 // f)
         look_low = _paint_garment(
             rng,
             _View(lx0, ly0, lx1 - lx0, ly1 - ly0, f),
@@ -255,13 +255,21 @@ def generate_garment(
             rotation_deg,
             scale_px_per_m,
         )
+        if f > 1:
+            look = cv2.resize(look_low, ((lx1 - lx0) * f, (ly1 - ly0) * f))
+            look = look[y0 - ly0 * f : y1 - ly0 * f, x0 - lx0 * f : x1 - lx0 * f]
+        else:
+            look = look_low
+        a = (alpha_u8[y0:y1, x0:x1].astype(np.float32) * np.float32(1 / 255))[..., None]
+        crop = img[y0:y1, x0:x1]
+        crop += (look - crop) * a
 
     light_low = _lighting(rng, wl, hl)
     if shadow is None:
         shadow = bool(rng.random() < 0.7)
     if shadow:
-        # A soft drop shadow around the garment (darkens the surface only: the garment itself
-        # lies on top of its shadow).
+        # A soft drop shadow around the garment (multiplies the light outside it only: the
+        # garment itself lies on top of its shadow).
         alpha_low = cv2.resize(alpha_u8, (wl, hl), interpolation=cv2.INTER_AREA)
         alpha_low_f = alpha_low.astype(np.float32) * np.float32(1 / 255)
         off = rng.uniform(2, 8, size=2) * np.sign(rng.uniform(-1, 1, size=2)) / f
@@ -269,41 +277,24 @@ def generate_garment(
         sh = cv2.warpAffine(alpha_low_f, m_shadow, (wl, hl))
         sh = cv2.GaussianBlur(sh, (0, 0), float(rng.uniform(4, 10)) / f)
         strength = float(rng.uniform(0.1, 0.3))
-        bg_low *= (1.0 - strength * sh * (1.0 - alpha_low_f))[..., None]
-    bg_low *= light_low[..., None]
-    bg_u8 = np.clip(bg_low, 0, 255).astype(np.uint8)
-    img = cv2.resize(bg_u8, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else bg_u8
-
-    if has_crop and look_low is not None:
-        look_low *= light_low[ly0:ly1, lx0:lx1, None]
-        if f > 1:
-            look = cv2.resize(look_low, ((lx1 - lx0) * f, (ly1 - ly0) * f))
-            look = look[y0 - ly0 * f : y1 - ly0 * f, x0 - lx0 * f : x1 - lx0 * f]
-        else:
-            look = look_low
-        a = (alpha_u8[y0:y1, x0:x1].astype(np.float32) * np.float32(1 / 255))[..., None]
-        crop = img[y0:y1, x0:x1].astype(np.float32)
-        crop += (look - crop) * a
-        img[y0:y1, x0:x1] = np.clip(crop, 0, 255).astype(np.uint8)
-
+        light_low = light_low * (1.0 - strength * sh * (1.0 - alpha_low_f))
+    light = cv2.resize(light_low, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else light_low
+    img *= light[..., None]
     if noise_sigma is None:
         noise_sigma = float(rng.uniform(1.0, 4.0))
     if noise_sigma < 0 or not math.isfinite(noise_sigma):
         raise InputError(f"noise_sigma must be >= 0, got {noise_sigma!r}")
     if noise_sigma > 0:
-        # Uniform luminance noise of the requested standard deviation, added with saturation
-        # in one OpenCV pass (uint8 draws are 3x cheaper than Gaussian floats, and a sensor's
-        # noise shape does not matter here).
-        u8 = rng.integers(0, 256, size=(h, w), dtype=np.uint8)
-        k = noise_sigma / 73.9
-        noise_rgb = cv2.cvtColor(u8, cv2.COLOR_GRAY2RGB)
-        img = np.asarray(cv2.addWeighted(img, 1.0, noise_rgb, k, -127.5 * k), dtype=np.uint8)
+        # Uniform luminance noise of the requested standard deviation (uint8 draws are 3x
+        # cheaper than Gaussian floats, and a sensor's noise shape does not matter here).
+        u8 = rng.integers(0, 256, size=(h, w), dtype=np.uint8).astype(np.float32)
+        img += ((u8 - np.float32(127.5)) * np.float32(noise_sigma / 73.9))[..., None]
     if blur is None:
         blur = bool(rng.random() < 0.3)
-    image_rgb = np.ascontiguousarray(img, dtype=np.uint8)
+    np.clip(img, 0, 255, out=img)
+    image_rgb = img.astype(np.uint8)
     if blur:
-        sigma_blur = float(rng.uniform(0.5, 1.0))
-        image_rgb = np.asarray(cv2.GaussianBlur(image_rgb, (0, 0), sigma_blur), dtype=np.uint8)
+        image_rgb = cv2.GaussianBlur(image_rgb, (0, 0), float(rng.uniform(0.5, 1.0)))
     return SyntheticGarment(
         image_rgb=image_rgb,
         mask=mask,
