@@ -97,11 +97,13 @@ class SimOptions:
     grasp_radius_m : cloth nodes within this horizontal distance of the finger tips are grasped.
     check_every_steps : the cloth stability guard runs every this many physics steps.
     park_after_fold : return the arm to its park pose (out of the camera's view) after a fold.
-    reach_depth_m / fit_to_reach : Baxter's top-down reach on the table spans only about 0.6 m
-        in x (towards/away from it), so with ``fit_to_reach`` a garment longer than
-        ``reach_depth_m`` (neck/waist to hem/leg ends; adult trousers are 0.9 m) is scaled down
-        to that length; otherwise its ends would be out of reach. (Turning it by 90 degrees
-        would fit the reach too, but the skeleton pipeline expects garments roughly upright.)
+    reach_depth_m / fit_to_reach : Baxter's top-down reach on the table spans only about 0.55 m
+        in x (towards/away from it, x = 0.22..0.78 m), and skeleton end nodes sit on the
+        outline a few cm beyond the parts, so with ``fit_to_reach`` a garment longer than
+        ``reach_depth_m`` (neck/waist to hem/leg ends; adult trousers are 0.9 m, T-shirts
+        0.6 m) is scaled down to that length; otherwise its ends would be out of reach.
+        (Turning it by 90 degrees would fit the reach too, but the skeleton pipeline expects
+        garments roughly upright.)
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -112,7 +114,7 @@ class SimOptions:
     grasp_radius_m: float = 0.05
     check_every_steps: int = 4
     park_after_fold: bool = True
-    reach_depth_m: float = 0.62
+    reach_depth_m: float = 0.48
     fit_to_reach: bool = True
 
     def __post_init__(self) -> None:

@@ -62,8 +62,9 @@ class SceneConfig:
     near the garment's usual position, image "up" pointing away from the robot.
 
     Why these numbers: with the gripper pointing down, Baxter reaches the table plane at
-    z = -0.2 m for x in about [0.2, 0.8] m and |y| <= 0.6 m (``benchmarks/baxter_planning.py
-    --workspace``), so garments are laid around x = 0.52 m; the camera looks down at
+    z = -0.2 m and 10 cm above it (pre-grasp) for x in about [0.2, 0.8] m on its centre line
+    and |y| <= 0.6 m further out (``benchmarks/baxter_planning.py --workspace``), so garments
+    are laid around x = 0.51 m; the camera looks down at
     ``camera_target_m``, a little further out so that the robot's torso stays outside the
     image, and its view of the table (x in [0.09, 1.02] m, |y| <= 0.62 m) ends inside the
     table top, so the image background is table only.
@@ -72,7 +73,7 @@ class SceneConfig:
     table_height_m: float = -0.2
     table_centre_x_m: float = 0.57
     table_size_m: tuple[float, float] = (1.06, 1.9)  # extent along world x, y
-    garment_centre_m: tuple[float, float] = (0.52, 0.0)
+    garment_centre_m: tuple[float, float] = (0.51, 0.0)
     camera_target_m: tuple[float, float] = (0.555, 0.0)
     camera_height_m: float = 1.05
     camera_fov_y_deg: float = 48.0

@@ -38,12 +38,15 @@ def test_folding_the_left_sleeve_onto_the_chest_puts_it_on_top_of_the_body() -> 
 
 
 def _fold_left_sleeve(backend: PyBulletBackend) -> None:
-    backend.reset_garment("short_sleeve_top", np.random.default_rng(1))
+    shape = backend.reset_garment("short_sleeve_top", np.random.default_rng(1))
     assert backend.cloth is not None
     truth = backend.ground_truth_parts_world()
     mesh = backend.cloth.mesh
-    sleeve = mesh.vertices_m[:, 0] < -0.2  # the left sleeve, in the garment frame [m]
-    body = np.abs(mesh.vertices_m[:, 0]) < 0.17
+    # In the garment frame [m]: the left sleeve is the outer part towards its end, the body
+    # the middle (the garment may be scaled to Baxter's reach, so relative to the sleeve end).
+    x_end = shape.parts_m["left_sleeve_end"][0]
+    sleeve = mesh.vertices_m[:, 0] < 0.62 * x_end
+    body = np.abs(mesh.vertices_m[:, 0]) < 0.5 * abs(x_end)
     phases: list[str] = []
     result = backend.execute_fold(
         FoldRequest(truth["left_sleeve_end"], truth["chest"], 0.15),

@@ -35,7 +35,7 @@ def test_sim_fold_writes_images_and_a_json_summary(tmp_path: Path) -> None:
 
     out = tmp_path / "run"
     proc = _foldtree(
-        "sim", "fold", "--garment", "shorts", "--seed", "1", "--mesh-edge", "0.05",
+        "sim", "fold", "--garment", "short_sleeve_top", "--seed", "1", "--mesh-edge", "0.05",
         "--pattern", "stripes", "--out", str(out), "--json",
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
@@ -46,13 +46,14 @@ def test_sim_fold_writes_images_and_a_json_summary(tmp_path: Path) -> None:
     ):  # fmt: skip
         assert key in summary, key
     assert summary["completed"] is True
-    assert summary["pick"]["part"] == "left_leg_end"
-    assert summary["place"]["part"] == "crotch"
+    assert summary["pick"]["part"] == "left_sleeve_end"
+    assert summary["place"]["part"] == "chest"
     assert 0 < summary["max_velocity_ratio"] <= 1 + 1e-6
     assert 0 < summary["max_acceleration_ratio"] <= 1 + 1e-6
     assert summary["gripper_path_deviation_m"] <= 0.01 + 1e-9
     assert summary["sim_time_s"] >= summary["duration_s"]
-    assert summary["grasped_vertices"] >= 1 and summary["pick_part_moved_m"] > 0.05
+    assert summary["grasped_vertices"] >= 1 and summary["pick_part_moved_m"] > 0.1
+    assert summary["pick_part_to_place_m"] < 0.06
     before = cv2.imread(str(out / "before.png"))
     after = cv2.imread(str(out / "after.png"))
     assert before.shape == after.shape == (480, 640, 3)
