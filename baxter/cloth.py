@@ -479,10 +479,6 @@ class Cloth:
         self._last_time_s = sim_time_s
         return pos
 
-    def max_speed_mps(self, positions: np.ndarray, dt_s: float) -> float:
-        """Largest vertex speed [m/s] between :meth:`check_stable`'s last positions and these."""
-        return float(np.linalg.norm(positions - self._last_positions, axis=1).max() / dt_s)
-
     # -- ground truth ---------------------------------------------------------------------------
 
     @property

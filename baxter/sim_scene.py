@@ -19,7 +19,6 @@ Frames: ``world`` = Baxter's base frame (x forward, y left, z up) [m].
 from __future__ import annotations
 
 import contextlib
-import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,8 +27,6 @@ from baxter.backend import Arm
 from baxter.errors import BackendError
 from skeleton.camera import CameraModel
 from skeleton.errors import InputError
-
-_log = logging.getLogger(__name__)
 
 #: Arm joints, shoulder to wrist.
 _ARM_SUFFIXES = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
