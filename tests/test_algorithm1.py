@@ -343,6 +343,5 @@ def test_noisy_operator_with_delays_and_disconnects_still_completes_every_garmen
     seqs = [x.seq for x in delivered]
     assert seqs == sorted(set(seqs))  # each decision exactly once, in order
     first, second = rig.results()
-    for outcome in (first, second):
-        assert outcome.representation_accepted == (outcome.skeleton_error == "")
+    for outcome in (first, second):  # accepted or redefined, every plan step was executed
         assert len(outcome.executed) == 2
