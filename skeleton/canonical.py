@@ -9,14 +9,15 @@ The garment frame (:func:`estimate_frame`)
     Origin = mask centroid; size = sqrt(mask area). The up axis is the principal axis of the
     mask (second moments) that is nearer to image vertical: every garment we handle is
     mirror-symmetric, and the symmetry axis of a symmetric shape is always one of its principal
-    axes, whatever the elongation. When the two second moments are nearly equal the principal
-    axes are ill-defined, so the axis is refined by maximising the mirror symmetry of the
-    outline within +-35 deg around it. The sign is the one pointing to image -y, then a class
-    cue may flip it when it is strong (tops: the sleeves' junction lies above the centroid;
-    trousers and shorts: the legs split below the waist, i.e. the crotch junction lies above
-    the bottom of the leg gap; skirts: the waist is narrower than the hem). This is exact for
-    rotations up to +-45 deg; beyond that it is best effort (upside-down garments are recovered
-    by the class cue when it is clear).
+    axes, whatever the elongation. When the two second moments are nearly equal (shorts and
+    skirts can be as wide as tall) the principal axes are arbitrary, so the axis is the one of
+    best mirror symmetry of the outline within +-50 deg of image vertical (5 deg steps, then
+    1 deg; among equally good axes, the most vertical). The sign is the one pointing to
+    image -y, then a class cue may flip it when it is strong (tops: the sleeves' junction
+    lies above the centroid; trousers and shorts: the legs split below the waist, i.e. the
+    crotch junction lies above the bottom of the leg gap; skirts: the waist is narrower than
+    the hem). This is exact for rotations up to +-45 deg; beyond that it is best effort
+    (upside-down garments are recovered by the class cue when it is clear).
 
 Class inference (:func:`infer_garment_class`), used when the caller does not give the class
     In the garment frame (u right, v up, unit = size):
@@ -46,10 +47,13 @@ Canonical indices (:func:`assign_parts`, :func:`canonical_order`)
       the end node where the ray from the chest along +v / -v leaves the mask (re-using an end
       node within 6 % of the size, else adding a straight branch);
     * trousers, shorts: ``left_leg_end`` / ``right_leg_end`` = the lowest end nodes on each
-      side (score ``v +- 0.3 u``); ``crotch`` = the junction on the path between them nearest
-      to the axis, moved down the axis to the top of the leg gap (the crotch point of the
-      outline, where a fold picks); ``waist`` = where the ray from the crotch up leaves the
-      mask;
+      side (score ``v +- 0.3 u``), moved to the middle of that leg's opening
+      (:func:`leg_opening`); ``crotch`` = the junction on the path between them nearest
+      to the axis, moved along the axis to the crotch point of the outline, where a fold
+      picks: the top of the leg gap on the strict mask, raised to the apex of the V between
+      the inner leg edges read from the sub-pixel coverage (:func:`crotch_apex`); when the
+      legs lie together and hide the gap, ``MIN_INSEAM_FRAC`` above the legs' lowest points
+      (a prior); ``waist`` = where the ray from the crotch up leaves the mask;
     * skirt: ``waist`` / ``hem`` = where the rays from the centroid along +v / -v leave the mask.
 
     All other nodes (spur ends, extra junctions, ``along`` nodes) follow in a deterministic

@@ -4,8 +4,10 @@ Stages, all but the first and last at a small working resolution (longest side
 ``max_side_px``) because a garment's skeleton is a coarse structure and thinning cost grows
 with the number of pixels peeled (see :mod:`skeleton.thinning`):
 
-1. mask: :func:`skeleton.segmentation.segment_garment_lowres`, or the caller's mask reduced
-   with :func:`skeleton.thinning.downscale_mask`; the largest blob is kept;
+1. mask: :func:`skeleton.segmentation.segment_garment_lowres` (at ``segment_side_px``,
+   twice the working resolution by default), or the caller's mask; cropped to the garment's
+   box and reduced (:func:`skeleton.thinning.crop_and_downscale`); the largest blob is kept,
+   found at the working resolution (:func:`_reduce`);
 2. Lee thinning (:func:`skeleton.thinning.thin_lee`);
 3. pixel graph, spur pruning relative to the garment's size, contraction of junctions that are
    a few pixels apart (:mod:`skeleton.pixel_graph`);
@@ -14,7 +16,10 @@ with the number of pixels peeled (see :mod:`skeleton.thinning`):
    hem and waist where the skeleton has none, then canonical ordering (:mod:`skeleton.canonical`);
 6. coordinates mapped back to full resolution [px] (x right, y down).
 
-At 640x480 the whole pipeline takes a few milliseconds on one core (``benchmarks/skeleton.py``).
+Every stage after the first works on the small working mask only. ``benchmarks/skeleton.py``
+prints the CPU ms per image and per stage (:func:`extract_skeleton_timed`) beside the plain
+reference; at 640x480 on one core segmentation takes most of the time (about 5-6 of ~10 ms,
+the stages after it ~4-5 ms).
 """
 
 from __future__ import annotations

@@ -5,10 +5,10 @@ scikit-image's implementation (``skeletonize(method="lee")``), which *is* the re
 it fast by giving it less work rather than by re-implementing it:
 
 * the mask is first reduced to a small working resolution (:func:`downscale_mask`, longest side
-  ``max_side_px``, about 100-160 px). A garment's skeleton is a coarse structure (sleeves, legs,
-  trunk); thinning a 640x480 mask spends >100 ms peeling hundreds of layers of pixels that carry
-  no structural information. At 128 px the same skeleton comes out in ~2 ms and its pixels map
-  back to full resolution with an error of ``0.5 / scale`` px;
+  ``max_side_px``, 112 px by default). A garment's skeleton is a coarse structure (sleeves,
+  legs, trunk); thinning a 640x480 mask spends >100 ms peeling hundreds of layers of pixels that
+  carry no structural information. At 112 px the same skeleton comes out in ~1.5-2 ms and its
+  pixels map back to full resolution with an error of ``0.5 / scale`` px;
 * Lee runs only on the bounding box of the mask plus a 2 px margin (:func:`thin_lee`); the result
   is identical to thinning the whole array because Lee only ever looks at 3x3 neighbourhoods
   (tests compare both against the plain call).
