@@ -147,14 +147,24 @@ def _curve_length(fn: CurveFn) -> float:
 
 
 def _polyline_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Distance (M,) of points (M, 3) to the polyline through poly (K, 3)."""
-    a, b = poly[:-1], poly[1:]
-    ab = b - a
-    denom = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
-    ap = points[:, None, :] - a[None]
-    t = np.clip(np.einsum("mkj,kj->mk", ap, ab) / denom, 0.0, 1.0)
-    closest = a[None] + t[..., None] * ab[None]
-    return np.min(np.linalg.norm(points[:, None, :] - closest, axis=2), axis=1)
+    """Distance (M,) of points (M, 3) to the polyline through poly (K, 3).
+
+    Strategy: the (M, K) tables of dot products come from two matrix products instead of an
+    (M, K, 3) difference array, so hundreds of samples against a 32-segment polyline cost a few
+    small BLAS calls. Coordinates are taken relative to the polyline's first point, which keeps
+    the expanded squares well conditioned (errors ~1e-13 m at millimetre distances).
+    """
+    o = poly[0]
+    a = poly[:-1] - o
+    ab = poly[1:] - poly[:-1]
+    x = points - o
+    ab2 = np.einsum("ij,ij->i", ab, ab)
+    xab = x @ ab.T - np.einsum("ij,ij->i", a, ab)  # (M, K): (x - a) . ab
+    t = np.clip(xab / np.maximum(ab2, 1e-18), 0.0, 1.0)
+    # |x - a - t ab|^2 = |x - a|^2 - 2 t (x - a).ab + t^2 |ab|^2
+    xa2 = np.einsum("ij,ij->i", x, x)[:, None] - 2.0 * (x @ a.T) + np.einsum("ij,ij->i", a, a)
+    d2 = xa2 - t * (2.0 * xab - t * ab2)
+    return np.sqrt(np.maximum(np.min(d2, axis=1), 0.0))
 
 
 # --------------------------------------------------------------------------------------------
@@ -178,108 +188,107 @@ class _Chain:
             self.slowdown = np.ones(self.q.shape[0])
 
 
-def _path_derivatives(s: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, ...]:
+def _path_derivatives(s: np.ndarray, q: np.ndarray, ds: np.ndarray) -> tuple[np.ndarray, ...]:
     """First, second and third derivatives (m+1, 7) of q(s) at the knots s (m+1,), m >= 2.
 
     Three-point non-uniform finite differences inside; one-sided (copied) at the ends.
+    ``ds = np.diff(s)``. The third derivative is ``np.gradient(d2, s, axis=0)``, written out
+    with the first derivative's coefficients (the same arithmetic, without its overhead).
     """
-    h0 = (s[1:-1] - s[:-2])[:, None]
-    h1 = (s[2:] - s[1:-1])[:, None]
+    h0 = ds[:-1, None]
+    h1 = ds[1:, None]
+    ca = -h1 / (h0 * (h0 + h1))
+    cb = (h1 - h0) / (h0 * h1)
+    cc = h0 / (h1 * (h0 + h1))
     qm, q0, qp = q[:-2], q[1:-1], q[2:]
     d1 = np.empty_like(q)
     d2 = np.empty_like(q)
-    d1[1:-1] = (
-        (-h1 / (h0 * (h0 + h1))) * qm + ((h1 - h0) / (h0 * h1)) * q0 + (h0 / (h1 * (h0 + h1))) * qp
-    )
+    d3 = np.empty_like(q)
+    d1[1:-1] = ca * qm + cb * q0 + cc * qp
     d2[1:-1] = 2.0 * (h1 * qm - (h0 + h1) * q0 + h0 * qp) / (h0 * h1 * (h0 + h1))
-    d1[0] = (q[1] - q[0]) / (s[1] - s[0])
-    d1[-1] = (q[-1] - q[-2]) / (s[-1] - s[-2])
+    d1[0] = (q[1] - q[0]) / ds[0]
+    d1[-1] = (q[-1] - q[-2]) / ds[-1]
     d2[0], d2[-1] = d2[1], d2[-2]
-    d3 = np.gradient(d2, s, axis=0)
+    if np.all(ds == ds[0]):  # np.gradient's uniform-spacing branch
+        d3[1:-1] = (d2[2:] - d2[:-2]) / (2.0 * ds[0])
+    else:
+        d3[1:-1] = ca * d2[:-2] + cb * d2[1:-1] + cc * d2[2:]
+    d3[0] = (d2[1] - d2[0]) / ds[0]
+    d3[-1] = (d2[-1] - d2[-2]) / ds[-1]
     return d1, d2, d3
 
 
-@dataclass(frozen=True, eq=False)
 class _Segment:
-    """One timed ruckig segment and its phase tables (dof, 8), read out of ruckig once."""
+    """One timed ruckig segment: its phase table read out of ruckig once, and its extrema.
 
-    traj: object
-    duration: float
-    cum: np.ndarray  # phase start times
-    j: np.ndarray
-    a: np.ndarray
-    v: np.ndarray
-    p: np.ndarray
-    braked: bool
-    lo: np.ndarray  # (dof,) position extrema
-    hi: np.ndarray
+    ``raw`` (dof, 38) holds per dof the 7 phase durations, 7 jerks and the 8 accelerations,
+    velocities and positions at the phase starts (ruckig's ``Profile.t, j, a, v, p``), one
+    row per dof, read with one list comprehension (each attribute access of the binding copies
+    a list, so they are read once and turned into one array).
+    """
 
-    @staticmethod
-    def of(traj: object) -> _Segment:
+    __slots__ = ("braked", "duration", "over", "raw", "traj")
+
+    def __init__(self, traj: object, q_lo: np.ndarray, q_hi: np.ndarray) -> None:
         profiles = traj.profiles[0]  # type: ignore[attr-defined]
-        t = np.array([pr.t for pr in profiles])  # (dof, 7)
-        cum = np.zeros((t.shape[0], 8))
-        np.cumsum(t, axis=1, out=cum[:, 1:])
-        j = np.zeros((t.shape[0], 8))
-        j[:, :7] = [pr.j for pr in profiles]
-        ext = traj.position_extrema  # type: ignore[attr-defined]
-        return _Segment(
-            traj=traj,
-            duration=float(traj.duration),  # type: ignore[attr-defined]
-            cum=cum,
-            j=j,
-            a=np.array([pr.a for pr in profiles]),
-            v=np.array([pr.v for pr in profiles]),
-            p=np.array([pr.p for pr in profiles]),
-            braked=any(pr.brake.duration > 0 for pr in profiles),
-            lo=np.array([b.min for b in ext]),
-            hi=np.array([b.max for b in ext]),
-        )
+        self.traj = traj
+        self.duration = float(traj.duration)  # type: ignore[attr-defined]
+        self.raw = np.array([pr.t + pr.j + pr.a + pr.v + pr.p for pr in profiles])
+        self.braked = any(pr.brake.duration > 0 for pr in profiles)
+        ext = np.array([(b.min, b.max) for b in traj.position_extrema])  # type: ignore[attr-defined]
+        #: (dof,) joints whose position extrema leave [q_lo, q_hi].
+        self.over: np.ndarray = (ext[:, 0] < q_lo) | (ext[:, 1] > q_hi)
 
 
 class _ProfileBank:
     """Vectorised sampling of many ruckig trajectories (same dof) at once.
 
     Strategy: each dof of a ruckig trajectory is 7 phases of constant jerk; we stack the phase
-    tables of all segments into arrays, then any set of (segment, time) samples is a phase
-    lookup and a cubic evaluation in numpy, instead of one ``at_time()`` call per sample.
-    Segments with a brake pre-phase (never produced by our inputs) fall back to ``at_time``.
+    tables of all segments into one array ``(segments, dof, 5, 8)`` (rows: phase start times,
+    jerk, acceleration, velocity, position), then any set of (segment, time) samples is a
+    phase lookup, one gather and a cubic evaluation in numpy, instead of one ``at_time()`` call
+    per sample. Segments with a brake pre-phase (never produced by our inputs) fall back to
+    ``at_time``.
     """
 
     def __init__(self, segments: list[_Segment]) -> None:
         self._trajs = [sg.traj for sg in segments]
         self._braked = np.array([sg.braked for sg in segments])
-        self._cum = np.stack([sg.cum for sg in segments])
-        self._j = np.stack([sg.j for sg in segments])
-        self._a = np.stack([sg.a for sg in segments])
-        self._v = np.stack([sg.v for sg in segments])
-        self._p = np.stack([sg.p for sg in segments])
+        raw = np.stack([sg.raw for sg in segments])  # (nseg, dof, 38)
+        tab = np.empty((*raw.shape[:2], 5, 8))
+        tab[:, :, 0, 0] = 0.0
+        np.cumsum(raw[:, :, :7], axis=2, out=tab[:, :, 0, 1:])
+        tab[:, :, 1, :7] = raw[:, :, 7:14]
+        tab[:, :, 1, 7] = 0.0
+        tab[:, :, 2:, :] = raw[:, :, 14:].reshape(raw.shape[0], raw.shape[1], 3, 8)
+        self._tab = tab
 
     @staticmethod
     def concat(banks: list[_ProfileBank]) -> _ProfileBank:
         """One bank of all segments of ``banks``, in order."""
         out = object.__new__(_ProfileBank)
         out._trajs = [t for b in banks for t in b._trajs]
-        for name in ("_braked", "_cum", "_j", "_a", "_v", "_p"):
-            setattr(out, name, np.concatenate([getattr(b, name) for b in banks]))
+        out._braked = np.concatenate([b._braked for b in banks])
+        out._tab = np.concatenate([b._tab for b in banks])
         return out
 
     def sample(self, seg: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """States (n, dof) of segments ``seg`` (n,) at local times ``tau`` (n,) [s]."""
-        cum = self._cum[seg]  # (n, dof, 8)
-        k = np.sum(tau[:, None, None] >= cum[:, :, 1:7], axis=2)  # (n, dof) phase index
-        rows = np.arange(seg.size)[:, None]
-        cols = np.arange(cum.shape[1])[None, :]
-        dt = np.maximum(tau[:, None] - cum[rows, cols, k], 0.0)
+        tab = self._tab
         sk = seg[:, None]
-        jk, ak = self._j[sk, cols, k], self._a[sk, cols, k]
-        vk, pk = self._v[sk, cols, k], self._p[sk, cols, k]
+        cols = np.arange(tab.shape[1])[None, :]
+        # phase index (n, dof): how many phase boundaries 1..6 lie at or before tau
+        k = np.sum(tau[:, None, None] >= tab[sk, cols, 0, 1:7], axis=2)
+        g = tab[sk, cols, :, k]  # (n, dof, 5): start time, j, a, v, p of the phase
+        dt = np.maximum(tau[:, None] - g[:, :, 0], 0.0)
+        jk, ak, vk, pk = g[:, :, 1], g[:, :, 2], g[:, :, 3], g[:, :, 4]
         pos = pk + dt * (vk + dt * (ak / 2.0 + dt * jk / 6.0))
         vel = vk + dt * (ak + dt * jk / 2.0)
         acc = ak + dt * jk
-        for i in np.nonzero(self._braked[seg])[0]:
-            state = self._trajs[int(seg[i])].at_time(float(tau[i]))  # type: ignore[attr-defined]
-            pos[i], vel[i], acc[i] = state
+        if self._braked.any():
+            for i in np.nonzero(self._braked[seg])[0]:
+                state = self._trajs[int(seg[i])].at_time(float(tau[i]))  # type: ignore[attr-defined]
+                pos[i], vel[i], acc[i] = state
         return pos, vel, acc
 
 
@@ -304,8 +313,11 @@ def _via_states(
     if m < 2 or scale <= 0:
         return v, a
     chord = np.linalg.norm(np.diff(q, axis=0) / arm.v_max, axis=1)
-    s = np.concatenate([[0.0], np.cumsum(np.maximum(chord, 1e-9))])
-    d1, d2, d3 = _path_derivatives(s, q)
+    s = np.empty(m + 1)
+    s[0] = 0.0
+    np.cumsum(np.maximum(chord, 1e-9), out=s[1:])
+    ds = np.diff(s)
+    d1, d2, d3 = _path_derivatives(s, q, ds)
     sig_v = scale / np.max(np.abs(d1) / arm.v_max, axis=1)
     sig_a = np.sqrt(0.5 / np.maximum(np.max(np.abs(d2) / arm.a_max, axis=1), 1e-12))
     sig_j = np.cbrt(0.5 / np.maximum(np.max(np.abs(d3) / arm.j_max, axis=1), 1e-12))
@@ -315,13 +327,16 @@ def _via_states(
     sig2 = np.minimum(np.minimum(sig_v, sig_a), sig_j) ** 2
     if slowdown is not None:  # a refined chain is traversed more slowly where it deviated
         sig2 *= slowdown**2
-    sig2[0] = sig2[-1] = 0.0
     alpha = 0.5 / float(np.max(np.abs(d1) / arm.a_max))
-    ds = np.diff(s)
+    # The passes run on Python floats (the same IEEE operations, without numpy scalar cost).
+    sl = sig2.tolist()
+    sl[0] = sl[-1] = 0.0
+    step = (alpha * ds).tolist()
     for i in range(1, m + 1):
-        sig2[i] = min(sig2[i], sig2[i - 1] + alpha * ds[i - 1])
+        sl[i] = min(sl[i], sl[i - 1] + step[i - 1])
     for i in range(m - 1, -1, -1):
-        sig2[i] = min(sig2[i], sig2[i + 1] + alpha * ds[i])
+        sl[i] = min(sl[i], sl[i + 1] + step[i])
+    sig2 = np.array(sl)
     sigma = np.sqrt(sig2)
     sdd = np.zeros(m + 1)
     sdd[1:-1] = (sig2[2:] - sig2[:-2]) / (2.0 * (s[2:] - s[:-2]))  # sdd = d(sigma^2)/ds / 2
@@ -355,6 +370,8 @@ class _Timer:
         # Refinement re-times whole chains, but most segments keep their exact boundary
         # states: those are looked up instead of recomputed.
         self._cache: dict[bytes, _Segment] = {}
+        self._q_lo = arm.q_min - 1e-9
+        self._q_hi = arm.q_max + 1e-9
 
     def segment(
         self,
@@ -388,7 +405,7 @@ class _Timer:
                 f"ruckig rejected a segment ({result.name}) from {np.round(q0, 4)} to "
                 f"{np.round(q1, 4)} with via velocities {np.round(v1, 3)}"
             )
-        seg = _Segment.of(traj)
+        seg = _Segment(traj, self._q_lo, self._q_hi)
         self._cache[key] = seg
         return seg
 
@@ -408,8 +425,8 @@ def _time_chain(timer: _Timer, arm: ArmModel, chain: _Chain, scale: float) -> _T
         bad = False
         for k in range(chain.q.shape[0] - 1):
             seg = timer.segment(chain.q[k], v[k], a[k], chain.q[k + 1], v[k + 1], a[k + 1])
-            over = (seg.lo < arm.q_min - 1e-9) | (seg.hi > arm.q_max + 1e-9)
-            if np.any(over):
+            over = seg.over
+            if over.any():
                 v[k, over] = a[k, over] = 0.0
                 v[k + 1, over] = a[k + 1, over] = 0.0
                 bad = True
