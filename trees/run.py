@@ -151,8 +151,7 @@ class SimulationStage:
     """Lays generated garments in the PyBullet simulation and reads their true parts back.
 
     Each job gets its own pose (yaw within +-15 deg, centre within +-3 cm) drawn from its seed;
-    size and colour come from the item (the simulated cloth is plain: patterns are rendered by
-    the dry run only).
+    size, colour and fabric pattern (stripes, dots, print) come from the item.
     """
 
     def __init__(self, backend: Any) -> None:
@@ -174,6 +173,7 @@ class SimulationStage:
             centre_m=(float(cx + dx), float(cy + dy)),
             size_scale=job.size_scale,
             rgba=rgba,
+            pattern=job.pattern or "plain",
         )
         parts: Mapping[str, XY] = self._backend.ground_truth_parts_px()
         return parts
