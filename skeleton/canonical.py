@@ -485,7 +485,8 @@ def crotch_apex(
     v_gap: float,
     *,
     search_frac: float = 0.3,
-    max_raise_frac: float = 0.2,
+    max_raise_frac: float = 0.4,
+    v_max: float | None = None,
 ) -> float:
     """``v`` of the crotch point: the apex of the V between the two inner leg edges.
 
@@ -494,11 +495,12 @@ def crotch_apex(
     (``v_gap``, the top of the gap on the strict mask). The coverage image still holds the
     gap's width with sub-pixel accuracy: on each row across the axis (in the garment frame)
     the missing coverage between the two legs' fully covered inner edges adds up to the gap
-    width ``w(v)`` [px]. Between two straight inner edges ``w`` is linear in ``v``, so the
-    square root of the gap's area above ``v`` is too; a line fitted to it where the gap
-    opens, extrapolated to zero, gives the apex. The
-    result stays within ``[v_gap, v_gap + max_raise_frac]`` and falls back to ``v_gap`` when
-    the rows do not show a narrowing gap (legs far apart: then ``v_gap`` is the apex).
+    width ``w(v)`` [px]. Between two straight inner edges ``w`` is linear in ``v``; a line
+    fitted to the rows where the gap is open, extrapolated to ``w = 0``, gives the apex.
+    That also holds when a segmentation's closing filled the narrow top of the gap (the gap
+    keeps its width below that). The result stays within ``[v_gap, min(v_gap +
+    max_raise_frac, v_max)]`` and falls back to ``v_gap`` when the rows do not show a
+    narrowing gap (legs far apart: then ``v_gap`` is the apex).
 
     Parameters
     ----------
@@ -535,25 +537,25 @@ def crotch_apex(
     between = (idx > l_stop[:, None]) & (idx < r_stop[:, None])
     width = ((1.0 - cov) * between).sum(axis=1) * step  # [px]
     ok = has_r & has_l
-    # Per row the width is noisy (a gap under a pixel wide is a jagged run of partly covered
-    # pixels), so integrate: the gap's area above v, A(v) = k/2 (v0 - v)^2 for a V of apex
-    # v0, has a square root linear in v. Fit it from where the area becomes noticeable down
-    # over 0.2 size (rows up to the first one where the legs' inner edges are out of reach).
+    # Rows up to the first one where the legs' inner edges are out of reach; the upper
+    # stretch of the open gap (0.25 size) is the V's straight part next to its apex. Fitting
+    # the width itself (not, say, the gap's area above v) keeps the apex right when a
+    # morphological closing filled the gap's narrow top: beyond that the gap keeps its width.
     n_ok = int(np.argmin(ok)) if not ok.all() else len(ok)
-    area = np.cumsum(width[:n_ok]) * step  # [px^2]
-    started = np.flatnonzero(area > 1.0)
-    if started.size < 5:
+    open_rows = np.flatnonzero(width[:n_ok] > 0.3)
+    if open_rows.size < 5:
         return v_gap
-    first = int(started[0])
-    last = min(first + int(0.2 * size / step), n_ok)
-    rows = np.arange(first, last)
+    first = int(open_rows[0])
+    rows = open_rows[open_rows <= first + int(0.25 * size / step)]
+    rows = rows[width[rows] < 0.15 * size]
     if rows.size < 5:
         return v_gap
-    slope, icpt = np.polyfit(vs[rows], np.sqrt(area[rows]), 1)
+    slope, icpt = np.polyfit(vs[rows], width[rows], 1)
     if slope >= -1e-6:
         return v_gap
     v0 = -icpt / slope
-    return float(min(max(v0, v_gap), v_gap + max_raise_frac))
+    hi = v_gap + max_raise_frac if v_max is None else min(v_gap + max_raise_frac, v_max)
+    return float(min(max(v0, v_gap), max(hi, v_gap)))
 
 
 def _axis_point(frame: Frame2D, v: float) -> np.ndarray:
@@ -700,7 +702,8 @@ def assign_parts(
         runs = axis_runs(mask if strict_mask is None else strict_mask, frame)
         v_crotch = runs[0][1] if runs else 0.0
         if runs and coverage is not None:
-            v_crotch = crotch_apex(coverage, frame, v_crotch)
+            # The crotch stays at least 0.15 size below the top of the axis (the waist).
+            v_crotch = crotch_apex(coverage, frame, v_crotch, v_max=runs[0][0] - 0.15)
         # Legs lying against each other hide the gap (the outline shows at most a notch at
         # the hem): the crotch is then put MIN_INSEAM_FRAC above the legs' lowest points, a
         # prior (an inseam is never shorter than that), not a measurement.
