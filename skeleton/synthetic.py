@@ -160,7 +160,8 @@ def generate_garment(
     pattern, background:
         Garment pattern and supporting surface.
     colour_rgb:
-        Main garment colour (default: random, contrasting with the background).
+        Main garment colour (default: random, contrasting with the background). A given
+        colour on a random background redraws the background when it would camouflage it.
     size_scale:
         Garment size factor passed to :func:`garment_shape` (default uniform 0.7-1.15).
     shadow, blur:
@@ -228,14 +229,23 @@ def generate_garment(
     # only inside its bounding box.
     f = 2 if w * h > 120_000 else 1
     wl, hl = -(-w // f), -(-h // f)
+    if colour_rgb is not None:
+        colour = np.clip(np.asarray(colour_rgb, dtype=np.float32), 0, 255)
+        if colour.shape != (3,):
+            raise InputError(f"colour_rgb must be three numbers 0-255, got {colour_rgb!r}")
     bg_low = _BACKGROUND_PAINTERS[background_name](rng, wl, hl)
     bg_palette = _palette_lab(bg_low)
     if colour_rgb is None:
         colour = _contrasting_colour(rng, bg_palette)
-    else:
-        colour = np.clip(np.asarray(colour_rgb, dtype=np.float32), 0, 255)
-        if colour.shape != (3,):
-            raise InputError(f"colour_rgb must be three numbers 0-255, got {colour_rgb!r}")
+    elif background is None:
+        # A given colour on a random surface: like a person laying a white shirt on a dark
+        # table, redraw the surface (a few times) when it would camouflage the garment.
+        for _ in range(8):
+            if _contrast_lab(colour, bg_palette) >= MIN_CONTRAST_LAB:
+                break
+            background_name = BACKGROUNDS[int(rng.integers(len(BACKGROUNDS)))]
+            bg_low = _BACKGROUND_PAINTERS[background_name](rng, wl, hl)
+            bg_palette = _palette_lab(bg_low)
     img = cv2.resize(bg_low, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else bg_low
 
     x0, y0 = np.floor(outline_xy.min(axis=0)).astype(int) - 1
@@ -382,6 +392,12 @@ def _palette_lab(bg: np.ndarray) -> np.ndarray:
     return _rgb_to_lab(np.clip(bg[np.ix_(ys, xs)], 0, 255))
 
 
+def _contrast_lab(colour_rgb: np.ndarray, palette_lab: np.ndarray) -> float:
+    """Lab distance of a colour from nearly all (98%) of the background's colours."""
+    d = np.linalg.norm(palette_lab - _rgb_to_lab(colour_rgb)[0], axis=1)
+    return float(np.percentile(d, 2))
+
+
 def _contrasting_colour(
     rng: np.random.Generator, palette_lab: np.ndarray, min_delta: float = MIN_CONTRAST_LAB
 ) -> np.ndarray:
@@ -390,7 +406,7 @@ def _contrasting_colour(
     best, best_d = _random_colour(rng), -1.0
     for _ in range(40):
         c = _random_colour(rng)
-        d = float(np.percentile(np.linalg.norm(palette_lab - _rgb_to_lab(c)[0], axis=1), 2))
+        d = _contrast_lab(c, palette_lab)
         if d >= min_delta:
             return c
         if d > best_d:

@@ -207,6 +207,23 @@ def open_headset(host: str, port: int) -> OperatorChannel:
     return open_headset_channel(host=host, port=port)
 
 
+def open_headset_relay() -> OperatorChannel:
+    """The operator reached over ROS 2 topics relayed by ``foldtree bridge`` (relay mode)."""
+    try:
+        from vr_bridge.ros_channel import RosOperatorChannel
+    except ImportError as exc:
+        raise FoldtreeError(f"the ROS 2 operator channel is not available: {exc}") from None
+    return RosOperatorChannel()
+
+
+def _operator_label(options: RunOptions) -> str:
+    if options.headset:
+        return "headset"
+    if options.headset_relay:
+        return "headset (ROS 2 relay)"
+    return options.operator or ""
+
+
 @dataclass
 class RunOptions:
     """Everything ``foldtree run`` needs (see :mod:`trees.run_cli` for the flags)."""
@@ -221,6 +238,7 @@ class RunOptions:
     backend: str = "pybullet"
     show_tree: bool = False
     headset: bool = False
+    headset_relay: bool = False
     host: str = "127.0.0.1"
     port: int = 10000
     timeouts: WaitTimeouts | None = None
@@ -393,6 +411,9 @@ def run_main_job(
     if options.headset:
         inner = open_headset(options.host, options.port)
         _log.info("waiting for the headset on %s:%d", options.host, options.port)
+    elif options.headset_relay:
+        inner = open_headset_relay()
+        _log.info("waiting for a headset relayed over ROS 2 by 'foldtree bridge'")
     else:
         if model is None:
             if not options.operator:
@@ -470,7 +491,7 @@ def run_main_job(
         recorder.close()
         progress.finish()
         close = getattr(inner, "close", None)
-        if options.headset and callable(close):
+        if (options.headset or options.headset_relay) and callable(close):
             close()
         if own_backend:
             backend.close()
@@ -483,7 +504,7 @@ def run_main_job(
     rows += item_rows(results, plan=plan_name, plan_steps=len(plan.actions))
     title = options.title or (
         f"foldtree run: {options.garment_class.value}, {len(plan.actions)}-step plan "
-        f"{plan_name!r}, operator {options.operator if not options.headset else 'headset'}"
+        f"{plan_name!r}, operator {_operator_label(options)}"
     )
     write_report(out_dir, rows, title=title)
     wall = time.monotonic() - started
@@ -496,7 +517,7 @@ def run_main_job(
                 "garment_class": options.garment_class.value,
                 "plan": plan_name,
                 "plan_steps": len(plan.actions),
-                "operator": "headset" if options.headset else options.operator,
+                "operator": _operator_label(options),
                 "backend": options.backend,
                 "seed": options.seed,
                 "garments": len(jobs),

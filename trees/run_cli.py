@@ -41,6 +41,12 @@ def register(subparsers: Any) -> None:
     )
     run.add_argument("--show-tree", action="store_true", help="print the tree when it changes")
     run.add_argument("--headset", action="store_true", help="operator = VR headset bridge")
+    run.add_argument(
+        "--headset-relay",
+        action="store_true",
+        help="operator = VR headset reached over ROS 2 through 'foldtree bridge' (relay mode: "
+        "headset, tree and robot may run on different machines)",
+    )
     run.add_argument("--host", default="127.0.0.1", help="headset bridge address")
     run.add_argument("--port", type=int, default=10000, help="headset bridge port")
     run.add_argument(
@@ -86,8 +92,10 @@ def _run(args: argparse.Namespace) -> int:
     from trees.plans import load_plan
     from trees.run import RunOptions, default_items, run_main_job
 
-    if args.headset and args.operator:
+    if (args.headset or args.headset_relay) and args.operator:
         raise InputError("--operator and --headset exclude each other (the headset operates)")
+    if args.headset and args.headset_relay:
+        raise InputError("--headset (embedded bridge) and --headset-relay exclude each other")
     garment_class = parse_garment_class(args.garment_class)
     if args.garments < 1:
         raise InputError(f"--garments must be >= 1, got {args.garments}")
@@ -111,11 +119,12 @@ def _run(args: argparse.Namespace) -> int:
             out_dir=args.out,
             items=default_items(args.garments, seed=args.seed),
             repeats=args.repeats,
-            operator=None if args.headset else (args.operator or "oracle"),
+            operator=None if args.headset or args.headset_relay else (args.operator or "oracle"),
             seed=args.seed,
             backend=args.backend,
             show_tree=args.show_tree,
             headset=args.headset,
+            headset_relay=args.headset_relay,
             host=args.host,
             port=args.port,
             timeouts=timeouts,
