@@ -12,7 +12,11 @@ Then the median ms of each stage (``skeleton.pipeline.extract_skeleton_timed``),
 segmentation and once with the generator's mask given (the caller-mask path), so that the
 segmentation's share is visible.
 
-Run: ``.venv/bin/python benchmarks/skeleton.py [--n 20] [--repeat 3]``
+``--sheets`` also writes contact sheets of overlays (parts named) to ``benchmarks/out/``:
+``skeleton_generated.png`` (the benchmark's garments) and ``skeleton_photos.png`` (the real
+photos of ``../shared/data/real_garments``, class given, when present), for people to look at.
+
+Run: ``.venv/bin/python benchmarks/skeleton.py [--n 20] [--repeat 3] [--sheets]``
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ import networkx as nx  # noqa: E402
 import numpy as np  # noqa: E402
 from skimage.morphology import skeletonize  # noqa: E402
 
+from skeleton.errors import InputError  # noqa: E402
 from skeleton.garment_classes import GarmentClass  # noqa: E402
 from skeleton.pipeline import STAGES, extract_skeleton, extract_skeleton_timed  # noqa: E402
 from skeleton.synthetic import generate_garment  # noqa: E402
@@ -84,10 +89,45 @@ def stage_medians(images, masks, repeat: int) -> tuple[dict[str, float], float]:
     return {k: statistics.median(v) for k, v in per.items()}, statistics.median(totals)
 
 
+def write_sheets() -> None:
+    """Contact sheets of overlays of generated garments and of the real photos."""
+    import csv
+    from pathlib import Path
+
+    from skeleton.garment_classes import parse_garment_class
+    from skeleton.overlay import contact_sheet, draw_overlay, write_png
+    from skeleton.pipeline import load_image
+
+    out = Path(__file__).resolve().parent / "out"
+    out.mkdir(exist_ok=True)
+    rng = np.random.default_rng(0)
+    tiles = []
+    for i in range(20):
+        gm = generate_garment(list(GarmentClass)[i % 5], rng)
+        tiles.append(draw_overlay(gm.image_rgb, extract_skeleton(gm.image_rgb), show_parts=True))
+    write_png(out / "skeleton_generated.png", contact_sheet(tiles, tile_px=320, columns=5))
+    root = Path(__file__).resolve().parents[2] / "shared" / "data" / "real_garments"
+    names = {"tshirt": "short_sleeve_top", "longsleeve": "long_sleeve_top", "pants": "trousers"}
+    if (root / "manifest.csv").exists():
+        tiles = []
+        with open(root / "manifest.csv", newline="") as f:
+            for row in csv.DictReader(f):
+                try:
+                    cls = parse_garment_class(names.get(row["class"], row["class"]))
+                except InputError:  # a class we do not handle (dress)
+                    continue
+                img = load_image(root / row["file"])
+                sk = extract_skeleton(img, garment_class=cls)
+                tiles.append(draw_overlay(img, sk, show_parts=True))
+        write_png(out / "skeleton_photos.png", contact_sheet(tiles, tile_px=320, columns=8))
+    print(f"contact sheets in {out}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n", type=int, default=20, help="images per resolution")
     ap.add_argument("--repeat", type=int, default=3, help="runs per image (the fastest counts)")
+    ap.add_argument("--sheets", action="store_true", help="write overlay contact sheets")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     classes = list(GarmentClass)
@@ -110,6 +150,8 @@ def main() -> None:
         ):
             med, total = stage_medians(images, masks, args.repeat)
             stage_rows.append((f"{size[0]}x{size[1]} {label}", med, total))
+    if args.sheets:
+        write_sheets()
     print()
     print("median ms per stage (each stage's fastest run per image; total = fastest run)")
     for label, med, total in stage_rows:
