@@ -581,7 +581,7 @@ def plan_fold(
             continue
         inside = (traj.times_s >= t0) & (traj.times_s <= t1)
         if np.any(inside):
-            p = arm.fk_position(traj.positions[inside])
+            p = arm.fk_positions(traj.positions[inside])
             ref_s = _REF_S if chain.curve.label == "lift" else np.array([0.0, 1.0])
             d = _polyline_distance(p, chain.curve.fn(ref_s))
             deviation = max(deviation, float(d.max()))
@@ -630,7 +630,7 @@ def _check_deviation(
     seg = np.repeat(np.arange(nseg), nf)
     tau = (tc.durations[:, None] * _CHECK_FRACTIONS[None, :]).ravel()
     qs = tc.bank.sample(seg, tau)[0]
-    p = arm.fk_position(qs).reshape(nseg, _CHECK_FRACTIONS.size, 3)
+    p = arm.fk_positions(qs).reshape(nseg, _CHECK_FRACTIONS.size, 3)
     # Reference stretch of each segment: 9 points of the curve between its via points.
     u = np.linspace(0.0, 1.0, 9)
     s_ref = chain.s[:-1, None] + (chain.s[1:] - chain.s[:-1])[:, None] * u[None, :]
