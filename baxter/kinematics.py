@@ -126,39 +126,48 @@ def solve_batch(
     lam2_eye = options.damping**2 * np.eye(6)
     tol2 = options.position_tol_m**2
     cos_tol = np.cos(options.tilt_tol_rad)
+    q_min, q_max = arm.q_min, arm.q_max
+    # The unconverged rows live in contiguous working arrays (qa, pa) and are written back to
+    # q only when they converge or the solver stops: the arithmetic per row is exactly that
+    # of iterating on q[active] in place, without a gather and a scatter per iteration.
     active = np.arange(n)
+    qa = q.copy()
+    pa = p_targets
     e = np.empty((n, 6))
     for _ in range(options.max_iterations):
-        qa = q[active]
         pe, ze, J = _topdown_system(arm, qa)
-        e_p = p_targets[active] - pe
-        done = (np.einsum("ij,ij->i", e_p, e_p) < tol2) & (-ze[:, 2] > cos_tol)
-        if np.any(done):
+        e_p = pa - pe
+        err2 = np.einsum("ij,ij->i", e_p, e_p)
+        done = (err2 < tol2) & (-ze[:, 2] > cos_tol)
+        if done.any():
             ok[active[done]] = True
+            q[active[done]] = qa[done]
             if stop_at_first:
                 break
             keep = ~done
-            if not np.any(keep):
-                break
-            active, qa, J, e_p, ze = active[keep], qa[keep], J[keep], e_p[keep], ze[keep]
+            if not keep.any():
+                return q, ok
+            active, qa, pa = active[keep], qa[keep], pa[keep]
+            J, e_p, ze, err2 = J[keep], e_p[keep], ze[keep], err2[keep]
         m = active.size
         ea = e[:m]
         # Far from the target a full Gauss-Newton step overshoots: clamp the task-space error
         # per iteration (12 cm, 0.4 rad), the usual trick for DLS IK. The tilt error is the
         # rotation vector ze x (0, 0, -1) = (-ze_y, ze_x, 0).
-        ea[:, :3] = e_p * np.minimum(1.0, 0.12 / np.maximum(_norm(e_p), 1e-12))[:, None]
+        ea[:, :3] = e_p * np.minimum(1.0, 0.12 / np.maximum(np.sqrt(err2), 1e-12))[:, None]
         ea[:, 3], ea[:, 4], ea[:, 5] = -ze[:, 1], ze[:, 0], 0.0
         ea[:, 3:] *= np.minimum(1.0, 0.4 / np.maximum(_norm(ea[:, 3:]), 1e-12))[:, None]
         dq = _dls_step(J, ea, lam2_eye)
         # Active set: joints that would leave their range are frozen and the rest re-solved.
         q_new = qa + dq
-        blocked = (q_new < arm.q_min) | (q_new > arm.q_max)
-        if np.any(blocked):
+        blocked = (q_new < q_min) | (q_new > q_max)
+        if blocked.any():
             rows = np.any(blocked, axis=1)
             dq[rows] = _dls_step(J[rows] * (~blocked[rows])[:, None, :], ea[rows], lam2_eye)
         step = np.max(np.abs(dq), axis=1, keepdims=True)
         dq *= np.minimum(1.0, options.max_step_rad / np.maximum(step, 1e-12))
-        q[active] = arm.clip(qa + dq)
+        qa = np.clip(qa + dq, q_min, q_max)
+    q[active] = qa
     return q, ok
 
 

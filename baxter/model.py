@@ -196,28 +196,21 @@ class ArmModel:
         """Positions (N, 3) [m] of ``frame`` in the base frame for many configurations (N, 7).
 
         The same forward kinematics as :meth:`fk_position` (equal to ~1e-15 m), for checking
-        hundreds of trajectory samples: only the frame's origin is carried, from the tool back
-        to the base, one rotation about z and one fixed 3x3 product per joint on (N,) columns,
-        instead of N 4x4 products per joint (numpy has no fast path for stacks of tiny
-        matrices; for 600 samples this is about 6x faster).
+        dozens to hundreds of trajectory samples: only the frame's origin is carried, from the
+        tool back to the base. Per joint that is a rotation about z, done as one complex
+        multiplication of (x + iy) by exp(i q) on a view of the (N, 3) points, and one fixed
+        3x3 product, instead of N 4x4 products per joint (numpy has no fast path for stacks
+        of tiny matrices: for 600 samples this is about 7x faster, for 50 about 1.7x).
         """
         q2 = np.atleast_2d(np.asarray(q, dtype=float))
-        c = np.cos(q2).T.copy()  # (7, N): contiguous rows per joint
-        s = np.sin(q2).T.copy()
-        g = self.frame_offset(frame)[:3, 3]
-        rot = np.empty((q2.shape[0], 3))
-        x: np.ndarray | float = float(g[0])
-        y: np.ndarray | float = float(g[1])
-        z: np.ndarray | float = float(g[2])
-        p = rot
+        rot = np.exp(1j * q2.T)  # (7, N)
+        p = np.empty((q2.shape[0], 3))
+        p[:] = self.frame_offset(frame)[:3, 3]
         for i in range(6, -1, -1):
-            # Rz(q_i) about the joint axis, then the joint's fixed origin in its parent.
-            rot[:, 0] = c[i] * x - s[i] * y
-            rot[:, 1] = s[i] * x + c[i] * y
-            rot[:, 2] = z
-            p = rot @ self._origin_Rt[i]  # type: ignore[attr-defined]
+            xy = p[:, :2].view(np.complex128)[:, 0]  # x + iy, a view into p
+            xy *= rot[i]
+            p = p @ self._origin_Rt[i]  # type: ignore[attr-defined]
             p += self._origin_t[i]  # type: ignore[attr-defined]
-            x, y, z = p[:, 0], p[:, 1], p[:, 2]
         return p
 
     def clip(self, q: np.ndarray) -> np.ndarray:
