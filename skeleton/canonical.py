@@ -495,12 +495,13 @@ def crotch_apex(
     (``v_gap``, the top of the gap on the strict mask). The coverage image still holds the
     gap's width with sub-pixel accuracy: on each row across the axis (in the garment frame)
     the missing coverage between the two legs' fully covered inner edges adds up to the gap
-    width ``w(v)`` [px]. Between two straight inner edges ``w`` is linear in ``v``; a line
-    fitted to the rows where the gap is open, extrapolated to ``w = 0``, gives the apex.
-    That also holds when a segmentation's closing filled the narrow top of the gap (the gap
-    keeps its width below that). The result stays within ``[v_gap, min(v_gap +
-    max_raise_frac, v_max)]`` and falls back to ``v_gap`` when the rows do not show a
-    narrowing gap (legs far apart: then ``v_gap`` is the apex).
+    width ``w(v)`` [px]. Between two straight inner edges ``w`` is linear in ``v``, and so
+    is the square root of the gap's area above ``v``; lines fitted to either where the gap
+    opens, extrapolated to zero, estimate the apex, and the higher estimate is kept when they
+    agree (the first is right when a segmentation's closing filled the narrow top of the
+    gap, the second where a sub-pixel gap makes the per-row width noisy). The result stays
+    within ``[v_gap, min(v_gap + max_raise_frac, v_max)]`` and falls back to ``v_gap`` when
+    the rows do not show a narrowing gap (legs far apart: then ``v_gap`` is the apex).
 
     Parameters
     ----------
@@ -537,25 +538,45 @@ def crotch_apex(
     between = (idx > l_stop[:, None]) & (idx < r_stop[:, None])
     width = ((1.0 - cov) * between).sum(axis=1) * step  # [px]
     ok = has_r & has_l
-    # Rows up to the first one where the legs' inner edges are out of reach; the upper
-    # stretch of the open gap (0.25 size) is the V's straight part next to its apex. Fitting
-    # the width itself (not, say, the gap's area above v) keeps the apex right when a
-    # morphological closing filled the gap's narrow top: beyond that the gap keeps its width.
     n_ok = int(np.argmin(ok)) if not ok.all() else len(ok)
+    # Rows up to the first one where the legs' inner edges are out of reach. Two estimates of
+    # the apex, both of which can only see the gap start too low, so the higher one counts,
+    # unless they disagree by more than 0.08 size: then one of them extrapolated a noisy
+    # stretch far up, and the lower one is kept:
+    # (1) a line fitted to the width over the gap's upper 0.25 size, extrapolated to zero;
+    #     it stays right when a closing filled the gap's narrow top (below that the gap
+    #     keeps its width);
+    # (2) the square root of the gap's area above v, A(v) = k/2 (v0 - v)^2 for a V: linear
+    #     in v and smooth where the per-row width of a sub-pixel gap is noise.
+    estimates = []
     open_rows = np.flatnonzero(width[:n_ok] > 0.3)
-    if open_rows.size < 5:
+    if open_rows.size >= 5:
+        first = int(open_rows[0])
+        rows = open_rows[open_rows <= first + int(0.25 * size / step)]
+        rows = rows[width[rows] < 0.15 * size]
+        if rows.size >= 5:
+            estimates.append(_zero_crossing(vs[rows], width[rows]))
+    area = np.cumsum(width[:n_ok]) * step  # [px^2]
+    started = np.flatnonzero(area > 1.0)
+    if started.size >= 5:
+        first = int(started[0])
+        rows = np.arange(first, min(first + int(0.2 * size / step), n_ok))
+        if rows.size >= 5:
+            estimates.append(_zero_crossing(vs[rows], np.sqrt(area[rows])))
+    found = [v for v in estimates if v is not None]
+    if not found:
         return v_gap
-    first = int(open_rows[0])
-    rows = open_rows[open_rows <= first + int(0.25 * size / step)]
-    rows = rows[width[rows] < 0.15 * size]
-    if rows.size < 5:
-        return v_gap
-    slope, icpt = np.polyfit(vs[rows], width[rows], 1)
-    if slope >= -1e-6:
-        return v_gap
-    v0 = -icpt / slope
+    apex = max(found) if max(found) - min(found) <= 0.08 else min(found)
     hi = v_gap + max_raise_frac if v_max is None else min(v_gap + max_raise_frac, v_max)
-    return float(min(max(v0, v_gap), max(hi, v_gap)))
+    return float(min(max(apex, v_gap), max(hi, v_gap)))
+
+
+def _zero_crossing(x: np.ndarray, y: np.ndarray) -> float | None:
+    """Where the least-squares line through (x, y) crosses zero, if it falls towards +x."""
+    slope, icpt = np.polyfit(x, y, 1)
+    if slope >= -1e-6:
+        return None
+    return float(-icpt / slope)
 
 
 def _axis_point(frame: Frame2D, v: float) -> np.ndarray:
