@@ -240,14 +240,18 @@ class _Segment:
         self.over: np.ndarray = (ext[:, 0] < q_lo) | (ext[:, 1] > q_hi)
 
 
+_ONES6 = np.ones(6, dtype=np.uint8)
+
+
 class _ProfileBank:
     """Vectorised sampling of many ruckig trajectories (same dof) at once.
 
     Strategy: each dof of a ruckig trajectory is 7 phases of constant jerk; we stack the phase
-    tables of all segments into one array ``(segments, dof, 5, 8)`` (rows: phase start times,
-    jerk, acceleration, velocity, position), then any set of (segment, time) samples is a
-    phase lookup, one gather and a cubic evaluation in numpy, instead of one ``at_time()`` call
-    per sample. Segments with a brake pre-phase (never produced by our inputs) fall back to
+    tables of all segments into one array ``(segments, dof, 8, 5)`` (per phase: start time,
+    jerk, and the acceleration, velocity and position at its start), then any set of
+    (segment, time) samples is a phase lookup, one gather of the 5 numbers of each sample's
+    phase and a cubic evaluation in numpy, instead of one ``at_time()`` call per
+    sample. Segments with a brake pre-phase (never produced by our inputs) fall back to
     ``at_time``.
     """
 
@@ -255,13 +259,19 @@ class _ProfileBank:
         self._trajs = [sg.traj for sg in segments]
         self._braked = np.array([sg.braked for sg in segments])
         raw = np.stack([sg.raw for sg in segments])  # (nseg, dof, 38)
-        tab = np.empty((*raw.shape[:2], 5, 8))
+        nseg, dof = raw.shape[:2]
+        cum = np.cumsum(raw[:, :, :7], axis=2)  # phase end times
+        tab = np.empty((nseg, dof, 8, 5))
         tab[:, :, 0, 0] = 0.0
-        np.cumsum(raw[:, :, :7], axis=2, out=tab[:, :, 0, 1:])
-        tab[:, :, 1, :7] = raw[:, :, 7:14]
-        tab[:, :, 1, 7] = 0.0
-        tab[:, :, 2:, :] = raw[:, :, 14:].reshape(raw.shape[0], raw.shape[1], 3, 8)
-        self._tab = tab
+        tab[:, :, 1:, 0] = cum
+        tab[:, :, :7, 1] = raw[:, :, 7:14]
+        tab[:, :, 7, 1] = 0.0
+        tab[:, :, :, 2:] = raw[:, :, 14:].reshape(nseg, dof, 3, 8).transpose(0, 1, 3, 2)
+        # Quantity-major (5, nseg * dof * 8): a gather yields one contiguous (n, dof) array
+        # per quantity, which keeps the cubic evaluation on contiguous memory.
+        self._tab = np.ascontiguousarray(tab.reshape(-1, 5).T)
+        self._dof = dof
+        self._bounds = np.ascontiguousarray(cum[:, :, :6])  # starts of phases 1..6
 
     @staticmethod
     def concat(banks: list[_ProfileBank]) -> _ProfileBank:
@@ -269,19 +279,21 @@ class _ProfileBank:
         out = object.__new__(_ProfileBank)
         out._trajs = [t for b in banks for t in b._trajs]
         out._braked = np.concatenate([b._braked for b in banks])
-        out._tab = np.concatenate([b._tab for b in banks])
+        out._tab = np.concatenate([b._tab for b in banks], axis=1)
+        out._dof = banks[0]._dof
+        out._bounds = np.concatenate([b._bounds for b in banks])
         return out
 
     def sample(self, seg: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """States (n, dof) of segments ``seg`` (n,) at local times ``tau`` (n,) [s]."""
-        tab = self._tab
-        sk = seg[:, None]
-        cols = np.arange(tab.shape[1])[None, :]
-        # phase index (n, dof): how many phase boundaries 1..6 lie at or before tau
-        k = np.sum(tau[:, None, None] >= tab[sk, cols, 0, 1:7], axis=2)
-        g = tab[sk, cols, :, k]  # (n, dof, 5): start time, j, a, v, p of the phase
-        dt = np.maximum(tau[:, None] - g[:, :, 0], 0.0)
-        jk, ak, vk, pk = g[:, :, 1], g[:, :, 2], g[:, :, 3], g[:, :, 4]
+        dof = self._dof
+        # phase index (n, dof): how many phase boundaries 1..6 lie at or before tau (a count
+        # of bytes by a small integer product: much cheaper than np.sum over a short axis)
+        after = tau[:, None, None] >= self._bounds[seg]
+        k = after.view(np.uint8) @ _ONES6
+        rows = (seg[:, None] * dof + np.arange(dof)) * 8 + k
+        t0, jk, ak, vk, pk = np.take(self._tab, rows, axis=1)  # each (n, dof)
+        dt = np.maximum(tau[:, None] - t0, 0.0)
         pos = pk + dt * (vk + dt * (ak / 2.0 + dt * jk / 6.0))
         vel = vk + dt * (ak + dt * jk / 2.0)
         acc = ak + dt * jk
