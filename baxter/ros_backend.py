@@ -36,14 +36,26 @@ from typing import Any
 
 import numpy as np
 
+from baxter.arm_fallback import plan_fold_either_arm
 from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
-from baxter.errors import BackendError, TrajectoryError
-from baxter.joint_trajectory import JointTrajectory, PhaseSpan
+from baxter.braking import braking_trajectory
+from baxter.errors import BackendError
+from baxter.joint_trajectory import JointTrajectory
 from baxter.model import ArmModel, BaxterModel, default_model
-from baxter.trajectory import FoldPlan, PlanOptions, plan_fold
+from baxter.trajectory import FoldPlan, PlanOptions
 from skeleton.camera import CameraModel
 
 _LOG = logging.getLogger(__name__)
+
+#: Re-exported: the brake moved to :mod:`baxter.braking` (both backends use it).
+__all__ = [
+    "GRIPPER_CLOSED_M",
+    "GRIPPER_OPEN_M",
+    "RosBackend",
+    "RosBackendConfig",
+    "braking_trajectory",
+    "image_to_rgb",
+]
 
 #: Finger joint positions [m] of the electric gripper (URDF l_gripper_l_finger_joint range).
 GRIPPER_OPEN_M = 0.020833
@@ -86,73 +98,6 @@ class RosBackendConfig:
         for name in ("joint_state_timeout_s", "image_timeout_s", "settle_timeout_s"):
             if not getattr(self, name) > 0:
                 raise BackendError(f"RosBackendConfig.{name} must be positive")
-
-
-def braking_trajectory(
-    arm: ArmModel,
-    q: np.ndarray,
-    v: np.ndarray,
-    a: np.ndarray,
-    *,
-    sample_rate_hz: float = 100.0,
-) -> JointTrajectory:
-    """A jerk-limited stop from the state (q, v, a) to rest, within the velocity, acceleration
-    and jerk limits (ruckig's velocity interface with target velocity zero).
-
-    Raises :class:`TrajectoryError` if ruckig fails. A stop that cannot avoid passing a
-    position limit (a joint running fast towards it) is still returned, because braking is
-    always better than not braking; it is logged as a warning and the robot's own joint limits
-    take over. Stops from our planned trajectories stay inside: the plans decelerate towards
-    a limit no harder than the brake does.
-    """
-    from ruckig import ControlInterface, InputParameter, Result, Ruckig, RuckigError, Trajectory
-
-    otg = Ruckig(arm.dof)
-    inp = InputParameter(arm.dof)
-    inp.control_interface = ControlInterface.Velocity
-    inp.current_position = np.asarray(q, dtype=float).tolist()
-    # An interpolated state can exceed a limit by rounding; ruckig needs a feasible start.
-    inp.current_velocity = np.clip(v, -arm.v_max, arm.v_max).tolist()
-    inp.current_acceleration = np.clip(a, -arm.a_max, arm.a_max).tolist()
-    inp.target_velocity = [0.0] * arm.dof
-    inp.target_acceleration = [0.0] * arm.dof
-    inp.max_velocity = arm.v_max.tolist()
-    inp.max_acceleration = arm.a_max.tolist()
-    inp.max_jerk = arm.j_max.tolist()
-    traj = Trajectory(arm.dof)
-    try:
-        result = otg.calculate(inp, traj)
-    except RuckigError as exc:
-        raise TrajectoryError(f"ruckig could not compute the braking motion: {exc}") from exc
-    if result not in (Result.Working, Result.Finished):
-        raise TrajectoryError(f"ruckig rejected the braking motion ({result.name})")
-    lo = np.array([b.min for b in traj.position_extrema])
-    hi = np.array([b.max for b in traj.position_extrema])
-    if np.any(lo < arm.q_min - 1e-6) or np.any(hi > arm.q_max + 1e-6):
-        _LOG.warning(
-            "braking from %s passes the position limits of the %s arm (range %s..%s)",
-            np.round(q, 3),
-            arm.arm,
-            np.round(lo, 3),
-            np.round(hi, 3),
-        )
-    duration = max(float(traj.duration), 1.0 / sample_rate_hz)
-    times = np.arange(0.0, duration, 1.0 / sample_rate_hz)
-    times = np.append(times, duration) if duration - times[-1] > 1e-6 else times
-    rows = [traj.at_time(float(t)) for t in times]
-    P = np.array([r[0] for r in rows])
-    V = np.array([r[1] for r in rows])
-    A = np.array([r[2] for r in rows])
-    V[-1] = 0.0
-    A[-1] = 0.0
-    return JointTrajectory(
-        joint_names=arm.joint_names,
-        times_s=times,
-        positions=P,
-        velocities=V,
-        accelerations=A,
-        phases=(PhaseSpan("brake", 0.0, duration),),
-    )
 
 
 @dataclass
@@ -302,8 +247,13 @@ class RosBackend:
 
     # ---------------------------------------------------------------- motion
     def plan(self, request: FoldRequest) -> FoldPlan:
-        """Plan ``request`` from the robot's current joints."""
-        return plan_fold(
+        """Plan ``request`` from the robot's current joints.
+
+        Without an arm in the request, an arm choice that cannot reach the whole path (e.g. the
+        pre-grasp point above a pick near the robot) falls back to the other arm, as in
+        simulation (:func:`baxter.arm_fallback.plan_fold_either_arm`).
+        """
+        return plan_fold_either_arm(
             request, self.joint_positions(), model=self.model, options=self.plan_options
         )
 

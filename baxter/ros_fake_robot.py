@@ -143,3 +143,9 @@ class FakeBaxterRobot:
         self._node.destroy_node()
         self._context.try_shutdown()
         self._thread.join(timeout=2.0)
+
+    def __enter__(self) -> FakeBaxterRobot:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -14,7 +14,7 @@ figures are kept in :attr:`PyBulletBackend.stats` (and ``benchmarks/sim_speed.py
 
 Operator stop: ``stop`` is checked at every physics step. When it is set, the arm brakes from
 its current state (position, velocity, acceleration) to rest with ruckig's velocity interface
-(:func:`baxter.ros_backend.braking_trajectory`, the same brake the real robot gets:
+(:func:`baxter.braking.braking_trajectory`, the same brake the real robot gets:
 jerk-limited, within the limits), the gripper opens so the garment drops, and
 :class:`~baxter.backend.FoldResult` comes back with ``completed=False``.
 
@@ -278,32 +278,13 @@ class PyBulletBackend:
             return plan.result(completed=True)
 
     def _plan(self, request: FoldRequest) -> FoldPlan:
-        """Plan the fold; when the planner's arm choice fails, try each arm explicitly.
+        """Plan the fold from the current joints; an arm choice that cannot reach the whole
+        path falls back to the other arm (:func:`baxter.arm_fallback.plan_fold_either_arm`)."""
+        from baxter.arm_fallback import plan_fold_either_arm
 
-        Why: the arm choice judges reachability at the pick and place points; near the robot
-        one arm can reach those but not the pre-grasp point above them, which the other arm
-        reaches (cross-body). Trying both keeps such folds executable.
-        """
-        from dataclasses import replace
-
-        from baxter.errors import IKError
-        from baxter.trajectory import plan_fold
-
-        q = self.joint_state()
-        try:
-            return plan_fold(request, q, model=self.model, options=self.plan_options)
-        except IKError as first:
-            if request.arm is not None:
-                raise
-            reasons = [str(first)]
-            for arm in ("left", "right"):
-                try:
-                    return plan_fold(
-                        replace(request, arm=arm), q, model=self.model, options=self.plan_options
-                    )
-                except IKError as exc:
-                    reasons.append(f"{arm} arm: {exc}")
-            raise IKError("no arm can execute the fold: " + " | ".join(reasons)) from first
+        return plan_fold_either_arm(
+            request, self.joint_state(), model=self.model, options=self.plan_options
+        )
 
     def park(self, *, stop: threading.Event | None = None) -> None:
         """Move both arms to their park poses (out of the camera's view) in simulated time."""
@@ -481,7 +462,7 @@ class PyBulletBackend:
     def _brake(
         self, arm: Arm, traj: JointTrajectory, t_s: float, progress: ProgressCallback
     ) -> float:
-        from baxter.ros_backend import braking_trajectory
+        from baxter.braking import braking_trajectory
 
         q, v, a = traj.state_at(t_s)
         brake = braking_trajectory(

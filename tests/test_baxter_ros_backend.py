@@ -240,7 +240,7 @@ def test_streamer_without_baxter_messages_names_the_missing_package() -> None:
 
 
 def test_braking_from_a_moving_state_ends_at_rest_within_limits() -> None:
-    from baxter.ros_backend import braking_trajectory
+    from baxter.braking import braking_trajectory
 
     arm = MODEL.left
     q = 0.5 * (arm.q_min + arm.q_max)
@@ -256,8 +256,8 @@ def test_braking_from_a_moving_state_ends_at_rest_within_limits() -> None:
 
 
 def test_ruckig_failures_become_trajectory_errors() -> None:
+    from baxter.braking import braking_trajectory
     from baxter.errors import TrajectoryError
-    from baxter.ros_backend import braking_trajectory
 
     with pytest.raises(TrajectoryError, match="ruckig"):
         braking_trajectory(MODEL.left, NEUTRAL_Q, np.full(7, np.nan), np.zeros(7))
@@ -270,3 +270,35 @@ def test_publishing_without_a_controller_is_a_clear_error(config: RosBackendConf
         traj = _min_jerk(NEUTRAL_Q, NEUTRAL_Q + 0.1, 0.5)
         with pytest.raises(BackendError, match="nothing subscribes"):
             b.publish_trajectory("left", traj)
+
+
+def test_braking_trajectory_is_still_importable_from_ros_backend() -> None:
+    # It moved to baxter.braking (both backends use it); old imports keep working.
+    from baxter import braking, ros_backend
+
+    assert ros_backend.braking_trajectory is braking.braking_trajectory
+
+
+def test_plan_near_the_robot_falls_back_to_the_arm_that_reaches_the_pre_grasp(
+    config: RosBackendConfig, backend: RosBackend
+) -> None:
+    # Regression (issue 3, gap a): from the park pose choose_arm picks the left arm for a pick
+    # at (0.263, 0.146), which it reaches on the table but not 10 cm above; the sim backend fell
+    # back to the right arm, the ROS backend raised IKError. Both now plan through
+    # baxter.arm_fallback.
+    from dataclasses import replace
+
+    from baxter.sim_scene import park_q
+
+    q_park = dict(
+        zip(MODEL.joint_names, np.concatenate([park_q("left"), park_q("right")]), strict=True)
+    )
+    table_z = -0.2
+    request = FoldRequest((0.263, 0.146, table_z), (0.45, 0.0, table_z), 0.1)
+    backend.plan_options = replace(OPTIONS, approach_height_m=0.10)
+    with FakeBaxterRobot(config=config, q_initial=q_park):
+        plan = backend.plan(request)
+    assert plan.arm == "right"
+    # The plan starts from the fake robot's joints (read over ROS), not from a default.
+    q_right = np.array([q_park[n] for n in MODEL.right.joint_names])
+    np.testing.assert_allclose(plan.trajectory.positions[0], MODEL.right.clip(q_right), atol=1e-9)

@@ -1,0 +1,66 @@
+"""Planning a fold with whichever arm can execute all of it.
+
+Why: :func:`baxter.kinematics.choose_arm` judges reachability at the pick and place points only.
+Near the robot (x below about 0.3 m) one arm reaches those but not the pre-grasp and retreat
+points ``approach_height_m`` above them, which the other arm, reaching across the body, does.
+Both execution backends (PyBullet and ROS 2) plan through :func:`plan_fold_either_arm` so that
+such folds run on the real robot exactly as they do in simulation.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from baxter.backend import Arm, FoldRequest
+from baxter.errors import IKError
+
+if TYPE_CHECKING:
+    from baxter.model import BaxterModel
+    from baxter.trajectory import FoldPlan, PlanOptions
+
+_LOG = logging.getLogger(__name__)
+
+_ARMS: tuple[Arm, Arm] = ("left", "right")
+
+
+def plan_fold_either_arm(
+    request: FoldRequest,
+    q_current: dict[str, float] | np.ndarray,
+    *,
+    model: BaxterModel | None = None,
+    options: PlanOptions | None = None,
+) -> FoldPlan:
+    """:func:`baxter.trajectory.plan_fold`, retrying with each arm when the arm choice fails.
+
+    A request that names its arm is planned for that arm only (the caller decided). Otherwise
+    the planner's own choice is tried first; if it raises :class:`IKError` (a point of the
+    path, typically the pre-grasp, is out of that arm's reach), the left and then the right arm
+    are planned explicitly and the first that succeeds is returned.
+
+    Raises
+    ------
+    IKError : no arm can execute the whole path; the message lists every arm's reason.
+    TrajectoryError : the motion cannot be timed (not retried: timing does not depend on
+        reachability).
+    """
+    from baxter.trajectory import plan_fold
+
+    try:
+        return plan_fold(request, q_current, model=model, options=options)
+    except IKError as first:
+        if request.arm is not None:
+            raise
+        reasons = [str(first)]
+        for arm in _ARMS:
+            try:
+                plan = plan_fold(replace(request, arm=arm), q_current, model=model, options=options)
+            except IKError as exc:
+                reasons.append(f"{arm} arm: {exc}")
+                continue
+            _LOG.info("arm choice failed (%s); the %s arm executes the fold", first, arm)
+            return plan
+        raise IKError("no arm can execute the fold: " + " | ".join(reasons)) from first

@@ -1,0 +1,48 @@
+"""Planning with whichever arm reaches the whole pick-lift-place path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from baxter.arm_fallback import plan_fold_either_arm
+from baxter.backend import FoldRequest
+from baxter.errors import IKError
+from baxter.kinematics import choose_arm
+from baxter.model import default_model
+from baxter.sim_scene import park_q
+from baxter.trajectory import plan_fold
+
+MODEL = default_model()
+TABLE_Z = -0.2
+# From the park pose (where both backends start a fold) the arm choice goes to the left arm.
+Q0 = np.concatenate([park_q("left"), park_q("right")])
+# At (0.263, 0.146) the left arm reaches the table but not the pre-grasp point 10 cm above it.
+NEAR = FoldRequest((0.263, 0.146, TABLE_Z), (0.45, 0.0, TABLE_Z), 0.1)
+
+
+def test_choose_arm_alone_picks_an_arm_that_cannot_reach_the_pre_grasp() -> None:
+    # The premise of the fallback: without it this fold is unplannable.
+    assert choose_arm(NEAR.p_world_pick, NEAR.p_world_place, Q0, model=MODEL) == "left"
+    with pytest.raises(IKError):
+        plan_fold(NEAR, Q0, model=MODEL)
+
+
+def test_fold_near_the_robot_is_planned_with_the_other_arm() -> None:
+    plan = plan_fold_either_arm(NEAR, Q0, model=MODEL)
+    assert plan.arm == "right"
+    assert plan.max_velocity_ratio <= 1.0 + 1e-9
+
+
+def test_a_request_naming_its_arm_is_not_silently_moved_to_the_other_arm() -> None:
+    from dataclasses import replace
+
+    with pytest.raises(IKError):
+        plan_fold_either_arm(replace(NEAR, arm="left"), Q0, model=MODEL)
+
+
+def test_a_fold_no_arm_reaches_names_every_arms_reason() -> None:
+    far = FoldRequest((1.6, 0.0, TABLE_Z), (1.5, 0.0, TABLE_Z), 0.1)
+    with pytest.raises(IKError, match="no arm can execute the fold") as info:
+        plan_fold_either_arm(far, Q0, model=MODEL)
+    assert "left arm:" in str(info.value) and "right arm:" in str(info.value)
