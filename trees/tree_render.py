@@ -1,36 +1,58 @@
 """Render the Algorithm 1 tree as text (always available), Graphviz dot, or SVG.
 
-SVG needs Graphviz's ``dot`` program (pydot calls it); without it the error says so and
-suggests ``--format dot`` (which any Graphviz viewer, or https://dreampuf.github.io/GraphvizOnline,
-turns into a picture).
+SVG comes from Graphviz's ``dot`` program (through pydot) when it is installed, because its
+layout is the best; on a pip-only machine without ``dot`` the built-in renderer
+(:mod:`trees.tree_svg`, a top-down layered layout) draws it instead, so ``--format svg`` always
+gives a picture.
 """
 
 from __future__ import annotations
 
 import shutil
+from typing import Literal
 
 import py_trees
 
 from skeleton.errors import FoldtreeError, InputError
 from trees.algorithm1 import create_root
 
+SvgEngine = Literal["auto", "graphviz", "builtin"]
 
-def render_tree(fmt: str, root: py_trees.behaviour.Behaviour | None = None) -> str:
+
+def render_tree(
+    fmt: str,
+    root: py_trees.behaviour.Behaviour | None = None,
+    *,
+    svg_engine: SvgEngine = "auto",
+) -> str:
     """The tree (default: :func:`create_root` with no infrastructure) as ``ascii``, ``dot``
-    or ``svg`` text."""
+    or ``svg`` text.
+
+    ``svg_engine`` picks who draws SVG: ``"auto"`` Graphviz when its ``dot`` program is on the
+    PATH, else the built-in layout; ``"graphviz"`` insists on Graphviz (error without it);
+    ``"builtin"`` always uses :func:`trees.tree_svg.tree_to_svg`.
+    """
+    if svg_engine not in ("auto", "graphviz", "builtin"):
+        raise InputError(f"unknown SVG engine {svg_engine!r}; valid: auto, graphviz, builtin")
     tree = root if root is not None else create_root()
     if fmt == "ascii":
         return py_trees.display.ascii_tree(tree)
     if fmt == "unicode":
         return py_trees.display.unicode_tree(tree)
+    if fmt == "svg" and (
+        svg_engine == "builtin" or (svg_engine == "auto" and shutil.which("dot") is None)
+    ):
+        from trees.tree_svg import tree_to_svg
+
+        return tree_to_svg(tree)
     if fmt in ("dot", "svg"):
         graph = py_trees.display.dot_tree(tree, with_blackboard_variables=False)
         if fmt == "dot":
             return str(graph.to_string())
         if shutil.which("dot") is None:
             raise FoldtreeError(
-                "SVG needs Graphviz's 'dot' program, which is not installed (apt install "
-                "graphviz); use --format dot and render it elsewhere, or --format ascii"
+                "SVG through Graphviz needs its 'dot' program, which is not installed (apt "
+                "install graphviz); the built-in SVG renderer needs nothing"
             )
         svg = graph.create(format="svg")
         return svg.decode("utf-8") if isinstance(svg, bytes) else str(svg)
