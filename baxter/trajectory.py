@@ -303,6 +303,17 @@ class _ProfileBank:
                 pos[i], vel[i], acc[i] = state
         return pos, vel, acc
 
+    def sample_positions(self, seg: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Positions (n, dof) only, as :meth:`sample` computes them (for the path checks)."""
+        if self._braked.any():
+            return self.sample(seg, tau)[0]
+        after = tau[:, None, None] >= self._bounds[seg]
+        k = after.view(np.uint8) @ _ONES6
+        rows = (seg[:, None] * self._dof + np.arange(self._dof)) * 8 + k
+        t0, jk, ak, vk, pk = np.take(self._tab, rows, axis=1)
+        dt = np.maximum(tau[:, None] - t0, 0.0)
+        return pk + dt * (vk + dt * (ak / 2.0 + dt * jk / 6.0))
+
 
 def _via_states(
     arm: ArmModel, q: np.ndarray, scale: float, slowdown: np.ndarray | None = None
@@ -396,17 +407,19 @@ class _Timer:
     ) -> _Segment:
         from ruckig import Result, RuckigError
 
-        key = np.concatenate([q0, v0, a0, q1, v1, a1]).tobytes()
+        state = np.concatenate([q0, v0, a0, q1, v1, a1])
+        key = state.tobytes()
         hit = self._cache.get(key)
         if hit is not None:
             return hit
+        x = state.tolist()
         inp = self._inp
-        inp.current_position = q0.tolist()
-        inp.current_velocity = v0.tolist()
-        inp.current_acceleration = a0.tolist()
-        inp.target_position = q1.tolist()
-        inp.target_velocity = v1.tolist()
-        inp.target_acceleration = a1.tolist()
+        inp.current_position = x[0:7]
+        inp.current_velocity = x[7:14]
+        inp.current_acceleration = x[14:21]
+        inp.target_position = x[21:28]
+        inp.target_velocity = x[28:35]
+        inp.target_acceleration = x[35:42]
         traj = self._Trajectory(7)
         try:
             result = self._otg.calculate(inp, traj)
@@ -621,6 +634,8 @@ def plan_fold(
 #: Curve parameters of the reference polylines (chord error of the arcs < 0.1 mm).
 _REF_S = np.linspace(0.0, 1.0, 33)
 _CHECK_FRACTIONS = np.array([0.15, 0.3, 0.5, 0.7, 0.85])
+#: Curve parameters (within a segment) of the 8-piece reference stretch of each segment.
+_CHECK_REF_U = np.linspace(0.0, 1.0, 9)
 #: Segments are refined above this fraction of the tolerance: the probes may miss the maximum.
 _CHECK_MARGIN = 0.8
 
@@ -641,10 +656,10 @@ def _check_deviation(
     nf = _CHECK_FRACTIONS.size
     seg = np.repeat(np.arange(nseg), nf)
     tau = (tc.durations[:, None] * _CHECK_FRACTIONS[None, :]).ravel()
-    qs = tc.bank.sample(seg, tau)[0]
+    qs = tc.bank.sample_positions(seg, tau)
     p = arm.fk_positions(qs).reshape(nseg, _CHECK_FRACTIONS.size, 3)
     # Reference stretch of each segment: 9 points of the curve between its via points.
-    u = np.linspace(0.0, 1.0, 9)
+    u = _CHECK_REF_U
     s_ref = chain.s[:-1, None] + (chain.s[1:] - chain.s[:-1])[:, None] * u[None, :]
     ref = chain.curve.fn(s_ref.ravel()).reshape(nseg, u.size, 3)
     a, b = ref[:, :-1], ref[:, 1:]  # (nseg, 8, 3)
