@@ -573,10 +573,16 @@ def crotch_apex(
 
 def _zero_crossing(x: np.ndarray, y: np.ndarray) -> float | None:
     """Where the least-squares line through (x, y) crosses zero, if it falls towards +x."""
-    slope, icpt = np.polyfit(x, y, 1)
+    # Closed form (np.polyfit's general solver costs more than the rest of the fit).
+    xm, ym = float(x.mean()), float(y.mean())
+    dx = x - xm
+    var = float(dx @ dx)
+    if var < 1e-12:
+        return None
+    slope = float(dx @ (y - ym)) / var
     if slope >= -1e-6:
         return None
-    return float(-icpt / slope)
+    return xm - ym / slope
 
 
 def _axis_point(frame: Frame2D, v: float) -> np.ndarray:
