@@ -157,6 +157,10 @@ class GarmentOutcome:
     Counting follows the paper: a representation error makes every proposal of that repetition
     wrong (the operator redefined the whole plan); otherwise a proposal is right when the operator
     sent it to the robot unchanged.
+
+    ``stopped`` marks the garment the operator's STOP interrupted: its folds so far are kept
+    (the user wants to see where the cloth was left) but its counts are incomplete, so reports
+    leave it out of the accuracies.
     """
 
     job: GarmentJob
@@ -170,6 +174,31 @@ class GarmentOutcome:
     skeleton: SkeletonGraph | None = field(default=None, repr=False, compare=False)
     before_image: np.ndarray | None = field(default=None, repr=False, compare=False)
     after_image: np.ndarray | None = field(default=None, repr=False, compare=False)
+    stopped: bool = False
+
+    @classmethod
+    def interrupted(
+        cls,
+        tally: GarmentTally,
+        *,
+        now_s: float,
+        skeleton: SkeletonGraph | None = None,
+        before_image: np.ndarray | None = None,
+    ) -> GarmentOutcome:
+        """The outcome of the garment a STOP interrupted, from its tally so far."""
+        return cls(
+            job=tally.job,
+            plan_steps=tally.plan_steps,
+            representation_accepted=bool(tally.representation_accepted),
+            proposal_errors=tally.proposal_errors,
+            executed=tuple(tally.executed),
+            duration_s=max(0.0, now_s - tally.started_s),
+            skeleton_error=tally.skeleton_error,
+            new_plan=tuple(tally.new_plan),
+            skeleton=skeleton,
+            before_image=before_image,
+            stopped=True,
+        )
 
     @property
     def proposals_correct(self) -> int:
@@ -189,4 +218,5 @@ class GarmentOutcome:
             "skeleton_error": self.skeleton_error,
             "executed": [e.to_json_dict() for e in self.executed],
             "new_plan": [a.to_json_dict() for a in self.new_plan],
+            "stopped": self.stopped,
         }

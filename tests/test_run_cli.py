@@ -168,3 +168,54 @@ def test_headset_run_over_real_tcp_with_the_simulated_headset(tmp_path: Path) ->
     run = json.loads((out / "run.json").read_text())
     assert run["operator"] == "headset" and run["garments_finished"] == 1
     assert run["decisions_recorded"] == 5  # accept, then propose + send for each of 2 steps
+
+
+def test_a_stop_mid_garment_keeps_that_garments_folds_and_reports_the_finished_ones(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # regression: a STOP mid-garment dropped that garment from the run's files entirely
+    kinds = ["accept_representation", *["propose_action", "send_action_to_robot"] * 2]
+    kinds += ["accept_representation", "propose_action", "send_action_to_robot", "stop"]
+    script = tmp_path / "stop.jsonl"
+    script.write_text(
+        "".join(json.dumps({"kind": k, "seq": i}) + "\n" for i, k in enumerate(kinds))
+    )
+    code, out = _run(
+        tmp_path, "--backend", "dry-run", "--garments", "2", "--operator", f"replay:{script}"
+    )
+    assert code == 0
+    assert (
+        "stopped by the operator during garment 1 after 1 completed fold" in capsys.readouterr().out
+    )
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "stopped"
+    assert run["garments_finished"] == 1 and run["garment_stopped"] == 1
+    finished, stopped = sorted((out / "garments").iterdir())
+    assert json.loads((finished / "result.json").read_text())["stopped"] is False
+    partial = json.loads((stopped / "result.json").read_text())
+    assert partial["stopped"] is True
+    assert [e["completed"] for e in partial["executed"]] == [True]
+    assert (stopped / "before.png").stat().st_size > 0
+    (row,) = list(csv.DictReader((out / "report.csv").open()))  # only the finished garment
+    assert row["repetitions"] == "1" and row["proposals_correct"] == "2"
+    assert "Stopped by the operator during garment 1" in (out / "report.md").read_text()
+
+
+def test_an_empty_plan_is_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # regression: a plan without actions got as far as the tree's setup and exited 1, not 2
+    doc = json.loads(Path(PLAN2).read_text())
+    doc["actions"] = []
+    empty = tmp_path / "empty.json"
+    empty.write_text(json.dumps(doc))
+    argv = [
+        "run",
+        "--class",
+        "short_sleeve_top",
+        "--plan",
+        str(empty),
+        "--out",
+        str(tmp_path / "o"),
+    ]
+    assert main([*argv, "--backend", "dry-run"]) == 2
+    assert "has no actions" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

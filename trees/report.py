@@ -101,8 +101,15 @@ def _pct(fraction: str) -> str:
     return f"{100.0 * a / b:.0f}%" if b else "-"
 
 
-def render_markdown(rows: Sequence[ItemRow], *, title: str, with_paper: bool = False) -> str:
-    """The table as Markdown (with the paper's numbers beside ours when asked)."""
+def render_markdown(
+    rows: Sequence[ItemRow],
+    *,
+    title: str,
+    with_paper: bool = False,
+    notes: Sequence[str] = (),
+) -> str:
+    """The table as Markdown (with the paper's numbers beside ours when asked), followed by
+    ``notes`` (one paragraph each, e.g. which garment a STOP interrupted)."""
     head = ["Class", "Folding plan", "Item", "Representation accuracy", "Proposal accuracy"]
     head.append("Folds executed")
     if with_paper:
@@ -151,6 +158,8 @@ def render_markdown(rows: Sequence[ItemRow], *, title: str, with_paper: bool = F
         "counted in the accuracies, as in the paper).",
         "",
     ]
+    for note in notes:
+        lines += [note, ""]
     return "\n".join(lines)
 
 
@@ -224,10 +233,16 @@ def write_png(path: str | Path, image_rgb: np.ndarray) -> Path:
 
 
 def write_report(
-    out_dir: str | Path, rows: Sequence[ItemRow], *, title: str, with_paper: bool = False
+    out_dir: str | Path,
+    rows: Sequence[ItemRow],
+    *,
+    title: str,
+    with_paper: bool = False,
+    notes: Sequence[str] = (),
 ) -> tuple[Path, Path]:
     """``out_dir/report.md`` and ``out_dir/report.csv`` (atomic writes)."""
     out = Path(out_dir)
-    md = write_atomic(out / "report.md", render_markdown(rows, title=title, with_paper=with_paper))
+    text = render_markdown(rows, title=title, with_paper=with_paper, notes=notes)
+    md = write_atomic(out / "report.md", text)
     cs = write_atomic(out / "report.csv", render_csv(rows))
     return md, cs

@@ -14,7 +14,10 @@
 4. writes per-garment results (``DIR/garments/NNN_ITEM_rR/result.json``, ``before.png``,
    ``after.png``, and ``new_plan.json`` when the operator defined a new plan) from a writer
    thread, and at the end ``DIR/report.md``, ``DIR/report.csv`` and
-   ``DIR/run.json``, all atomically.
+   ``DIR/run.json``, all atomically. A STOP ends the run (there is no resume): the report
+   then covers the garments finished before it, and the garment the STOP interrupted is written
+   to its folder with ``"stopped": true`` (before image, folds so far) and named in a note of
+   ``report.md``, outside the accuracies.
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ from behaviours.operator_channel import (
     PromptUpdate,
     WaitingFor,
 )
-from behaviours.workflow_state import GarmentJob, GarmentOutcome
+from behaviours.workflow_state import GarmentJob, GarmentOutcome, GarmentTally
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import XY
@@ -367,6 +370,25 @@ def write_garment(out_dir: Path, outcome: GarmentOutcome) -> Path:
 Clock = Callable[[], float]
 
 
+def _interrupted_garment(
+    storage: Mapping[str, Any], results: Sequence[GarmentOutcome], *, now_s: float
+) -> GarmentOutcome | None:
+    """The garment a STOP interrupted (``None`` when the STOP fell between garments).
+
+    Why: a STOP mid-garment used to drop that garment from the run's files entirely, although
+    the robot had already folded part of it; users expect the partial result on disk.
+    """
+    tally: GarmentTally | None = storage.get(K.TALLY)
+    if tally is None or any(o.job.index == tally.job.index for o in results):
+        return None
+    return GarmentOutcome.interrupted(
+        tally,
+        now_s=now_s,
+        skeleton=storage.get(K.SKELETON),
+        before_image=storage.get(K.BEFORE_IMAGE),
+    )
+
+
 def run_main_job(
     options: RunOptions,
     *,
@@ -381,11 +403,13 @@ def run_main_job(
     options (the experiment reuses one simulator for all its configurations)."""
     stream = err if err is not None else sys.stderr
     out_dir = Path(options.out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create the output folder {out_dir}: {exc.strerror}") from None
     plan = options.plan
+    if not plan.actions:
+        # regression: an empty plan got as far as the tree's setup and exited 1, not 2
+        raise InputError(
+            f"plan {plan.name or 'plan'!r} has no actions; nothing to replicate (add actions "
+            "with 'foldtree plan new ... --action PICK:PLACE')"
+        )
     if plan.garment_class != options.garment_class:
         raise InputError(
             f"the plan is for {plan.garment_class.value!r} but --class is "
@@ -398,6 +422,10 @@ def run_main_job(
         seed=options.seed,
         first_index=options.first_index,
     )
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the output folder {out_dir}: {exc.strerror}") from None
 
     own_backend = backend is None
     if backend is None:
@@ -496,9 +524,25 @@ def run_main_job(
         if own_backend:
             backend.close()
 
-    results: list[GarmentOutcome] = list(
-        py_trees.blackboard.Blackboard.storage.get(K.RESULTS) or []
-    )
+    storage = py_trees.blackboard.Blackboard.storage
+    results: list[GarmentOutcome] = list(storage.get(K.RESULTS) or [])
+    notes: list[str] = []
+    interrupted = None
+    if status == "stopped":
+        interrupted = _interrupted_garment(storage, results, now_s=clock())
+    if interrupted is not None:
+        folder = write_garment(out_dir, interrupted)
+        done = sum(e.completed for e in interrupted.executed)
+        notes.append(
+            f"Stopped by the operator during garment {interrupted.job.index} "
+            f"({interrupted.job.item}, repeat {interrupted.job.repeat + 1}) after {done} "
+            f"completed fold(s); it is not counted above (its decisions were incomplete). "
+            f"Its before image and folds so far: {folder.relative_to(out_dir)}/."
+        )
+        message = (
+            f"stopped by the operator during garment {interrupted.job.index} after {done} "
+            f"completed fold(s) (partial result in {folder})"
+        )
     plan_name = plan.name or "plan"
     rows = [*options.extra_report_rows]
     rows += item_rows(results, plan=plan_name, plan_steps=len(plan.actions))
@@ -506,7 +550,7 @@ def run_main_job(
         f"foldtree run: {options.garment_class.value}, {len(plan.actions)}-step plan "
         f"{plan_name!r}, operator {_operator_label(options)}"
     )
-    write_report(out_dir, rows, title=title)
+    write_report(out_dir, rows, title=title, notes=notes)
     wall = time.monotonic() - started
     write_atomic(
         out_dir / "run.json",
@@ -522,6 +566,7 @@ def run_main_job(
                 "seed": options.seed,
                 "garments": len(jobs),
                 "garments_finished": len(results),
+                "garment_stopped": None if interrupted is None else interrupted.job.index,
                 "wall_time_s": wall,
                 "decisions_recorded": recorder.count,
                 "tree_changes": monitor.changes,
