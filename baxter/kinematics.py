@@ -81,6 +81,10 @@ def jacobian(
     return T, J
 
 
+_YZX = np.array([1, 2, 0])
+_ZXY = np.array([2, 0, 1])
+
+
 def _topdown_system(arm: ArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tool position (N, 3), tool z axis (N, 3) and the 6x7 task Jacobian (N, 6, 7) whose
     angular rows have the free yaw (rotation about the tool z axis) projected out."""
@@ -90,9 +94,8 @@ def _topdown_system(arm: ArmModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarra
     z = frames[:, :, :3, 2]  # (N, 7, 3) joint axes
     d = pe[:, None, :] - frames[:, :, :3, 3]
     J = np.empty((q.shape[0], 6, 7))
-    J[:, 0] = z[:, :, 1] * d[:, :, 2] - z[:, :, 2] * d[:, :, 1]
-    J[:, 1] = z[:, :, 2] * d[:, :, 0] - z[:, :, 0] * d[:, :, 2]
-    J[:, 2] = z[:, :, 0] * d[:, :, 1] - z[:, :, 1] * d[:, :, 0]
+    # Linear rows: z x d for all three components at once (the same products, elementwise).
+    J[:, :3] = (z[:, :, _YZX] * d[:, :, _ZXY] - z[:, :, _ZXY] * d[:, :, _YZX]).transpose(0, 2, 1)
     along = np.einsum("ni,nji->nj", ze, z)  # (N, 7) yaw component of each joint axis
     J[:, 3:] = z.transpose(0, 2, 1) - ze[:, :, None] * along[:, None, :]
     return pe, ze, J
@@ -266,7 +269,11 @@ def ik_path(
     seeds = arm.clip(q_out[0] + (P[1:] - P[0]) @ pinv.T)
     q_rest, ok = solve_batch(arm, P[1:], seeds, options=options)
     q_out[1:] = q_rest
-    for i in range(1, n):
+    # Points up to the first failure keep their batch solutions: find it in one pass, then
+    # walk on point by point (a re-solve changes the predecessor of the next point).
+    fine = ok & (np.max(np.abs(np.diff(q_out, axis=0)), axis=1) <= options.max_path_step_rad)
+    first = 1 + int(np.argmin(fine)) if not fine.all() else n
+    for i in range(first, n):
         jump = np.max(np.abs(q_out[i] - q_out[i - 1]))
         if ok[i - 1] and jump <= options.max_path_step_rad:
             continue
