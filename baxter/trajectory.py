@@ -240,7 +240,7 @@ class _Segment:
         self.over: np.ndarray = (ext[:, 0] < q_lo) | (ext[:, 1] > q_hi)
 
 
-_ONES6 = np.ones(6, dtype=np.uint8)
+_bitwise_count = getattr(np, "bitwise_count", None)
 
 
 class _ProfileBank:
@@ -271,7 +271,11 @@ class _ProfileBank:
         # per quantity, which keeps the cubic evaluation on contiguous memory.
         self._tab = np.ascontiguousarray(tab.reshape(-1, 5).T)
         self._dof = dof
-        self._bounds = np.ascontiguousarray(cum[:, :, :6])  # starts of phases 1..6
+        # Starts of phases 1..6, padded with +inf to 8 per dof: a sample's phase index is
+        # then the popcount of its 8 comparison bytes read as one 64-bit word.
+        bounds = np.full((nseg, dof, 8), np.inf)
+        bounds[:, :, :6] = cum[:, :, :6]
+        self._bounds = bounds
 
     @staticmethod
     def concat(banks: list[_ProfileBank]) -> _ProfileBank:
@@ -284,13 +288,21 @@ class _ProfileBank:
         out._bounds = np.concatenate([b._bounds for b in banks])
         return out
 
+    def _phase_index(self, seg: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """(n, dof) how many phase boundaries 1..6 lie at or before ``tau`` (the phase index).
+
+        Counted as set bits of the 8 comparison bytes per dof viewed as one uint64 (much
+        cheaper than np.sum over a short axis).
+        """
+        after = tau[:, None, None] >= self._bounds[seg]  # (n, dof, 8) bool, C-contiguous
+        if _bitwise_count is None:  # numpy < 2.0
+            return after.view(np.uint8) @ np.ones(8, dtype=np.uint8)
+        return _bitwise_count(after.view(np.uint64))[:, :, 0]
+
     def sample(self, seg: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """States (n, dof) of segments ``seg`` (n,) at local times ``tau`` (n,) [s]."""
         dof = self._dof
-        # phase index (n, dof): how many phase boundaries 1..6 lie at or before tau (a count
-        # of bytes by a small integer product: much cheaper than np.sum over a short axis)
-        after = tau[:, None, None] >= self._bounds[seg]
-        k = after.view(np.uint8) @ _ONES6
+        k = self._phase_index(seg, tau)
         rows = (seg[:, None] * dof + np.arange(dof)) * 8 + k
         t0, jk, ak, vk, pk = np.take(self._tab, rows, axis=1)  # each (n, dof)
         dt = np.maximum(tau[:, None] - t0, 0.0)
@@ -307,8 +319,7 @@ class _ProfileBank:
         """Positions (n, dof) only, as :meth:`sample` computes them (for the path checks)."""
         if self._braked.any():
             return self.sample(seg, tau)[0]
-        after = tau[:, None, None] >= self._bounds[seg]
-        k = after.view(np.uint8) @ _ONES6
+        k = self._phase_index(seg, tau)
         rows = (seg[:, None] * self._dof + np.arange(self._dof)) * 8 + k
         t0, jk, ak, vk, pk = np.take(self._tab, rows, axis=1)
         dt = np.maximum(tau[:, None] - t0, 0.0)
@@ -758,12 +769,13 @@ def _assemble(
     tau = np.minimum(times[moving] - starts[idx[moving]], durs[idx[moving]])
     bank = _ProfileBank.concat([tc.bank for tc in timed])
     P[moving], V[moving], A[moving] = bank.sample(seg_of_piece[idx[moving]], tau)
-    spans: list[PhaseSpan] = []
+    merged: list[list] = []  # [label, t_start, t_end] of consecutive pieces of one phase
     for t0, dur, label, _ in pieces:
-        if spans and spans[-1].label == label:
-            spans[-1] = PhaseSpan(label, spans[-1].t_start_s, t0 + dur)
+        if merged and merged[-1][0] == label:
+            merged[-1][2] = t0 + dur
         else:
-            spans.append(PhaseSpan(label, t0, t0 + dur))
+            merged.append([label, t0, t0 + dur])
+    spans = [PhaseSpan(label, t0, t1) for label, t0, t1 in merged]
     traj = JointTrajectory(
         joint_names=arm.joint_names,
         times_s=times,
