@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import collections
 import logging
+import time
+from collections.abc import Callable
 from typing import Any
 
 import py_trees
@@ -83,18 +85,34 @@ class HaltRobot(py_trees.behaviour.Behaviour):
     """The stop branch: waits until the fold being executed has braked, then SUCCESS.
 
     The motion leaf was already preempted (its ``terminate`` set the stop event); this leaf only
-    waits for the braking trajectory to end, so the run ends with the robot at rest.
+    waits for the braking trajectory to end, so the run ends with the robot at rest. Like every
+    wait it has a timeout: a backend that never reports rest within ``brake_timeout_s`` (of the
+    injected ``clock``) makes this leaf FAIL, so the run ends as *failed* with a message telling
+    the user to check the robot, instead of hanging with the robot in an unknown state.
 
     Reads: ``MOTION_FUTURE``, ``CURRENT_JOB``.
     """
 
-    def __init__(self, name: str = "Halt robot", *, channel: OperatorChannel | None) -> None:
+    def __init__(
+        self,
+        name: str = "Halt robot",
+        *,
+        channel: OperatorChannel | None,
+        clock: Callable[[], float] = time.monotonic,
+        brake_timeout_s: float = 30.0,
+    ) -> None:
         super().__init__(name=name)
+        if not brake_timeout_s > 0:
+            raise FoldtreeError(f"brake_timeout_s must be > 0 s, got {brake_timeout_s!r}")
         self._channel = channel
+        self._clock = clock
+        self._brake_timeout_s = brake_timeout_s
+        self._since_s = 0.0
         self.blackboard = self.attach_blackboard_client(name=name)
         register_keys(self.blackboard, reads=(K.MOTION_FUTURE, K.CURRENT_JOB))
 
     def initialise(self) -> None:
+        self._since_s = self._clock()
         if self._channel is not None:
             job = get_or(self.blackboard, K.CURRENT_JOB, None)
             self._channel.publish(
@@ -109,6 +127,15 @@ class HaltRobot(py_trees.behaviour.Behaviour):
     def update(self) -> Status:
         future = get_or(self.blackboard, K.MOTION_FUTURE, None)
         if future is not None and not future.done():
+            waited = self._clock() - self._since_s
+            if waited > self._brake_timeout_s:
+                self.feedback_message = (
+                    f"stopped by the operator, but the robot did not report rest within "
+                    f"{self._brake_timeout_s:.0f} s: check the robot (its own e-stop) before "
+                    "going near it"
+                )
+                _log.error(self.feedback_message)
+                return Status.FAILURE
             self.feedback_message = "stopped by the operator: robot braking"
             return Status.RUNNING
         self.feedback_message = "stopped by the operator: robot at rest"

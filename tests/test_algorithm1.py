@@ -14,6 +14,7 @@ from behaviours import blackboard_keys as K
 from behaviours.operator_channel import (
     Decision,
     DecisionKind,
+    InProcessChannel,
     ProgressUpdate,
     ProposalUpdate,
     SkeletonUpdate,
@@ -167,6 +168,29 @@ def test_stop_during_a_fold_brakes_the_robot_and_halts_the_run(rigs: list[Rig]) 
     assert fold.duration_s < 7.0
     assert rig.results() == []  # the first garment never finished, the second never started
     assert rig.tree.tip().name == "Halt robot"
+
+
+def test_halt_robot_fails_with_a_message_when_the_robot_never_reports_rest() -> None:
+    # regression: the stop branch waited for the braking motion without any timeout
+    import concurrent.futures
+
+    from _tree_rig import FakeClock
+
+    from behaviours.operator_inbox import HaltRobot
+
+    clock = FakeClock()
+    halt = HaltRobot(channel=InProcessChannel(), clock=clock, brake_timeout_s=5.0)
+    never_at_rest: concurrent.futures.Future[object] = concurrent.futures.Future()
+    py_trees.blackboard.Blackboard.set(K.MOTION_FUTURE, never_at_rest)
+    halt.tick_once()
+    assert halt.status == Status.RUNNING and "braking" in halt.feedback_message
+    clock.advance(4.9)
+    halt.tick_once()
+    assert halt.status == Status.RUNNING
+    clock.advance(0.2)
+    halt.tick_once()
+    assert halt.status == Status.FAILURE
+    assert "did not report rest within 5 s" in halt.feedback_message
 
 
 def _silent_rig(rigs: list[Rig], policy: TimeoutPolicy) -> Rig:

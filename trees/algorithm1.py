@@ -218,7 +218,10 @@ def create_root(
     stop = py_trees.composites.Sequence(
         name="Operator stop",
         memory=False,
-        children=[_is("STOP requested?", K.STOP_REQUESTED, True), HaltRobot(channel=channel)],
+        children=[
+            _is("STOP requested?", K.STOP_REQUESTED, True),
+            HaltRobot(channel=channel, clock=clock),
+        ],
     )
     return py_trees.composites.Sequence(
         name="Foldtree",
