@@ -592,8 +592,11 @@ def plan_fold(
     chain_worst = [0.0] * len(chains)
     for _round in range(options.max_refinements + 1):
         refine: dict[int, list[int]] = {}
-        for ci in dirty:
-            chain_worst[ci], bad = _check_deviation(arm, chains[ci], timed[ci], options)
+        checked = _check_deviations(
+            arm, [chains[ci] for ci in dirty], [timed[ci] for ci in dirty], options
+        )
+        for ci, (chain_dev, bad) in zip(dirty, checked, strict=True):
+            chain_worst[ci] = chain_dev
             if bad:
                 refine[ci] = bad
         worst = max(chain_worst)
@@ -651,37 +654,57 @@ _CHECK_REF_U = np.linspace(0.0, 1.0, 9)
 _CHECK_MARGIN = 0.8
 
 
-def _check_deviation(
-    arm: ArmModel, chain: _Chain, tc: _TimedChain, options: PlanOptions
-) -> tuple[float, list[int]]:
-    """Max deviation of one chain from its Cartesian curve, and the segments to refine.
+def _check_deviations(
+    arm: ArmModel, chains: list[_Chain], timed: list[_TimedChain], options: PlanOptions
+) -> list[tuple[float, list[int]]]:
+    """Max deviation of each chain from its Cartesian curve, and the segments to refine.
 
     Each segment is probed at five instants between its via points, where a jerk-limited
     segment strays furthest from the path, against the stretch of the curve between those via
     points (a conservative distance); the probes can miss the maximum slightly, so segments
-    above ``_CHECK_MARGIN * max_deviation_m`` are refined.
+    above ``_CHECK_MARGIN * max_deviation_m`` are refined. All chains are checked in one
+    batch (one profile sampling, one FK, one distance computation): per segment the
+    arithmetic is the same as checking the chains one by one.
     """
-    if chain.curve is None:
-        return 0.0, []
-    nseg = len(tc.segments)
+    out: list[tuple[float, list[int]]] = [(0.0, [])] * len(chains)
+    todo = [i for i, c in enumerate(chains) if c.curve is not None]
+    if not todo:
+        return out
+    nsegs = [len(timed[i].segments) for i in todo]
+    total = sum(nsegs)
     nf = _CHECK_FRACTIONS.size
-    seg = np.repeat(np.arange(nseg), nf)
-    tau = (tc.durations[:, None] * _CHECK_FRACTIONS[None, :]).ravel()
-    qs = tc.bank.sample_positions(seg, tau)
-    p = arm.fk_positions(qs).reshape(nseg, _CHECK_FRACTIONS.size, 3)
+    bank = (
+        timed[todo[0]].bank
+        if len(todo) == 1
+        else _ProfileBank.concat([timed[i].bank for i in todo])
+    )
+    durations = np.concatenate([timed[i].durations for i in todo])
+    seg = np.repeat(np.arange(total), nf)
+    tau = (durations[:, None] * _CHECK_FRACTIONS[None, :]).ravel()
+    qs = bank.sample_positions(seg, tau)
+    p = arm.fk_positions(qs).reshape(total, nf, 3)
     # Reference stretch of each segment: 9 points of the curve between its via points.
     u = _CHECK_REF_U
-    s_ref = chain.s[:-1, None] + (chain.s[1:] - chain.s[:-1])[:, None] * u[None, :]
-    ref = chain.curve.fn(s_ref.ravel()).reshape(nseg, u.size, 3)
-    a, b = ref[:, :-1], ref[:, 1:]  # (nseg, 8, 3)
+    refs = []
+    for i, n in zip(todo, nsegs, strict=True):
+        chain = chains[i]
+        s_ref = chain.s[:-1, None] + (chain.s[1:] - chain.s[:-1])[:, None] * u[None, :]
+        refs.append(chain.curve.fn(s_ref.ravel()).reshape(n, u.size, 3))  # type: ignore[union-attr]
+    ref = refs[0] if len(refs) == 1 else np.concatenate(refs)
+    a, b = ref[:, :-1], ref[:, 1:]  # (total, 8, 3)
     ab = b - a
     denom = np.maximum(np.einsum("skj,skj->sk", ab, ab), 1e-18)
-    ap = p[:, :, None, :] - a[:, None]  # (nseg, 5, 8, 3)
+    ap = p[:, :, None, :] - a[:, None]  # (total, 5, 8, 3)
     t = np.clip(np.einsum("sfkj,skj->sfk", ap, ab) / denom[:, None], 0.0, 1.0)
     diff = ap - t[..., None] * ab[:, None]
     d = np.sqrt(np.min(np.einsum("sfkj,sfkj->sfk", diff, diff), axis=2)).max(axis=1)
-    bad = np.nonzero(d > _CHECK_MARGIN * options.max_deviation_m)[0]
-    return float(d.max()), bad.tolist()
+    limit = _CHECK_MARGIN * options.max_deviation_m
+    start = 0
+    for i, n in zip(todo, nsegs, strict=True):
+        di = d[start : start + n]
+        out[i] = (float(di.max()), np.nonzero(di > limit)[0].tolist())
+        start += n
+    return out
 
 
 def _refine_chain(arm: ArmModel, chain: _Chain, seg_ids: list[int], options: PlanOptions) -> _Chain:
