@@ -31,6 +31,8 @@ GARMENT_JOBS = f"{NAMESPACE}/garment_jobs"
 RESULTS = f"{NAMESPACE}/results"
 #: concurrent.futures.Future | None: the fold being executed (the stop branch waits on it).
 MOTION_FUTURE = f"{NAMESPACE}/motion_future"
+#: str: why the stop branch could not confirm the robot at rest ("" when it could).
+HALT_FAILURE = f"{NAMESPACE}/halt_failure"
 
 # -- the current garment -----------------------------------------------------------------------
 #: GarmentJob: the garment being folded.
@@ -71,6 +73,7 @@ ALL_KEYS: tuple[str, ...] = (
     GARMENT_JOBS,
     RESULTS,
     MOTION_FUTURE,
+    HALT_FAILURE,
     CURRENT_JOB,
     TALLY,
     GROUND_TRUTH,

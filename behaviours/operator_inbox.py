@@ -86,11 +86,13 @@ class HaltRobot(py_trees.behaviour.Behaviour):
 
     The motion leaf was already preempted (its ``terminate`` set the stop event); this leaf only
     waits for the braking trajectory to end, so the run ends with the robot at rest. Like every
-    wait it has a timeout: a backend that never reports rest within ``brake_timeout_s`` (of the
-    injected ``clock``) makes this leaf FAIL, so the run ends as *failed* with a message telling
-    the user to check the robot, instead of hanging with the robot in an unknown state.
+    wait it has a timeout: when the backend does not report rest within ``brake_timeout_s`` (of
+    the injected ``clock``), the leaf writes why to ``HALT_FAILURE`` and still returns SUCCESS.
+    Why not FAILURE: the stop branch sits first in a selector, and a failing stop branch would
+    let the selector resume folding; the run must end either way, and the runner reports it
+    as *failed* with this message (check the robot) instead of hanging.
 
-    Reads: ``MOTION_FUTURE``, ``CURRENT_JOB``.
+    Reads: ``MOTION_FUTURE``, ``CURRENT_JOB``. Writes: ``HALT_FAILURE``.
     """
 
     def __init__(
@@ -109,10 +111,13 @@ class HaltRobot(py_trees.behaviour.Behaviour):
         self._brake_timeout_s = brake_timeout_s
         self._since_s = 0.0
         self.blackboard = self.attach_blackboard_client(name=name)
-        register_keys(self.blackboard, reads=(K.MOTION_FUTURE, K.CURRENT_JOB))
+        register_keys(
+            self.blackboard, reads=(K.MOTION_FUTURE, K.CURRENT_JOB), writes=(K.HALT_FAILURE,)
+        )
 
     def initialise(self) -> None:
         self._since_s = self._clock()
+        self.blackboard.set(K.HALT_FAILURE, "")
         if self._channel is not None:
             job = get_or(self.blackboard, K.CURRENT_JOB, None)
             self._channel.publish(
@@ -135,7 +140,8 @@ class HaltRobot(py_trees.behaviour.Behaviour):
                     "going near it"
                 )
                 _log.error(self.feedback_message)
-                return Status.FAILURE
+                self.blackboard.set(K.HALT_FAILURE, self.feedback_message)
+                return Status.SUCCESS
             self.feedback_message = "stopped by the operator: robot braking"
             return Status.RUNNING
         self.feedback_message = "stopped by the operator: robot at rest"

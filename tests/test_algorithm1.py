@@ -3,6 +3,7 @@ injected clock, on the dry-run backend (real rendering, real skeleton, real moti
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator
 
 import py_trees
@@ -10,6 +11,7 @@ import pytest
 from _tree_rig import Rig, d, make_rig
 from py_trees.common import Status
 
+from baxter.backend import FoldRequest, FoldResult, ProgressCallback
 from behaviours import blackboard_keys as K
 from behaviours.operator_channel import (
     Decision,
@@ -189,8 +191,38 @@ def test_halt_robot_fails_with_a_message_when_the_robot_never_reports_rest() -> 
     assert halt.status == Status.RUNNING
     clock.advance(0.2)
     halt.tick_once()
-    assert halt.status == Status.FAILURE
-    assert "did not report rest within 5 s" in halt.feedback_message
+    # SUCCESS so that the stop selector never falls through to folding; the runner fails the run
+    assert halt.status == Status.SUCCESS
+    failure = py_trees.blackboard.Blackboard.get(K.HALT_FAILURE)
+    assert failure == halt.feedback_message
+    assert "did not report rest within 5 s" in failure
+
+
+class _BrakelessBackend(DryRunBackend):
+    """Fault injection: a backend that ignores the stop event (its folds always run out)."""
+
+    def execute_fold(
+        self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
+    ) -> FoldResult:
+        return super().execute_fold(request, progress=progress, stop=threading.Event())
+
+
+def test_a_robot_that_never_brakes_ends_the_run_instead_of_resuming_the_fold(
+    rigs: list[Rig],
+) -> None:
+    deaf = _BrakelessBackend(time_scale=0.2)
+    rig = _rig(rigs, operator=ReplayOperator(ALL_ACCEPTED * 2), garments=2, backend=deaf)
+    rig.tick_until(lambda: any(isinstance(u, ProgressUpdate) for u in rig.published))
+    future = py_trees.blackboard.Blackboard.get(K.MOTION_FUTURE)
+    rig.channel.submit(Decision(kind=A.STOP, seq=10_000))
+    rig.tick()
+    rig.tick()
+    assert not future.done()
+    rig.clock.advance(31.0)  # past the stop branch's 30 s brake timeout
+    rig.tick()
+    assert rig.root.status == Status.SUCCESS  # the run ended; the selector did not fall through
+    assert "did not report rest" in py_trees.blackboard.Blackboard.get(K.HALT_FAILURE)
+    assert py_trees.blackboard.Blackboard.get(K.MOTION_FUTURE) is future  # no new fold began
 
 
 def _silent_rig(rigs: list[Rig], policy: TimeoutPolicy) -> Rig:

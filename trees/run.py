@@ -507,6 +507,9 @@ def run_main_job(
             status = "failed"
             tip = tree.tip()
             message = f"{tip.name}: {tip.feedback_message}" if tip is not None else "failed"
+        elif py_trees.blackboard.Blackboard.storage.get(K.HALT_FAILURE):
+            status = "failed"
+            message = str(py_trees.blackboard.Blackboard.storage[K.HALT_FAILURE])
         elif stopped:
             status, message = "stopped", "stopped by the operator"
         else:
