@@ -130,6 +130,7 @@ def solve_batch(
     tol2 = options.position_tol_m**2
     cos_tol = np.cos(options.tilt_tol_rad)
     q_min, q_max = arm.q_min, arm.q_max
+    max_step = options.max_step_rad
     # The unconverged rows live in contiguous working arrays (qa, pa) and are written back to
     # q only when they converge or the solver stops: the arithmetic per row is exactly that
     # of iterating on q[active] in place, without a gather and a scatter per iteration.
@@ -167,9 +168,9 @@ def solve_batch(
         if blocked.any():
             rows = np.any(blocked, axis=1)
             dq[rows] = _dls_step(J[rows] * (~blocked[rows])[:, None, :], ea[rows], lam2_eye)
-        step = np.max(np.abs(dq), axis=1, keepdims=True)
-        dq *= np.minimum(1.0, options.max_step_rad / np.maximum(step, 1e-12))
-        qa = np.clip(qa + dq, q_min, q_max)
+        step = np.abs(dq).max(axis=1, keepdims=True)
+        dq *= np.minimum(1.0, max_step / np.maximum(step, 1e-12))
+        qa = np.minimum(np.maximum(qa + dq, q_min), q_max)  # = np.clip, without its overhead
     q[active] = qa
     return q, ok
 
@@ -182,7 +183,9 @@ def _norm(x: np.ndarray) -> np.ndarray:
 def _dls_step(J: np.ndarray, e: np.ndarray, lam2_eye: np.ndarray) -> np.ndarray:
     """dq = J^T (J J^T + lambda^2 I)^-1 e, batched: J (N,6,7), e (N,6) -> (N,7)."""
     Jt = J.transpose(0, 2, 1)
-    y = np.linalg.solve(J @ Jt + lam2_eye, e[:, :, None])
+    A = J @ Jt
+    A += lam2_eye
+    y = np.linalg.solve(A, e[:, :, None])
     return (Jt @ y)[:, :, 0]
 
 
@@ -263,8 +266,7 @@ def ik_path(
     if n == 1:
         return q_out
     # Seeds: q0 plus the Jacobian pseudo-inverse prediction for each point's offset from P[0].
-    _, J = jacobian(arm, q_out[:1])
-    Jp = J[0, :3]
+    Jp = _topdown_system(arm, q_out[:1])[2][0, :3]  # the linear rows of jacobian()
     pinv = Jp.T @ np.linalg.inv(Jp @ Jp.T + 1e-4 * np.eye(3))
     seeds = arm.clip(q_out[0] + (P[1:] - P[0]) @ pinv.T)
     q_rest, ok = solve_batch(arm, P[1:], seeds, options=options)
