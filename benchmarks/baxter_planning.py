@@ -7,10 +7,14 @@ duration with a baseline at the same joint velocity and acceleration limits: syn
 trapezoidal velocity profiles (infinite jerk) through the same joint via points, stopping at
 each one, plus the same gripper dwells. Both run in this process on the same folds.
 
-Run: ``.venv/bin/python benchmarks/baxter_planning.py [--folds 50] [--seed 0]``.
-Goal: median planning time <= 5 ms. Also prints IK accuracy (FK of the planned via points vs
-the Cartesian targets) and the top-down reachable table area of each arm, for placing the
-table in the scene.
+Run: ``.venv/bin/python benchmarks/baxter_planning.py [--folds 50] [--seed 0] [--repeat 3]``.
+Goal: median planning time <= 5 ms. Timing is CPU time of this process
+(``time.process_time``; numpy's BLAS pinned to one thread with ``OMP_NUM_THREADS=1``, so
+thread pools neither help nor hide the cost), each fold planned ``--repeat`` times; on a shared
+machine compare the "plan/IK ratio" (plan time over a fixed IK workload timed in the same
+process) rather than absolute milliseconds. Also prints IK accuracy (FK of the planned via
+points vs the Cartesian targets) and the top-down reachable table area of each arm, for
+placing the table in the scene.
 """
 
 from __future__ import annotations
@@ -19,6 +23,10 @@ import argparse
 import os
 import sys
 import time
+
+# One BLAS thread: planning is many tiny products, and timings must be CPU time of one core.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 # benchmarks/ holds scripts named like packages: keep this folder off the import path.
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != os.path.dirname(__file__)]
@@ -76,6 +84,7 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--folds", type=int, default=50, help="random folds to plan")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=3, help="times each fold is planned")
     ap.add_argument("--workspace", action="store_true", help="print the reachable table area")
     args = ap.parse_args(argv)
     model = default_model()
@@ -86,11 +95,13 @@ def main(argv: list[str]) -> int:
 
     wall, cpu, ratios, durations, devs, ik_err = [], [], [], [], [], []
     vel, acc = [], []
+    repeat = max(1, args.repeat)
     for req in folds:
-        t0, c0 = time.perf_counter(), time.thread_time()
-        plan: FoldPlan = plan_fold(req, NEUTRAL_Q, options=options)
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.thread_time() - c0)
+        for _ in range(repeat):
+            t0, c0 = time.perf_counter(), time.process_time()
+            plan: FoldPlan = plan_fold(req, NEUTRAL_Q, options=options)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         dwell = 2 * options.gripper_dwell_s
         baseline = trapezoid_duration_s(arm, plan.joint_waypoints) + dwell
         durations.append(plan.duration_s)
@@ -110,20 +121,27 @@ def main(argv: list[str]) -> int:
     # compared: the same plan's IK alone (one top-down solve from the neutral pose).
     ref = []
     for req in folds:
-        t0 = time.perf_counter()
-        ik_top_down(arm, req.p_world_pick, NEUTRAL_Q)
-        ref.append(time.perf_counter() - t0)
+        for _ in range(repeat):
+            c0 = time.process_time()
+            ik_top_down(arm, req.p_world_pick, NEUTRAL_Q)
+            ref.append(time.process_time() - c0)
 
     ms = 1e3
-    print(f"baxter planning benchmark: {len(folds)} random folds (left arm), seed {args.seed}")
+    print(
+        f"baxter planning benchmark: {len(folds)} random folds (left arm) x {repeat}, "
+        f"seed {args.seed}"
+    )
+    print(
+        f"  plan_fold CPU time    median {np.median(cpu) * ms:6.2f} ms   p90 "
+        f"{np.percentile(cpu, 90) * ms:6.2f} ms   (goal <= 5 ms)"
+    )
     print(
         f"  plan_fold wall time   median {np.median(wall) * ms:6.2f} ms   p90 "
-        f"{np.percentile(wall, 90) * ms:6.2f} ms   (goal <= 5 ms)"
+        f"{np.percentile(wall, 90) * ms:6.2f} ms"
     )
-    print(f"  plan_fold CPU time    median {np.median(cpu) * ms:6.2f} ms")
     print(
-        f"  one cold IK solve     median {np.median(ref) * ms:6.2f} ms   "
-        f"plan/IK ratio {np.median(wall) / np.median(ref):5.1f}"
+        f"  one cold IK solve     median {np.median(ref) * ms:6.2f} ms CPU   "
+        f"plan/IK ratio {np.median(cpu) / np.median(ref):5.1f}"
     )
     print(f"  motion duration       median {np.median(durations):6.2f} s")
     print(
@@ -137,7 +155,7 @@ def main(argv: list[str]) -> int:
         for name in ("left", "right"):
             print(f"top-down reachable table points, {name} arm ('#' reachable):")
             for z in (-0.20, -0.10, 0.0):
-                print(workspace(model.arm(name), z))  # type: ignore[arg-type]
+                print(workspace(model.arm(name), z))
     return 0
 
 
