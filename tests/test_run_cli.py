@@ -219,3 +219,32 @@ def test_an_empty_plan_is_bad_input(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert main([*argv, "--backend", "dry-run"]) == 2
     assert "has no actions" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_wait_timing_out_under_on_timeout_fail_keeps_the_unfinished_garment(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    kinds = ["accept_representation", "propose_action", "send_action_to_robot"]  # then silence
+    script = tmp_path / "silent.jsonl"
+    script.write_text("\n".join(json.dumps({"kind": k, "seq": i}) for i, k in enumerate(kinds)))
+    code, out = _run(
+        tmp_path,
+        "--backend",
+        "dry-run",
+        "--operator",
+        f"replay:{script}",
+        "--wait-timeout",
+        "0.3",
+        "--on-timeout",
+        "fail",
+    )
+    assert code == 1
+    # regression: the message named the selector's other branch's condition, not the timeout
+    said = capsys.readouterr().out
+    assert "failed: Adjust nodes, request proposal: timed out" in said
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "failed" and run["garment_stopped"] == 0
+    (garment,) = (out / "garments").iterdir()
+    partial = json.loads((garment / "result.json").read_text())
+    assert partial["stopped"] is True and len(partial["executed"]) == 1
+    assert "The run failed" in (out / "report.md").read_text()

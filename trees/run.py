@@ -15,7 +15,8 @@
    ``after.png``, and ``new_plan.json`` when the operator defined a new plan) from a writer
    thread, and at the end ``DIR/report.md``, ``DIR/report.csv`` and
    ``DIR/run.json``, all atomically. A STOP ends the run (there is no resume): the report
-   then covers the garments finished before it, and the garment the STOP interrupted is written
+   then covers the garments finished before it, and the garment the STOP (or a failure, such
+   as a wait timing out under ``--on-timeout fail``) interrupted is written
    to its folder with ``"stopped": true`` (before image, folds so far) and named in a note of
    ``report.md``, outside the accuracies.
 """
@@ -370,10 +371,30 @@ def write_garment(out_dir: Path, outcome: GarmentOutcome) -> Path:
 Clock = Callable[[], float]
 
 
+def failure_reason(root: py_trees.behaviour.Behaviour) -> str:
+    """Why a failed tree failed: the first failed leaf (in tree order) that is not a branch
+    condition, as ``"name: feedback"``.
+
+    Why not ``tree.tip()``: after a wait fails inside one branch of a selector, the selector
+    tries its other branch, whose condition (e.g. ``Representation rejected?``) then fails
+    last; the tip names that condition, not the wait that timed out.
+    """
+    conditions = (py_trees.behaviours.CheckBlackboardVariableValue,)
+    failed = [
+        b
+        for b in root.iterate()
+        if not b.children and b.status == Status.FAILURE and not isinstance(b, conditions)
+    ]
+    culprit = failed[0] if failed else root.tip()
+    if culprit is None:
+        return "failed"
+    return f"{culprit.name}: {culprit.feedback_message}"
+
+
 def _interrupted_garment(
     storage: Mapping[str, Any], results: Sequence[GarmentOutcome], *, now_s: float
 ) -> GarmentOutcome | None:
-    """The garment a STOP interrupted (``None`` when the STOP fell between garments).
+    """The garment a STOP (or a failure) interrupted (``None`` when it fell between garments).
 
     Why: a STOP mid-garment used to drop that garment from the run's files entirely, although
     the robot had already folded part of it; users expect the partial result on disk.
@@ -505,8 +526,7 @@ def run_main_job(
         stopped = bool(py_trees.blackboard.Blackboard.get(K.STOP_REQUESTED))
         if root.status == Status.FAILURE:
             status = "failed"
-            tip = tree.tip()
-            message = f"{tip.name}: {tip.feedback_message}" if tip is not None else "failed"
+            message = failure_reason(root)
         elif py_trees.blackboard.Blackboard.storage.get(K.HALT_FAILURE):
             status = "failed"
             message = str(py_trees.blackboard.Blackboard.storage[K.HALT_FAILURE])
@@ -531,21 +551,23 @@ def run_main_job(
     results: list[GarmentOutcome] = list(storage.get(K.RESULTS) or [])
     notes: list[str] = []
     interrupted = None
-    if status == "stopped":
+    if status != "completed":
         interrupted = _interrupted_garment(storage, results, now_s=clock())
     if interrupted is not None:
         folder = write_garment(out_dir, interrupted)
         done = sum(e.completed for e in interrupted.executed)
+        why = "Stopped by the operator" if status == "stopped" else f"The run failed ({message})"
         notes.append(
-            f"Stopped by the operator during garment {interrupted.job.index} "
+            f"{why} during garment {interrupted.job.index} "
             f"({interrupted.job.item}, repeat {interrupted.job.repeat + 1}) after {done} "
             f"completed fold(s); it is not counted above (its decisions were incomplete). "
             f"Its before image and folds so far: {folder.relative_to(out_dir)}/."
         )
-        message = (
-            f"stopped by the operator during garment {interrupted.job.index} after {done} "
-            f"completed fold(s) (partial result in {folder})"
-        )
+        if status == "stopped":
+            message = (
+                f"stopped by the operator during garment {interrupted.job.index} after {done} "
+                f"completed fold(s) (partial result in {folder})"
+            )
     plan_name = plan.name or "plan"
     rows = [*options.extra_report_rows]
     rows += item_rows(results, plan=plan_name, plan_steps=len(plan.actions))
