@@ -73,3 +73,17 @@ def test_fk_agrees_with_pybullet_on_random_poses() -> None:
 def test_missing_urdf_is_a_clear_model_error(tmp_path: object) -> None:
     with pytest.raises(RobotModelError, match="cannot read URDF"):
         load_model("/nonexistent/baxter.urdf")
+
+
+@pytest.mark.parametrize("frame", ["gripper", "hand"])
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_fk_positions_of_many_configurations_equal_the_full_forward_kinematics(
+    arm: str, frame: str
+) -> None:
+    model_arm = default_model().arm(arm)  # type: ignore[arg-type]
+    rng = np.random.default_rng(3)
+    q = model_arm.q_min + (model_arm.q_max - model_arm.q_min) * rng.uniform(size=(300, 7))
+    expected = model_arm.fk_position(q, frame)  # type: ignore[arg-type]
+    np.testing.assert_allclose(model_arm.fk_positions(q, frame), expected, atol=1e-12)  # type: ignore[arg-type]
+    # one configuration, as (7,) or (1, 7), gives one row
+    np.testing.assert_allclose(model_arm.fk_positions(q[0], frame), expected[:1], atol=1e-12)  # type: ignore[arg-type]
