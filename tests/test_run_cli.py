@@ -248,3 +248,16 @@ def test_a_wait_timing_out_under_on_timeout_fail_keeps_the_unfinished_garment(
     partial = json.loads((garment / "result.json").read_text())
     assert partial["stopped"] is True and len(partial["executed"]) == 1
     assert "The run failed" in (out / "report.md").read_text()
+
+
+def test_a_noisy_operators_disconnects_show_as_pause_and_resume_lines(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = "noisy:disconnect=20,disconnect_s=0.05-0.1"
+    code, out = _run(tmp_path, "--backend", "dry-run", "--operator", spec, "--seed", "2")
+    assert code == 0
+    err = capsys.readouterr().err
+    paused = err.count("operator disconnected: the tree is paused")
+    resumed = err.count("operator reconnected: resuming")
+    assert paused >= 1 and resumed in (paused, paused - 1)  # the last may outlast the run
+    assert json.loads((out / "run.json").read_text())["garments_finished"] == 1

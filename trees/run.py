@@ -506,6 +506,7 @@ def run_main_job(
     try:
         tree.setup(timeout=15.0)
         stop_requests = 0
+        was_connected = True
         while True:
             try:
                 now = clock()
@@ -513,6 +514,16 @@ def run_main_job(
                     model.tick(now)
                     if in_process is not None:
                         in_process.set_connected(model.wants_connection)
+                connected = channel.is_connected()
+                if connected != was_connected:
+                    # the user sees why the run stands still (and that it goes on)
+                    progress.line(
+                        "operator reconnected: resuming"
+                        if connected
+                        else "operator disconnected: the tree is paused (a fold already "
+                        "under way finishes)"
+                    )
+                    was_connected = connected
                 tree.tick()
                 if root.status in (Status.SUCCESS, Status.FAILURE):
                     break
