@@ -142,8 +142,12 @@ def _arc(p: np.ndarray, top: np.ndarray, q: np.ndarray) -> CurveFn:
 
 
 def _curve_length(fn: CurveFn) -> float:
-    pts = fn(np.linspace(0.0, 1.0, 65))
+    pts = fn(_LENGTH_S)
     return float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+
+
+#: Curve parameters of the polyline that measures a curve's length.
+_LENGTH_S = np.linspace(0.0, 1.0, 65)
 
 
 def _polyline_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -531,9 +535,8 @@ def plan_fold(
     options = options if options is not None else PlanOptions()
     if request.lift_height_m < 0:
         raise TrajectoryError(f"lift_height_m must be >= 0, got {request.lift_height_m}")
-    if (
-        np.allclose(request.p_world_pick, request.p_world_place, atol=1e-4)
-        and request.lift_height_m < 1e-4
+    if request.lift_height_m < 1e-4 and np.allclose(
+        request.p_world_pick, request.p_world_place, atol=1e-4
     ):
         raise TrajectoryError(
             f"pick and place coincide at {request.p_world_pick} and the lift height is 0: "
@@ -614,15 +617,21 @@ def plan_fold(
 
     traj, chain_windows = _assemble(arm, chains, timed, options)
     # Final figure on the output samples: each Cartesian chain's samples against its own curve.
+    # The samples of a window [t0, t1] are a contiguous index range; one FK covers them all.
     deviation = worst
+    ranges: list[tuple[_Curve, int, int]] = []
     for chain, (t0, t1) in zip(chains, chain_windows, strict=True):
-        if chain.curve is None:
-            continue
-        inside = (traj.times_s >= t0) & (traj.times_s <= t1)
-        if np.any(inside):
-            p = arm.fk_positions(traj.positions[inside])
-            ref_s = _REF_S if chain.curve.label == "lift" else np.array([0.0, 1.0])
-            d = _polyline_distance(p, chain.curve.fn(ref_s))
+        if chain.curve is not None:
+            i0 = int(np.searchsorted(traj.times_s, t0, "left"))  # first sample >= t0
+            i1 = int(np.searchsorted(traj.times_s, t1, "right"))  # past the last <= t1
+            ranges.append((chain.curve, i0, i1))
+    ranges = [r for r in ranges if r[2] > r[1]]
+    if ranges:
+        first = ranges[0][1]
+        p_all = arm.fk_positions(traj.positions[first : max(r[2] for r in ranges)])
+        for curve, i0, i1 in ranges:
+            ref_s = _REF_S if curve.label == "lift" else _LINE_S
+            d = _polyline_distance(p_all[i0 - first : i1 - first], curve.fn(ref_s))
             deviation = max(deviation, float(d.max()))
     # The Cartesian targets of the via points (FK of the start pose for the approach).
     waypoints = np.vstack(
@@ -647,6 +656,7 @@ def plan_fold(
 
 #: Curve parameters of the reference polylines (chord error of the arcs < 0.1 mm).
 _REF_S = np.linspace(0.0, 1.0, 33)
+_LINE_S = np.array([0.0, 1.0])
 _CHECK_FRACTIONS = np.array([0.15, 0.3, 0.5, 0.7, 0.85])
 #: Curve parameters (within a segment) of the 8-piece reference stretch of each segment.
 _CHECK_REF_U = np.linspace(0.0, 1.0, 9)
