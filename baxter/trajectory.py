@@ -281,17 +281,6 @@ class _ProfileBank:
         bounds[:, :, :6] = cum[:, :, :6]
         self._bounds = bounds
 
-    @staticmethod
-    def concat(banks: list[_ProfileBank]) -> _ProfileBank:
-        """One bank of all segments of ``banks``, in order."""
-        out = object.__new__(_ProfileBank)
-        out._trajs = [t for b in banks for t in b._trajs]
-        out._braked = np.concatenate([b._braked for b in banks])
-        out._tab = np.concatenate([b._tab for b in banks], axis=1)
-        out._dof = banks[0]._dof
-        out._bounds = np.concatenate([b._bounds for b in banks])
-        return out
-
     def _phase_index(self, seg: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """(n, dof) how many phase boundaries 1..6 lie at or before ``tau`` (the phase index).
 
@@ -350,22 +339,24 @@ def _via_states(
     a = np.zeros_like(q)
     if m < 2 or scale <= 0:
         return v, a
-    chord = np.linalg.norm(np.diff(q, axis=0) / arm.v_max, axis=1)
+    dq = np.diff(q, axis=0) / arm.v_max
+    chord = np.sqrt(np.add.reduce(dq * dq, axis=1))  # np.linalg.norm(dq, axis=1), inlined
     s = np.empty(m + 1)
     s[0] = 0.0
     np.cumsum(np.maximum(chord, 1e-9), out=s[1:])
     ds = np.diff(s)
     d1, d2, d3 = _path_derivatives(s, q, ds)
-    sig_v = scale / np.max(np.abs(d1) / arm.v_max, axis=1)
-    sig_a = np.sqrt(0.5 / np.maximum(np.max(np.abs(d2) / arm.a_max, axis=1), 1e-12))
-    sig_j = np.cbrt(0.5 / np.maximum(np.max(np.abs(d3) / arm.j_max, axis=1), 1e-12))
+    abs_d1 = np.abs(d1)
+    sig_v = scale / (abs_d1 / arm.v_max).max(axis=1)
+    sig_a = np.sqrt(0.5 / np.maximum((np.abs(d2) / arm.a_max).max(axis=1), 1e-12))
+    sig_j = np.cbrt(0.5 / np.maximum((np.abs(d3) / arm.j_max).max(axis=1), 1e-12))
     # Path speed: the local caps, then forward/backward passes so that sigma^2 changes by at
     # most alpha * delta_s between via points (v^2 = v0^2 + 2 a d with a margin of 2), where
     # alpha bounds the path acceleration by a_max / 2 on every joint.
     sig2 = np.minimum(np.minimum(sig_v, sig_a), sig_j) ** 2
     if slowdown is not None:  # a refined chain is traversed more slowly where it deviated
         sig2 *= slowdown**2
-    alpha = 0.5 / float(np.max(np.abs(d1) / arm.a_max))
+    alpha = 0.5 / float((abs_d1 / arm.a_max).max())
     # The passes run on Python floats (the same IEEE operations, without numpy scalar cost).
     sl = sig2.tolist()
     sl[0] = sl[-1] = 0.0
@@ -383,8 +374,8 @@ def _via_states(
     v[0] = v[-1] = 0.0
     a[0] = a[-1] = 0.0
     # Never ask for more than the limits at a via point.
-    v /= np.maximum(np.max(np.abs(v) / (scale * arm.v_max), axis=1, keepdims=True), 1.0)
-    a /= np.maximum(np.max(np.abs(a) / (0.8 * arm.a_max), axis=1, keepdims=True), 1.0)
+    v /= np.maximum((np.abs(v) / (scale * arm.v_max)).max(axis=1, keepdims=True), 1.0)
+    a /= np.maximum((np.abs(a) / (0.8 * arm.a_max)).max(axis=1, keepdims=True), 1.0)
     return v, a
 
 
@@ -452,9 +443,11 @@ class _Timer:
 
 @dataclass
 class _TimedChain:
+    """The timed segments of one chain (their sampling bank is built where they are sampled,
+    for all chains sampled together: one table instead of one per chain plus a merge)."""
+
     segments: list[_Segment]
     durations: np.ndarray
-    bank: _ProfileBank
 
 
 def _time_chain(timer: _Timer, arm: ArmModel, chain: _Chain, scale: float) -> _TimedChain:
@@ -474,7 +467,7 @@ def _time_chain(timer: _Timer, arm: ArmModel, chain: _Chain, scale: float) -> _T
             segs.append(seg)
         if not bad:
             durations = np.array([sg.duration for sg in segs])
-            return _TimedChain(segs, durations, _ProfileBank(segs))
+            return _TimedChain(segs, durations)
     raise TrajectoryError(
         f"could not keep the {arm.arm} arm inside its position limits on the "
         f"{chain.label_of_segment[0]} phase; the via points lie too close to a limit"
@@ -683,11 +676,7 @@ def _check_deviations(
     nsegs = [len(timed[i].segments) for i in todo]
     total = sum(nsegs)
     nf = _CHECK_FRACTIONS.size
-    bank = (
-        timed[todo[0]].bank
-        if len(todo) == 1
-        else _ProfileBank.concat([timed[i].bank for i in todo])
-    )
+    bank = _ProfileBank([sg for i in todo for sg in timed[i].segments])
     durations = np.concatenate([timed[i].durations for i in todo])
     seg = np.repeat(np.arange(total), nf)
     tau = (durations[:, None] * _CHECK_FRACTIONS[None, :]).ravel()
@@ -768,10 +757,10 @@ def _assemble(
     n_seg = 0
     for chain, tc in zip(chains, timed, strict=True):
         t_chain = t
-        for dur, label in zip(tc.durations, chain.label_of_segment, strict=True):
-            pieces.append((t, float(dur), label, n_seg))  # index into the concatenated bank
+        for dur, label in zip(tc.durations.tolist(), chain.label_of_segment, strict=True):
+            pieces.append((t, dur, label, n_seg))  # index into the concatenated bank
             n_seg += 1
-            t += float(dur)
+            t += dur
         windows.append((t_chain, t))
         last = chain.label_of_segment[-1]
         if last in ("descend", "lower"):
@@ -800,7 +789,7 @@ def _assemble(
     moving = seg_of_piece[idx] >= 0
     durs = np.array([pc[1] for pc in pieces])
     tau = np.minimum(times[moving] - starts[idx[moving]], durs[idx[moving]])
-    bank = _ProfileBank.concat([tc.bank for tc in timed])
+    bank = _ProfileBank([sg for tc in timed for sg in tc.segments])
     P[moving], V[moving], A[moving] = bank.sample(seg_of_piece[idx[moving]], tau)
     merged: list[list] = []  # [label, t_start, t_end] of consecutive pieces of one phase
     for t0, dur, label, _ in pieces:
