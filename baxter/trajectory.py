@@ -225,23 +225,28 @@ def _path_derivatives(s: np.ndarray, q: np.ndarray, ds: np.ndarray) -> tuple[np.
 class _Segment:
     """One timed ruckig segment: its phase table read out of ruckig once, and its extrema.
 
-    ``raw`` (dof, 38) holds per dof the 7 phase durations, 7 jerks and the 8 accelerations,
-    velocities and positions at the phase starts (ruckig's ``Profile.t, j, a, v, p``), one
-    row per dof, read with one list comprehension (each attribute access of the binding copies
-    a list, so they are read once and turned into one array).
+    ``raw`` (dof, 40) holds per dof the 7 phase durations, 7 jerks and the 8 accelerations,
+    velocities and positions at the phase starts (ruckig's ``Profile.t, j, a, v, p``), then
+    the position extrema (min, max), one row per dof, read with one list comprehension and
+    one array conversion (each attribute access of the binding copies a list).
     """
 
     __slots__ = ("braked", "duration", "over", "raw", "traj")
 
     def __init__(self, traj: object, q_lo: np.ndarray, q_hi: np.ndarray) -> None:
         profiles = traj.profiles[0]  # type: ignore[attr-defined]
+        extrema = traj.position_extrema  # type: ignore[attr-defined]
         self.traj = traj
         self.duration = float(traj.duration)  # type: ignore[attr-defined]
-        self.raw = np.array([pr.t + pr.j + pr.a + pr.v + pr.p for pr in profiles])
+        self.raw = np.array(
+            [
+                pr.t + pr.j + pr.a + pr.v + pr.p + [b.min, b.max]
+                for pr, b in zip(profiles, extrema, strict=True)
+            ]
+        )
         self.braked = any(pr.brake.duration > 0 for pr in profiles)
-        ext = np.array([(b.min, b.max) for b in traj.position_extrema])  # type: ignore[attr-defined]
         #: (dof,) joints whose position extrema leave [q_lo, q_hi].
-        self.over: np.ndarray = (ext[:, 0] < q_lo) | (ext[:, 1] > q_hi)
+        self.over: np.ndarray = (self.raw[:, 38] < q_lo) | (self.raw[:, 39] > q_hi)
 
 
 _bitwise_count = getattr(np, "bitwise_count", None)
@@ -262,7 +267,7 @@ class _ProfileBank:
     def __init__(self, segments: list[_Segment]) -> None:
         self._trajs = [sg.traj for sg in segments]
         self._braked = np.array([sg.braked for sg in segments])
-        raw = np.stack([sg.raw for sg in segments])  # (nseg, dof, 38)
+        raw = np.stack([sg.raw for sg in segments])  # (nseg, dof, 40)
         nseg, dof = raw.shape[:2]
         cum = np.cumsum(raw[:, :, :7], axis=2)  # phase end times
         tab = np.empty((nseg, dof, 8, 5))
@@ -270,7 +275,7 @@ class _ProfileBank:
         tab[:, :, 1:, 0] = cum
         tab[:, :, :7, 1] = raw[:, :, 7:14]
         tab[:, :, 7, 1] = 0.0
-        tab[:, :, :, 2:] = raw[:, :, 14:].reshape(nseg, dof, 3, 8).transpose(0, 1, 3, 2)
+        tab[:, :, :, 2:] = raw[:, :, 14:38].reshape(nseg, dof, 3, 8).transpose(0, 1, 3, 2)
         # Quantity-major (5, nseg * dof * 8): a gather yields one contiguous (n, dof) array
         # per quantity, which keeps the cubic evaluation on contiguous memory.
         self._tab = np.ascontiguousarray(tab.reshape(-1, 5).T)
