@@ -32,9 +32,22 @@ from skeleton.graph import XY
 _log = logging.getLogger(__name__)
 
 
-#: Baxter's top-down reach on the table spans about this much in x; longer garments are scaled
-#: down to fit (the PyBullet backend's ``SimOptions.reach_depth_m``).
-REACH_DEPTH_M = 0.62
+#: Fallback for :func:`workcell_reach_depth_m` when the simulation package cannot be imported.
+REACH_DEPTH_M = 0.48
+
+
+def workcell_reach_depth_m() -> float:
+    """Baxter's top-down reach on the table in x [m]; longer garments are scaled down to fit.
+
+    Read from the PyBullet backend's ``SimOptions`` so the dry run lays garments exactly as
+    the simulation does (regression: a copied 0.62 m went stale when the simulation moved to
+    0.48 m, and the dry run then called trouser folds unreachable that the simulation folds).
+    """
+    try:
+        from baxter.sim_backend import SimOptions
+    except ImportError:  # pragma: no cover - the simulation package is part of foldtree
+        return REACH_DEPTH_M
+    return float(SimOptions().reach_depth_m)
 
 
 def workcell_garment_centre_m() -> tuple[float, float]:
@@ -89,33 +102,37 @@ class DryRunBackend:
 
     def reset_garment(self, job: GarmentJob) -> dict[str, XY]:
         """Render the garment of ``job`` on the table; return its true part positions [px]."""
-        from skeleton.garment_shapes import garment_shape
-        from skeleton.synthetic import generate_garment
+        from skeleton.synthetic import SyntheticGarment, generate_garment
 
         # Like the simulated workcell: garments longer than the reach depth are scaled to fit,
         # laid around the workcell's garment centre (+-3 cm), turned by up to +-15 degrees.
-        size_scale = job.size_scale
-        nominal = garment_shape(job.garment_class, np.random.default_rng(job.seed), size_scale=1.0)
-        length_m = float(nominal.extent_m[1]) * size_scale
-        if length_m > REACH_DEPTH_M:
-            size_scale *= REACH_DEPTH_M / length_m
-        rng = np.random.default_rng(job.seed)
-        gx, gy = workcell_garment_centre_m()
-        dx, dy = rng.uniform(-0.03, 0.03, size=2)
+        # The length is that of the shape actually drawn (a second render with the fitted
+        # scale and the same seed draws the same shape, scaled), not an estimate.
         cam = self._camera
-        centre = cam.world_to_pixel((gx + dx, gy + dy, cam.table_height_m))
-        rotation = job.rotation_deg if job.rotation_deg is not None else rng.uniform(-15, 15)
-        scene = generate_garment(
-            job.garment_class,
-            rng,
-            image_size=(cam.width, cam.height),
-            rotation_deg=float(rotation),
-            scale_px_per_m=self.scale_px_per_m(),
-            size_scale=size_scale,
-            centre_xy=centre,
-            pattern=job.pattern,  # type: ignore[arg-type]
-            colour_rgb=job.colour_rgb,
-        )
+        gx, gy = workcell_garment_centre_m()
+
+        def render(size_scale: float) -> SyntheticGarment:
+            rng = np.random.default_rng(job.seed)
+            dx, dy = rng.uniform(-0.03, 0.03, size=2)
+            centre = cam.world_to_pixel((gx + dx, gy + dy, cam.table_height_m))
+            rotation = job.rotation_deg if job.rotation_deg is not None else rng.uniform(-15, 15)
+            return generate_garment(
+                job.garment_class,
+                rng,
+                image_size=(cam.width, cam.height),
+                rotation_deg=float(rotation),
+                scale_px_per_m=self.scale_px_per_m(),
+                size_scale=size_scale,
+                centre_xy=centre,
+                pattern=job.pattern,  # type: ignore[arg-type]
+                colour_rgb=job.colour_rgb,
+            )
+
+        scene = render(job.size_scale)
+        length_m = float(scene.shape.extent_m[1])
+        reach_m = workcell_reach_depth_m()
+        if length_m > reach_m:
+            scene = render(job.size_scale * reach_m / length_m)
         with self._lock:
             self._image = scene.image_rgb.copy()
             self._overlay = scene.image_rgb.copy()
