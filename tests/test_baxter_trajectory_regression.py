@@ -9,7 +9,7 @@ recompute the figures and say why in the commit.
 
 Why performance work must keep the arithmetic bit for bit: ruckig's choice between equally
 valid profiles of a non-limiting joint can flip on a 1e-15 change of a segment's boundary
-state (measured: a 7e-15 rad difference in a via point moved samples by 3 cm). So the IK and
+state (measured: a 7e-15 rad change of a via point moved samples by up to 0.03 rad). So the IK and
 via-state arithmetic is kept operation for operation, and these pins hold for a given build of
 numpy, its BLAS and ruckig (computed with numpy 2.4, OpenBLAS, ruckig 0.19.4); on another
 build, check the plans' limits and shape, then recompute the pins.
