@@ -177,3 +177,14 @@ class ExecuteFold(WorkerBehaviour):
     def cancel_work(self) -> None:
         _log.warning("%s preempted: braking", self.name)
         self._stop.set()
+        if self._action is not None:
+            # recorded now, on the tree's thread: the fold will not complete, and the garment's
+            # partial result should show where the robot was interrupted
+            self._record(
+                ExecutedAction(
+                    action=self._action,
+                    completed=False,
+                    wall_time_s=time.monotonic() - self._started,
+                    error="stopped by the operator: braked before the end of the fold",
+                )
+            )

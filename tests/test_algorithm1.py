@@ -170,6 +170,10 @@ def test_stop_during_a_fold_brakes_the_robot_and_halts_the_run(rigs: list[Rig]) 
     assert fold.duration_s < 7.0
     assert rig.results() == []  # the first garment never finished, the second never started
     assert rig.tree.tip().name == "Halt robot"
+    # regression: the braked fold was missing from the interrupted garment's record
+    tally = py_trees.blackboard.Blackboard.get(K.TALLY)
+    (braked,) = tally.executed
+    assert not braked.completed and "stopped by the operator" in braked.error
 
 
 def test_halt_robot_fails_with_a_message_when_the_robot_never_reports_rest() -> None:
