@@ -212,3 +212,15 @@ def test_propose_with_missing_plan_file_exits_2(
     code = foldtree_main(["propose", "--plan", str(tmp_path / "nope.json"), "a.png", "--json"])
     assert code == 2
     assert "nope.json: no such plan file" in capsys.readouterr().err
+
+
+def test_plan_new_with_a_directory_as_out_exits_2_naming_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # regression: os.replace onto a directory ended in a traceback (exit 1)
+    g = generate_garment(GarmentClass.SHORT_SLEEVE_TOP, np.random.default_rng(3))
+    image = tmp_path / "ref.png"
+    cv2.imwrite(str(image), g.image_rgb[..., ::-1])
+    argv = ["plan", "new", "--class", "short_sleeve_top", "--image", str(image)]
+    assert foldtree_main([*argv, "--action", "1:3", "--out", str(tmp_path)]) == 2
+    assert "is a directory" in capsys.readouterr().err

@@ -112,3 +112,15 @@ def test_svg_render_insisting_on_graphviz_without_it_says_so() -> None:
 def test_ascii_render_to_stdout(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["tree", "render"]) == 0
     assert "Foldtree" in capsys.readouterr().out
+
+
+def test_render_to_an_unwritable_place_exits_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # regression: an unwritable --out ended in a traceback
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert main(["tree", "render", "--out", str(blocker / "tree.txt")]) == 2
+    assert "cannot write" in capsys.readouterr().err
+    assert main(["tree", "render", "--out", str(tmp_path)]) == 2
+    assert "is a directory" in capsys.readouterr().err

@@ -123,7 +123,15 @@ def _handle_plan_new(args: argparse.Namespace) -> int:
         raise PlanError(f"{args.image}: {exc}") from None
     if not out.parent.is_dir():
         raise PlanError(f"--out {args.out!r}: the directory {str(out.parent)!r} does not exist")
-    save_plan(plan, out)
+    if out.is_dir():
+        # regression: a directory given as --out ended in a traceback from os.replace
+        raise PlanError(f"--out {args.out!r} is a directory; give a file name such as PLAN.json")
+    try:
+        save_plan(plan, out)
+    except OSError as exc:
+        raise PlanError(
+            f"--out {args.out!r}: cannot write the plan: {exc.strerror or exc}"
+        ) from None
     sys.stderr.write(
         f"wrote {out}: {len(plan.actions)} action(s) for {garment_class.value} on a skeleton "
         f"with {n} nodes\n"

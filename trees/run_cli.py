@@ -138,7 +138,11 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _table1(args: argparse.Namespace) -> int:
+    from skeleton.errors import InputError
     from trees.experiment import PLANS_DIR, run_table1
+
+    if args.repeats < 1:
+        raise InputError(f"--repeats must be >= 1, got {args.repeats}")
 
     _rows, wall, table = run_table1(
         args.out,
@@ -160,8 +164,17 @@ def _render(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
     else:
+        from skeleton.errors import InputError
         from trees.report import write_atomic
 
-        write_atomic(args.out, text)
+        if args.out.is_dir():
+            raise InputError(f"--out {str(args.out)!r} is a directory; give a file name")
+        try:
+            write_atomic(args.out, text)
+        except OSError as exc:
+            # regression: an unwritable --out ended in a traceback
+            raise InputError(
+                f"--out {str(args.out)!r}: cannot write: {exc.strerror or exc}"
+            ) from None
         sys.stdout.write(f"wrote {args.out}\n")
     return 0
