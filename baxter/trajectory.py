@@ -16,6 +16,14 @@ the neighbouring stops; we check each segment's position extrema against the joi
 ourselves and zero a via velocity that makes a joint overshoot. Finally the gripper path is
 compared with the Cartesian path; segments deviating more than ``max_deviation_m`` get more
 via points (and gentler via velocities) until it fits.
+
+Speed (about 5 ms per fold): ruckig is called once per segment and its phase tables are read
+once; all sampling (deviation probes, the 100 Hz output) is vectorised over those tables; FK
+of many samples uses :meth:`~baxter.model.ArmModel.fk_positions`. Any change here must keep
+the arithmetic that feeds ruckig (IK, via states) identical operation for operation: ruckig's
+choice between equally valid profiles of a non-limiting joint can flip on a 1e-15 change of
+a boundary state and move the motion by centiradians (tests/test_baxter_trajectory_regression.py
+pins plans to catch that).
 """
 
 from __future__ import annotations
