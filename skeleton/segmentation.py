@@ -134,6 +134,9 @@ _MIN_SPREAD_L = 3.0
 _WIDE_CLOSE_FRAC = 0.03
 _COV_FLOOR = np.diag([_MIN_SPREAD_L**2, _MIN_SPREAD_LAB**2, _MIN_SPREAD_LAB**2])
 _CROSS3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+_TEXTURE_OPEN = cv2.getStructuringElement(
+    cv2.MORPH_ELLIPSE, (2 * _TEXTURE_RADIUS + 3, 2 * _TEXTURE_RADIUS + 3)
+)
 
 
 def segment_garment(
@@ -170,7 +173,7 @@ def segment_garment(
         No garment could be separated from the background.
     """
     img = _check_image(image_rgb)
-    soft, _ = _segment_soft(img, max_side_px, min_area_frac, max_area_frac, options)
+    soft, _, _ = _segment_soft(img, max_side_px, min_area_frac, max_area_frac, options)
     h, w = img.shape[:2]
     full = cv2.resize(soft, (w, h), interpolation=cv2.INTER_LINEAR)
     mask_u8 = (full >= 0.5).astype(np.uint8)
@@ -204,8 +207,40 @@ def segment_garment_lowres(
     See :func:`segment_garment` for the parameters and errors.
     """
     img = _check_image(image_rgb)
-    soft, scale = _segment_soft(img, max_side_px, min_area_frac, max_area_frac, options)
+    soft, scale, _ = _segment_soft(img, max_side_px, min_area_frac, max_area_frac, options)
     return soft >= 0.5, scale
+
+
+def segment_garment_coverage(
+    image_rgb: np.ndarray,
+    *,
+    max_side_px: int = DEFAULT_MAX_SIDE_PX,
+    min_area_frac: float = 0.01,
+    max_area_frac: float = 0.95,
+    options: SegmentationOptions | None = None,
+) -> tuple[np.ndarray, float]:
+    """The garment's coverage per pixel at the working resolution (a coarse alpha matte).
+
+    Why: a narrow gap between two trouser legs is a pixel or less wide at the working
+    resolution; the mask fills its top, but the pixels there are blends of garment and
+    surface. Their coverage, read from how far their distance from the background model lies
+    between the surface's and the garment's (locally), keeps the gap's missing area, which the
+    crotch search (:func:`skeleton.canonical.crotch_apex`) reads with sub-pixel accuracy.
+
+    Returns
+    -------
+    coverage:
+        ``(h, w)`` uint8, 255 = fully garment. Thresholded at 128 it is exactly the mask of
+        :func:`segment_garment_lowres` (pixels of the mask stay >= 128, others < 128); pixels
+        on printed or textured parts keep the mask's 0/255.
+    scale:
+        As in :func:`segment_garment_lowres`.
+    """
+    img = _check_image(image_rgb)
+    soft, scale, aux = _segment_soft(img, max_side_px, min_area_frac, max_area_frac, options)
+    mask = (soft >= 0.5).astype(np.uint8)
+    assert aux is not None
+    return _coverage(mask, aux[0], aux[1]), scale
 
 
 def clean_mask(
@@ -676,6 +711,24 @@ def _texture_foreground(
     return cv2.erode(tex, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 3, 2 * r + 3)))
 
 
+def _open_texture_only(tex: np.ndarray, fg: np.ndarray) -> np.ndarray:
+    """The texture cue's pixels that are not thin strips outside the colour foreground.
+
+    Why: a pixel's texture is measured over a window, so a narrow strip of plain surface
+    between two textured garment parts (the gap between trouser legs, under an arm) reads as
+    textured: every window over it straddles both sides. The erosion in
+    :func:`_texture_foreground` cannot peel it, because the strip is inside the textured
+    area. A printed garment on a surface of its own colour, the case the cue is for, is a
+    broad region; so texture-only pixels (not foreground by colour) are opened with a disc a
+    little wider than the texture window, which removes strips up to that width and keeps
+    broad regions."""
+    only = tex & (1 - fg)
+    if not only.any():
+        return tex
+    opened = cv2.morphologyEx(only, cv2.MORPH_OPEN, _TEXTURE_OPEN)
+    return (tex & fg) | opened
+
+
 def _quantile(values: np.ndarray, q: float) -> float:
     """The ``q`` quantile (nearest rank) of a 1-D array; cheaper than ``np.percentile``."""
     i = min(len(values) - 1, max(0, round(q * (len(values) - 1))))
@@ -747,7 +800,7 @@ def _segment_soft(
     min_area_frac: float,
     max_area_frac: float,
     options: SegmentationOptions | None,
-) -> tuple[np.ndarray, float]:
+) -> tuple[np.ndarray, float, tuple[np.ndarray, np.ndarray | None] | None]:
     opts = options or _DEFAULT_OPTIONS
     if not (0.0 <= min_area_frac < max_area_frac <= 1.0):
         raise InputError(
@@ -764,7 +817,7 @@ def _segment_soft(
     fg = _threshold(d_norm, d_abs, opts)
     tex = None
     if opts.texture_factor > 0:
-        tex = _texture_foreground(lab, border_idx, opts)
+        tex = _open_texture_only(_texture_foreground(lab, border_idx, opts), fg)
         fg |= tex
     close_px = max(1, round(opts.close_frac * max(h, w)))
     smooth = opts.smooth_frac * max(h, w)
@@ -795,7 +848,56 @@ def _segment_soft(
             f"(maximum {100 * max_area_frac:.0f}%); the garment must lie inside the image "
             "with some surface visible around it"
         )
-    return soft, scale
+    return soft, scale, (d_abs, tex)
+
+
+def _coverage(mask: np.ndarray, dist: np.ndarray, tex: np.ndarray | None) -> np.ndarray:
+    """Coverage (uint8) of each pixel near the outline of ``mask`` from its distance ``dist``.
+
+    A blend of garment and surface lies, in distance from the background model, about
+    ``alpha`` of the way from the surface's distance to the garment's (the blur and the
+    downscaling are linear; the distance is close to linear along one mixing line). The
+    garment's level is the mean over the eroded mask in a window around the pixel, the
+    surface's the mean outside the dilated mask (or the image's background level). Only where
+    the garment is locally uniform compared to its contrast (as in :func:`_refine_boundary`);
+    textured pixels keep 255. Pixels of ``mask`` stay >= 128, others < 128."""
+    r = 5
+    win = (2 * r + 1, 2 * r + 1)
+    inner = cv2.erode(mask, _CROSS3, borderType=cv2.BORDER_REPLICATE)
+    outer = 1 - cv2.dilate(mask, _CROSS3, borderType=cv2.BORDER_REPLICATE)
+    cov = mask * np.uint8(255)
+    # Pixels whose 3x3 neighbourhood mixes both: the outline, and the filled top of a gap
+    # (its neighbours inside the mask are blends too, so widen to the near-outline pixels).
+    near = cv2.dilate(
+        (mask - inner) | (cv2.dilate(mask, _CROSS3) - mask), np.ones((5, 5), np.uint8)
+    )
+    sel = near > 0
+    if not sel.any():
+        return cov
+    fi, fo = inner.astype(np.float32), outer.astype(np.float32)
+    n_in = cv2.boxFilter(fi, -1, win, normalize=False)
+    n_out = cv2.boxFilter(fo, -1, win, normalize=False)
+    di = dist * fi
+    s_in = cv2.boxFilter(di, -1, win, normalize=False)
+    q_in = cv2.boxFilter(di * dist, -1, win, normalize=False)
+    s_out = cv2.boxFilter(dist * fo, -1, win, normalize=False)
+    bg_level = float(np.median(dist[outer > 0])) if outer.any() else 0.0
+    valid = sel & (n_in > 0)
+    ni = n_in[valid]
+    g = s_in[valid] / ni
+    g_var = np.maximum(q_in[valid] / ni - g * g, 1.0)
+    no = n_out[valid]
+    b = np.where(no > 0, s_out[valid] / np.maximum(no, 1.0), bg_level)
+    uniform = (g - b) ** 2 > 6.0 * g_var
+    alpha = np.clip((dist[valid] - b) / np.maximum(g - b, 1e-3), 0.0, 1.0)
+    m = mask[valid] > 0
+    if tex is not None:
+        uniform &= tex[valid] == 0
+    a8 = np.where(
+        m, np.clip(alpha * 255.0, 128.0, 255.0), np.clip(alpha * 255.0, 0.0, 127.0)
+    ).astype(np.uint8)
+    cov[valid] = np.where(uniform, a8, cov[valid])
+    return cov
 
 
 def _threshold(d_norm: np.ndarray, d_abs: np.ndarray, opts: SegmentationOptions) -> np.ndarray:
