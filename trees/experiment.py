@@ -74,6 +74,19 @@ TABLE1: tuple[Configuration, ...] = (
 )
 
 
+@dataclass(frozen=True)
+class Table1Result:
+    """What :func:`run_table1` did: the table rows, wall time [s], the Markdown table, and
+    ``status`` (``"completed"``, or the first configuration's ``"stopped"``/``"failed"``, after
+    which the remaining configurations were not run)."""
+
+    rows: tuple[ItemRow, ...]
+    wall_time_s: float
+    table: str
+    status: str = "completed"
+    message: str = ""
+
+
 def run_table1(
     out_dir: Path,
     *,
@@ -84,9 +97,9 @@ def run_table1(
     plans_dir: Path = PLANS_DIR,
     configurations: Sequence[Configuration] = TABLE1,
     err: TextIO | None = None,
-) -> tuple[list[ItemRow], float, str]:
-    """Run every configuration (one shared backend); returns the rows, the wall time [s] and
-    the Markdown table (also written to ``out_dir/report.md`` and ``report.csv``)."""
+) -> Table1Result:
+    """Run every configuration (one shared backend); the Markdown table is also written to
+    ``out_dir/report.md`` and ``report.csv`` (also when a STOP or failure ended it early)."""
     from trees.plans import load_plan
 
     stream = err if err is not None else sys.stderr
@@ -100,6 +113,7 @@ def run_table1(
     rows: list[ItemRow] = []
     backend, stage = create_backend(backend_name, seed=seed)
     next_index = 0
+    status, message = "completed", ""
     total = sum(len(c.items) * repeats for c in configurations)
     try:
         for n, cfg in enumerate(configurations, start=1):
@@ -128,6 +142,7 @@ def run_table1(
             next_index += len(cfg.items) * repeats
             rows += summary.rows
             if summary.status != "completed":
+                status, message = summary.status, f"{cfg.name}: {summary.message}"
                 stream.write(f"{cfg.name}: {summary.status}: {summary.message}\n")
                 break
     finally:
@@ -138,4 +153,5 @@ def run_table1(
         f"{wall / 60:.1f} min)"
     )
     write_report(out_dir, rows, title=title, with_paper=True)
-    return rows, wall, render_markdown(rows, title=title, with_paper=True)
+    table = render_markdown(rows, title=title, with_paper=True)
+    return Table1Result(tuple(rows), wall, table, status, message)

@@ -144,7 +144,7 @@ def _table1(args: argparse.Namespace) -> int:
     if args.repeats < 1:
         raise InputError(f"--repeats must be >= 1, got {args.repeats}")
 
-    _rows, wall, table = run_table1(
+    result = run_table1(
         args.out,
         repeats=args.repeats,
         operator=args.operator,
@@ -152,9 +152,13 @@ def _table1(args: argparse.Namespace) -> int:
         seed=args.seed,
         plans_dir=args.plans_dir or PLANS_DIR,
     )
-    sys.stdout.write(table + "\n")
-    sys.stdout.write(f"wall time {wall / 60:.1f} min; report: {args.out / 'report.md'}\n")
-    return 0
+    sys.stdout.write(result.table + "\n")
+    sys.stdout.write(
+        f"wall time {result.wall_time_s / 60:.1f} min; report: {args.out / 'report.md'}\n"
+    )
+    if result.status != "completed":
+        sys.stdout.write(f"{result.status}: {result.message}\n")
+    return 1 if result.status == "failed" else 0
 
 
 def _render(args: argparse.Namespace) -> int:
