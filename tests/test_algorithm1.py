@@ -176,7 +176,7 @@ def test_stop_during_a_fold_brakes_the_robot_and_halts_the_run(rigs: list[Rig]) 
     assert not braked.completed and "stopped by the operator" in braked.error
 
 
-def test_halt_robot_fails_with_a_message_when_the_robot_never_reports_rest() -> None:
+def test_halt_robot_gives_up_with_a_message_when_the_robot_never_reports_rest() -> None:
     # regression: the stop branch waited for the braking motion without any timeout
     import concurrent.futures
 
@@ -311,6 +311,28 @@ def test_disconnect_and_reconnect_neither_loses_nor_repeats_a_decision(rigs: lis
     assert len({x.seq for x in delivered}) == len(delivered)
     (outcome,) = rig.results()
     assert outcome.proposal_errors == 0 and len(outcome.executed) == 2
+
+
+def test_a_disconnect_during_a_fold_lets_the_fold_finish_and_pauses_the_next_wait(
+    rigs: list[Rig],
+) -> None:
+    # decided behaviour (docs/tree.md): the link dropping is not a STOP
+    slow = DryRunBackend(time_scale=0.2)
+    rig = _rig(rigs, operator=ReplayOperator(ALL_ACCEPTED), backend=slow)
+    rig.tick_until(lambda: any(isinstance(u, ProgressUpdate) for u in rig.published))
+    future = py_trees.blackboard.Blackboard.get(K.MOTION_FUTURE)
+    rig.channel.set_connected(False)
+    rig.tick_until(future.done)
+    assert future.result().completed  # not braked
+    for _ in range(20):
+        rig.tick()
+    tip = rig.tree.tip()
+    assert tip is not None and tip.name == "Adjust nodes, request proposal"
+    assert tip.feedback_message.startswith("paused: operator disconnected")
+    rig.channel.set_connected(True)
+    assert rig.run_to_end() == Status.SUCCESS
+    (outcome,) = rig.results()
+    assert [e.completed for e in outcome.executed] == [True, True]
 
 
 def test_every_garment_is_folded_and_counted_separately(rigs: list[Rig]) -> None:
