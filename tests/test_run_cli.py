@@ -258,6 +258,6 @@ def test_a_noisy_operators_disconnects_show_as_pause_and_resume_lines(
     assert code == 0
     err = capsys.readouterr().err
     paused = err.count("operator disconnected: the tree is paused")
-    resumed = err.count("operator reconnected: resuming")
+    resumed = err.count("operator connected: resuming")
     assert paused >= 1 and resumed in (paused, paused - 1)  # the last may outlast the run
     assert json.loads((out / "run.json").read_text())["garments_finished"] == 1

@@ -506,7 +506,11 @@ def run_main_job(
     try:
         tree.setup(timeout=15.0)
         stop_requests = 0
-        was_connected = True
+        if model is not None and in_process is not None:
+            in_process.set_connected(model.wants_connection)
+        was_connected = channel.is_connected()
+        if not was_connected:
+            progress.line("waiting for the operator to connect (every wait is paused until then)")
         while True:
             try:
                 now = clock()
@@ -518,7 +522,7 @@ def run_main_job(
                 if connected != was_connected:
                     # the user sees why the run stands still (and that it goes on)
                     progress.line(
-                        "operator reconnected: resuming"
+                        "operator connected: resuming"
                         if connected
                         else "operator disconnected: the tree is paused (a fold already "
                         "under way finishes)"
