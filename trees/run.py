@@ -447,6 +447,14 @@ def run_main_job(
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create the output folder {out_dir}: {exc.strerror}") from None
+    if (out_dir / "run.json").exists():
+        # folders of the earlier run's garments that this run does not redo would stay and
+        # read as this run's: say so rather than delete the user's data
+        _log.warning(
+            "%s already holds a run; its report is replaced, but garment folders this run "
+            "does not write stay (use a new --out for a clean run)",
+            out_dir,
+        )
 
     own_backend = backend is None
     if backend is None:
