@@ -144,7 +144,13 @@ def _cmd_fold(args: argparse.Namespace) -> int:
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(
+            f"--out {out}: cannot create the output directory ({exc.strerror}); "
+            "pass a writable directory"
+        ) from exc
 
     import numpy as np
 

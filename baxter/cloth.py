@@ -406,6 +406,15 @@ class Cloth:
             os.unlink(path)
         if body < 0:
             raise ClothSimulationError("PyBullet refused to load the cloth soft body")
+        # Never let Bullet deactivate the garment. Why: a settled cloth fell asleep after ~2 s
+        # at rest; anchors then dragged only the grasped nodes while all others stayed frozen,
+        # so a "fold" was a patch of 4-6 vertices stretched across the table at table height.
+        p.changeDynamics(
+            body,
+            -1,
+            activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+            physicsClientId=self._cid,
+        )
         return int(body)
 
     def _apply_texture(self, texture_rgb: np.ndarray) -> None:

@@ -79,14 +79,18 @@ def test_backend_executes_a_fold_on_the_fake_robot(
     assert len(robot.received) == 1
     sent = backend.published[0]
     np.testing.assert_allclose(robot.received[0].trajectory.positions, sent.positions)
-    # The robot runs a few ms behind the backend's clock (transport): wait for its end.
+    # The robot runs a few ms behind the backend's clock (transport): wait for its end. Both
+    # checks are absolute (rtol=0): the wait used np.allclose's default rtol=1e-5, so it
+    # stopped waiting 3e-7 rad before the end and the rtol=1e-7 assertion then failed (flaky).
     deadline = time.monotonic() + 2.0
     while time.monotonic() < deadline:
         q = robot.joint_positions()
-        if np.allclose([q[n] for n in sent.joint_names], sent.positions[-1], atol=1e-9):
+        if np.allclose([q[n] for n in sent.joint_names], sent.positions[-1], rtol=0, atol=1e-9):
             break
         time.sleep(0.01)
-    np.testing.assert_allclose([q[n] for n in sent.joint_names], sent.positions[-1], atol=1e-9)
+    np.testing.assert_allclose(
+        [q[n] for n in sent.joint_names], sent.positions[-1], rtol=0, atol=1e-9
+    )
     p_end = MODEL.left.fk_position(sent.positions[-1])
     np.testing.assert_allclose(p_end, np.array(PLACE) + np.array([0, 0, 0.04]), atol=1e-3)
     assert [c for _, c in robot.gripper_commands] == [0.0, pytest.approx(0.020833)]
@@ -192,12 +196,11 @@ def test_streamer_turns_the_trajectory_into_a_position_stream(config: RosBackend
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     got: list[tuple[float, np.ndarray]] = []
-    node.create_subscription(
-        JointState,
-        command_topic.format(arm="left"),
-        lambda m: got.append((time.monotonic(), np.array(m.position))),
-        100,
-    )
+
+    def on_command(msg: JointState) -> None:
+        got.append((time.monotonic(), np.array(msg.position)))
+
+    node.create_subscription(JointState, command_topic.format(arm="left"), on_command, 100)
     backend = RosBackend(config=config)
     try:
         q0 = np.array([_start_q()[n] for n in MODEL.left.joint_names])

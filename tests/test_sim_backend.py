@@ -32,13 +32,17 @@ def test_backend_satisfies_the_execution_backend_protocol(backend: PyBulletBacke
     assert img.shape == (be.camera().height, be.camera().width, 3)
 
 
-def test_folding_the_left_sleeve_onto_the_chest_puts_it_on_top_of_the_body() -> None:
+@pytest.mark.parametrize("seed", [0, 1])
+def test_folding_the_left_sleeve_onto_the_chest_puts_it_on_top_of_the_body(seed: int) -> None:
+    # Seed 0 (the CLI's default garment) is the regression of a sleeping cloth: Bullet had
+    # deactivated the settled soft body, so only the 5 grasped vertices followed the gripper
+    # and the "fold" was a stretched patch at table height (no sleeve vertex above the body).
     with PyBulletBackend(SimOptions(mesh_edge_m=0.04)) as backend:
-        _fold_left_sleeve(backend)
+        _fold_left_sleeve(backend, seed)
 
 
-def _fold_left_sleeve(backend: PyBulletBackend) -> None:
-    shape = backend.reset_garment("short_sleeve_top", np.random.default_rng(1))
+def _fold_left_sleeve(backend: PyBulletBackend, seed: int) -> None:
+    shape = backend.reset_garment("short_sleeve_top", np.random.default_rng(seed))
     assert backend.cloth is not None
     truth = backend.ground_truth_parts_world()
     mesh = backend.cloth.mesh
@@ -72,8 +76,11 @@ def _fold_left_sleeve(backend: PyBulletBackend) -> None:
     assert over.sum() >= 0.4 * sleeve.sum()
     # Hardly any folded vertex is under the body; most are clearly on top (coarse cloth: the odd
     # vertex near the fold line or the body's edge rests level with or just below it).
+    # (PyBullet's soft-body results depend slightly on what ran before in the process: seed 1
+    # gives 0.69 alone and 0.58 after tests/test_cloth.py, hence 0.5 rather than a tight bound.
+    # Before the sleeping-cloth fix seed 0 gave 0.0: only the grasped patch moved.)
     assert np.mean(dz < -0.002) <= 0.1
-    assert np.mean(dz > 0.001) > 0.6 and np.median(dz) > 0.005
+    assert np.mean(dz > 0.001) > 0.5 and np.median(dz) > 0.005
     # The arm went back to its park pose, out of the camera view.
     assert backend.scene.arm_q("left") == pytest.approx(park_q("left"), abs=1e-6)
 
@@ -199,3 +206,17 @@ def test_fold_near_the_robot_falls_back_to_the_arm_that_reaches_the_pre_grasp(
     request = FoldRequest((0.263, 0.146, table_z), (0.45, 0.0, table_z), 0.1)
     result = backend.execute_fold(request)
     assert result.completed and result.arm == "right"
+
+
+def test_a_settled_garment_never_falls_asleep() -> None:
+    # Regression: Bullet deactivated this garment after ~2 s at rest; its nodes then stayed
+    # frozen bit for bit and only anchored nodes moved, so its folds dragged a patch of
+    # grasped vertices across the table while the sleeve lay still.
+    with PyBulletBackend(SimOptions(mesh_edge_m=0.04)) as backend:
+        backend.reset_garment("short_sleeve_top", np.random.default_rng(0))
+        cloth = backend.cloth
+        assert cloth is not None
+        backend.scene.step(360)  # 3 s at rest
+        before = cloth.positions_world().copy()
+        backend.scene.step(8)
+        assert not np.array_equal(before, cloth.positions_world())

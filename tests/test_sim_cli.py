@@ -56,6 +56,7 @@ def test_sim_fold_writes_images_and_a_json_summary(tmp_path: Path) -> None:
     assert summary["pick_part_to_place_m"] < 0.06
     before = cv2.imread(str(out / "before.png"))
     after = cv2.imread(str(out / "after.png"))
+    assert before is not None and after is not None
     assert before.shape == after.shape == (480, 640, 3)
     # The fold changed what the camera sees.
     assert (abs(before.astype(int) - after.astype(int)).max(axis=2) > 30).mean() > 0.005
@@ -107,3 +108,14 @@ def test_parse_action_reads_pick_place_and_height(
 def test_parse_action_rejects_malformed_actions(text: str) -> None:
     with pytest.raises(InputError, match="--action"):
         parse_action(text)
+
+
+def test_unwritable_out_directory_is_a_bad_input_not_a_traceback(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Regression: `--out /proc/nope` ended in a FileNotFoundError traceback (exit 1).
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code = main(["sim", "fold", "--garment", "skirt", "--out", str(blocker / "sub")])
+    assert code == 2
+    assert "cannot create the output directory" in capsys.readouterr().err
