@@ -38,3 +38,43 @@ def test_rows_count_like_table_1_and_sit_beside_the_papers_numbers(tmp_path: Pat
     md_path, csv_path = write_report(tmp_path, [pois, white], title="t")
     assert md_path.read_text().startswith("# t")
     assert csv_path.read_text().splitlines()[1].startswith("trousers,trousers_2step,2,pois,3,2,3,6")
+
+
+def test_an_operator_plan_that_does_not_fit_the_plan_format_does_not_abort_the_run(
+    tmp_path: Path,
+) -> None:
+    # regression: an off-node point more than one garment size from every node (a rejected,
+    # badly framed skeleton) made plan_from_actions raise in the writer, ending the experiment
+    import json
+
+    from _plan_testdata import shirt
+
+    from behaviours.workflow_state import ShownAction
+    from trees.run import write_garment
+
+    skeleton = shirt(size_px=40.0)  # a skeleton far too small for the garment
+    far = ShownAction(
+        step=0,
+        pick_node=1,
+        place_node=None,
+        pick_xy=skeleton.node(1).xy,
+        place_xy=(600.0, 20.0),
+        lift_height_m=0.1,
+        source="new_plan",
+    )
+    job = GarmentJob(index=7, item="small", repeat=2, garment_class=GarmentClass.SHORT_SLEEVE_TOP)
+    outcome = GarmentOutcome(
+        job=job,
+        plan_steps=1,
+        representation_accepted=False,
+        proposal_errors=0,
+        executed=(),
+        duration_s=1.0,
+        new_plan=(far,),
+        skeleton=skeleton,
+    )
+    folder = write_garment(tmp_path, outcome)
+    doc = json.loads((folder / "result.json").read_text())
+    assert "garment sizes" in doc["new_plan_error"]
+    assert doc["new_plan"][0]["place"]["xy"] == [600.0, 20.0]  # the operator's action is kept
+    assert not (folder / "new_plan.json").exists()

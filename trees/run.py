@@ -356,14 +356,24 @@ def write_garment(out_dir: Path, outcome: GarmentOutcome) -> Path:
         from trees.new_plan import plan_from_actions
         from trees.plans import save_plan
 
-        plan = plan_from_actions(
-            outcome.job.garment_class,
-            outcome.skeleton,
-            outcome.new_plan,
-            name=f"{outcome.job.item}_r{outcome.job.repeat + 1}_operator_plan",
-        )
-        save_plan(plan, folder / "new_plan.json")
-        doc["new_plan_file"] = "new_plan.json"
+        try:
+            plan = plan_from_actions(
+                outcome.job.garment_class,
+                outcome.skeleton,
+                outcome.new_plan,
+                name=f"{outcome.job.item}_r{outcome.job.repeat + 1}_operator_plan",
+            )
+        except FoldtreeError as exc:
+            # regression: the operator's plan on a rejected (often badly framed) skeleton may not
+            # fit the plan format (an offset beyond +-1 garment size); that aborted the whole
+            # run from the writer thread. Its actions stay in result.json ("new_plan").
+            _log.warning(
+                "garment %d: operator's plan not saved as a plan file: %s", outcome.job.index, exc
+            )
+            doc["new_plan_error"] = str(exc)
+        else:
+            save_plan(plan, folder / "new_plan.json")
+            doc["new_plan_file"] = "new_plan.json"
     write_atomic(folder / "result.json", json.dumps(doc, indent=1) + "\n")
     return folder
 
