@@ -59,7 +59,12 @@ from skeleton.pixel_graph import (
     prune_spurs,
     skeleton_to_graph,
 )
-from skeleton.thinning import crop_and_downscale, lowres_to_fullres, thin_lee
+from skeleton.thinning import (
+    crop_and_downscale,
+    crop_and_downscale_coverage,
+    lowres_to_fullres,
+    thin_lee,
+)
 
 #: Fewer garment pixels than this at the working resolution is "no garment".
 MIN_MASK_PX_LOWRES = 60
@@ -194,7 +199,7 @@ class WorkingMask:
 
 
 def _reduce(
-    src: np.ndarray, max_side_px: int
+    src: np.ndarray, max_side_px: int, *, coverage: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, float, tuple[int, int], int | None]:
     """Crop ``src`` (bool) to its box and reduce it; keep the largest blob at low resolution.
 
@@ -206,7 +211,20 @@ def _reduce(
     Returns ``(coverage, kept, scale, offset, src_px)``; ``src_px`` is the kept blob's pixel
     count at the source resolution when it is known exactly (else ``None``).
     """
-    coverage, scale, offset = crop_and_downscale(src, max_side_px=max_side_px)
+    src_cov = coverage
+
+    def reduce(m: np.ndarray) -> tuple[np.ndarray, float, tuple[int, int]]:
+        if src_cov is None:
+            return crop_and_downscale(m, max_side_px=max_side_px)
+        return crop_and_downscale_coverage(
+            np.where(m, src_cov, np.minimum(src_cov, 127)), max_side_px=max_side_px
+        )
+
+    coverage, scale, offset = (
+        crop_and_downscale(src, max_side_px=max_side_px)
+        if src_cov is None
+        else crop_and_downscale_coverage(src_cov, max_side_px=max_side_px)
+    )
     low = (coverage >= 128).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(low, connectivity=8)
     if n <= 2:
@@ -215,7 +233,7 @@ def _reduce(
     box = max(int(stats[best, cv2.CC_STAT_WIDTH]), int(stats[best, cv2.CC_STAT_HEIGHT]))
     if box < 0.8 * max(low.shape):
         blob = _largest_blob(src)
-        coverage, scale, offset = crop_and_downscale(blob, max_side_px=max_side_px)
+        coverage, scale, offset = reduce(blob)
         low = (coverage >= 128).astype(np.uint8)
         return coverage, _largest_blob(low), scale, offset, int(np.count_nonzero(blob))
     return coverage, labels == best, scale, offset, None
@@ -227,11 +245,13 @@ def _working_mask(
     """The garment's :class:`WorkingMask`, from the caller's mask or by segmentation."""
     max_side_px = options.max_side_px
     if mask is None:
-        from skeleton.segmentation import segment_garment_lowres
+        from skeleton.segmentation import segment_garment_coverage
 
         seg_side = options.segment_side_px or min(2 * max_side_px, 1024)
-        seg_low, seg_scale = segment_garment_lowres(image_rgb, max_side_px=seg_side)
-        coverage, kept, crop_scale, (ox, oy), seg_px = _reduce(seg_low, max_side_px)
+        seg_cov, seg_scale = segment_garment_coverage(image_rgb, max_side_px=seg_side)
+        coverage, kept, crop_scale, (ox, oy), seg_px = _reduce(
+            seg_cov >= 128, max_side_px, coverage=seg_cov
+        )
         scale = crop_scale * seg_scale
         # Crop offset (in segmentation pixels) -> full-resolution pixel corner.
         offset = (ox / seg_scale, oy / seg_scale)
@@ -267,7 +287,9 @@ def _working_mask(
     cov[(coverage >= 128) & ~mask_low] = 0
     return WorkingMask(
         mask=mask_low,
-        strict=cov >= 230,
+        # Holes of the strict mask are shading inside the garment, not a gap (a gap reaches
+        # the outside).
+        strict=_fill_holes(cov >= 230),
         coverage=cov,
         scale=float(scale),
         offset_xy=offset,

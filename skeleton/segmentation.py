@@ -127,6 +127,10 @@ class SegmentationOptions:
 
 _DEFAULT_OPTIONS = SegmentationOptions()
 _TEXTURE_RADIUS = 3
+_MIN_IN_MASK = 128.0
+#: Added regions of at least this many working pixels that reach the outside are reopened.
+_REOPEN_MIN_PX = 6
+_UNIFORM_K = 6.0
 #: Floors of a background cluster's standard deviation in a, b and in weighted L [Lab units].
 _MIN_SPREAD_LAB = 1.5
 _MIN_SPREAD_L = 3.0
@@ -829,10 +833,17 @@ def _segment_soft(
         # scale and pick again.
         wide = max(close_px + 1, round(_WIDE_CLOSE_FRAC * max(h, w)))
         comp = (_clean_u8(fg, close_px=wide, smooth_sigma=0.0, fill=True) >= 0.5).astype(np.uint8)
+        comp = _reopen_gaps(comp, fg, min_px=4 * _REOPEN_MIN_PX)
+    else:
+        comp = _reopen_gaps(comp, fg, min_px=_REOPEN_MIN_PX)
     if opts.refine_px > 0 and comp.any():
         comp = _refine_boundary(d_abs, comp, opts.refine_px, keep=tex)
     soft = _clean_u8(comp, close_px=0, smooth_sigma=smooth, fill=True)
     mask = soft >= 0.5
+    if smooth > 0:
+        reopened = _reopen_gaps(mask.view(np.uint8), comp, min_px=_REOPEN_MIN_PX)
+        soft[(reopened == 0) & mask] = 0.0
+        mask = soft >= 0.5
     frac = float(mask.mean())
     if frac < min_area_frac:
         fg_frac = float(fg.mean())
@@ -866,14 +877,9 @@ def _coverage(mask: np.ndarray, dist: np.ndarray, tex: np.ndarray | None) -> np.
     inner = cv2.erode(mask, _CROSS3, borderType=cv2.BORDER_REPLICATE)
     outer = 1 - cv2.dilate(mask, _CROSS3, borderType=cv2.BORDER_REPLICATE)
     cov = mask * np.uint8(255)
-    # Pixels whose 3x3 neighbourhood mixes both: the outline, and the filled top of a gap
-    # (its neighbours inside the mask are blends too, so widen to the near-outline pixels).
-    near = cv2.dilate(
-        (mask - inner) | (cv2.dilate(mask, _CROSS3) - mask), np.ones((5, 5), np.uint8)
-    )
-    sel = near > 0
-    if not sel.any():
-        return cov
+    # Every garment pixel (the filled top of a gap lies deep inside the mask, its distance
+    # well below the garment's) and the ring just outside the outline.
+    sel = (mask > 0) | (outer == 0)
     fi, fo = inner.astype(np.float32), outer.astype(np.float32)
     n_in = cv2.boxFilter(fi, -1, win, normalize=False)
     n_out = cv2.boxFilter(fo, -1, win, normalize=False)
@@ -883,21 +889,52 @@ def _coverage(mask: np.ndarray, dist: np.ndarray, tex: np.ndarray | None) -> np.
     s_out = cv2.boxFilter(dist * fo, -1, win, normalize=False)
     bg_level = float(np.median(dist[outer > 0])) if outer.any() else 0.0
     valid = sel & (n_in > 0)
+    if not valid.any():
+        return cov
     ni = n_in[valid]
     g = s_in[valid] / ni
     g_var = np.maximum(q_in[valid] / ni - g * g, 1.0)
     no = n_out[valid]
     b = np.where(no > 0, s_out[valid] / np.maximum(no, 1.0), bg_level)
-    uniform = (g - b) ** 2 > 6.0 * g_var
+    uniform = (g - b) ** 2 > _UNIFORM_K * g_var
     alpha = np.clip((dist[valid] - b) / np.maximum(g - b, 1e-3), 0.0, 1.0)
     m = mask[valid] > 0
     if tex is not None:
         uniform &= tex[valid] == 0
     a8 = np.where(
-        m, np.clip(alpha * 255.0, 128.0, 255.0), np.clip(alpha * 255.0, 0.0, 127.0)
+        m, np.clip(alpha * 255.0, _MIN_IN_MASK, 255.0), np.clip(alpha * 255.0, 0.0, 127.0)
     ).astype(np.uint8)
     cov[valid] = np.where(uniform, a8, cov[valid])
     return cov
+
+
+def _reopen_gaps(comp: np.ndarray, raw: np.ndarray, *, min_px: int) -> np.ndarray:
+    """Undo the filling of gaps that reach the outside: ``comp`` (uint8 0/1) minus the regions
+    it added to ``raw`` (closing, hole filling, smoothing) that are surface connected to the
+    image border in ``raw`` and at least ``min_px`` pixels large.
+
+    Why: a closing (or the outline smoothing) bridges the mouth of a narrow gap, between two
+    trouser legs whose hems nearly touch or under an arm, and the hole filling then fills the
+    whole gap, though it is surface reaching the outside. Small added regions (a notch of a
+    ragged outline, the one-pixel gaps the closing is for) stay filled; holes that ``raw``
+    encloses (a print's gaps inside the garment) are not connected to the border and stay
+    filled too."""
+    added = comp & (1 - raw)
+    if not added.any():
+        return comp
+    outside = 1 - _fill_holes(raw)  # surface connected to the image border in ``raw``
+    cand = added & outside
+    if not cand.any():
+        return comp
+    _n, labels, stats, _ = cv2.connectedComponentsWithStats(cand, connectivity=4)
+    big = stats[:, cv2.CC_STAT_AREA] >= min_px
+    big[0] = False
+    if not big[1:].any():
+        return comp
+    out = comp.copy()
+    out[big[labels]] = 0
+    # Removing a gap may cut a sliver off: keep the main piece.
+    return _largest_component(out).view(np.uint8)
 
 
 def _threshold(d_norm: np.ndarray, d_abs: np.ndarray, opts: SegmentationOptions) -> np.ndarray:

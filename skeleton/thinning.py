@@ -133,6 +133,31 @@ def crop_and_downscale(
     return small, scale, (int(c0), int(r0))
 
 
+def crop_and_downscale_coverage(
+    coverage: np.ndarray, *, max_side_px: int, margin_px: int = 2
+) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """:func:`crop_and_downscale` of a coverage image (uint8, 255 = garment) instead of a mask:
+    the box is that of the pixels >= 128 and partial coverage is averaged, not re-binarised."""
+    cov = np.asarray(coverage, dtype=np.uint8)
+    x, y, bw, bh = cv2.boundingRect((cov >= 128).view(np.uint8))
+    if bw == 0 or bh == 0:
+        return np.zeros((1, 1), dtype=np.uint8), 1.0, (0, 0)
+    h, w = cov.shape
+    extent = max(bw, bh)
+    margin_full = int(np.ceil(margin_px * max(1.0, extent / max_side_px)))
+    r0, r1 = max(y - margin_full, 0), min(y + bh + margin_full, h)
+    c0, c1 = max(x - margin_full, 0), min(x + bw + margin_full, w)
+    crop = cov[r0:r1, c0:c1]
+    ch, cw = crop.shape
+    scale = min(1.0, max_side_px / max(ch, cw))
+    if scale >= 1.0:
+        return np.ascontiguousarray(crop), 1.0, (int(c0), int(r0))
+    size = (max(1, round(cw * scale)), max(1, round(ch * scale)))
+    small = cv2.resize(crop, size, interpolation=cv2.INTER_AREA)
+    scale = 0.5 * (size[0] / cw + size[1] / ch)
+    return small, scale, (int(c0), int(r0))
+
+
 def _as_u8(mask: np.ndarray) -> np.ndarray:
     """A 0/1 uint8 view (bool input, no copy) or copy of a mask (non-zero = garment)."""
     if mask.dtype == np.bool_:
