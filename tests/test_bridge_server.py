@@ -430,6 +430,30 @@ def test_secret_on_the_auth_topic_works_for_the_stock_unity_connector() -> None:
         srv.close()
 
 
+def test_regression_topic_list_before_auth_does_not_close_a_stock_connector() -> None:
+    """ROS-TCP-Connector 0.7 sends, on its own, keepalive -> registrations -> ``__topic_list``
+    (``OnConnectionStartedCallback`` -> ``RefreshTopicsList``) before the app can publish the
+    secret. The bridge used to close the connection on that ``__topic_list``."""
+    srv = BridgeServer(ServerConfig(port=0, secret="s3cret")).start()
+    c = RawClient(srv.port)
+    try:
+        c.wait_dest(p.HANDSHAKE)
+        c.send(p.KEEPALIVE)
+        c.subscribe(hi.PROMPT_TOPIC)
+        c.register(hi.AUTH_TOPIC)
+        c.sys(p.TOPIC_LIST, {})  # JsonUtility.ToJson(new SysCommand_TopicsRequest()) == "{}"
+        c.sys(p.WARN, {"text": "the app may log before authenticating"})
+        listing = p.parse_syscommand_params(c.wait_dest(p.TOPIC_LIST))
+        assert hi.PROMPT_TOPIC in listing["topics"]
+        c.pub(hi.AUTH_TOPIC, String(data="s3cret"))
+        assert p.parse_syscommand_params(c.wait_dest(p.LOG))["text"] == "authenticated"
+        wait_until(lambda: srv.client_count() == 1)
+        assert not c.closed
+    finally:
+        c.close()
+        srv.close()
+
+
 def test_client_without_keepalives_is_dropped_after_the_idle_timeout() -> None:
     srv = BridgeServer(ServerConfig(port=0, idle_timeout_s=0.3, keepalive_interval_s=0.1)).start()
     c = RawClient(srv.port)

@@ -173,6 +173,33 @@ def test_decision_made_while_disconnected_is_resent_once_after_reconnect(
         sim.client.close()
 
 
+def test_regression_stale_next_seq_on_a_live_link_does_not_resend_a_decision(
+    replay_file: Path,
+) -> None:
+    """A ``next_seq`` the bridge sent before a decision reached it acknowledges less than was
+    sent; the sim used to re-send on every such message, not only after a reconnect."""
+    from std_msgs.msg import UInt64
+
+    model = make_operator(f"replay:{replay_file}")
+    with open_headset_channel(port=0) as ch:
+        sim = HeadsetSimulator(model, port=ch.port)
+        sim.connect()
+        wait_until(lambda: (sim.pump(0.01), sim._base is not None)[1])
+        sent_before = ch.server.stats().frames_sent.get(hi.NEXT_SEQ_TOPIC, 0)
+        ch.server.publish(hi.NEXT_SEQ_TOPIC, hi.serialize(UInt64(data=0)))  # in flight...
+        wait_until(
+            lambda: ch.server.stats().frames_sent.get(hi.NEXT_SEQ_TOPIC, 0) == sent_before + 1
+        )
+        model.send(Decision(DecisionKind.STOP, seq=model.next_seq()))  # ...when this is sent
+        wait_until(lambda: (sim.pump(0.01), ch.poll())[1] is not None)
+        for _ in range(5):
+            sim.pump(0.01)
+        assert sim.decisions_sent == 1
+        assert sim.decisions_resent == 0
+        assert ch.duplicates_dropped == 0
+        sim.client.close()
+
+
 def test_headset_sim_answers_the_bridge_ping(
     running_sim: tuple[HeadsetChannel, HeadsetSimulator],
 ) -> None:

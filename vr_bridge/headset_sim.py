@@ -296,6 +296,9 @@ class HeadsetSimulator:
         self._acked_below = 0
         self._unacked: dict[int, Decision] = {}
         self._held: deque[Decision] = deque()
+        # Re-send the unacknowledged decisions once per connection, on its first next_seq:
+        # later next_seq messages may simply predate a decision still in flight.
+        self._resend_pending = False
         self._lock = threading.Lock()
         self.decisions_sent = 0  # publishes, re-sends included
         self.decisions_resent = 0
@@ -339,6 +342,8 @@ class HeadsetSimulator:
         c = self.client
         c.connect()
         self.connects += 1
+        with self._lock:
+            self._resend_pending = True
         for topic in hi.DECISION_TOPICS.values():
             c.register_publisher(topic, hi.TOPICS_BY_NAME[topic].message_name)
         c.register_ros_service(hi.RESEND_STATE_SERVICE, "std_srvs/Trigger")
@@ -359,7 +364,9 @@ class HeadsetSimulator:
                 self._base = next_seq
             held = list(self._held) if first else []
             self._held.clear()
-            resend = sorted(self._unacked.values(), key=lambda d: d.seq) if not first else []
+            resend_now = self._resend_pending and not first
+            self._resend_pending = False
+            resend = sorted(self._unacked.values(), key=lambda d: d.seq) if resend_now else []
         for d in resend:
             self.decisions_resent += 1
             self._send_decision(d)

@@ -543,8 +543,16 @@ class BridgeServer:
     def _handle_syscommand(self, client: _Client, frame: p.Frame) -> None:
         command = frame.destination
         params = p.parse_syscommand_params(frame)
+        # What Unity's connector sends on its own right after connecting, before the app can
+        # publish the secret: registrations and ``__topic_list`` (``RefreshTopicsList`` in
+        # ``OnConnectionStartedCallback``). Refusing those would close every stock-connector
+        # connection of a bridge with a secret. The topic list reveals only the public table.
         pre_auth = {
             p.AUTH,
+            p.TOPIC_LIST,
+            p.LOG,
+            p.WARN,
+            p.ERROR,
             p.PUBLISH,
             p.SUBSCRIBE,
             p.ROS_SERVICE,
