@@ -28,7 +28,10 @@ def test_foldtree_run_reaches_a_relayed_headset_over_ros2(tmp_path: Path) -> Non
     plan = REPO / "plans" / "short_sleeve_top_2step.json"
     port = _free_port()
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str((int(env.get("ROS_DOMAIN_ID", "0")) + 17) % 100 + 1)
+    # A domain of its own: the three processes use the fixed /foldtree names, so they must not
+    # meet this process's nodes nor another engineer's run. Shifting the caller's id (as this
+    # test once did) lands on someone else's ROS_DOMAIN_ID; 200..229 is used by nobody here.
+    env["ROS_DOMAIN_ID"] = str(200 + os.getpid() % 30)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     cli = [sys.executable, "-m", "trees.cli"]
     out = tmp_path / "run"
