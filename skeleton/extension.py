@@ -22,6 +22,7 @@ from collections.abc import Hashable
 
 import networkx as nx
 import numpy as np
+from scipy.spatial import cKDTree
 
 from skeleton.pixel_graph import oriented_path, path_length, refresh_kinds, set_node_xy
 
@@ -226,10 +227,12 @@ def ensure_end_node(
         offsets = np.concatenate([[0], np.cumsum([len(d["path"]) for *_e, d in edges])])
         n_samples = max(int(span), 1) + 1
         ray = np.linspace(hit, origin, n_samples)
-        dist = np.hypot(ray[:, None, 0] - pts[None, :, 0], ray[:, None, 1] - pts[None, :, 1])
-        near = dist.min(axis=1) <= snap_px
+        # Nearest path vertex of every ray sample (a k-d tree: the dense ray x vertex
+        # distance matrix was the costliest part of the parts stage).
+        nearest_d, nearest_j = cKDTree(pts).query(ray)
+        near = nearest_d <= snap_px
         row = int(np.argmax(near)) if near.any() else n_samples - 1
-        j = int(np.argmin(dist[row]))
+        j = int(nearest_j[row])
         a, b, k, _d = edges[owner[j]]
         attach = split_edge_at(g, (a, b, k), j - int(offsets[owner[j]]), next_id)
     else:

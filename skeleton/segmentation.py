@@ -130,6 +130,10 @@ _TEXTURE_RADIUS = 3
 _MIN_IN_MASK = 128.0
 #: Added regions of at least this many working pixels that reach the outside are reopened.
 _REOPEN_MIN_PX = 6
+#: Margin [working px] of the box around the garment in which the outline is finished.
+_CROP_MARGIN_PX = 16
+#: The box of the garment, and its distance and texture maps (see :func:`_segment_soft`).
+_Aux = tuple[tuple[slice, slice], np.ndarray, np.ndarray | None]
 _UNIFORM_K = 6.0
 #: Floors of a background cluster's standard deviation in a, b and in weighted L [Lab units].
 _MIN_SPREAD_LAB = 1.5
@@ -242,9 +246,10 @@ def segment_garment_coverage(
     """
     img = _check_image(image_rgb)
     soft, scale, aux = _segment_soft(img, max_side_px, min_area_frac, max_area_frac, options)
-    mask = (soft >= 0.5).astype(np.uint8)
-    assert aux is not None
-    return _coverage(mask, aux[0], aux[1]), scale
+    box, d_box, tex_box = aux
+    cov = np.zeros(soft.shape, np.uint8)
+    cov[box] = _coverage((soft[box] >= 0.5).view(np.uint8), d_box, tex_box)
+    return cov, scale
 
 
 def clean_mask(
@@ -804,7 +809,7 @@ def _segment_soft(
     min_area_frac: float,
     max_area_frac: float,
     options: SegmentationOptions | None,
-) -> tuple[np.ndarray, float, tuple[np.ndarray, np.ndarray | None] | None]:
+) -> tuple[np.ndarray, float, _Aux]:
     opts = options or _DEFAULT_OPTIONS
     if not (0.0 <= min_area_frac < max_area_frac <= 1.0):
         raise InputError(
@@ -833,17 +838,28 @@ def _segment_soft(
         # scale and pick again.
         wide = max(close_px + 1, round(_WIDE_CLOSE_FRAC * max(h, w)))
         comp = (_clean_u8(fg, close_px=wide, smooth_sigma=0.0, fill=True) >= 0.5).astype(np.uint8)
-        comp = _reopen_gaps(comp, fg, min_px=4 * _REOPEN_MIN_PX)
+        min_px = 4 * _REOPEN_MIN_PX
     else:
-        comp = _reopen_gaps(comp, fg, min_px=_REOPEN_MIN_PX)
+        min_px = _REOPEN_MIN_PX
+    # The rest works on the kept piece's box (plus the refinement's and smoothing's reach):
+    # the garment covers a fraction of the image, and every step below is local.
+    x, y, bw, bh = cv2.boundingRect(comp)
+    m = _CROP_MARGIN_PX
+    box = (slice(max(0, y - m), min(h, y + bh + m)), slice(max(0, x - m), min(w, x + bw + m)))
+    comp, fg_box = np.ascontiguousarray(comp[box]), np.ascontiguousarray(fg[box])
+    d_box = np.ascontiguousarray(d_abs[box])
+    tex_box = None if tex is None else np.ascontiguousarray(tex[box])
+    comp = _reopen_gaps(comp, fg_box, min_px=min_px)
     if opts.refine_px > 0 and comp.any():
-        comp = _refine_boundary(d_abs, comp, opts.refine_px, keep=tex)
-    soft = _clean_u8(comp, close_px=0, smooth_sigma=smooth, fill=True)
-    mask = soft >= 0.5
+        comp = _refine_boundary(d_box, comp, opts.refine_px, keep=tex_box)
+    soft_box = _clean_u8(comp, close_px=0, smooth_sigma=smooth, fill=True)
     if smooth > 0:
-        reopened = _reopen_gaps(mask.view(np.uint8), comp, min_px=_REOPEN_MIN_PX)
-        soft[(reopened == 0) & mask] = 0.0
-        mask = soft >= 0.5
+        sm = (soft_box >= 0.5).view(np.uint8)
+        reopened = _reopen_gaps(sm, comp, min_px=_REOPEN_MIN_PX)
+        soft_box[(reopened == 0) & (sm > 0)] = 0.0
+    soft = np.zeros((h, w), np.float32)
+    soft[box] = soft_box
+    mask = soft >= 0.5
     frac = float(mask.mean())
     if frac < min_area_frac:
         fg_frac = float(fg.mean())
@@ -859,7 +875,7 @@ def _segment_soft(
             f"(maximum {100 * max_area_frac:.0f}%); the garment must lie inside the image "
             "with some surface visible around it"
         )
-    return soft, scale, (d_abs, tex)
+    return soft, scale, (box, d_box, tex_box)
 
 
 def _coverage(mask: np.ndarray, dist: np.ndarray, tex: np.ndarray | None) -> np.ndarray:
@@ -887,24 +903,22 @@ def _coverage(mask: np.ndarray, dist: np.ndarray, tex: np.ndarray | None) -> np.
     s_in = cv2.boxFilter(di, -1, win, normalize=False)
     q_in = cv2.boxFilter(di * dist, -1, win, normalize=False)
     s_out = cv2.boxFilter(dist * fo, -1, win, normalize=False)
-    bg_level = float(np.median(dist[outer > 0])) if outer.any() else 0.0
-    valid = sel & (n_in > 0)
-    if not valid.any():
-        return cov
-    ni = n_in[valid]
-    g = s_in[valid] / ni
-    g_var = np.maximum(q_in[valid] / ni - g * g, 1.0)
-    no = n_out[valid]
-    b = np.where(no > 0, s_out[valid] / np.maximum(no, 1.0), bg_level)
-    uniform = (g - b) ** 2 > _UNIFORM_K * g_var
-    alpha = np.clip((dist[valid] - b) / np.maximum(g - b, 1e-3), 0.0, 1.0)
-    m = mask[valid] > 0
+    out_px = dist[outer > 0]
+    bg_level = _quantile(out_px, 0.5) if out_px.size else 0.0
+    # Dense float32 maps over the box (cheaper than indexing the selected pixels).
+    g = s_in / np.maximum(n_in, 1.0)
+    g_var = np.maximum(q_in / np.maximum(n_in, 1.0) - g * g, 1.0)
+    b = np.where(n_out > 0, s_out / np.maximum(n_out, 1.0), np.float32(bg_level))
+    contrast = g - b
+    ok = sel & (n_in > 0) & (contrast * contrast > _UNIFORM_K * g_var)
     if tex is not None:
-        uniform &= tex[valid] == 0
-    a8 = np.where(
-        m, np.clip(alpha * 255.0, _MIN_IN_MASK, 255.0), np.clip(alpha * 255.0, 0.0, 127.0)
-    ).astype(np.uint8)
-    cov[valid] = np.where(uniform, a8, cov[valid])
+        ok &= tex == 0
+    a255 = (dist - b) * (np.float32(255.0) / np.maximum(contrast, np.float32(1e-3)))
+    inside = mask > 0
+    a8 = np.where(inside, np.clip(a255, _MIN_IN_MASK, 255.0), np.clip(a255, 0.0, 127.0)).astype(
+        np.uint8
+    )
+    np.copyto(cov, a8, where=ok)
     return cov
 
 

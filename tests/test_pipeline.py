@@ -132,3 +132,30 @@ def test_timed_extraction_reports_every_stage_and_the_same_skeleton() -> None:
 def test_segment_side_is_validated() -> None:
     with pytest.raises(InputError, match="segment_side_px"):
         SkeletonOptions(segment_side_px=8)
+
+
+@pytest.mark.parametrize(
+    ("cls", "min_hits"),
+    [
+        (GarmentClass.SHORT_SLEEVE_TOP, 10),
+        (GarmentClass.LONG_SLEEVE_TOP, 10),
+        (GarmentClass.SKIRT, 11),
+        # Measured on seeds 5000-5049: trousers 24/50, shorts 29/50 (6/50 and 19/50 before the
+        # leg gap was kept open); on these 12 seeds 6 and 6 (0 and 4 before).
+        (GarmentClass.TROUSERS, 4),
+        (GarmentClass.SHORTS, 5),
+    ],
+)
+def test_segmented_images_give_every_part_within_ten_percent(
+    cls: GarmentClass, min_hits: int
+) -> None:
+    hits = 0
+    for seed in range(5000, 5012):
+        gm = generate_garment(cls, np.random.default_rng(seed))
+        sk = extract_skeleton(gm.image_rgb, garment_class=cls)  # segmented, no mask given
+        xy = np.array([nd.xy for nd in sk.nodes])
+        size = np.sqrt(gm.mask.sum())
+        hits += all(
+            np.hypot(*(xy - np.asarray(p)).T).min() <= 0.1 * size for p in gm.parts_xy.values()
+        )
+    assert hits >= min_hits

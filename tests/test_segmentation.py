@@ -16,6 +16,7 @@ from skeleton.segmentation import (
     assess_mask,
     clean_mask,
     segment_garment,
+    segment_garment_coverage,
     segment_garment_lowres,
 )
 from skeleton.synthetic import BACKGROUNDS, PATTERNS, generate_garment
@@ -358,3 +359,60 @@ def test_real_photos_give_one_plausible_garment_mask(real_photos_dir: Path) -> N
             failures.append(f"{name}: {quality}")
     rate = 1.0 - len(failures) / len(files)
     assert rate >= 0.95, failures
+
+
+def _deep_leg_gap(mask: np.ndarray) -> np.ndarray:
+    """Surface pixels between the legs of a ground-truth mask, at least 2 px from the garment:
+    what a closing with a disc of 0.15 garment sizes adds, minus the garment's own edge."""
+    gt = mask.astype(np.uint8)
+    r = max(3, int(0.15 * np.sqrt(gt.sum())))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    p = r + 2
+    padded = cv2.copyMakeBorder(gt, p, p, p, p, cv2.BORDER_CONSTANT, value=0)
+    closed = cv2.morphologyEx(padded, cv2.MORPH_CLOSE, disc)[p:-p, p:-p]
+    far = cv2.distanceTransform(1 - gt, cv2.DIST_L2, 3) >= 2
+    return (closed > 0) & (gt == 0) & far
+
+
+def test_a_narrow_gap_between_striped_legs_stays_surface() -> None:
+    # A striped garment with two legs 5 px apart: the texture window straddles the gap, and a
+    # closing bridges its mouth; neither may turn the gap into garment.
+    rng = np.random.default_rng(3)
+    img = _noisy_background(rng, h=168, w=224)
+    gt = np.zeros((168, 224), bool)
+    gt[30:140, 70:106] = True  # left leg and hip
+    gt[30:140, 111:147] = True  # right leg and hip
+    gt[30:70, 70:147] = True  # seat
+    stripes = (np.arange(168) // 3) % 2 == 0
+    img[gt & stripes[:, None]] = (30, 30, 160)
+    img[gt & ~stripes[:, None]] = (200, 60, 60)
+    mask = segment_garment(_to_u8(cv2.GaussianBlur(img, (0, 0), 0.8)), max_side_px=224)
+    gap = np.zeros_like(gt)
+    gap[75:138, 107:110] = True
+    assert _iou(mask, gt) > 0.9
+    assert mask[gap].mean() < 0.2
+
+
+@pytest.mark.parametrize("cls", [GarmentClass.TROUSERS, GarmentClass.SHORTS])
+def test_generated_leg_gaps_stay_mostly_surface(cls: GarmentClass) -> None:
+    # Measured on seeds 5000-5049 at 224 px: median filled share 0.06 (trousers) and 0.09
+    # (shorts); before the texture cue and the hole filling were fixed, 0.36 and 0.38.
+    fills = []
+    for seed in range(5000, 5008):
+        gm = generate_garment(cls, np.random.default_rng(seed))
+        gap = _deep_leg_gap(gm.mask)
+        if gap.sum() > 20:
+            fills.append(segment_garment(gm.image_rgb, max_side_px=224)[gap].mean())
+    assert len(fills) >= 5
+    assert float(np.median(fills)) < 0.2
+
+
+def test_coverage_thresholded_at_half_is_the_low_resolution_mask() -> None:
+    gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(5001))
+    cov, scale = segment_garment_coverage(gm.image_rgb, max_side_px=224)
+    mask, scale_mask = segment_garment_lowres(gm.image_rgb, max_side_px=224)
+    assert cov.dtype == np.uint8 and cov.shape == mask.shape and scale == scale_mask
+    assert np.array_equal(cov >= 128, mask)
+    # The outline and the top of the leg gap are blends, not all 0 or 255.
+    partial = (cov > 0) & (cov < 255)
+    assert 0.01 * mask.sum() < partial.sum() < 0.5 * mask.sum()
