@@ -193,6 +193,11 @@ def _cmd_fold(args: argparse.Namespace) -> int:
         after = backend.capture_image()
         _write_png_atomic(out / "after.png", after)
         truth_after = backend.ground_truth_parts_world()
+        layering = None
+        if backend.cloth is not None:
+            from baxter.cloth import fold_layering
+
+            layering = fold_layering(backend.cloth.p_world_rest, backend.cloth.positions_world())
         stats = backend.stats
         grasped = backend.grasped_vertices
     wall = time.perf_counter() - wall0
@@ -233,6 +238,10 @@ def _cmd_fold(args: argparse.Namespace) -> int:
         moved = np.asarray(truth_after[pick_node.part]) - np.asarray(truth_before[pick_node.part])
         summary["pick_part_moved_m"] = float(np.linalg.norm(moved[:2]))
         summary["pick_part_to_place_m"] = math.dist(truth_after[pick_node.part][:2], p_place[:2])
+    if layering is not None:
+        summary["fold_moved_vertices"] = layering.moved_vertices
+        summary["fold_on_top_fraction"] = layering.on_top_fraction
+        summary["fold_median_height_above_m"] = layering.median_height_above_m
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

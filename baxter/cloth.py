@@ -302,6 +302,63 @@ def garment_to_world(
 # -- the soft body ------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class FoldLayering:
+    """How much of a garment a fold moved and how much of that now lies on top of the rest.
+
+    moved_vertices : vertices that moved more than ``moved_m`` horizontally (the flap).
+    overlapping_vertices : flap vertices within ``overlap_m`` (horizontally) of a vertex that
+        stayed put, i.e. lying over or beside the rest of the garment.
+    on_top_fraction : share of the overlapping vertices at least ``above_m`` higher than that
+        stayed vertex (0 when none overlap): 1.0 is a clean fold, 0.0 a flap dragged flat.
+    median_height_above_m : median height difference of the overlapping vertices [m].
+    """
+
+    moved_vertices: int
+    overlapping_vertices: int
+    on_top_fraction: float
+    median_height_above_m: float
+
+
+def fold_layering(
+    p_world_rest: np.ndarray,
+    p_world_now: np.ndarray,
+    *,
+    moved_m: float = 0.05,
+    overlap_m: float = 0.02,
+    above_m: float = 0.001,
+) -> FoldLayering:
+    """Measure a fold from vertex positions before and after (both (N, 3) [m], same order).
+
+    Why: "the fold looks like a fold" must be a number a user (and a test) can check for any
+    garment class: a folded flap lies on the layer below it, a dragged one lies beside it at
+    table height. Strategy: the flap is the set of vertices that moved; each flap vertex is
+    paired with the nearest (horizontally) vertex that did not move, and counts as on top when
+    it is within ``overlap_m`` of it horizontally and ``above_m`` above it.
+    """
+    from scipy.spatial import cKDTree
+
+    rest = np.asarray(p_world_rest, dtype=float)
+    now = np.asarray(p_world_now, dtype=float)
+    if rest.shape != now.shape or rest.ndim != 2 or rest.shape[1] != 3:
+        raise InputError(f"positions must both be (N, 3), got {rest.shape} and {now.shape}")
+    moved = np.linalg.norm(now[:, :2] - rest[:, :2], axis=1) > moved_m
+    still = ~moved
+    if not moved.any() or not still.any():
+        return FoldLayering(int(moved.sum()), 0, 0.0, 0.0)
+    d, i = cKDTree(now[still, :2]).query(now[moved, :2])
+    over = d < overlap_m
+    if not over.any():
+        return FoldLayering(int(moved.sum()), 0, 0.0, 0.0)
+    dz = now[moved, 2][over] - now[still, 2][i[over]]
+    return FoldLayering(
+        moved_vertices=int(moved.sum()),
+        overlapping_vertices=int(over.sum()),
+        on_top_fraction=float(np.mean(dz > above_m)),
+        median_height_above_m=float(np.median(dz)),
+    )
+
+
 class Cloth:
     """A garment soft body in one PyBullet client (which must be a deformable world).
 

@@ -273,3 +273,44 @@ def test_unknown_pattern_lists_the_valid_ones() -> None:
 
     with pytest.raises(InputError, match="stripes, dots, print"):
         parse_pattern("tartan")
+
+
+def _strip(n: int = 10) -> np.ndarray:
+    """A flat 1 m x 0.1 m strip of vertices at z = 0, 10 cm apart along x (2 rows)."""
+    x = np.repeat(np.arange(n) * 0.1, 2)
+    y = np.tile([0.0, 0.1], n)
+    return np.column_stack([x, y, np.zeros_like(x)])
+
+
+def test_fold_layering_counts_a_flap_folded_over_as_on_top() -> None:
+    from baxter.cloth import fold_layering
+
+    rest = _strip()
+    now = rest.copy()
+    flap = rest[:, 0] > 0.55  # the outer 4 columns fold back over the inner ones
+    now[flap, 0] = 1.1 - rest[flap, 0]
+    now[flap, 2] = 0.01
+    layering = fold_layering(rest, now)
+    assert layering.moved_vertices == int(flap.sum())
+    assert layering.overlapping_vertices == layering.moved_vertices
+    assert layering.on_top_fraction == 1.0
+    assert layering.median_height_above_m == pytest.approx(0.01)
+
+
+def test_fold_layering_scores_a_flap_dragged_flat_as_zero() -> None:
+    from baxter.cloth import fold_layering
+
+    rest = _strip()
+    now = rest.copy()
+    flap = rest[:, 0] > 0.55
+    now[flap, 0] = 1.1 - rest[flap, 0] + 0.005  # beside the body, at table height
+    layering = fold_layering(rest, now)
+    assert layering.overlapping_vertices > 0 and layering.on_top_fraction == 0.0
+    assert fold_layering(rest, rest).moved_vertices == 0
+
+
+def test_fold_layering_rejects_mismatched_positions() -> None:
+    from baxter.cloth import fold_layering
+
+    with pytest.raises(InputError, match=r"\(N, 3\)"):
+        fold_layering(_strip(), _strip()[:5])
