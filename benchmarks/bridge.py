@@ -16,6 +16,16 @@ Reference (paper setup, Unity's stock endpoint + DDS): topic round trip p50 1.5 
 service call p50 8.7 ms, p99 22 ms. Goal embedded: decisions p50 <= 0.5 ms, p99 <= 2 ms;
 30 fps with no dropped frame for one headset.
 
+* ``decision + camera``: decisions while a second connection receives the 30 fps camera
+  stream (encoder thread, camera frames and decisions share the GIL and the loop thread).
+
+Where the p99 tail comes from (measured on the shared 2-core box, load ~3.5): in the slow
+samples the frame reaches ``data_received`` within ~0.08 ms and the bridge's handling takes
+~0.07 ms; the rest is the polling thread waking late from its sleep (OS scheduling), not GC
+(no slow sample overlapped a collection) and not Nagle (TCP_NODELAY on both ends). A tree
+thread that computes without sleeping holds the GIL, and the bridge thread then waits for the
+interpreter's 5 ms switch interval (``sys.getswitchinterval()``) per hand-off.
+
 Run: ``.venv/bin/python benchmarks/bridge.py [--n 2000] [--camera-s 5] [--relay]``.
 """
 
@@ -184,6 +194,62 @@ def camera_run(fps: float | None, duration_s: float) -> tuple[int, int, float, f
         return published, len(received), rate, size_kb, where
 
 
+def decision_latency_with_camera(n: int) -> tuple[list[float], list[float], int, int]:
+    """Decisions while the tree streams 640x480 JPEG at 30 fps to a second headset connection:
+    the JPEG encoder thread, the camera frames and the decisions share the GIL and the loop
+    thread, which is what a real run does. Returns (decision latencies, the interleaved socket
+    echo baseline, camera frames published, received)."""
+    rng = np.random.default_rng(1)
+    frames = [camera_image(rng) for _ in range(4)]
+    with open_headset_channel(port=0) as ch:
+        client = headset_for(ch.port)
+        viewer = headset_for(ch.port, camera=True)
+        ch.wait_connected(5.0)
+        done = threading.Event()
+        received = [0]
+
+        def view() -> None:
+            while not done.is_set():
+                for f in viewer.read(0.05):
+                    if isinstance(f, p.Frame) and f.destination == hi.CAMERA_TOPIC:
+                        received[0] += 1
+                viewer.keepalive_if_idle()
+
+        published = [0]
+        streaming = threading.Event()
+        streaming.set()
+
+        def stream() -> None:
+            t0 = time.perf_counter()
+            while streaming.is_set():
+                ch.publish(CameraImageUpdate(image_rgb=frames[published[0] % 4], stamp_s=0.0))
+                published[0] += 1
+                next_t = t0 + published[0] / 30.0
+                while time.perf_counter() < next_t and streaming.is_set():
+                    time.sleep(0.0005)
+
+        threads = [threading.Thread(target=fn, daemon=True) for fn in (view, stream)]
+        for t in threads:
+            t.start()
+        decision_latency(ch, client, 100)  # warm-up
+        emb: list[float] = []
+        base: list[float] = []
+        seq = 100
+        for _ in range(5):
+            base += socket_echo(max(20, n // 5))
+            emb += decision_latency(ch, client, max(20, n // 5), first_seq=seq)
+            seq += max(20, n // 5)
+        streaming.clear()
+        threads[1].join(5.0)
+        ch.flush(5.0)
+        time.sleep(0.3)
+        done.set()
+        threads[0].join(5.0)
+        client.close()
+        viewer.close()
+        return emb, base, published[0], received[0]
+
+
 def relay_latency(n: int) -> list[float]:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     from vr_bridge.relay import BridgeRelay
@@ -251,6 +317,13 @@ def main(argv: list[str]) -> int:
     )
     s50, s99 = pct(svc)
     print(f"{'embedded service call (Trigger)':<34} {s50:9.3f} {s99:9.3f} {s50 / b50:9.2f}")
+    cam_emb, cam_base, cam_pub, cam_got = decision_latency_with_camera(args.n)
+    c50, c99 = pct(cam_emb)
+    cb50, cb99 = pct(cam_base)
+    print(
+        f"{'embedded decision + camera 30 fps':<34} {c50:9.3f} {c99:9.3f} {c50 / cb50:9.2f}"
+        f"   (echo beside it p50 {cb50:.3f} p99 {cb99:.3f}; camera {cam_got}/{cam_pub} frames)"
+    )
     if args.relay:
         r50, r99 = pct(relay_latency(min(args.n, 1000)))
         print(f"{'relay decision (TCP + DDS)':<34} {r50:9.3f} {r99:9.3f} {r50 / b50:9.2f}")
