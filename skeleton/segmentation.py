@@ -651,13 +651,14 @@ def _distance_pass(
         ]
     )
     d_all = coef @ monomials
-    np.maximum(d_all, 0.0, out=d_all)
+    # Rounding can make a squared distance slightly negative; clamp after the minimum (one
+    # pass over n pixels instead of 2k).
     d2, d2n = d_all[:k], d_all[k:]
     keep, garment_like = _background_clusters(d2n, labels, k, h, w, opts)
     if not keep.all():
         d2, d2n = d2[keep], d2n[keep]
-    d_norm = np.sqrt(d2n.min(axis=0))
-    d_abs = np.sqrt(d2.min(axis=0))
+    d_norm = np.sqrt(np.maximum(d2n.min(axis=0), 0.0))
+    d_abs = np.sqrt(np.maximum(d2.min(axis=0), 0.0))
     return d_norm.reshape(h, w), d_abs.reshape(h, w), sample[garment_like[labels]]
 
 
