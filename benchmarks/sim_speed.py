@@ -6,7 +6,8 @@ Measured in this process, each beside a baseline:
   scene (Baxter, table) without a cloth for the same simulated time.
 * ``fold``: one pick-lift-place fold (left sleeve end onto the chest, then parking the arm),
   against playing the same request with no garment on the table (robot kinematics only).
-* mesh resolution: the fold at mesh edges 5, 4 (default) and 3 cm, as ratios to the default.
+* mesh resolution: the fold at mesh edges 5, 4 (default) and 3 cm, as ratios to the default,
+  with the fold's quality (share of the moved sleeve lying on top of the body).
 * ``workflow``: one garment with a 2-step plan (both sleeves onto the chest) end to end - laying
   and settling, camera images, skeleton extraction, planning, two folds - in wall seconds; the
   workflow issue's goal is one minute on 2 cores.
@@ -52,8 +53,11 @@ def settle(edge_m: float) -> tuple[float, float]:
     return cloth_rtf, empty_rtf
 
 
-def fold(edge_m: float) -> tuple[float, float, int]:
-    """(rtf of one fold with cloth, rtf of the same fold without, cloth vertex count)."""
+def fold(edge_m: float) -> tuple[float, float, int, float]:
+    """(rtf of one fold with cloth, rtf of the same fold without, cloth vertex count, share of
+    the folded sleeve lying on top of the body: :func:`baxter.cloth.fold_layering`)."""
+    from baxter.cloth import fold_layering
+
     with PyBulletBackend(SimOptions(mesh_edge_m=edge_m)) as be:
         be.reset_garment("short_sleeve_top", np.random.default_rng(0))
         assert be.cloth is not None
@@ -62,12 +66,13 @@ def fold(edge_m: float) -> tuple[float, float, int]:
         be.stats.sim_time_s = be.stats.wall_time_s = 0.0
         be.execute_fold(request)
         cloth_rtf = be.stats.realtime_factor
+        on_top = fold_layering(be.cloth.p_world_rest, be.cloth.positions_world()).on_top_fraction
         be.cloth.remove()
         be.cloth = None
         be.stats.sim_time_s = be.stats.wall_time_s = 0.0
         be.execute_fold(request)
         empty_rtf = be.stats.realtime_factor
-    return cloth_rtf, empty_rtf, n_vertices
+    return cloth_rtf, empty_rtf, n_vertices, on_top
 
 
 def workflow() -> dict[str, float]:
@@ -121,12 +126,14 @@ def main(argv: list[str]) -> int:
             float(np.median([r[0] for r in runs])),
             float(np.median([r[1] for r in runs])),
             runs[0][2],
+            float(np.median([r[3] for r in runs])),
         )
     base = results[0.04][0]
-    for edge, (c, e, n) in results.items():
+    for edge, (c, e, n, on_top) in results.items():
         print(
             f"  fold    edge {edge * 100:.0f} cm ({n:3d} vertices)  cloth {c:6.2f}   "
-            f"no cloth {e:7.1f}   cloth/no-cloth {c / e:6.3f}   vs 4 cm mesh {c / base:5.2f}"
+            f"no cloth {e:7.1f}   cloth/no-cloth {c / e:6.3f}   vs 4 cm mesh {c / base:5.2f}   "
+            f"sleeve on top {on_top:4.2f}"
         )
     print("  workflow: one short-sleeve top, 2-step plan (goal: < 60 s wall on 2 cores)")
     for stage, seconds in workflow().items():
