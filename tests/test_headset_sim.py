@@ -187,9 +187,7 @@ def test_regression_stale_next_seq_on_a_live_link_does_not_resend_a_decision(
         wait_until(lambda: (sim.pump(0.01), sim._base is not None)[1])
         sent_before = ch.server.stats().frames_sent.get(hi.NEXT_SEQ_TOPIC, 0)
         ch.server.publish(hi.NEXT_SEQ_TOPIC, hi.serialize(UInt64(data=0)))  # in flight...
-        wait_until(
-            lambda: ch.server.stats().frames_sent.get(hi.NEXT_SEQ_TOPIC, 0) == sent_before + 1
-        )
+        wait_until(lambda: ch.server.stats().frames_sent.get(hi.NEXT_SEQ_TOPIC, 0) > sent_before)
         model.send(Decision(DecisionKind.STOP, seq=model.next_seq()))  # ...when this is sent
         wait_until(lambda: (sim.pump(0.01), ch.poll())[1] is not None)
         for _ in range(5):
@@ -257,6 +255,29 @@ def test_cli_headset_sim_runs_until_the_bridge_goes_away(replay_file: Path) -> N
     _, err = proc.communicate(timeout=15)
     assert proc.returncode == 0, err
     assert "decisions sent" in err
+
+
+def test_regression_cli_headset_sim_that_never_reaches_a_bridge_fails_naming_the_address(
+    replay_file: Path,
+) -> None:
+    """It used to exit 0 ("0 decisions sent over 0 connection(s)") on a wrong --port."""
+    import socket
+
+    with socket.socket() as s:  # a port with nothing listening
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.run(
+        [
+            *(sys.executable, "-m", "trees.cli", "headset-sim", "--port", str(port)),
+            *("--operator", f"replay:{replay_file}", "--give-up-after", "0.2"),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert proc.returncode == 1, proc.stderr
+    assert f"no bridge reachable at 127.0.0.1:{port}" in proc.stderr
 
 
 def test_headset_topics_subscribed_by_the_sim_are_all_in_the_interface() -> None:

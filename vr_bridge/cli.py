@@ -49,7 +49,7 @@ def _run_bridge(args: argparse.Namespace) -> int:
 def _run_headset_sim(args: argparse.Namespace) -> int:
     from skeleton.errors import InputError
     from trees.operators.factory import make_operator
-    from vr_bridge.headset_sim import HeadsetSimulator
+    from vr_bridge.headset_sim import HeadsetConnectionError, HeadsetSimulator
 
     name = args.operator.strip().split(":", 1)[0].lower()
     if name in ("oracle", "noisy") and args.plan is None:
@@ -67,7 +67,14 @@ def _run_headset_sim(args: argparse.Namespace) -> int:
     )
     stop = _stop_on_signals()
     give_up = None if args.give_up_after < 0 else args.give_up_after
-    sim.run(stop=stop, give_up_after_s=give_up)
+    reached = sim.run(stop=stop, give_up_after_s=give_up)
+    if not reached and sim.connects == 0:
+        # Never connected: a wrong --port/--host, not the normal end of a run (the bridge
+        # going away after the experiment), so say so and fail.
+        raise HeadsetConnectionError(
+            f"no bridge reachable at {args.host}:{args.port} for {give_up} s; start "
+            "`foldtree run --headset` or `foldtree bridge` first, or check --host/--port"
+        )
     log.warning(
         "foldtree headset-sim: %d decisions sent (%d of them re-sent after a reconnect) over "
         "%d connection(s)",
