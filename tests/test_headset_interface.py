@@ -86,3 +86,41 @@ def test_documented_foldtree_topics_all_exist_in_the_interface() -> None:
 
 def test_relay_connected_topic_is_documented_for_the_ros2_side() -> None:
     assert f"`{hi.HEADSET_CONNECTED_TOPIC}` (`std_msgs/Bool`" in _section("8. Relay mode")
+
+
+def _hex_dumps() -> list[bytes]:
+    """The bytes of every ``0000  ..`` hex dump in the example session (§7)."""
+    blocks = re.findall(r"```\n(0000 .*?)```", _section("7. Example session"), re.S)
+    return [
+        b"".join(bytes.fromhex(line[6:53]) for line in block.strip().splitlines())
+        for block in blocks
+    ]
+
+
+def test_example_session_hex_dumps_are_the_bytes_the_code_produces() -> None:
+    from std_msgs.msg import UInt64
+    from std_srvs.srv import Trigger
+
+    from vr_bridge import protocol as p
+
+    accept = hi.DECISION_TOPICS[hi.DecisionKind.ACCEPT_REPRESENTATION]
+    expected = [
+        p.encode_handshake(),
+        p.encode_syscommand(
+            p.PUBLISH,
+            {"topic": accept, "message_name": "std_msgs/UInt64", "queue_size": 10, "latch": False},
+            null_terminate=True,
+        ),
+        p.encode_frame(accept, hi.serialize(UInt64(data=0)), null_terminate=True),
+        p.encode_frame(hi.NEXT_SEQ_TOPIC, hi.serialize(UInt64(data=1))),
+        p.encode_syscommand(p.REQUEST, {"srv_id": p.FIRST_UNITY_SRV_ID}, null_terminate=True)
+        + p.encode_frame(
+            hi.RESEND_STATE_SERVICE, hi.serialize(Trigger.Request()), null_terminate=True
+        ),
+    ]
+
+    def zero_padding(frames: list[bytes]) -> list[bytes]:
+        # the Trigger request's last 3 bytes are CDR padding that rclpy leaves uninitialised
+        return [*frames[:-1], frames[-1][:-3] + b"\x00\x00\x00"]
+
+    assert zero_padding(_hex_dumps()) == zero_padding(expected)
