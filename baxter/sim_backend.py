@@ -35,7 +35,7 @@ import numpy as np
 
 from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
 from baxter.cloth import Cloth, ClothParams, garment_to_world, triangulate_outline
-from baxter.cloth_texture import fabric_texture, parse_pattern
+from baxter.cloth_texture import fabric_texture, parse_pattern, second_colour
 from baxter.sim_scene import SceneConfig, SimScene, park_q
 from skeleton.camera import CameraModel
 from skeleton.errors import InputError
@@ -77,14 +77,26 @@ def _lab(rgb: tuple[float, ...]) -> np.ndarray:
 
 
 def table_colour_for(
-    garment_rgb: tuple[float, ...], current: tuple[float, float, float, float]
+    garment_rgb: tuple[float, ...],
+    current: tuple[float, float, float, float],
+    *,
+    pattern_rgb: tuple[float, ...] | None = None,
 ) -> tuple[float, float, float, float]:
-    """``current`` if the garment contrasts with it enough, else the most contrasting of
-    :data:`TABLE_COLOURS` (colours in 0..1)."""
-    g = _lab(garment_rgb)
-    if float(np.linalg.norm(_lab(current) - g)) >= MIN_TABLE_CONTRAST_LAB:
+    """``current`` if every colour of the garment contrasts with it enough, else the one of
+    :data:`TABLE_COLOURS` whose smallest contrast to them is largest (colours in 0..1).
+
+    The pattern's second colour counts too: white dots on a beige table vanish into it, and
+    the segmentation then cuts the garment into pieces, as it would on a real table.
+    """
+    colours = [_lab(garment_rgb)] + ([_lab(pattern_rgb)] if pattern_rgb is not None else [])
+
+    def contrast(table: tuple[float, ...]) -> float:
+        t = _lab(table)
+        return min(float(np.linalg.norm(t - c)) for c in colours)
+
+    if contrast(current) >= MIN_TABLE_CONTRAST_LAB:
         return current
-    return max(TABLE_COLOURS, key=lambda c: float(np.linalg.norm(_lab(c) - g)))
+    return max(TABLE_COLOURS, key=contrast)
 
 
 @dataclass(frozen=True)
@@ -356,7 +368,12 @@ class PyBulletBackend:
             for arm in ("left", "right"):
                 self.scene.set_arm_state(arm, park_q(arm))
                 self.scene.set_gripper(arm, closed=False)
-            table = table_colour_for(rgba, self.options.scene.table_rgba)
+            second = None if pattern_name == "plain" else second_colour(np.asarray(rgba[:3]))
+            table = table_colour_for(
+                rgba,
+                self.options.scene.table_rgba,
+                pattern_rgb=None if second is None else tuple(float(c) for c in second),
+            )
             if table != self.scene.table_rgba:
                 self.scene.set_table_colour(table)
             mesh = triangulate_outline(shape.outline_m, edge_m=self.options.mesh_edge_m)

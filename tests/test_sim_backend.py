@@ -220,3 +220,16 @@ def test_a_settled_garment_never_falls_asleep() -> None:
         before = cloth.positions_world().copy()
         backend.scene.step(8)
         assert not np.array_equal(before, cloth.positions_world())
+
+
+def test_table_changes_when_the_pattern_colour_would_vanish_into_it() -> None:
+    # Regression: purple trousers with white dots on the beige table were segmented into
+    # pieces (the dots matched the table), although the purple contrasted well.
+    from baxter.cloth_texture import second_colour
+    from baxter.sim_backend import TABLE_COLOURS, table_colour_for
+
+    beige = TABLE_COLOURS[0]
+    purple = (0.47, 0.24, 0.59)
+    assert table_colour_for(purple, beige) == beige  # plain: the purple alone contrasts
+    dots = tuple(float(c) for c in second_colour(np.asarray(purple)))
+    assert table_colour_for(purple, beige, pattern_rgb=dots) != beige
