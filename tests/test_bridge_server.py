@@ -165,6 +165,28 @@ def test_robot_command_topic_is_refused_with_error_and_connection_stays_open(
     assert all(topic == stop_topic() for _, topic, _ in received)
 
 
+def test_a_client_that_keeps_sending_refused_requests_is_closed_and_others_keep_working() -> None:
+    """Each refusal costs a logged warning: without a cap a client answering every ``__error``
+    with another robot command could flood the bridge's log at wire speed."""
+    srv = BridgeServer(ServerConfig(port=0, max_refusals=5)).start()
+    hostile, fine = RawClient(srv.port), RawClient(srv.port)
+    try:
+        for i in range(8):
+            hostile.pub("/robot/limb/left/joint_command", String(data=f"go {i}"))
+        text = ""
+        while "refused requests" not in text:
+            text = str(p.parse_syscommand_params(hostile.wait_dest(p.ERROR))["text"])
+        assert "more than 5 refused requests" in text
+        hostile.wait_closed()
+        fine.subscribe(hi.PROMPT_TOPIC)
+        srv.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="still here")))
+        assert hi.deserialize(fine.wait_dest(hi.PROMPT_TOPIC).payload, String).data == "still here"
+    finally:
+        hostile.close()
+        fine.close()
+        srv.close()
+
+
 def test_wrong_message_type_for_a_headset_topic_is_refused(
     connect: Callable[[], RawClient],
 ) -> None:
@@ -498,6 +520,7 @@ def test_connections_beyond_the_limit_are_refused_and_the_others_keep_working() 
     [
         ({"port": 70000}, "port 70000"),
         ({"secret": ""}, "secret must not be empty"),
+        ({"max_refusals": 0}, "max_refusals must be >= 1"),
         ({"service_timeout_s": 0}, "service_timeout_s must be > 0"),
         ({"max_frame_bytes": 10}, "max_frame_bytes must be >= 64"),
     ],

@@ -72,6 +72,10 @@ class ServerConfig:
     stall_timeout_s: float = 5.0
     write_buffer_bytes: int = 256 * 1024
     max_clients: int = 8
+    #: refusals (``__error`` answers) one connection may earn before it is closed: a client
+    #: that keeps sending what the interface refuses is broken or hostile, and each refusal
+    #: costs a logged warning.
+    max_refusals: int = 64
 
     def __post_init__(self) -> None:
         if not 0 <= self.port <= 65535:
@@ -91,6 +95,8 @@ class ServerConfig:
             raise InputError(f"max_frame_bytes must be >= 64, got {self.max_frame_bytes}")
         if self.max_clients < 1:
             raise InputError(f"max_clients must be >= 1, got {self.max_clients}")
+        if self.max_refusals < 1:
+            raise InputError(f"max_refusals must be >= 1, got {self.max_refusals}")
         if self.max_queued_frames < 4:
             raise InputError(f"max_queued_frames must be >= 4, got {self.max_queued_frames}")
 
@@ -114,6 +120,7 @@ class _Client:
     latest: OrderedDict[str, bytes] = field(default_factory=OrderedDict)
     paused_since: float | None = None  # the transport's buffer is full (flow control)
     closing: bool = False
+    refusals: int = 0
 
 
 @dataclass
@@ -339,6 +346,14 @@ class BridgeServer:
     def _refuse(self, client: _Client, text: str) -> None:
         with self._count_lock:
             self._stats.refused += 1
+        client.refusals += 1
+        if client.refusals > self.config.max_refusals:
+            self._close_client(
+                client,
+                f"more than {self.config.max_refusals} refused requests on this connection "
+                f"(last: {text[:200]})",
+            )
+            return
         log.warning("client %d (%s): refused: %s", client.id, client.peer, text)
         self._send_log(client, p.ERROR, text)
 
