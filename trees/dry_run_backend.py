@@ -151,14 +151,17 @@ class DryRunBackend:
     def execute_fold(
         self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
     ) -> FoldResult:
-        from baxter.model import NEUTRAL_Q
-        from baxter.trajectory import plan_fold
+        from baxter.arm_fallback import plan_fold_either_arm
+        from baxter.sim_scene import park_q
 
         if self._q is None:
-            self._q = np.concatenate([NEUTRAL_Q, NEUTRAL_Q])
+            # Start where the simulated workcell starts (the park pose, arms out of the
+            # camera's view), and plan with the same arm fallback, so that a rehearsal calls
+            # reachable exactly what the simulation executes.
+            self._q = np.concatenate([park_q("left"), park_q("right")])
         q = self._q
         progress("planning", 0.0)
-        plan = plan_fold(request, q)
+        plan = plan_fold_either_arm(request, q)
         self.folds_planned += 1
         traj = plan.trajectory
         times = np.asarray(traj.times_s)
