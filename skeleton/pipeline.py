@@ -4,10 +4,12 @@ Stages, all but the first and last at a small working resolution (longest side
 ``max_side_px``) because a garment's skeleton is a coarse structure and thinning cost grows
 with the number of pixels peeled (see :mod:`skeleton.thinning`):
 
-1. mask: :func:`skeleton.segmentation.segment_garment_lowres` (at ``segment_side_px``,
-   twice the working resolution by default), or the caller's mask; cropped to the garment's
-   box and reduced (:func:`skeleton.thinning.crop_and_downscale`); the largest blob is kept,
-   found at the working resolution (:func:`_reduce`);
+1. mask: :func:`skeleton.segmentation.segment_garment_coverage` (at ``segment_side_px``,
+   twice the working resolution by default; its coverage, not only its mask, is reduced, so
+   that a leg gap narrower than a working pixel stays visible to the crotch search), or the
+   caller's mask; cropped to the garment's box and reduced
+   (:func:`skeleton.thinning.crop_and_downscale` / ``crop_and_downscale_coverage``); the
+   largest blob is kept, found at the working resolution (:func:`_reduce`);
 2. Lee thinning (:func:`skeleton.thinning.thin_lee`);
 3. pixel graph, spur pruning relative to the garment's size, contraction of junctions that are
    a few pixels apart (:mod:`skeleton.pixel_graph`);

@@ -24,14 +24,24 @@ Strategy
 4. Foreground: pixels far from every background cluster, in the cluster's own standard
    deviations (Mahalanobis) and in Lab units (a floor, raised by Otsu's threshold when garment
    and surface are far apart), or whose local lightness texture exceeds the border's
-   (a printed garment on a surface of similar mean colour).
+   (a printed garment on a surface of similar mean colour). Texture-only pixels are opened
+   with a disc wider than the texture window: every window over a narrow strip of surface
+   between two textured parts (the gap between trouser legs) straddles both, so the strip
+   reads as textured, while a printed garment the cue is for is a broad region.
 5. Keep the one component that best looks like the garment (large, central, not hugging the
-   image border), close one-pixel gaps, fill its holes.
+   image border), close one-pixel gaps, fill its holes; then reopen what the closing or the
+   hole filling added that is surface reaching the outside (:func:`_reopen_gaps`: a closing
+   that bridges the mouth of a leg gap makes the whole gap a hole). From here on the work is
+   on the kept piece's box.
 6. Re-decide a narrow band along the outline by a local two-class rule (is the pixel's
    distance nearer to that of the garment or of the surface around it): the global rule puts
    the outline where a blend *starts* to differ from the surface, one working pixel too far
    out, and fills narrow gaps between trouser legs and under arms.
-7. Smooth the outline (small Gaussian) and scale up.
+7. Smooth the outline (small Gaussian; gaps it bridges are reopened too) and scale up.
+8. :func:`segment_garment_coverage` adds a coarse alpha matte: a pixel's coverage is how far
+   its distance from the background model lies between the surface's and the garment's
+   (locally). The top of a leg gap, less than a working pixel wide, keeps its missing area
+   there, which the crotch search reads (the skeleton pipeline uses this function).
 
 No garment found (uniform image, everything foreground, tiny blob) raises
 :class:`~skeleton.errors.SegmentationError` saying which check failed. :func:`clean_mask`
