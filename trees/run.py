@@ -476,6 +476,10 @@ def run_main_job(
     inner: OperatorChannel
     in_process: InProcessChannel | None = None
     if options.headset:
+        # The bridge's socket thread hands each decision to the tree; with Python's default
+        # 5 ms GIL switch interval a busy tick thread delays that hand-off by up to 5 ms (the
+        # bridge benchmark's p99). 1 ms keeps a button press under 2 ms end to end.
+        sys.setswitchinterval(0.001)
         inner = open_headset(options.host, options.port)
         _log.info("waiting for the headset on %s:%d", options.host, options.port)
     elif options.headset_relay:
