@@ -686,7 +686,8 @@ def _background_clusters(
     if k == 1:
         return np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
     border_share = np.bincount(labels, minlength=k) / len(labels)
-    centre = d2n.reshape(k, h, w)[:, h // 4 : h - h // 4, w // 4 : w - w // 4]
+    # Shares are statistics: every second row and column of the centre is plenty.
+    centre = d2n.reshape(k, h, w)[:, h // 4 : h - h // 4 : 2, w // 4 : w - w // 4 : 2]
     nearest = np.argmin(centre, axis=0)
     close = centre.min(axis=0) <= opts.spread_factor**2
     centre_share = np.bincount(nearest[close], minlength=k) / close.size
