@@ -54,18 +54,25 @@ def cast_ray(
     h, w = mask.shape
     if max_len_px is None:
         max_len_px = float(np.hypot(h, w))
-    t = np.arange(0.0, max_len_px + _RAY_STEP_PX, _RAY_STEP_PX)
-    pts = start[None, :] + t[:, None] * d[None, :]
-    xi = np.rint(pts[:, 0]).astype(np.int64)
-    yi = np.rint(pts[:, 1]).astype(np.int64)
-    inside = (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
-    ok = np.zeros(len(t), dtype=bool)
-    ok[inside] = mask[yi[inside], xi[inside]] > 0
-    out = np.flatnonzero(~ok)
-    if out.size == 0:
-        return pts[-1]
-    first_out = int(out[0])
-    return pts[max(first_out - 1, 0)].copy()
+    # The samples one by one in plain Python: a ray leaves the garment after a few dozen
+    # samples, so vectorising all ``max_len_px / 0.5`` of them (the image diagonal) costs
+    # more than it saves. The arithmetic is the same float64 ``start + t * d`` with
+    # round-half-even (``round`` == ``np.rint``), so the result is bit-identical.
+    n = len(np.arange(0.0, max_len_px + _RAY_STEP_PX, _RAY_STEP_PX))
+    sx, sy = float(start[0]), float(start[1])
+    dx, dy = float(d[0]), float(d[1])
+    item = mask.item
+    prev = 0
+    for i in range(n):
+        t = i * _RAY_STEP_PX
+        xi, yi = round(sx + t * dx), round(sy + t * dy)
+        if not (0 <= xi < w and 0 <= yi < h and item(yi, xi) > 0):
+            break
+        prev = i
+    else:
+        prev = n - 1
+    t = prev * _RAY_STEP_PX
+    return np.array([sx + t * dx, sy + t * dy])
 
 
 def end_direction(path_from_end: np.ndarray, *, direction_px: float) -> np.ndarray:
