@@ -66,8 +66,7 @@ def main() -> int:
                     np.hypot(*(xy - np.asarray(p)).T).min() <= tol for p in truth.values()
                 )
                 indexed += all(
-                    (node := sk.node_by_part(part)) is not None
-                    and math.dist(node.xy, p) <= tol
+                    (node := sk.node_by_part(part)) is not None and math.dist(node.xy, p) <= tol
                     for part, p in truth.items()
                 )
             print(
