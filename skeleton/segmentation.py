@@ -646,20 +646,17 @@ def _distance_pass(
         ]
     ).astype(np.float32)
     x0, x1, x2 = planes
-    monomials = np.stack(
-        [
-            x0 * x0,
-            x1 * x1,
-            x2 * x2,
-            2 * x0 * x1,
-            2 * x0 * x2,
-            2 * x1 * x2,
-            x0,
-            x1,
-            x2,
-            np.ones_like(x0),
-        ]
-    )
+    # Written in place into one (10, n) array: the same float32 products as stacking ten
+    # temporaries, without allocating and copying them.
+    monomials = np.empty((10, x0.shape[0]), dtype=x0.dtype)
+    np.multiply(x0, x0, out=monomials[0])
+    np.multiply(x1, x1, out=monomials[1])
+    np.multiply(x2, x2, out=monomials[2])
+    for row, (p, q) in enumerate(((x0, x1), (x0, x2), (x1, x2)), start=3):
+        np.multiply(p, 2, out=monomials[row])
+        np.multiply(monomials[row], q, out=monomials[row])
+    monomials[6], monomials[7], monomials[8] = x0, x1, x2
+    monomials[9] = 1
     d_all = coef @ monomials
     # Rounding can make a squared distance slightly negative; clamp after the minimum (one
     # pass over n pixels instead of 2k).
