@@ -163,9 +163,19 @@ def load_image(path: str | os.PathLike[str]) -> np.ndarray:
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
+def _cc_stats8(u8: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """``cv2.connectedComponentsWithStats(u8, connectivity=8)`` with the BBDT (Grana)
+    labelling: the same labels, stats and centroids (compared on generated garments and the
+    photos), about half the time of the default algorithm on our working-size masks."""
+    n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
+        u8, 8, cv2.CV_32S, cv2.CCL_BBDT
+    )
+    return int(n), labels, stats, centroids
+
+
 def _largest_blob(mask: np.ndarray) -> np.ndarray:
     m = mask.astype(np.uint8)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    n, labels, stats, _ = _cc_stats8(m)
     if n <= 2:
         return mask.astype(bool)
     best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
@@ -228,7 +238,7 @@ def _reduce(
         else crop_and_downscale_coverage(src_cov, max_side_px=max_side_px)
     )
     low = (coverage >= 128).astype(np.uint8)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(low, connectivity=8)
+    n, labels, stats, _ = _cc_stats8(low)
     if n <= 2:
         return coverage, low > 0, scale, offset, int(np.count_nonzero(src))
     best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))

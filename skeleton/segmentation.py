@@ -747,6 +747,16 @@ def _open_texture_only(tex: np.ndarray, fg: np.ndarray) -> np.ndarray:
     return (tex & fg) | opened
 
 
+def _cc_stats8(u8: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """``cv2.connectedComponentsWithStats(u8, connectivity=8)`` with the BBDT (Grana)
+    labelling: the same labels, stats and centroids (compared on generated garments and the
+    photos), about half the time of the default algorithm on our working-size masks."""
+    n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
+        u8, 8, cv2.CV_32S, cv2.CCL_BBDT
+    )
+    return int(n), labels, stats, centroids
+
+
 def _quantile(values: np.ndarray, q: float) -> float:
     """The ``q`` quantile (nearest rank) of a 1-D array; cheaper than ``np.percentile``."""
     i = min(len(values) - 1, max(0, round(q * (len(values) - 1))))
@@ -770,7 +780,7 @@ def _fill_holes(u8: np.ndarray) -> np.ndarray:
 
 
 def _largest_component(mask: np.ndarray) -> np.ndarray:
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    n, labels, stats, _ = _cc_stats8(mask.astype(np.uint8))
     if n <= 2:
         return mask.astype(bool)
     best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
@@ -782,7 +792,7 @@ def _pick_component(u8: np.ndarray) -> tuple[np.ndarray, int]:
 
     Returns the component as uint8 0/1 and the number of image sides it touches."""
     h, w = u8.shape
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(u8, connectivity=8)
+    n, labels, stats, centroids = _cc_stats8(u8)
     if n <= 1:
         return np.zeros_like(u8), 0
     st = stats[1:].astype(np.float64)
