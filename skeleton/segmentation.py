@@ -959,8 +959,10 @@ def _reopen_gaps(comp: np.ndarray, raw: np.ndarray, *, min_px: int) -> np.ndarra
     cand = added & outside
     if not cand.any():
         return comp
-    _n, labels, stats, _ = cv2.connectedComponentsWithStats(cand, connectivity=4)
-    big = stats[:, cv2.CC_STAT_AREA] >= min_px
+    # Only the areas are needed: a bincount of the labels is several times cheaper than
+    # OpenCV's statistics pass (the same integer areas).
+    n_lab, labels = cv2.connectedComponents(cand, connectivity=4)
+    big = np.bincount(labels.ravel(), minlength=n_lab) >= min_px
     big[0] = False
     if not big[1:].any():
         return comp
