@@ -9,9 +9,11 @@ it fast by giving it less work rather than by re-implementing it:
   legs, trunk); thinning a 640x480 mask spends >100 ms peeling hundreds of layers of pixels that
   carry no structural information. At 112 px the same skeleton comes out in ~1.5-2 ms and its
   pixels map back to full resolution with an error of ``0.5 / scale`` px;
-* Lee runs only on the bounding box of the mask plus a 2 px margin (:func:`thin_lee`); the result
-  is identical to thinning the whole array because Lee only ever looks at 3x3 neighbourhoods
-  (tests compare both against the plain call).
+* Lee runs only on the tight bounding box of the mask (:func:`thin_lee`); the result is
+  identical to thinning the whole array because Lee only ever looks at 3x3 neighbourhoods and
+  scikit-image pads its input with one pixel of background itself, so no margin of our own is
+  needed (each extra row and column is scanned on every one of Lee's passes; tests compare
+  both against the plain call).
 
 Spur pruning, which depends on the garment's size, happens on the graph
 (:func:`skeleton.pixel_graph.prune_spurs`), where branch lengths are known.
@@ -25,7 +27,8 @@ from skimage.morphology import skeletonize
 
 from skeleton.errors import InputError
 
-_CROP_MARGIN_PX = 2
+# No margin: skimage's Lee pads with background itself (see the module docstring).
+_CROP_MARGIN_PX = 0
 
 
 def thin_lee(mask: np.ndarray) -> np.ndarray:
