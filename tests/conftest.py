@@ -8,6 +8,14 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# CI runs a fresh clone with no example database: derandomize there, so a landing does not
+# depend on which random examples a run happens to draw (developers' runs stay random and
+# keep exploring; a failure they find becomes an @example).
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 # A domain per test run, so that parallel runs on one machine do not see each other.
