@@ -116,6 +116,10 @@ class SimOptions:
         0.6 m) is scaled down to that length; otherwise its ends would be out of reach.
         (Turning it by 90 degrees would fit the reach too, but the skeleton pipeline expects
         garments roughly upright.)
+    max_realtime_factor : when set, motions are played no faster than this many simulated
+        seconds per wall second (1.0 = the real robot's pace), so a headset operator watching
+        the camera sees the robot move as it would, and has time to press STOP mid-motion.
+        ``None`` (default) plays as fast as the physics steps.
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -128,8 +132,13 @@ class SimOptions:
     park_after_fold: bool = True
     reach_depth_m: float = 0.48
     fit_to_reach: bool = True
+    max_realtime_factor: float | None = None
 
     def __post_init__(self) -> None:
+        if self.max_realtime_factor is not None and not self.max_realtime_factor > 0:
+            raise InputError(
+                f"max_realtime_factor must be > 0 (or None), got {self.max_realtime_factor}"
+            )
         if not 0.01 <= self.mesh_edge_m <= 0.2:
             raise InputError(f"mesh_edge_m must be in [0.01, 0.2] m, got {self.mesh_edge_m}")
         if self.settle_max_s < 0 or self.settle_speed_mps <= 0:
@@ -457,9 +466,15 @@ class PyBulletBackend:
         events = sorted(traj.gripper_events, key=lambda e: e.time_s)
         next_event = 0
         check = self.options.check_every_steps
+        pace = self.options.max_realtime_factor
+        wall_start = time.monotonic()
         last_phase = ""
         for k in range(1, n_steps + 1):
             t = min(k * dt, duration)
+            if pace is not None:
+                ahead_s = (k - 1) * dt / pace - (time.monotonic() - wall_start)
+                if ahead_s > 0:
+                    stop.wait(ahead_s)  # wakes at once when the operator stops
             if stop.is_set():
                 return (k - 1) * dt
             q, v, _ = traj.state_at(t)

@@ -378,10 +378,12 @@ def test_tree_builds_without_infrastructure_but_setup_names_what_is_missing() ->
 
 @pytest.mark.sim
 def test_stop_during_a_simulated_fold_brakes_baxter_and_halts_the_run(rigs: list[Rig]) -> None:
-    from baxter.sim_backend import PyBulletBackend
+    from baxter.sim_backend import PyBulletBackend, SimOptions
     from trees.run import SimulationStage
 
-    sim = PyBulletBackend()
+    # Played at the real robot's pace, as a headset operator would see it: otherwise a loaded
+    # machine could finish the whole fold between two ticks, before the STOP is read.
+    sim = PyBulletBackend(SimOptions(max_realtime_factor=1.0))
     try:
         rig = _rig(
             rigs, operator=ReplayOperator(ALL_ACCEPTED), backend=sim, stage=SimulationStage(sim)

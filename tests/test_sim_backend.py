@@ -233,3 +233,11 @@ def test_table_changes_when_the_pattern_colour_would_vanish_into_it() -> None:
     assert table_colour_for(purple, beige) == beige  # plain: the purple alone contrasts
     dots = tuple(float(c) for c in second_colour(np.asarray(purple)))
     assert table_colour_for(purple, beige, pattern_rgb=dots) != beige
+
+
+def test_realtime_factor_must_be_positive() -> None:
+    from baxter.sim_backend import SimOptions
+    from skeleton.errors import InputError
+
+    with pytest.raises(InputError, match="max_realtime_factor"):
+        SimOptions(max_realtime_factor=0.0)
