@@ -282,7 +282,27 @@ class LatestUpdates:
             return list(self._latest.values())
 
 
-class InProcessChannel(OperatorChannel):
+class BufferedChannel(OperatorChannel):
+    """What every channel implementation shares: the deduplicating inbox, the latest update
+    of each kind (re-sent on reconnect) and the link flag. Subclasses fill the inbox from
+    their transport and decide how :meth:`publish` reaches the operator."""
+
+    def __init__(self) -> None:
+        self._inbox = DecisionInbox()
+        self._latest = LatestUpdates()
+        self._connected = threading.Event()
+
+    def poll(self) -> Decision | None:
+        return self._inbox.get()
+
+    def is_connected(self) -> bool:
+        return self._connected.is_set()
+
+    def latest_updates(self) -> list[OperatorUpdate]:
+        return self._latest.snapshot()
+
+
+class InProcessChannel(BufferedChannel):
     """Channel for an operator living in this process (scripted operators, tests).
 
     The operator side calls :meth:`submit` (from any thread) and receives updates through the
@@ -290,10 +310,8 @@ class InProcessChannel(OperatorChannel):
     """
 
     def __init__(self, on_update: Callable[[OperatorUpdate], None] | None = None) -> None:
-        self._inbox = DecisionInbox()
-        self._latest = LatestUpdates()
+        super().__init__()
         self._on_update = on_update
-        self._connected = threading.Event()
         self._connected.set()
 
     # operator side
@@ -313,16 +331,7 @@ class InProcessChannel(OperatorChannel):
             self._connected.clear()
 
     # tree side
-    def poll(self) -> Decision | None:
-        return self._inbox.get()
-
     def publish(self, update: OperatorUpdate) -> None:
         self._latest.record(update)
         if self._on_update is not None and self._connected.is_set():
             self._on_update(update)
-
-    def is_connected(self) -> bool:
-        return self._connected.is_set()
-
-    def latest_updates(self) -> list[OperatorUpdate]:
-        return self._latest.snapshot()

@@ -15,15 +15,8 @@ from __future__ import annotations
 
 import logging
 import os
-import threading
 
-from behaviours.operator_channel import (
-    Decision,
-    DecisionInbox,
-    LatestUpdates,
-    OperatorChannel,
-    OperatorUpdate,
-)
+from behaviours.operator_channel import BufferedChannel, OperatorUpdate
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
@@ -36,7 +29,7 @@ log = logging.getLogger(__name__)
 SECRET_ENV = "FOLDTREE_HEADSET_SECRET"
 
 
-class HeadsetChannel(OperatorChannel):
+class HeadsetChannel(BufferedChannel):
     """An :class:`OperatorChannel` whose operator is a headset connected over TCP.
 
     Create it with :func:`open_headset_channel`; :meth:`close` stops the server.
@@ -45,10 +38,8 @@ class HeadsetChannel(OperatorChannel):
     def __init__(self, config: ServerConfig, *, jpeg_quality: int = 85) -> None:
         if not 1 <= jpeg_quality <= 100:
             raise InputError(f"jpeg_quality must be in 1..100, got {jpeg_quality}")
-        self._inbox = DecisionInbox()
-        self._latest = LatestUpdates()
+        super().__init__()
         self._jpeg_quality = jpeg_quality
-        self._connected = threading.Event()
         self.duplicates_dropped = 0
         self._server = BridgeServer(
             config,
@@ -67,18 +58,9 @@ class HeadsetChannel(OperatorChannel):
         self._publish_next_seq()
 
     # -- tree side -------------------------------------------------------------------------
-    def poll(self) -> Decision | None:
-        return self._inbox.get()
-
     def publish(self, update: OperatorUpdate) -> None:
         self._latest.record(update)
         self._outbox.put(update)
-
-    def is_connected(self) -> bool:
-        return self._connected.is_set()
-
-    def latest_updates(self) -> list[OperatorUpdate]:
-        return self._latest.snapshot()
 
     # -- extras ----------------------------------------------------------------------------
     @property

@@ -22,13 +22,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from behaviours.operator_channel import (
-    Decision,
-    DecisionInbox,
-    LatestUpdates,
-    OperatorChannel,
-    OperatorUpdate,
-)
+from behaviours.operator_channel import BufferedChannel, Decision, OperatorUpdate
 from skeleton.errors import FoldtreeError, InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge.outbox import CAMERA_DEPTH, CoalescingOutbox
@@ -37,7 +31,7 @@ from vr_bridge.ros_node import RosNodeThread, qos_for
 log = logging.getLogger(__name__)
 
 
-class RosOperatorChannel(OperatorChannel):
+class RosOperatorChannel(BufferedChannel):
     """An :class:`OperatorChannel` over ROS 2 topics (see the module docstring)."""
 
     def __init__(
@@ -52,10 +46,8 @@ class RosOperatorChannel(OperatorChannel):
         from std_msgs.msg import Bool
         from std_srvs.srv import Trigger
 
-        self._inbox = DecisionInbox()
-        self._latest = LatestUpdates()
+        super().__init__()
         self._jpeg_quality = jpeg_quality
-        self._connected = threading.Event()
         self.duplicates_dropped = 0
         self.gaps_skipped = 0
         self._gap_timeout_s = gap_timeout_s
@@ -97,18 +89,9 @@ class RosOperatorChannel(OperatorChannel):
         self._publish_next_seq()
 
     # -- OperatorChannel ---------------------------------------------------------------------
-    def poll(self) -> Decision | None:
-        return self._inbox.get()
-
     def publish(self, update: OperatorUpdate) -> None:
         self._latest.record(update)
         self._outbox.put(update)
-
-    def is_connected(self) -> bool:
-        return self._connected.is_set()
-
-    def latest_updates(self) -> list[OperatorUpdate]:
-        return self._latest.snapshot()
 
     # -- extras ------------------------------------------------------------------------------
     def wait_connected(self, timeout_s: float) -> bool:
