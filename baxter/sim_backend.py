@@ -59,11 +59,14 @@ GARMENT_COLOURS: tuple[tuple[float, float, float, float], ...] = (
 )
 
 #: Table surfaces the scene switches between so that the garment always stands out (a user puts
-#: a dark cloth under a white shirt): light beech, dark walnut, mid grey.
+#: a dark cloth under a white shirt): light beech, dark walnut, mid grey, and a green cutting
+#: mat, the one surface that stands out from both white and black (a white shirt with a black
+#: print lost its print to the grey table's outline).
 TABLE_COLOURS: tuple[tuple[float, float, float, float], ...] = (
     (0.80, 0.76, 0.70, 1.0),
     (0.30, 0.22, 0.16, 1.0),
     (0.42, 0.44, 0.47, 1.0),
+    (0.20, 0.42, 0.30, 1.0),
 )
 
 #: Smallest CIE76 colour difference (Lab) between garment and table before the table changes.

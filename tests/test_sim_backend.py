@@ -241,3 +241,16 @@ def test_realtime_factor_must_be_positive() -> None:
 
     with pytest.raises(InputError, match="max_realtime_factor"):
         SimOptions(max_realtime_factor=0.0)
+
+
+def test_a_white_garment_with_a_black_print_gets_a_surface_that_shows_both() -> None:
+    # Regression: on the grey table a white shirt's black print merged into the surface at
+    # the outline, and the skeleton sprouted spurious branches (Table I's "white" items).
+    from baxter.cloth_texture import second_colour
+    from baxter.sim_backend import TABLE_COLOURS, _lab, table_colour_for
+
+    white = (235 / 255, 235 / 255, 230 / 255)
+    black = tuple(float(c) for c in second_colour(np.asarray(white)))
+    table = table_colour_for(white, TABLE_COLOURS[0], pattern_rgb=black)
+    contrast = min(float(np.linalg.norm(_lab(table) - _lab(c))) for c in (white, black))
+    assert contrast >= 40.0
