@@ -114,13 +114,7 @@ class HeadsetChannel(BufferedChannel):
 
     # -- server side (loop thread) ---------------------------------------------------------
     def _on_headset_message(self, client_id: int, topic: str, payload: bytes) -> None:
-        if not hi.is_decision_topic(topic):
-            raise InputError(f"topic {topic!r} carries no decision")
-        try:
-            msg = hi.deserialize(payload, hi.topic_message_class(topic))
-        except InputError as exc:
-            raise p.ProtocolError(str(exc)) from None
-        decision = hi.decision_from_message(topic, msg)
+        decision = hi.decision_from_frame(topic, payload)
         if self._inbox.put(decision):
             log.debug("decision %s seq %d from client %d", decision.kind, decision.seq, client_id)
         else:

@@ -388,6 +388,22 @@ def is_decision_topic(topic: str) -> bool:
     return topic in _KIND_BY_TOPIC
 
 
+def decision_from_frame(topic: str, payload: bytes) -> Decision:
+    """The decision a headset frame carries: checks the topic, decodes the CDR payload and
+    validates its fields. A payload that does not decode is a :class:`ProtocolError` (the
+    connection is malformed); a topic without decisions or a bad field is an
+    :class:`InputError` (answered with ``__error``, the connection stays)."""
+    from vr_bridge.protocol import ProtocolError
+
+    if not is_decision_topic(topic):
+        raise InputError(f"topic {topic!r} carries no decision")
+    try:
+        msg = deserialize(payload, topic_message_class(topic))
+    except InputError as exc:
+        raise ProtocolError(str(exc)) from None
+    return decision_from_message(topic, msg)
+
+
 def decision_from_message(topic: str, msg: Any) -> Decision:
     """Inverse of :func:`decision_to_message`; bad fields raise :class:`InputError`."""
     kind = _KIND_BY_TOPIC.get(topic)

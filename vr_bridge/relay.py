@@ -16,7 +16,6 @@ from typing import Any
 
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
-from vr_bridge import protocol as p
 from vr_bridge.ros_node import RosNodeThread, qos_for
 from vr_bridge.server import BridgeError, BridgeServer, ServerConfig
 
@@ -104,13 +103,7 @@ class BridgeRelay:
 
     # -- headset -> ROS 2 (server loop thread) ---------------------------------------------
     def _to_ros(self, client_id: int, topic: str, payload: bytes) -> None:
-        if not hi.is_decision_topic(topic):
-            raise InputError(f"topic {topic!r} carries no decision")
-        try:
-            msg = hi.deserialize(payload, hi.topic_message_class(topic))
-        except InputError as exc:
-            raise p.ProtocolError(str(exc)) from None
-        hi.decision_from_message(topic, msg)  # validates the fields; InputError -> __error
+        hi.decision_from_frame(topic, payload)  # validates the fields; InputError -> __error
         self._pubs[topic].publish(payload)
 
     def _to_headset(self, topic: str, data: bytes) -> None:
