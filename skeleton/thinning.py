@@ -1,8 +1,10 @@
 """Thinning a garment mask to a one-pixel-wide skeleton with Lee's algorithm.
 
-The paper thins the binarized image with Lee, Kashyap and Chu's algorithm (1994). We use
-scikit-image's implementation (``skeletonize(method="lee")``), which *is* the reference, and make
-it fast by giving it less work rather than by re-implementing it:
+The paper thins the binarized image with Lee, Kashyap and Chu's algorithm (1994).
+scikit-image's implementation (``skeletonize(method="lee")``) is the reference
+(:func:`thin_lee_reference`); :func:`thin_lee` runs a compiled 2-D port of it
+(:mod:`skeleton.lee`, identical output, tests compare them) and mostly makes it fast by giving
+it less work:
 
 * the mask is first reduced to a small working resolution (:func:`downscale_mask`, longest side
   ``max_side_px``, 112 px by default). A garment's skeleton is a coarse structure (sleeves,
@@ -11,9 +13,8 @@ it fast by giving it less work rather than by re-implementing it:
   pixels map back to full resolution with an error of ``0.5 / scale`` px;
 * Lee runs only on the tight bounding box of the mask (:func:`thin_lee`); the result is
   identical to thinning the whole array because Lee only ever looks at 3x3 neighbourhoods and
-  scikit-image pads its input with one pixel of background itself, so no margin of our own is
-  needed (each extra row and column is scanned on every one of Lee's passes; tests compare
-  both against the plain call).
+  both implementations pad their input with one pixel of background themselves, so no margin
+  of our own is needed (tests compare both against the plain call).
 
 Spur pruning, which depends on the garment's size, happens on the graph
 (:func:`skeleton.pixel_graph.prune_spurs`), where branch lengths are known.
@@ -26,9 +27,17 @@ import numpy as np
 from skimage.morphology import skeletonize
 
 from skeleton.errors import InputError
+from skeleton.lee import thin_lee_compiled
 
-# No margin: skimage's Lee pads with background itself (see the module docstring).
+# No margin: Lee pads with background itself (see the module docstring).
 _CROP_MARGIN_PX = 0
+
+
+def thin_lee_reference(mask: np.ndarray) -> np.ndarray:
+    """scikit-image's Lee thinning of the whole mask: the reference :func:`thin_lee` equals."""
+    if mask.ndim != 2:
+        raise InputError(f"thin_lee_reference needs a 2-D mask, got shape {mask.shape}")
+    return np.asarray(skeletonize(mask > 0, method="lee") > 0)
 
 
 def thin_lee(mask: np.ndarray) -> np.ndarray:
@@ -55,7 +64,7 @@ def thin_lee(mask: np.ndarray) -> np.ndarray:
     h, w = binary.shape
     r0, r1 = max(rows[0] - _CROP_MARGIN_PX, 0), min(rows[-1] + _CROP_MARGIN_PX + 1, h)
     c0, c1 = max(cols[0] - _CROP_MARGIN_PX, 0), min(cols[-1] + _CROP_MARGIN_PX + 1, w)
-    out[r0:r1, c0:c1] = skeletonize(binary[r0:r1, c0:c1], method="lee") > 0
+    out[r0:r1, c0:c1] = thin_lee_compiled(binary[r0:r1, c0:c1])
     return out
 
 
