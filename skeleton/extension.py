@@ -18,9 +18,11 @@ resolution). The semantic decisions (which rays to cast for which class) live in
 
 from __future__ import annotations
 
+import math
 from collections.abc import Hashable
 
 import networkx as nx
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -45,34 +47,38 @@ def cast_ray(
     -------
     (2,) float array, ``(x, y)`` [px].
     """
-    start = np.asarray(start_xy, dtype=float)
-    d = np.asarray(direction, dtype=float)
-    norm = float(np.hypot(d[0], d[1]))
+    sx, sy = float(start_xy[0]), float(start_xy[1])
+    dx, dy = float(direction[0]), float(direction[1])
+    norm = float(np.hypot(dx, dy))
     if norm < 1e-12:
-        return start.copy()
-    d = d / norm
+        return np.array([sx, sy])
+    dx, dy = dx / norm, dy / norm
     h, w = mask.shape
     if max_len_px is None:
-        max_len_px = float(np.hypot(h, w))
-    # The samples one by one in plain Python: a ray leaves the garment after a few dozen
-    # samples, so vectorising all ``max_len_px / 0.5`` of them (the image diagonal) costs
-    # more than it saves. The arithmetic is the same float64 ``start + t * d`` with
-    # round-half-even (``round`` == ``np.rint``), so the result is bit-identical.
-    n = len(np.arange(0.0, max_len_px + _RAY_STEP_PX, _RAY_STEP_PX))
-    sx, sy = float(start[0]), float(start[1])
-    dx, dy = float(d[0]), float(d[1])
-    item = mask.item
+        max_len_px = math.hypot(h, w)
+    # The number of samples of ``np.arange(0, max_len_px + step, step)``.
+    n = max(0, math.ceil((max_len_px + _RAY_STEP_PX) / _RAY_STEP_PX))
+    u8 = mask.view(np.uint8) if mask.dtype == np.bool_ else mask
+    t = _last_inside(u8, sx, sy, dx, dy, n) * _RAY_STEP_PX
+    return np.array([sx + t * dx, sy + t * dy])
+
+
+@numba.njit(cache=True, nogil=True)
+def _last_inside(mask: np.ndarray, sx: float, sy: float, dx: float, dy: float, n: int) -> int:
+    """Index of the last of the ``n`` samples ``start + i * 0.5 * d`` inside ``mask`` (0 when
+    the start is outside). Compiled: the ray leaves the garment after a few dozen samples and
+    the pipeline casts dozens of rays per garment. The arithmetic is the float64
+    ``start + t * d`` with round-half-even (``np.rint``), as the plain-Python loop had it."""
+    h, w = mask.shape
     prev = 0
     for i in range(n):
-        t = i * _RAY_STEP_PX
-        xi, yi = round(sx + t * dx), round(sy + t * dy)
-        if not (0 <= xi < w and 0 <= yi < h and item(yi, xi) > 0):
-            break
+        t = i * 0.5
+        xi = int(np.rint(sx + t * dx))
+        yi = int(np.rint(sy + t * dy))
+        if not (0 <= xi < w and 0 <= yi < h and mask[yi, xi] > 0):
+            return prev
         prev = i
-    else:
-        prev = n - 1
-    t = prev * _RAY_STEP_PX
-    return np.array([sx + t * dx, sy + t * dy])
+    return n - 1
 
 
 def end_direction(path_from_end: np.ndarray, *, direction_px: float) -> np.ndarray:
