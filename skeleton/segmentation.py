@@ -64,6 +64,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from skeleton.colour_distance import (
+    grid_sq_mahalanobis,
+    lightness_field_design,
+    nearest_cluster_distances,
+    normalised_coords,
+)
 from skeleton.errors import InputError, SegmentationError
 
 _log = logging.getLogger(__name__)
@@ -545,27 +551,6 @@ def _refine_boundary(
     return out
 
 
-def _quadratic_design(xn: np.ndarray, yn: np.ndarray) -> np.ndarray:
-    return np.stack([np.ones_like(xn), xn, yn, xn * xn, yn * yn, xn * yn], axis=-1)
-
-
-_DESIGN_CACHE: dict[tuple[int, int], np.ndarray] = {}
-
-
-def _image_design(h: int, w: int) -> np.ndarray:
-    """The quadratic design matrix ``(h * w, 6)`` of every pixel (cached per size)."""
-    hit = _DESIGN_CACHE.get((h, w))
-    if hit is None:
-        gy, gx = np.mgrid[0:h, 0:w].astype(np.float32)
-        s = np.float32(1.0 / max(w, h))
-        hit = _quadratic_design(((gx - w / 2) * s).ravel(), ((gy - h / 2) * s).ravel())
-        hit.setflags(write=False)
-        if len(_DESIGN_CACHE) > 16:
-            _DESIGN_CACHE.clear()
-        _DESIGN_CACHE[(h, w)] = hit
-    return hit
-
-
 def _background_distance(
     feat: np.ndarray, border_idx: np.ndarray, opts: SegmentationOptions
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -604,16 +589,13 @@ def _distance_pass(
     k = len(centres)
     # Lightness field: residual L of border pixels vs. their cluster, fitted by a quadratic in
     # normalised image coordinates, then removed from every pixel (light gradients, vignette).
-    design = _image_design(h, w)
+    a = lightness_field_design(*normalised_coords(sample, h, w))
     res_l = xb[:, 0] - centres[labels, 0]
-    a = design[sample]
     _ok, coef_col = cv2.solve(a, res_l.astype(np.float32).reshape(-1, 1), flags=cv2.DECOMP_SVD)
     coef = np.asarray(coef_col, dtype=np.float32).ravel()
     limit = 15.0 * opts.lightness_weight
-    field = np.clip(design @ coef, -limit, limit)
-    planes = [np.ascontiguousarray(x[:, j]) for j in range(3)]
-    planes[0] = planes[0] - field
-    xbc = np.stack([p[sample] for p in planes], axis=1).astype(np.float64)
+    xbc = xb.astype(np.float64)
+    xbc[:, 0] -= np.clip(a @ coef, -limit, limit)
     # Distances in units of each cluster's own spread, along its own axes (Mahalanobis): a
     # patterned surface blends its colours into elongated clusters (the mixes of a tartan's
     # two colours lie on a line in Lab), which a round spread would inflate to a ball that
@@ -626,51 +608,25 @@ def _distance_pass(
     dev = xbc[None, :, :] - mean[:, None, :]  # (k, m, 3)
     cov = np.matmul((dev * onehot[:, :, None]).transpose(0, 2, 1), dev) / counts[:, None, None]
     inv_cov = np.linalg.inv(cov + _COV_FLOOR)
-    # Strategy: every squared distance is a quadratic form x'Ax - 2(Ac)'x + c'Ac, i.e. a
-    # linear function of the 10 monomials of x. One BLAS product (2k, 10) @ (10, n) gives the
-    # Euclidean (A = I) and the Mahalanobis (A = inverse covariance) distances to all clusters.
-    c = centres.astype(np.float64)
-    mats = np.concatenate([np.broadcast_to(np.eye(3), (k, 3, 3)), inv_cov])  # (2k, 3, 3)
-    cc = np.concatenate([c, c])
-    ac = np.einsum("kij,kj->ki", mats, cc)
-    coef = np.column_stack(
-        [
-            mats[:, 0, 0],
-            mats[:, 1, 1],
-            mats[:, 2, 2],
-            mats[:, 0, 1],
-            mats[:, 0, 2],
-            mats[:, 1, 2],
-            -2.0 * ac,
-            (ac * cc).sum(axis=1),
-        ]
-    ).astype(np.float32)
-    x0, x1, x2 = planes
-    # Written in place into one (10, n) array: the same float32 products as stacking ten
-    # temporaries, without allocating and copying them.
-    monomials = np.empty((10, x0.shape[0]), dtype=x0.dtype)
-    np.multiply(x0, x0, out=monomials[0])
-    np.multiply(x1, x1, out=monomials[1])
-    np.multiply(x2, x2, out=monomials[2])
-    for row, (p, q) in enumerate(((x0, x1), (x0, x2), (x1, x2)), start=3):
-        np.multiply(p, 2, out=monomials[row])
-        np.multiply(monomials[row], q, out=monomials[row])
-    monomials[6], monomials[7], monomials[8] = x0, x1, x2
-    monomials[9] = 1
-    d_all = coef @ monomials
-    # Rounding can make a squared distance slightly negative; clamp after the minimum (one
-    # pass over n pixels instead of 2k).
-    d2, d2n = d_all[:k], d_all[k:]
-    keep, garment_like = _background_clusters(d2n, labels, k, h, w, opts)
-    if not keep.all():
-        d2, d2n = d2[keep], d2n[keep]
-    d_norm = np.sqrt(np.maximum(d2n.min(axis=0), 0.0))
-    d_abs = np.sqrt(np.maximum(d2.min(axis=0), 0.0))
-    return d_norm.reshape(h, w), d_abs.reshape(h, w), sample[garment_like[labels]]
+    centre = _centre_sq_mahalanobis(feat, coef, limit, centres, inv_cov)
+    keep, garment_like = _background_clusters(centre, labels, k, opts)
+    d_norm, d_abs = nearest_cluster_distances(feat, coef, limit, centres[keep], inv_cov[keep])
+    return d_norm, d_abs, sample[garment_like[labels]]
+
+
+def _centre_sq_mahalanobis(
+    feat: np.ndarray, coef: np.ndarray, limit: float, centres: np.ndarray, inv_cov: np.ndarray
+) -> np.ndarray:
+    """``(k, hs, ws)`` squared Mahalanobis distances to every cluster of every second row and
+    column of the image's centre half (the statistics :func:`_background_clusters` needs)."""
+    h, w = feat.shape[:2]
+    rows = range(h // 4, h - h // 4, 2)
+    cols = range(w // 4, w - w // 4, 2)
+    return grid_sq_mahalanobis(feat, coef, limit, centres, inv_cov, rows, cols)
 
 
 def _background_clusters(
-    d2n: np.ndarray, labels: np.ndarray, k: int, h: int, w: int, opts: SegmentationOptions
+    centre: np.ndarray, labels: np.ndarray, k: int, opts: SegmentationOptions
 ) -> tuple[np.ndarray, np.ndarray]:
     """Which border clusters are background: not the garment reaching into the border.
 
@@ -679,12 +635,13 @@ def _background_clusters(
     garment touching the image edge; it is dropped (the cluster covering most of the border is
     always kept). So is a colour on less than :data:`MIN_BORDER_SHARE` of the border.
 
-    Returns the clusters to keep and the garment-like ones, ``(k,)`` bool each."""
+    ``centre``: ``(k, hs, ws)`` squared Mahalanobis distances of a subsample of the image's
+    centre (:func:`_centre_sq_mahalanobis`). Returns the clusters to keep and the garment-like
+    ones, ``(k,)`` bool each."""
     if k == 1:
         return np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
     border_share = np.bincount(labels, minlength=k) / len(labels)
     # Shares are statistics: every second row and column of the centre is plenty.
-    centre = d2n.reshape(k, h, w)[:, h // 4 : h - h // 4 : 2, w // 4 : w - w // 4 : 2]
     nearest = np.argmin(centre, axis=0)
     close = centre.min(axis=0) <= opts.spread_factor**2
     centre_share = np.bincount(nearest[close], minlength=k) / close.size
