@@ -432,7 +432,7 @@ def _kmeans(x: np.ndarray, k: int, iters: int = 8) -> tuple[np.ndarray, np.ndarr
     Lloyd iterations from those initial labels (no random restarts).
 
     Returns centres ``(k', 3)`` (empty clusters dropped) and labels ``(n,)``."""
-    centres = [np.median(x, axis=0)]
+    centres = [_median_rows(x)]
     d2 = np.sum((x - centres[0]) ** 2, axis=1)
     for _ in range(1, k):
         i = int(np.argmax(d2))
@@ -461,6 +461,18 @@ def _kmeans(x: np.ndarray, k: int, iters: int = 8) -> tuple[np.ndarray, np.ndarr
     remap = np.full(len(c), -1, dtype=np.intp)
     remap[keep] = np.arange(len(keep))
     return c[keep], remap[lab]
+
+
+def _median_rows(x: np.ndarray) -> np.ndarray:
+    """``np.median(x, axis=0)`` (the same values) without its generic machinery, which costs
+    more than the partition itself on a few hundred border samples."""
+    n = len(x)
+    lo, hi = (n - 1) // 2, n // 2
+    part = np.partition(x, (lo, hi), axis=0)
+    if lo == hi:
+        return part[lo].copy()
+    out: np.ndarray = (part[lo] + part[hi]) / x.dtype.type(2)
+    return out
 
 
 _BORDER_CACHE: dict[tuple[int, int, int], np.ndarray] = {}
