@@ -21,6 +21,7 @@ from typing import Any
 
 import cv2
 import networkx as nx
+import numba
 import numpy as np
 
 # The 8 neighbours as (dy, dx).
@@ -68,8 +69,7 @@ def skeleton_to_graph(skeleton: np.ndarray) -> nx.MultiGraph:
     # Strategy: give every skeleton pixel an index, gather the indices of its 8 neighbours
     # with 8 shifted views of a padded index image (vectorised), classify pixels by neighbour
     # count, label junction clusters with one connected-components call, and only then walk
-    # the chains of 2-neighbour pixels in a tight Python loop over plain lists (a garment
-    # skeleton at the working resolution has a few hundred pixels).
+    # the chains of 2-neighbour pixels (compiled: :func:`_trace_chains`).
     sk = skeleton > 0
     h, w = sk.shape
     ys, xs = np.nonzero(sk)
@@ -106,67 +106,21 @@ def skeleton_to_graph(skeleton: np.ndarray) -> nx.MultiGraph:
     for i, (xy, kind) in enumerate(zip(node_xy, node_kind, strict=True)):
         g.add_node(i, xy=xy, kind=kind)
 
-    nb = [[q for q in row if q >= 0] for row in nbrs.tolist()]
-    owner = node_of.tolist()
-    px = list(zip(xs.tolist(), ys.tolist(), strict=True))
-    visited = bytearray(n)
-    direct_seen: set[tuple[int, int]] = set()
-
-    def add_edge(a: int, b: int, chain: list[int]) -> None:
-        pts = [node_xy[a], *(px[i] for i in chain), node_xy[b]]
-        path = np.asarray(pts, dtype=float)
+    n_nodes = len(node_xy)
+    edges, chains, ring_px = _trace_chains(nbrs, node_of, n_nodes)
+    for p in ring_px.tolist():
+        xy = (float(xs[p]), float(ys[p]))
+        g.add_node(len(node_xy), xy=xy, kind="along")
+        node_xy.append(xy)
+    chain_xy = np.stack([xs[chains], ys[chains]], axis=1).astype(float)
+    for a, b, start, length in edges.tolist():
+        path = np.empty((length + 2, 2), dtype=float)
+        path[0] = node_xy[a]
+        path[1:-1] = chain_xy[start : start + length]
+        path[-1] = node_xy[b]
         if a == b and path_length(path) < _MIN_SELF_LOOP_PX:
-            return
-        g.add_edge(a, b, path=path, start=a)
-
-    for p_node in np.flatnonzero(node_of >= 0).tolist():
-        p = int(p_node)
-        a = owner[p]
-        for q in nb[p]:
-            b = owner[q]
-            if b >= 0:
-                key = (min(p, q), max(p, q))
-                if b != a and key not in direct_seen:
-                    direct_seen.add(key)
-                    add_edge(a, b, [])
-                continue
-            if visited[q]:
-                continue
-            visited[q] = 1
-            chain = [q]
-            prev, cur = p, q
-            end = -1
-            while True:
-                n1, n2 = nb[cur]
-                nxt = n2 if n1 == prev else n1
-                if owner[nxt] >= 0:
-                    end = owner[nxt]
-                    break
-                if visited[nxt]:
-                    break
-                visited[nxt] = 1
-                chain.append(nxt)
-                prev, cur = cur, nxt
-            if end >= 0:
-                add_edge(a, end, chain)
-
-    # Rings without any endpoint or junction: one node on the ring with a self-loop.
-    for p_ring in range(n):
-        p = p_ring
-        if visited[p] or owner[p] >= 0:
             continue
-        node = len(node_xy)
-        node_xy.append(px[p])
-        g.add_node(node, xy=px[p], kind="along")
-        visited[p] = 1
-        chain = []
-        prev, cur = p, nb[p][0]
-        while cur != p and not visited[cur]:
-            visited[cur] = 1
-            chain.append(cur)
-            n1, n2 = nb[cur]
-            prev, cur = cur, (n2 if n1 == prev else n1)
-        add_edge(node, node, chain)
+        g.add_edge(a, b, path=path, start=a)
     # A 4-connected corner makes a "junction" of two pixels with three neighbours each but only
     # two real branches: merge such degree-2 junctions into their edge.
     merge_degree2_nodes(g)
@@ -196,6 +150,104 @@ def keep_largest_component(g: nx.MultiGraph) -> None:
 
     best = max(comps, key=total)
     g.remove_nodes_from([v for c in comps if c is not best for v in c])
+
+
+@numba.njit(cache=True, nogil=True)
+def _trace_chains(
+    nbrs: np.ndarray, owner: np.ndarray, n_nodes: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Walk the chains of 2-neighbour pixels between node pixels.
+
+    ``nbrs``: ``(n, 8)`` neighbour pixel indices (-1 = none) in :data:`_OFFSETS` order;
+    ``owner``: node id of each pixel or -1 (a chain pixel, with exactly two neighbours).
+    Node pixels are visited in ascending order, their neighbours in offset order; two
+    neighbouring pixels of different nodes give a direct edge once (from the lower pixel).
+    Chains that meet no node are rings: each gets a new node (ids from ``n_nodes`` on) at its
+    lowest pixel and a self-loop.
+
+    Returns ``edges`` ``(m, 4)``: node a, node b, start and length of the edge's chain in
+    ``chains`` (pixel indices from a to b); and ``ring_px``: the pixel of each ring's node.
+    """
+    n = nbrs.shape[0]
+    visited = np.zeros(n, dtype=np.uint8)
+    edges = np.empty((n + 8 * n + 1, 4), dtype=np.int64)
+    chains = np.empty(n, dtype=np.int64)
+    ring_px = np.empty(n, dtype=np.int64)
+    m = 0
+    used = 0
+    n_rings = 0
+    for p in range(n):
+        a = owner[p]
+        if a < 0:
+            continue
+        for k in range(8):
+            q = nbrs[p, k]
+            if q < 0:
+                continue
+            b = owner[q]
+            if b >= 0:
+                if b != a and p < q:
+                    edges[m, 0], edges[m, 1], edges[m, 2], edges[m, 3] = a, b, used, 0
+                    m += 1
+                continue
+            if visited[q]:
+                continue
+            visited[q] = 1
+            start = used
+            chains[used] = q
+            used += 1
+            prev, cur = p, q
+            end = -1
+            while True:
+                nxt = _other_neighbour(nbrs, cur, prev)
+                if owner[nxt] >= 0:
+                    end = owner[nxt]
+                    break
+                if visited[nxt]:
+                    break
+                visited[nxt] = 1
+                chains[used] = nxt
+                used += 1
+                prev, cur = cur, nxt
+            if end >= 0:
+                edges[m, 0], edges[m, 1], edges[m, 2], edges[m, 3] = a, end, start, used - start
+                m += 1
+    for p in range(n):
+        if visited[p] or owner[p] >= 0:
+            continue
+        node = n_nodes + n_rings
+        ring_px[n_rings] = p
+        n_rings += 1
+        visited[p] = 1
+        start = used
+        prev = p
+        cur = _other_neighbour(nbrs, p, -1)
+        while cur != p and not visited[cur]:
+            visited[cur] = 1
+            chains[used] = cur
+            used += 1
+            nxt = _other_neighbour(nbrs, cur, prev)
+            prev, cur = cur, nxt
+        edges[m, 0], edges[m, 1], edges[m, 2], edges[m, 3] = node, node, start, used - start
+        m += 1
+    return edges[:m], chains[:used], ring_px[:n_rings]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _other_neighbour(nbrs: np.ndarray, cur: int, prev: int) -> int:
+    """The neighbour of a 2-neighbour pixel ``cur`` that is not ``prev`` (with ``prev`` = -1:
+    its first neighbour)."""
+    first = -1
+    second = -1
+    for k in range(8):
+        q = nbrs[cur, k]
+        if q >= 0:
+            if first < 0:
+                first = q
+            else:
+                second = q
+                break
+    return first if prev < 0 or second == prev else (second if first == prev else first)
 
 
 def merge_degree2_nodes(g: nx.MultiGraph, *, keep: frozenset[Hashable] = frozenset()) -> None:
