@@ -18,15 +18,16 @@ What goes over the wire:
 
 See ``docs/real_robot.md`` for reaching a real Baxter (ROS 1) through baxter_bridge.
 
-Threading: the backend owns an ``rclpy.Context`` of its own (it never touches the global one),
-one node, and a single-threaded executor spinning in a daemon thread. Subscription callbacks only
-store the latest message under a lock; the methods below are called from a worker thread of the
-behaviour tree and may block.
+Threading: the backend owns a :class:`~baxter.ros_node.RosNodeThread`: an ``rclpy.Context`` of
+its own (it never touches the global one), one node, and a single-threaded executor spinning in a
+daemon thread. Subscription callbacks only store the latest message under a lock; the methods
+below are called from a worker thread of the behaviour tree and may block.
 """
 
 from __future__ import annotations
 
 import collections
+import functools
 import logging
 import threading
 import time
@@ -42,6 +43,7 @@ from baxter.braking import braking_trajectory
 from baxter.errors import BackendError
 from baxter.joint_trajectory import JointTrajectory
 from baxter.model import ArmModel, BaxterModel, default_model
+from baxter.ros_node import RosNodeThread
 from baxter.trajectory import FoldPlan, PlanOptions
 from skeleton.camera import CameraModel
 
@@ -55,11 +57,14 @@ __all__ = [
     "RosBackendConfig",
     "braking_trajectory",
     "image_to_rgb",
+    "subscribe_as_controllers",
 ]
 
 #: Finger joint positions [m] of the electric gripper (URDF l_gripper_l_finger_joint range).
 GRIPPER_OPEN_M = 0.020833
 GRIPPER_CLOSED_M = 0.0
+#: History depth of the command topics (trajectories, gripper), on both ends.
+COMMAND_QUEUE_DEPTH = 10
 
 
 @dataclass(frozen=True)
@@ -122,8 +127,6 @@ class RosBackend:
     clock: Callable[[], float] = time.monotonic
 
     def __post_init__(self) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import qos_profile_sensor_data
         from sensor_msgs.msg import Image, JointState
         from std_msgs.msg import Float64MultiArray
@@ -132,60 +135,44 @@ class RosBackend:
         self._lock = threading.Condition()
         self._joint_state = _Latest()
         self._image = _Latest()
-        self._context = rclpy.Context()
-        rclpy.init(context=self._context)
+        #: The last trajectories published, in order (the last one is what the robot runs).
+        self.published: collections.deque[JointTrajectory] = collections.deque(maxlen=16)
+        self._ros = RosNodeThread(self.config.node_name)
         try:
-            self._node = rclpy.create_node(self.config.node_name, context=self._context)
+            node = self._ros.node
             self._traj_pubs = {
-                arm: self._node.create_publisher(
-                    RosJointTrajectory, self.config.trajectory_topic.format(arm=arm), 10
+                arm: node.create_publisher(
+                    RosJointTrajectory,
+                    self.config.trajectory_topic.format(arm=arm),
+                    COMMAND_QUEUE_DEPTH,
                 )
                 for arm in ("left", "right")
             }
             self._gripper_pubs = {
-                arm: self._node.create_publisher(
-                    Float64MultiArray, self.config.gripper_topic.format(arm=arm), 10
+                arm: node.create_publisher(
+                    Float64MultiArray,
+                    self.config.gripper_topic.format(arm=arm),
+                    COMMAND_QUEUE_DEPTH,
                 )
                 for arm in ("left", "right")
             }
-            self._node.create_subscription(
+            node.create_subscription(
                 JointState,
                 self.config.joint_state_topic,
                 lambda m: self._store(self._joint_state, m),
                 qos_profile_sensor_data,
             )
-            self._node.create_subscription(
+            node.create_subscription(
                 Image,
                 self.config.image_topic,
                 lambda m: self._store(self._image, m),
                 qos_profile_sensor_data,
             )
-            self._executor = SingleThreadedExecutor(context=self._context)
-            self._executor.add_node(self._node)
         except Exception:
-            self._context.try_shutdown()
+            self._ros.close()
             raise
-        self._spin_thread = threading.Thread(
-            target=self._spin, name="foldtree-ros-backend", daemon=True
-        )
-        self._spin_thread.start()
-        self._closed = False
-        #: The last trajectories published, in order (the last one is what the robot runs).
-        self.published: collections.deque[JointTrajectory] = collections.deque(maxlen=16)
 
     # ---------------------------------------------------------------- infrastructure
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            while self._context.ok():
-                self._executor.spin_once(timeout_sec=0.05)
-        except ExternalShutdownException:
-            pass
-        except Exception:  # the executor dies with the context on close()
-            if self._context.ok():
-                _LOG.exception("ROS executor thread failed")
-
     def _store(self, slot: _Latest, msg: Any) -> None:
         with self._lock:
             slot.msg = msg
@@ -195,13 +182,7 @@ class RosBackend:
 
     def close(self) -> None:
         """Stop spinning, destroy the node and shut the private context down (idempotent)."""
-        if self._closed:
-            return
-        self._closed = True
-        self._executor.shutdown(timeout_sec=1.0)
-        self._node.destroy_node()
-        self._context.try_shutdown()
-        self._spin_thread.join(timeout=2.0)
+        self._ros.close()
 
     def __enter__(self) -> RosBackend:
         return self
@@ -347,6 +328,39 @@ class RosBackend:
             f"the {arm.arm} arm did not reach the end of the trajectory (joint error {err:.3f} "
             f"rad > {self.config.goal_tolerance_rad} rad after {self.config.settle_timeout_s} s); "
             f"is the controller listening on {self.config.trajectory_topic.format(arm=arm.arm)!r}?"
+        )
+
+
+def subscribe_as_controllers(
+    node: Any,
+    config: RosBackendConfig,
+    *,
+    on_trajectory: Callable[[str, Any], None],
+    on_gripper: Callable[[str, Any], None],
+) -> None:
+    """Subscribe ``node`` to the commands a :class:`RosBackend` with ``config`` sends, both arms.
+
+    Why: whatever stands where the robot's controllers are (the fake robot in tests, the
+    trajectory streamer in front of a real Baxter) must listen on exactly the topics, message
+    types and depth the backend publishes with; one function keeps the two ends from drifting
+    apart. The callbacks get the arm (``"left"``/``"right"``) and the ROS message:
+    ``trajectory_msgs/JointTrajectory`` and ``std_msgs/Float64MultiArray`` ``[finger_m]``.
+    """
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import JointTrajectory as RosJointTrajectory
+
+    for arm in ("left", "right"):
+        node.create_subscription(
+            RosJointTrajectory,
+            config.trajectory_topic.format(arm=arm),
+            functools.partial(on_trajectory, arm),
+            COMMAND_QUEUE_DEPTH,
+        )
+        node.create_subscription(
+            Float64MultiArray,
+            config.gripper_topic.format(arm=arm),
+            functools.partial(on_gripper, arm),
+            COMMAND_QUEUE_DEPTH,
         )
 
 

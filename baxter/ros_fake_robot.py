@@ -7,12 +7,12 @@ ros2_control ``joint_trajectory_controller`` does (a new message replaces the ru
 the moment it arrives), and publishes ``sensor_msgs/JointState`` of all 14 arm joints at
 ``rate_hz``. It can also publish camera images.
 
-It runs in its own ``rclpy.Context`` with its own executor thread, like the backend.
+It runs in its own ``rclpy.Context`` with its own executor thread
+(:class:`~baxter.ros_node.RosNodeThread`), like the backend.
 """
 
 from __future__ import annotations
 
-import functools
 import threading
 import time
 from collections.abc import Callable
@@ -22,7 +22,8 @@ import numpy as np
 
 from baxter.joint_trajectory import JointTrajectory
 from baxter.model import NEUTRAL_Q, BaxterModel, default_model
-from baxter.ros_backend import RosBackendConfig
+from baxter.ros_backend import RosBackendConfig, subscribe_as_controllers
+from baxter.ros_node import RosNodeThread
 
 
 @dataclass(frozen=True)
@@ -44,11 +45,7 @@ class FakeBaxterRobot:
         rate_hz: float = 100.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import Image, JointState
-        from std_msgs.msg import Float64MultiArray
-        from trajectory_msgs.msg import JointTrajectory as RosJointTrajectory
 
         self.config = config if config is not None else RosBackendConfig()
         self.model = model if model is not None else default_model()
@@ -64,39 +61,18 @@ class FakeBaxterRobot:
         self._JointState = JointState
         self._Image = Image
 
-        self._context = rclpy.Context()
-        rclpy.init(context=self._context)
-        self._node = rclpy.create_node("fake_baxter", context=self._context)
-        for arm in ("left", "right"):
-            self._node.create_subscription(
-                RosJointTrajectory,
-                self.config.trajectory_topic.format(arm=arm),
-                functools.partial(self._on_trajectory, arm),
-                10,
-            )
-            self._node.create_subscription(
-                Float64MultiArray,
-                self.config.gripper_topic.format(arm=arm),
-                functools.partial(self._on_gripper, arm),
-                10,
-            )
-        self._state_pub = self._node.create_publisher(JointState, self.config.joint_state_topic, 10)
-        self._image_pub = self._node.create_publisher(Image, self.config.image_topic, 10)
-        self._node.create_timer(1.0 / rate_hz, self._publish_state)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
-        self._thread = threading.Thread(target=self._spin, name="fake-baxter", daemon=True)
-        self._thread.start()
-        self._closed = False
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
+        self._ros = RosNodeThread("fake_baxter")
+        node = self._ros.node
         try:
-            while self._context.ok():
-                self._executor.spin_once(timeout_sec=0.05)
-        except (ExternalShutdownException, Exception):  # ends with the context
-            pass
+            subscribe_as_controllers(
+                node, self.config, on_trajectory=self._on_trajectory, on_gripper=self._on_gripper
+            )
+            self._state_pub = node.create_publisher(JointState, self.config.joint_state_topic, 10)
+            self._image_pub = node.create_publisher(Image, self.config.image_topic, 10)
+            node.create_timer(1.0 / rate_hz, self._publish_state)
+        except Exception:
+            self._ros.close()
+            raise
 
     def _on_trajectory(self, arm: str, msg: object) -> None:
         rec = ReceivedTrajectory(arm, JointTrajectory.from_ros_msg(msg), self._clock())
@@ -120,7 +96,7 @@ class FakeBaxterRobot:
     def _publish_state(self) -> None:
         q = self.joint_positions()
         msg = self._JointState()
-        msg.header.stamp = self._node.get_clock().now().to_msg()
+        msg.header.stamp = self._ros.node.get_clock().now().to_msg()
         msg.name = list(q)
         msg.position = list(q.values())
         self._state_pub.publish(msg)
@@ -136,13 +112,8 @@ class FakeBaxterRobot:
         self._image_pub.publish(msg)
 
     def close(self) -> None:
-        if self._closed:
-            return
-        self._closed = True
-        self._executor.shutdown(timeout_sec=1.0)
-        self._node.destroy_node()
-        self._context.try_shutdown()
-        self._thread.join(timeout=2.0)
+        """Stop the node and shut its private context down (idempotent)."""
+        self._ros.close()
 
     def __enter__(self) -> FakeBaxterRobot:
         return self

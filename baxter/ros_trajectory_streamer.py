@@ -19,7 +19,6 @@ Run: ``python -m baxter.ros_trajectory_streamer [--output baxter|joint_state]``.
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import logging
 import threading
@@ -29,7 +28,8 @@ from typing import Any, Literal
 
 from baxter.errors import BackendError
 from baxter.joint_trajectory import JointTrajectory
-from baxter.ros_backend import GRIPPER_OPEN_M, RosBackendConfig
+from baxter.ros_backend import GRIPPER_OPEN_M, RosBackendConfig, subscribe_as_controllers
+from baxter.ros_node import RosNodeThread
 from skeleton.errors import FoldtreeError
 
 _LOG = logging.getLogger(__name__)
@@ -55,11 +55,6 @@ class TrajectoryStreamer:
         rate_hz: float = 100.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from std_msgs.msg import Float64MultiArray
-        from trajectory_msgs.msg import JointTrajectory as RosJointTrajectory
-
         if output not in ("baxter", "joint_state"):
             raise BackendError(f"output must be 'baxter' or 'joint_state', not {output!r}")
         self.config = config if config is not None else RosBackendConfig()
@@ -70,37 +65,26 @@ class TrajectoryStreamer:
         cmd_type, grip_type = self._message_types(output)
         self._cmd_type, self._grip_type = cmd_type, grip_type
 
-        self._context = rclpy.Context()
-        rclpy.init(context=self._context)
-        self._node = rclpy.create_node("foldtree_trajectory_streamer", context=self._context)
+        self._ros = RosNodeThread("foldtree_trajectory_streamer")
+        node = self._ros.node
         self._cmd_pubs: dict[str, Any] = {}
         self._grip_pubs: dict[str, Any] = {}
-        for arm in ("left", "right"):
-            self._node.create_subscription(
-                RosJointTrajectory,
-                self.config.trajectory_topic.format(arm=arm),
-                functools.partial(self._on_trajectory, arm),
-                10,
+        try:
+            subscribe_as_controllers(
+                node, self.config, on_trajectory=self._on_trajectory, on_gripper=self._on_gripper
             )
-            self._node.create_subscription(
-                Float64MultiArray,
-                self.config.gripper_topic.format(arm=arm),
-                functools.partial(self._on_gripper, arm),
-                10,
-            )
-            self._cmd_pubs[arm] = self._node.create_publisher(
-                cmd_type, command_topic.format(arm=arm), 10
-            )
-            if grip_type is not None:
-                self._grip_pubs[arm] = self._node.create_publisher(
-                    grip_type, gripper_command_topic.format(arm=arm), 10
+            for arm in ("left", "right"):
+                self._cmd_pubs[arm] = node.create_publisher(
+                    cmd_type, command_topic.format(arm=arm), 10
                 )
-        self._node.create_timer(1.0 / rate_hz, self._stream)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
-        self._thread = threading.Thread(target=self._spin, name="trajectory-streamer", daemon=True)
-        self._thread.start()
-        self._closed = False
+                if grip_type is not None:
+                    self._grip_pubs[arm] = node.create_publisher(
+                        grip_type, gripper_command_topic.format(arm=arm), 10
+                    )
+            node.create_timer(1.0 / rate_hz, self._stream)
+        except Exception:
+            self._ros.close()
+            raise
 
     @staticmethod
     def _message_types(output: Output) -> tuple[Any, Any]:
@@ -119,14 +103,6 @@ class TrajectoryStreamer:
                 "(see docs/real_robot.md), or use output='joint_state'"
             ) from exc
         return JointCommand, EndEffectorCommand
-
-    def _spin(self) -> None:
-        try:
-            while self._context.ok():
-                self._executor.spin_once(timeout_sec=0.05)
-        except Exception:  # ends with the context
-            if self._context.ok():
-                _LOG.exception("trajectory streamer executor failed")
 
     def _on_trajectory(self, arm: str, msg: Any) -> None:
         try:
@@ -164,13 +140,8 @@ class TrajectoryStreamer:
             self._cmd_pubs[arm].publish(msg)
 
     def close(self) -> None:
-        if self._closed:
-            return
-        self._closed = True
-        self._executor.shutdown(timeout_sec=1.0)
-        self._node.destroy_node()
-        self._context.try_shutdown()
-        self._thread.join(timeout=2.0)
+        """Stop streaming and shut the node's private context down (idempotent)."""
+        self._ros.close()
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -14,9 +14,10 @@ import functools
 import logging
 from typing import Any
 
+from baxter.ros_node import RosNodeThread
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
-from vr_bridge.ros_node import RosNodeThread, qos_for
+from vr_bridge.ros_node import qos_for
 from vr_bridge.server import BridgeError, BridgeServer, ServerConfig
 
 log = logging.getLogger(__name__)

@@ -22,11 +22,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from baxter.ros_node import RosNodeThread
 from behaviours.operator_channel import BufferedChannel, Decision, OperatorUpdate
 from skeleton.errors import FoldtreeError, InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge.outbox import CAMERA_DEPTH, CoalescingOutbox
-from vr_bridge.ros_node import RosNodeThread, qos_for
+from vr_bridge.ros_node import qos_for
 
 log = logging.getLogger(__name__)
 

@@ -1,25 +1,23 @@
-"""A ROS 2 node with its own ``rclpy.Context`` and an executor in a daemon thread.
+"""The QoS of the headset topics, and the ROS 2 node both ends of the headset link run on.
 
-Why its own context: the relay and the tree's ROS channel may live in one process (tests, a
-single-machine setup) next to other ROS users; a private context means neither ``rclpy.init``
-nor ``rclpy.shutdown`` of one part touches the others, and shutdown is clean.
+The QoS is shared by both ends (the relay and the tree's ROS channel) so they always match: state
+topics are reliable and transient-local with depth 1 (a late joiner gets the current state),
+decisions reliable and transient-local with a deep history (a tree that starts after the relay
+still gets them; seq dedupes), camera frames reliable, volatile, depth 2.
 
-Also the QoS of the headset topics, shared by both ends so they always match: state topics are
-reliable and transient-local with depth 1 (a late joiner gets the current state), decisions
-reliable and transient-local with a deep history (a tree that starts after the relay still gets
-them; seq dedupes), camera frames reliable, volatile, depth 2.
+:class:`RosNodeThread` (a node with its own ``rclpy.Context`` and spin thread) moved down to
+:mod:`baxter.ros_node`, since the robot side needs it too and may not import this package; it is
+re-exported here so that ``from vr_bridge.ros_node import RosNodeThread`` keeps working.
 """
 
 from __future__ import annotations
 
-import logging
-import threading
 from typing import Any
 
-from skeleton.errors import FoldtreeError
+from baxter.ros_node import RosNodeThread
 from vr_bridge import headset_interface as hi
 
-log = logging.getLogger(__name__)
+__all__ = ["RELAY_LEASE_S", "RosNodeThread", "qos_for"]
 
 
 #: How long the tree keeps believing in a headset after the relay went silent [s].
@@ -61,51 +59,3 @@ def qos_for(topic: str) -> Any:
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL,
     )
-
-
-class RosNodeThread:
-    """Owns context, node and an executor spinning in a daemon thread.
-
-    ``threads=1`` uses rclpy's single-threaded executor (lowest latency per callback); more
-    threads are for nodes whose callbacks may block (the relay's ping forwards to the headset).
-    """
-
-    def __init__(self, node_name: str, *, domain_id: int | None = None, threads: int = 1) -> None:
-        import rclpy
-        from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
-
-        self.context = rclpy.Context()
-        try:
-            rclpy.init(context=self.context, domain_id=domain_id)
-        except Exception as exc:  # rclpy raises RCLError/RuntimeError
-            raise FoldtreeError(f"cannot initialise ROS 2 for node {node_name!r}: {exc}") from exc
-        self.node = rclpy.create_node(node_name, context=self.context)
-        self.executor: Executor = (
-            SingleThreadedExecutor(context=self.context)
-            if threads <= 1
-            else MultiThreadedExecutor(num_threads=threads, context=self.context)
-        )
-        self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, name=f"ros-{node_name}", daemon=True)
-        self._thread.start()
-        self._closed = False
-
-    def _spin(self) -> None:
-        try:
-            self.executor.spin()
-        except Exception:  # the context was shut down under a running callback
-            if self.context.ok():
-                log.exception("ROS executor of %s stopped", self.node.get_name())
-
-    def close(self) -> None:
-        """Stop spinning, destroy the node and shut the context down (idempotent)."""
-        if self._closed:
-            return
-        self._closed = True
-        import rclpy
-
-        self.executor.shutdown(timeout_sec=2.0)
-        self._thread.join(timeout=5.0)
-        self.node.destroy_node()
-        if self.context.ok():
-            rclpy.shutdown(context=self.context)
