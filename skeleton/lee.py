@@ -162,7 +162,7 @@ _DELETABLE = deletable_table()
 _SIMPLE = simple_table()
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _neighbourhood(flat: np.ndarray, p: int, w: int) -> int:
     """Table index of the 8-neighbourhood of flat pixel ``p`` of a ``w`` wide image."""
     up = p - w
@@ -180,8 +180,11 @@ def _neighbourhood(flat: np.ndarray, p: int, w: int) -> int:
 
 
 @numba.njit(cache=True, nogil=True)
-def _thin_padded(img: np.ndarray, deletable: np.ndarray, simple: np.ndarray) -> None:
-    """Lee's loop on a 0/1 uint8 image padded with one pixel of background, in place.
+def _thin_padded(
+    flat: np.ndarray, h: int, w: int, deletable: np.ndarray, simple: np.ndarray
+) -> None:
+    """Lee's loop on a 0/1 uint8 ``(h, w)`` image (``flat``: its pixels in raster order)
+    padded with one pixel of background, in place.
 
     Only the *front* is visited: foreground pixels with a background 4-neighbour, kept as flat
     indices in raster order (the reference's visiting order). A pixel off the front has
@@ -189,23 +192,23 @@ def _thin_padded(img: np.ndarray, deletable: np.ndarray, simple: np.ndarray) -> 
     candidate; it joins the front when a 4-neighbour is deleted. The reference scans the whole
     image on each of its ~100 passes; the front is a few hundred pixels.
     """
-    h, w = img.shape
-    flat = img.reshape(-1)
     on_front = np.zeros(h * w, dtype=np.uint8)
     front = np.empty(h * w, dtype=np.int64)
     n_front = 0
     for r in range(1, h - 1):
         for c in range(1, w - 1):
-            if img[r, c] == 1 and (
-                img[r - 1, c] == 0 or img[r + 1, c] == 0 or img[r, c - 1] == 0 or img[r, c + 1] == 0
+            p = r * w + c
+            if flat[p] == 1 and (
+                flat[p - w] == 0 or flat[p + w] == 0 or flat[p - 1] == 0 or flat[p + 1] == 0
             ):
-                front[n_front] = r * w + c
-                on_front[r * w + c] = 1
+                front[n_front] = p
+                on_front[p] = 1
                 n_front += 1
     cand = np.empty(h * w, dtype=np.int64)
     added = np.empty(h * w, dtype=np.int64)
     merged = np.empty(h * w, dtype=np.int64)
-    steps = np.array([-w, w, 1, -1], dtype=np.int64)
+    steps = np.empty(4, dtype=np.int64)
+    steps[0], steps[1], steps[2], steps[3] = -w, w, 1, -1
     unchanged = 0
     while unchanged < 4:
         unchanged = 0
@@ -281,7 +284,8 @@ def _merge_front(
             continue
         merged[m] = p
         m += 1
-    front[:m] = merged[:m]
+    for i in range(m):
+        front[i] = merged[i]
     return m
 
 
@@ -296,5 +300,5 @@ def thin_lee_compiled(mask: np.ndarray) -> np.ndarray:
     h, w = mask.shape
     padded = np.zeros((h + 2, w + 2), dtype=np.uint8)
     padded[1:-1, 1:-1] = mask > 0
-    _thin_padded(padded, _DELETABLE, _SIMPLE)
+    _thin_padded(padded.reshape(-1), h + 2, w + 2, _DELETABLE, _SIMPLE)
     return padded[1:-1, 1:-1].astype(bool)

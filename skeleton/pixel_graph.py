@@ -233,7 +233,7 @@ def _trace_chains(
     return edges[:m], chains[:used], ring_px[:n_rings]
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _other_neighbour(nbrs: np.ndarray, cur: int, prev: int) -> int:
     """The neighbour of a 2-neighbour pixel ``cur`` that is not ``prev`` (with ``prev`` = -1:
     its first neighbour)."""
