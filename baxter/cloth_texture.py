@@ -1,7 +1,8 @@
 """Fabric textures for the simulated garment: plain, stripes, dots or a blotchy print.
 
 Why textures: patterned garments are the hard case for the skeleton pipeline's segmentation
-(the synthetic generator, :mod:`skeleton.synthetic`, paints the same four patterns). In the
+(the synthetic generator, :mod:`skeleton.synthetic`, paints the same four patterns; stripes and
+dots come from its :func:`~skeleton.synthetic.geometric_pattern_mask`). In the
 simulation the pattern is a texture in the garment's own frame, mapped onto the cloth mesh by
 its rest coordinates, so stripes bend and fold with the cloth as real fabric does.
 
@@ -12,12 +13,12 @@ TinyRenderer samples rows bottom-up, measured in ``tests/test_cloth.py``).
 
 from __future__ import annotations
 
-import math
 from typing import Literal, get_args
 
 import numpy as np
 
 from skeleton.errors import InputError
+from skeleton.synthetic import geometric_pattern_mask
 
 Pattern = Literal["plain", "stripes", "dots", "print"]
 PATTERNS: tuple[str, ...] = get_args(Pattern)
@@ -60,20 +61,8 @@ def fabric_texture(
     xx, yy = np.meshgrid(x_m, y_m)
     if pattern == "plain":
         sel = np.zeros_like(xx, dtype=bool)
-    elif pattern == "stripes":
-        angle = 0.0 if rng.random() < 0.7 else float(rng.uniform(0, math.pi))
-        t = xx * math.sin(angle) + yy * math.cos(angle)
-        period = float(rng.uniform(0.015, 0.07))
-        duty = float(rng.uniform(0.3, 0.6))
-        sel = np.mod(t, period) < duty * period
-    elif pattern == "dots":
-        spacing = float(rng.uniform(0.025, 0.07))
-        radius = spacing * float(rng.uniform(0.18, 0.35))
-        row = np.floor(yy / spacing)
-        uu = xx + 0.5 * spacing * np.mod(row, 2)
-        du = np.mod(uu, spacing) - 0.5 * spacing
-        dv = np.mod(yy, spacing) - 0.5 * spacing
-        sel = du * du + dv * dv < radius * radius
+    elif pattern in ("stripes", "dots"):
+        sel = geometric_pattern_mask(pattern, xx, yy, rng)
     else:  # print: smooth random blobs
         from scipy.ndimage import gaussian_filter
 

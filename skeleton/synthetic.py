@@ -524,6 +524,54 @@ class _View:
         return (np.asarray(xy, dtype=float) + 0.5) / self.f - 0.5 - np.array([self.x0, self.y0])
 
 
+def geometric_pattern_mask(
+    pattern: Literal["stripes", "dots"],
+    u_m: np.ndarray,
+    v_m: np.ndarray,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Where a stripes or dots pattern shows its second colour, at garment coordinates [m].
+
+    Why public: the simulated cloth (:func:`baxter.cloth_texture.fabric_texture`) paints the
+    same patterns into its texture, so simulated and synthetic garments share one definition of
+    what "stripes" and "dots" are. The pattern lives in the garment's own frame (``u_m`` across,
+    ``v_m`` along it), so it moves and folds with the garment.
+
+    Parameters
+    ----------
+    pattern:
+        ``"stripes"`` (70% of them bands across the garment, along ``u``, else at a random
+        angle; period 1.5-7 cm, 30-60% duty) or ``"dots"`` (staggered rows, 2.5-7 cm apart,
+        radius 18-35% of the spacing).
+    u_m, v_m:
+        Garment coordinates [m] of the pixels, same shape; their dtype is kept (float32 in
+        the generator, float64 in the texture).
+    rng:
+        The pattern's parameters are drawn from it, always in the same order (stripes: angle,
+        period, duty; dots: spacing, radius), so one seed gives one pattern.
+
+    Returns
+    -------
+    numpy.ndarray
+        Boolean array of the shape of ``u_m``: True where the second colour goes.
+    """
+    if pattern == "stripes":
+        ang = 0.0 if rng.random() < 0.7 else float(rng.uniform(0, math.pi))
+        t = u_m * math.sin(ang) + v_m * math.cos(ang)
+        period = float(rng.uniform(0.015, 0.07))
+        duty = float(rng.uniform(0.3, 0.6))
+        return np.asarray(np.mod(t, period) < duty * period)
+    if pattern == "dots":
+        spacing = float(rng.uniform(0.025, 0.07))
+        radius = spacing * float(rng.uniform(0.18, 0.35))
+        row = np.floor(v_m / spacing)
+        uu = u_m + 0.5 * spacing * np.mod(row, 2)  # staggered rows
+        du = np.mod(uu, spacing) - 0.5 * spacing
+        dv = np.mod(v_m, spacing) - 0.5 * spacing
+        return np.asarray(du * du + dv * dv < radius * radius)
+    raise InputError(f"geometric_pattern_mask draws 'stripes' or 'dots', not {pattern!r}")
+
+
 def _paint_garment(
     rng: np.random.Generator,
     view: _View,
@@ -552,20 +600,8 @@ def _paint_garment(
         second = _contrasting_colour(rng, bg_palette, 20.0)
         if np.linalg.norm(_rgb_to_lab(second)[0] - _rgb_to_lab(colour)[0]) < 15.0:
             second = np.clip(255.0 - second, 0, 255).astype(np.float32)
-        if pattern == "stripes":
-            ang = 0.0 if rng.random() < 0.7 else float(rng.uniform(0, math.pi))
-            t = u_m * math.sin(ang) + v_m * math.cos(ang)
-            period = float(rng.uniform(0.015, 0.07))
-            duty = float(rng.uniform(0.3, 0.6))
-            sel = np.mod(t, period) < duty * period
-        elif pattern == "dots":
-            spacing = float(rng.uniform(0.025, 0.07))
-            radius = spacing * float(rng.uniform(0.18, 0.35))
-            row = np.floor(v_m / spacing)
-            uu = u_m + 0.5 * spacing * np.mod(row, 2)  # staggered rows
-            du = np.mod(uu, spacing) - 0.5 * spacing
-            dv = np.mod(v_m, spacing) - 0.5 * spacing
-            sel = du * du + dv * dv < radius * radius
+        if pattern in ("stripes", "dots"):
+            sel = geometric_pattern_mask(pattern, u_m, v_m, rng)  # type: ignore[arg-type]
         else:  # print: organic blobs over the garment and a logo on the front
             blobs = _smooth_noise(rng, w, h, float(rng.uniform(6, 16)))
             sel = blobs > float(rng.uniform(0.3, 0.9))
