@@ -63,6 +63,7 @@ Canonical indices (:func:`assign_parts`, :func:`canonical_order`)
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Hashable
 from dataclasses import dataclass
@@ -107,11 +108,17 @@ class Frame2D:
     def angle_rad(self) -> float:
         return math.atan2(-float(self.up[0]), -float(self.up[1]))
 
+    @functools.cached_property
+    def _to_uv(self) -> np.ndarray:
+        """The (2, 2) matrix of :meth:`uv` (columns: right, up, per size), built once: the
+        pipeline maps points into one frame dozens of times."""
+        ux, uy = float(self.up[0]), float(self.up[1])
+        rot: np.ndarray = np.array([[-uy, ux], [ux, uy]]) / self.size
+        return rot
+
     def uv(self, xy: np.ndarray) -> np.ndarray:
         """(..., 2) image points [px] -> garment coordinates (u right, v up) [size units]."""
-        ux, uy = float(self.up[0]), float(self.up[1])
-        rot = np.array([[-uy, ux], [ux, uy]]) / self.size  # columns: right, up
-        result: np.ndarray = (np.asarray(xy, dtype=float) - self.origin) @ rot
+        result: np.ndarray = (np.asarray(xy, dtype=float) - self.origin) @ self._to_uv
         return result
 
     def flipped(self) -> Frame2D:

@@ -330,7 +330,7 @@ def _outline(
     if tol > 0:
         c = cv2.approxPolyDP(c, tol, True)
     pts = lowres_to_fullres(c[:, 0, :].astype(float), scale, offset)
-    return tuple((float(x), float(y)) for x, y in pts)
+    return tuple(map(tuple, pts.tolist()))
 
 
 def build_graph(mask_low: np.ndarray, options: SkeletonOptions) -> tuple[nx.MultiGraph, Frame2D]:
