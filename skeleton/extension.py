@@ -24,7 +24,6 @@ from collections.abc import Hashable
 import networkx as nx
 import numba
 import numpy as np
-from scipy.spatial import cKDTree
 
 from skeleton.pixel_graph import oriented_path, path_length, refresh_kinds, set_node_xy
 
@@ -61,6 +60,29 @@ def cast_ray(
     u8 = mask.view(np.uint8) if mask.dtype == np.bool_ else mask
     t = _last_inside(u8, sx, sy, dx, dy, n) * _RAY_STEP_PX
     return np.array([sx + t * dx, sy + t * dy])
+
+
+@numba.njit(cache=True, nogil=True)
+def _first_near_vertex(ray: np.ndarray, pts: np.ndarray, snap_px: float) -> int:
+    """Index of the path vertex nearest to the first ray sample that has one within
+    ``snap_px`` (of the nearest to the last sample when none has). Compiled brute force with an
+    early exit: a few hundred vertices, and the walk back from the outline usually meets the
+    skeleton within a few samples; ties go to the lower index."""
+    snap2 = snap_px * snap_px
+    j_best = 0
+    for r in range(ray.shape[0]):
+        best = np.inf
+        j_best = 0
+        for j in range(pts.shape[0]):
+            dx = pts[j, 0] - ray[r, 0]
+            dy = pts[j, 1] - ray[r, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best = d2
+                j_best = j
+        if best <= snap2:
+            return j_best
+    return j_best
 
 
 @numba.njit(cache=True, nogil=True)
@@ -240,12 +262,7 @@ def ensure_end_node(
         offsets = np.concatenate([[0], np.cumsum([len(d["path"]) for *_e, d in edges])])
         n_samples = max(int(span), 1) + 1
         ray = np.linspace(hit, origin, n_samples)
-        # Nearest path vertex of every ray sample (a k-d tree: the dense ray x vertex
-        # distance matrix was the costliest part of the parts stage).
-        nearest_d, nearest_j = cKDTree(pts).query(ray)
-        near = nearest_d <= snap_px
-        row = int(np.argmax(near)) if near.any() else n_samples - 1
-        j = int(nearest_j[row])
+        j = _first_near_vertex(ray, pts, snap_px)
         a, b, k, _d = edges[owner[j]]
         attach = split_edge_at(g, (a, b, k), j - int(offsets[owner[j]]), next_id)
     else:
