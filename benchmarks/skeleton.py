@@ -89,6 +89,24 @@ def stage_medians(images, masks, repeat: int) -> tuple[dict[str, float], float]:
     return {k: statistics.median(v) for k, v in per.items()}, statistics.median(totals)
 
 
+def lee_at_working_resolution(n: int, repeat: int) -> tuple[float, float]:
+    """Median ms of Lee thinning of garment masks at the working resolution: scikit-image's
+    (the reference) and the compiled port the pipeline uses (identical output)."""
+    from skeleton.lee import thin_lee_compiled
+    from skeleton.thinning import crop_and_downscale
+
+    rng = np.random.default_rng(1)
+    masks = []
+    for i in range(n):
+        gm = generate_garment(list(GarmentClass)[i % 5], rng)
+        coverage, _, _ = crop_and_downscale(gm.mask, max_side_px=112)
+        masks.append(coverage >= 128)
+    thin_lee_compiled(masks[0])  # compile / load the cache
+    ref = median_ms(lambda m: skeletonize(m, method="lee"), masks, repeat)
+    ours = median_ms(thin_lee_compiled, masks, repeat)
+    return ref, ours
+
+
 def write_sheets() -> None:
     """Contact sheets of overlays of generated garments and of the real photos."""
     import csv
@@ -152,6 +170,11 @@ def main() -> None:
             stage_rows.append((f"{size[0]}x{size[1]} {label}", med, total))
     if args.sheets:
         write_sheets()
+    lee_ref, lee_ours = lee_at_working_resolution(args.n, args.repeat)
+    print(
+        f"Lee thinning at the working resolution: scikit-image {lee_ref:.3f} ms, compiled "
+        f"{lee_ours:.3f} ms ({lee_ref / lee_ours:.1f}x)"
+    )
     print()
     print("median ms per stage (each stage's fastest run per image; total = fastest run)")
     for label, med, total in stage_rows:
