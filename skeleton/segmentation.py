@@ -62,6 +62,7 @@ import math
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
 
 from skeleton.colour_distance import (
@@ -544,23 +545,55 @@ def _refine_boundary(
     s_in = cv2.boxFilter(di, -1, win, normalize=False)
     q_in = cv2.boxFilter(di * dist, -1, win, normalize=False)
     s_out = cv2.boxFilter(dist * fo, -1, win, normalize=False)
-    valid = band & (n_in > 0) & (n_out > 0)
-    ni = n_in[valid]
-    g_mean = s_in[valid] / ni
-    g_var = q_in[valid] / ni - g_mean * g_mean
-    b_mean = s_out[valid] / n_out[valid]
-    d = dist[valid]
-    to_garment = np.abs(d - g_mean) < np.abs(d - b_mean)
-    # Only where the garment is locally uniform compared to its contrast with the surface: on
-    # a striped or printed garment the local mean is no garment colour at all, and a stripe
-    # near the surface's colour would be cut out of the outline.
-    uniform = (g_mean - b_mean) ** 2 > 6.0 * np.maximum(g_var, 1.0)
-    to_garment |= ~uniform & (comp[valid] > 0)
-    if keep is not None:
-        to_garment |= keep[valid] > 0
     out = comp.copy()
-    out[valid] = to_garment.astype(np.uint8)
+    no_keep = np.zeros((1, 1), np.uint8)
+    _refine_tail(
+        band, comp, dist, n_in, n_out, s_in, q_in, s_out,
+        no_keep if keep is None else keep, keep is not None, out,
+    )  # fmt: skip
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _refine_tail(
+    band: np.ndarray,
+    comp: np.ndarray,
+    dist: np.ndarray,
+    n_in: np.ndarray,
+    n_out: np.ndarray,
+    s_in: np.ndarray,
+    q_in: np.ndarray,
+    s_out: np.ndarray,
+    keep: np.ndarray,
+    has_keep: bool,
+    out: np.ndarray,
+) -> None:
+    """The per-pixel decision of :func:`_refine_boundary` in one compiled pass (float32, the
+    arithmetic of the numpy version): each band pixel with garment and surface around it goes
+    to the nearer of their mean distances. Only where the garment is locally uniform compared
+    to its contrast with the surface: on a striped or printed garment the local mean is no
+    garment colour at all, and a stripe near the surface's colour would be cut out of the
+    outline; ``keep`` pixels stay garment."""
+    one = np.float32(1.0)
+    k = np.float32(6.0)
+    h, w = band.shape
+    for r in range(h):
+        for c in range(w):
+            if not band[r, c] or not n_in[r, c] > 0 or not n_out[r, c] > 0:
+                continue
+            ni = n_in[r, c]
+            g_mean = s_in[r, c] / ni
+            g_var = q_in[r, c] / ni - g_mean * g_mean
+            b_mean = s_out[r, c] / n_out[r, c]
+            d = dist[r, c]
+            to_garment = abs(d - g_mean) < abs(d - b_mean)
+            contrast = g_mean - b_mean
+            uniform = contrast * contrast > k * max(g_var, one)
+            if not uniform and comp[r, c] > 0:
+                to_garment = True
+            if has_keep and keep[r, c] > 0:
+                to_garment = True
+            out[r, c] = 1 if to_garment else 0
 
 
 def _background_distance(
@@ -881,9 +914,6 @@ def _coverage(mask: np.ndarray, dist: np.ndarray, tex: np.ndarray | None) -> np.
     inner = cv2.erode(mask, _CROSS3, borderType=cv2.BORDER_REPLICATE)
     outer = 1 - cv2.dilate(mask, _CROSS3, borderType=cv2.BORDER_REPLICATE)
     cov = mask * np.uint8(255)
-    # Every garment pixel (the filled top of a gap lies deep inside the mask, its distance
-    # well below the garment's) and the ring just outside the outline.
-    sel = (mask > 0) | (outer == 0)
     fi, fo = inner.astype(np.float32), outer.astype(np.float32)
     n_in = cv2.boxFilter(fi, -1, win, normalize=False)
     n_out = cv2.boxFilter(fo, -1, win, normalize=False)
@@ -893,21 +923,57 @@ def _coverage(mask: np.ndarray, dist: np.ndarray, tex: np.ndarray | None) -> np.
     s_out = cv2.boxFilter(dist * fo, -1, win, normalize=False)
     out_px = dist[outer > 0]
     bg_level = _quantile(out_px, 0.5) if out_px.size else 0.0
-    # Dense float32 maps over the box (cheaper than indexing the selected pixels).
-    g = s_in / np.maximum(n_in, 1.0)
-    g_var = np.maximum(q_in / np.maximum(n_in, 1.0) - g * g, 1.0)
-    b = np.where(n_out > 0, s_out / np.maximum(n_out, 1.0), np.float32(bg_level))
-    contrast = g - b
-    ok = sel & (n_in > 0) & (contrast * contrast > _UNIFORM_K * g_var)
-    if tex is not None:
-        ok &= tex == 0
-    a255 = (dist - b) * (np.float32(255.0) / np.maximum(contrast, np.float32(1e-3)))
-    inside = mask > 0
-    a8 = np.where(inside, np.clip(a255, _MIN_IN_MASK, 255.0), np.clip(a255, 0.0, 127.0)).astype(
-        np.uint8
-    )
-    np.copyto(cov, a8, where=ok)
+    no_tex = np.zeros((1, 1), np.uint8)
+    _coverage_tail(
+        mask, outer, dist, n_in, n_out, s_in, q_in, s_out, np.float32(bg_level),
+        no_tex if tex is None else tex, tex is not None, cov,
+    )  # fmt: skip
     return cov
+
+
+@numba.njit(cache=True, nogil=True)
+def _coverage_tail(
+    mask: np.ndarray,
+    outer: np.ndarray,
+    dist: np.ndarray,
+    n_in: np.ndarray,
+    n_out: np.ndarray,
+    s_in: np.ndarray,
+    q_in: np.ndarray,
+    s_out: np.ndarray,
+    bg_level: np.float32,
+    tex: np.ndarray,
+    has_tex: bool,
+    cov: np.ndarray,
+) -> None:
+    """The per-pixel part of :func:`_coverage` in one compiled pass, with the float32
+    arithmetic the dense numpy maps had (garment level ``g``, its variance, surface level
+    ``b``, the uniformity test and the blend fraction), written into ``cov`` where it holds:
+    on every garment pixel (the filled top of a gap lies deep inside the mask, its distance
+    well below the garment's) and the ring just outside the outline."""
+    one = np.float32(1.0)
+    k = np.float32(_UNIFORM_K)
+    lo_in, hi = np.float32(_MIN_IN_MASK), np.float32(255.0)
+    hi_out = np.float32(127.0)
+    eps = np.float32(1e-3)
+    h, w = mask.shape
+    for r in range(h):
+        for c in range(w):
+            inside = mask[r, c] > 0
+            if not (inside or outer[r, c] == 0) or not n_in[r, c] > 0:
+                continue
+            if has_tex and tex[r, c] != 0:
+                continue
+            ni = max(n_in[r, c], one)
+            g = s_in[r, c] / ni
+            g_var = max(q_in[r, c] / ni - g * g, one)
+            b = s_out[r, c] / max(n_out[r, c], one) if n_out[r, c] > 0 else bg_level
+            contrast = g - b
+            if not contrast * contrast > k * g_var:
+                continue
+            a255 = (dist[r, c] - b) * (hi / max(contrast, eps))
+            lo = lo_in if inside else np.float32(0.0)
+            cov[r, c] = np.uint8(min(max(a255, lo), hi if inside else hi_out))
 
 
 def _reopen_gaps(comp: np.ndarray, raw: np.ndarray, *, min_px: int) -> np.ndarray:
