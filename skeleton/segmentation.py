@@ -72,6 +72,7 @@ from skeleton.colour_distance import (
     normalised_coords,
 )
 from skeleton.errors import InputError, SegmentationError
+from skeleton.kmeans import farthest_point_seeds, lloyd_from_labels
 
 _log = logging.getLogger(__name__)
 
@@ -430,30 +431,14 @@ def _sq_dist(x: np.ndarray, c: np.ndarray) -> np.ndarray:
 
 def _kmeans(x: np.ndarray, k: int, iters: int = 8) -> tuple[np.ndarray, np.ndarray]:
     """Deterministic k-means: farthest-point initialisation from the median, then OpenCV's
-    Lloyd iterations from those initial labels (no random restarts).
+    Lloyd iterations from those initial labels (no random restarts), both compiled
+    (:mod:`skeleton.kmeans`).
 
     Returns centres ``(k', 3)`` (empty clusters dropped) and labels ``(n,)``."""
-    centres = [_median_rows(x)]
-    d2 = np.sum((x - centres[0]) ** 2, axis=1)
-    for _ in range(1, k):
-        i = int(np.argmax(d2))
-        if d2[i] < 4.0:  # everything within 2 Lab units of a centre: enough clusters
-            break
-        centres.append(x[i])
-        d2 = np.minimum(d2, np.sum((x - x[i]) ** 2, axis=1))
-    c = np.array(centres, dtype=np.float32)
-    labels = np.argmin(_sq_dist(x, c), axis=1).astype(np.int32).reshape(-1, 1)
+    c = farthest_point_seeds(x, _median_rows(x), k, min_sq_dist=4.0)
+    labels = np.argmin(_sq_dist(x, c), axis=1).astype(np.int32)
     if len(c) > 1:
-        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, iters, 0.1)
-        _, labels, centres_out = cv2.kmeans(
-            np.ascontiguousarray(x, dtype=np.float32),
-            len(c),
-            labels,
-            criteria,
-            1,
-            cv2.KMEANS_USE_INITIAL_LABELS,
-        )
-        c = np.asarray(centres_out, dtype=np.float32)
+        c, labels = lloyd_from_labels(x, labels, len(c), max_iter=iters, eps=0.1)
     lab = labels.ravel().astype(np.intp)
     counts = np.bincount(lab, minlength=len(c))
     if np.all(counts > 0):
