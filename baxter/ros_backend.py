@@ -292,7 +292,8 @@ class RosBackend:
         for event in events:
             self.command_gripper(plan.arm, event.command)
         progress(traj.phase_at(traj.duration_s), 1.0)
-        self._await_arrival(arm, traj.positions[-1])
+        if not self._await_arrival(arm, traj.positions[-1], stop):
+            return self._hold(plan, arm, self.clock() - t0, progress)
         return plan.result(completed=True)
 
     def _brake(
@@ -312,18 +313,43 @@ class RosBackend:
             gripper_path_deviation_m=plan.gripper_path_deviation_m,
         )
 
-    def _await_arrival(self, arm: ArmModel, q_goal: np.ndarray) -> None:
-        """Feedback check: the joint states reach the final point within the goal tolerance."""
+    def _hold(
+        self, plan: FoldPlan, arm: ArmModel, elapsed_s: float, progress: ProgressCallback
+    ) -> FoldResult:
+        """Stop pressed while the arm was still closing in on the trajectory's end (a
+        controller lags behind the commanded time): hold the arm where it is now."""
+        state = self.joint_positions()
+        q = np.array([state[n] for n in arm.joint_names])
+        zero = np.zeros_like(q)
+        self.publish_trajectory(plan.arm, braking_trajectory(arm, q, zero, zero))
+        _LOG.info("operator stop while settling at t=%.2f s: holding the arm", elapsed_s)
+        progress("brake", 1.0)
+        return FoldResult(
+            completed=False,
+            arm=plan.arm,
+            duration_s=elapsed_s,
+            max_velocity_ratio=plan.max_velocity_ratio,
+            max_acceleration_ratio=plan.max_acceleration_ratio,
+            gripper_path_deviation_m=plan.gripper_path_deviation_m,
+        )
+
+    def _await_arrival(self, arm: ArmModel, q_goal: np.ndarray, stop: threading.Event) -> bool:
+        """Feedback check: the joint states reach the final point within the goal tolerance.
+
+        Returns False when ``stop`` is set first (the operator's stop is honoured while the
+        arm settles too); raises when the arm does not arrive in time."""
         deadline = self.clock() + self.config.settle_timeout_s
         err = np.inf
         while self.clock() < deadline:
+            if stop.is_set():
+                return False
             state = self.joint_positions()
             if all(n in state for n in arm.joint_names):
                 q = np.array([state[n] for n in arm.joint_names])
                 err = float(np.max(np.abs(q - q_goal)))
                 if err <= self.config.goal_tolerance_rad:
-                    return
-            time.sleep(0.02)
+                    return True
+            stop.wait(0.02)
         raise BackendError(
             f"the {arm.arm} arm did not reach the end of the trajectory (joint error {err:.3f} "
             f"rad > {self.config.goal_tolerance_rad} rad after {self.config.settle_timeout_s} s); "

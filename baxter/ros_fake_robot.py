@@ -5,7 +5,9 @@ dry runs of a study setup). It subscribes to the same topics as the real robot's
 (``trajectory_topic`` per arm, ``gripper_topic`` per arm), follows the latest trajectory like a
 ros2_control ``joint_trajectory_controller`` does (a new message replaces the running one from
 the moment it arrives), and publishes ``sensor_msgs/JointState`` of all 14 arm joints at
-``rate_hz``. It can also publish camera images.
+``rate_hz``. It can also publish camera images. ``tracking_lag_s`` makes it follow the
+commanded trajectory that much late, as a real controller lags: the backend then waits for the
+arm to settle after the trajectory's end.
 
 It runs in its own ``rclpy.Context`` with its own executor thread
 (:class:`~baxter.ros_node.RosNodeThread`), like the backend.
@@ -24,6 +26,7 @@ from baxter.joint_trajectory import JointTrajectory
 from baxter.model import NEUTRAL_Q, BaxterModel, default_model
 from baxter.ros_backend import RosBackendConfig, subscribe_as_controllers
 from baxter.ros_node import RosNodeThread
+from skeleton.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -43,12 +46,16 @@ class FakeBaxterRobot:
         model: BaxterModel | None = None,
         q_initial: dict[str, float] | None = None,
         rate_hz: float = 100.0,
+        tracking_lag_s: float = 0.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         from sensor_msgs.msg import Image, JointState
 
+        if not tracking_lag_s >= 0.0:
+            raise InputError(f"tracking_lag_s must be >= 0 s, got {tracking_lag_s!r}")
         self.config = config if config is not None else RosBackendConfig()
         self.model = model if model is not None else default_model()
+        self._lag_s = float(tracking_lag_s)
         self._clock = clock
         self._lock = threading.Lock()
         names = self.model.joint_names
@@ -89,7 +96,7 @@ class FakeBaxterRobot:
         now = self._clock()
         with self._lock:
             for rec in self._active.values():
-                q, _, _ = rec.trajectory.state_at(now - rec.received_s)
+                q, _, _ = rec.trajectory.state_at(max(now - rec.received_s - self._lag_s, 0.0))
                 self._q.update(zip(rec.trajectory.joint_names, q.tolist(), strict=True))
             return dict(self._q)
 

@@ -19,6 +19,7 @@ from baxter.model import NEUTRAL_Q, default_model
 from baxter.ros_backend import RosBackend, RosBackendConfig
 from baxter.ros_fake_robot import FakeBaxterRobot
 from baxter.trajectory import PlanOptions
+from skeleton.errors import InputError
 
 pytestmark = pytest.mark.ros
 
@@ -305,3 +306,43 @@ def test_plan_near_the_robot_falls_back_to_the_arm_that_reaches_the_pre_grasp(
     # The plan starts from the fake robot's joints (read over ROS), not from a default.
     q_right = np.array([q_park[n] for n in MODEL.right.joint_names])
     np.testing.assert_allclose(plan.trajectory.positions[0], MODEL.right.clip(q_right), atol=1e-9)
+
+
+def test_stop_while_the_arm_settles_holds_it_where_it_is(config: RosBackendConfig) -> None:
+    # A controller 0.6 s behind the commanded time: when the trajectory ends the arm is still
+    # on its way, and the backend waits for it. A stop then must hold the arm, not let it go on.
+    lagging = FakeBaxterRobot(config=config, q_initial=_start_q(), tracking_lag_s=0.6)
+    backend = RosBackend(config=config, plan_options=OPTIONS)
+    try:
+        stop = threading.Event()
+        plan = backend.plan(FoldRequest(PICK, PLACE, 0.06, arm="left"))
+
+        def progress(phase: str, fraction: float) -> None:  # pressed as the trajectory ends
+            if fraction >= 1.0:
+                stop.set()
+
+        result = backend.execute_plan(plan, progress=progress, stop=stop)
+        assert not result.completed
+        assert result.duration_s >= plan.duration_s
+        hold = backend.published[-1]
+        assert hold is not plan.trajectory
+        np.testing.assert_allclose(hold.velocities[-1], 0.0, atol=1e-9)
+        arm = MODEL.left
+        deadline = time.monotonic() + 5.0
+        while len(lagging.received) < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert len(lagging.received) == 2  # the hold replaced the fold on the robot
+        time.sleep(0.8)  # longer than the lag: an arm still following the fold would move on
+        q = lagging.joint_positions()
+        q_now = np.array([q[n] for n in arm.joint_names])
+        np.testing.assert_allclose(q_now, hold.positions[-1], atol=1e-9)
+        goal_err = np.max(np.abs(q_now - plan.trajectory.positions[-1]))
+        assert goal_err > 1e-3  # it stopped short of the fold's end
+    finally:
+        backend.close()
+        lagging.close()
+
+
+def test_fake_robot_refuses_a_negative_lag(config: RosBackendConfig) -> None:
+    with pytest.raises(InputError, match="tracking_lag_s"):
+        FakeBaxterRobot(config=config, tracking_lag_s=-1.0)
