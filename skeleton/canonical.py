@@ -372,25 +372,142 @@ def row_widths(mask: np.ndarray, frame: Frame2D, vs: np.ndarray) -> np.ndarray:
 
 
 def armpit_level(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float) -> float | None:
-    """``v`` of the armpits of a top: where the width through the axis drops to the body's.
+    """``v`` of a top's armpit line (where its chest point lies on the axis), or ``None``.
 
-    Scanning down from the neck, rows across the sleeves are much wider than the body; the
-    armpits are at the lowest row of that first wide stretch. ``None`` when there is no clear
-    drop (sleeves lying along the body, not spread).
+    Each side is measured on its own (:func:`armpit_sides`) and the chest is the mean of the
+    two armpits (the point between them on the axis). The former whole-width rule (both
+    sleeves together standing out of the body by 30 %) put the chest above the armpits when
+    the sleeves narrow gradually towards them (rows near the armpit reach only a little beyond
+    the body: simulated cloth), and below them when one side's notch was closed. On a real
+    garment the two sides often disagree (sleeves at different angles, one lying against the
+    body); the mean halves the error of a side that is wrong. ``None`` when neither side shows
+    a sleeve (sleeves lying along the body, not spread).
     """
-    vs = np.linspace(v_top, v_bottom, 60)
-    w = row_widths(mask, frame, vs)
-    body = float(np.median(w[int(0.55 * len(w)) : int(0.9 * len(w))]))
-    wide = w > 1.3 * body
-    if not wide[: len(w) // 2].any():
+    sides = [v for v in armpit_sides(mask, frame, v_top, v_bottom) if v is not None]
+    if not sides:
         return None
-    first = int(np.argmax(wide))
-    last = first
-    while last + 1 < len(w) and wide[last + 1]:
-        last += 1
-    if last >= int(0.7 * len(w)):
+    return float(np.mean(sides))
+
+
+#: A row reaches into a sleeve when its half-width exceeds the body's by this [size units].
+ARMPIT_STEP_FRAC = 0.04
+#: An armpit lies at least this far [size units] below the neck's point on the axis ...
+ARMPIT_MIN_BELOW_NECK_FRAC = 0.08
+#: ... and at most this fraction of the axis run (neck to hem) below it.
+ARMPIT_MAX_DEPTH_RATIO = 0.55
+_ARMPIT_ROW_PX = 0.5
+
+
+def _side_profile(
+    mask: np.ndarray, frame: Frame2D, vs: np.ndarray, side: float, reach_px: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Half-width and notch gap [size units] of each row ``v`` on one side of the axis.
+
+    The half-width is how far the row runs from the axis before it first leaves the mask;
+    the gap is how far it then runs outside before it re-enters the mask (``inf`` when it
+    does not): below an armpit that is the notch between the body and the sleeve.
+    """
+    step = _ARMPIT_ROW_PX
+    t = np.arange(0.0, reach_px, step)
+    centres = frame.origin[None, :] + (vs * frame.size)[:, None] * frame.up[None, :]
+    pts = centres[:, None, :] + side * t[None, :, None] * frame.right[None, None, :]
+    inside = _inside(mask, pts)
+    n = len(t)
+    exit_i = np.where(inside.all(axis=1), n, np.argmin(inside, axis=1))
+    after = inside & (np.arange(n)[None, :] >= exit_i[:, None])
+    has_re = after.any(axis=1)
+    re_i = np.argmax(after, axis=1)
+    half = t[np.maximum(exit_i - 1, 0)] * (exit_i > 0) / frame.size
+    gap = np.where(has_re, (re_i - exit_i) * step / frame.size, np.inf)
+    return half, gap
+
+
+def armpit_sides(
+    mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float
+) -> tuple[float | None, float | None]:
+    """``v`` [size units] of the left and right armpit of a top (``None``: no sleeve seen).
+
+    Rows across the axis (every half pixel from the neck ``v_top`` down to the hem
+    ``v_bottom``) are followed outwards on each side. The body's half-width is their median
+    over the lower body (55-90 % of the way down); scanning down from the neck, the sleeve's
+    rows reach more than :data:`ARMPIT_STEP_FRAC` beyond it, and the armpit is where the
+    first such stretch ends. A sleeve that hangs below its armpit leaves a notch between it
+    and the body whose width grows linearly below the apex (two straight edges); the notch
+    of a working-resolution mask shows only where it is about a pixel wide, below the true
+    apex (more so for long sleeves, whose notch is a narrow V), so the apex is found by
+    fitting a line to the notch's width over its top 0.12 size and extrapolating it to zero
+    width, as for a crotch (:func:`crotch_apex`); at most 0.1 size above the visible notch.
+    """
+    if not v_top > v_bottom:
+        return (None, None)
+    h, w = mask.shape
+    corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]) - frame.origin
+    reach_px = float(np.abs(corners @ frame.right).max()) + 1.0
+    vs = np.arange(v_top, v_bottom, -_ARMPIT_ROW_PX / frame.size)
+    n = len(vs)
+    if n < 20:
+        return (None, None)
+    lo, hi = int(0.55 * n), int(0.9 * n)
+    out: list[float | None] = []
+    for side in (-1.0, 1.0):
+        half, gap = _side_profile(mask, frame, vs, side, reach_px)
+        body = float(np.median(half[lo:hi]))
+        wide = half > body + ARMPIT_STEP_FRAC
+        # The sleeve's widest row in the upper half; its rows end where the body's begin
+        # (three rows in a row at the body's width: one ragged row does not end a sleeve).
+        # Not the first wide row: a long sleeve hanging down is barely wider than the body
+        # at the shoulder, where a row can be "wide" by a pixel.
+        top = int(np.argmax(half[: n // 2]))
+        if not wide[top]:
+            out.append(None)
+            continue
+        narrow = ~wide[top:]
+        ends = np.flatnonzero(narrow[:-2] & narrow[1:-1] & narrow[2:])
+        if ends.size == 0:
+            out.append(None)
+            continue
+        last = top + int(ends[0]) - 1
+        v_arm = 0.5 * float(vs[last] + vs[last + 1])
+        apex = _notch_apex(vs, half, gap, body, last)
+        if apex is not None:
+            v_arm = max(v_arm, apex)
+        # Implausible depths (a "sleeve" that is the collar, or that ends at the hem) say
+        # that this side's sleeve is not spread out; the other side may still be.
+        depth = v_top - v_arm
+        if depth < ARMPIT_MIN_BELOW_NECK_FRAC or depth > ARMPIT_MAX_DEPTH_RATIO * (
+            v_top - v_bottom
+        ):
+            out.append(None)
+            continue
+        out.append(v_arm)
+    return (out[0], out[1])
+
+
+def _notch_apex(
+    vs: np.ndarray, half: np.ndarray, gap: np.ndarray, body: float, last: int
+) -> float | None:
+    """Apex ``v`` of the notch under a sleeve whose rows end at row ``last`` (or ``None``)."""
+    n = len(vs)
+    step_v = float(vs[0] - vs[1])
+    notch = (half > 0) & (np.abs(half - body) < 0.06) & (gap < 0.3)
+    a = last + 1
+    # The notch starts within a few rows of the end of the sleeve's rows.
+    near = np.flatnonzero(notch[max(a - 4, 0) : a + 5])
+    if near.size == 0:
         return None
-    return float(vs[last])
+    a = max(a - 4, 0) + int(near[0])
+    b = a
+    while b + 1 < n and notch[b + 1]:
+        b += 1
+    rows = np.arange(a, min(b + 1, a + round(0.12 / step_v)))
+    if rows.size < 4:
+        return None
+    x, y = vs[rows], gap[rows]
+    zero = _zero_crossing(x, y)
+    top = float(vs[a]) + 0.5 * step_v
+    if zero is None:
+        return top
+    return float(min(max(zero, top), top + 0.1))
 
 
 def sleeve_opening(
@@ -670,6 +787,33 @@ def _top_chest_xy(g: nx.MultiGraph, frame: Frame2D) -> np.ndarray | None:
     return _xy(g, chest)
 
 
+def _top_end_on_axis(
+    g: nx.MultiGraph,
+    mask: np.ndarray,
+    origin_xy: np.ndarray,
+    direction: np.ndarray,
+    *,
+    tol_px: float,
+    snap_px: float,
+    exclude: frozenset[Hashable],
+) -> Hashable:
+    """A top's neck or hem node: exactly where the ray from the chest leaves the mask.
+
+    The neck and the hem are the centres of the neckline and of the hem edge, i.e. on the
+    axis. :func:`ensure_end_node` re-uses a skeleton end within ``tol_px`` of that point as it
+    is, and Lee's stem often ends a few pixels to one side of the axis (up to 0.06 size on
+    simulated cloth, a tenth of the oracle's tolerance and more); the re-used end is moved onto
+    the axis point.
+    """
+    node = ensure_end_node(
+        g, mask, origin_xy, direction, tol_px=tol_px, snap_px=snap_px, exclude=exclude
+    )
+    hit = cast_ray(mask, origin_xy, direction)
+    if float(np.hypot(*(_xy(g, node) - hit))) > 0.25:
+        move_end_to(g, node, hit)
+    return node
+
+
 def assign_parts(
     g: nx.MultiGraph,
     mask: np.ndarray,
@@ -713,10 +857,10 @@ def assign_parts(
                     move_end_to(g, parts[name], end)
         parts["chest"] = chest
         taken = frozenset(pair)
-        parts["neck"] = ensure_end_node(
+        parts["neck"] = _top_end_on_axis(
             g, mask, _xy(g, chest), frame.up, tol_px=tol, snap_px=snap, exclude=taken
         )
-        parts["hem"] = ensure_end_node(
+        parts["hem"] = _top_end_on_axis(
             g,
             mask,
             _xy(g, chest),
