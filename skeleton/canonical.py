@@ -405,16 +405,34 @@ def _side_profile(
 
     The half-width is how far the row runs from the axis before it first leaves the mask;
     the gap is how far it then runs outside before it re-enters the mask (``inf`` when it
-    does not): below an armpit that is the notch between the body and the sleeve.
+    does not): below an armpit that is the notch between the body and the sleeve. ``vs``
+    must be evenly spaced. The rows are sampled every :data:`_ARMPIT_ROW_PX` along ``u``
+    with one nearest-neighbour affine warp of the mask (a few hundred rows of a few hundred
+    samples: gathering them point by point in numpy cost 0.8 ms per top).
     """
     step = _ARMPIT_ROW_PX
-    t = np.arange(0.0, reach_px, step)
-    centres = frame.origin[None, :] + (vs * frame.size)[:, None] * frame.up[None, :]
-    pts = centres[:, None, :] + side * t[None, :, None] * frame.right[None, None, :]
-    inside = _inside(mask, pts)
-    n = len(t)
-    exit_i = np.where(inside.all(axis=1), n, np.argmin(inside, axis=1))
-    after = inside & (np.arange(n)[None, :] >= exit_i[:, None])
+    n_t = max(math.ceil(reach_px / step), 2)
+    dv_px = (float(vs[1] - vs[0]) if len(vs) > 1 else 0.0) * frame.size
+    p0 = frame.origin + float(vs[0]) * frame.size * frame.up
+    r = side * step * frame.right
+    # Output (row i, column j) samples the mask at p0 + i * dv_px * up + j * step * side * right.
+    warp = np.array(
+        [[r[0], dv_px * frame.up[0], p0[0]], [r[1], dv_px * frame.up[1], p0[1]]], dtype=np.float64
+    )
+    inside = (
+        cv2.warpAffine(
+            mask.astype(np.uint8),
+            warp,
+            (n_t, len(vs)),
+            flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=0,
+        )
+        > 0
+    )
+    t = np.arange(n_t) * step
+    exit_i = np.where(inside.all(axis=1), n_t, np.argmin(inside, axis=1))
+    after = inside & (np.arange(n_t)[None, :] >= exit_i[:, None])
     has_re = after.any(axis=1)
     re_i = np.argmax(after, axis=1)
     half = t[np.maximum(exit_i - 1, 0)] * (exit_i > 0) / frame.size
