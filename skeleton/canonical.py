@@ -42,10 +42,14 @@ Canonical indices (:func:`assign_parts`, :func:`canonical_order`)
     left/right in the garment frame (``u < 0`` is left). Per class:
 
     * tops: ``left_sleeve_end`` / ``right_sleeve_end`` = the end nodes most to the left /
-      right (score ``u -+ 0.25 v``, so a higher end wins a tie); ``chest`` = the junction on the
-      skeleton path between the two sleeve ends nearest to the up axis; ``neck`` / ``hem`` =
-      the end node where the ray from the chest along +v / -v leaves the mask (re-using an end
-      node within 6 % of the size, else adding a straight branch);
+      right (score ``u -+ 0.25 v``, so a higher end wins a tie), moved to the centre of the
+      sleeve opening (:func:`sleeve_opening`); ``chest`` = the junction on the skeleton path
+      between the two sleeve ends nearest to the up axis, moved onto the axis at the armpit
+      line: the mean of the two armpits, each measured on its own side (:func:`armpit_sides`:
+      where the sleeve's rows end, or the apex of the notch under a hanging sleeve);
+      ``neck`` / ``hem`` = the point where the ray from the chest along +v / -v leaves the
+      mask (an end node within 6 % of the size is re-used and moved there, else a straight
+      branch is added);
     * trousers, shorts: ``left_leg_end`` / ``right_leg_end`` = the lowest end nodes on each
       side (score ``v +- 0.3 u``), moved to the middle of that leg's opening
       (:func:`leg_opening`); ``crotch`` = the junction on the path between them nearest
