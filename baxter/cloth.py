@@ -94,6 +94,41 @@ class ClothMesh:
         uniq, counts = np.unique(key, axis=0, return_counts=True)
         return uniq[counts == 1]
 
+    def point_weights(self, xy_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Three vertex indices and weights (summing to 1) that interpolate the mesh point
+        nearest ``xy_m`` (garment plane [m]).
+
+        Why: a semantic part (a sleeve end's middle, the crotch) lies between vertices of a
+        4 cm mesh; its nearest vertex is up to half an edge away, which is 0.02-0.06 of a
+        garment's size and enough to fail a proposal judged against it. Inside a triangle
+        the weights are its barycentric coordinates, so the point follows the deformed cloth;
+        outside (a point on the outline between two boundary vertices, or just beyond it) it
+        is the nearest point of the nearest boundary edge.
+        """
+        q = np.asarray(xy_m, dtype=float).reshape(2)
+        v = self.vertices_m
+        a, b, c = (v[self.triangles[:, k]] for k in range(3))
+        den = (b[:, 1] - c[:, 1]) * (a[:, 0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (a[:, 1] - c[:, 1])
+        den = np.where(np.abs(den) < 1e-15, np.nan, den)
+        w0 = ((b[:, 1] - c[:, 1]) * (q[0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (q[1] - c[:, 1])) / den
+        w1 = ((c[:, 1] - a[:, 1]) * (q[0] - c[:, 0]) + (a[:, 0] - c[:, 0]) * (q[1] - c[:, 1])) / den
+        w2 = 1.0 - w0 - w1
+        inside = np.flatnonzero((w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9))
+        if inside.size:
+            t = int(inside[0])
+            weights = np.clip(np.array([w0[t], w1[t], w2[t]]), 0.0, 1.0)
+            return self.triangles[t].copy(), weights / weights.sum()
+        edges = self.boundary_edges()
+        p0, p1 = v[edges[:, 0]], v[edges[:, 1]]
+        seg = p1 - p0
+        t_along = np.clip(
+            ((q - p0) * seg).sum(axis=1) / np.maximum((seg * seg).sum(axis=1), 1e-18), 0.0, 1.0
+        )
+        closest = p0 + t_along[:, None] * seg
+        k = int(np.argmin(np.linalg.norm(closest - q, axis=1)))
+        i, j = (int(x) for x in edges[k])
+        return np.array([i, j, j]), np.array([1.0 - t_along[k], t_along[k], 0.0])
+
     def edge_lengths_m(self) -> np.ndarray:
         """Lengths [m] of all unique edges."""
         e = np.concatenate(
@@ -425,9 +460,11 @@ class Cloth:
         self._anchors: list[int] = []
         self.anchored_vertices: np.ndarray = np.empty(0, dtype=np.int64)
         self._part_vertex: dict[str, int] = {}
+        self._part_weights: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for name, xy in (parts_m or {}).items():
             d = np.linalg.norm(mesh.vertices_m - np.asarray(xy, dtype=float), axis=1)
             self._part_vertex[name] = int(np.argmin(d))
+            self._part_weights[name] = mesh.point_weights(np.asarray(xy, dtype=float))
 
     def _load(self, p_world: np.ndarray) -> int:
         p = self._p
@@ -560,9 +597,15 @@ class Cloth:
             ) from None
 
     def ground_truth_parts_world(self) -> dict[str, tuple[float, float, float]]:
-        """Current world positions [m] of the vertices nearest each semantic part."""
+        """Current world positions [m] of each semantic part: interpolated from the vertices
+        around its rest position (:meth:`ClothMesh.point_weights`), so it moves with the
+        cloth and is not off by up to half a mesh edge as the nearest vertex is."""
         pos = self.positions_world()
-        return {name: tuple(float(c) for c in pos[v]) for name, v in self._part_vertex.items()}  # type: ignore[misc]
+        out: dict[str, tuple[float, float, float]] = {}
+        for name, (idx, w) in self._part_weights.items():
+            x, y, z = (w[:, None] * pos[idx]).sum(axis=0)
+            out[name] = (float(x), float(y), float(z))
+        return out
 
     def ground_truth_parts_px(self, camera: CameraModel) -> dict[str, tuple[float, float]]:
         """The same points as :meth:`ground_truth_parts_world`, projected to pixels ``(x, y)``."""

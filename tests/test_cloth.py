@@ -148,16 +148,43 @@ def test_cloth_settles_flat_on_the_table_and_keeps_its_shape(scene: SimScene) ->
     assert np.abs(pos[:, :2] - cloth.p_world_rest[:, :2]).max() < 0.01
 
 
+def test_point_weights_reproduce_points_inside_on_and_outside_the_mesh() -> None:
+    shape = _shape(GarmentClass.SHORT_SLEEVE_TOP)
+    mesh = triangulate_outline(shape.outline_m, edge_m=0.04)
+    v = mesh.vertices_m
+    rng = np.random.default_rng(0)
+    for t in rng.integers(0, len(mesh.triangles), 20):  # inside a triangle: exact
+        w_true = rng.dirichlet([1.0, 1.0, 1.0])
+        q = w_true @ v[mesh.triangles[t]]
+        idx, w = mesh.point_weights(q)
+        assert w.sum() == pytest.approx(1.0) and np.all(w >= 0)
+        np.testing.assert_allclose(w @ v[idx], q, atol=1e-9)
+    for i, j in mesh.boundary_edges()[:10]:  # on the outline between two vertices: exact
+        q = 0.3 * v[i] + 0.7 * v[j]
+        idx, w = mesh.point_weights(q)
+        np.testing.assert_allclose(w @ v[idx], q, atol=1e-9)
+    far = v[:, 0].max() + 0.05  # beyond the outline: its nearest outline point
+    idx, w = mesh.point_weights(np.array([far, v[np.argmax(v[:, 0]), 1]]))
+    assert (w @ v[idx])[0] == pytest.approx(v[:, 0].max(), abs=1e-9)
+
+
 @pytest.mark.sim
-def test_ground_truth_parts_are_the_part_vertices_seen_by_the_camera(scene: SimScene) -> None:
+def test_ground_truth_parts_follow_the_cloth_and_are_seen_by_the_camera(scene: SimScene) -> None:
     cloth = _lay(scene, GarmentClass.TROUSERS)
+    shape = _shape(GarmentClass.TROUSERS)
+    # At rest the parts are exactly the garment's own part points, not their nearest vertices.
+    rest = cloth.ground_truth_parts_world()
+    for part, (x, y) in shape.parts_m.items():
+        expected = cloth.T_world_garment @ np.array([x, y, 0.0, 1.0])
+        np.testing.assert_allclose(rest[part], expected[:3], atol=1e-5)  # float32 in Bullet
     _run(scene, cloth, 0.2)
     assert set(cloth.part_names) == set(PARTS[GarmentClass.TROUSERS])
     world = cloth.ground_truth_parts_world()
     px = cloth.ground_truth_parts_px(scene.camera)
     pos = cloth.positions_world()
     for part in cloth.part_names:
-        assert world[part] == pytest.approx(tuple(pos[cloth.part_vertex(part)]))
+        # Within one mesh edge of the part's nearest vertex, which moved with it.
+        assert np.linalg.norm(np.subtract(world[part], pos[cloth.part_vertex(part)])) < 0.05
         assert px[part] == pytest.approx(scene.camera.world_to_pixel(world[part]))
     # Viewer's left leg end is at smaller image x, the waist above the crotch.
     assert px["left_leg_end"][0] < px["right_leg_end"][0]
