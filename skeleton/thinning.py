@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-from skimage.morphology import skeletonize
 
 from skeleton.errors import InputError
 from skeleton.lee import thin_lee_compiled
@@ -35,6 +34,10 @@ _CROP_MARGIN_PX = 0
 
 def thin_lee_reference(mask: np.ndarray) -> np.ndarray:
     """scikit-image's Lee thinning of the whole mask: the reference :func:`thin_lee` equals."""
+    # Imported here: scikit-image (with scipy.ndimage) costs ~0.3 s of start-up, and only the
+    # tests and benchmarks compare against the reference.
+    from skimage.morphology import skeletonize
+
     if mask.ndim != 2:
         raise InputError(f"thin_lee_reference needs a 2-D mask, got shape {mask.shape}")
     return np.asarray(skeletonize(mask > 0, method="lee") > 0)
