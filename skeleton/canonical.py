@@ -43,7 +43,9 @@ Canonical indices (:func:`assign_parts`, :func:`canonical_order`)
 
     * tops: ``left_sleeve_end`` / ``right_sleeve_end`` = the end nodes most to the left /
       right (score ``u -+ 0.25 v``, so a higher end wins a tie), moved to the centre of the
-      sleeve opening (:func:`sleeve_opening`); ``chest`` = the junction on the skeleton path
+      sleeve opening (:func:`sleeve_opening`); an end less than ``MIN_SLEEVE_END_U`` beside the
+      axis is no sleeve (a sleeve along the body has no branch) and that side's end is where
+      the ray from the chest sideways leaves the mask; ``chest`` = the junction on the skeleton path
       between the two sleeve ends nearest to the up axis, moved onto the axis at the armpit
       line: the mean of the two armpits, each measured on its own side (:func:`armpit_sides`:
       where the sleeve's rows end, or the apex of the notch under a hanging sleeve);
@@ -92,6 +94,15 @@ REUSE_END_TOL_FRAC = 0.06
 SNAP_FRAC = 0.03
 #: A crotch hidden by legs lying together is put this far [size] above the legs' lowest points.
 MIN_INSEAM_FRAC = 0.12
+#: A short sleeve's end lies at most this far [size] below the armpit line (real t-shirts hang
+#: their sleeves a little; generated ones end at most 0.04 below it).
+SHORT_SLEEVE_MAX_DROP = 0.25
+#: Where the chest of a top with no visible armpit goes: this fraction of the way from the
+#: top of the axis to the bottom.
+CHEST_DEPTH_PRIOR = 0.24
+#: A top's sleeve end lies at least this far [size] beside the up axis; an end nearer to it
+#: is the neck or the hem of a top whose sleeve shows no branch of its own.
+MIN_SLEEVE_END_U = 0.15
 _ANISOTROPY_FOR_SYMMETRY = 0.15
 _SYMMETRY_SEARCH_DEG = 50.0
 
@@ -547,10 +558,12 @@ def sleeve_opening(
     body_half_w: float,
     *,
     pts: np.ndarray | None = None,
+    v_min: float | None = None,
 ) -> np.ndarray | None:
     """Centre [px] of a top's sleeve opening on one side (``side`` -1 left, +1 right).
 
-    The sleeve is the part of the mask outside the body's column (``side * u > body_half_w``).
+    The sleeve is the part of the mask outside the body's column (``side * u > body_half_w``),
+    and at ``v >= v_min`` when that is given (a short sleeve's: not a flared hem's corner).
     The opening is the slab of sleeve pixels farthest along the direction ``side * right -
     0.6 * up`` (out and down); the slab's mean is returned.
     ``None`` when there is no sleeve region of reasonable size.
@@ -559,6 +572,8 @@ def sleeve_opening(
         pts = mask_points(mask)
     uv = frame.uv(pts)
     sel = side * uv[:, 0] > body_half_w + 0.03
+    if v_min is not None:
+        sel &= uv[:, 1] >= v_min
     if np.count_nonzero(sel) < max(20, 0.01 * len(pts)):
         return None
     p = pts[sel]
@@ -735,14 +750,53 @@ def _axis_point(frame: Frame2D, v: float) -> np.ndarray:
     return np.asarray(frame.origin + v * frame.size * frame.up, dtype=float)
 
 
+def _side_ends_for_branchless_sleeves(
+    g: nx.MultiGraph,
+    mask: np.ndarray,
+    frame: Frame2D,
+    chest: Hashable,
+    parts: dict[str, Hashable],
+    *,
+    tol: float,
+    snap: float,
+) -> None:
+    """Replace a "sleeve end" that lies on the axis by an end on its side (edits ``parts``).
+
+    Why: a sleeve lying along the body (folded in, or a short sleeve barely past the shoulder)
+    gives the skeleton no branch, and the two ends most to the left and right are then the
+    neck and the hem. That side's sleeve end goes where the ray from the chest (on the
+    armpit line) sideways leaves the garment; the caller then moves it to the sleeve's
+    opening when the sleeve shows past the body (:func:`sleeve_opening`).
+    """
+    for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end")):
+        if side * float(frame.uv(_xy(g, parts[name]))[0]) >= MIN_SLEEVE_END_U:
+            continue
+        others = frozenset(v for n, v in parts.items() if n != name) | {chest}
+        parts[name] = ensure_end_node(
+            g, mask, _xy(g, chest), side * frame.right, tol_px=tol, snap_px=snap, exclude=others
+        )
+
+
 def _pick_pair(
-    g: nx.MultiGraph, frame: Frame2D, left_score: float, right_score: float, w_v: float
+    g: nx.MultiGraph,
+    frame: Frame2D,
+    left_score: float,
+    right_score: float,
+    w_v: float,
+    *,
+    v_min: float | None = None,
 ) -> tuple[Hashable, Hashable] | None:
-    """Two distinct end nodes: the one minimising ``u*left_score + w_v*v`` and the mirror."""
+    """Two distinct end nodes: the one minimising ``u*left_score + w_v*v`` and the mirror.
+
+    With ``v_min``, only ends at ``v >= v_min`` compete, unless fewer than two are there."""
     ends = _ends(g)
     if len(ends) < 2:
         return None
     uv = {v: frame.uv(_xy(g, v)) for v in ends}
+    if v_min is not None:
+        high = [v for v in ends if uv[v][1] >= v_min]
+        if len(high) >= 2:
+            ends = high
     left = min(ends, key=lambda v: left_score * uv[v][0] + w_v * uv[v][1])
     rest = [v for v in ends if v != left]
     right = min(rest, key=lambda v: right_score * uv[v][0] + w_v * uv[v][1])
@@ -866,26 +920,45 @@ def assign_parts(
     snap = max(SNAP_FRAC * frame.size, 1.5)
     parts: dict[str, Hashable] = {}
     if garment_class in (GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP):
-        pair = _pick_pair(g, frame, 1.0, -1.0, -0.25)
+        runs = axis_runs(mask, frame)
+        v_arm = None
+        if runs:
+            v_top, v_bottom = max(runs, key=lambda r: r[0] - r[1])
+            v_arm = armpit_level(mask, frame, v_top, v_bottom)
+        # A short sleeve ends near the armpit line (generated tops: at most 0.04 size below
+        # it); ends lower on the sides are the corners of a flared hem, which Lee's skeleton
+        # reaches while it misses a short sleeve.
+        v_min = None
+        if garment_class is GarmentClass.SHORT_SLEEVE_TOP and v_arm is not None:
+            v_min = v_arm - SHORT_SLEEVE_MAX_DROP
+        pair = _pick_pair(g, frame, 1.0, -1.0, -0.25, v_min=v_min)
         if pair is None:
             raise SkeletonError("the skeleton has fewer than two ends: no sleeves found")
         parts["left_sleeve_end"], parts["right_sleeve_end"] = pair
         chest = _junction_between(g, frame, *pair, prefer_high=True)
-        runs = axis_runs(mask, frame)
+        branchless = any(
+            side * float(frame.uv(_xy(g, v))[0]) < MIN_SLEEVE_END_U
+            for side, v in ((-1.0, pair[0]), (1.0, pair[1]))
+        )
+        if runs and v_arm is None and branchless:
+            # No sleeve spreads from the body, so no armpit shows: the chest goes to where
+            # it lies on generated tops (0.14-0.34 of the way from neck to hem, median 0.24).
+            v_arm = v_top - CHEST_DEPTH_PRIOR * (v_top - v_bottom)
         if runs:
-            v_top, v_bottom = max(runs, key=lambda r: r[0] - r[1])
-            v_arm = armpit_level(mask, frame, v_top, v_bottom)
             if v_arm is not None:
                 p = _axis_point(frame, v_arm)
                 set_node_xy(g, chest, (float(p[0]), float(p[1])))
+            _side_ends_for_branchless_sleeves(g, mask, frame, chest, parts, tol=tol, snap=snap)
             vs = np.linspace(v_top, v_bottom, 20)[11:18]
             body_half_w = 0.5 * float(np.median(row_widths(mask, frame, vs)))
             for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end")):
-                end = sleeve_opening(mask, frame, _xy(g, chest), side, body_half_w, pts=pts)
+                end = sleeve_opening(
+                    mask, frame, _xy(g, chest), side, body_half_w, pts=pts, v_min=v_min
+                )
                 if end is not None:
                     move_end_to(g, parts[name], end)
         parts["chest"] = chest
-        taken = frozenset(pair)
+        taken = frozenset((parts["left_sleeve_end"], parts["right_sleeve_end"]))
         parts["neck"] = _top_end_on_axis(
             g, mask, _xy(g, chest), frame.up, tol_px=tol, snap_px=snap, exclude=taken
         )

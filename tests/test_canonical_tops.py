@@ -151,3 +151,52 @@ def test_neck_and_hem_of_a_top_lie_on_its_axis(cls: GarmentClass) -> None:
         hem_errors.append(math.dist(hem.xy, gm.parts_xy["hem"]) / sk.frame.size_px)
     assert worst_u < 0.01
     assert float(np.mean(hem_errors)) < 0.02
+
+
+def _parts_uv(mask: np.ndarray, cls: GarmentClass) -> dict[str, np.ndarray]:
+    img = np.dstack([mask.astype(np.uint8) * 200] * 3)
+    sk = extract_skeleton(img, mask=mask, garment_class=cls)
+    out = {}
+    for part in ("left_sleeve_end", "right_sleeve_end", "chest", "neck", "hem"):
+        node = sk.node_by_part(part)
+        assert node is not None
+        out[part] = np.asarray(sk.frame.to_garment(node.xy))
+    return out
+
+
+def _rounded_body(corner_px: int) -> np.ndarray:
+    """A 100x150 px body with rounded corners and a neckline, no sleeve showing (drawn at 4x
+    and reduced by area like :func:`_top_mask`)."""
+    k, r = _SUPERSAMPLE, corner_px * _SUPERSAMPLE
+    big = np.zeros((240 * k, 320 * k), np.uint8)
+    x0, x1, y0, y1 = int(_CX - 50) * k, int(_CX + 50) * k, int(_TOP) * k, int(_TOP + 150) * k
+    cv2.rectangle(big, (x0 + r, y0), (x1 - r, y1), 255, -1)
+    cv2.rectangle(big, (x0, y0 + r), (x1, y1 - r), 255, -1)
+    for cx, cy in ((x0 + r, y0 + r), (x1 - r, y0 + r), (x0 + r, y1 - r), (x1 - r, y1 - r)):
+        cv2.circle(big, (cx, cy), r, 255, -1)
+    neck = np.array([[_CX - 12, _TOP], [_CX, _TOP + 12], [_CX + 12, _TOP]]) * k
+    cv2.fillPoly(big, [np.rint(neck).astype(np.int32)], 0)
+    return np.asarray(cv2.resize(big, (320, 240), interpolation=cv2.INTER_AREA) >= 128)
+
+
+@pytest.mark.parametrize("corner_px", [10, 20, 30])
+def test_sleeves_without_a_skeleton_branch_get_ends_on_their_sides(corner_px: int) -> None:
+    # Sleeves lying along the body leave a rounded block: the skeleton is one line from neck
+    # to hem and no armpit shows. The sleeve ends must be on the sides (not the neck and the
+    # hem, which put two parts on one node), the chest between neck and hem.
+    uv = _parts_uv(_rounded_body(corner_px), GarmentClass.LONG_SLEEVE_TOP)
+    assert uv["left_sleeve_end"][0] < uv["chest"][0] - 0.3
+    assert uv["right_sleeve_end"][0] > uv["chest"][0] + 0.3
+    assert uv["neck"][1] > uv["chest"][1] + 0.15 and uv["chest"][1] > uv["hem"][1] + 0.5
+
+
+def test_short_sleeves_are_not_the_corners_of_a_flared_hem() -> None:
+    # Short sleeves out at the shoulders and a hem flaring 30 px beyond the body on each side:
+    # the hem's corners stick out farther and lower than the sleeves.
+    flare = [(_CX - 50, _TOP + 90), (_CX + 50, _TOP + 90), (_CX + 80, _TOP + 150),
+             (_CX - 80, _TOP + 150)]  # fmt: skip
+    mask = _top_mask([(0, 0), (30, 18), (22, 34), (0, 26)], fill=flare)
+    uv = _parts_uv(mask, GarmentClass.SHORT_SLEEVE_TOP)
+    for side in ("left_sleeve_end", "right_sleeve_end"):
+        assert uv[side][1] > uv["chest"][1] - 0.25, side  # up at the sleeve, not at the hem
+    assert uv["left_sleeve_end"][0] < -0.4 and uv["right_sleeve_end"][0] > 0.4
