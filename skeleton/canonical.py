@@ -64,7 +64,7 @@ Canonical indices (:func:`assign_parts`, :func:`canonical_order`)
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 
 import cv2
@@ -116,6 +116,14 @@ class Frame2D:
 
     def flipped(self) -> Frame2D:
         return Frame2D(self.origin, -self.up, self.size)
+
+
+#: ``probe(frame, v_low, v_gap, v_max) -> (u, v)`` [size units]: the crotch of trousers or
+#: shorts read from another source than the working mask (the photo at full resolution,
+#: :func:`skeleton.leg_gap.make_gap_probe`), or ``None`` when that source shows no gap.
+#: ``v_low`` = the higher of the legs' lowest points, ``v_gap`` = the top of the gap on the
+#: strict mask, ``v_max`` = the highest level the crotch may have (below the waist).
+GapProbe = Callable[[Frame2D, float, float, float], tuple[float, float] | None]
 
 
 def mask_points(mask: np.ndarray) -> np.ndarray:
@@ -679,6 +687,7 @@ def assign_parts(
     strict_mask: np.ndarray | None = None,
     coverage: np.ndarray | None = None,
     pts: np.ndarray | None = None,
+    gap_probe: GapProbe | None = None,
 ) -> dict[str, Hashable]:
     """Find (or add) the node of every part of ``PARTS[garment_class]``; edits ``g``.
 
@@ -739,8 +748,13 @@ def assign_parts(
         uv_all = frame.uv(pts)
         left, right = uv_all[:, 0] < 0, uv_all[:, 0] > 0
         hidden = False
+        u_crotch = 0.0
         if left.any() and right.any():
             v_low = max(float(uv_all[left, 1].min()), float(uv_all[right, 1].min()))
+            if gap_probe is not None and runs:
+                seen = gap_probe(frame, v_low, runs[0][1], runs[0][0] - 0.15)
+                if seen is not None:
+                    u_crotch, v_crotch = seen
             if v_crotch < v_low + MIN_INSEAM_FRAC:
                 v_crotch, hidden = v_low + MIN_INSEAM_FRAC, True
         pair = _pick_pair(g, frame, 0.3, -0.3, 1.0)
@@ -755,7 +769,7 @@ def assign_parts(
         # The fold picks at the crotch point of the outline: the bottom of the axis's top run
         # (from the waist down to the top of the leg gap), measured on the strict mask.
         if runs or hidden:
-            hit = _axis_point(frame, v_crotch)
+            hit = _axis_point(frame, v_crotch) + u_crotch * frame.size * frame.right
         else:
             hit = cast_ray(mask, _xy(g, crotch), -frame.up)
         set_node_xy(g, crotch, (float(hit[0]), float(hit[1])))

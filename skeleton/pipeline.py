@@ -53,6 +53,7 @@ from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.garment_classes import PARTS, GarmentClass
 from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
+from skeleton.leg_gap import make_gap_probe
 from skeleton.pixel_graph import (
     add_along_nodes,
     contract_short_edges,
@@ -468,8 +469,18 @@ def extract_skeleton_timed(
         boundary=boundary,
         strict_boundary=strict_boundary,
     )
+    probe = None
+    if mask is None and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+        probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
     parts = assign_parts(
-        g, mask_low, frame, work_cls, strict_mask=strict, coverage=wm.coverage, pts=pts
+        g,
+        mask_low,
+        frame,
+        work_cls,
+        strict_mask=strict,
+        coverage=wm.coverage,
+        pts=pts,
+        gap_probe=probe,
     )
     if cls is None:
         cls = top_class(sleeve_reach_of_parts(g, parts, frame))

@@ -1,0 +1,354 @@
+"""The leg gap of trousers and shorts read from the photo at full resolution.
+
+Why: the crotch, where a fold of trousers picks, is the apex of the wedge between the two
+inner leg edges. Flat legs lie close together, so the wedge is a few full-resolution pixels
+wide at the hem and narrows to nothing over the top third of the inseam. The segmentation
+works at about a third of a 640x480 photo's resolution: there the top half of the wedge is
+less than a pixel wide, and on striped, dotted or printed legs (whose texture cue measures a
+window) the whole gap can vanish. Every estimate from the working resolution then puts the
+crotch 0.1-0.5 size too low. The photo itself still shows the gap: its pixels are blends of
+the surface seen through it and the legs on either side, and the blend's share of surface,
+added up across a row, is the gap's width with sub-pixel accuracy (an anti-aliased edge, a
+blur or a downscaling all keep that integral).
+
+Strategy (:func:`crotch_from_image`), in the garment frame (u right, v up, unit = size):
+
+1. sample the photo on a grid aligned with the garment's axis (``cv2.remap``, about one
+   full-resolution pixel per step) over a band around the axis, from below the legs' hems up
+   to the waist;
+2. colours: a few clusters of the surely-garment pixels of the band (the working mask,
+   eroded) and of the surely-surface ones (outside the dilated mask: below the hems and in
+   the part of the gap the segmentation saw);
+3. every pixel's surface share ``q``: the pixel is explained as a blend of the best pair of
+   one surface and one garment colour, or of two garment colours (a stripe's edge, ``q = 0``);
+4. trace the gap up from the hems: per row, the gap's width is the sum of ``q`` in a window
+   around its centre (which follows the gap, so a leg gap off the axis is traced too), until
+   it stays below a fraction of a pixel; the apex is where a line fitted to the width over
+   the gap's upper part reaches zero, at most a little above the last row where the gap was
+   seen.
+
+Cost: one remap and a few vectorised passes over a band of ~0.4 x 1.2 size (about 10-20k
+pixels at 640x480), only for legged garments and only when the pipeline segmented the image.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from skeleton.canonical import Frame2D, GapProbe
+
+#: Half width of the sampled band around the axis [size].
+BAND_HALF_WIDTH_FRAC = 0.22
+#: Longest extent of the garment (its size) in sampling steps: ~1 full-res px at 640x480.
+MAX_SIZE_STEPS = 170.0
+#: Surface shares below this are noise (sensor noise, a pattern's blends) and count as 0.
+Q_FLOOR = 0.08
+#: The gap is seen where its width is at least this [full-res px]; it has ended when it
+#: stays narrower over ``END_GAP_FRAC`` [size] (at least ``_END_ROWS`` rows).
+MIN_WIDTH_PX = 0.3
+END_GAP_FRAC = 0.03
+_END_ROWS = 3
+#: The trace starts at the row with the widest open gap within this [size] above the hems.
+START_SEARCH_FRAC = 0.12
+#: The apex line is fitted over this depth [size] below the last row seen, on rows at least
+#: ``FIT_MIN_WIDTH_PX`` wide.
+FIT_DEPTH_FRAC = 0.45
+FIT_MIN_WIDTH_PX = 0.8
+#: The apex is at most this far [size] above the last row where the gap was seen.
+MAX_EXTRAPOLATION_FRAC = 0.08
+
+_CROSS3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+
+
+@dataclass(frozen=True)
+class GapTrace:
+    """The leg gap traced up from the hems (rows from the bottom up).
+
+    Attributes
+    ----------
+    v : (n,) float array
+        Row positions [size units of the garment frame].
+    width_px : (n,) float array
+        Gap width per row [full-resolution px].
+    centre_u : (n,) float array
+        Gap centre per row [size units].
+    apex_v : float or None
+        ``v`` of the crotch (the wedge's apex), ``None`` when no gap was found.
+    """
+
+    v: np.ndarray
+    width_px: np.ndarray
+    centre_u: np.ndarray
+    apex_v: float | None
+
+
+def surface_share(
+    pixels: np.ndarray, surface_rgb: np.ndarray, garment_rgb: np.ndarray
+) -> np.ndarray:
+    """Per pixel, the share of surface in the blend of colours that best explains it.
+
+    Parameters
+    ----------
+    pixels : (n, 3) float array
+        RGB values.
+    surface_rgb, garment_rgb : (ks, 3), (kg, 3) float arrays
+        Colour clusters of the surface and of the garment.
+
+    Returns
+    -------
+    (n,) float32 array in [0, 1]
+        For each pixel the best (least residual) pair: a surface and a garment colour, whose
+        blend ``q * s + (1 - q) * g`` is nearest to it, or two garment colours (q = 0: the
+        edge of a stripe or a dot is no gap).
+    """
+    x = np.asarray(pixels, dtype=np.float32)
+    s_c = np.asarray(surface_rgb, dtype=np.float32)
+    g_c = np.asarray(garment_rgb, dtype=np.float32)
+    best_r = np.full(len(x), np.inf, dtype=np.float32)
+    best_q = np.zeros(len(x), dtype=np.float32)
+    pairs: list[tuple[np.ndarray, np.ndarray, bool]] = [(g, s, True) for s in s_c for g in g_c]
+    pairs += [(g_c[i], g_c[j], False) for i in range(len(g_c)) for j in range(i + 1, len(g_c))]
+    if len(g_c) == 1:
+        pairs.append((g_c[0], g_c[0], False))
+    for a, b, is_surface in pairs:
+        d = b - a
+        dd = float(d @ d)
+        rel = x - a
+        t = np.clip(rel @ d / dd, 0.0, 1.0) if dd > 1e-6 else np.zeros(len(x), np.float32)
+        res = rel - t[:, None] * d[None, :]
+        r = np.einsum("ij,ij->i", res, res)
+        better = r < best_r
+        best_r = np.where(better, r, best_r)
+        best_q = np.where(better, t if is_surface else np.float32(0.0), best_q)
+    return best_q.astype(np.float32)
+
+
+def _clusters(samples: np.ndarray, k: int) -> np.ndarray:
+    from skeleton.segmentation import _kmeans
+
+    step = max(1, len(samples) // 500)
+    centres, _ = _kmeans(np.ascontiguousarray(samples[::step], dtype=np.float32), k)
+    return np.asarray(centres, dtype=np.float32)
+
+
+def trace_gap(
+    q: np.ndarray,
+    v: np.ndarray,
+    u: np.ndarray,
+    *,
+    start_row: int,
+    step_px: float,
+    size_px: float,
+) -> GapTrace:
+    """Follow the gap in a surface-share image up from near ``start_row``.
+
+    Parameters
+    ----------
+    q : (rows, cols) float array
+        Surface share per sample; row ``i`` lies at ``v[i]`` [size], column ``j`` at ``u[j]``;
+        rows go up (``v`` increasing), columns to the right.
+    start_row : int
+        A row near the hems, where the gap is open; the trace starts at the row within
+        ``START_SEARCH_FRAC`` above it whose open run (``q >= 0.5``) nearest to the axis
+        is the widest.
+    step_px : float
+        Sampling step [full-resolution px].
+    size_px : float
+        Garment size [full-resolution px].
+    """
+    rows, cols = q.shape
+    empty = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
+    if not 0 <= start_row < rows:
+        return empty
+    qf = np.where(q >= Q_FLOOR, q, 0.0)
+    mid = int(np.argmin(np.abs(u)))
+    reach = max(2, round(0.15 * size_px / step_px))
+    lo, hi = max(mid - reach, 0), min(mid + reach + 1, cols)
+    best: tuple[int, int, int] | None = None
+    last = min(rows, start_row + max(1, round(START_SEARCH_FRAC * size_px / step_px)))
+    for i in range(start_row, last):
+        open_cols = np.flatnonzero(qf[i, lo:hi] >= 0.5) + lo
+        if open_cols.size == 0:
+            continue
+        c = int(open_cols[np.argmin(np.abs(open_cols - mid))])
+        a, b = c, c
+        while a - 1 >= 0 and qf[i, a - 1] >= 0.5:
+            a -= 1
+        while b + 1 < cols and qf[i, b + 1] >= 0.5:
+            b += 1
+        if best is None or b - a > best[2] - best[1]:
+            best = (i, a, b)
+    if best is None:
+        return empty
+    first, a, b = best
+    centre = 0.5 * (a + b)
+    half = 0.5 * (b - a + 1)
+    margin = 2.0
+    end_rows = max(_END_ROWS, round(END_GAP_FRAC * size_px / step_px))
+    cols_idx = np.arange(cols)
+    vs, widths, centres = [], [], []
+    below = 0
+    for i in range(first, rows):
+        j0 = max(math.floor(centre - half - margin), 0)
+        j1 = min(math.ceil(centre + half + margin) + 1, cols)
+        seg = qf[i, j0:j1]
+        total = float(seg.sum())
+        width_px = total * step_px
+        vs.append(float(v[i]))
+        widths.append(width_px)
+        if width_px >= MIN_WIDTH_PX:
+            centre = float((seg * cols_idx[j0:j1]).sum() / total)
+            half = max(0.5 * total, 0.5)
+        centres.append(float(np.interp(centre, cols_idx, u)))
+        below = below + 1 if width_px < MIN_WIDTH_PX else 0
+        if below >= end_rows:
+            break
+    v_arr, w_arr, c_arr = np.array(vs), np.array(widths), np.array(centres)
+    return GapTrace(v_arr, w_arr, c_arr, gap_apex(v_arr, w_arr))
+
+
+def gap_apex(v: np.ndarray, width_px: np.ndarray) -> float | None:
+    """``v`` [size] of the apex of a traced wedge-shaped gap (rows from the bottom up).
+
+    The last row where the gap is at least ``MIN_WIDTH_PX`` wide is where it was seen last;
+    above it the wedge is narrower than the noise. A line fitted to the width over the
+    ``FIT_DEPTH_FRAC`` below that row (rows at least ``FIT_MIN_WIDTH_PX`` wide, where the
+    measure is reliable) reaches zero at the apex, which is kept within
+    ``MAX_EXTRAPOLATION_FRAC`` above the last row seen (a rounded crotch, a U rather than a
+    V, gives a flat fit and no extrapolation). ``None`` when no row shows the gap.
+    """
+    seen = np.flatnonzero(width_px >= MIN_WIDTH_PX)
+    if seen.size == 0:
+        return None
+    top = int(seen[-1])
+    v_seen = float(v[top])
+    idx = np.arange(len(v))
+    sel = np.flatnonzero(
+        (v >= v_seen - FIT_DEPTH_FRAC) & (idx <= top) & (width_px >= FIT_MIN_WIDTH_PX)
+    )
+    if sel.size < 5:
+        return v_seen
+    x, y = v[sel], width_px[sel]
+    xm, ym = float(x.mean()), float(y.mean())
+    dx = x - xm
+    var = float(dx @ dx)
+    if var < 1e-12:
+        return v_seen
+    slope = float(dx @ (y - ym)) / var
+    if slope >= -1e-6:
+        return v_seen
+    return float(min(max(xm - ym / slope, v_seen), v_seen + MAX_EXTRAPOLATION_FRAC))
+
+
+def crotch_from_image(
+    image_rgb: np.ndarray,
+    coverage: np.ndarray,
+    frame: Frame2D,
+    *,
+    scale: float,
+    offset_xy: tuple[float, float],
+    v_start: float,
+    v_max: float,
+    v_bottom: float | None = None,
+) -> GapTrace:
+    """Trace the leg gap in the full-resolution photo (strategy in the module docstring).
+
+    Parameters
+    ----------
+    image_rgb : (H, W, 3) uint8 array
+        The photo.
+    coverage : (h, w) uint8 array
+        The garment's coverage at the working resolution (255 = garment).
+    frame : Frame2D
+        The garment frame at the working resolution.
+    scale, offset_xy
+        Working / full resolution, and the full-resolution position of the working crop's
+        top-left pixel corner (:func:`skeleton.thinning.lowres_to_fullres`).
+    v_start : float
+        A level [size] where the gap is open: just above the legs' hems.
+    v_max : float
+        The crotch lies below this [size] (the waist).
+    v_bottom : float, optional
+        The band's lowest level [size] (below the hems, where the surface is seen); default
+        0.08 below ``v_start``.
+    """
+    empty = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
+    if v_max <= v_start:
+        return empty
+    size_px = frame.size / scale
+    step_px = max(1.0, size_px / MAX_SIZE_STEPS)
+    step = step_px / size_px  # [size]
+    v_lo = v_start - 0.08 if v_bottom is None else min(v_bottom, v_start - 0.08)
+    v = np.arange(v_lo, v_max + 1e-9, step)
+    u = np.arange(-BAND_HALF_WIDTH_FRAC, BAND_HALF_WIDTH_FRAC + 1e-9, step)
+    if len(v) < 8 or len(u) < 8:
+        return empty
+    # Grid points at working resolution, then at full resolution.
+    low = (
+        frame.origin[None, None, :]
+        + (v * frame.size)[:, None, None] * frame.up[None, None, :]
+        + (u * frame.size)[None, :, None] * frame.right[None, None, :]
+    )
+    full = (low + 0.5) / scale - 0.5 + np.asarray(offset_xy)[None, None, :]
+    rgb = cv2.remap(
+        np.asarray(image_rgb),
+        full[..., 0].astype(np.float32),
+        full[..., 1].astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    ).astype(np.float32)
+    cov = np.asarray(coverage, dtype=np.uint8)
+    sure_garment = cv2.erode((cov >= 250).view(np.uint8), _CROSS3)
+    sure_surface = 1 - cv2.dilate((cov > 0).view(np.uint8), _CROSS3)
+    lx, ly = low[..., 0].astype(np.float32), low[..., 1].astype(np.float32)
+    gar = cv2.remap(sure_garment, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
+    sur = cv2.remap(sure_surface, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
+    if np.count_nonzero(gar) < 30 or np.count_nonzero(sur) < 12:
+        return empty
+    surface_c = _clusters(rgb[sur], 2)
+    garment_c = _clusters(rgb[gar], 3)
+    q = surface_share(rgb.reshape(-1, 3), surface_c, garment_c).reshape(len(v), len(u))
+    start_row = int(np.argmin(np.abs(v - v_start)))
+    return trace_gap(q, v, u, start_row=start_row, step_px=step_px, size_px=size_px)
+
+
+def make_gap_probe(
+    image_rgb: np.ndarray,
+    coverage: np.ndarray,
+    *,
+    scale: float,
+    offset_xy: tuple[float, float],
+) -> GapProbe:
+    """A :data:`skeleton.canonical.GapProbe` reading the crotch from ``image_rgb``
+    (:func:`crotch_from_image`), for :func:`skeleton.canonical.assign_parts`."""
+
+    def probe(
+        frame: Frame2D, v_low: float, v_gap: float, v_max: float
+    ) -> tuple[float, float] | None:
+        # Start just above the hems, where the gap is widest.
+        trace = crotch_from_image(
+            image_rgb,
+            coverage,
+            frame,
+            scale=scale,
+            offset_xy=offset_xy,
+            v_start=v_low + 0.03,
+            v_max=v_max,
+            v_bottom=v_low - 0.06,
+        )
+        if _DEBUG is not None:
+            _DEBUG.append(trace)
+        if trace.apex_v is None:
+            return None
+        # The gap's centre where it was seen last (a gap off the axis: legs splayed unevenly).
+        seen = np.flatnonzero(trace.width_px >= MIN_WIDTH_PX)
+        return float(trace.centre_u[seen[-1]]), trace.apex_v
+
+    return probe
+
+
+_DEBUG: list[GapTrace] | None = None
