@@ -42,9 +42,11 @@ import numpy as np
 from skeleton.canonical import Frame2D, GapProbe
 
 #: Half width of the sampled band around the axis [size].
-BAND_HALF_WIDTH_FRAC = 0.22
+BAND_HALF_WIDTH_FRAC = 0.16
 #: Longest extent of the garment (its size) in sampling steps: ~1 full-res px at 640x480.
 MAX_SIZE_STEPS = 170.0
+#: Rows are this many times farther apart than columns.
+ROW_STEP_FACTOR = 2.0
 #: Surface shares below this are noise (sensor noise, a pattern's blends) and count as 0.
 Q_FLOOR = 0.08
 #: The gap is seen where its width is at least this [full-res px]; it has ended when it
@@ -52,6 +54,8 @@ Q_FLOOR = 0.08
 MIN_WIDTH_PX = 0.3
 END_GAP_FRAC = 0.03
 _END_ROWS = 3
+#: Garment colours are sampled this far [size] or farther from the axis.
+GARMENT_MIN_U_FRAC = 0.07
 #: The trace starts at the row with the widest open gap within this [size] above the hems.
 START_SEARCH_FRAC = 0.12
 #: The apex line is fitted over this depth [size] below the last row seen, on rows at least
@@ -108,23 +112,32 @@ def surface_share(
     x = np.asarray(pixels, dtype=np.float32)
     s_c = np.asarray(surface_rgb, dtype=np.float32)
     g_c = np.asarray(garment_rgb, dtype=np.float32)
-    best_r = np.full(len(x), np.inf, dtype=np.float32)
-    best_q = np.zeros(len(x), dtype=np.float32)
-    pairs: list[tuple[np.ndarray, np.ndarray, bool]] = [(g, s, True) for s in s_c for g in g_c]
-    pairs += [(g_c[i], g_c[j], False) for i in range(len(g_c)) for j in range(i + 1, len(g_c))]
-    if len(g_c) == 1:
-        pairs.append((g_c[0], g_c[0], False))
-    for a, b, is_surface in pairs:
-        d = b - a
-        dd = float(d @ d)
-        rel = x - a
-        t = np.clip(rel @ d / dd, 0.0, 1.0) if dd > 1e-6 else np.zeros(len(x), np.float32)
-        res = rel - t[:, None] * d[None, :]
-        r = np.einsum("ij,ij->i", res, res)
-        better = r < best_r
-        best_r = np.where(better, r, best_r)
-        best_q = np.where(better, t if is_surface else np.float32(0.0), best_q)
-    return best_q.astype(np.float32)
+    # Every pair (start a, direction d): surface-garment blends and garment-garment blends.
+    starts, dirs, is_surface = [], [], []
+    for g in g_c:
+        for sc in s_c:
+            starts.append(g)
+            dirs.append(sc - g)
+            is_surface.append(True)
+    for i in range(len(g_c)):
+        for j in range(i + 1, len(g_c)):
+            starts.append(g_c[i])
+            dirs.append(g_c[j] - g_c[i])
+            is_surface.append(False)
+    a = np.array(starts, dtype=np.float32)  # (P, 3)
+    d = np.array(dirs, dtype=np.float32)
+    dd = np.maximum((d * d).sum(axis=1), np.float32(1e-6))  # (P,)
+    # Strategy: all pairs at once from two (n, 3) @ (3, P) products: with r = x - a,
+    # |r|^2 = |x|^2 - 2 x.a + |a|^2 and r.d = x.d - a.d; the blend parameter is
+    # t = clip(r.d / |d|^2) and the residual |r|^2 - 2 t r.d + t^2 |d|^2.
+    x2 = (x * x).sum(axis=1, keepdims=True)
+    r2 = x2 - 2.0 * (x @ a.T) + (a * a).sum(axis=1)[None, :]
+    rd = x @ d.T - (a * d).sum(axis=1)[None, :]
+    t = np.clip(rd / dd[None, :], 0.0, 1.0)
+    res = r2 - t * (2.0 * rd - t * dd[None, :])
+    best = np.argmin(res, axis=1)
+    q = t[np.arange(len(x)), best] * np.asarray(is_surface, dtype=np.float32)[best]
+    return q.astype(np.float32)
 
 
 def _clusters(samples: np.ndarray, k: int) -> np.ndarray:
@@ -141,7 +154,7 @@ def trace_gap(
     u: np.ndarray,
     *,
     start_row: int,
-    step_px: float,
+    step_px: tuple[float, float],
     size_px: float,
 ) -> GapTrace:
     """Follow the gap in a surface-share image up from near ``start_row``.
@@ -155,8 +168,8 @@ def trace_gap(
         A row near the hems, where the gap is open; the trace starts at the row within
         ``START_SEARCH_FRAC`` above it whose open run (``q >= 0.5``) nearest to the axis
         is the widest.
-    step_px : float
-        Sampling step [full-resolution px].
+    step_px : (float, float)
+        Sampling steps across (u) and along (v) the axis [full-resolution px].
     size_px : float
         Garment size [full-resolution px].
     """
@@ -164,50 +177,64 @@ def trace_gap(
     empty = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
     if not 0 <= start_row < rows:
         return empty
-    qf = np.where(q >= Q_FLOOR, q, 0.0)
+    qf = np.where(q >= Q_FLOOR, q, np.float32(0.0)).astype(np.float32)
     mid = int(np.argmin(np.abs(u)))
-    reach = max(2, round(0.15 * size_px / step_px))
+    reach = max(2, round(0.15 * size_px / step_px[0]))
     lo, hi = max(mid - reach, 0), min(mid + reach + 1, cols)
-    best: tuple[int, int, int] | None = None
-    last = min(rows, start_row + max(1, round(START_SEARCH_FRAC * size_px / step_px)))
-    for i in range(start_row, last):
-        open_cols = np.flatnonzero(qf[i, lo:hi] >= 0.5) + lo
-        if open_cols.size == 0:
-            continue
-        c = int(open_cols[np.argmin(np.abs(open_cols - mid))])
-        a, b = c, c
-        while a - 1 >= 0 and qf[i, a - 1] >= 0.5:
-            a -= 1
-        while b + 1 < cols and qf[i, b + 1] >= 0.5:
-            b += 1
-        if best is None or b - a > best[2] - best[1]:
-            best = (i, a, b)
-    if best is None:
+    last = min(rows, start_row + max(1, round(START_SEARCH_FRAC * size_px / step_px[1])))
+    # Start: the row just above the hems with the most open samples near the axis, at its
+    # open run nearest to the axis.
+    open_px = qf[start_row:last, lo:hi] >= 0.5
+    counts = np.count_nonzero(open_px, axis=1)
+    k = int(np.argmax(counts))
+    if counts[k] == 0:
         return empty
-    first, a, b = best
+    first = start_row + k
+    row = qf[first]
+    open_cols = np.flatnonzero(open_px[k]) + lo
+    c = int(open_cols[np.argmin(np.abs(open_cols - mid))])
+    a, b = c, c
+    while a - 1 >= 0 and row[a - 1] >= 0.5:
+        a -= 1
+    while b + 1 < cols and row[b + 1] >= 0.5:
+        b += 1
+    # Per-row window sums from prefix sums: the loop does a handful of scalar operations.
+    sub = qf[first:]
+    zero = np.zeros((len(sub), 1), np.float64)
+    c0 = np.concatenate([zero, np.cumsum(sub, axis=1, dtype=np.float64)], axis=1).tolist()
+    c1 = np.concatenate(
+        [zero, np.cumsum(sub * np.arange(cols, dtype=np.float32), axis=1, dtype=np.float64)],
+        axis=1,
+    ).tolist()
     centre = 0.5 * (a + b)
     half = 0.5 * (b - a + 1)
     margin = 2.0
-    end_rows = max(_END_ROWS, round(END_GAP_FRAC * size_px / step_px))
-    cols_idx = np.arange(cols)
-    vs, widths, centres = [], [], []
+    su = step_px[0]
+    min_total = MIN_WIDTH_PX / su
+    end_rows = max(_END_ROWS, round(END_GAP_FRAC * size_px / step_px[1]))
+    idx, widths, centres = [], [], []
     below = 0
     for i in range(first, rows):
         j0 = max(math.floor(centre - half - margin), 0)
         j1 = min(math.ceil(centre + half + margin) + 1, cols)
-        seg = qf[i, j0:j1]
-        total = float(seg.sum())
-        width_px = total * step_px
-        vs.append(float(v[i]))
-        widths.append(width_px)
-        if width_px >= MIN_WIDTH_PX:
-            centre = float((seg * cols_idx[j0:j1]).sum() / total)
+        r0, r1 = c0[i - first], c1[i - first]
+        total = r0[j1] - r0[j0]
+        idx.append(i)
+        widths.append(total * su)
+        if total >= min_total:
+            centre = (r1[j1] - r1[j0]) / total
             half = max(0.5 * total, 0.5)
-        centres.append(float(np.interp(centre, cols_idx, u)))
-        below = below + 1 if width_px < MIN_WIDTH_PX else 0
-        if below >= end_rows:
-            break
-    v_arr, w_arr, c_arr = np.array(vs), np.array(widths), np.array(centres)
+            below = 0
+        else:
+            below += 1
+            if below >= end_rows:
+                break
+        centres.append(centre)
+    n = len(idx)
+    centres = [*centres, centre][:n]
+    v_arr = np.asarray(v)[idx]
+    w_arr = np.asarray(widths)
+    c_arr = np.interp(np.asarray(centres), np.arange(cols), u)
     return GapTrace(v_arr, w_arr, c_arr, gap_apex(v_arr, w_arr))
 
 
@@ -280,11 +307,13 @@ def crotch_from_image(
     if v_max <= v_start:
         return empty
     size_px = frame.size / scale
-    step_px = max(1.0, size_px / MAX_SIZE_STEPS)
-    step = step_px / size_px  # [size]
+    # About one full-resolution pixel across the axis (the gap's blends must be sampled),
+    # two along it (the width changes slowly along the gap).
+    su = max(1.0, size_px / MAX_SIZE_STEPS)
+    sv = ROW_STEP_FACTOR * su
     v_lo = v_start - 0.08 if v_bottom is None else min(v_bottom, v_start - 0.08)
-    v = np.arange(v_lo, v_max + 1e-9, step)
-    u = np.arange(-BAND_HALF_WIDTH_FRAC, BAND_HALF_WIDTH_FRAC + 1e-9, step)
+    v = np.arange(v_lo, v_max + 1e-9, sv / size_px)
+    u = np.arange(-BAND_HALF_WIDTH_FRAC, BAND_HALF_WIDTH_FRAC + 1e-9, su / size_px)
     if len(v) < 8 or len(u) < 8:
         return empty
     # Grid points at working resolution, then at full resolution.
@@ -302,18 +331,22 @@ def crotch_from_image(
         borderMode=cv2.BORDER_REPLICATE,
     ).astype(np.float32)
     cov = np.asarray(coverage, dtype=np.uint8)
-    sure_garment = cv2.erode((cov >= 250).view(np.uint8), _CROSS3)
+    # Garment colours from the working mask (not only its fully covered pixels: the alpha
+    # matte gives a print's motifs partial coverage), away from the axis, where a gap that
+    # the segmentation filled would pass its surface off as garment.
+    sure_garment = cv2.erode((cov >= 128).view(np.uint8), _CROSS3, iterations=2)
     sure_surface = 1 - cv2.dilate((cov > 0).view(np.uint8), _CROSS3)
     lx, ly = low[..., 0].astype(np.float32), low[..., 1].astype(np.float32)
     gar = cv2.remap(sure_garment, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
+    gar &= (np.abs(u) > GARMENT_MIN_U_FRAC)[None, :]
     sur = cv2.remap(sure_surface, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
     if np.count_nonzero(gar) < 30 or np.count_nonzero(sur) < 12:
         return empty
-    surface_c = _clusters(rgb[sur], 2)
+    surface_c = _clusters(rgb[sur], 4)
     garment_c = _clusters(rgb[gar], 3)
     q = surface_share(rgb.reshape(-1, 3), surface_c, garment_c).reshape(len(v), len(u))
     start_row = int(np.argmin(np.abs(v - v_start)))
-    return trace_gap(q, v, u, start_row=start_row, step_px=step_px, size_px=size_px)
+    return trace_gap(q, v, u, start_row=start_row, step_px=(su, sv), size_px=size_px)
 
 
 def make_gap_probe(
