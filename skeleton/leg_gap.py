@@ -62,8 +62,13 @@ START_SEARCH_FRAC = 0.12
 #: ``FIT_MIN_WIDTH_PX`` wide.
 FIT_DEPTH_FRAC = 0.45
 FIT_MIN_WIDTH_PX = 0.8
+#: A gap narrower than about this [full-res px] shows no surface at all: where an
+#: anti-aliased edge on either side covers it (a renderer's edges, a camera's sharpening),
+#: the measured width is the true width minus this, so the apex is where the fitted line
+#: reaches ``-HIDDEN_WIDTH_PX``.
+HIDDEN_WIDTH_PX = 1.0
 #: The apex is at most this far [size] above the last row where the gap was seen.
-MAX_EXTRAPOLATION_FRAC = 0.08
+MAX_EXTRAPOLATION_FRAC = 0.12
 
 _CROSS3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
@@ -268,7 +273,8 @@ def gap_apex(v: np.ndarray, width_px: np.ndarray) -> float | None:
     slope = float(dx @ (y - ym)) / var
     if slope >= -1e-6:
         return v_seen
-    return float(min(max(xm - ym / slope, v_seen), v_seen + MAX_EXTRAPOLATION_FRAC))
+    apex = xm - (ym + HIDDEN_WIDTH_PX) / slope
+    return float(min(max(apex, v_seen), v_seen + MAX_EXTRAPOLATION_FRAC))
 
 
 def crotch_from_image(
