@@ -45,6 +45,9 @@ from skeleton.canonical import Frame2D, GapProbe
 BAND_HALF_WIDTH_FRAC = 0.16
 #: Longest extent of the garment (its size) in sampling steps: ~1 full-res px at 640x480.
 MAX_SIZE_STEPS = 170.0
+#: The photo is not used when more than this share of the garment's own samples in the band
+#: read as mostly surface.
+MAX_GARMENT_AS_SURFACE = 0.2
 #: Rows are this many times farther apart than columns.
 ROW_STEP_FACTOR = 2.0
 #: Surface shares below this are noise (sensor noise, a pattern's blends) and count as 0.
@@ -67,6 +70,13 @@ FIT_MIN_WIDTH_PX = 0.8
 #: the measured width is the true width minus this, so the apex is where the fitted line
 #: reaches ``-HIDDEN_WIDTH_PX``.
 HIDDEN_WIDTH_PX = 1.0
+#: The gap's wide part: rows at least this wide [full-res px], over this depth [size] below
+#: its top; the apex stays within ``LINE_TOL_FRAC`` [size] of where its line reaches zero.
+WIDE_PX = 3.0
+WIDE_DEPTH_FRAC = 0.3
+LINE_TOL_FRAC = 0.06
+#: The wide part ends where the width exceeds this times its running minimum (+1 px).
+REWIDEN_FACTOR = 1.5
 #: The apex is at most this far [size] above the last row where the gap was seen.
 MAX_EXTRAPOLATION_FRAC = 0.12
 
@@ -243,15 +253,35 @@ def trace_gap(
     return GapTrace(v_arr, w_arr, c_arr, gap_apex(v_arr, w_arr))
 
 
+def _line_zero(v: np.ndarray, w: np.ndarray) -> float | None:
+    """Where the least-squares line through (v, w) reaches ``-HIDDEN_WIDTH_PX``, if it falls
+    towards +v (a narrowing gap)."""
+    if len(v) < 5:
+        return None
+    vm, wm = float(v.mean()), float(w.mean())
+    dv = v - vm
+    var = float(dv @ dv)
+    if var < 1e-12:
+        return None
+    slope = float(dv @ (w - wm)) / var
+    if slope >= -1e-6:
+        return None
+    return vm - (wm + HIDDEN_WIDTH_PX) / slope
+
+
 def gap_apex(v: np.ndarray, width_px: np.ndarray) -> float | None:
     """``v`` [size] of the apex of a traced wedge-shaped gap (rows from the bottom up).
 
     The last row where the gap is at least ``MIN_WIDTH_PX`` wide is where it was seen last;
     above it the wedge is narrower than the noise. A line fitted to the width over the
-    ``FIT_DEPTH_FRAC`` below that row (rows at least ``FIT_MIN_WIDTH_PX`` wide, where the
-    measure is reliable) reaches zero at the apex, which is kept within
-    ``MAX_EXTRAPOLATION_FRAC`` above the last row seen (a rounded crotch, a U rather than a
-    V, gives a flat fit and no extrapolation). ``None`` when no row shows the gap.
+    ``FIT_DEPTH_FRAC`` below that row (rows at least ``FIT_MIN_WIDTH_PX`` wide) reaches
+    ``-HIDDEN_WIDTH_PX`` at the apex, which is kept within ``MAX_EXTRAPOLATION_FRAC`` above
+    the last row seen (a rounded crotch, a U rather than a V, gives a flat fit and no
+    extrapolation). A seam or a fold's shadow can continue a gap as a thin line of about
+    constant width up the garment's body; a wedge cannot: so the apex also stays within
+    ``LINE_TOL_FRAC`` of where the line through the gap's wide part (rows at least
+    ``WIDE_PX`` wide, its upper ``WIDE_DEPTH_FRAC``) reaches zero. ``None`` when no row
+    shows the gap.
     """
     seen = np.flatnonzero(width_px >= MIN_WIDTH_PX)
     if seen.size == 0:
@@ -259,22 +289,31 @@ def gap_apex(v: np.ndarray, width_px: np.ndarray) -> float | None:
     top = int(seen[-1])
     v_seen = float(v[top])
     idx = np.arange(len(v))
-    sel = np.flatnonzero(
-        (v >= v_seen - FIT_DEPTH_FRAC) & (idx <= top) & (width_px >= FIT_MIN_WIDTH_PX)
-    )
-    if sel.size < 5:
-        return v_seen
-    x, y = v[sel], width_px[sel]
-    xm, ym = float(x.mean()), float(y.mean())
-    dx = x - xm
-    var = float(dx @ dx)
-    if var < 1e-12:
-        return v_seen
-    slope = float(dx @ (y - ym)) / var
-    if slope >= -1e-6:
-        return v_seen
-    apex = xm - (ym + HIDDEN_WIDTH_PX) / slope
-    return float(min(max(apex, v_seen), v_seen + MAX_EXTRAPOLATION_FRAC))
+    sel = (v >= v_seen - FIT_DEPTH_FRAC) & (idx <= top) & (width_px >= FIT_MIN_WIDTH_PX)
+    zero = _line_zero(v[sel], width_px[sel])
+    apex = v_seen if zero is None else min(max(zero, v_seen), v_seen + MAX_EXTRAPOLATION_FRAC)
+    # The wide part: from the first wide row up to the first narrow one (a seam's shadow
+    # may widen again higher up; a texture hole only shortens the fit of a wedge's line).
+    wide_rows = width_px >= WIDE_PX
+    if wide_rows.any():
+        first = int(np.argmax(wide_rows))
+        narrow = np.flatnonzero(~wide_rows[first:])
+        end = first + (int(narrow[0]) if narrow.size else len(v) - first) - 1
+        # ... and up to where it widens again (a fold's shadow or a seam beside the
+        # narrowing gap): a wedge only narrows.
+        # (checked over the part that the line is fitted to: a leg's hem corner or shadow
+        # lower down does not matter).
+        start = max(first, int(np.searchsorted(v, v[end] - WIDE_DEPTH_FRAC)))
+        w_run = width_px[start : end + 1]
+        widened = np.flatnonzero(w_run > REWIDEN_FACTOR * np.minimum.accumulate(w_run) + 1.0)
+        if widened.size:
+            end = start + int(np.argmin(w_run[: int(widened[0])]))
+        v_wide = float(v[end])
+        sel = (v >= v_wide - WIDE_DEPTH_FRAC) & (idx >= first) & (idx <= end)
+        zero = _line_zero(v[sel], width_px[sel])
+        if zero is not None:
+            apex = min(apex, max(zero, v_wide) + LINE_TOL_FRAC)
+    return float(apex)
 
 
 def crotch_from_image(
@@ -351,6 +390,10 @@ def crotch_from_image(
     surface_c = _clusters(rgb[sur], 4)
     garment_c = _clusters(rgb[gar], 3)
     q = surface_share(rgb.reshape(-1, 3), surface_c, garment_c).reshape(len(v), len(u))
+    # A garment whose own colours read as surface (a grey print on a grey floor) makes the
+    # share meaningless: then the photo says nothing about the gap.
+    if np.count_nonzero(q[gar] >= 0.5) > MAX_GARMENT_AS_SURFACE * np.count_nonzero(gar):
+        return empty
     start_row = int(np.argmin(np.abs(v - v_start)))
     return trace_gap(q, v, u, start_row=start_row, step_px=(su, sv), size_px=size_px)
 
@@ -379,8 +422,6 @@ def make_gap_probe(
             v_max=v_max,
             v_bottom=v_low - 0.06,
         )
-        if _DEBUG is not None:
-            _DEBUG.append(trace)
         if trace.apex_v is None:
             return None
         # The gap's centre where it was seen last (a gap off the axis: legs splayed unevenly).
@@ -388,6 +429,3 @@ def make_gap_probe(
         return float(trace.centre_u[seen[-1]]), trace.apex_v
 
     return probe
-
-
-_DEBUG: list[GapTrace] | None = None
