@@ -442,6 +442,7 @@ def leg_opening(
     side: float,
     *,
     pts: np.ndarray | None = None,
+    uv: np.ndarray | None = None,
 ) -> np.ndarray | None:
     """Centre [px] of the leg opening on one side (``side`` -1 left, +1 right) of trousers.
 
@@ -453,11 +454,13 @@ def leg_opening(
     returned; for a short leg, whose hem may slant, the hem point below the middle of the
     leg's width over its lowest 0.1 size. Either way the middle of the opening, not the
     corner that Lee's forking branch runs to. ``None`` when there is no leg region of
-    reasonable size.
+    reasonable size. ``pts`` = :func:`mask_points` of ``mask`` and ``uv`` = their garment
+    coordinates, when the caller has them.
     """
     if pts is None:
         pts = mask_points(mask)
-    uv = frame.uv(pts)
+    if uv is None:
+        uv = frame.uv(pts)
     sel = (uv[:, 1] < v_crotch - 0.02) & (side * uv[:, 0] > 0.0)
     if np.count_nonzero(sel) < max(20, 0.01 * len(pts)):
         return None
@@ -737,33 +740,36 @@ def assign_parts(
     elif garment_class in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         runs = axis_runs(mask if strict_mask is None else strict_mask, frame)
         v_crotch = runs[0][1] if runs else 0.0
-        if runs and coverage is not None:
-            # The crotch stays at least 0.15 size below the top of the axis (the waist).
-            v_crotch = crotch_apex(coverage, frame, v_crotch, v_max=runs[0][0] - 0.15)
-        # Legs lying against each other hide the gap (the outline shows at most a notch at
-        # the hem): the crotch is then put MIN_INSEAM_FRAC above the legs' lowest points, a
-        # prior (an inseam is never shorter than that), not a measurement.
         if pts is None:
             pts = mask_points(mask)
         uv_all = frame.uv(pts)
         left, right = uv_all[:, 0] < 0, uv_all[:, 0] > 0
-        hidden = False
+        both = bool(left.any() and right.any())
+        v_low = max(float(uv_all[left, 1].min()), float(uv_all[right, 1].min())) if both else 0.0
         u_crotch = 0.0
-        if left.any() and right.any():
-            v_low = max(float(uv_all[left, 1].min()), float(uv_all[right, 1].min()))
-            if gap_probe is not None and runs:
-                seen = gap_probe(frame, v_low, runs[0][1], runs[0][0] - 0.15)
-                if seen is not None:
-                    u_crotch, v_crotch = seen
-            if v_crotch < v_low + MIN_INSEAM_FRAC:
-                v_crotch, hidden = v_low + MIN_INSEAM_FRAC, True
+        # The crotch stays at least 0.15 size below the top of the axis (the waist). The
+        # photo, when the caller can read it (``gap_probe``), sees the gap's narrow top that
+        # every mask loses; else the coverage's sub-pixel gap width is extrapolated.
+        seen = None
+        if gap_probe is not None and runs and both:
+            seen = gap_probe(frame, v_low, v_crotch, runs[0][0] - 0.15)
+        if seen is not None:
+            u_crotch, v_crotch = seen
+        elif runs and coverage is not None:
+            v_crotch = crotch_apex(coverage, frame, v_crotch, v_max=runs[0][0] - 0.15)
+        # Legs lying against each other hide the gap (the outline shows at most a notch at
+        # the hem): the crotch is then put MIN_INSEAM_FRAC above the legs' lowest points, a
+        # prior (an inseam is never shorter than that), not a measurement.
+        hidden = False
+        if both and v_crotch < v_low + MIN_INSEAM_FRAC:
+            v_crotch, hidden = v_low + MIN_INSEAM_FRAC, True
         pair = _pick_pair(g, frame, 0.3, -0.3, 1.0)
         if pair is None or any(frame.uv(_xy(g, v))[1] > v_crotch - 0.05 for v in pair):
             pair = _add_leg_ends(g, mask, frame, v_crotch, tol=tol, snap=snap)
         parts["left_leg_end"], parts["right_leg_end"] = pair
         crotch = _junction_between(g, frame, *pair, prefer_high=False)
         for side, name in ((-1.0, "left_leg_end"), (1.0, "right_leg_end")):
-            end = leg_opening(mask, frame, v_crotch, side, pts=pts)
+            end = leg_opening(mask, frame, v_crotch, side, pts=pts, uv=uv_all)
             if end is not None:
                 move_end_to(g, parts[name], end)
         # The fold picks at the crotch point of the outline: the bottom of the axis's top run

@@ -48,8 +48,13 @@ MAX_SIZE_STEPS = 170.0
 #: The photo is not used when more than this share of the garment's own samples in the band
 #: read as mostly surface.
 MAX_GARMENT_AS_SURFACE = 0.2
+#: Garment samples tested by that guard (at most about).
+GUARD_SAMPLES = 400
+#: Above its start, the trace sees a corridor this wide [size] either side of the gap
+#: (wider when the gap starts wider).
+CORRIDOR_FRAC = 0.07
 #: Rows are this many times farther apart than columns.
-ROW_STEP_FACTOR = 2.0
+ROW_STEP_FACTOR = 4.0
 #: Surface shares below this are noise (sensor noise, a pattern's blends) and count as 0.
 Q_FLOOR = 0.08
 #: The gap is seen where its width is at least this [full-res px]; it has ended when it
@@ -142,24 +147,43 @@ def surface_share(
     a = np.array(starts, dtype=np.float32)  # (P, 3)
     d = np.array(dirs, dtype=np.float32)
     dd = np.maximum((d * d).sum(axis=1), np.float32(1e-6))  # (P,)
+    aa = (a * a).sum(axis=1)
+    ad = (a * d).sum(axis=1)
+    surf = np.asarray(is_surface, dtype=np.float32)
     # Strategy: all pairs at once from two (n, 3) @ (3, P) products: with r = x - a,
     # |r|^2 = |x|^2 - 2 x.a + |a|^2 and r.d = x.d - a.d; the blend parameter is
-    # t = clip(r.d / |d|^2) and the residual |r|^2 - 2 t r.d + t^2 |d|^2.
-    x2 = (x * x).sum(axis=1, keepdims=True)
-    r2 = x2 - 2.0 * (x @ a.T) + (a * a).sum(axis=1)[None, :]
-    rd = x @ d.T - (a * d).sum(axis=1)[None, :]
-    t = np.clip(rd / dd[None, :], 0.0, 1.0)
-    res = r2 - t * (2.0 * rd - t * dd[None, :])
-    best = np.argmin(res, axis=1)
-    q = t[np.arange(len(x)), best] * np.asarray(is_surface, dtype=np.float32)[best]
-    return q.astype(np.float32)
+    # t = clip(r.d / |d|^2) and the residual |r|^2 - 2 t r.d + t^2 |d|^2 (in blocks of
+    # pixels that keep the (block, P) temporaries in the cache).
+    q = np.empty(len(x), dtype=np.float32)
+    a2t, dt, inv_dd = (-2.0 * a).T.copy(), d.T.copy(), (1.0 / dd)[None, :]
+    for s0 in range(0, len(x), _BLOCK):
+        xb = x[s0 : s0 + _BLOCK]
+        r2 = xb @ a2t
+        r2 += (xb * xb).sum(axis=1, keepdims=True)
+        r2 += aa
+        rd = xb @ dt
+        rd -= ad
+        t = rd * inv_dd
+        np.clip(t, 0.0, 1.0, out=t)
+        rd *= 2.0
+        rd -= t * dd
+        rd *= t
+        r2 -= rd
+        best = np.argmin(r2, axis=1)
+        q[s0 : s0 + _BLOCK] = t[np.arange(len(xb)), best] * surf[best]
+    return q
+
+
+_BLOCK = 1024
 
 
 def _clusters(samples: np.ndarray, k: int) -> np.ndarray:
+    """Up to ``k`` colour clusters of ``samples`` (n, 3): the segmentation's deterministic
+    k-means on at most ~500 of them."""
     from skeleton.segmentation import _kmeans
 
     step = max(1, len(samples) // 500)
-    centres, _ = _kmeans(np.ascontiguousarray(samples[::step], dtype=np.float32), k)
+    centres, _ = _kmeans(np.ascontiguousarray(samples[::step], dtype=np.float32), k, iters=4)
     return np.asarray(centres, dtype=np.float32)
 
 
@@ -188,24 +212,44 @@ def trace_gap(
     size_px : float
         Garment size [full-resolution px].
     """
-    rows, cols = q.shape
-    empty = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
+    rows = q.shape[0]
     if not 0 <= start_row < rows:
-        return empty
-    qf = np.where(q >= Q_FLOOR, q, np.float32(0.0)).astype(np.float32)
+        return _EMPTY
+    last = min(rows, start_row + _start_rows(size_px, step_px))
+    start = find_gap_start(q[start_row:last], u, size_px=size_px, step_px=step_px)
+    if start is None:
+        return _EMPTY
+    k, a, b = start
+    return follow_gap(
+        q[start_row + k :], v[start_row + k :], u, a, b, step_px=step_px, size_px=size_px
+    )
+
+
+def _start_rows(size_px: float, step_px: tuple[float, float]) -> int:
+    return max(1, round(START_SEARCH_FRAC * size_px / step_px[1]))
+
+
+def find_gap_start(
+    q: np.ndarray, u: np.ndarray, *, size_px: float, step_px: tuple[float, float]
+) -> tuple[int, int, int] | None:
+    """Where a trace up the gap starts, among the rows ``q`` (surface shares, bottom up).
+
+    The row with the most open samples (``q >= 0.5``) within 0.15 size of the axis, and its
+    open run nearest to the axis: ``(row, first column, last column)``, or ``None`` when no
+    row is open near the axis.
+    """
+    cols = q.shape[1]
     mid = int(np.argmin(np.abs(u)))
     reach = max(2, round(0.15 * size_px / step_px[0]))
     lo, hi = max(mid - reach, 0), min(mid + reach + 1, cols)
-    last = min(rows, start_row + max(1, round(START_SEARCH_FRAC * size_px / step_px[1])))
-    # Start: the row just above the hems with the most open samples near the axis, at its
-    # open run nearest to the axis.
-    open_px = qf[start_row:last, lo:hi] >= 0.5
+    open_px = q[:, lo:hi] >= 0.5
     counts = np.count_nonzero(open_px, axis=1)
+    if counts.size == 0:
+        return None
     k = int(np.argmax(counts))
     if counts[k] == 0:
-        return empty
-    first = start_row + k
-    row = qf[first]
+        return None
+    row = q[k]
     open_cols = np.flatnonzero(open_px[k]) + lo
     c = int(open_cols[np.argmin(np.abs(open_cols - mid))])
     a, b = c, c
@@ -213,12 +257,33 @@ def trace_gap(
         a -= 1
     while b + 1 < cols and row[b + 1] >= 0.5:
         b += 1
+    return k, a, b
+
+
+def follow_gap(
+    q: np.ndarray,
+    v: np.ndarray,
+    u: np.ndarray,
+    a: int,
+    b: int,
+    *,
+    step_px: tuple[float, float],
+    size_px: float,
+) -> GapTrace:
+    """Follow the gap up from its open run ``a..b`` (columns) on the first row of ``q``.
+
+    Per row the width is the sum of the surface shares (those below ``Q_FLOOR`` count as 0)
+    in a window of the gap's last width plus 2 samples either side, around its last centre;
+    the centre moves to the shares' centroid. The trace ends when the width stays below
+    ``MIN_WIDTH_PX`` for ``END_GAP_FRAC``; the apex is :func:`gap_apex` of the widths.
+    """
+    rows, cols = q.shape
+    qf = np.where(q >= Q_FLOOR, q, np.float32(0.0)).astype(np.float32)
     # Per-row window sums from prefix sums: the loop does a handful of scalar operations.
-    sub = qf[first:]
-    zero = np.zeros((len(sub), 1), np.float64)
-    c0 = np.concatenate([zero, np.cumsum(sub, axis=1, dtype=np.float64)], axis=1).tolist()
+    zero = np.zeros((rows, 1), np.float64)
+    c0 = np.concatenate([zero, np.cumsum(qf, axis=1, dtype=np.float64)], axis=1).tolist()
     c1 = np.concatenate(
-        [zero, np.cumsum(sub * np.arange(cols, dtype=np.float32), axis=1, dtype=np.float64)],
+        [zero, np.cumsum(qf * np.arange(cols, dtype=np.float32), axis=1, dtype=np.float64)],
         axis=1,
     ).tolist()
     centre = 0.5 * (a + b)
@@ -227,14 +292,13 @@ def trace_gap(
     su = step_px[0]
     min_total = MIN_WIDTH_PX / su
     end_rows = max(_END_ROWS, round(END_GAP_FRAC * size_px / step_px[1]))
-    idx, widths, centres = [], [], []
+    widths, centres = [], []
     below = 0
-    for i in range(first, rows):
+    for i in range(rows):
         j0 = max(math.floor(centre - half - margin), 0)
         j1 = min(math.ceil(centre + half + margin) + 1, cols)
-        r0, r1 = c0[i - first], c1[i - first]
+        r0, r1 = c0[i], c1[i]
         total = r0[j1] - r0[j0]
-        idx.append(i)
         widths.append(total * su)
         if total >= min_total:
             centre = (r1[j1] - r1[j0]) / total
@@ -242,15 +306,17 @@ def trace_gap(
             below = 0
         else:
             below += 1
-            if below >= end_rows:
-                break
         centres.append(centre)
-    n = len(idx)
-    centres = [*centres, centre][:n]
-    v_arr = np.asarray(v)[idx]
+        if below >= end_rows:
+            break
+    n = len(widths)
+    v_arr = np.asarray(v[:n], dtype=float)
     w_arr = np.asarray(widths)
     c_arr = np.interp(np.asarray(centres), np.arange(cols), u)
     return GapTrace(v_arr, w_arr, c_arr, gap_apex(v_arr, w_arr))
+
+
+_EMPTY = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
 
 
 def _line_zero(v: np.ndarray, w: np.ndarray) -> float | None:
@@ -362,18 +428,16 @@ def crotch_from_image(
     if len(v) < 8 or len(u) < 8:
         return empty
     # Grid points at working resolution, then at full resolution.
-    low = (
-        frame.origin[None, None, :]
-        + (v * frame.size)[:, None, None] * frame.up[None, None, :]
-        + (u * frame.size)[None, :, None] * frame.right[None, None, :]
-    )
-    full = (low + 0.5) / scale - 0.5 + np.asarray(offset_xy)[None, None, :]
+    vv, uu = (v * frame.size).astype(np.float32), (u * frame.size).astype(np.float32)
+    ox, oy = float(frame.origin[0]), float(frame.origin[1])
+    (upx, upy), (rx, ry) = frame.up.astype(float), frame.right.astype(float)
+    lx = np.add.outer(vv * np.float32(upx) + np.float32(ox), uu * np.float32(rx))
+    ly = np.add.outer(vv * np.float32(upy) + np.float32(oy), uu * np.float32(ry))
+    inv = np.float32(1.0 / scale)
+    fx = (lx + np.float32(0.5)) * inv + np.float32(offset_xy[0] - 0.5)
+    fy = (ly + np.float32(0.5)) * inv + np.float32(offset_xy[1] - 0.5)
     rgb = cv2.remap(
-        np.asarray(image_rgb),
-        full[..., 0].astype(np.float32),
-        full[..., 1].astype(np.float32),
-        cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_REPLICATE,
+        np.asarray(image_rgb), fx, fy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
     ).astype(np.float32)
     cov = np.asarray(coverage, dtype=np.uint8)
     # Garment colours from the working mask (not only its fully covered pixels: the alpha
@@ -381,7 +445,6 @@ def crotch_from_image(
     # the segmentation filled would pass its surface off as garment.
     sure_garment = cv2.erode((cov >= 128).view(np.uint8), _CROSS3, iterations=2)
     sure_surface = 1 - cv2.dilate((cov > 0).view(np.uint8), _CROSS3)
-    lx, ly = low[..., 0].astype(np.float32), low[..., 1].astype(np.float32)
     gar = cv2.remap(sure_garment, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
     gar &= (np.abs(u) > GARMENT_MIN_U_FRAC)[None, :]
     sur = cv2.remap(sure_surface, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
@@ -389,13 +452,31 @@ def crotch_from_image(
         return empty
     surface_c = _clusters(rgb[sur], 4)
     garment_c = _clusters(rgb[gar], 3)
-    q = surface_share(rgb.reshape(-1, 3), surface_c, garment_c).reshape(len(v), len(u))
+
+    def share(block: np.ndarray) -> np.ndarray:
+        return surface_share(block.reshape(-1, 3), surface_c, garment_c).reshape(block.shape[:-1])
+
     # A garment whose own colours read as surface (a grey print on a grey floor) makes the
     # share meaningless: then the photo says nothing about the gap.
-    if np.count_nonzero(q[gar] >= 0.5) > MAX_GARMENT_AS_SURFACE * np.count_nonzero(gar):
+    g_px = rgb[gar]
+    g_px = g_px[:: max(1, len(g_px) // GUARD_SAMPLES)]
+    if np.count_nonzero(share(g_px) >= 0.5) > MAX_GARMENT_AS_SURFACE * len(g_px):
         return empty
+    # Strategy: the shares are computed where the trace needs them: across the band on the
+    # rows where it starts, then in a corridor around the gap (wide enough for its start).
     start_row = int(np.argmin(np.abs(v - v_start)))
-    return trace_gap(q, v, u, start_row=start_row, step_px=(su, sv), size_px=size_px)
+    step_px = (su, sv)
+    last = min(len(v), start_row + _start_rows(size_px, step_px))
+    start = find_gap_start(share(rgb[start_row:last]), u, size_px=size_px, step_px=step_px)
+    if start is None:
+        return empty
+    k, a, b = start
+    first = start_row + k
+    half_cols = max(round(CORRIDOR_FRAC * size_px / su), (b - a + 1) // 2 + 4)
+    mid = (a + b) // 2
+    j0, j1 = max(mid - half_cols, 0), min(mid + half_cols + 1, len(u))
+    q = share(rgb[first:, j0:j1])
+    return follow_gap(q, v[first:], u[j0:j1], a - j0, b - j0, step_px=step_px, size_px=size_px)
 
 
 def make_gap_probe(
