@@ -230,16 +230,7 @@ def shape_features(
     uv = frame.uv(pts)
     v_top, v_bottom = float(uv[:, 1].max()), float(uv[:, 1].min())
     height = max(v_top - v_bottom, 1e-6)
-    hit = cast_ray(mask, frame.origin, -frame.up)
-    v_gap = float(frame.uv(hit)[1])
-    below = uv[:, 1] < v_gap - 0.02
-    left = below & (uv[:, 0] < -0.02)
-    right = below & (uv[:, 0] > 0.02)
-    if left.any() and right.any():
-        v_low = max(float(uv[left, 1].min()), float(uv[right, 1].min()))
-        gap = max(v_gap - v_low, 0.0) / height
-    else:
-        gap = 0.0
+    gap = _gap_fraction(mask, frame, uv, height)
 
     def width(lo: float, hi: float) -> float:
         sel = (uv[:, 1] >= v_bottom + lo * height) & (uv[:, 1] <= v_bottom + hi * height)
@@ -256,6 +247,31 @@ def shape_features(
     return ShapeFeatures(
         gap=gap, width_ratio=ratio, height=height, leg_ratio=leg_ratio, neck_dip=neck_dip
     )
+
+
+def _gap_fraction(mask: np.ndarray, frame: Frame2D, uv: np.ndarray, height: float) -> float:
+    """The leg gap of :class:`ShapeFeatures` from the outline's garment coordinates ``uv``."""
+    hit = cast_ray(mask, frame.origin, -frame.up)
+    v_gap = float(frame.uv(hit)[1])
+    below = uv[:, 1] < v_gap - 0.02
+    left = below & (uv[:, 0] < -0.02)
+    right = below & (uv[:, 0] > 0.02)
+    if left.any() and right.any():
+        v_low = max(float(uv[left, 1].min()), float(uv[right, 1].min()))
+        return max(v_gap - v_low, 0.0) / height
+    return 0.0
+
+
+def leg_gap_fraction(
+    mask: np.ndarray, frame: Frame2D, *, boundary: np.ndarray | None = None
+) -> float:
+    """``ShapeFeatures.gap`` alone (the orientation of legged garments needs only it)."""
+    pts = boundary_points(mask) if boundary is None else boundary
+    if len(pts) == 0:
+        raise SegmentationError("the mask is empty")
+    uv = frame.uv(pts)
+    height = max(float(uv[:, 1].max()) - float(uv[:, 1].min()), 1e-6)
+    return _gap_fraction(mask, frame, uv, height)
 
 
 def infer_garment_class(
@@ -827,8 +843,8 @@ def orient_frame(
         return frame
     if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         m, mb = (mask, boundary) if strict_mask is None else (strict_mask, strict_boundary)
-        up_gap = shape_features(m, frame, boundary=mb).gap
-        down_gap = shape_features(m, flipped, boundary=mb).gap
+        up_gap = leg_gap_fraction(m, frame, boundary=mb)
+        down_gap = leg_gap_fraction(m, flipped, boundary=mb)
         return flipped if down_gap > up_gap + 0.15 else frame
     # Tops: the sleeves' junction lies above the centroid.
     chest_xy = _top_chest_xy(g, frame)

@@ -33,10 +33,10 @@ pixels at 640x480), only for legged garments and only when the pipeline segmente
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
 
 from skeleton.canonical import Frame2D, GapProbe
@@ -49,7 +49,7 @@ MAX_SIZE_STEPS = 170.0
 #: read as mostly surface.
 MAX_GARMENT_AS_SURFACE = 0.2
 #: Garment samples tested by that guard (at most about).
-GUARD_SAMPLES = 400
+GUARD_SAMPLES = 200
 #: Above its start, the trace sees a corridor this wide [size] either side of the gap
 #: (wider when the gap starts wider).
 CORRIDOR_FRAC = 0.07
@@ -129,62 +129,124 @@ def surface_share(
         blend ``q * s + (1 - q) * g`` is nearest to it, or two garment colours (q = 0: the
         edge of a stripe or a dot is no gap).
     """
-    x = np.asarray(pixels, dtype=np.float32)
-    s_c = np.asarray(surface_rgb, dtype=np.float32)
-    g_c = np.asarray(garment_rgb, dtype=np.float32)
-    # Every pair (start a, direction d): surface-garment blends and garment-garment blends.
-    starts, dirs, is_surface = [], [], []
-    for g in g_c:
-        for sc in s_c:
-            starts.append(g)
-            dirs.append(sc - g)
-            is_surface.append(True)
-    for i in range(len(g_c)):
-        for j in range(i + 1, len(g_c)):
-            starts.append(g_c[i])
-            dirs.append(g_c[j] - g_c[i])
-            is_surface.append(False)
-    a = np.array(starts, dtype=np.float32)  # (P, 3)
-    d = np.array(dirs, dtype=np.float32)
-    dd = np.maximum((d * d).sum(axis=1), np.float32(1e-6))  # (P,)
-    aa = (a * a).sum(axis=1)
-    ad = (a * d).sum(axis=1)
-    surf = np.asarray(is_surface, dtype=np.float32)
-    # Strategy: all pairs at once from two (n, 3) @ (3, P) products: with r = x - a,
-    # |r|^2 = |x|^2 - 2 x.a + |a|^2 and r.d = x.d - a.d; the blend parameter is
-    # t = clip(r.d / |d|^2) and the residual |r|^2 - 2 t r.d + t^2 |d|^2 (in blocks of
-    # pixels that keep the (block, P) temporaries in the cache).
-    q = np.empty(len(x), dtype=np.float32)
-    a2t, dt, inv_dd = (-2.0 * a).T.copy(), d.T.copy(), (1.0 / dd)[None, :]
-    for s0 in range(0, len(x), _BLOCK):
-        xb = x[s0 : s0 + _BLOCK]
-        r2 = xb @ a2t
-        r2 += (xb * xb).sum(axis=1, keepdims=True)
-        r2 += aa
-        rd = xb @ dt
-        rd -= ad
-        t = rd * inv_dd
-        np.clip(t, 0.0, 1.0, out=t)
-        rd *= 2.0
-        rd -= t * dd
-        rd *= t
-        r2 -= rd
-        best = np.argmin(r2, axis=1)
-        q[s0 : s0 + _BLOCK] = t[np.arange(len(xb)), best] * surf[best]
+    return BlendModel.fit(surface_rgb, garment_rgb).surface_share(pixels)
+
+
+@dataclass(frozen=True)
+class BlendModel:
+    """Every pair of colours a pixel may be a blend of (see :func:`surface_share`).
+
+    Pair ``p`` runs from colour ``start[p]`` along ``step[p]``; ``is_surface[p]`` says the
+    far end is a surface colour (else both are garment colours)."""
+
+    start: np.ndarray  # (P, 3)
+    step: np.ndarray  # (P, 3)
+    is_surface: np.ndarray  # (P,) float32 0/1
+
+    @classmethod
+    def fit(cls, surface_rgb: np.ndarray, garment_rgb: np.ndarray) -> BlendModel:
+        s_c = np.asarray(surface_rgb, dtype=np.float32).reshape(-1, 3)
+        g_c = np.asarray(garment_rgb, dtype=np.float32).reshape(-1, 3)
+        kg = len(g_c)
+        gi, si = np.meshgrid(np.arange(kg), np.arange(len(s_c)), indexing="ij")
+        ii, jj = np.triu_indices(kg, 1)
+        start = np.concatenate([g_c[gi.ravel()], g_c[ii]])
+        end = np.concatenate([s_c[si.ravel()], g_c[jj]])
+        surf = np.concatenate([np.ones(gi.size), np.zeros(len(ii))]).astype(np.float32)
+        return cls(start.astype(np.float32), (end - start).astype(np.float32), surf)
+
+    def surface_share(self, pixels: np.ndarray) -> np.ndarray:
+        """(n, 3) RGB -> (n,) float32 share of surface (:func:`surface_share`)."""
+        x = np.ascontiguousarray(np.asarray(pixels, dtype=np.float32).reshape(-1, 3))
+        return _share_kernel(x, self.start, self.step, self.is_surface)
+
+
+@numba.njit(cache=True, nogil=True)
+def _share_kernel(
+    x: np.ndarray, start: np.ndarray, step: np.ndarray, is_surface: np.ndarray
+) -> np.ndarray:  # pragma: no cover - compiled
+    """Per pixel the blend parameter of the pair with the least residual, times whether its
+    far end is a surface colour (compiled: one pass, no (n, P) temporaries)."""
+    n, npair = x.shape[0], start.shape[0]
+    inv_dd = np.empty(npair, np.float32)
+    for p in range(npair):
+        dd = step[p, 0] * step[p, 0] + step[p, 1] * step[p, 1] + step[p, 2] * step[p, 2]
+        inv_dd[p] = 1.0 / max(dd, np.float32(1e-6))
+    q = np.empty(n, np.float32)
+    for i in range(n):
+        best_r = np.float32(np.inf)
+        best_q = np.float32(0.0)
+        for p in range(npair):
+            r0 = x[i, 0] - start[p, 0]
+            r1 = x[i, 1] - start[p, 1]
+            r2 = x[i, 2] - start[p, 2]
+            t = (r0 * step[p, 0] + r1 * step[p, 1] + r2 * step[p, 2]) * inv_dd[p]
+            t = min(max(t, np.float32(0.0)), np.float32(1.0))
+            e0 = r0 - t * step[p, 0]
+            e1 = r1 - t * step[p, 1]
+            e2 = r2 - t * step[p, 2]
+            r = e0 * e0 + e1 * e1 + e2 * e2
+            if r < best_r:
+                best_r = r
+                best_q = t * is_surface[p]
+        q[i] = best_q
     return q
 
 
-_BLOCK = 1024
-
-
 def _clusters(samples: np.ndarray, k: int) -> np.ndarray:
-    """Up to ``k`` colour clusters of ``samples`` (n, 3): the segmentation's deterministic
-    k-means on at most ~500 of them."""
-    from skeleton.segmentation import _kmeans
+    """Up to ``k`` colour clusters of ``samples`` (n, 3): deterministic k-means on at most
+    ~500 of them (farthest-point initialisation from the median, as the segmentation's
+    background model does, then ``_KMEANS_ITERS`` Lloyd steps)."""
+    x = np.ascontiguousarray(samples[:: max(1, len(samples) // 500)], dtype=np.float32)
+    c0 = np.median(x, axis=0).astype(np.float32)
+    return np.asarray(_kmeans_kernel(x, c0, k, _KMEANS_ITERS))
 
-    step = max(1, len(samples) // 500)
-    centres, _ = _kmeans(np.ascontiguousarray(samples[::step], dtype=np.float32), k, iters=4)
-    return np.asarray(centres, dtype=np.float32)
+
+_KMEANS_ITERS = 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _kmeans_kernel(
+    x: np.ndarray, c0: np.ndarray, k: int, iters: int
+) -> np.ndarray:  # pragma: no cover - compiled
+    n = x.shape[0]
+    centres = np.empty((k, 3), np.float32)
+    centres[0] = c0
+    d2 = np.empty(n, np.float32)
+    for i in range(n):
+        d2[i] = (x[i, 0] - c0[0]) ** 2 + (x[i, 1] - c0[1]) ** 2 + (x[i, 2] - c0[2]) ** 2
+    m = 1
+    while m < k:
+        j = int(np.argmax(d2))
+        if d2[j] < 16.0:  # everything within 4 RGB units of a centre: enough clusters
+            break
+        centres[m] = x[j]
+        for i in range(n):
+            d = (x[i, 0] - x[j, 0]) ** 2 + (x[i, 1] - x[j, 1]) ** 2 + (x[i, 2] - x[j, 2]) ** 2
+            d2[i] = min(d2[i], d)
+        m += 1
+    c = centres[:m].copy()
+    for _ in range(iters):
+        sums = np.zeros((m, 3), np.float64)
+        counts = np.zeros(m, np.int64)
+        for i in range(n):
+            best, best_d = 0, np.inf
+            for j in range(m):
+                d = (x[i, 0] - c[j, 0]) ** 2 + (x[i, 1] - c[j, 1]) ** 2 + (x[i, 2] - c[j, 2]) ** 2
+                if d < best_d:
+                    best, best_d = j, d
+            counts[best] += 1
+            for ch in range(3):
+                sums[best, ch] += x[i, ch]
+        kept = 0
+        for j in range(m):
+            if counts[j] > 0:
+                for ch in range(3):
+                    c[kept, ch] = sums[j, ch] / counts[j]
+                kept += 1
+        c = c[:kept].copy()
+        m = kept
+    return c
 
 
 def trace_gap(
@@ -277,43 +339,58 @@ def follow_gap(
     the centre moves to the shares' centroid. The trace ends when the width stays below
     ``MIN_WIDTH_PX`` for ``END_GAP_FRAC``; the apex is :func:`gap_apex` of the widths.
     """
+    cols = q.shape[1]
+    end_rows = max(_END_ROWS, round(END_GAP_FRAC * size_px / step_px[1]))
+    n, widths, centres = _follow_kernel(
+        np.ascontiguousarray(q, dtype=np.float32),
+        a,
+        b,
+        float(step_px[0]),
+        float(Q_FLOOR),
+        float(MIN_WIDTH_PX),
+        int(end_rows),
+    )
+    v_arr = np.asarray(v[:n], dtype=float)
+    w_arr = np.asarray(widths[:n], dtype=float)
+    c_arr = np.interp(centres[:n], np.arange(cols), u)
+    return GapTrace(v_arr, w_arr, c_arr, gap_apex(v_arr, w_arr))
+
+
+@numba.njit(cache=True, nogil=True)
+def _follow_kernel(
+    q: np.ndarray, a: int, b: int, su: float, q_floor: float, min_width: float, end_rows: int
+) -> tuple[int, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     rows, cols = q.shape
-    qf = np.where(q >= Q_FLOOR, q, np.float32(0.0)).astype(np.float32)
-    # Per-row window sums from prefix sums: the loop does a handful of scalar operations.
-    zero = np.zeros((rows, 1), np.float64)
-    c0 = np.concatenate([zero, np.cumsum(qf, axis=1, dtype=np.float64)], axis=1).tolist()
-    c1 = np.concatenate(
-        [zero, np.cumsum(qf * np.arange(cols, dtype=np.float32), axis=1, dtype=np.float64)],
-        axis=1,
-    ).tolist()
+    widths = np.zeros(rows, np.float64)
+    centres = np.zeros(rows, np.float64)
     centre = 0.5 * (a + b)
     half = 0.5 * (b - a + 1)
     margin = 2.0
-    su = step_px[0]
-    min_total = MIN_WIDTH_PX / su
-    end_rows = max(_END_ROWS, round(END_GAP_FRAC * size_px / step_px[1]))
-    widths, centres = [], []
+    min_total = min_width / su
     below = 0
+    n = 0
     for i in range(rows):
-        j0 = max(math.floor(centre - half - margin), 0)
-        j1 = min(math.ceil(centre + half + margin) + 1, cols)
-        r0, r1 = c0[i], c1[i]
-        total = r0[j1] - r0[j0]
-        widths.append(total * su)
+        j0 = max(int(np.floor(centre - half - margin)), 0)
+        j1 = min(int(np.ceil(centre + half + margin)) + 1, cols)
+        total = 0.0
+        moment = 0.0
+        for j in range(j0, j1):
+            qq = q[i, j]
+            if qq >= q_floor:
+                total += qq
+                moment += qq * j
+        widths[i] = total * su
         if total >= min_total:
-            centre = (r1[j1] - r1[j0]) / total
+            centre = moment / total
             half = max(0.5 * total, 0.5)
             below = 0
         else:
             below += 1
-        centres.append(centre)
+        centres[i] = centre
+        n = i + 1
         if below >= end_rows:
             break
-    n = len(widths)
-    v_arr = np.asarray(v[:n], dtype=float)
-    w_arr = np.asarray(widths)
-    c_arr = np.interp(np.asarray(centres), np.arange(cols), u)
-    return GapTrace(v_arr, w_arr, c_arr, gap_apex(v_arr, w_arr))
+    return n, widths, centres
 
 
 _EMPTY = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
@@ -453,8 +530,10 @@ def crotch_from_image(
     surface_c = _clusters(rgb[sur], 4)
     garment_c = _clusters(rgb[gar], 3)
 
+    model = BlendModel.fit(surface_c, garment_c)
+
     def share(block: np.ndarray) -> np.ndarray:
-        return surface_share(block.reshape(-1, 3), surface_c, garment_c).reshape(block.shape[:-1])
+        return model.surface_share(block).reshape(block.shape[:-1])
 
     # A garment whose own colours read as surface (a grey print on a grey floor) makes the
     # share meaningless: then the photo says nothing about the gap.
