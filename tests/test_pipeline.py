@@ -140,10 +140,11 @@ def test_segment_side_is_validated() -> None:
         (GarmentClass.SHORT_SLEEVE_TOP, 10),
         (GarmentClass.LONG_SLEEVE_TOP, 10),
         (GarmentClass.SKIRT, 11),
-        # Measured on seeds 5000-5049: trousers 24/50, shorts 29/50 (6/50 and 19/50 before the
-        # leg gap was kept open); on these 12 seeds 6 and 6 (0 and 4 before).
-        (GarmentClass.TROUSERS, 4),
-        (GarmentClass.SHORTS, 5),
+        # Measured on seeds 5000-5049: trousers 47/50, shorts 50/50 since the crotch is read
+        # from the photo at full resolution (skeleton.leg_gap; 24/50 and 29/50 before, 6/50
+        # and 19/50 before the leg gap was kept open); on these 12 seeds 12 and 12.
+        (GarmentClass.TROUSERS, 11),
+        (GarmentClass.SHORTS, 11),
     ],
 )
 def test_segmented_images_give_every_part_within_ten_percent(

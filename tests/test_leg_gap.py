@@ -1,0 +1,219 @@
+"""The leg gap read from the photo at full resolution (skeleton.leg_gap)."""
+
+from __future__ import annotations
+
+import cv2
+import networkx as nx
+import numpy as np
+import pytest
+
+from skeleton.canonical import (
+    Frame2D,
+    assign_parts,
+    axis_runs,
+    estimate_frame,
+    leg_gap_fraction,
+    shape_features,
+)
+from skeleton.garment_classes import GarmentClass
+from skeleton.leg_gap import (
+    HIDDEN_WIDTH_PX,
+    MIN_WIDTH_PX,
+    crotch_from_image,
+    gap_apex,
+    make_gap_probe,
+    surface_share,
+    trace_gap,
+)
+from skeleton.pipeline import SkeletonOptions, build_graph, extract_skeleton
+from skeleton.synthetic import generate_garment
+from skeleton.thinning import crop_and_downscale
+
+SURFACE = np.array([60.0, 150.0, 70.0])
+RED = np.array([200.0, 40.0, 40.0])
+DARK = np.array([30.0, 30.0, 40.0])
+
+
+def test_surface_share_is_the_surface_fraction_of_a_surface_garment_blend() -> None:
+    px = np.array(
+        [
+            SURFACE,
+            RED,
+            0.3 * SURFACE + 0.7 * RED,
+            0.6 * SURFACE + 0.4 * DARK,
+            0.5 * RED + 0.5 * DARK,  # the edge of a stripe: no gap
+        ]
+    )
+    q = surface_share(px, SURFACE[None, :], np.stack([RED, DARK]))
+    assert q == pytest.approx([1.0, 0.0, 0.3, 0.6, 0.0], abs=0.02)
+
+
+def _wedge(v0: float, slope_px: float, v: np.ndarray) -> np.ndarray:
+    """Gap width [px] of a wedge with its apex at v0, as a renderer that hides
+    HIDDEN_WIDTH_PX of it shows it."""
+    return np.maximum(slope_px * (v0 - v) - HIDDEN_WIDTH_PX, 0.0)
+
+
+def test_apex_of_a_straight_wedge_is_where_its_width_line_ends() -> None:
+    v = np.arange(-0.8, 0.5, 0.02)
+    w = _wedge(0.3, 14.0, v)
+    apex = gap_apex(v, w)
+    assert apex is not None and abs(apex - 0.3) < 0.02
+
+
+def test_apex_ignores_a_fold_and_a_seam_that_continue_the_gap_up_the_body() -> None:
+    v = np.arange(-0.8, 0.46, 0.02)
+    # A gap narrowing to 3.5 px at v = 0.05, a fold's shadow beside it (8 px) and then a
+    # seam of about 1 px all the way up (as on a real pair of trousers).
+    w = np.where(v < 0.05, 3.5 + 40.0 * (0.05 - v), np.where(v < 0.15, 8.0, 1.0))
+    apex = gap_apex(v, w)
+    assert apex is not None and apex < 0.25
+    # Without the fold and the seam: about where the gap's line ends.
+    alone = gap_apex(v, np.where(v < 0.05, w, 0.0))
+    assert alone is not None and abs(alone - apex) < 0.1
+
+
+def test_apex_is_none_without_any_visible_gap() -> None:
+    v = np.arange(-0.5, 0.5, 0.02)
+    assert gap_apex(v, np.full(len(v), 0.5 * MIN_WIDTH_PX)) is None
+
+
+def test_trace_follows_a_gap_off_the_axis_to_its_apex() -> None:
+    rows, cols = 80, 61
+    v = np.linspace(-0.8, 0.4, rows)
+    u = np.linspace(-0.15, 0.15, cols)  # 0.005 size per column
+    q = np.zeros((rows, cols), np.float32)
+    centre_col = 38  # u = +0.04
+    for i, vi in enumerate(v):
+        # columns: a wedge reaching zero at v = 0.1, HIDDEN_WIDTH_PX narrower as rendered
+        half = 6.0 * (0.1 - vi) - 0.5 * HIDDEN_WIDTH_PX
+        if half > 0:
+            lo, hi = centre_col - half, centre_col + half
+            for j in range(cols):
+                q[i, j] = np.clip(min(j + 0.5, hi) - max(j - 0.5, lo), 0.0, 1.0)
+    trace = trace_gap(q, v, u, start_row=2, step_px=(1.0, 3.0), size_px=200.0)
+    assert trace.apex_v is not None
+    assert abs(trace.apex_v - 0.1) < 0.08
+    seen = trace.width_px >= MIN_WIDTH_PX
+    assert np.allclose(trace.centre_u[seen], u[centre_col], atol=0.006)
+
+
+def _striped_trousers_scene(
+    *, gap_hem_px: float = 14.0, garment_like_surface: bool = False
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """A 360x360 photo of a striped block with a narrow wedge between two legs (apex at
+    y = 100), rendered like the generator (anti-aliased polygon fill); the working
+    coverage has the gap filled, as a segmentation of striped legs does. Returns the image,
+    the coverage at a third of the resolution and the apex's y [px]."""
+    h = w = 360
+    hem_y, apex_y, cx = 320.0, 100.0, 180.0
+    outline = np.array(
+        [
+            [110, 40],
+            [250, 40],
+            [250, hem_y],
+            [cx + gap_hem_px / 2, hem_y],
+            [cx, apex_y],
+            [cx - gap_hem_px / 2, hem_y],
+            [110, hem_y],
+        ]
+    )
+    alpha = np.zeros((h, w), np.uint8)
+    cv2.fillPoly(alpha, [np.round(outline * 16).astype(np.int32)], 255, cv2.LINE_AA, shift=4)
+    yy = np.arange(h)[:, None, None]
+    second = SURFACE if garment_like_surface else DARK
+    look = np.where((yy // 9) % 2 == 0, RED, second) * np.ones((1, w, 1))
+    a = alpha[..., None].astype(float) / 255.0
+    img = np.clip(SURFACE * (1.0 - a) + look * a, 0, 255).astype(np.uint8)
+    filled = np.zeros((h, w), np.uint8)
+    block = np.array([[110, 40], [250, 40], [250, hem_y], [110, hem_y]])
+    cv2.fillPoly(filled, [block.astype(np.int32)], 255)
+    # The outer outline is that of the block; the gap is filled, except its widest bottom.
+    cv2.fillPoly(
+        filled,
+        [np.array([[cx - 5, hem_y], [cx, 290], [cx + 5, hem_y]], dtype=np.int32)],
+        0,
+    )
+    cov = cv2.resize(filled, (w // 3, h // 3), interpolation=cv2.INTER_AREA)
+    return img, cov, apex_y
+
+
+def _probe_scene(img: np.ndarray, cov: np.ndarray) -> tuple[tuple[float, float] | None, Frame2D]:
+    """The crotch ``(u, v)`` that :func:`make_gap_probe` reads from the scene, and the frame."""
+    mask_low = cov >= 128
+    frame = estimate_frame(mask_low)
+    runs = axis_runs(mask_low, frame)
+    uv = frame.uv(np.stack(np.nonzero(mask_low)[::-1], axis=1).astype(float))
+    probe = make_gap_probe(img, cov, scale=1 / 3, offset_xy=(0.0, 0.0))
+    return probe(frame, float(uv[:, 1].min()), runs[0][1], runs[0][0] - 0.15), frame
+
+
+def test_photo_shows_the_crotch_of_striped_legs_whose_gap_the_mask_filled() -> None:
+    img, cov, apex_y = _striped_trousers_scene()
+    seen, frame = _probe_scene(img, cov)
+    assert seen is not None
+    u, v = seen
+    xy = frame.origin + frame.size * (u * frame.right + v * frame.up)
+    x_full, y_full = (xy + 0.5) * 3 - 0.5
+    size_full = frame.size * 3
+    # The mask's own gap ends 0.2 size lower (y = 290).
+    assert abs(y_full - apex_y) < 0.05 * size_full
+    assert abs(x_full - 180.0) < 0.02 * size_full
+
+
+def test_photo_is_not_read_when_the_garment_wears_the_surface_colour() -> None:
+    img, cov, _ = _striped_trousers_scene(garment_like_surface=True)
+    seen, _ = _probe_scene(img, cov)
+    assert seen is None
+
+
+def test_crotch_from_image_gives_no_trace_for_an_empty_band() -> None:
+    img, cov, _ = _striped_trousers_scene()
+    frame = estimate_frame(cov >= 128)
+    trace = crotch_from_image(
+        img, cov, frame, scale=1 / 3, offset_xy=(0.0, 0.0), v_start=0.2, v_max=0.1
+    )
+    assert trace.apex_v is None and len(trace.v) == 0
+
+
+def _trousers_graph(seed: int) -> tuple[np.ndarray, nx.MultiGraph, Frame2D]:
+    gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(seed))
+    low, _, _ = crop_and_downscale(gm.mask, max_side_px=112)
+    mask_low = low > 0
+    g, frame = build_graph(mask_low, SkeletonOptions())
+    return mask_low, g, frame
+
+
+def test_crotch_goes_where_the_gap_probe_saw_it() -> None:
+    mask_low, g, frame = _trousers_graph(7)
+    seen = (0.02, 0.1)
+    parts = assign_parts(g, mask_low, frame, GarmentClass.TROUSERS, gap_probe=lambda *_args: seen)
+    xy = np.asarray(g.nodes[parts["crotch"]]["xy"])
+    assert frame.uv(xy) == pytest.approx(seen, abs=1e-6)
+
+
+def test_without_an_answer_from_the_probe_the_crotch_is_the_masks() -> None:
+    mask_low, g, frame = _trousers_graph(7)
+    mask_low2, g2, frame2 = _trousers_graph(7)
+    parts = assign_parts(g, mask_low, frame, GarmentClass.TROUSERS, gap_probe=lambda *_args: None)
+    parts2 = assign_parts(g2, mask_low2, frame2, GarmentClass.TROUSERS)
+    assert np.allclose(g.nodes[parts["crotch"]]["xy"], g2.nodes[parts2["crotch"]]["xy"])
+
+
+@pytest.mark.parametrize("cls", [GarmentClass.TROUSERS, GarmentClass.SHORTS, GarmentClass.SKIRT])
+def test_leg_gap_fraction_is_the_gap_of_the_shape_features(cls: GarmentClass) -> None:
+    for seed in range(3):
+        gm = generate_garment(cls, np.random.default_rng(seed))
+        frame = estimate_frame(gm.mask)
+        for f in (frame, frame.flipped()):
+            assert leg_gap_fraction(gm.mask, f) == shape_features(gm.mask, f).gap
+
+
+def test_segmented_striped_trousers_get_their_crotch_from_the_photo() -> None:
+    # Seed 5006: striped legs on a floor; the segmentation fills the leg gap's top half.
+    gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(5006))
+    sk = extract_skeleton(gm.image_rgb, garment_class=GarmentClass.TROUSERS)
+    crotch = sk.node_by_part("crotch")
+    assert crotch is not None
+    size = float(np.sqrt(gm.mask.sum()))
+    assert np.hypot(*(np.asarray(crotch.xy) - gm.parts_xy["crotch"])) < 0.1 * size
