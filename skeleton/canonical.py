@@ -451,6 +451,32 @@ def sleeve_opening(
     return np.asarray(slab.mean(axis=0), dtype=float)
 
 
+def _major_axis(d: np.ndarray) -> np.ndarray | None:
+    """The unit principal axis of centred points ``d`` (n, 2) when the spread along it is
+    more than 4 times the spread across (a clearly elongated region), else ``None``.
+
+    The 2x2 covariance's eigen decomposition in closed form (``np.cov`` and ``eigh`` cost
+    more in call overhead than the arithmetic)."""
+    n = len(d)
+    if n < 2:
+        return None
+    dx, dy = d[:, 0], d[:, 1]
+    sxx, syy, sxy = float(dx @ dx) / (n - 1), float(dy @ dy) / (n - 1), float(dx @ dy) / (n - 1)
+    half_tr = 0.5 * (sxx + syy)
+    disc = math.sqrt(max(half_tr * half_tr - (sxx * syy - sxy * sxy), 0.0))
+    lam1, lam0 = half_tr + disc, half_tr - disc
+    if not lam1 > 4.0 * max(lam0, 1e-9):
+        return None
+    # (lam1 - syy, sxy) and (sxy, lam1 - sxx) are both eigenvectors; take the better scaled.
+    v1 = np.array([lam1 - syy, sxy])
+    v2 = np.array([sxy, lam1 - sxx])
+    v = v1 if float(v1 @ v1) >= float(v2 @ v2) else v2
+    norm = float(np.hypot(v[0], v[1]))
+    if norm < 1e-12:
+        return np.array([1.0, 0.0]) if sxx >= syy else np.array([0.0, 1.0])
+    return np.asarray(v / norm, dtype=float)
+
+
 def leg_opening(
     mask: np.ndarray,
     frame: Frame2D,
@@ -483,14 +509,14 @@ def leg_opening(
     p = pts[sel]
     c = p.mean(axis=0)
     down = -frame.up
-    cov = np.cov((p - c).T)
-    evals, evecs = np.linalg.eigh(cov)
+    d = p - c
     a = down
-    if evals[1] > 4.0 * max(evals[0], 1e-9):
-        major = evecs[:, 1] * (1.0 if evecs[:, 1] @ down >= 0 else -1.0)
+    major = _major_axis(d)
+    if major is not None:
+        major = major * (1.0 if major @ down >= 0 else -1.0)
         if major @ down > math.cos(math.radians(40.0)):
             a = major
-    proj = (p - c) @ a
+    proj = d @ a
     if a is down:
         # A short leg: its hem may slant (real shorts) and its lowest pixels gather at one
         # corner, so the opening is the hem point in the middle of the leg's width over its
