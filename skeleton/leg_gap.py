@@ -145,14 +145,19 @@ class BlendModel:
 
     @classmethod
     def fit(cls, surface_rgb: np.ndarray, garment_rgb: np.ndarray) -> BlendModel:
-        s_c = np.asarray(surface_rgb, dtype=np.float32).reshape(-1, 3)
-        g_c = np.asarray(garment_rgb, dtype=np.float32).reshape(-1, 3)
-        kg = len(g_c)
-        gi, si = np.meshgrid(np.arange(kg), np.arange(len(s_c)), indexing="ij")
-        ii, jj = np.triu_indices(kg, 1)
-        start = np.concatenate([g_c[gi.ravel()], g_c[ii]])
-        end = np.concatenate([s_c[si.ravel()], g_c[jj]])
-        surf = np.concatenate([np.ones(gi.size), np.zeros(len(ii))]).astype(np.float32)
+        s_c = np.asarray(surface_rgb, dtype=np.float32).reshape(-1, 3).tolist()
+        g_c = np.asarray(garment_rgb, dtype=np.float32).reshape(-1, 3).tolist()
+        starts = [g for g in g_c for _ in s_c]
+        ends = [sc for _ in g_c for sc in s_c]
+        flags = [1.0] * len(starts)
+        for i in range(len(g_c)):
+            for j in range(i + 1, len(g_c)):
+                starts.append(g_c[i])
+                ends.append(g_c[j])
+                flags.append(0.0)
+        start = np.array(starts, dtype=np.float32).reshape(-1, 3)
+        end = np.array(ends, dtype=np.float32).reshape(-1, 3)
+        surf = np.array(flags, dtype=np.float32)
         return cls(start.astype(np.float32), (end - start).astype(np.float32), surf)
 
     def surface_share(self, pixels: np.ndarray) -> np.ndarray:
@@ -198,19 +203,19 @@ def _clusters(samples: np.ndarray, k: int) -> np.ndarray:
     ~500 of them (farthest-point initialisation from the median, as the segmentation's
     background model does, then ``_KMEANS_ITERS`` Lloyd steps)."""
     x = np.ascontiguousarray(samples[:: max(1, len(samples) // 500)], dtype=np.float32)
-    c0 = np.median(x, axis=0).astype(np.float32)
-    return np.asarray(_kmeans_kernel(x, c0, k, _KMEANS_ITERS))
+    return np.asarray(_kmeans_kernel(x, k, _KMEANS_ITERS))
 
 
 _KMEANS_ITERS = 2
 
 
 @numba.njit(cache=True, nogil=True)
-def _kmeans_kernel(
-    x: np.ndarray, c0: np.ndarray, k: int, iters: int
-) -> np.ndarray:  # pragma: no cover - compiled
+def _kmeans_kernel(x: np.ndarray, k: int, iters: int) -> np.ndarray:  # pragma: no cover - compiled
     n = x.shape[0]
     centres = np.empty((k, 3), np.float32)
+    c0 = np.empty(3, np.float32)
+    for ch in range(3):
+        c0[ch] = np.median(x[:, ch])
     centres[0] = c0
     d2 = np.empty(n, np.float32)
     for i in range(n):
