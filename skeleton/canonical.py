@@ -871,7 +871,17 @@ def orient_frame(
         m, mb = (mask, boundary) if strict_mask is None else (strict_mask, strict_boundary)
         up_gap = leg_gap_fraction(m, frame, boundary=mb)
         down_gap = leg_gap_fraction(m, flipped, boundary=mb)
-        return flipped if down_gap > up_gap + 0.15 else frame
+        if not down_gap > up_gap + 0.15:
+            return frame
+        if strict_mask is None:
+            return flipped
+        # The strict mask keeps a narrow leg gap open, but shading can notch it too (a fold
+        # down a white waistband): then the ray from the centroid leaves it early and the
+        # waist looks like a gap. The loose mask has no such notch; it must not show the
+        # legs' gap the other way round.
+        loose_up = leg_gap_fraction(mask, frame, boundary=boundary)
+        loose_down = leg_gap_fraction(mask, flipped, boundary=boundary)
+        return frame if loose_up > loose_down + 0.15 else flipped
     # Tops: the sleeves' junction lies above the centroid.
     chest_xy = _top_chest_xy(g, frame)
     if chest_xy is not None and frame.uv(chest_xy)[1] < -0.15:

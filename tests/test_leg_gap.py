@@ -13,6 +13,7 @@ from skeleton.canonical import (
     axis_runs,
     estimate_frame,
     leg_gap_fraction,
+    orient_frame,
     shape_features,
 )
 from skeleton.garment_classes import GarmentClass
@@ -217,3 +218,25 @@ def test_segmented_striped_trousers_get_their_crotch_from_the_photo() -> None:
     assert crotch is not None
     size = float(np.sqrt(gm.mask.sum()))
     assert np.hypot(*(np.asarray(crotch.xy) - gm.parts_xy["crotch"])) < 0.1 * size
+
+
+def test_a_notch_down_the_waist_of_the_strict_mask_does_not_turn_trousers_upside_down() -> None:
+    # Hand-made shorts-like trousers: a tall waist block over two short legs 4 px apart.
+    mask = np.zeros((100, 60), bool)
+    mask[5:75, 10:50] = True
+    mask[75:95, 10:28] = True
+    mask[75:95, 32:50] = True
+    g, frame = build_graph(mask, SkeletonOptions())
+    assert frame.up[1] < 0  # image up
+    # Shading down the middle of a white waistband: the strict mask (pixels fully covered)
+    # loses a line from the waist down to just above the centroid.
+    strict = mask.copy()
+    strict[5 : int(frame.origin[1]) - 2, 29:31] = False
+    assert leg_gap_fraction(strict, frame.flipped()) > leg_gap_fraction(strict, frame) + 0.15
+    oriented = orient_frame(g, mask, frame, GarmentClass.TROUSERS, strict_mask=strict)
+    assert oriented.up @ frame.up > 0
+    # The same trousers upside down are still turned round.
+    flipped = orient_frame(
+        g, mask[::-1], estimate_frame(mask[::-1]), GarmentClass.TROUSERS, strict_mask=mask[::-1]
+    )
+    assert flipped.up[1] > 0
