@@ -250,8 +250,22 @@ def shape_features(
 
 
 def _gap_fraction(mask: np.ndarray, frame: Frame2D, uv: np.ndarray, height: float) -> float:
-    """The leg gap of :class:`ShapeFeatures` from the outline's garment coordinates ``uv``."""
-    hit = cast_ray(mask, frame.origin, -frame.up)
+    """The leg gap of :class:`ShapeFeatures` from the outline's garment coordinates ``uv``.
+
+    The ray down the axis starts at the centroid; the centroid of long-legged trousers lies
+    in the gap between the legs, and then the ray starts at the top of the gap, found by
+    going up the axis into the garment (when going up never enters it, "up" points to the
+    hems: no gap this way up)."""
+    start = frame.origin
+    if not _inside(mask, start[None, :])[0]:
+        reach = float(np.hypot(*mask.shape))
+        t = np.arange(0.5, reach, 0.5)
+        pts = start[None, :] + t[:, None] * frame.up[None, :]
+        inside = _inside(mask, pts)
+        if not inside.any():
+            return 0.0
+        start = pts[int(np.argmax(inside))]
+    hit = cast_ray(mask, start, -frame.up)
     v_gap = float(frame.uv(hit)[1])
     below = uv[:, 1] < v_gap - 0.02
     left = below & (uv[:, 0] < -0.02)
