@@ -71,7 +71,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 
 import cv2
@@ -138,6 +138,14 @@ class Frame2D:
 
     def flipped(self) -> Frame2D:
         return Frame2D(self.origin, -self.up, self.size)
+
+
+#: ``probe(frame, v_low, v_gap, v_max) -> (u, v)`` [size units]: the crotch of trousers or
+#: shorts read from another source than the working mask (the photo at full resolution,
+#: :func:`skeleton.leg_gap.make_gap_probe`), or ``None`` when that source shows no gap.
+#: ``v_low`` = the higher of the legs' lowest points, ``v_gap`` = the top of the gap on the
+#: strict mask, ``v_max`` = the highest level the crotch may have (below the waist).
+GapProbe = Callable[[Frame2D, float, float, float], tuple[float, float] | None]
 
 
 def mask_points(mask: np.ndarray) -> np.ndarray:
@@ -244,16 +252,7 @@ def shape_features(
     uv = frame.uv(pts)
     v_top, v_bottom = float(uv[:, 1].max()), float(uv[:, 1].min())
     height = max(v_top - v_bottom, 1e-6)
-    hit = cast_ray(mask, frame.origin, -frame.up)
-    v_gap = float(frame.uv(hit)[1])
-    below = uv[:, 1] < v_gap - 0.02
-    left = below & (uv[:, 0] < -0.02)
-    right = below & (uv[:, 0] > 0.02)
-    if left.any() and right.any():
-        v_low = max(float(uv[left, 1].min()), float(uv[right, 1].min()))
-        gap = max(v_gap - v_low, 0.0) / height
-    else:
-        gap = 0.0
+    gap = _gap_fraction(mask, frame, uv, height)
 
     def width(lo: float, hi: float) -> float:
         sel = (uv[:, 1] >= v_bottom + lo * height) & (uv[:, 1] <= v_bottom + hi * height)
@@ -270,6 +269,45 @@ def shape_features(
     return ShapeFeatures(
         gap=gap, width_ratio=ratio, height=height, leg_ratio=leg_ratio, neck_dip=neck_dip
     )
+
+
+def _gap_fraction(mask: np.ndarray, frame: Frame2D, uv: np.ndarray, height: float) -> float:
+    """The leg gap of :class:`ShapeFeatures` from the outline's garment coordinates ``uv``.
+
+    The ray down the axis starts at the centroid; the centroid of long-legged trousers lies
+    in the gap between the legs, and then the ray starts at the top of the gap, found by
+    going up the axis into the garment (when going up never enters it, "up" points to the
+    hems: no gap this way up)."""
+    start = frame.origin
+    if not _inside(mask, start[None, :])[0]:
+        reach = float(np.hypot(*mask.shape))
+        t = np.arange(0.5, reach, 0.5)
+        pts = start[None, :] + t[:, None] * frame.up[None, :]
+        inside = _inside(mask, pts)
+        if not inside.any():
+            return 0.0
+        start = pts[int(np.argmax(inside))]
+    hit = cast_ray(mask, start, -frame.up)
+    v_gap = float(frame.uv(hit)[1])
+    below = uv[:, 1] < v_gap - 0.02
+    left = below & (uv[:, 0] < -0.02)
+    right = below & (uv[:, 0] > 0.02)
+    if left.any() and right.any():
+        v_low = max(float(uv[left, 1].min()), float(uv[right, 1].min()))
+        return max(v_gap - v_low, 0.0) / height
+    return 0.0
+
+
+def leg_gap_fraction(
+    mask: np.ndarray, frame: Frame2D, *, boundary: np.ndarray | None = None
+) -> float:
+    """``ShapeFeatures.gap`` alone (the orientation of legged garments needs only it)."""
+    pts = boundary_points(mask) if boundary is None else boundary
+    if len(pts) == 0:
+        raise SegmentationError("the mask is empty")
+    uv = frame.uv(pts)
+    height = max(float(uv[:, 1].max()) - float(uv[:, 1].min()), 1e-6)
+    return _gap_fraction(mask, frame, uv, height)
 
 
 def infer_garment_class(
@@ -588,6 +626,32 @@ def sleeve_opening(
     return np.asarray(slab.mean(axis=0), dtype=float)
 
 
+def _major_axis(d: np.ndarray) -> np.ndarray | None:
+    """The unit principal axis of centred points ``d`` (n, 2) when the spread along it is
+    more than 4 times the spread across (a clearly elongated region), else ``None``.
+
+    The 2x2 covariance's eigen decomposition in closed form (``np.cov`` and ``eigh`` cost
+    more in call overhead than the arithmetic)."""
+    n = len(d)
+    if n < 2:
+        return None
+    dx, dy = d[:, 0], d[:, 1]
+    sxx, syy, sxy = float(dx @ dx) / (n - 1), float(dy @ dy) / (n - 1), float(dx @ dy) / (n - 1)
+    half_tr = 0.5 * (sxx + syy)
+    disc = math.sqrt(max(half_tr * half_tr - (sxx * syy - sxy * sxy), 0.0))
+    lam1, lam0 = half_tr + disc, half_tr - disc
+    if not lam1 > 4.0 * max(lam0, 1e-9):
+        return None
+    # (lam1 - syy, sxy) and (sxy, lam1 - sxx) are both eigenvectors; take the better scaled.
+    v1 = np.array([lam1 - syy, sxy])
+    v2 = np.array([sxy, lam1 - sxx])
+    v = v1 if float(v1 @ v1) >= float(v2 @ v2) else v2
+    norm = float(np.hypot(v[0], v[1]))
+    if norm < 1e-12:
+        return np.array([1.0, 0.0]) if sxx >= syy else np.array([0.0, 1.0])
+    return np.asarray(v / norm, dtype=float)
+
+
 def leg_opening(
     mask: np.ndarray,
     frame: Frame2D,
@@ -595,6 +659,7 @@ def leg_opening(
     side: float,
     *,
     pts: np.ndarray | None = None,
+    uv: np.ndarray | None = None,
 ) -> np.ndarray | None:
     """Centre [px] of the leg opening on one side (``side`` -1 left, +1 right) of trousers.
 
@@ -606,25 +671,27 @@ def leg_opening(
     returned; for a short leg, whose hem may slant, the hem point below the middle of the
     leg's width over its lowest 0.1 size. Either way the middle of the opening, not the
     corner that Lee's forking branch runs to. ``None`` when there is no leg region of
-    reasonable size.
+    reasonable size. ``pts`` = :func:`mask_points` of ``mask`` and ``uv`` = their garment
+    coordinates, when the caller has them.
     """
     if pts is None:
         pts = mask_points(mask)
-    uv = frame.uv(pts)
+    if uv is None:
+        uv = frame.uv(pts)
     sel = (uv[:, 1] < v_crotch - 0.02) & (side * uv[:, 0] > 0.0)
     if np.count_nonzero(sel) < max(20, 0.01 * len(pts)):
         return None
     p = pts[sel]
     c = p.mean(axis=0)
     down = -frame.up
-    cov = np.cov((p - c).T)
-    evals, evecs = np.linalg.eigh(cov)
+    d = p - c
     a = down
-    if evals[1] > 4.0 * max(evals[0], 1e-9):
-        major = evecs[:, 1] * (1.0 if evecs[:, 1] @ down >= 0 else -1.0)
+    major = _major_axis(d)
+    if major is not None:
+        major = major * (1.0 if major @ down >= 0 else -1.0)
         if major @ down > math.cos(math.radians(40.0)):
             a = major
-    proj = (p - c) @ a
+    proj = d @ a
     if a is down:
         # A short leg: its hem may slant (real shorts) and its lowest pixels gather at one
         # corner, so the opening is the hem point in the middle of the leg's width over its
@@ -906,6 +973,7 @@ def assign_parts(
     strict_mask: np.ndarray | None = None,
     coverage: np.ndarray | None = None,
     pts: np.ndarray | None = None,
+    gap_probe: GapProbe | None = None,
 ) -> dict[str, Hashable]:
     """Find (or add) the node of every part of ``PARTS[garment_class]``; edits ``g``.
 
@@ -974,34 +1042,42 @@ def assign_parts(
     elif garment_class in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         runs = axis_runs(mask if strict_mask is None else strict_mask, frame)
         v_crotch = runs[0][1] if runs else 0.0
-        if runs and coverage is not None:
-            # The crotch stays at least 0.15 size below the top of the axis (the waist).
-            v_crotch = crotch_apex(coverage, frame, v_crotch, v_max=runs[0][0] - 0.15)
-        # Legs lying against each other hide the gap (the outline shows at most a notch at
-        # the hem): the crotch is then put MIN_INSEAM_FRAC above the legs' lowest points, a
-        # prior (an inseam is never shorter than that), not a measurement.
         if pts is None:
             pts = mask_points(mask)
         uv_all = frame.uv(pts)
         left, right = uv_all[:, 0] < 0, uv_all[:, 0] > 0
+        both = bool(left.any() and right.any())
+        v_low = max(float(uv_all[left, 1].min()), float(uv_all[right, 1].min())) if both else 0.0
+        u_crotch = 0.0
+        # The crotch stays at least 0.15 size below the top of the axis (the waist). The
+        # photo, when the caller can read it (``gap_probe``), sees the gap's narrow top that
+        # every mask loses; else the coverage's sub-pixel gap width is extrapolated.
+        seen = None
+        if gap_probe is not None and runs and both:
+            seen = gap_probe(frame, v_low, v_crotch, runs[0][0] - 0.15)
+        if seen is not None:
+            u_crotch, v_crotch = seen
+        elif runs and coverage is not None:
+            v_crotch = crotch_apex(coverage, frame, v_crotch, v_max=runs[0][0] - 0.15)
+        # Legs lying against each other hide the gap (the outline shows at most a notch at
+        # the hem): the crotch is then put MIN_INSEAM_FRAC above the legs' lowest points, a
+        # prior (an inseam is never shorter than that), not a measurement.
         hidden = False
-        if left.any() and right.any():
-            v_low = max(float(uv_all[left, 1].min()), float(uv_all[right, 1].min()))
-            if v_crotch < v_low + MIN_INSEAM_FRAC:
-                v_crotch, hidden = v_low + MIN_INSEAM_FRAC, True
+        if both and v_crotch < v_low + MIN_INSEAM_FRAC:
+            v_crotch, hidden = v_low + MIN_INSEAM_FRAC, True
         pair = _pick_pair(g, frame, 0.3, -0.3, 1.0)
         if pair is None or any(frame.uv(_xy(g, v))[1] > v_crotch - 0.05 for v in pair):
             pair = _add_leg_ends(g, mask, frame, v_crotch, tol=tol, snap=snap)
         parts["left_leg_end"], parts["right_leg_end"] = pair
         crotch = _junction_between(g, frame, *pair, prefer_high=False)
         for side, name in ((-1.0, "left_leg_end"), (1.0, "right_leg_end")):
-            end = leg_opening(mask, frame, v_crotch, side, pts=pts)
+            end = leg_opening(mask, frame, v_crotch, side, pts=pts, uv=uv_all)
             if end is not None:
                 move_end_to(g, parts[name], end)
         # The fold picks at the crotch point of the outline: the bottom of the axis's top run
         # (from the waist down to the top of the leg gap), measured on the strict mask.
         if runs or hidden:
-            hit = _axis_point(frame, v_crotch)
+            hit = _axis_point(frame, v_crotch) + u_crotch * frame.size * frame.right
         else:
             hit = cast_ray(mask, _xy(g, crotch), -frame.up)
         set_node_xy(g, crotch, (float(hit[0]), float(hit[1])))
@@ -1053,9 +1129,19 @@ def orient_frame(
         return frame
     if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         m, mb = (mask, boundary) if strict_mask is None else (strict_mask, strict_boundary)
-        up_gap = shape_features(m, frame, boundary=mb).gap
-        down_gap = shape_features(m, flipped, boundary=mb).gap
-        return flipped if down_gap > up_gap + 0.15 else frame
+        up_gap = leg_gap_fraction(m, frame, boundary=mb)
+        down_gap = leg_gap_fraction(m, flipped, boundary=mb)
+        if not down_gap > up_gap + 0.15:
+            return frame
+        if strict_mask is None:
+            return flipped
+        # The strict mask keeps a narrow leg gap open, but shading can notch it too (a fold
+        # down a white waistband): then the ray from the centroid leaves it early and the
+        # waist looks like a gap. The loose mask has no such notch; it must not show the
+        # legs' gap the other way round.
+        loose_up = leg_gap_fraction(mask, frame, boundary=boundary)
+        loose_down = leg_gap_fraction(mask, flipped, boundary=boundary)
+        return frame if loose_up > loose_down + 0.15 else flipped
     # Tops: the sleeves' junction lies above the centroid.
     chest_xy = _top_chest_xy(g, frame)
     if chest_xy is not None and frame.uv(chest_xy)[1] < -0.15:

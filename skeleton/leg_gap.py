@@ -1,0 +1,596 @@
+"""The leg gap of trousers and shorts read from the photo at full resolution.
+
+Why: the crotch, where a fold of trousers picks, is the apex of the wedge between the two
+inner leg edges. Flat legs lie close together, so the wedge is a few full-resolution pixels
+wide at the hem and narrows to nothing over the top third of the inseam. The segmentation
+works at about a third of a 640x480 photo's resolution: there the top half of the wedge is
+less than a pixel wide, and on striped, dotted or printed legs (whose texture cue measures a
+window) the whole gap can vanish. Every estimate from the working resolution then puts the
+crotch 0.1-0.5 size too low. The photo itself still shows the gap: its pixels are blends of
+the surface seen through it and the legs on either side, and the blend's share of surface,
+added up across a row, is the gap's width with sub-pixel accuracy (an anti-aliased edge, a
+blur or a downscaling all keep that integral).
+
+Strategy (:func:`crotch_from_image`), in the garment frame (u right, v up, unit = size):
+
+1. sample the photo on a grid aligned with the garment's axis (``cv2.remap``, about one
+   full-resolution pixel per step) over a band around the axis, from below the legs' hems up
+   to the waist;
+2. colours: a few clusters of the surely-garment pixels of the band (the working mask,
+   eroded) and of the surely-surface ones (outside the dilated mask: below the hems and in
+   the part of the gap the segmentation saw);
+3. every pixel's surface share ``q``: the pixel is explained as a blend of the best pair of
+   one surface and one garment colour, or of two garment colours (a stripe's edge, ``q = 0``);
+4. trace the gap up from the hems: per row, the gap's width is the sum of ``q`` in a window
+   around its centre (which follows the gap, so a leg gap off the axis is traced too), until
+   it stays below a fraction of a pixel; the apex is where a line fitted to the width over
+   the gap's upper part reaches zero, at most a little above the last row where the gap was
+   seen.
+
+Cost: one remap and a few vectorised passes over a band of ~0.4 x 1.2 size (about 10-20k
+pixels at 640x480), only for legged garments and only when the pipeline segmented the image.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numba
+import numpy as np
+
+from skeleton.canonical import Frame2D, GapProbe
+
+#: Half width of the sampled band around the axis [size].
+BAND_HALF_WIDTH_FRAC = 0.16
+#: Longest extent of the garment (its size) in sampling steps: ~1 full-res px at 640x480.
+MAX_SIZE_STEPS = 170.0
+#: The photo is not used when more than this share of the garment's own samples in the band
+#: read as mostly surface.
+MAX_GARMENT_AS_SURFACE = 0.2
+#: Garment samples tested by that guard (at most about).
+GUARD_SAMPLES = 200
+#: Above its start, the trace sees a corridor this wide [size] either side of the gap
+#: (wider when the gap starts wider).
+CORRIDOR_FRAC = 0.07
+#: Rows are this many times farther apart than columns.
+ROW_STEP_FACTOR = 4.0
+#: Surface shares below this are noise (sensor noise, a pattern's blends) and count as 0.
+Q_FLOOR = 0.08
+#: The gap is seen where its width is at least this [full-res px]; it has ended when it
+#: stays narrower over ``END_GAP_FRAC`` [size] (at least ``_END_ROWS`` rows).
+MIN_WIDTH_PX = 0.3
+END_GAP_FRAC = 0.03
+_END_ROWS = 3
+#: Garment colours are sampled this far [size] or farther from the axis.
+GARMENT_MIN_U_FRAC = 0.07
+#: The trace starts at the row with the widest open gap within this [size] above the hems.
+START_SEARCH_FRAC = 0.12
+#: The apex line is fitted over this depth [size] below the last row seen, on rows at least
+#: ``FIT_MIN_WIDTH_PX`` wide.
+FIT_DEPTH_FRAC = 0.45
+FIT_MIN_WIDTH_PX = 0.8
+#: A gap narrower than about this [full-res px] shows no surface at all: where an
+#: anti-aliased edge on either side covers it (a renderer's edges, a camera's sharpening),
+#: the measured width is the true width minus this, so the apex is where the fitted line
+#: reaches ``-HIDDEN_WIDTH_PX``.
+HIDDEN_WIDTH_PX = 1.0
+#: The gap's wide part: rows at least this wide [full-res px], over this depth [size] below
+#: its top; the apex stays within ``LINE_TOL_FRAC`` [size] of where its line reaches zero.
+WIDE_PX = 3.0
+WIDE_DEPTH_FRAC = 0.3
+LINE_TOL_FRAC = 0.06
+#: The wide part ends where the width exceeds this times its running minimum (+1 px).
+REWIDEN_FACTOR = 1.5
+#: The apex is at most this far [size] above the last row where the gap was seen.
+MAX_EXTRAPOLATION_FRAC = 0.12
+
+_CROSS3 = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+
+
+@dataclass(frozen=True)
+class GapTrace:
+    """The leg gap traced up from the hems (rows from the bottom up).
+
+    Attributes
+    ----------
+    v : (n,) float array
+        Row positions [size units of the garment frame].
+    width_px : (n,) float array
+        Gap width per row [full-resolution px].
+    centre_u : (n,) float array
+        Gap centre per row [size units].
+    apex_v : float or None
+        ``v`` of the crotch (the wedge's apex), ``None`` when no gap was found.
+    """
+
+    v: np.ndarray
+    width_px: np.ndarray
+    centre_u: np.ndarray
+    apex_v: float | None
+
+
+def surface_share(
+    pixels: np.ndarray, surface_rgb: np.ndarray, garment_rgb: np.ndarray
+) -> np.ndarray:
+    """Per pixel, the share of surface in the blend of colours that best explains it.
+
+    Parameters
+    ----------
+    pixels : (n, 3) float array
+        RGB values.
+    surface_rgb, garment_rgb : (ks, 3), (kg, 3) float arrays
+        Colour clusters of the surface and of the garment.
+
+    Returns
+    -------
+    (n,) float32 array in [0, 1]
+        For each pixel the best (least residual) pair: a surface and a garment colour, whose
+        blend ``q * s + (1 - q) * g`` is nearest to it, or two garment colours (q = 0: the
+        edge of a stripe or a dot is no gap).
+    """
+    return BlendModel.fit(surface_rgb, garment_rgb).surface_share(pixels)
+
+
+@dataclass(frozen=True)
+class BlendModel:
+    """Every pair of colours a pixel may be a blend of (see :func:`surface_share`).
+
+    Pair ``p`` runs from colour ``start[p]`` along ``step[p]``; ``is_surface[p]`` says the
+    far end is a surface colour (else both are garment colours)."""
+
+    start: np.ndarray  # (P, 3)
+    step: np.ndarray  # (P, 3)
+    is_surface: np.ndarray  # (P,) float32 0/1
+
+    @classmethod
+    def fit(cls, surface_rgb: np.ndarray, garment_rgb: np.ndarray) -> BlendModel:
+        s_c = np.asarray(surface_rgb, dtype=np.float32).reshape(-1, 3).tolist()
+        g_c = np.asarray(garment_rgb, dtype=np.float32).reshape(-1, 3).tolist()
+        starts = [g for g in g_c for _ in s_c]
+        ends = [sc for _ in g_c for sc in s_c]
+        flags = [1.0] * len(starts)
+        for i in range(len(g_c)):
+            for j in range(i + 1, len(g_c)):
+                starts.append(g_c[i])
+                ends.append(g_c[j])
+                flags.append(0.0)
+        start = np.array(starts, dtype=np.float32).reshape(-1, 3)
+        end = np.array(ends, dtype=np.float32).reshape(-1, 3)
+        surf = np.array(flags, dtype=np.float32)
+        return cls(start.astype(np.float32), (end - start).astype(np.float32), surf)
+
+    def surface_share(self, pixels: np.ndarray) -> np.ndarray:
+        """(n, 3) RGB -> (n,) float32 share of surface (:func:`surface_share`)."""
+        x = np.ascontiguousarray(np.asarray(pixels, dtype=np.float32).reshape(-1, 3))
+        return _share_kernel(x, self.start, self.step, self.is_surface)
+
+
+@numba.njit(cache=True, nogil=True)
+def _share_kernel(
+    x: np.ndarray, start: np.ndarray, step: np.ndarray, is_surface: np.ndarray
+) -> np.ndarray:  # pragma: no cover - compiled
+    """Per pixel the blend parameter of the pair with the least residual, times whether its
+    far end is a surface colour (compiled: one pass, no (n, P) temporaries)."""
+    n, npair = x.shape[0], start.shape[0]
+    inv_dd = np.empty(npair, np.float32)
+    for p in range(npair):
+        dd = step[p, 0] * step[p, 0] + step[p, 1] * step[p, 1] + step[p, 2] * step[p, 2]
+        inv_dd[p] = 1.0 / max(dd, np.float32(1e-6))
+    q = np.empty(n, np.float32)
+    for i in range(n):
+        best_r = np.float32(np.inf)
+        best_q = np.float32(0.0)
+        for p in range(npair):
+            r0 = x[i, 0] - start[p, 0]
+            r1 = x[i, 1] - start[p, 1]
+            r2 = x[i, 2] - start[p, 2]
+            t = (r0 * step[p, 0] + r1 * step[p, 1] + r2 * step[p, 2]) * inv_dd[p]
+            t = min(max(t, np.float32(0.0)), np.float32(1.0))
+            e0 = r0 - t * step[p, 0]
+            e1 = r1 - t * step[p, 1]
+            e2 = r2 - t * step[p, 2]
+            r = e0 * e0 + e1 * e1 + e2 * e2
+            if r < best_r:
+                best_r = r
+                best_q = t * is_surface[p]
+        q[i] = best_q
+    return q
+
+
+def _clusters(samples: np.ndarray, k: int) -> np.ndarray:
+    """Up to ``k`` colour clusters of ``samples`` (n, 3): deterministic k-means on at most
+    ~500 of them (farthest-point initialisation from the median, as the segmentation's
+    background model does, then ``_KMEANS_ITERS`` Lloyd steps)."""
+    x = np.ascontiguousarray(samples[:: max(1, len(samples) // 500)], dtype=np.float32)
+    return np.asarray(_kmeans_kernel(x, k, _KMEANS_ITERS))
+
+
+_KMEANS_ITERS = 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _kmeans_kernel(x: np.ndarray, k: int, iters: int) -> np.ndarray:  # pragma: no cover - compiled
+    n = x.shape[0]
+    centres = np.empty((k, 3), np.float32)
+    c0 = np.empty(3, np.float32)
+    for ch in range(3):
+        c0[ch] = np.median(x[:, ch])
+    centres[0] = c0
+    d2 = np.empty(n, np.float32)
+    for i in range(n):
+        d2[i] = (x[i, 0] - c0[0]) ** 2 + (x[i, 1] - c0[1]) ** 2 + (x[i, 2] - c0[2]) ** 2
+    m = 1
+    while m < k:
+        j = int(np.argmax(d2))
+        if d2[j] < 16.0:  # everything within 4 RGB units of a centre: enough clusters
+            break
+        centres[m] = x[j]
+        for i in range(n):
+            d = (x[i, 0] - x[j, 0]) ** 2 + (x[i, 1] - x[j, 1]) ** 2 + (x[i, 2] - x[j, 2]) ** 2
+            d2[i] = min(d2[i], d)
+        m += 1
+    c = centres[:m].copy()
+    for _ in range(iters):
+        sums = np.zeros((m, 3), np.float64)
+        counts = np.zeros(m, np.int64)
+        for i in range(n):
+            best, best_d = 0, np.inf
+            for j in range(m):
+                d = (x[i, 0] - c[j, 0]) ** 2 + (x[i, 1] - c[j, 1]) ** 2 + (x[i, 2] - c[j, 2]) ** 2
+                if d < best_d:
+                    best, best_d = j, d
+            counts[best] += 1
+            for ch in range(3):
+                sums[best, ch] += x[i, ch]
+        kept = 0
+        for j in range(m):
+            if counts[j] > 0:
+                for ch in range(3):
+                    c[kept, ch] = sums[j, ch] / counts[j]
+                kept += 1
+        c = c[:kept].copy()
+        m = kept
+    return c
+
+
+def trace_gap(
+    q: np.ndarray,
+    v: np.ndarray,
+    u: np.ndarray,
+    *,
+    start_row: int,
+    step_px: tuple[float, float],
+    size_px: float,
+) -> GapTrace:
+    """Follow the gap in a surface-share image up from near ``start_row``.
+
+    Parameters
+    ----------
+    q : (rows, cols) float array
+        Surface share per sample; row ``i`` lies at ``v[i]`` [size], column ``j`` at ``u[j]``;
+        rows go up (``v`` increasing), columns to the right.
+    start_row : int
+        A row near the hems, where the gap is open; the trace starts at the row within
+        ``START_SEARCH_FRAC`` above it whose open run (``q >= 0.5``) nearest to the axis
+        is the widest.
+    step_px : (float, float)
+        Sampling steps across (u) and along (v) the axis [full-resolution px].
+    size_px : float
+        Garment size [full-resolution px].
+    """
+    rows = q.shape[0]
+    if not 0 <= start_row < rows:
+        return _EMPTY
+    last = min(rows, start_row + _start_rows(size_px, step_px))
+    start = find_gap_start(q[start_row:last], u, size_px=size_px, step_px=step_px)
+    if start is None:
+        return _EMPTY
+    k, a, b = start
+    return follow_gap(
+        q[start_row + k :], v[start_row + k :], u, a, b, step_px=step_px, size_px=size_px
+    )
+
+
+def _start_rows(size_px: float, step_px: tuple[float, float]) -> int:
+    return max(1, round(START_SEARCH_FRAC * size_px / step_px[1]))
+
+
+def find_gap_start(
+    q: np.ndarray, u: np.ndarray, *, size_px: float, step_px: tuple[float, float]
+) -> tuple[int, int, int] | None:
+    """Where a trace up the gap starts, among the rows ``q`` (surface shares, bottom up).
+
+    The row with the most open samples (``q >= 0.5``) within 0.15 size of the axis, and its
+    open run nearest to the axis: ``(row, first column, last column)``, or ``None`` when no
+    row is open near the axis.
+    """
+    cols = q.shape[1]
+    mid = int(np.argmin(np.abs(u)))
+    reach = max(2, round(0.15 * size_px / step_px[0]))
+    lo, hi = max(mid - reach, 0), min(mid + reach + 1, cols)
+    open_px = q[:, lo:hi] >= 0.5
+    counts = np.count_nonzero(open_px, axis=1)
+    if counts.size == 0:
+        return None
+    k = int(np.argmax(counts))
+    if counts[k] == 0:
+        return None
+    row = q[k]
+    open_cols = np.flatnonzero(open_px[k]) + lo
+    c = int(open_cols[np.argmin(np.abs(open_cols - mid))])
+    a, b = c, c
+    while a - 1 >= 0 and row[a - 1] >= 0.5:
+        a -= 1
+    while b + 1 < cols and row[b + 1] >= 0.5:
+        b += 1
+    return k, a, b
+
+
+def follow_gap(
+    q: np.ndarray,
+    v: np.ndarray,
+    u: np.ndarray,
+    a: int,
+    b: int,
+    *,
+    step_px: tuple[float, float],
+    size_px: float,
+) -> GapTrace:
+    """Follow the gap up from its open run ``a..b`` (columns) on the first row of ``q``.
+
+    Per row the width is the sum of the surface shares (those below ``Q_FLOOR`` count as 0)
+    in a window of the gap's last width plus 2 samples either side, around its last centre;
+    the centre moves to the shares' centroid. The trace ends when the width stays below
+    ``MIN_WIDTH_PX`` for ``END_GAP_FRAC``; the apex is :func:`gap_apex` of the widths.
+    """
+    cols = q.shape[1]
+    end_rows = max(_END_ROWS, round(END_GAP_FRAC * size_px / step_px[1]))
+    n, widths, centres = _follow_kernel(
+        np.ascontiguousarray(q, dtype=np.float32),
+        a,
+        b,
+        float(step_px[0]),
+        float(Q_FLOOR),
+        float(MIN_WIDTH_PX),
+        int(end_rows),
+    )
+    v_arr = np.asarray(v[:n], dtype=float)
+    w_arr = np.asarray(widths[:n], dtype=float)
+    c_arr = np.interp(centres[:n], np.arange(cols), u)
+    return GapTrace(v_arr, w_arr, c_arr, gap_apex(v_arr, w_arr))
+
+
+@numba.njit(cache=True, nogil=True)
+def _follow_kernel(
+    q: np.ndarray, a: int, b: int, su: float, q_floor: float, min_width: float, end_rows: int
+) -> tuple[int, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    rows, cols = q.shape
+    widths = np.zeros(rows, np.float64)
+    centres = np.zeros(rows, np.float64)
+    centre = 0.5 * (a + b)
+    half = 0.5 * (b - a + 1)
+    margin = 2.0
+    min_total = min_width / su
+    below = 0
+    n = 0
+    for i in range(rows):
+        j0 = max(int(np.floor(centre - half - margin)), 0)
+        j1 = min(int(np.ceil(centre + half + margin)) + 1, cols)
+        total = 0.0
+        moment = 0.0
+        for j in range(j0, j1):
+            qq = q[i, j]
+            if qq >= q_floor:
+                total += qq
+                moment += qq * j
+        widths[i] = total * su
+        if total >= min_total:
+            centre = moment / total
+            half = max(0.5 * total, 0.5)
+            below = 0
+        else:
+            below += 1
+        centres[i] = centre
+        n = i + 1
+        if below >= end_rows:
+            break
+    return n, widths, centres
+
+
+_EMPTY = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
+
+
+def _line_zero(v: np.ndarray, w: np.ndarray) -> float | None:
+    """Where the least-squares line through (v, w) reaches ``-HIDDEN_WIDTH_PX``, if it falls
+    towards +v (a narrowing gap)."""
+    if len(v) < 5:
+        return None
+    vm, wm = float(v.mean()), float(w.mean())
+    dv = v - vm
+    var = float(dv @ dv)
+    if var < 1e-12:
+        return None
+    slope = float(dv @ (w - wm)) / var
+    if slope >= -1e-6:
+        return None
+    return vm - (wm + HIDDEN_WIDTH_PX) / slope
+
+
+def gap_apex(v: np.ndarray, width_px: np.ndarray) -> float | None:
+    """``v`` [size] of the apex of a traced wedge-shaped gap (rows from the bottom up).
+
+    The last row where the gap is at least ``MIN_WIDTH_PX`` wide is where it was seen last;
+    above it the wedge is narrower than the noise. A line fitted to the width over the
+    ``FIT_DEPTH_FRAC`` below that row (rows at least ``FIT_MIN_WIDTH_PX`` wide) reaches
+    ``-HIDDEN_WIDTH_PX`` at the apex, which is kept within ``MAX_EXTRAPOLATION_FRAC`` above
+    the last row seen (a rounded crotch, a U rather than a V, gives a flat fit and no
+    extrapolation). A seam or a fold's shadow can continue a gap as a thin line of about
+    constant width up the garment's body; a wedge cannot: so the apex also stays within
+    ``LINE_TOL_FRAC`` of where the line through the gap's wide part (rows at least
+    ``WIDE_PX`` wide, its upper ``WIDE_DEPTH_FRAC``) reaches zero. ``None`` when no row
+    shows the gap.
+    """
+    seen = np.flatnonzero(width_px >= MIN_WIDTH_PX)
+    if seen.size == 0:
+        return None
+    top = int(seen[-1])
+    v_seen = float(v[top])
+    idx = np.arange(len(v))
+    sel = (v >= v_seen - FIT_DEPTH_FRAC) & (idx <= top) & (width_px >= FIT_MIN_WIDTH_PX)
+    zero = _line_zero(v[sel], width_px[sel])
+    apex = v_seen if zero is None else min(max(zero, v_seen), v_seen + MAX_EXTRAPOLATION_FRAC)
+    # The wide part: from the first wide row up to the first narrow one (a seam's shadow
+    # may widen again higher up; a texture hole only shortens the fit of a wedge's line).
+    wide_rows = width_px >= WIDE_PX
+    if wide_rows.any():
+        first = int(np.argmax(wide_rows))
+        narrow = np.flatnonzero(~wide_rows[first:])
+        end = first + (int(narrow[0]) if narrow.size else len(v) - first) - 1
+        # ... and up to where it widens again (a fold's shadow or a seam beside the
+        # narrowing gap): a wedge only narrows.
+        # (checked over the part that the line is fitted to: a leg's hem corner or shadow
+        # lower down does not matter).
+        start = max(first, int(np.searchsorted(v, v[end] - WIDE_DEPTH_FRAC)))
+        w_run = width_px[start : end + 1]
+        widened = np.flatnonzero(w_run > REWIDEN_FACTOR * np.minimum.accumulate(w_run) + 1.0)
+        if widened.size:
+            end = start + int(np.argmin(w_run[: int(widened[0])]))
+        v_wide = float(v[end])
+        sel = (v >= v_wide - WIDE_DEPTH_FRAC) & (idx >= first) & (idx <= end)
+        zero = _line_zero(v[sel], width_px[sel])
+        if zero is not None:
+            apex = min(apex, max(zero, v_wide) + LINE_TOL_FRAC)
+    return float(apex)
+
+
+def crotch_from_image(
+    image_rgb: np.ndarray,
+    coverage: np.ndarray,
+    frame: Frame2D,
+    *,
+    scale: float,
+    offset_xy: tuple[float, float],
+    v_start: float,
+    v_max: float,
+    v_bottom: float | None = None,
+) -> GapTrace:
+    """Trace the leg gap in the full-resolution photo (strategy in the module docstring).
+
+    Parameters
+    ----------
+    image_rgb : (H, W, 3) uint8 array
+        The photo.
+    coverage : (h, w) uint8 array
+        The garment's coverage at the working resolution (255 = garment).
+    frame : Frame2D
+        The garment frame at the working resolution.
+    scale, offset_xy
+        Working / full resolution, and the full-resolution position of the working crop's
+        top-left pixel corner (:func:`skeleton.thinning.lowres_to_fullres`).
+    v_start : float
+        A level [size] where the gap is open: just above the legs' hems.
+    v_max : float
+        The crotch lies below this [size] (the waist).
+    v_bottom : float, optional
+        The band's lowest level [size] (below the hems, where the surface is seen); default
+        0.08 below ``v_start``.
+    """
+    empty = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
+    if v_max <= v_start:
+        return empty
+    size_px = frame.size / scale
+    # About one full-resolution pixel across the axis (the gap's blends must be sampled),
+    # two along it (the width changes slowly along the gap).
+    su = max(1.0, size_px / MAX_SIZE_STEPS)
+    sv = ROW_STEP_FACTOR * su
+    v_lo = v_start - 0.08 if v_bottom is None else min(v_bottom, v_start - 0.08)
+    v = np.arange(v_lo, v_max + 1e-9, sv / size_px)
+    u = np.arange(-BAND_HALF_WIDTH_FRAC, BAND_HALF_WIDTH_FRAC + 1e-9, su / size_px)
+    if len(v) < 8 or len(u) < 8:
+        return empty
+    # Grid points at working resolution, then at full resolution.
+    vv, uu = (v * frame.size).astype(np.float32), (u * frame.size).astype(np.float32)
+    ox, oy = float(frame.origin[0]), float(frame.origin[1])
+    (upx, upy), (rx, ry) = frame.up.astype(float), frame.right.astype(float)
+    lx = np.add.outer(vv * np.float32(upx) + np.float32(ox), uu * np.float32(rx))
+    ly = np.add.outer(vv * np.float32(upy) + np.float32(oy), uu * np.float32(ry))
+    inv = np.float32(1.0 / scale)
+    fx = (lx + np.float32(0.5)) * inv + np.float32(offset_xy[0] - 0.5)
+    fy = (ly + np.float32(0.5)) * inv + np.float32(offset_xy[1] - 0.5)
+    rgb = cv2.remap(
+        np.asarray(image_rgb), fx, fy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    ).astype(np.float32)
+    cov = np.asarray(coverage, dtype=np.uint8)
+    # Garment colours from the working mask (not only its fully covered pixels: the alpha
+    # matte gives a print's motifs partial coverage), away from the axis, where a gap that
+    # the segmentation filled would pass its surface off as garment.
+    sure_garment = cv2.erode((cov >= 128).view(np.uint8), _CROSS3, iterations=2)
+    sure_surface = 1 - cv2.dilate((cov > 0).view(np.uint8), _CROSS3)
+    gar = cv2.remap(sure_garment, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
+    gar &= (np.abs(u) > GARMENT_MIN_U_FRAC)[None, :]
+    sur = cv2.remap(sure_surface, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
+    if np.count_nonzero(gar) < 30 or np.count_nonzero(sur) < 12:
+        return empty
+    surface_c = _clusters(rgb[sur], 4)
+    garment_c = _clusters(rgb[gar], 3)
+
+    model = BlendModel.fit(surface_c, garment_c)
+
+    def share(block: np.ndarray) -> np.ndarray:
+        return model.surface_share(block).reshape(block.shape[:-1])
+
+    # A garment whose own colours read as surface (a grey print on a grey floor) makes the
+    # share meaningless: then the photo says nothing about the gap.
+    g_px = rgb[gar]
+    g_px = g_px[:: max(1, len(g_px) // GUARD_SAMPLES)]
+    if np.count_nonzero(share(g_px) >= 0.5) > MAX_GARMENT_AS_SURFACE * len(g_px):
+        return empty
+    # Strategy: the shares are computed where the trace needs them: across the band on the
+    # rows where it starts, then in a corridor around the gap (wide enough for its start).
+    start_row = int(np.argmin(np.abs(v - v_start)))
+    step_px = (su, sv)
+    last = min(len(v), start_row + _start_rows(size_px, step_px))
+    start = find_gap_start(share(rgb[start_row:last]), u, size_px=size_px, step_px=step_px)
+    if start is None:
+        return empty
+    k, a, b = start
+    first = start_row + k
+    half_cols = max(round(CORRIDOR_FRAC * size_px / su), (b - a + 1) // 2 + 4)
+    mid = (a + b) // 2
+    j0, j1 = max(mid - half_cols, 0), min(mid + half_cols + 1, len(u))
+    q = share(rgb[first:, j0:j1])
+    return follow_gap(q, v[first:], u[j0:j1], a - j0, b - j0, step_px=step_px, size_px=size_px)
+
+
+def make_gap_probe(
+    image_rgb: np.ndarray,
+    coverage: np.ndarray,
+    *,
+    scale: float,
+    offset_xy: tuple[float, float],
+) -> GapProbe:
+    """A :data:`skeleton.canonical.GapProbe` reading the crotch from ``image_rgb``
+    (:func:`crotch_from_image`), for :func:`skeleton.canonical.assign_parts`."""
+
+    def probe(
+        frame: Frame2D, v_low: float, v_gap: float, v_max: float
+    ) -> tuple[float, float] | None:
+        # Start just above the hems, where the gap is widest.
+        trace = crotch_from_image(
+            image_rgb,
+            coverage,
+            frame,
+            scale=scale,
+            offset_xy=offset_xy,
+            v_start=v_low + 0.03,
+            v_max=v_max,
+            v_bottom=v_low - 0.06,
+        )
+        if trace.apex_v is None:
+            return None
+        # The gap's centre where it was seen last (a gap off the axis: legs splayed unevenly).
+        seen = np.flatnonzero(trace.width_px >= MIN_WIDTH_PX)
+        return float(trace.centre_u[seen[-1]]), trace.apex_v
+
+    return probe
