@@ -522,14 +522,7 @@ def _refine_boundary(
     band = (inner | outer) == 0
     if not band.any():
         return comp
-    win = (4 * r + 3, 4 * r + 3)
-    fi, fo = inner.astype(np.float32), outer.astype(np.float32)
-    di = dist * fi
-    n_in = cv2.boxFilter(fi, -1, win, normalize=False)
-    n_out = cv2.boxFilter(fo, -1, win, normalize=False)
-    s_in = cv2.boxFilter(di, -1, win, normalize=False)
-    q_in = cv2.boxFilter(di * dist, -1, win, normalize=False)
-    s_out = cv2.boxFilter(dist * fo, -1, win, normalize=False)
+    n_in, n_out, s_in, q_in, s_out = _window_sums(inner, outer, dist, 4 * r + 3)
     out = comp.copy()
     no_keep = np.zeros((1, 1), np.uint8)
     _refine_tail(
@@ -537,6 +530,24 @@ def _refine_boundary(
         no_keep if keep is None else keep, keep is not None, out,
     )  # fmt: skip
     return out
+
+
+def _window_sums(
+    inner: np.ndarray, outer: np.ndarray, dist: np.ndarray, win_px: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per pixel, over a ``win_px`` square window: the counts of sure-garment (``inner``) and
+    sure-surface (``outer``) pixels, the sum and the sum of squares of the garment pixels'
+    distances, and the sum of the surface pixels' distances (float32 maps): the local
+    two-class statistics of :func:`_refine_boundary` and :func:`_coverage`."""
+    win = (win_px, win_px)
+    fi, fo = inner.astype(np.float32), outer.astype(np.float32)
+    n_in = cv2.boxFilter(fi, -1, win, normalize=False)
+    n_out = cv2.boxFilter(fo, -1, win, normalize=False)
+    di = dist * fi
+    s_in = cv2.boxFilter(di, -1, win, normalize=False)
+    q_in = cv2.boxFilter(di * dist, -1, win, normalize=False)
+    s_out = cv2.boxFilter(dist * fo, -1, win, normalize=False)
+    return n_in, n_out, s_in, q_in, s_out
 
 
 @numba.njit(cache=True, nogil=True)
@@ -895,17 +906,10 @@ def _coverage(mask: np.ndarray, dist: np.ndarray, tex: np.ndarray | None) -> np.
     the garment is locally uniform compared to its contrast (as in :func:`_refine_boundary`);
     textured pixels keep 255. Pixels of ``mask`` stay >= 128, others < 128."""
     r = 5
-    win = (2 * r + 1, 2 * r + 1)
     inner = cv2.erode(mask, _CROSS3, borderType=cv2.BORDER_REPLICATE)
     outer = 1 - cv2.dilate(mask, _CROSS3, borderType=cv2.BORDER_REPLICATE)
     cov = mask * np.uint8(255)
-    fi, fo = inner.astype(np.float32), outer.astype(np.float32)
-    n_in = cv2.boxFilter(fi, -1, win, normalize=False)
-    n_out = cv2.boxFilter(fo, -1, win, normalize=False)
-    di = dist * fi
-    s_in = cv2.boxFilter(di, -1, win, normalize=False)
-    q_in = cv2.boxFilter(di * dist, -1, win, normalize=False)
-    s_out = cv2.boxFilter(dist * fo, -1, win, normalize=False)
+    n_in, n_out, s_in, q_in, s_out = _window_sums(inner, outer, dist, 2 * r + 1)
     out_px = dist[outer > 0]
     bg_level = _quantile(out_px, 0.5) if out_px.size else 0.0
     no_tex = np.zeros((1, 1), np.uint8)
