@@ -81,6 +81,33 @@ def nearest_cluster_distances(
 
 
 @numba.njit(cache=True, nogil=True)
+def _field(coef: np.ndarray, xn: np.float32, yn: np.float32, limit: np.float32) -> np.float32:
+    """The clipped lightness field at normalised coordinates ``(xn, yn)`` (float32)."""
+    f = (
+        coef[0]
+        + coef[1] * xn
+        + coef[2] * yn
+        + coef[3] * xn * xn
+        + coef[4] * yn * yn
+        + coef[5] * xn * yn
+    )
+    return min(max(f, -limit), limit)
+
+
+@numba.njit(cache=True, nogil=True)
+def _quad_form(a: np.ndarray, e0: np.float32, e1: np.float32, e2: np.float32) -> np.float32:
+    """``e' A e`` of a 3x3 matrix ``a`` (float32, the off-diagonal pairs summed once)."""
+    return (
+        a[0, 0] * e0 * e0
+        + a[1, 1] * e1 * e1
+        + a[2, 2] * e2 * e2
+        + (a[0, 1] + a[1, 0]) * e0 * e1
+        + (a[0, 2] + a[2, 0]) * e0 * e2
+        + (a[1, 2] + a[2, 1]) * e1 * e2
+    )
+
+
+@numba.njit(cache=True, nogil=True)
 def _distances(
     feat: np.ndarray,
     coef: np.ndarray,
@@ -105,39 +132,20 @@ def _distances(
         yn = (np.float32(r) - half_h) * s
         for c in range(w):
             xn = (np.float32(c) - half_w) * s
-            field = (
-                coef[0]
-                + coef[1] * xn
-                + coef[2] * yn
-                + coef[3] * xn * xn
-                + coef[4] * yn * yn
-                + coef[5] * xn * yn
-            )
-            field = min(max(field, -limit), limit)
-            x0[c] = feat[r, c, 0] - field
+            x0[c] = feat[r, c, 0] - _field(coef, xn, yn, limit)
             x1[c] = feat[r, c, 1]
             x2[c] = feat[r, c, 2]
             best_e[c] = inf
             best_m[c] = inf
         for j in range(k):
             c0, c1, c2 = centres[j, 0], centres[j, 1], centres[j, 2]
-            a00, a11, a22 = inv_cov[j, 0, 0], inv_cov[j, 1, 1], inv_cov[j, 2, 2]
-            a01 = inv_cov[j, 0, 1] + inv_cov[j, 1, 0]
-            a02 = inv_cov[j, 0, 2] + inv_cov[j, 2, 0]
-            a12 = inv_cov[j, 1, 2] + inv_cov[j, 2, 1]
+            a = inv_cov[j]
             for c in range(w):
                 e0 = x0[c] - c0
                 e1 = x1[c] - c1
                 e2 = x2[c] - c2
                 e = e0 * e0 + e1 * e1 + e2 * e2
-                m = (
-                    a00 * e0 * e0
-                    + a11 * e1 * e1
-                    + a22 * e2 * e2
-                    + a01 * e0 * e1
-                    + a02 * e0 * e2
-                    + a12 * e1 * e2
-                )
+                m = _quad_form(a, e0, e1, e2)
                 best_e[c] = min(best_e[c], e)
                 best_m[c] = min(best_m[c], m)
         for c in range(w):
@@ -198,27 +206,11 @@ def _grid(
         for j in range(nc):
             c = c0 + j * c_step
             xn = (np.float32(c) - half_w) * s
-            field = (
-                coef[0]
-                + coef[1] * xn
-                + coef[2] * yn
-                + coef[3] * xn * xn
-                + coef[4] * yn * yn
-                + coef[5] * xn * yn
-            )
-            field = min(max(field, -limit), limit)
-            v0 = feat[r, c, 0] - field
+            v0 = feat[r, c, 0] - _field(coef, xn, yn, limit)
             v1 = feat[r, c, 1]
             v2 = feat[r, c, 2]
             for q in range(k):
                 e0 = v0 - centres[q, 0]
                 e1 = v1 - centres[q, 1]
                 e2 = v2 - centres[q, 2]
-                out[q, i, j] = (
-                    inv_cov[q, 0, 0] * e0 * e0
-                    + inv_cov[q, 1, 1] * e1 * e1
-                    + inv_cov[q, 2, 2] * e2 * e2
-                    + (inv_cov[q, 0, 1] + inv_cov[q, 1, 0]) * e0 * e1
-                    + (inv_cov[q, 0, 2] + inv_cov[q, 2, 0]) * e0 * e2
-                    + (inv_cov[q, 1, 2] + inv_cov[q, 2, 1]) * e1 * e2
-                )
+                out[q, i, j] = _quad_form(inv_cov[q], e0, e1, e2)
