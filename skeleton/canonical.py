@@ -817,17 +817,31 @@ def _axis_point(frame: Frame2D, v: float) -> np.ndarray:
     return np.asarray(frame.origin + v * frame.size * frame.up, dtype=float)
 
 
+def _sleeve_ends_on_axis(
+    g: nx.MultiGraph, frame: Frame2D, parts: dict[str, Hashable]
+) -> list[tuple[float, str]]:
+    """``(side, part)`` of the sleeve ends less than :data:`MIN_SLEEVE_END_U` beside the axis
+    on their side: the neck or the hem taken for a sleeve that has no branch."""
+    return [
+        (side, name)
+        for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end"))
+        if side * float(frame.uv(_xy(g, parts[name]))[0]) < MIN_SLEEVE_END_U
+    ]
+
+
 def _side_ends_for_branchless_sleeves(
     g: nx.MultiGraph,
     mask: np.ndarray,
     frame: Frame2D,
     chest: Hashable,
     parts: dict[str, Hashable],
+    on_axis: list[tuple[float, str]],
     *,
     tol: float,
     snap: float,
 ) -> None:
-    """Replace a "sleeve end" that lies on the axis by an end on its side (edits ``parts``).
+    """Replace the "sleeve ends" ``on_axis`` (:func:`_sleeve_ends_on_axis`) by ends on their
+    sides (edits ``parts``).
 
     Why: a sleeve lying along the body (folded in, or a short sleeve barely past the shoulder)
     gives the skeleton no branch, and the two ends most to the left and right are then the
@@ -835,9 +849,7 @@ def _side_ends_for_branchless_sleeves(
     armpit line) sideways leaves the garment; the caller then moves it to the sleeve's
     opening when the sleeve shows past the body (:func:`sleeve_opening`).
     """
-    for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end")):
-        if side * float(frame.uv(_xy(g, parts[name]))[0]) >= MIN_SLEEVE_END_U:
-            continue
+    for side, name in on_axis:
         others = frozenset(v for n, v in parts.items() if n != name) | {chest}
         parts[name] = ensure_end_node(
             g, mask, _xy(g, chest), side * frame.right, tol_px=tol, snap_px=snap, exclude=others
@@ -1004,11 +1016,8 @@ def assign_parts(
             raise SkeletonError("the skeleton has fewer than two ends: no sleeves found")
         parts["left_sleeve_end"], parts["right_sleeve_end"] = pair
         chest = _junction_between(g, frame, *pair, prefer_high=True)
-        branchless = any(
-            side * float(frame.uv(_xy(g, v))[0]) < MIN_SLEEVE_END_U
-            for side, v in ((-1.0, pair[0]), (1.0, pair[1]))
-        )
-        if runs and v_arm is None and branchless:
+        on_axis = _sleeve_ends_on_axis(g, frame, parts)
+        if runs and v_arm is None and on_axis:
             # No sleeve spreads from the body, so no armpit shows: the chest goes to where
             # it lies on generated tops (0.14-0.34 of the way from neck to hem, median 0.24).
             v_arm = v_top - CHEST_DEPTH_PRIOR * (v_top - v_bottom)
@@ -1016,7 +1025,9 @@ def assign_parts(
             if v_arm is not None:
                 p = _axis_point(frame, v_arm)
                 set_node_xy(g, chest, (float(p[0]), float(p[1])))
-            _side_ends_for_branchless_sleeves(g, mask, frame, chest, parts, tol=tol, snap=snap)
+            _side_ends_for_branchless_sleeves(
+                g, mask, frame, chest, parts, on_axis, tol=tol, snap=snap
+            )
             vs = np.linspace(v_top, v_bottom, 20)[11:18]
             body_half_w = 0.5 * float(np.median(row_widths(mask, frame, vs)))
             for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end")):
