@@ -44,7 +44,10 @@ def test_folding_the_left_sleeve_onto_the_chest_puts_it_on_top_of_the_body(seed:
 def _fold_left_sleeve(backend: PyBulletBackend, seed: int) -> None:
     shape = backend.reset_garment("short_sleeve_top", np.random.default_rng(seed))
     assert backend.cloth is not None
-    truth = backend.ground_truth_parts_world()
+    # Pick and place at the part's mesh vertices: the fold this test was set up with (the
+    # interpolated ground truth lies a few mm from them).
+    rest = backend.cloth.positions_world()
+    truth = {p: tuple(rest[backend.cloth.part_vertex(p)]) for p in ("left_sleeve_end", "chest")}
     mesh = backend.cloth.mesh
     # In the garment frame [m]: the left sleeve is the outer part towards its end, the body
     # the middle (the garment may be scaled to Baxter's reach, so relative to the sleeve end).
@@ -79,10 +82,7 @@ def _fold_left_sleeve(backend: PyBulletBackend, seed: int) -> None:
     # (PyBullet's soft-body results depend slightly on what ran before in the process: seed 1
     # gives 0.69 alone and 0.58 after tests/test_cloth.py, hence 0.5 rather than a tight bound.
     # Before the sleeping-cloth fix seed 0 gave 0.0: only the grasped patch moved.)
-    # At most 10 % of them, but with ~15 overlapping vertices of a 4 cm mesh 10 % is one vertex:
-    # two may be (the interpolated sleeve-end and chest points moved the fold by a few mm, and
-    # after tests/test_cloth.py one more vertex at the body's lifted edge ends up 5 mm below).
-    assert np.sum(dz < -0.002) <= max(2, 0.1 * len(dz))
+    assert np.mean(dz < -0.002) <= 0.1
     assert np.mean(dz > 0.001) > 0.5 and np.median(dz) > 0.005
     # The arm went back to its park pose, out of the camera view.
     assert backend.scene.arm_q("left") == pytest.approx(park_q("left"), abs=1e-6)
