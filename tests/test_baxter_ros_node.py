@@ -51,9 +51,16 @@ def test_two_nodes_with_private_contexts_exchange_messages_and_close_independent
         )
         pub = talker.node.create_publisher(String, topic, 10)
         assert _wait_for(lambda: pub.get_subscription_count() > 0)
-        pub.publish(String(data="hello"))
-        assert got.wait(5.0), "the listener's spin thread never delivered the message"
-        assert received == ["hello"]
+
+        # The publisher can see the subscription before the subscription has matched the
+        # publisher (DDS discovery runs both ways): a first message may be lost, so it is
+        # published until one arrives.
+        def delivered() -> bool:
+            pub.publish(String(data="hello"))
+            return got.wait(0.05)
+
+        assert _wait_for(delivered), "the listener's spin thread never delivered the message"
+        assert received and set(received) == {"hello"}
 
         talker.close()
         assert not talker.context.ok()
