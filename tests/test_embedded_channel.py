@@ -90,12 +90,8 @@ def headset(ch: HeadsetChannel, *, subscribe: tuple[str, ...] = ()) -> HeadsetCl
 
 
 def read_topic(c: HeadsetClient, topic: str, timeout_s: float = WAIT_S) -> object:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for f in c.read(0.05):
-            if isinstance(f, p.Frame) and f.destination == topic:
-                return hi.deserialize(f.payload, hi.topic_message_class(topic))
-    raise AssertionError(f"nothing on {topic}")
+    frame = c.read_topic(topic, timeout_s)
+    return hi.deserialize(frame.payload, hi.topic_message_class(topic))
 
 
 ALL_DECISIONS = [

@@ -424,3 +424,27 @@ def test_foldtree_run_headset_with_the_oracle_sim_runs_the_experiment_over_tcp(
     seqs = [d["seq"] for d in recorded]
     assert seqs == sorted(set(seqs)) and len(seqs) >= 3  # each decision exactly once
     assert sim.errors == []
+
+
+def test_read_topic_keeps_the_frames_of_other_topics_for_later_reads() -> None:
+    # The bridge sends the latched state of every topic back to back when a headset
+    # subscribes; waiting for one topic must not drop the frames that came with it.
+    from vr_bridge.headset_sim import HeadsetClient
+
+    ch = open_headset_channel(port=0)
+    c = HeadsetClient("127.0.0.1", ch.port)
+    try:
+        ch.publish(skeleton_update(0))
+        ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+        c.connect()
+        c.subscribe(hi.SKELETON_GRAPH_TOPIC, "std_msgs/String")
+        c.subscribe(hi.PROMPT_TOPIC, "std_msgs/String")
+        prompt = c.read_topic(hi.PROMPT_TOPIC, WAIT_S)  # the later of the two latched frames
+        assert prompt.destination == hi.PROMPT_TOPIC
+        skeleton = c.read_topic(hi.SKELETON_GRAPH_TOPIC, WAIT_S)  # still there, not lost
+        assert skeleton.destination == hi.SKELETON_GRAPH_TOPIC
+        with pytest.raises(HeadsetConnectionError, match="nothing arrived"):
+            c.read_topic(hi.PROMPT_TOPIC, 0.2)  # nothing new was published
+    finally:
+        c.close()
+        ch.close()

@@ -51,12 +51,8 @@ def headset(relay: BridgeRelay) -> HeadsetClient:
 
 
 def read_topic(c: HeadsetClient, topic: str) -> object:
-    deadline = time.monotonic() + WAIT_S
-    while time.monotonic() < deadline:
-        for f in c.read(0.02):
-            if isinstance(f, p.Frame) and f.destination == topic:
-                return hi.deserialize(f.payload, hi.topic_message_class(topic))
-    raise AssertionError(f"nothing on {topic}")
+    frame = c.read_topic(topic, WAIT_S)
+    return hi.deserialize(frame.payload, hi.topic_message_class(topic))
 
 
 def poll_one(ch: RosOperatorChannel) -> Decision:

@@ -200,6 +200,27 @@ class HeadsetClient:
         self._backlog.clear()
         return out
 
+    def read_topic(self, topic: str, timeout_s: float) -> p.Frame:
+        """The next frame on ``topic`` (waits at most ``timeout_s``).
+
+        Frames on other topics and service requests that arrive meanwhile stay queued, in
+        order, for :meth:`read` and later calls: a frame that came in the same read as the
+        awaited one is not lost (the bridge sends a latched message and a newer one back to
+        back when a headset subscribes).
+
+        Raises :class:`HeadsetConnectionError` when nothing arrives on ``topic`` in time.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            for i, item in enumerate(self._backlog):
+                if isinstance(item, p.Frame) and item.destination == topic:
+                    del self._backlog[i]
+                    return item
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise HeadsetConnectionError(f"nothing arrived on {topic!r} within {timeout_s} s")
+            self._receive(min(remaining, 0.05))
+
     def _receive(self, timeout_s: float) -> None:
         sock = self._sock
         if sock is None:
