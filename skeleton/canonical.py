@@ -818,15 +818,18 @@ def _axis_point(frame: Frame2D, v: float) -> np.ndarray:
 
 
 def _sleeve_ends_on_axis(
-    g: nx.MultiGraph, frame: Frame2D, parts: dict[str, Hashable]
+    g: nx.MultiGraph, frame: Frame2D, parts: dict[str, Hashable], *, v_min: float | None
 ) -> list[tuple[float, str]]:
-    """``(side, part)`` of the sleeve ends less than :data:`MIN_SLEEVE_END_U` beside the axis
-    on their side: the neck or the hem taken for a sleeve that has no branch."""
-    return [
-        (side, name)
-        for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end"))
-        if side * float(frame.uv(_xy(g, parts[name]))[0]) < MIN_SLEEVE_END_U
-    ]
+    """``(side, part)`` of the sleeve ends that are no sleeve's: less than
+    :data:`MIN_SLEEVE_END_U` beside the axis on their side (the neck or the hem taken for a
+    sleeve that has no branch), or below ``v_min`` (a short sleeve's lowest level: a flared
+    hem's corner when the skeleton has no other end on that side)."""
+    out = []
+    for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end")):
+        u, v = (float(c) for c in frame.uv(_xy(g, parts[name])))
+        if side * u < MIN_SLEEVE_END_U or (v_min is not None and v < v_min):
+            out.append((side, name))
+    return out
 
 
 def _side_ends_for_branchless_sleeves(
@@ -1009,14 +1012,16 @@ def assign_parts(
         # it); ends lower on the sides are the corners of a flared hem, which Lee's skeleton
         # reaches while it misses a short sleeve.
         v_min = None
-        if garment_class is GarmentClass.SHORT_SLEEVE_TOP and v_arm is not None:
-            v_min = v_arm - SHORT_SLEEVE_MAX_DROP
+        if garment_class is GarmentClass.SHORT_SLEEVE_TOP and runs:
+            # Without a measured armpit, from where the chest lies on generated tops.
+            v_ref = v_arm if v_arm is not None else v_top - CHEST_DEPTH_PRIOR * (v_top - v_bottom)
+            v_min = v_ref - SHORT_SLEEVE_MAX_DROP
         pair = _pick_pair(g, frame, 1.0, -1.0, -0.25, v_min=v_min)
         if pair is None:
             raise SkeletonError("the skeleton has fewer than two ends: no sleeves found")
         parts["left_sleeve_end"], parts["right_sleeve_end"] = pair
         chest = _junction_between(g, frame, *pair, prefer_high=True)
-        on_axis = _sleeve_ends_on_axis(g, frame, parts)
+        on_axis = _sleeve_ends_on_axis(g, frame, parts, v_min=v_min)
         if runs and v_arm is None and on_axis:
             # No sleeve spreads from the body, so no armpit shows: the chest goes to where
             # it lies on generated tops (0.14-0.34 of the way from neck to hem, median 0.24).

@@ -200,3 +200,28 @@ def test_short_sleeves_are_not_the_corners_of_a_flared_hem() -> None:
     for side in ("left_sleeve_end", "right_sleeve_end"):
         assert uv[side][1] > uv["chest"][1] - 0.25, side  # up at the sleeve, not at the hem
     assert uv["left_sleeve_end"][0] < -0.4 and uv["right_sleeve_end"][0] > 0.4
+
+
+@pytest.mark.parametrize(
+    "left",
+    [None, [(0, 0), (25, 15), (18, 30), (0, 24)]],
+    ids=["both_sleeves_tiny", "one_sleeve_tiny"],
+)
+def test_tiny_short_sleeves_over_a_flared_hem_are_not_the_hem_corners(
+    left: list[tuple[float, float]] | None,
+) -> None:
+    # Sleeves of 2-3 px over a hem flaring 30-40 px: Lee's skeleton has no branch to a tiny
+    # sleeve but reaches the hem's corners; a short sleeve's end stays up near the armpit line
+    # (measured, or where generated tops have their chest when no armpit shows).
+    if left is None:
+        right = [(0, 0), (3, 5), (3, 20), (0, 20)]
+    else:
+        right = [(0, 0), (2, 6), (2, 30), (0, 30)]
+    flare_px = 40 if left is None else 30
+    flare = [(_CX - 50, _TOP + 80), (_CX + 50, _TOP + 80), (_CX + 50 + flare_px, _TOP + 150),
+             (_CX - 50 - flare_px, _TOP + 150)]  # fmt: skip
+    uv = _parts_uv(_top_mask(right, left, fill=flare), GarmentClass.SHORT_SLEEVE_TOP)
+    for side in ("left_sleeve_end", "right_sleeve_end"):
+        assert uv[side][1] > uv["chest"][1] - 0.25, side
+    assert uv["left_sleeve_end"][0] < -0.3 and uv["right_sleeve_end"][0] > 0.3
+    assert uv["neck"][1] > uv["chest"][1] > uv["hem"][1]
