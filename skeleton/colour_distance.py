@@ -36,6 +36,24 @@ def normalised_coords(flat_idx: np.ndarray, h: int, w: int) -> tuple[np.ndarray,
     return xn, yn
 
 
+def _model_args(
+    feat: np.ndarray,
+    field_coef: np.ndarray,
+    field_limit: float,
+    centres: np.ndarray,
+    inv_cov: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.float32, np.ndarray, np.ndarray]:
+    """The background model as the kernels take it: contiguous float32 (one compiled
+    specialisation, whatever dtype the caller's arrays have)."""
+    return (
+        np.ascontiguousarray(feat, dtype=np.float32),
+        np.asarray(field_coef, dtype=np.float32),
+        np.float32(field_limit),
+        np.ascontiguousarray(centres, dtype=np.float32),
+        np.ascontiguousarray(inv_cov, dtype=np.float32),
+    )
+
+
 def nearest_cluster_distances(
     feat: np.ndarray,
     field_coef: np.ndarray,
@@ -68,15 +86,7 @@ def nearest_cluster_distances(
     h, w = feat.shape[:2]
     d_norm = np.empty((h, w), dtype=np.float32)
     d_abs = np.empty((h, w), dtype=np.float32)
-    _distances(
-        np.ascontiguousarray(feat, dtype=np.float32),
-        np.asarray(field_coef, dtype=np.float32),
-        np.float32(field_limit),
-        np.ascontiguousarray(centres, dtype=np.float32),
-        np.ascontiguousarray(inv_cov, dtype=np.float32),
-        d_norm,
-        d_abs,
-    )
+    _distances(*_model_args(feat, field_coef, field_limit, centres, inv_cov), d_norm, d_abs)
     return d_norm, d_abs
 
 
@@ -168,11 +178,7 @@ def grid_sq_mahalanobis(
     k = len(centres)
     out = np.empty((k, len(rows), len(cols)), dtype=np.float32)
     _grid(
-        np.ascontiguousarray(feat, dtype=np.float32),
-        np.asarray(field_coef, dtype=np.float32),
-        np.float32(field_limit),
-        np.ascontiguousarray(centres, dtype=np.float32),
-        np.ascontiguousarray(inv_cov, dtype=np.float32),
+        *_model_args(feat, field_coef, field_limit, centres, inv_cov),
         rows.start,
         rows.step,
         cols.start,

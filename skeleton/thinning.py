@@ -136,14 +136,10 @@ def crop_and_downscale(
         Full-resolution ``(x, y)`` of the crop's top-left corner.
     """
     binary = _as_u8(mask)
-    x, y, bw, bh = cv2.boundingRect(binary)  # box of the non-zero pixels
-    if bw == 0 or bh == 0:
+    box = _garment_box(binary, max_side_px=max_side_px, margin_px=margin_px)
+    if box is None:
         return np.zeros((1, 1), dtype=np.uint8), 1.0, (0, 0)
-    h, w = binary.shape
-    extent = max(bw, bh)
-    margin_full = int(np.ceil(margin_px * max(1.0, extent / max_side_px)))
-    r0, r1 = max(y - margin_full, 0), min(y + bh + margin_full, h)
-    c0, c1 = max(x - margin_full, 0), min(x + bw + margin_full, w)
+    r0, r1, c0, c1 = box
     small, scale = downscale_coverage(binary[r0:r1, c0:c1], max_side_px=max_side_px)
     return small, scale, (int(c0), int(r0))
 
@@ -154,14 +150,10 @@ def crop_and_downscale_coverage(
     """:func:`crop_and_downscale` of a coverage image (uint8, 255 = garment) instead of a mask:
     the box is that of the pixels >= 128 and partial coverage is averaged, not re-binarised."""
     cov = np.asarray(coverage, dtype=np.uint8)
-    x, y, bw, bh = cv2.boundingRect((cov >= 128).view(np.uint8))
-    if bw == 0 or bh == 0:
+    box = _garment_box((cov >= 128).view(np.uint8), max_side_px=max_side_px, margin_px=margin_px)
+    if box is None:
         return np.zeros((1, 1), dtype=np.uint8), 1.0, (0, 0)
-    h, w = cov.shape
-    extent = max(bw, bh)
-    margin_full = int(np.ceil(margin_px * max(1.0, extent / max_side_px)))
-    r0, r1 = max(y - margin_full, 0), min(y + bh + margin_full, h)
-    c0, c1 = max(x - margin_full, 0), min(x + bw + margin_full, w)
+    r0, r1, c0, c1 = box
     crop = cov[r0:r1, c0:c1]
     ch, cw = crop.shape
     scale = min(1.0, max_side_px / max(ch, cw))
@@ -171,6 +163,25 @@ def crop_and_downscale_coverage(
     small = cv2.resize(crop, size, interpolation=cv2.INTER_AREA)
     scale = 0.5 * (size[0] / cw + size[1] / ch)
     return small, scale, (int(c0), int(r0))
+
+
+def _garment_box(
+    u8: np.ndarray, *, max_side_px: int, margin_px: int
+) -> tuple[int, int, int, int] | None:
+    """Rows ``r0:r1`` and columns ``c0:c1`` of the box of the non-zero pixels of ``u8``, with a
+    margin of ``margin_px`` working pixels (at full resolution, that many times the reduction),
+    clipped to the image; ``None`` when there are none."""
+    x, y, bw, bh = cv2.boundingRect(u8)
+    if bw == 0 or bh == 0:
+        return None
+    h, w = u8.shape
+    margin_full = int(np.ceil(margin_px * max(1.0, max(bw, bh) / max_side_px)))
+    return (
+        max(y - margin_full, 0),
+        min(y + bh + margin_full, h),
+        max(x - margin_full, 0),
+        min(x + bw + margin_full, w),
+    )
 
 
 def _as_u8(mask: np.ndarray) -> np.ndarray:
