@@ -19,19 +19,15 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours import blackboard_keys as K
-from behaviours.operator_channel import (
-    GroundTruthUpdate,
-    OperatorChannel,
-    PromptUpdate,
-    WaitingFor,
-)
+from behaviours.operator_channel import OperatorChannel
 from behaviours.worker import WorkerBehaviour, get_or, register_keys
 from behaviours.workflow_state import GarmentJob, GarmentOutcome, GarmentTally
+from plans.dialogue import GroundTruthUpdate, PromptUpdate, WaitingFor
 from skeleton.errors import FoldtreeError
 from skeleton.graph import XY
 
 if TYPE_CHECKING:
-    from trees.plans import FoldingPlan
+    from plans.plan import FoldingPlan
 
 _log = logging.getLogger(__name__)
 

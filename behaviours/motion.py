@@ -21,14 +21,10 @@ from py_trees.common import Status
 
 from baxter.backend import ExecutionBackend, FoldRequest, FoldResult
 from behaviours import blackboard_keys as K
-from behaviours.operator_channel import (
-    OperatorChannel,
-    ProgressUpdate,
-    PromptUpdate,
-    WaitingFor,
-)
+from behaviours.operator_channel import OperatorChannel
 from behaviours.worker import WorkerBehaviour, get_or, register_keys
 from behaviours.workflow_state import ExecutedAction, ShownAction
+from plans.dialogue import ProgressUpdate, PromptUpdate, WaitingFor
 from skeleton.errors import FoldtreeError
 
 _log = logging.getLogger(__name__)

@@ -20,13 +20,9 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours import blackboard_keys as K
-from behaviours.operator_channel import (
-    DecisionKind,
-    OperatorChannel,
-    PromptUpdate,
-    WaitingFor,
-)
+from behaviours.operator_channel import OperatorChannel
 from behaviours.worker import get_or, register_keys
+from plans.dialogue import DecisionKind, PromptUpdate, WaitingFor
 from skeleton.errors import FoldtreeError
 
 _log = logging.getLogger(__name__)

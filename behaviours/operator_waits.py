@@ -27,17 +27,11 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours import blackboard_keys as K
-from behaviours.operator_channel import (
-    Decision,
-    DecisionKind,
-    OperatorChannel,
-    PromptUpdate,
-    SkeletonUpdate,
-    WaitingFor,
-)
+from behaviours.operator_channel import OperatorChannel
 from behaviours.perception import apply_move_node
 from behaviours.worker import get_or, register_keys
 from behaviours.workflow_state import ActionSource, ShownAction
+from plans.dialogue import Decision, DecisionKind, PromptUpdate, SkeletonUpdate, WaitingFor
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.graph import SkeletonGraph
 

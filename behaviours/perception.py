@@ -16,13 +16,9 @@ from py_trees.common import Status
 
 from baxter.backend import ExecutionBackend
 from behaviours import blackboard_keys as K
-from behaviours.operator_channel import (
-    CameraImageUpdate,
-    Decision,
-    OperatorChannel,
-    SkeletonUpdate,
-)
+from behaviours.operator_channel import OperatorChannel
 from behaviours.worker import WorkerBehaviour, get_or, register_keys
+from plans.dialogue import CameraImageUpdate, Decision, SkeletonUpdate
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph

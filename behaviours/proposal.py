@@ -22,7 +22,7 @@ from skeleton.errors import FoldtreeError
 from skeleton.graph import SkeletonGraph
 
 if TYPE_CHECKING:
-    from trees.plans import FoldingPlan
+    from plans.plan import FoldingPlan
 
 _log = logging.getLogger(__name__)
 
@@ -33,8 +33,8 @@ ProposeFn = Callable[["FoldingPlan", SkeletonGraph, int], tuple[ShownAction | No
 def default_propose(
     plan: FoldingPlan, skeleton: SkeletonGraph, step: int
 ) -> tuple[ShownAction | None, str]:
-    """``trees.proposal.propose_action`` as a :class:`ShownAction` (or ``None`` and why)."""
-    from trees.proposal import ProposalError, propose_action
+    """``plans.proposal.propose_action`` as a :class:`ShownAction` (or ``None`` and why)."""
+    from plans.proposal import ProposalError, propose_action
 
     try:
         proposed = propose_action(plan, skeleton, step)

@@ -14,7 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from behaviours.operator_channel import ProposalUpdate
+from plans.dialogue import ProposalUpdate
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import XY, SkeletonGraph

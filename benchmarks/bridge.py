@@ -46,7 +46,7 @@ sys.path[:] = [e for e in sys.path if Path(e or ".").resolve() != _HERE]
 
 import numpy as np  # noqa: E402
 
-from behaviours.operator_channel import CameraImageUpdate, DecisionKind  # noqa: E402
+from plans.dialogue import CameraImageUpdate, DecisionKind  # noqa: E402
 from vr_bridge import headset_interface as hi  # noqa: E402
 from vr_bridge import protocol as p  # noqa: E402
 from vr_bridge.embedded import open_headset_channel  # noqa: E402

@@ -19,8 +19,8 @@ from pathlib import Path
 # benchmarks/skeleton.py would shadow the skeleton package when run as a script
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
+from plans.plan import load_plan  # noqa: E402
 from skeleton.garment_classes import GarmentClass  # noqa: E402
-from trees.plans import load_plan  # noqa: E402
 from trees.run import RunOptions, default_items, run_main_job  # noqa: E402
 
 PLAN = Path(__file__).resolve().parents[1] / "plans" / "short_sleeve_top_2step.json"

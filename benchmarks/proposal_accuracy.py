@@ -3,9 +3,9 @@
 For every example plan in ``plans/`` (or the plans given), N new garments of its class are
 generated (new seeds; rotated within ±30°, rescaled, recoloured, patterned, on varied
 backgrounds), skeletonised from the image, and every proposed action is checked against the
-ground-truth parts (:func:`trees.proposal_check.action_is_correct`). Both methods run in the
-same process on the same skeletons: ``matching`` (:func:`trees.proposal.propose`) and
-``adjacency_only`` (the paper's rule, :func:`trees.proposal.propose_by_adjacency`).
+ground-truth parts (:func:`plans.proposal_check.action_is_correct`). Both methods run in the
+same process on the same skeletons: ``matching`` (:func:`plans.proposal.propose`) and
+``adjacency_only`` (the paper's rule, :func:`plans.proposal.propose_by_adjacency`).
 
 Run: ``.venv/bin/python benchmarks/proposal_accuracy.py [--garments N] [PLAN.json ...]``.
 Goal: >= 95 % of actions right with ``matching``. The paper's Table I: 25/30 representations,
@@ -25,8 +25,8 @@ sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != os.path.dirna
 
 import numpy as np  # noqa: E402
 
-from trees.plans import load_plan  # noqa: E402
-from trees.proposal_eval import HELDOUT_SEED, evaluate_plans, totals  # noqa: E402
+from plans.plan import load_plan  # noqa: E402
+from plans.proposal_eval import HELDOUT_SEED, evaluate_plans, totals  # noqa: E402
 
 PLANS_DIR = Path(__file__).resolve().parents[1] / "plans"
 

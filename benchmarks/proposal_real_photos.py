@@ -21,10 +21,10 @@ from pathlib import Path
 # benchmarks/skeleton.py is named like the package: keep this folder off the import path.
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != os.path.dirname(__file__)]
 
+from plans.plan import load_plan  # noqa: E402
+from plans.proposal import propose, propose_by_adjacency  # noqa: E402
 from skeleton.errors import FoldtreeError  # noqa: E402
 from skeleton.pipeline import extract_skeleton, load_image  # noqa: E402
-from trees.plans import load_plan  # noqa: E402
-from trees.proposal import propose, propose_by_adjacency  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 PHOTOS = REPO.parent / "shared" / "data" / "real_garments"

@@ -29,12 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
+from plans.plan import FoldAction, FoldingPlan, save_plan
 from skeleton.errors import FoldtreeError, SkeletonError
 from skeleton.garment_classes import PARTS, GarmentClass
 from skeleton.graph import SkeletonGraph
 from skeleton.pipeline import extract_skeleton
 from skeleton.synthetic import generate_garment
-from trees.plans import FoldAction, FoldingPlan, save_plan
 
 SEED = 20261213
 HERE = Path(__file__).resolve().parent

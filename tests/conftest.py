@@ -18,9 +18,14 @@ settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True
 if os.environ.get("CI"):
     settings.load_profile("ci")
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-# A domain per test run, so that parallel runs on one machine do not see each other.
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+# Forced, not defaulted: a developer's exported SUBNET or a domain above ROS's safe range on
+# Linux (0-101) must not send test discovery traffic onto the LAN.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_STATIC_PEERS", None)
+_domain = os.environ.get("ROS_DOMAIN_ID", "")
+if not (_domain.isdigit() and 0 <= int(_domain) <= 101):
+    # A domain per test run, so that parallel runs on one machine do not see each other.
+    os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]

@@ -66,7 +66,7 @@ from behaviours.proposal import ProposeAction, ProposeFn
 from behaviours.workflow_state import GarmentJob
 
 if TYPE_CHECKING:
-    from trees.plans import FoldingPlan
+    from plans.plan import FoldingPlan
 
 Clock = Callable[[], float]
 

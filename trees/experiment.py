@@ -100,7 +100,7 @@ def run_table1(
 ) -> Table1Result:
     """Run every configuration (one shared backend); the Markdown table is also written to
     ``out_dir/report.md`` and ``report.csv`` (also when a STOP or failure ended it early)."""
-    from trees.plans import load_plan
+    from plans.plan import load_plan
 
     stream = err if err is not None else sys.stderr
     plans = {}

@@ -13,10 +13,10 @@ import math
 from collections.abc import Sequence
 
 from behaviours.workflow_state import ShownAction
+from plans.plan import FoldAction, FoldingPlan
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import XY, SkeletonGraph
-from trees.plans import FoldAction, FoldingPlan
 
 
 def _anchor(skeleton: SkeletonGraph, node: int | None, xy: XY) -> tuple[int, tuple[float, float]]:

@@ -15,7 +15,7 @@ from typing import Any
 
 _ACTION_RE = re.compile(r"^\s*(\d+)\s*:\s*(\d+)\s*(?::\s*([^:\s]+)\s*)?$")
 
-DEFAULT_HEIGHT_M = 0.10  # mirrors trees.plans.DEFAULT_LIFT_HEIGHT_M (kept stdlib-only here)
+DEFAULT_HEIGHT_M = 0.10  # mirrors plans.plan.DEFAULT_LIFT_HEIGHT_M (kept stdlib-only here)
 
 
 def register(subparsers: Any) -> None:
@@ -91,9 +91,9 @@ def parse_action_spec(spec: str) -> tuple[int, int, float]:
 def _handle_plan_new(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from plans.plan import FoldAction, FoldingPlan, PlanError, save_plan
     from skeleton.garment_classes import parse_garment_class
     from skeleton.pipeline import extract_skeleton, load_image
-    from trees.plans import FoldAction, FoldingPlan, PlanError, save_plan
 
     garment_class = parse_garment_class(args.garment_class)
     specs = [parse_action_spec(s) for s in args.action]  # all syntax errors before the work
@@ -140,10 +140,10 @@ def _handle_plan_new(args: argparse.Namespace) -> int:
 
 
 def _handle_propose(args: argparse.Namespace) -> int:
+    from plans.plan import load_plan
+    from plans.proposal import propose
     from skeleton.errors import FoldtreeError, InputError
     from skeleton.pipeline import extract_skeleton, load_image
-    from trees.plans import load_plan
-    from trees.proposal import propose
 
     plan = load_plan(args.plan)
     code = 0

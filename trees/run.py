@@ -41,27 +41,20 @@ from py_trees.common import Status
 
 from baxter.backend import ExecutionBackend
 from behaviours import blackboard_keys as K
-from behaviours.operator_channel import (
-    Decision,
-    InProcessChannel,
-    OperatorChannel,
-    OperatorUpdate,
-    ProgressUpdate,
-    PromptUpdate,
-    WaitingFor,
-)
+from behaviours.operator_channel import InProcessChannel, OperatorChannel
 from behaviours.workflow_state import GarmentJob, GarmentOutcome, GarmentTally
+from plans.dialogue import Decision, OperatorUpdate, ProgressUpdate, PromptUpdate, WaitingFor
+from plans.operators.base import OperatorModel
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import XY
 from trees.algorithm1 import WaitTimeouts, create_root
-from trees.operators.base import OperatorModel
-from trees.operators.recorder import DecisionRecorder, RecordingChannel
+from trees.decision_recorder import DecisionRecorder, RecordingChannel
 from trees.report import ItemRow, item_rows, write_atomic, write_png, write_report
 from trees.tree_monitor import TreeMonitor
 
 if TYPE_CHECKING:
-    from trees.plans import FoldingPlan
+    from plans.plan import FoldingPlan
 
 _log = logging.getLogger(__name__)
 
@@ -355,8 +348,8 @@ def write_garment(out_dir: Path, outcome: GarmentOutcome) -> Path:
         write_png(folder / "after.png", outcome.after_image)
         doc["after_image"] = "after.png"
     if outcome.new_plan and outcome.skeleton is not None:
+        from plans.plan import save_plan
         from trees.new_plan import plan_from_actions
-        from trees.plans import save_plan
 
         try:
             plan = plan_from_actions(
@@ -643,7 +636,7 @@ def run_main_job(
         if model is None:
             if not options.operator:
                 raise InputError("give --operator (oracle, noisy or replay:FILE) or --headset")
-            from trees.operators.factory import make_operator
+            from plans.operators.factory import make_operator
 
             model = make_operator(options.operator, rng_seed=options.seed, plan=plan)
         in_process = InProcessChannel(on_update=model.on_update)

@@ -93,9 +93,9 @@ def register(subparsers: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from plans.plan import load_plan
     from skeleton.errors import InputError
     from skeleton.garment_classes import parse_garment_class
-    from trees.plans import load_plan
     from trees.run import RunOptions, default_items, run_main_job
 
     if (args.headset or args.headset_relay) and args.operator:

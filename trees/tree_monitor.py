@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import py_trees
 
-from behaviours.operator_channel import OperatorChannel, TreeStatusUpdate
+from behaviours.operator_channel import OperatorChannel
+from plans.dialogue import TreeStatusUpdate
 
 
 @dataclass(frozen=True)

@@ -47,8 +47,8 @@ def _run_bridge(args: argparse.Namespace) -> int:
 
 
 def _run_headset_sim(args: argparse.Namespace) -> int:
+    from plans.operators.factory import make_operator
     from skeleton.errors import InputError
-    from trees.operators.factory import make_operator
     from vr_bridge.headset_sim import HeadsetConnectionError, HeadsetSimulator
 
     name = args.operator.strip().split(":", 1)[0].lower()

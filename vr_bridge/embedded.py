@@ -16,7 +16,8 @@ from __future__ import annotations
 import logging
 import os
 
-from behaviours.operator_channel import BufferedChannel, OperatorUpdate
+from behaviours.operator_channel import BufferedChannel
+from plans.dialogue import OperatorUpdate
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p

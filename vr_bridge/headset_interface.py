@@ -35,7 +35,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from behaviours.operator_channel import (
+from plans.dialogue import (
     CameraImageUpdate,
     Decision,
     DecisionKind,

@@ -24,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from behaviours.operator_channel import (
+from plans.dialogue import (
     Decision,
     GroundTruthUpdate,
     OperatorUpdate,
@@ -33,8 +33,8 @@ from behaviours.operator_channel import (
     SkeletonUpdate,
     WaitingFor,
 )
+from plans.operators.base import OperatorModel
 from skeleton.errors import FoldtreeError, InputError
-from trees.operators.base import OperatorModel
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
 

@@ -16,7 +16,7 @@ import threading
 from collections import OrderedDict, deque
 from collections.abc import Callable, Mapping
 
-from behaviours.operator_channel import CameraImageUpdate, OperatorUpdate
+from plans.dialogue import CameraImageUpdate, OperatorUpdate
 from skeleton.errors import FoldtreeError
 
 log = logging.getLogger(__name__)

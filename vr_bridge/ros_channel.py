@@ -23,7 +23,8 @@ from collections.abc import Callable
 from typing import Any
 
 from baxter.ros_node import RosNodeThread
-from behaviours.operator_channel import BufferedChannel, Decision, OperatorUpdate
+from behaviours.operator_channel import BufferedChannel
+from plans.dialogue import Decision, OperatorUpdate
 from skeleton.errors import FoldtreeError, InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge.outbox import CAMERA_DEPTH, CoalescingOutbox

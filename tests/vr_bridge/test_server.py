@@ -1,0 +1,562 @@
+"""The locked-down ROS-TCP server, driven over real loopback sockets."""
+
+from __future__ import annotations
+
+import concurrent.futures
+import socket
+import struct
+import time
+from collections.abc import Callable, Iterator
+
+import pytest
+from std_msgs.msg import String, UInt64
+from std_srvs.srv import Trigger
+
+from vr_bridge import headset_interface as hi
+from vr_bridge import protocol as p
+from vr_bridge.server import BridgeServer, ServerConfig, ServiceTimeoutError
+
+WAIT_S = 3.0
+
+
+class RawClient:
+    """A Unity-like client at the byte level (null terminators on everything it sends)."""
+
+    def __init__(self, port: int) -> None:
+        self.sock = socket.create_connection(("127.0.0.1", port), timeout=WAIT_S)
+        self.dec = p.FrameDecoder(max_frame_bytes=64 << 20)
+        self.frames: list[p.Frame] = []
+        self.closed = False
+
+    def send(self, data: bytes) -> None:
+        self.sock.sendall(data)
+
+    def sys(self, command: str, params: dict[str, object] | None = None) -> None:
+        self.send(p.encode_syscommand(command, params, null_terminate=True))
+
+    def pub(self, topic: str, msg: object) -> None:
+        self.send(p.encode_frame(topic, hi.serialize(msg), null_terminate=True))
+
+    def register(self, topic: str) -> None:
+        self.sys(p.PUBLISH, {"topic": topic, "message_name": hi.TOPICS_BY_NAME[topic].message_name})
+
+    def subscribe(self, topic: str) -> None:
+        self.sys(
+            p.SUBSCRIBE, {"topic": topic, "message_name": hi.TOPICS_BY_NAME[topic].message_name}
+        )
+
+    def _recv(self, timeout_s: float) -> None:
+        self.sock.settimeout(timeout_s)
+        try:
+            data = self.sock.recv(1 << 16)
+        except TimeoutError:
+            return
+        except ConnectionError:
+            data = b""
+        if not data:
+            self.closed = True
+            return
+        self.frames += self.dec.feed(data)
+
+    def wait_for(self, pred: Callable[[p.Frame], bool], timeout_s: float = WAIT_S) -> p.Frame:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            for i, f in enumerate(self.frames):
+                if pred(f):
+                    del self.frames[: i + 1]
+                    return f
+            if self.closed or time.monotonic() > deadline:
+                raise AssertionError(
+                    f"no matching frame; got {[f.destination for f in self.frames]}"
+                )
+            self._recv(0.05)
+
+    def wait_dest(self, destination: str) -> p.Frame:
+        return self.wait_for(lambda f: f.destination == destination)
+
+    def wait_closed(self, timeout_s: float = WAIT_S) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not self.closed:
+            if time.monotonic() > deadline:
+                raise AssertionError("connection was not closed")
+            self._recv(0.05)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+@pytest.fixture
+def received() -> list[tuple[int, str, bytes]]:
+    return []
+
+
+@pytest.fixture
+def server(received: list[tuple[int, str, bytes]]) -> Iterator[BridgeServer]:
+    srv = BridgeServer(
+        ServerConfig(port=0, max_frame_bytes=4096, service_timeout_s=0.3),
+        on_message=lambda cid, topic, payload: received.append((cid, topic, payload)),
+    )
+    srv.start()
+    yield srv
+    srv.close()
+
+
+@pytest.fixture
+def connect(server: BridgeServer) -> Iterator[Callable[[], RawClient]]:
+    clients: list[RawClient] = []
+
+    def make() -> RawClient:
+        c = RawClient(server.port)
+        clients.append(c)
+        return c
+
+    yield make
+    for c in clients:
+        c.close()
+
+
+def wait_until(pred: Callable[[], bool], timeout_s: float = WAIT_S) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not pred():
+        if time.monotonic() > deadline:
+            raise AssertionError("condition not reached")
+        time.sleep(0.005)
+
+
+def stop_topic() -> str:
+    from plans.dialogue import DecisionKind
+
+    return hi.DECISION_TOPICS[DecisionKind.STOP]
+
+
+def test_first_frame_is_the_handshake_without_terminators(connect: Callable[[], RawClient]) -> None:
+    c = connect()
+    c.sock.settimeout(WAIT_S)
+    head = c.sock.recv(4)
+    (n,) = struct.unpack("<I", head)
+    assert c.sock.recv(n) == b"__handshake"
+
+
+def test_registered_topic_message_reaches_the_handler_with_its_cdr_bytes(
+    connect: Callable[[], RawClient], received: list[tuple[int, str, bytes]]
+) -> None:
+    c = connect()
+    c.send(p.KEEPALIVE)
+    c.register(stop_topic())
+    c.pub(stop_topic(), UInt64(data=7))
+    wait_until(lambda: len(received) == 1)
+    assert received[0][1] == stop_topic()
+    assert hi.deserialize(received[0][2], UInt64).data == 7
+
+
+def test_robot_command_topic_is_refused_with_error_and_connection_stays_open(
+    connect: Callable[[], RawClient], received: list[tuple[int, str, bytes]]
+) -> None:
+    c = connect()
+    c.sys(p.PUBLISH, {"topic": "/robot/limb/left/joint_command", "message_name": "std_msgs/String"})
+    err = c.wait_dest(p.ERROR)
+    assert "not in the headset interface" in p.parse_syscommand_params(err)["text"]
+    c.pub("/robot/limb/left/joint_command", String(data="go"))
+    err = c.wait_dest(p.ERROR)
+    assert "not registered to publish" in p.parse_syscommand_params(err)["text"]
+    c.register(stop_topic())
+    c.pub(stop_topic(), UInt64(data=1))
+    wait_until(lambda: len(received) == 1)
+    assert all(topic == stop_topic() for _, topic, _ in received)
+
+
+def test_a_client_that_keeps_sending_refused_requests_is_closed_and_others_keep_working() -> None:
+    """Each refusal costs a logged warning: without a cap a client answering every ``__error``
+    with another robot command could flood the bridge's log at wire speed."""
+    srv = BridgeServer(ServerConfig(port=0, max_refusals=5)).start()
+    hostile, fine = RawClient(srv.port), RawClient(srv.port)
+    try:
+        for i in range(8):
+            hostile.pub("/robot/limb/left/joint_command", String(data=f"go {i}"))
+        text = ""
+        while "refused requests" not in text:
+            text = str(p.parse_syscommand_params(hostile.wait_dest(p.ERROR))["text"])
+        assert "more than 5 refused requests" in text
+        hostile.wait_closed()
+        fine.subscribe(hi.PROMPT_TOPIC)
+        srv.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="still here")))
+        assert hi.deserialize(fine.wait_dest(hi.PROMPT_TOPIC).payload, String).data == "still here"
+    finally:
+        hostile.close()
+        fine.close()
+        srv.close()
+
+
+def test_wrong_message_type_for_a_headset_topic_is_refused(
+    connect: Callable[[], RawClient],
+) -> None:
+    c = connect()
+    c.sys(p.SUBSCRIBE, {"topic": hi.PROMPT_TOPIC, "message_name": "std_msgs/Int32"})
+    text = p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+    assert "std_msgs/String" in text and "std_msgs/Int32" in text
+
+
+def test_published_state_reaches_two_clients_and_is_latched_for_late_subscribers(
+    server: BridgeServer, connect: Callable[[], RawClient]
+) -> None:
+    a, b = connect(), connect()
+    for c in (a, b):
+        c.subscribe(hi.PROMPT_TOPIC)
+    wait_until(lambda: server.client_count() == 2)
+    time.sleep(0.05)  # let both subscriptions land before publishing (ordering on the wire)
+    server.publish(hi.PROMPT_TOPIC, hi.serialize(String(data='{"x":1}')))
+    for c in (a, b):
+        f = c.wait_dest(hi.PROMPT_TOPIC)
+        assert hi.deserialize(f.payload, String).data == '{"x":1}'
+    late = connect()
+    late.subscribe(hi.PROMPT_TOPIC)
+    assert hi.deserialize(late.wait_dest(hi.PROMPT_TOPIC).payload, String).data == '{"x":1}'
+
+
+def test_oversize_frame_closes_only_that_connection(
+    server: BridgeServer, connect: Callable[[], RawClient]
+) -> None:
+    bad, good = connect(), connect()
+    good.subscribe(hi.PROMPT_TOPIC)
+    bad.send(struct.pack("<I", 2) + b"/a" + struct.pack("<I", 1_000_000))
+    reason = bad.wait_dest(p.ERROR)
+    assert "exceed the limit of 4096 bytes" in p.parse_syscommand_params(reason)["text"]
+    bad.wait_closed()
+    wait_until(lambda: server.client_count() == 1)
+    server.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="still here")))
+    assert hi.deserialize(good.wait_dest(hi.PROMPT_TOPIC).payload, String).data == "still here"
+
+
+@pytest.mark.parametrize(
+    "garbage",
+    [
+        p.encode_frame("__publish", b"{oops", null_terminate=True),
+        p.encode_frame("__publish", b'{"topic": 3, "message_name": "x"}'),
+        p.encode_frame("__request", b'{"srv_id": "one"}'),
+        struct.pack("<I", 4) + b"/a\x00b" + struct.pack("<I", 0),
+    ],
+    ids=["bad-json", "topic-not-string", "srv-id-not-int", "nul-in-destination"],
+)
+def test_malformed_input_closes_the_connection_with_a_reason(
+    connect: Callable[[], RawClient], garbage: bytes
+) -> None:
+    c = connect()
+    c.send(garbage)
+    c.wait_dest(p.ERROR)
+    c.wait_closed()
+
+
+def test_malformed_cdr_on_a_decision_topic_closes_the_connection(
+    connect: Callable[[], RawClient],
+) -> None:
+    from vr_bridge.embedded import open_headset_channel
+
+    with open_headset_channel(port=0) as ch:
+        c = RawClient(ch.port)
+        try:
+            c.register(stop_topic())
+            c.send(p.encode_frame(stop_topic(), b"\x00\x01\x00\x00\x01", null_terminate=True))
+            assert "not a valid UInt64" in p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+            c.wait_closed()
+        finally:
+            c.close()
+
+
+def test_remove_subscriber_stops_delivery_and_remove_publisher_revokes_publishing(
+    server: BridgeServer, connect: Callable[[], RawClient], received: list[tuple[int, str, bytes]]
+) -> None:
+    c = connect()
+    c.subscribe(hi.PROMPT_TOPIC)
+    c.subscribe(hi.PROGRESS_TOPIC)
+    c.register(stop_topic())
+    c.sys(p.REMOVE_SUBSCRIBER, {"topic": hi.PROMPT_TOPIC})
+    c.sys(p.REMOVE_PUBLISHER, {"topic": stop_topic()})
+    c.sys(p.REMOVE_ROS_SERVICE, {"topic": hi.RESEND_STATE_SERVICE})
+    assert "was not registered" in p.parse_syscommand_params(c.wait_dest(p.WARN))["text"]
+    server.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="p")))
+    server.publish(hi.PROGRESS_TOPIC, hi.serialize(String(data="g")))
+    c.wait_dest(hi.PROGRESS_TOPIC)
+    assert not any(f.destination == hi.PROMPT_TOPIC for f in c.frames)
+    c.pub(stop_topic(), UInt64(data=1))
+    assert "not registered" in p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+    assert received == []
+
+
+def test_topic_list_answers_with_the_interface_topics_and_types(
+    connect: Callable[[], RawClient],
+) -> None:
+    c = connect()
+    c.send(p.encode_frame("__topic_list", b"", null_terminate=True))
+    doc = p.parse_syscommand_params(c.wait_dest(p.TOPIC_LIST))
+    table = dict(zip(doc["topics"], doc["types"], strict=True))
+    assert table[hi.CAMERA_TOPIC] == "sensor_msgs/CompressedImage"
+    assert table[hi.SKELETON_MARKERS_TOPIC] == "visualization_msgs/MarkerArray"
+
+
+def test_unknown_syscommand_is_refused_but_not_fatal(connect: Callable[[], RawClient]) -> None:
+    c = connect()
+    c.sys("__launch_missiles", {})
+    assert "unknown system command" in p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+    c.send(p.encode_frame("__topic_list", b"", null_terminate=True))
+    c.wait_dest(p.TOPIC_LIST)
+
+
+def test_headset_service_call_resend_state_is_answered_with_its_srv_id(
+    server: BridgeServer, connect: Callable[[], RawClient]
+) -> None:
+    c = connect()
+    c.subscribe(hi.PROMPT_TOPIC)
+    c.sys(p.ROS_SERVICE, {"topic": hi.RESEND_STATE_SERVICE, "message_name": "std_srvs/Trigger"})
+    server.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="state")))
+    c.wait_dest(hi.PROMPT_TOPIC)
+    c.sys(p.REQUEST, {"srv_id": 101})
+    c.send(
+        p.encode_frame(
+            hi.RESEND_STATE_SERVICE, hi.serialize(Trigger.Request()), null_terminate=True
+        )
+    )
+    assert p.parse_syscommand_params(c.wait_dest(p.RESPONSE)) == {"srv_id": 101}
+    body = c.frames.pop(0)
+    assert body.destination == hi.RESEND_STATE_SERVICE
+    resp = hi.deserialize(body.payload, Trigger.Response)
+    assert resp.success and resp.message == "re-sent 1 topics"
+    c.wait_dest(hi.PROMPT_TOPIC)
+
+
+def test_service_request_for_an_unregistered_service_is_refused(
+    connect: Callable[[], RawClient],
+) -> None:
+    c = connect()
+    c.sys(p.REQUEST, {"srv_id": 101})
+    c.send(p.encode_frame("/robot/enable", b"\x00\x01\x00\x00\x00", null_terminate=True))
+    assert "did not register" in p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+
+
+def test_headset_service_call_times_out_with_error_and_a_failure_response() -> None:
+    never: concurrent.futures.Future[bytes] = concurrent.futures.Future()
+    srv = BridgeServer(
+        ServerConfig(port=0, service_timeout_s=0.2),
+        service_handlers={hi.RESEND_STATE_SERVICE: lambda cid, req: never},
+    ).start()
+    c = RawClient(srv.port)
+    try:
+        c.sys(p.ROS_SERVICE, {"topic": hi.RESEND_STATE_SERVICE, "message_name": "std_srvs/Trigger"})
+        c.sys(p.REQUEST, {"srv_id": 101})
+        c.send(p.encode_frame(hi.RESEND_STATE_SERVICE, hi.serialize(Trigger.Request())))
+        text = p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+        assert "request 101 timed out after 0.2 s" in text
+        assert p.parse_syscommand_params(c.wait_dest(p.RESPONSE)) == {"srv_id": 101}
+        resp = hi.deserialize(c.frames.pop(0).payload, Trigger.Response)
+        assert not resp.success and "timed out" in resp.message
+    finally:
+        c.close()
+        srv.close()
+
+
+def test_bridge_calls_the_headset_service_and_gets_its_answer(
+    server: BridgeServer, connect: Callable[[], RawClient]
+) -> None:
+    c = connect()
+    c.sys(p.UNITY_SERVICE, {"topic": hi.PING_SERVICE, "message_name": "std_srvs/Trigger"})
+    time.sleep(0.05)  # registration lands before the call
+    fut = server.call_unity_service(hi.PING_SERVICE, hi.serialize(Trigger.Request()))
+    req = p.parse_syscommand_params(c.wait_dest(p.REQUEST))
+    assert req["srv_id"] >= p.FIRST_SERVER_SRV_ID
+    assert c.frames.pop(0).destination == hi.PING_SERVICE
+    c.sys(p.RESPONSE, {"srv_id": req["srv_id"]})
+    c.send(
+        p.encode_frame(
+            hi.PING_SERVICE,
+            hi.serialize(Trigger.Response(success=True, message="quest2")),
+            null_terminate=True,
+        )
+    )
+    assert hi.deserialize(fut.result(WAIT_S), Trigger.Response).message == "quest2"
+
+
+def test_bridge_call_to_a_silent_headset_times_out_and_tells_the_headset(
+    server: BridgeServer, connect: Callable[[], RawClient]
+) -> None:
+    c = connect()
+    c.sys(p.UNITY_SERVICE, {"topic": hi.PING_SERVICE, "message_name": "std_srvs/Trigger"})
+    time.sleep(0.05)
+    fut = server.call_unity_service(hi.PING_SERVICE, b"\x00\x01\x00\x00\x00", timeout_s=0.2)
+    with pytest.raises(ServiceTimeoutError, match=r"timed out after 0\.2 s"):
+        fut.result(WAIT_S)
+    assert "timed out" in p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+
+
+def test_call_with_no_headset_implementing_the_service_fails_at_once(server: BridgeServer) -> None:
+    from vr_bridge.server import BridgeError
+
+    with pytest.raises(BridgeError, match="no connected headset implements"):
+        server.call_unity_service(hi.PING_SERVICE, b"").result(WAIT_S)
+
+
+def test_stalled_client_does_not_block_publish_and_fast_client_gets_the_newest_frame(
+    server: BridgeServer, connect: Callable[[], RawClient]
+) -> None:
+    stalled, fast = connect(), connect()
+    stalled.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    for c in (stalled, fast):
+        c.subscribe(hi.CAMERA_TOPIC)
+    wait_until(lambda: server.client_count() == 2)
+    time.sleep(0.05)
+    frame = bytes(200_000)
+    for i in range(60):
+        server.publish(hi.CAMERA_TOPIC, frame[:-4] + struct.pack("<I", i))
+    last = None
+    while last != 59:
+        f = fast.wait_dest(hi.CAMERA_TOPIC)
+        last = struct.unpack("<I", f.payload[-4:])[0]
+    stats = server.stats()
+    assert stats.frames_coalesced.get(hi.CAMERA_TOPIC, 0) > 0  # the stalled client's backlog
+
+
+def test_secret_required_before_data_and_wrong_secret_closes() -> None:
+    srv = BridgeServer(ServerConfig(port=0, secret="s3cret")).start()
+    try:
+        wrong = RawClient(srv.port)
+        wrong.sys(p.AUTH, {"secret": "guess"})
+        assert "wrong shared secret" in p.parse_syscommand_params(wrong.wait_dest(p.ERROR))["text"]
+        wrong.wait_closed()
+        early = RawClient(srv.port)
+        early.register(stop_topic())
+        early.pub(stop_topic(), UInt64(data=1))
+        assert (
+            "before authentication" in p.parse_syscommand_params(early.wait_dest(p.ERROR))["text"]
+        )
+        early.wait_closed()
+        srv.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="hello")))
+        ok = RawClient(srv.port)
+        ok.subscribe(hi.PROMPT_TOPIC)  # registration before auth is kept
+        ok.sys(p.AUTH, {"secret": "s3cret"})
+        assert hi.deserialize(ok.wait_dest(hi.PROMPT_TOPIC).payload, String).data == "hello"
+        assert srv.client_count() == 1
+        for c in (wrong, early, ok):
+            c.close()
+    finally:
+        srv.close()
+
+
+def test_secret_on_the_auth_topic_works_for_the_stock_unity_connector() -> None:
+    srv = BridgeServer(ServerConfig(port=0, secret="s3cret")).start()
+    c = RawClient(srv.port)
+    try:
+        c.register(hi.AUTH_TOPIC)
+        c.pub(hi.AUTH_TOPIC, String(data="s3cret"))
+        assert p.parse_syscommand_params(c.wait_dest(p.LOG))["text"] == "authenticated"
+        wait_until(lambda: srv.client_count() == 1)
+    finally:
+        c.close()
+        srv.close()
+
+
+def test_regression_topic_list_before_auth_does_not_close_a_stock_connector() -> None:
+    """ROS-TCP-Connector 0.7 sends, on its own, keepalive -> registrations -> ``__topic_list``
+    (``OnConnectionStartedCallback`` -> ``RefreshTopicsList``) before the app can publish the
+    secret. The bridge used to close the connection on that ``__topic_list``."""
+    srv = BridgeServer(ServerConfig(port=0, secret="s3cret")).start()
+    c = RawClient(srv.port)
+    try:
+        c.wait_dest(p.HANDSHAKE)
+        c.send(p.KEEPALIVE)
+        c.subscribe(hi.PROMPT_TOPIC)
+        c.register(hi.AUTH_TOPIC)
+        c.sys(p.TOPIC_LIST, {})  # JsonUtility.ToJson(new SysCommand_TopicsRequest()) == "{}"
+        c.sys(p.WARN, {"text": "the app may log before authenticating"})
+        listing = p.parse_syscommand_params(c.wait_dest(p.TOPIC_LIST))
+        assert hi.PROMPT_TOPIC in listing["topics"]
+        c.pub(hi.AUTH_TOPIC, String(data="s3cret"))
+        assert p.parse_syscommand_params(c.wait_dest(p.LOG))["text"] == "authenticated"
+        wait_until(lambda: srv.client_count() == 1)
+        assert not c.closed
+    finally:
+        c.close()
+        srv.close()
+
+
+def test_client_without_keepalives_is_dropped_after_the_idle_timeout() -> None:
+    srv = BridgeServer(ServerConfig(port=0, idle_timeout_s=0.3, keepalive_interval_s=0.1)).start()
+    c = RawClient(srv.port)
+    try:
+        c.wait_dest(p.HANDSHAKE)
+        assert c.wait_for(lambda f: f.is_keepalive or f.destination == p.ERROR).is_keepalive
+        c.wait_closed(timeout_s=2.0)
+        wait_until(lambda: srv.client_count() == 0)
+    finally:
+        c.close()
+        srv.close()
+
+
+def test_publish_on_a_headset_to_bridge_topic_is_a_programming_error(
+    server: BridgeServer,
+) -> None:
+    from skeleton.errors import InputError
+
+    with pytest.raises(InputError, match="not a bridge->headset topic"):
+        server.publish(stop_topic(), b"")
+
+
+def test_connections_beyond_the_limit_are_refused_and_the_others_keep_working() -> None:
+    srv = BridgeServer(ServerConfig(port=0, max_clients=1)).start()
+    first, second = RawClient(srv.port), RawClient(srv.port)
+    try:
+        assert (
+            "too many connections" in p.parse_syscommand_params(second.wait_dest(p.ERROR))["text"]
+        )
+        second.wait_closed()
+        first.subscribe(hi.PROMPT_TOPIC)
+        srv.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="ok")))
+        assert hi.deserialize(first.wait_dest(hi.PROMPT_TOPIC).payload, String).data == "ok"
+    finally:
+        first.close()
+        second.close()
+        srv.close()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"port": 70000}, "port 70000"),
+        ({"secret": ""}, "secret must not be empty"),
+        ({"max_refusals": 0}, "max_refusals must be >= 1"),
+        ({"service_timeout_s": 0}, "service_timeout_s must be > 0"),
+        ({"max_frame_bytes": 10}, "max_frame_bytes must be >= 64"),
+    ],
+)
+def test_bad_server_configuration_is_rejected_naming_the_option(
+    kwargs: dict[str, object], message: str
+) -> None:
+    from skeleton.errors import InputError
+
+    with pytest.raises(InputError, match=message):
+        ServerConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_second_server_on_a_taken_port_fails_with_a_clear_error(server: BridgeServer) -> None:
+    from vr_bridge.server import BridgeError
+
+    with pytest.raises(BridgeError, match=rf"cannot listen on 127\.0\.0\.1:{server.port}"):
+        BridgeServer(ServerConfig(port=server.port)).start()
+
+
+def test_a_client_that_stops_reading_is_disconnected_after_the_stall_timeout() -> None:
+    srv = BridgeServer(
+        ServerConfig(port=0, stall_timeout_s=0.3, write_buffer_bytes=64 * 1024)
+    ).start()
+    stalled = RawClient(srv.port)
+    stalled.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    try:
+        stalled.subscribe(hi.CAMERA_TOPIC)
+        wait_until(lambda: srv.client_count() == 1)
+        time.sleep(0.05)
+        deadline = time.monotonic() + WAIT_S
+        while srv.client_count() == 1:  # keep the headset's buffers full until it is dropped
+            srv.publish(hi.CAMERA_TOPIC, bytes(300_000))
+            time.sleep(0.02)
+            assert time.monotonic() < deadline, "the stalled client was never disconnected"
+        assert srv.stats().closed_for_errors == 1
+    finally:
+        stalled.close()
+        srv.close()
