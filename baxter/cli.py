@@ -79,8 +79,12 @@ def parse_action(text: str) -> tuple[int, int, float | None]:
             height = float(parts[2])
         except ValueError:
             raise InputError(f"--action {text!r}: HEIGHT_M must be a number; {usage}") from None
-        if not (math.isfinite(height) and 0.0 <= height <= 1.0):
-            raise InputError(f"--action {text!r}: HEIGHT_M must be in [0, 1] m, got {height}")
+        from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, lift_height_in_range
+
+        if not lift_height_in_range(height):
+            raise InputError(
+                f"--action {text!r}: HEIGHT_M must be in {LIFT_HEIGHT_RANGE_TEXT}, got {height}"
+            )
     if pick == place:
         raise InputError(f"--action {text!r}: pick and place must be different nodes")
     return pick, place, height

@@ -33,7 +33,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
+from baxter.backend import (
+    LAY_CENTRE_JITTER_M,
+    LAY_YAW_JITTER_DEG,
+    Arm,
+    FoldRequest,
+    FoldResult,
+    GarmentLayout,
+    ProgressCallback,
+)
 from baxter.cloth import Cloth, ClothParams, garment_to_world, triangulate_outline
 from baxter.cloth_texture import fabric_texture, parse_pattern, second_colour
 from baxter.sim_scene import SceneConfig, SimScene, park_q
@@ -409,6 +417,37 @@ class PyBulletBackend:
             self.shape = shape
             self.settle()
         return shape
+
+    def lay_garment(self, garment: GarmentLayout) -> dict[str, tuple[float, float]]:
+        """:class:`~baxter.backend.GarmentStage`: lay ``garment`` (:meth:`reset_garment`) and
+        return where its parts are in the camera image [px].
+
+        The pose comes from ``garment.seed``: the turn (unless ``rotation_deg`` is given)
+        within +-:data:`~baxter.backend.LAY_YAW_JITTER_DEG`, then the centre within
+        +-:data:`~baxter.backend.LAY_CENTRE_JITTER_M` of the scene's garment centre; the same
+        generator then draws the shape.
+        """
+        rng = np.random.default_rng(garment.seed)
+        jitter = LAY_YAW_JITTER_DEG
+        yaw_deg = garment.rotation_deg
+        if yaw_deg is None:
+            yaw_deg = rng.uniform(-jitter, jitter)
+        cx, cy = self.options.scene.garment_centre_m
+        dx, dy = rng.uniform(-LAY_CENTRE_JITTER_M, LAY_CENTRE_JITTER_M, size=2)
+        rgba = None
+        if garment.colour_rgb is not None:
+            r, g, b = (c / 255.0 for c in garment.colour_rgb)
+            rgba = (r, g, b, 1.0)
+        self.reset_garment(
+            garment.garment_class.value,
+            rng,
+            yaw_rad=math.radians(float(yaw_deg)),
+            centre_m=(float(cx + dx), float(cy + dy)),
+            size_scale=garment.size_scale,
+            rgba=rgba,
+            pattern=garment.pattern or "plain",
+        )
+        return self.ground_truth_parts_px()
 
     def settle(self, *, max_s: float | None = None) -> float:
         """Step until the cloth is at rest (see :class:`SimOptions`); returns the simulated time."""

@@ -4,27 +4,27 @@ Why leaves rather than runner code: Table I's counts are part of Algorithm 1 ("P
 "Representation error"), so they appear in the tree where the paper puts them, render with it,
 and are tested by ticking it.
 
-The garment "is placed in front of the robot" by a :class:`GarmentStage`: in simulation it lays a
-generated garment and returns where its parts really are; on a real robot a person lays it and
-the stage returns ``None``.
+The garment "is placed in front of the robot" by a :class:`~baxter.backend.GarmentStage`: in
+simulation it lays a generated garment and returns where its parts really are; on a real robot
+a person lays it and the stage returns ``None``.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, Literal
 
 import py_trees
 from py_trees.common import Status
 
+from baxter.backend import GarmentStage
 from behaviours import blackboard_keys as K
 from behaviours.operator_channel import OperatorChannel
 from behaviours.worker import WorkerBehaviour, get_or, register_keys
 from behaviours.workflow_state import GarmentJob, GarmentOutcome, GarmentTally
 from plans.dialogue import GroundTruthUpdate, PromptUpdate, WaitingFor
 from skeleton.errors import FoldtreeError
-from skeleton.graph import XY
 
 if TYPE_CHECKING:
     from plans.plan import FoldingPlan
@@ -32,14 +32,6 @@ if TYPE_CHECKING:
 _log = logging.getLogger(__name__)
 
 Clock = Callable[[], float]
-
-
-class GarmentStage(Protocol):
-    """Puts a garment in front of the robot; may block (it runs in a worker thread)."""
-
-    def lay(self, job: GarmentJob) -> Mapping[str, XY] | None:
-        """Lay the garment of ``job``; return its true part positions [px] (simulation only)."""
-        ...
 
 
 class InitialiseRun(py_trees.behaviour.Behaviour):
@@ -145,7 +137,7 @@ class LayGarment(WorkerBehaviour):
                     message=f"laying garment {job.item!r} (repeat {job.repeat + 1})",
                 )
             )
-        return lambda: stage.lay(job)
+        return lambda: stage.lay_garment(job)
 
     def poll_running(self) -> str:
         return "laying the garment"

@@ -32,6 +32,7 @@ from behaviours.perception import apply_move_node
 from behaviours.worker import get_or, register_keys
 from behaviours.workflow_state import ActionSource, ShownAction
 from plans.dialogue import Decision, DecisionKind, PromptUpdate, SkeletonUpdate, WaitingFor
+from plans.plan import DEFAULT_LIFT_HEIGHT_M
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.graph import SkeletonGraph
 
@@ -39,9 +40,6 @@ _log = logging.getLogger(__name__)
 
 Clock = Callable[[], float]
 TimeoutAction = Literal["fail", "retry_prompt", "default"]
-
-#: Lift height of an operator-defined action when neither the decision nor the plan gives one [m].
-DEFAULT_LIFT_HEIGHT_M = 0.10
 
 
 @dataclass(frozen=True)

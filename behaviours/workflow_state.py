@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, GarmentLayout, lift_height_in_range
 from plans.dialogue import ProposalUpdate
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
@@ -22,33 +23,26 @@ from skeleton.graph import XY, SkeletonGraph
 ActionSource = Literal["proposal", "operator", "new_plan"]
 
 
-@dataclass(frozen=True)
-class GarmentJob:
-    """One garment placed in front of the robot ("for every garment in class").
+@dataclass(frozen=True, kw_only=True)
+class GarmentJob(GarmentLayout):
+    """One garment placed in front of the robot ("for every garment in class"): the garment a
+    simulated stage lays (the :class:`~baxter.backend.GarmentLayout` fields; a real stage
+    ignores them) and its place in the run.
 
     ``index`` counts garments over the whole run (it is the ``garment_index`` of every update);
     ``item`` names the physical item (Table I's "purple", "pois"), ``repeat`` its repetition.
-    The remaining fields describe the generated garment to a simulated stage; a real stage
-    ignores them.
     """
 
     index: int
     item: str
     repeat: int
-    garment_class: GarmentClass
-    seed: int = 0
-    size_scale: float = 1.0
-    colour_rgb: tuple[int, int, int] | None = None
-    pattern: str | None = None
-    rotation_deg: float | None = None
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.index < 0 or self.repeat < 0:
             raise InputError(
                 f"garment job index/repeat must be >= 0, got {self.index}/{self.repeat}"
             )
-        if not self.size_scale > 0:
-            raise InputError(f"garment job size_scale must be > 0, got {self.size_scale}")
 
     def to_json_dict(self) -> dict[str, Any]:
         return {
@@ -99,10 +93,10 @@ class ShownAction:
     source: ActionSource = "proposal"
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.lift_height_m <= 1.0:
+        if not lift_height_in_range(self.lift_height_m):
             raise InputError(
-                f"lift height {self.lift_height_m!r} m is outside 0..1 m; give the height of "
-                "the middle node above the table in metres"
+                f"lift height {self.lift_height_m!r} m is outside {LIFT_HEIGHT_RANGE_TEXT}; give "
+                "the height of the middle node above the table in metres"
             )
 
     def to_update(self, garment_index: int) -> ProposalUpdate:

@@ -21,7 +21,9 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 from plans.plan import load_plan  # noqa: E402
 from skeleton.garment_classes import GarmentClass  # noqa: E402
-from trees.run import RunOptions, default_items, run_main_job  # noqa: E402
+from trees.garment_items import default_items  # noqa: E402
+from trees.run import run_main_job  # noqa: E402
+from trees.run_options import RunOptions  # noqa: E402
 
 PLAN = Path(__file__).resolve().parents[1] / "plans" / "short_sleeve_top_2step.json"
 

@@ -30,15 +30,17 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Literal, cast
 
+from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, lift_height_in_range
 from skeleton.errors import SchemaError
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph
 
 SCHEMA = "foldtree.plan/1"
 
-#: Highest middle-node lift the plans accept [m]: above it Baxter's reach over the table is
-#: poor and the cloth swings; the paper's trajectories stay well below.
-MAX_LIFT_HEIGHT_M = 0.5
+#: The middle node's height above the table [m] of an action that gives none: a plan file's
+#: action without ``lift_height_m``, ``foldtree plan new --action PICK:PLACE``, an operator's
+#: action that says no height where the plan has no step to take it from. The range every
+#: lift height must be in is :data:`baxter.backend.MAX_LIFT_HEIGHT_M`'s.
 DEFAULT_LIFT_HEIGHT_M = 0.10
 #: Largest offset magnitude per axis, in garment sizes: anything larger leaves the garment.
 MAX_OFFSET_UV = 1.0
@@ -114,8 +116,8 @@ class FoldAction:
         h = self.lift_height_m
         if isinstance(h, bool) or not isinstance(h, int | float) or not math.isfinite(h):
             raise PlanError(f"lift_height_m = {h!r} must be a finite number [m]")
-        if not 0.0 < h <= MAX_LIFT_HEIGHT_M:
-            raise PlanError(f"lift_height_m = {h!r} must be in (0, {MAX_LIFT_HEIGHT_M}] m")
+        if not lift_height_in_range(h):
+            raise PlanError(f"lift_height_m = {h!r} must be in {LIFT_HEIGHT_RANGE_TEXT}")
         object.__setattr__(self, "lift_height_m", float(h))
         object.__setattr__(self, "pick_offset_uv", _check_uv("pick_offset_uv", self.pick_offset_uv))
         object.__setattr__(

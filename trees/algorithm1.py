@@ -39,14 +39,13 @@ from typing import TYPE_CHECKING
 import py_trees
 from py_trees.common import ComparisonExpression
 
-from baxter.backend import ExecutionBackend
+from baxter.backend import ExecutionBackend, GarmentStage
 from behaviours import blackboard_keys as K
 from behaviours.bookkeeping import (
     CountError,
     FinishGarment,
     FinishRun,
     GarmentDoneFn,
-    GarmentStage,
     InitialiseRun,
     LayGarment,
 )
@@ -128,78 +127,13 @@ def create_root(
     on_garment_done
         Called (in the tick, must be quick) with each finished garment's outcome.
     """
-    t = timeouts or WaitTimeouts()
-    wait_kwargs = {"channel": channel, "clock": clock}
-
-    action = py_trees.composites.Sequence(
-        name="Replicate action",
-        memory=True,
-        children=[
-            WaitForProposeRequest(timeout=t.propose_request, **wait_kwargs),  # type: ignore[arg-type]
-            ProposeAction(channel=channel, propose=propose),
-            WaitForProposalDecision(timeout=t.proposal_decision, **wait_kwargs),  # type: ignore[arg-type]
-            py_trees.composites.Selector(
-                name="Proposal accepted?",
-                memory=True,
-                children=[
-                    _is("Accepted: send to robot", K.PROPOSAL_ACCEPTED, True),
-                    py_trees.composites.Sequence(
-                        name="Rejected: user defines action",
-                        memory=True,
-                        children=[
-                            _is("Rejected?", K.PROPOSAL_ACCEPTED, False),
-                            CountError("Proposal error", kind="proposal"),
-                            WaitForOperatorAction(timeout=t.operator_action, **wait_kwargs),  # type: ignore[arg-type]
-                        ],
-                    ),
-                ],
-            ),
-            ExecuteFold(backend=backend, channel=channel),
-        ],
-    )
-    accepted = py_trees.composites.Sequence(
-        name="Automatic folding execution",
-        memory=True,
-        children=[
-            _is("Representation accepted?", K.REPRESENTATION_ACCEPTED, True),
-            py_trees.decorators.ForEach(
-                name="For every action in plan",
-                child=action,
-                source_key=K.PLAN_STEPS,
-                target_key=K.STEP,
-            ),
-        ],
-    )
-    rejected = py_trees.composites.Sequence(
-        name="User intervention: new plan",
-        memory=True,
-        children=[
-            _is("Representation rejected?", K.REPRESENTATION_ACCEPTED, False),
-            CountError("Representation error", kind="representation"),
-            WaitForNewPlan(timeout=t.new_plan, **wait_kwargs),  # type: ignore[arg-type]
-            py_trees.decorators.ForEach(
-                name="For every action in new plan",
-                child=ExecuteFold(
-                    name="Robot performs new plan action", backend=backend, channel=channel
-                ),
-                source_key=K.NEW_PLAN_ACTIONS,
-                target_key=K.CURRENT_ACTION,
-            ),
-        ],
-    )
-    garment = py_trees.composites.Sequence(
-        name="Fold garment",
-        memory=True,
-        children=[
-            LayGarment(stage=stage, channel=channel, clock=clock),
-            CaptureAndExtract(backend=backend, channel=channel, clock=clock, extract=extract),
-            WaitForRepresentation(timeout=t.representation, **wait_kwargs),  # type: ignore[arg-type]
-            py_trees.composites.Selector(
-                name="Representation verdict", memory=True, children=[accepted, rejected]
-            ),
-            CaptureImage(name="Capture after image", backend=backend, channel=channel, clock=clock),
-            FinishGarment(clock=clock, on_done=on_garment_done),
-        ],
+    parts = _Parts(
+        channel=channel,
+        backend=backend,
+        clock=clock,
+        timeouts=timeouts or WaitTimeouts(),
+        extract=extract,
+        propose=propose,
     )
     algorithm = py_trees.composites.Sequence(
         name="Algorithm 1",
@@ -208,7 +142,7 @@ def create_root(
             InitialiseRun(plan=plan, jobs=jobs),
             py_trees.decorators.ForEach(
                 name="For every garment",
-                child=garment,
+                child=_fold_garment(parts, stage=stage, on_garment_done=on_garment_done),
                 source_key=K.GARMENT_JOBS,
                 target_key=K.CURRENT_JOB,
             ),
@@ -230,6 +164,115 @@ def create_root(
             OperatorInbox(channel=channel),
             py_trees.composites.Selector(
                 name="Stop or fold", memory=False, children=[stop, algorithm]
+            ),
+        ],
+    )
+
+
+@dataclass(frozen=True)
+class _Parts:
+    """What the leaves of the subtrees below are built with."""
+
+    channel: OperatorChannel | None
+    backend: ExecutionBackend | None
+    clock: Clock
+    timeouts: WaitTimeouts
+    extract: ExtractFn | None
+    propose: ProposeFn | None
+
+
+def _fold_garment(
+    parts: _Parts, *, stage: GarmentStage | None, on_garment_done: GarmentDoneFn | None
+) -> py_trees.behaviour.Behaviour:
+    """One garment: laid, seen, judged by the operator, folded, recorded."""
+    channel, backend, clock = parts.channel, parts.backend, parts.clock
+    return py_trees.composites.Sequence(
+        name="Fold garment",
+        memory=True,
+        children=[
+            LayGarment(stage=stage, channel=channel, clock=clock),
+            CaptureAndExtract(backend=backend, channel=channel, clock=clock, extract=parts.extract),
+            WaitForRepresentation(
+                timeout=parts.timeouts.representation, channel=channel, clock=clock
+            ),
+            py_trees.composites.Selector(
+                name="Representation verdict",
+                memory=True,
+                children=[_automatic_execution(parts), _user_intervention(parts)],
+            ),
+            CaptureImage(name="Capture after image", backend=backend, channel=channel, clock=clock),
+            FinishGarment(clock=clock, on_done=on_garment_done),
+        ],
+    )
+
+
+def _automatic_execution(parts: _Parts) -> py_trees.behaviour.Behaviour:
+    """The representation was accepted: every action of the plan is proposed and performed."""
+    return py_trees.composites.Sequence(
+        name="Automatic folding execution",
+        memory=True,
+        children=[
+            _is("Representation accepted?", K.REPRESENTATION_ACCEPTED, True),
+            py_trees.decorators.ForEach(
+                name="For every action in plan",
+                child=_replicate_action(parts),
+                source_key=K.PLAN_STEPS,
+                target_key=K.STEP,
+            ),
+        ],
+    )
+
+
+def _replicate_action(parts: _Parts) -> py_trees.behaviour.Behaviour:
+    """One plan action: proposed, accepted or redefined by the operator, performed."""
+    channel, clock, t = parts.channel, parts.clock, parts.timeouts
+    return py_trees.composites.Sequence(
+        name="Replicate action",
+        memory=True,
+        children=[
+            WaitForProposeRequest(timeout=t.propose_request, channel=channel, clock=clock),
+            ProposeAction(channel=channel, propose=parts.propose),
+            WaitForProposalDecision(timeout=t.proposal_decision, channel=channel, clock=clock),
+            py_trees.composites.Selector(
+                name="Proposal accepted?",
+                memory=True,
+                children=[
+                    _is("Accepted: send to robot", K.PROPOSAL_ACCEPTED, True),
+                    py_trees.composites.Sequence(
+                        name="Rejected: user defines action",
+                        memory=True,
+                        children=[
+                            _is("Rejected?", K.PROPOSAL_ACCEPTED, False),
+                            CountError("Proposal error", kind="proposal"),
+                            WaitForOperatorAction(
+                                timeout=t.operator_action, channel=channel, clock=clock
+                            ),
+                        ],
+                    ),
+                ],
+            ),
+            ExecuteFold(backend=parts.backend, channel=channel),
+        ],
+    )
+
+
+def _user_intervention(parts: _Parts) -> py_trees.behaviour.Behaviour:
+    """The representation was rejected: the operator defines a new plan, the robot performs it."""
+    channel = parts.channel
+    return py_trees.composites.Sequence(
+        name="User intervention: new plan",
+        memory=True,
+        children=[
+            _is("Representation rejected?", K.REPRESENTATION_ACCEPTED, False),
+            CountError("Representation error", kind="representation"),
+            WaitForNewPlan(timeout=parts.timeouts.new_plan, channel=channel, clock=parts.clock),
+            py_trees.decorators.ForEach(
+                name="For every action in new plan",
+                child=ExecuteFold(
+                    name="Robot performs new plan action", backend=parts.backend, channel=channel
+                ),
+                source_key=K.NEW_PLAN_ACTIONS,
+                target_key=K.CURRENT_ACTION,
             ),
         ],
     )

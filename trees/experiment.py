@@ -18,8 +18,11 @@ from typing import TextIO
 
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
+from trees.garment_items import ItemSpec
 from trees.report import ItemRow, render_markdown, write_report
-from trees.run import ItemSpec, RunOptions, create_backend, run_main_job
+from trees.run import run_main_job
+from trees.run_options import RunOptions
+from trees.workcell import create_workcell
 
 PLANS_DIR = Path(__file__).resolve().parents[1] / "plans"
 
@@ -111,7 +114,7 @@ def run_table1(
         plans[cfg.name] = load_plan(path)
     started = time.monotonic()
     rows: list[ItemRow] = []
-    backend, stage = create_backend(backend_name, seed=seed)
+    workcell = create_workcell(backend_name)
     next_index = 0
     status, message = "completed", ""
     total = sum(len(c.items) * repeats for c in configurations)
@@ -136,8 +139,8 @@ def run_table1(
                     first_index=next_index,
                 ),
                 err=stream,
-                backend=backend,
-                stage=stage,
+                backend=workcell.backend,
+                stage=workcell.stage,
             )
             next_index += len(cfg.items) * repeats
             rows += summary.rows
@@ -146,7 +149,7 @@ def run_table1(
                 stream.write(f"{cfg.name}: {summary.status}: {summary.message}\n")
                 break
     finally:
-        backend.close()
+        workcell.close()
     wall = time.monotonic() - started
     title = (
         f"Table I in simulation ({backend_name}, operator {operator}, {repeats} repetitions, "

@@ -15,7 +15,16 @@ from typing import Any
 
 _ACTION_RE = re.compile(r"^\s*(\d+)\s*:\s*(\d+)\s*(?::\s*([^:\s]+)\s*)?$")
 
-DEFAULT_HEIGHT_M = 0.10  # mirrors plans.plan.DEFAULT_LIFT_HEIGHT_M (kept stdlib-only here)
+
+class _DefaultLiftHeight:
+    """``plans.plan.DEFAULT_LIFT_HEIGHT_M`` for the help text, imported only when the help is
+    shown (this module imports only the standard library, so ``foldtree --help`` stays
+    instant)."""
+
+    def __str__(self) -> str:
+        from plans.plan import DEFAULT_LIFT_HEIGHT_M
+
+        return f"{DEFAULT_LIFT_HEIGHT_M:.2f}"
 
 
 def register(subparsers: Any) -> None:
@@ -38,13 +47,14 @@ def register(subparsers: Any) -> None:
         "--class", dest="garment_class", required=True, metavar="CLASS", help="garment class"
     )
     new.add_argument("--image", required=True, metavar="REF_IMAGE", help="reference image")
-    new.add_argument(
+    action = new.add_argument(
         "--action",
         action="append",
         required=True,
         metavar="PICK:PLACE[:HEIGHT_M]",
-        help=f"one fold: pick and place node ids, lift height [m] (default {DEFAULT_HEIGHT_M})",
+        help="one fold: pick and place node ids, lift height [m] (default %(lift_default)s)",
     )
+    action.lift_default = _DefaultLiftHeight()
     new.add_argument(
         "--out", required=True, metavar="PLAN.json", help="plan file to write (atomically)"
     )
@@ -68,7 +78,9 @@ def register(subparsers: Any) -> None:
 
 
 def parse_action_spec(spec: str) -> tuple[int, int, float]:
-    """Parse ``PICK:PLACE[:HEIGHT_M]``; raises :class:`InputError` naming the bad value."""
+    """Parse ``PICK:PLACE[:HEIGHT_M]`` (default height ``plans.plan.DEFAULT_LIFT_HEIGHT_M``);
+    raises :class:`InputError` naming the bad value."""
+    from plans.plan import DEFAULT_LIFT_HEIGHT_M
     from skeleton.errors import InputError
 
     m = _ACTION_RE.match(spec)
@@ -77,7 +89,7 @@ def parse_action_spec(spec: str) -> tuple[int, int, float]:
             f"--action {spec!r} is not PICK:PLACE[:HEIGHT_M] (node ids as printed by "
             "`foldtree skeleton IMAGE --json`, e.g. 1:3 or 1:3:0.12)"
         )
-    height = DEFAULT_HEIGHT_M
+    height = DEFAULT_LIFT_HEIGHT_M
     if m.group(3) is not None:
         try:
             height = float(m.group(3))
@@ -124,7 +136,7 @@ def _handle_plan_new(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise PlanError(f"--out {args.out!r}: the directory {str(out.parent)!r} does not exist")
     if out.is_dir():
-        # regression: a directory given as --out ended in a traceback from os.replace
+        # os.replace onto a directory would raise; say what to give instead
         raise PlanError(f"--out {args.out!r} is a directory; give a file name such as PLAN.json")
     try:
         save_plan(plan, out)

@@ -96,7 +96,9 @@ def _run(args: argparse.Namespace) -> int:
     from plans.plan import load_plan
     from skeleton.errors import InputError
     from skeleton.garment_classes import parse_garment_class
-    from trees.run import RunOptions, default_items, run_main_job
+    from trees.garment_items import default_items
+    from trees.run import run_main_job
+    from trees.run_options import RunOptions
 
     if (args.headset or args.headset_relay) and args.operator:
         raise InputError("--operator and --headset exclude each other (the headset operates)")
@@ -183,7 +185,7 @@ def _render(args: argparse.Namespace) -> int:
         try:
             write_atomic(args.out, text)
         except OSError as exc:
-            # regression: an unwritable --out ended in a traceback
+            # an unwritable --out is bad input, named with its reason
             raise InputError(
                 f"--out {str(args.out)!r}: cannot write: {exc.strerror or exc}"
             ) from None

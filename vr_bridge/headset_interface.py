@@ -35,6 +35,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, lift_height_in_range
 from plans.dialogue import (
     CameraImageUpdate,
     Decision,
@@ -428,8 +429,10 @@ def decision_from_message(topic: str, msg: Any) -> Decision:
         )
     if kind is DecisionKind.DEFINE_ACTION:
         lift = values.get("lift_height_m")
-        if lift is not None and lift <= 0.0:
-            raise InputError(f"{topic}: lift_height_m must be > 0, got {lift}")
+        if lift is not None and not lift_height_in_range(lift):
+            raise InputError(
+                f"{topic}: lift_height_m must be in {LIFT_HEIGHT_RANGE_TEXT}, got {lift}"
+            )
         ends: dict[str, tuple[int | None, tuple[float, float] | None]] = {}
         for name in ("pick", "place"):
             node = (
@@ -454,8 +457,8 @@ def decision_from_message(topic: str, msg: Any) -> Decision:
             lift_height_m=lift,
         )
     lift = _float_field(values, "lift_height_m", where=topic)
-    if lift <= 0.0:
-        raise InputError(f"{topic}: lift_height_m must be > 0, got {lift}")
+    if not lift_height_in_range(lift):
+        raise InputError(f"{topic}: lift_height_m must be in {LIFT_HEIGHT_RANGE_TEXT}, got {lift}")
     return Decision(kind=kind, seq=seq, lift_height_m=lift)
 
 

@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from tests.plans.plan_testdata import SHIRT_EDGES, SHIRT_NODES, UVNode, make_skeleton, shirt, trousers
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -25,6 +24,14 @@ from plans.proposal_check import action_is_correct, reference_part_of_node
 from plans.proposal_eval import PlanScore, evaluate_plans, totals
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph
+from tests.plans.plan_testdata import (
+    SHIRT_EDGES,
+    SHIRT_NODES,
+    UVNode,
+    make_skeleton,
+    shirt,
+    trousers,
+)
 
 SLEEVES_IN = (FoldAction(1, 3, 0.12), FoldAction(2, 3, 0.12))
 

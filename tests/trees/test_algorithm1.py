@@ -4,14 +4,14 @@ injected clock, on the dry-run backend (real rendering, real skeleton, real moti
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable
 
 import py_trees
 import pytest
-from tests.trees.tree_rig import Rig, d, make_rig
 from py_trees.common import Status
 
 from baxter.backend import FoldRequest, FoldResult, ProgressCallback
+from baxter.dry_run_backend import DryRunBackend
 from behaviours import blackboard_keys as K
 from behaviours.operator_channel import InProcessChannel
 from behaviours.operator_waits import TimeoutPolicy
@@ -26,8 +26,9 @@ from plans.dialogue import (
 )
 from plans.operators.replay import ReplayOperator
 from skeleton.errors import FoldtreeError
+from tests.behaviours.leaf_rig import FakeClock
+from tests.trees.tree_rig import Rig, d
 from trees.algorithm1 import WaitTimeouts, create_root
-from trees.dry_run_backend import DryRunBackend
 from trees.tree_monitor import TreeMonitor
 
 A = DecisionKind
@@ -41,22 +42,11 @@ ALL_ACCEPTED = [
 ]
 
 
-@pytest.fixture
-def rigs() -> Iterator[list[Rig]]:
-    made: list[Rig] = []
-    yield made
-    for rig in made:
-        rig.tree.shutdown()
+RigFactory = Callable[..., Rig]
 
 
-def _rig(rigs: list[Rig], **kwargs: object) -> Rig:
-    rig = make_rig(**kwargs)  # type: ignore[arg-type]
-    rigs.append(rig)
-    return rig
-
-
-def test_all_accepted_replicates_every_action_without_intervention(rigs: list[Rig]) -> None:
-    rig = _rig(rigs, operator=ReplayOperator(ALL_ACCEPTED))
+def test_all_accepted_replicates_every_action_without_intervention(tree_rig: RigFactory) -> None:
+    rig = tree_rig(operator=ReplayOperator(ALL_ACCEPTED))
     assert rig.run_to_end() == Status.SUCCESS
     (outcome,) = rig.results()
     assert outcome.representation_accepted
@@ -79,7 +69,7 @@ def test_all_accepted_replicates_every_action_without_intervention(rigs: list[Ri
 
 
 def test_reset_proposal_is_a_proposal_error_and_the_operator_action_is_executed(
-    rigs: list[Rig],
+    tree_rig: RigFactory,
 ) -> None:
     script = [
         d(A.ACCEPT_REPRESENTATION),
@@ -91,7 +81,7 @@ def test_reset_proposal_is_a_proposal_error_and_the_operator_action_is_executed(
         d(A.PROPOSE_ACTION),
         d(A.SEND_ACTION_TO_ROBOT),
     ]
-    rig = _rig(rigs, operator=ReplayOperator(script))
+    rig = tree_rig(operator=ReplayOperator(script))
     assert rig.run_to_end() == Status.SUCCESS
     (outcome,) = rig.results()
     assert outcome.representation_accepted
@@ -107,7 +97,7 @@ def test_reset_proposal_is_a_proposal_error_and_the_operator_action_is_executed(
 
 
 def test_rejected_representation_is_a_representation_error_and_the_new_plan_is_executed(
-    rigs: list[Rig],
+    tree_rig: RigFactory,
 ) -> None:
     script = [
         d(A.MOVE_NODE, node_id=0, xy=(320.0, 100.0)),
@@ -119,7 +109,7 @@ def test_rejected_representation_is_a_representation_error_and_the_new_plan_is_e
         d(A.DEFINE_ACTION, pick_node=4, place_node=0),  # drafted but never added
         d(A.SAVE_PLAN),
     ]
-    rig = _rig(rigs, operator=ReplayOperator(script))
+    rig = tree_rig(operator=ReplayOperator(script))
     assert rig.run_to_end() == Status.SUCCESS
     (outcome,) = rig.results()
     assert not outcome.representation_accepted
@@ -134,7 +124,7 @@ def test_rejected_representation_is_a_representation_error_and_the_new_plan_is_e
 
 
 def test_propose_pressed_while_the_skeleton_is_shown_accepts_it_and_is_kept(
-    rigs: list[Rig],
+    tree_rig: RigFactory,
 ) -> None:
     script = [
         d(A.SEND_ACTION_TO_ROBOT),  # nonsense now: ignored with a warning
@@ -143,7 +133,7 @@ def test_propose_pressed_while_the_skeleton_is_shown_accepts_it_and_is_kept(
         d(A.PROPOSE_ACTION),
         d(A.SEND_ACTION_TO_ROBOT),
     ]
-    rig = _rig(rigs, operator=ReplayOperator(script))
+    rig = tree_rig(operator=ReplayOperator(script))
     # the replay sends the first two on the representation prompt (PROPOSE answers it)
     assert rig.run_to_end() == Status.SUCCESS
     (outcome,) = rig.results()
@@ -151,9 +141,9 @@ def test_propose_pressed_while_the_skeleton_is_shown_accepts_it_and_is_kept(
     assert len(outcome.executed) == 2
 
 
-def test_stop_during_a_fold_brakes_the_robot_and_halts_the_run(rigs: list[Rig]) -> None:
+def test_stop_during_a_fold_brakes_the_robot_and_halts_the_run(tree_rig: RigFactory) -> None:
     slow = DryRunBackend(time_scale=0.2)  # ~1.5 s per fold, so STOP lands mid-motion
-    rig = _rig(rigs, operator=ReplayOperator(ALL_ACCEPTED * 2), garments=2, backend=slow)
+    rig = tree_rig(operator=ReplayOperator(ALL_ACCEPTED * 2), garments=2, backend=slow)
     rig.tick_until(
         lambda: any(
             isinstance(u, ProgressUpdate) and u.phase not in ("planning",) for u in rig.published
@@ -170,17 +160,15 @@ def test_stop_during_a_fold_brakes_the_robot_and_halts_the_run(rigs: list[Rig]) 
     assert fold.duration_s < 7.0
     assert rig.results() == []  # the first garment never finished, the second never started
     assert rig.tree.tip().name == "Halt robot"
-    # regression: the braked fold was missing from the interrupted garment's record
+    # the braked fold belongs to the interrupted garment's record
     tally = py_trees.blackboard.Blackboard.get(K.TALLY)
     (braked,) = tally.executed
     assert not braked.completed and "stopped by the operator" in braked.error
 
 
 def test_halt_robot_gives_up_with_a_message_when_the_robot_never_reports_rest() -> None:
-    # regression: the stop branch waited for the braking motion without any timeout
+    # the stop branch must not wait forever for a robot that never reports rest
     import concurrent.futures
-
-    from tests.trees.tree_rig import FakeClock
 
     from behaviours.operator_inbox import HaltRobot
 
@@ -212,10 +200,10 @@ class _BrakelessBackend(DryRunBackend):
 
 
 def test_a_robot_that_never_brakes_ends_the_run_instead_of_resuming_the_fold(
-    rigs: list[Rig],
+    tree_rig: RigFactory,
 ) -> None:
     deaf = _BrakelessBackend(time_scale=0.2)
-    rig = _rig(rigs, operator=ReplayOperator(ALL_ACCEPTED * 2), garments=2, backend=deaf)
+    rig = tree_rig(operator=ReplayOperator(ALL_ACCEPTED * 2), garments=2, backend=deaf)
     rig.tick_until(lambda: any(isinstance(u, ProgressUpdate) for u in rig.published))
     future = py_trees.blackboard.Blackboard.get(K.MOTION_FUTURE)
     rig.channel.submit(Decision(kind=A.STOP, seq=10_000))
@@ -229,16 +217,16 @@ def test_a_robot_that_never_brakes_ends_the_run_instead_of_resuming_the_fold(
     assert py_trees.blackboard.Blackboard.get(K.MOTION_FUTURE) is future  # no new fold began
 
 
-def _silent_rig(rigs: list[Rig], policy: TimeoutPolicy) -> Rig:
-    return _rig(rigs, operator=None, timeouts=WaitTimeouts.uniform(policy))
+def _silent_rig(tree_rig: RigFactory, policy: TimeoutPolicy) -> Rig:
+    return tree_rig(operator=None, timeouts=WaitTimeouts.uniform(policy))
 
 
 def _wait_for_prompt(rig: Rig, waiting_for: WaitingFor) -> None:
     rig.tick_until(lambda: any(p.waiting_for is waiting_for for p in rig.prompts()))
 
 
-def test_timeout_with_fail_policy_fails_the_run_with_a_clear_message(rigs: list[Rig]) -> None:
-    rig = _silent_rig(rigs, TimeoutPolicy(5.0, on_timeout="fail"))
+def test_timeout_with_fail_policy_fails_the_run_with_a_clear_message(tree_rig: RigFactory) -> None:
+    rig = _silent_rig(tree_rig, TimeoutPolicy(5.0, on_timeout="fail"))
     _wait_for_prompt(rig, WaitingFor.REPRESENTATION)
     rig.clock.advance(4.0)
     rig.tick()
@@ -249,8 +237,8 @@ def test_timeout_with_fail_policy_fails_the_run_with_a_clear_message(rigs: list[
     assert "timed out" in rig.tree.tip().feedback_message
 
 
-def test_timeout_with_retry_policy_prompts_again_then_gives_up(rigs: list[Rig]) -> None:
-    rig = _silent_rig(rigs, TimeoutPolicy(5.0, on_timeout="retry_prompt", max_prompts=3))
+def test_timeout_with_retry_policy_prompts_again_then_gives_up(tree_rig: RigFactory) -> None:
+    rig = _silent_rig(tree_rig, TimeoutPolicy(5.0, on_timeout="retry_prompt", max_prompts=3))
     _wait_for_prompt(rig, WaitingFor.REPRESENTATION)
     for _ in range(2):
         rig.clock.advance(5.0)
@@ -263,19 +251,19 @@ def test_timeout_with_retry_policy_prompts_again_then_gives_up(rigs: list[Rig]) 
     assert rig.root.status == Status.FAILURE
 
 
-def test_timeout_with_default_policy_takes_the_default_decision(rigs: list[Rig]) -> None:
+def test_timeout_with_default_policy_takes_the_default_decision(tree_rig: RigFactory) -> None:
     policy = TimeoutPolicy(
         2.0, on_timeout="default", default_decision=DecisionKind.ACCEPT_REPRESENTATION
     )
-    rig = _silent_rig(rigs, policy)
+    rig = _silent_rig(tree_rig, policy)
     _wait_for_prompt(rig, WaitingFor.REPRESENTATION)
     rig.clock.advance(2.5)
     _wait_for_prompt(rig, WaitingFor.PROPOSE_REQUEST)  # the representation was accepted
     assert py_trees.blackboard.Blackboard.get(K.REPRESENTATION_ACCEPTED) is True
 
 
-def test_timeouts_are_suspended_while_the_operator_is_disconnected(rigs: list[Rig]) -> None:
-    rig = _silent_rig(rigs, TimeoutPolicy(5.0, on_timeout="fail"))
+def test_timeouts_are_suspended_while_the_operator_is_disconnected(tree_rig: RigFactory) -> None:
+    rig = _silent_rig(tree_rig, TimeoutPolicy(5.0, on_timeout="fail"))
     _wait_for_prompt(rig, WaitingFor.REPRESENTATION)
     rig.channel.set_connected(False)
     rig.tick()
@@ -293,9 +281,11 @@ def test_timeouts_are_suspended_while_the_operator_is_disconnected(rigs: list[Ri
     assert rig.root.status == Status.FAILURE
 
 
-def test_disconnect_and_reconnect_neither_loses_nor_repeats_a_decision(rigs: list[Rig]) -> None:
+def test_disconnect_and_reconnect_neither_loses_nor_repeats_a_decision(
+    tree_rig: RigFactory,
+) -> None:
     delivered: list[Decision] = []
-    rig = _rig(rigs, operator=ReplayOperator(ALL_ACCEPTED), delivered=delivered)
+    rig = tree_rig(operator=ReplayOperator(ALL_ACCEPTED), delivered=delivered)
     _wait_for_prompt(rig, WaitingFor.PROPOSE_REQUEST)
     rig.channel.set_connected(False)  # the headset drops out right after prompting
     rig.tick_until(lambda: len(delivered) >= 2)  # PROPOSE_ACTION was queued before the drop
@@ -314,11 +304,11 @@ def test_disconnect_and_reconnect_neither_loses_nor_repeats_a_decision(rigs: lis
 
 
 def test_a_disconnect_during_a_fold_lets_the_fold_finish_and_pauses_the_next_wait(
-    rigs: list[Rig],
+    tree_rig: RigFactory,
 ) -> None:
     # decided behaviour (docs/tree.md): the link dropping is not a STOP
     slow = DryRunBackend(time_scale=0.2)
-    rig = _rig(rigs, operator=ReplayOperator(ALL_ACCEPTED), backend=slow)
+    rig = tree_rig(operator=ReplayOperator(ALL_ACCEPTED), backend=slow)
     rig.tick_until(lambda: any(isinstance(u, ProgressUpdate) for u in rig.published))
     future = py_trees.blackboard.Blackboard.get(K.MOTION_FUTURE)
     rig.channel.set_connected(False)
@@ -335,7 +325,7 @@ def test_a_disconnect_during_a_fold_lets_the_fold_finish_and_pauses_the_next_wai
     assert [e.completed for e in outcome.executed] == [True, True]
 
 
-def test_every_garment_is_folded_and_counted_separately(rigs: list[Rig]) -> None:
+def test_every_garment_is_folded_and_counted_separately(tree_rig: RigFactory) -> None:
     script = [
         *ALL_ACCEPTED,
         d(A.REJECT_REPRESENTATION),
@@ -343,7 +333,7 @@ def test_every_garment_is_folded_and_counted_separately(rigs: list[Rig]) -> None
         d(A.ADD_ACTION_TO_PLAN),
         d(A.SAVE_PLAN),
     ]
-    rig = _rig(rigs, operator=ReplayOperator(script), garments=2)
+    rig = tree_rig(operator=ReplayOperator(script), garments=2)
     assert rig.run_to_end() == Status.SUCCESS
     first, second = rig.results()
     assert (first.job.index, second.job.index) == (0, 1)
@@ -351,8 +341,8 @@ def test_every_garment_is_folded_and_counted_separately(rigs: list[Rig]) -> None
     assert len(second.executed) == 1
 
 
-def test_tree_monitor_publishes_tree_status_and_keeps_snapshots(rigs: list[Rig]) -> None:
-    rig = _rig(rigs, operator=ReplayOperator(ALL_ACCEPTED))
+def test_tree_monitor_publishes_tree_status_and_keeps_snapshots(tree_rig: RigFactory) -> None:
+    rig = tree_rig(operator=ReplayOperator(ALL_ACCEPTED))
     monitor = TreeMonitor(rig.tree, channel=rig.channel, history=10_000)
     printed: list[str] = []
     monitor.add_change_listener(printed.append)
@@ -377,17 +367,14 @@ def test_tree_builds_without_infrastructure_but_setup_names_what_is_missing() ->
 
 
 @pytest.mark.sim
-def test_stop_during_a_simulated_fold_brakes_baxter_and_halts_the_run(rigs: list[Rig]) -> None:
+def test_stop_during_a_simulated_fold_brakes_baxter_and_halts_the_run(tree_rig: RigFactory) -> None:
     from baxter.sim_backend import PyBulletBackend, SimOptions
-    from trees.run import SimulationStage
 
     # Played at the real robot's pace, as a headset operator would see it: otherwise a loaded
     # machine could finish the whole fold between two ticks, before the STOP is read.
     sim = PyBulletBackend(SimOptions(max_realtime_factor=1.0))
     try:
-        rig = _rig(
-            rigs, operator=ReplayOperator(ALL_ACCEPTED), backend=sim, stage=SimulationStage(sim)
-        )
+        rig = tree_rig(operator=ReplayOperator(ALL_ACCEPTED), backend=sim, stage=sim)
         rig.tick_until(
             lambda: any(
                 isinstance(u, ProgressUpdate) and u.phase in ("descend", "grasp", "lift")
@@ -407,12 +394,11 @@ def test_stop_during_a_simulated_fold_brakes_baxter_and_halts_the_run(rigs: list
 
 
 def test_noisy_operator_with_delays_and_disconnects_still_completes_every_garment(
-    rigs: list[Rig],
+    tree_rig: RigFactory,
 ) -> None:
-    from tests.trees.tree_rig import PLANS
-
     from plans.operators.factory import make_operator
     from plans.plan import load_plan
+    from tests.trees.tree_rig import PLANS
 
     op = make_operator(
         "noisy:mistake=0,delay=0.2-0.6,disconnect=0.5,disconnect_s=0.5-1.5",
@@ -420,7 +406,7 @@ def test_noisy_operator_with_delays_and_disconnects_still_completes_every_garmen
         rng_seed=7,
     )
     delivered: list[Decision] = []
-    rig = _rig(rigs, operator=op, garments=2, delivered=delivered)
+    rig = tree_rig(operator=op, garments=2, delivered=delivered)
     rig.follow_operator_link = True
     assert rig.run_to_end(advance_s=0.05, timeout_s=60.0) == Status.SUCCESS
     assert op.disconnects > 0  # the link really dropped

@@ -35,8 +35,8 @@ def test_every_documented_command_is_registered() -> None:
 
 
 def test_reader_closing_the_pipe_early_is_not_a_traceback(tmp_path: Path) -> None:
-    # Regression: `foldtree skeleton *.png --json | head -n 1` ended in a BrokenPipeError
-    # traceback on stderr.
+    # `foldtree skeleton *.png --json | head -n 1` closes the pipe early: a quiet exit, not a
+    # BrokenPipeError traceback on stderr
     g = generate_garment("short_sleeve_top", np.random.default_rng(3))
     image = tmp_path / "shirt.png"
     cv2.imwrite(str(image), cv2.cvtColor(g.image_rgb, cv2.COLOR_RGB2BGR))

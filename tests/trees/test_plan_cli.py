@@ -217,7 +217,7 @@ def test_propose_with_missing_plan_file_exits_2(
 def test_plan_new_with_a_directory_as_out_exits_2_naming_it(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # regression: os.replace onto a directory ended in a traceback (exit 1)
+    # a directory as --out is bad input (exit 2), not a traceback from os.replace
     g = generate_garment(GarmentClass.SHORT_SLEEVE_TOP, np.random.default_rng(3))
     image = tmp_path / "ref.png"
     cv2.imwrite(str(image), g.image_rgb[..., ::-1])

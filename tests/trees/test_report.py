@@ -43,14 +43,13 @@ def test_rows_count_like_table_1_and_sit_beside_the_papers_numbers(tmp_path: Pat
 def test_an_operator_plan_that_does_not_fit_the_plan_format_does_not_abort_the_run(
     tmp_path: Path,
 ) -> None:
-    # regression: an off-node point more than one garment size from every node (a rejected,
-    # badly framed skeleton) made plan_from_actions raise in the writer, ending the experiment
+    # an off-node point more than one garment size from every node (a rejected, badly framed
+    # skeleton) does not fit the plan format; the writer must record that and go on
     import json
 
-    from tests.plans.plan_testdata import shirt
-
     from behaviours.workflow_state import ShownAction
-    from trees.run import write_garment
+    from tests.plans.plan_testdata import shirt
+    from trees.run_files import write_garment
 
     skeleton = shirt(size_px=40.0)  # a skeleton far too small for the garment
     far = ShownAction(
@@ -113,6 +112,6 @@ def test_a_garment_outcome_reads_back_from_its_result_json() -> None:
     back = GarmentOutcome.from_json_dict(doc)
     assert back == outcome
     assert back.to_json_dict() == outcome.to_json_dict()
-    assert GarmentJob.from_json_dict(GarmentJob(0, "a", 0, GarmentClass.SKIRT).to_json_dict()) == (
-        GarmentJob(0, "a", 0, GarmentClass.SKIRT)
-    )
+    assert GarmentJob.from_json_dict(
+        GarmentJob(index=0, item="a", repeat=0, garment_class=GarmentClass.SKIRT).to_json_dict()
+    ) == (GarmentJob(index=0, item="a", repeat=0, garment_class=GarmentClass.SKIRT))

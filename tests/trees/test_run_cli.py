@@ -140,6 +140,7 @@ def test_a_noisy_operator_run_saves_the_operators_new_plan_and_counts_errors(
 @pytest.mark.timeout(120)
 def test_headset_run_over_real_tcp_with_the_simulated_headset(tmp_path: Path) -> None:
     import socket
+    import sys
     import threading
 
     from plans.operators.factory import make_operator
@@ -155,6 +156,7 @@ def test_headset_run_over_real_tcp_with_the_simulated_headset(tmp_path: Path) ->
         target=headset.run, kwargs={"stop": stop, "give_up_after_s": 60.0}, daemon=True
     )
     thread.start()
+    switch_interval_s = sys.getswitchinterval()
     try:
         # seed 1: a yellow item, whose skeleton the headset gets before the first prompt
         code, out = _run(
@@ -165,6 +167,9 @@ def test_headset_run_over_real_tcp_with_the_simulated_headset(tmp_path: Path) ->
         thread.join(10.0)
         headset.client.close()
     assert code == 0
+    # the run shortens the interpreter's switch interval for the bridge, and restores it: it
+    # must not leak into whatever runs next in this process
+    assert sys.getswitchinterval() == switch_interval_s
     run = json.loads((out / "run.json").read_text())
     assert run["operator"] == "headset" and run["garments_finished"] == 1
     assert run["decisions_recorded"] == 5  # accept, then propose + send for each of 2 steps
@@ -194,7 +199,7 @@ def _stop_during_second_garment(tmp_path: Path, *, garments: int = 3) -> Path:
 def test_a_stop_mid_garment_keeps_that_garments_folds_and_reports_the_finished_ones(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # regression: a STOP mid-garment dropped that garment from the run's files entirely
+    # the robot already folded part of the garment a STOP interrupts: its files stay on disk
     out = _stop_during_second_garment(tmp_path, garments=2)
     assert (
         "stopped by the operator during garment 1 after 1 completed fold" in capsys.readouterr().out
@@ -214,7 +219,7 @@ def test_a_stop_mid_garment_keeps_that_garments_folds_and_reports_the_finished_o
 
 
 def test_an_empty_plan_is_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    # regression: a plan without actions got as far as the tree's setup and exited 1, not 2
+    # a plan without actions is bad input, refused before the tree is built
     doc = json.loads(Path(PLAN2).read_text())
     doc["actions"] = []
     empty = tmp_path / "empty.json"
@@ -251,7 +256,7 @@ def test_a_wait_timing_out_under_on_timeout_fail_keeps_the_unfinished_garment(
         "fail",
     )
     assert code == 1
-    # regression: the message named the selector's other branch's condition, not the timeout
+    # the message names the wait that timed out, not the condition the selector tried next
     said = capsys.readouterr().out
     assert "failed: Adjust nodes, request proposal: timed out" in said
     run = json.loads((out / "run.json").read_text())

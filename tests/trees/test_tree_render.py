@@ -71,7 +71,7 @@ def _svg_boxes(svg_text: str) -> tuple[list[str], list[tuple[float, float, float
 def test_svg_render_without_graphviz_draws_every_behaviour_without_overlaps(
     tmp_path: Path,
 ) -> None:
-    # regression: --format svg failed on pip-only machines (no Graphviz 'dot' program)
+    # a pip-only machine has no Graphviz 'dot' program: the built-in layout draws the SVG
     tree = create_root()
     names = [b.name for b in tree.iterate()]
     labels, boxes, edges = _svg_boxes(render_tree("svg", tree, svg_engine="builtin"))
@@ -117,7 +117,7 @@ def test_ascii_render_to_stdout(capsys: pytest.CaptureFixture[str]) -> None:
 def test_render_to_an_unwritable_place_exits_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # regression: an unwritable --out ended in a traceback
+    # an unwritable --out is bad input (exit 2), not a traceback
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     assert main(["tree", "render", "--out", str(blocker / "tree.txt")]) == 2

@@ -1,5 +1,8 @@
 """A small rig for ticking the Algorithm 1 tree by hand: a fake clock, an in-process channel
-that remembers what the tree published, the dry-run backend and a plan from ``plans/``."""
+that remembers what the tree published, the dry-run backend and a plan from ``plans/``.
+
+Tests get rigs from the ``tree_rig`` fixture (``tests/trees/conftest.py``), which shuts them
+down afterwards."""
 
 from __future__ import annotations
 
@@ -10,30 +13,21 @@ from pathlib import Path
 from typing import Any
 
 import py_trees
-from py_trees.common import Status
+from py_trees.common import Access, Status
 
+from baxter.dry_run_backend import DryRunBackend
+from behaviours import blackboard_keys as K
 from behaviours.operator_channel import InProcessChannel
-from behaviours.workflow_state import GarmentJob
+from behaviours.workflow_state import GarmentJob, GarmentOutcome
 from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate
 from plans.operators.base import OperatorModel
 from plans.plan import FoldingPlan, load_plan
 from skeleton.garment_classes import GarmentClass
+from tests.behaviours.leaf_rig import FakeClock
 from trees.algorithm1 import WaitTimeouts, create_root
 from trees.decision_recorder import RecordingChannel
-from trees.dry_run_backend import BackendStage, DryRunBackend
 
 PLANS = Path(__file__).resolve().parents[2] / "plans"
-
-
-class FakeClock:
-    def __init__(self, start_s: float = 1000.0) -> None:
-        self.now_s = start_s
-
-    def __call__(self) -> float:
-        return self.now_s
-
-    def advance(self, dt_s: float) -> None:
-        self.now_s += dt_s
 
 
 def d(kind: DecisionKind, **fields: object) -> Decision:
@@ -87,8 +81,11 @@ class Rig:
         self.tick_until(lambda: self.root.status in (Status.SUCCESS, Status.FAILURE), **kwargs)
         return self.root.status
 
-    def results(self) -> list:
-        return list(py_trees.blackboard.Blackboard.storage.get("/foldtree/results") or [])
+    def results(self) -> list[GarmentOutcome]:
+        """The finished garments, read through a blackboard client as a behaviour would."""
+        client = py_trees.blackboard.Client(name="rig")
+        client.register_key(key=K.RESULTS, access=Access.READ)
+        return list(client.get(K.RESULTS) or []) if client.exists(K.RESULTS) else []
 
 
 def make_rig(
@@ -129,7 +126,7 @@ def make_rig(
         jobs=jobs,
         channel=tree_channel,
         backend=be,
-        stage=stage if stage is not None else BackendStage(be),
+        stage=stage if stage is not None else be,
         clock=clock,
         timeouts=timeouts,
     )

@@ -138,7 +138,12 @@ def test_every_decision_kind_has_its_own_topic() -> None:
     [
         (DecisionKind.MOVE_NODE, ["seq", "node_id", "x_px"], [1, 2, 3], "missing field 'y_px'"),
         (DecisionKind.MOVE_NODE, ["seq", "node_id", "x_px", "y_px"], [1, 2.5, 3, 4], "integer"),
-        (DecisionKind.SET_LIFT_HEIGHT, ["seq", "lift_height_m"], [1, -0.1], "must be > 0"),
+        (
+            DecisionKind.SET_LIFT_HEIGHT,
+            ["seq", "lift_height_m"],
+            [1, -0.1],
+            r"must be in \(0, 0\.5\] m",
+        ),
         (DecisionKind.DEFINE_ACTION, ["seq", "pick_node"], [1, 2], "give place_node or"),
         (DecisionKind.DEFINE_ACTION, ["seq", "pick_x_px", "place_node"], [1, 2, 3], "pick_y_px"),
         (DecisionKind.SET_LIFT_HEIGHT, ["seq", "seq"], [1, 2], "duplicate"),
@@ -182,7 +187,7 @@ def test_invalid_decision_is_refused_with_error_and_the_link_survives(
     deadline = time.monotonic() + WAIT_S
     while not errors and time.monotonic() < deadline:
         errors = [f for f in c.read(0.05) if isinstance(f, p.Frame) and f.destination == p.ERROR]
-    assert "must be > 0" in p.parse_syscommand_params(errors[0])["text"]
+    assert "must be in (0, 0.5] m" in p.parse_syscommand_params(errors[0])["text"]
     c.publish(hi.DECISION_TOPICS[DecisionKind.STOP], UInt64(data=0))
     assert poll_one(channel).kind is DecisionKind.STOP
     c.close()

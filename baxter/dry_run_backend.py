@@ -11,6 +11,9 @@ arc to the place point).
 
 ``time_scale`` 0 walks the trajectory instantly (tests, quick rehearsals), 1 in real time.
 STOP is honoured between samples; the result then says how far the trajectory got.
+
+It is also its own :class:`~baxter.backend.GarmentStage` (:meth:`DryRunBackend.lay_garment`),
+laying garments where, and as large as, the PyBullet workcell lays them.
 """
 
 from __future__ import annotations
@@ -18,13 +21,18 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Mapping
 
 import cv2
 import numpy as np
 
-from baxter.backend import FoldRequest, FoldResult, ProgressCallback
-from behaviours.workflow_state import GarmentJob
+from baxter.backend import (
+    LAY_CENTRE_JITTER_M,
+    LAY_YAW_JITTER_DEG,
+    FoldRequest,
+    FoldResult,
+    GarmentLayout,
+    ProgressCallback,
+)
 from skeleton.camera import CameraModel
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.graph import XY
@@ -32,45 +40,29 @@ from skeleton.graph import XY
 _log = logging.getLogger(__name__)
 
 
-#: Fallback for :func:`workcell_reach_depth_m` when the simulation package cannot be imported.
-REACH_DEPTH_M = 0.48
-
-
 def workcell_reach_depth_m() -> float:
     """Baxter's top-down reach on the table in x [m]; longer garments are scaled down to fit.
 
-    Read from the PyBullet backend's ``SimOptions`` so the dry run lays garments exactly as
-    the simulation does (regression: a copied 0.62 m went stale when the simulation moved to
-    0.48 m, and the dry run then called trouser folds unreachable that the simulation folds).
+    Read from the PyBullet backend's ``SimOptions`` so that the dry run lays garments exactly
+    as the simulation does, and calls reachable what the simulation folds.
     """
-    try:
-        from baxter.sim_backend import SimOptions
-    except ImportError:  # pragma: no cover - the simulation package is part of foldtree
-        return REACH_DEPTH_M
+    from baxter.sim_backend import SimOptions
+
     return float(SimOptions().reach_depth_m)
 
 
 def workcell_garment_centre_m() -> tuple[float, float]:
     """Where the workcell lays garments on the table (x, y) [m], in the robot's reach."""
-    try:
-        from baxter.sim_scene import SceneConfig
-    except ImportError:  # pragma: no cover
-        return (0.52, 0.0)
+    from baxter.sim_scene import SceneConfig
+
     return SceneConfig().garment_centre_m
 
 
 def workcell_camera() -> CameraModel:
     """The simulated workcell's overhead camera (the PyBullet scene's, so that a dry run sees
     the garment exactly where the simulation and its reachable workspace put it)."""
-    try:
-        from baxter.sim_scene import SceneConfig
-    except ImportError:  # pragma: no cover - the simulation package is part of foldtree
-        return CameraModel.overhead(
-            fov_y_deg=52.0,
-            p_world_eye=(0.68, 0.0, 1.05),
-            p_world_target=(0.68, 0.0, -0.2),
-            table_height_m=-0.2,
-        )
+    from baxter.sim_scene import SceneConfig
+
     return SceneConfig().camera_model()
 
 
@@ -100,39 +92,45 @@ class DryRunBackend:
     def scale_px_per_m(self) -> float:
         return 1.0 / self._camera.metres_per_pixel_on_table()
 
-    def reset_garment(self, job: GarmentJob) -> dict[str, XY]:
-        """Render the garment of ``job`` on the table; return its true part positions [px]."""
+    def lay_garment(self, garment: GarmentLayout) -> dict[str, XY]:
+        """:class:`~baxter.backend.GarmentStage`: render ``garment`` on the table; return its
+        true part positions [px].
+
+        Like the simulated workcell: garments longer than the reach depth are scaled to fit,
+        laid around the workcell's garment centre (+-:data:`~baxter.backend.LAY_CENTRE_JITTER_M`),
+        turned by up to +-:data:`~baxter.backend.LAY_YAW_JITTER_DEG`. The length is that of the
+        shape actually drawn (a second render with the fitted scale and the same seed draws the
+        same shape, scaled), not an estimate.
+        """
         from skeleton.synthetic import SyntheticGarment, generate_garment
 
-        # Like the simulated workcell: garments longer than the reach depth are scaled to fit,
-        # laid around the workcell's garment centre (+-3 cm), turned by up to +-15 degrees.
-        # The length is that of the shape actually drawn (a second render with the fitted
-        # scale and the same seed draws the same shape, scaled), not an estimate.
         cam = self._camera
         gx, gy = workcell_garment_centre_m()
 
         def render(size_scale: float) -> SyntheticGarment:
-            rng = np.random.default_rng(job.seed)
-            dx, dy = rng.uniform(-0.03, 0.03, size=2)
+            rng = np.random.default_rng(garment.seed)
+            dx, dy = rng.uniform(-LAY_CENTRE_JITTER_M, LAY_CENTRE_JITTER_M, size=2)
             centre = cam.world_to_pixel((gx + dx, gy + dy, cam.table_height_m))
-            rotation = job.rotation_deg if job.rotation_deg is not None else rng.uniform(-15, 15)
+            rotation = garment.rotation_deg
+            if rotation is None:
+                rotation = rng.uniform(-LAY_YAW_JITTER_DEG, LAY_YAW_JITTER_DEG)
             return generate_garment(
-                job.garment_class,
+                garment.garment_class,
                 rng,
                 image_size=(cam.width, cam.height),
                 rotation_deg=float(rotation),
                 scale_px_per_m=self.scale_px_per_m(),
                 size_scale=size_scale,
                 centre_xy=centre,
-                pattern=job.pattern,  # type: ignore[arg-type]
-                colour_rgb=job.colour_rgb,
+                pattern=garment.pattern,  # type: ignore[arg-type]
+                colour_rgb=garment.colour_rgb,
             )
 
-        scene = render(job.size_scale)
+        scene = render(garment.size_scale)
         length_m = float(scene.shape.extent_m[1])
         reach_m = workcell_reach_depth_m()
         if length_m > reach_m:
-            scene = render(job.size_scale * reach_m / length_m)
+            scene = render(garment.size_scale * reach_m / length_m)
         with self._lock:
             self._image = scene.image_rgb.copy()
             self._overlay = scene.image_rgb.copy()
@@ -145,7 +143,7 @@ class DryRunBackend:
     def capture_image(self) -> np.ndarray:
         with self._lock:
             if self._overlay is None:
-                raise FoldtreeError("dry run: no garment has been laid yet (reset_garment first)")
+                raise FoldtreeError("dry run: no garment has been laid yet (lay_garment first)")
             return self._overlay.copy()
 
     def execute_fold(
@@ -208,14 +206,3 @@ class DryRunBackend:
             cv2.circle(img, p, 6, (80, 200, 255), 2, cv2.LINE_AA)
             cv2.arrowedLine(img, p, q, (30, 60, 220), 2, cv2.LINE_AA, tipLength=0.08)
             cv2.circle(img, q, 6, (30, 60, 220), -1, cv2.LINE_AA)
-
-
-class BackendStage:
-    """A :class:`~behaviours.bookkeeping.GarmentStage` for backends with ``reset_garment(job)``
-    (the dry run; the PyBullet adapter in :mod:`trees.run` wraps its own)."""
-
-    def __init__(self, backend: DryRunBackend) -> None:
-        self._backend = backend
-
-    def lay(self, job: GarmentJob) -> Mapping[str, XY] | None:
-        return self._backend.reset_garment(job)

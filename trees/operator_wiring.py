@@ -1,0 +1,122 @@
+"""Connecting the operator of a run: a scripted operator model in this process, or a person in
+the VR headset (on the embedded bridge, or relayed over ROS 2 by ``foldtree bridge``).
+
+The tree only sees an :class:`~behaviours.operator_channel.OperatorChannel`; a scripted model
+additionally needs the run's clock (its delays and disconnects are driven by ``tick``), which
+:class:`OperatorLink` gives it on every tick of the loop.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from behaviours.operator_channel import InProcessChannel, OperatorChannel
+from plans.operators.base import OperatorModel
+from skeleton.errors import FoldtreeError, InputError
+from trees.run_options import RunOptions
+
+_log = logging.getLogger(__name__)
+
+#: The interpreter's thread switch interval while a headset operates [s]. The bridge's socket
+#: thread hands each decision to the tree; with Python's default 5 ms a busy tick thread
+#: delays that hand-off by up to 5 ms (the bridge benchmark's p99); 1 ms keeps a button press
+#: under 2 ms end to end.
+HEADSET_SWITCH_INTERVAL_S = 0.001
+
+
+@contextlib.contextmanager
+def switch_interval(interval_s: float) -> Iterator[None]:
+    """``sys.setswitchinterval(interval_s)`` for the duration of the block, then the old one."""
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(interval_s)
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(previous)
+
+
+def open_headset(host: str, port: int) -> OperatorChannel:
+    """The VR headset bridge as the operator channel (imported only when asked for)."""
+    try:
+        from vr_bridge.embedded import open_headset_channel
+    except ImportError as exc:
+        raise FoldtreeError(f"the VR headset bridge is not available: {exc}") from None
+    return open_headset_channel(host=host, port=port)
+
+
+def open_headset_relay() -> OperatorChannel:
+    """The operator reached over ROS 2 topics relayed by ``foldtree bridge`` (relay mode)."""
+    try:
+        from vr_bridge.ros_channel import RosOperatorChannel
+    except ImportError as exc:
+        raise FoldtreeError(f"the ROS 2 operator channel is not available: {exc}") from None
+    return RosOperatorChannel()
+
+
+@dataclass
+class OperatorLink:
+    """The operator's side of a run: the ``channel`` the tree talks to and, for a scripted
+    operator, the ``model`` behind it (in ``in_process``)."""
+
+    channel: OperatorChannel
+    model: OperatorModel | None = None
+    in_process: InProcessChannel | None = None
+
+    def tick(self, now_s: float) -> None:
+        """Let a scripted operator act at ``now_s`` (release delayed answers, drop or restore
+        its link); nothing for a headset."""
+        if self.model is None:
+            return
+        self.model.tick(now_s)
+        self.sync_connection()
+
+    def sync_connection(self) -> None:
+        """A scripted operator's link is up while the model wants it (noisy disconnects)."""
+        if self.model is not None and self.in_process is not None:
+            self.in_process.set_connected(self.model.wants_connection)
+
+
+def scripted_operator(options: RunOptions, model: OperatorModel | None) -> OperatorLink:
+    """``model``, or the one ``options.operator`` names, attached to an in-process channel."""
+    if model is None:
+        if not options.operator:
+            raise InputError("give --operator (oracle, noisy or replay:FILE) or --headset")
+        from plans.operators.factory import make_operator
+
+        model = make_operator(options.operator, rng_seed=options.seed, plan=options.plan)
+    channel = InProcessChannel(on_update=model.on_update)
+    model.attach(channel.submit)
+    return OperatorLink(channel=channel, model=model, in_process=channel)
+
+
+@contextlib.contextmanager
+def connect_operator(options: RunOptions, model: OperatorModel | None) -> Iterator[OperatorLink]:
+    """The run's operator for the duration of the block: the headset (its bridge closed at
+    the end), the relayed headset, or ``model`` / the scripted operator of the options."""
+    if options.headset:
+        with switch_interval(HEADSET_SWITCH_INTERVAL_S):
+            channel = open_headset(options.host, options.port)
+            _log.info("waiting for the headset on %s:%d", options.host, options.port)
+            try:
+                yield OperatorLink(channel=channel)
+            finally:
+                _close(channel)
+    elif options.headset_relay:
+        channel = open_headset_relay()
+        _log.info("waiting for a headset relayed over ROS 2 by 'foldtree bridge'")
+        try:
+            yield OperatorLink(channel=channel)
+        finally:
+            _close(channel)
+    else:
+        yield scripted_operator(options, model)
+
+
+def _close(channel: OperatorChannel) -> None:
+    close = getattr(channel, "close", None)
+    if callable(close):
+        close()
