@@ -274,8 +274,15 @@ class OperatorWait(py_trees.behaviour.Behaviour):
                 step=self.step,
                 waiting_for=self.waiting_for,
                 message=message,
+                attempt=self._prompts - 1,
             )
         )
+
+    def prompt_again(self) -> None:
+        """Ask again from the start (the operator discarded what it had given so far): a new
+        prompt, which operators answer anew, with the full timeout."""
+        self._elapsed_s = 0.0
+        self._prompt()
 
     @property
     def garment_index(self) -> int:
@@ -481,6 +488,7 @@ class WaitForOperatorAction(OperatorWait):
             return Handling.CONSUMED
         if kind is DecisionKind.RESET_ACTION:
             self.blackboard.set(K.CURRENT_ACTION, None)
+            self.prompt_again()  # the operator defines the action anew
             return Handling.CONSUMED
         if kind is DecisionKind.MOVE_NODE:
             return self.move_node(decision)

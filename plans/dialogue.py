@@ -177,12 +177,19 @@ class WaitingFor(StrEnum):
 @dataclass(frozen=True)
 class PromptUpdate:
     """Tells the operator which decision the tree waits for (drives UIs and scripted
-    operators alike)."""
+    operators alike).
+
+    ``attempt`` is 0 for a wait's first prompt and counts its prompts again (a reminder after
+    a timeout, a reset while defining an action): an operator answers each
+    ``(garment_index, step, waiting_for, attempt)`` once, so a prompt re-sent after a
+    reconnect (same attempt) is not answered twice, and a prompt again (next attempt) is.
+    """
 
     garment_index: int
     step: int
     waiting_for: WaitingFor
     message: str = ""
+    attempt: int = 0
 
 
 @dataclass(frozen=True)

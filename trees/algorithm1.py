@@ -30,6 +30,7 @@ rendered and tested without a robot; infrastructure (channel, backend, stage) is
 
 from __future__ import annotations
 
+import dataclasses
 import operator
 import time
 from collections.abc import Callable, Sequence
@@ -83,6 +84,19 @@ class WaitTimeouts:
     @staticmethod
     def uniform(policy: TimeoutPolicy) -> WaitTimeouts:
         return WaitTimeouts(policy, policy, policy, policy, policy)
+
+    def with_prompt_budget(self, max_prompts: int) -> WaitTimeouts:
+        """These timeouts, with every wait that prompts again forever giving up after
+        ``max_prompts`` prompts (and with it the run)."""
+
+        def budget(policy: TimeoutPolicy) -> TimeoutPolicy:
+            if policy.on_timeout != "retry_prompt" or policy.max_prompts is not None:
+                return policy
+            return dataclasses.replace(policy, max_prompts=max_prompts)
+
+        return WaitTimeouts(
+            *(budget(getattr(self, f.name)) for f in dataclasses.fields(self))  # in field order
+        )
 
 
 def _is(name: str, key: str, value: object) -> py_trees.behaviour.Behaviour:

@@ -97,6 +97,8 @@ class RecordingChannel(OperatorChannel):
         self._recorder = recorder
         self._on_decision = on_decision
         self._on_update = on_update
+        #: The latest decision the tree received (``None`` before the first).
+        self.last_decision: Decision | None = None
 
     @property
     def inner(self) -> OperatorChannel:
@@ -105,6 +107,7 @@ class RecordingChannel(OperatorChannel):
     def poll(self) -> Decision | None:
         decision = self._inner.poll()
         if decision is not None:
+            self.last_decision = decision
             if self._recorder is not None:
                 self._recorder.record(decision)
             if self._on_decision is not None:

@@ -15,8 +15,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from behaviours.operator_channel import InProcessChannel, OperatorChannel
+from behaviours.operator_waits import TimeoutPolicy
 from plans.operators.base import OperatorModel
 from skeleton.errors import FoldtreeError, InputError
+from trees.algorithm1 import WaitTimeouts
 from trees.run_options import RunOptions
 
 _log = logging.getLogger(__name__)
@@ -57,6 +59,15 @@ def open_headset_relay() -> OperatorChannel:
     return RosOperatorChannel()
 
 
+#: How often a wait prompts a scripted operator before it gives up, ending the run as failed:
+#: a scripted operator answers every prompt it is shown, so a wait it leaves unanswered this
+#: often means it never will, and an unattended run must end rather than wait forever.
+SCRIPTED_PROMPT_BUDGET = 3
+#: The timeout of every wait with a scripted operator [s of connected time] unless
+#: ``--wait-timeout`` says otherwise: the slowest noisy operator answers within seconds.
+SCRIPTED_WAIT_TIMEOUT_S = 60.0
+
+
 @dataclass
 class OperatorLink:
     """The operator's side of a run: the ``channel`` the tree talks to and, for a scripted
@@ -73,6 +84,16 @@ class OperatorLink:
             return
         self.model.tick(now_s)
         self.sync_connection()
+
+    def wait_timeouts(self, asked: WaitTimeouts | None) -> WaitTimeouts | None:
+        """The waits' timeouts: ``asked`` (``None``: the tree's defaults) for a person; for a
+        scripted operator a :data:`SCRIPTED_WAIT_TIMEOUT_S` timeout (unless asked otherwise)
+        and at most :data:`SCRIPTED_PROMPT_BUDGET` prompts per wait."""
+        if self.model is None:
+            return asked
+        if asked is None:
+            asked = WaitTimeouts.uniform(TimeoutPolicy(SCRIPTED_WAIT_TIMEOUT_S))
+        return asked.with_prompt_budget(SCRIPTED_PROMPT_BUDGET)
 
     def sync_connection(self) -> None:
         """A scripted operator's link is up while the model wants it (noisy disconnects)."""

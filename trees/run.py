@@ -185,7 +185,7 @@ def _run_tree(
         backend=workcell.backend,
         stage=workcell.stage,
         clock=clock,
-        timeouts=options.timeouts,
+        timeouts=link.wait_timeouts(options.timeouts),
         on_garment_done=garment_done,
     )
     tree = py_trees.trees.BehaviourTree(root)
@@ -203,7 +203,7 @@ def _run_tree(
         clock=clock,
         tick_period_s=options.tick_period_s,
     )
-    status, message = how_it_ended(root, board)
+    status, message = how_it_ended(root, board, last_decision=channel.last_decision)
     # the counts are read once the tree has ended: no decision is taken after it
     return _TreeRun(status, message, decisions=recorder.count, tree_changes=monitor.changes)
 

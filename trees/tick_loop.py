@@ -22,6 +22,7 @@ from behaviours import blackboard_keys as K
 from behaviours.operator_channel import OperatorChannel
 from behaviours.worker import get_or, register_keys
 from behaviours.workflow_state import GarmentOutcome, GarmentTally
+from plans.dialogue import Decision
 from trees.console_progress import ConsoleProgress
 from trees.operator_wiring import OperatorLink
 from trees.run_options import RunStatus
@@ -110,6 +111,11 @@ def tick_until_done(
             board.request_stop()
 
 
+def describe_decision(decision: Decision) -> str:
+    """``#seq kind`` of a decision, as the progress lines and failure messages show it."""
+    return f"#{decision.seq} {decision.kind.value}"
+
+
 def failure_reason(root: py_trees.behaviour.Behaviour) -> str:
     """Why a failed tree failed: the first failed leaf (in tree order) that is not a branch
     condition, as ``"name: feedback"``.
@@ -130,10 +136,14 @@ def failure_reason(root: py_trees.behaviour.Behaviour) -> str:
     return f"{culprit.name}: {culprit.feedback_message}"
 
 
-def how_it_ended(root: py_trees.behaviour.Behaviour, board: RunBoard) -> tuple[RunStatus, str]:
-    """The run's status and message once the tree has ended."""
+def how_it_ended(
+    root: py_trees.behaviour.Behaviour, board: RunBoard, *, last_decision: Decision | None = None
+) -> tuple[RunStatus, str]:
+    """The run's status and message once the tree has ended; a failure names the leaf that
+    failed and the last decision the tree received (where an unattended run got stuck)."""
     if root.status == Status.FAILURE:
-        return "failed", failure_reason(root)
+        last = "none" if last_decision is None else describe_decision(last_decision)
+        return "failed", f"{failure_reason(root)}; last decision: {last}"
     if board.halt_failure:
         return "failed", board.halt_failure
     if board.stop_requested:

@@ -225,7 +225,8 @@ TOPICS: Final[tuple[TopicSpec, ...]] = (
         PROMPT_TOPIC,
         "std_msgs/String",
         Direction.BRIDGE_TO_HEADSET,
-        'JSON {"garment_index", "step", "waiting_for", "message"}: what the tree waits for',
+        'JSON {"garment_index", "step", "waiting_for", "message", "attempt"}: what the tree '
+        "waits for (attempt counts a wait's prompts from 0)",
     ),
     TopicSpec(
         NEXT_SEQ_TOPIC,
@@ -650,6 +651,7 @@ def update_to_messages(
             "step": update.step,
             "waiting_for": update.waiting_for.value,
             "message": update.message,
+            "attempt": update.attempt,
         }
         return [(PROMPT_TOPIC, _json_string(doc))]
     if isinstance(update, GroundTruthUpdate):
@@ -728,6 +730,7 @@ def update_from_message(topic: str, msg: Any) -> OperatorUpdate | None:
                 step=int(doc["step"]),
                 waiting_for=WaitingFor(doc["waiting_for"]),
                 message=str(doc.get("message", "")),
+                attempt=int(doc.get("attempt", 0)),
             )
         if topic == GROUND_TRUTH_TOPIC:
             doc = _json_doc(topic, msg)

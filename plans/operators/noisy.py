@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate
+from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate, WaitingFor
 from plans.operators.base import OperatorModel
 from plans.operators.oracle import OracleOperator
 from skeleton.errors import InputError
@@ -33,6 +33,10 @@ _FLIPS: dict[DecisionKind, DecisionKind] = {
     DecisionKind.SEND_ACTION_TO_ROBOT: DecisionKind.RESET_ACTION,
     DecisionKind.RESET_ACTION: DecisionKind.SEND_ACTION_TO_ROBOT,
 }
+
+#: The prompts whose answer is a verdict a mistake flips; the send that ends defining an action
+#: is no verdict (flipped to a reset it would only discard the operator's own action).
+_VERDICTS = frozenset({WaitingFor.REPRESENTATION, WaitingFor.PROPOSAL_DECISION})
 
 
 @dataclass(frozen=True)
@@ -97,7 +101,7 @@ class NoisyOperator(OperatorModel):
         self._last_due_s = due
         for template in self._oracle.decide(update):
             decision = template
-            flip = _FLIPS.get(template.kind)
+            flip = _FLIPS.get(template.kind) if update.waiting_for in _VERDICTS else None
             if flip is not None and self._rng.random() < self._profile.mistake_rate:
                 decision = replace(template, kind=flip)
                 self.mistakes += 1

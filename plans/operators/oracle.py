@@ -9,7 +9,8 @@ action itself.
 
 The oracle is prompt-driven and stateless per prompt (:meth:`OracleOperator.decide`): the noisy
 operator reuses it and perturbs its answers. It answers every prompt at most once, so a prompt
-re-sent after a reconnect never produces a second decision.
+re-sent after a reconnect never produces a second decision; a prompt again (the next
+``attempt``: a reminder, a reset while defining an action) is answered again.
 """
 
 from __future__ import annotations
@@ -38,7 +39,8 @@ if TYPE_CHECKING:
 
 _log = logging.getLogger(__name__)
 
-PromptKey = tuple[int, int, WaitingFor]
+#: (garment_index, step, waiting_for, attempt): one prompt, answered once.
+PromptKey = tuple[int, int, WaitingFor, int]
 
 
 def _template(kind: DecisionKind, **fields: Any) -> Decision:
@@ -84,10 +86,10 @@ class OracleOperator(OperatorModel):
             self._shown[(update.garment_index, update.step)] = update
 
     def is_new_prompt(self, prompt: PromptUpdate) -> bool:
-        """True the first time a prompt is seen (re-sent prompts are ignored)."""
+        """True the first time a prompt (and attempt) is seen (re-sent prompts are ignored)."""
         if prompt.waiting_for is WaitingFor.NOTHING:
             return False
-        key = (prompt.garment_index, prompt.step, prompt.waiting_for)
+        key = (prompt.garment_index, prompt.step, prompt.waiting_for, prompt.attempt)
         if key in self._answered:
             return False
         self._answered.add(key)

@@ -7,7 +7,8 @@ drives the tree through exactly the same branches without a human.
 File format: JSON Lines, one ``Decision.to_json_dict()`` per line (blank lines allowed). On each
 new prompt the replay submits the next decisions up to and including the first one that answers
 that prompt (e.g. MOVE_NODE, MOVE_NODE, ACCEPT_REPRESENTATION), so decisions reach the tree in
-the order they were recorded. Sequence numbers are re-stamped, so a file stitched from several
+the order they were recorded; a prompt again (its next ``attempt``) gets the decisions that
+followed in the recording. Sequence numbers are re-stamped, so a file stitched from several
 sessions replays fine.
 """
 
@@ -34,7 +35,10 @@ ANSWERS: dict[WaitingFor, frozenset[DecisionKind]] = {
     WaitingFor.PROPOSAL_DECISION: frozenset(
         {DecisionKind.SEND_ACTION_TO_ROBOT, DecisionKind.RESET_ACTION}
     ),
-    WaitingFor.OPERATOR_ACTION: frozenset({DecisionKind.SEND_ACTION_TO_ROBOT}),
+    # a reset while defining makes the tree prompt again: the decisions after it answer that
+    WaitingFor.OPERATOR_ACTION: frozenset(
+        {DecisionKind.SEND_ACTION_TO_ROBOT, DecisionKind.RESET_ACTION}
+    ),
     WaitingFor.NEW_PLAN: frozenset({DecisionKind.SAVE_PLAN}),
 }
 
@@ -73,7 +77,7 @@ class ReplayOperator(OperatorModel):
         self._decisions = list(decisions)
         self._cursor = 0
         self._source = source or "<memory>"
-        self._answered: set[tuple[int, int, WaitingFor]] = set()
+        self._answered: set[tuple[int, int, WaitingFor, int]] = set()
 
     @staticmethod
     def from_file(path: str | Path) -> ReplayOperator:
@@ -86,7 +90,7 @@ class ReplayOperator(OperatorModel):
     def on_update(self, update: OperatorUpdate) -> None:
         if not isinstance(update, PromptUpdate) or update.waiting_for is WaitingFor.NOTHING:
             return
-        key = (update.garment_index, update.step, update.waiting_for)
+        key = (update.garment_index, update.step, update.waiting_for, update.attempt)
         if key in self._answered:
             return
         self._answered.add(key)
