@@ -40,6 +40,13 @@ from skeleton.graph import XY
 _log = logging.getLogger(__name__)
 
 
+def _parked() -> np.ndarray:
+    """Both arms' joints (14,) in their park poses (left s0..w2, then right) [rad]."""
+    from baxter.sim_scene import park_q
+
+    return np.concatenate([park_q("left"), park_q("right")])
+
+
 def workcell_reach_depth_m() -> float:
     """Baxter's top-down reach on the table in x [m]; longer garments are scaled down to fit.
 
@@ -134,6 +141,7 @@ class DryRunBackend:
         with self._lock:
             self._image = scene.image_rgb.copy()
             self._overlay = scene.image_rgb.copy()
+        self._q = _parked()  # the arms wait in their park poses, as in the simulation
         return dict(scene.parts_xy)
 
     # -- ExecutionBackend ---------------------------------------------------------------------
@@ -150,13 +158,12 @@ class DryRunBackend:
         self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
     ) -> FoldResult:
         from baxter.arm_fallback import plan_fold_either_arm
-        from baxter.sim_scene import park_q
 
         if self._q is None:
             # Start where the simulated workcell starts (the park pose, arms out of the
             # camera's view), and plan with the same arm fallback, so that a rehearsal calls
             # reachable exactly what the simulation executes.
-            self._q = np.concatenate([park_q("left"), park_q("right")])
+            self._q = _parked()
         q = self._q
         progress("planning", 0.0)
         plan = plan_fold_either_arm(request, q)
@@ -179,11 +186,15 @@ class DryRunBackend:
                 time.sleep(self._time_scale * max(0.0, float(t) - t_prev))
             t_prev = float(t)
         arm_slice = slice(0, 7) if plan.arm == "left" else slice(7, 14)
-        k = len(times) - 1 if stopped_at is None else int(np.searchsorted(times, stopped_at))
-        q[arm_slice] = np.asarray(traj.positions[min(k, len(times) - 1)])
         if stopped_at is not None:
+            # braked where it was, as the simulation leaves it
+            k = int(np.searchsorted(times, stopped_at))
+            q[arm_slice] = np.asarray(traj.positions[min(k, len(times) - 1)])
             progress("stopped", stopped_at / duration if duration > 0 else 0.0)
             return plan.result(completed=False, duration_s=stopped_at)
+        # back to its park pose after the fold, as the simulation's arm goes: every fold then
+        # starts where the simulation's starts, whatever came before it
+        q[arm_slice] = _parked()[arm_slice]
         self._draw_fold(request)
         progress("done", 1.0)
         return plan.result()

@@ -194,8 +194,10 @@ GarmentDoneFn = Callable[[GarmentOutcome], None]
 
 
 class FinishGarment(py_trees.behaviour.Behaviour):
-    """Closes the garment: builds its :class:`GarmentOutcome`, appends it to ``RESULTS`` and
-    hands it to ``on_done`` (which must return quickly: the runner queues file writes).
+    """Closes the garment: builds its :class:`GarmentOutcome`, hands it to ``on_done`` (which
+    must return quickly: the runner queues file writes) and appends it to ``RESULTS`` without
+    its images and skeleton (:meth:`GarmentOutcome.without_images`: a run of hundreds of
+    garments would otherwise keep two camera images of each).
 
     Reads: ``TALLY``, ``BEFORE_IMAGE``, ``AFTER_IMAGE``, ``REPRESENTATION_ACCEPTED``,
     ``SKELETON``.
@@ -244,7 +246,7 @@ class FinishGarment(py_trees.behaviour.Behaviour):
         if results is None:
             results = []
             self.blackboard.set(K.RESULTS, results)
-        results.append(outcome)
+        results.append(outcome.without_images())
         if self._on_done is not None:
             self._on_done(outcome)
         self.feedback_message = (

@@ -9,7 +9,7 @@ Pixel coordinates are ``(x, y)`` [px], x to the right, y down.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -247,6 +247,12 @@ class GarmentOutcome:
             before_image=before_image,
             stopped=True,
         )
+
+    def without_images(self) -> GarmentOutcome:
+        """The counts and actions only (no skeleton, no images): what a run keeps of every
+        garment once its files are written, so that its memory does not grow with two camera
+        images per garment."""
+        return replace(self, skeleton=None, before_image=None, after_image=None)
 
     @property
     def proposals_correct(self) -> int:

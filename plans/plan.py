@@ -19,6 +19,7 @@ validated on load with messages that name the file, the field and the bad value.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import math
 import os
@@ -249,6 +250,15 @@ class FoldingPlan:
     def used_nodes(self) -> tuple[int, ...]:
         """Sorted ids of the reference nodes that some action picks or places at."""
         return tuple(sorted({n for a in self.actions for n in (a.pick_node, a.place_node)}))
+
+    def content_sha256(self) -> str:
+        """A hex digest of what the plan does: its class, actions and reference skeleton (not
+        its name or time stamp), so that two runs can tell whether they replicate the same
+        plan whatever its file is called."""
+        doc = self.to_json_dict()
+        content = {k: doc[k] for k in ("garment_class", "actions", "reference")}
+        text = json.dumps(content, sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
     # -- serialization -------------------------------------------------------------------
     def to_json_dict(self) -> dict[str, Any]:

@@ -18,6 +18,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from trees.exit_codes import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED
+
 _COMMAND_MODULES = (
     "skeleton.cli",
     "baxter.cli",
@@ -28,10 +30,6 @@ _COMMAND_MODULES = (
 
 #: Commands that extract skeletons (and so need the compiled kernels).
 _SKELETON_COMMANDS = frozenset({"skeleton", "sim", "run", "experiment", "propose", "plan"})
-
-EXIT_OK = 0
-EXIT_FAILURE = 1
-EXIT_BAD_INPUT = 2
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -92,7 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print(f"foldtree {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (``foldtree skeleton *.png --json | head``): not an error of
         # ours. Point stdout at devnull so the interpreter's final flush does not raise again.

@@ -19,7 +19,8 @@ from behaviours.operator_waits import TimeoutPolicy
 from plans.operators.base import OperatorModel
 from skeleton.errors import FoldtreeError, InputError
 from trees.algorithm1 import WaitTimeouts
-from trees.run_options import RunOptions
+from trees.decision_recorder import read_run_settings
+from trees.run_options import GARMENT_SETTINGS, RunOptions, RunSettings
 
 _log = logging.getLogger(__name__)
 
@@ -99,6 +100,38 @@ class OperatorLink:
         """A scripted operator's link is up while the model wants it (noisy disconnects)."""
         if self.model is not None and self.in_process is not None:
             self.in_process.set_connected(self.model.wants_connection)
+
+
+def check_replay(options: RunOptions, settings: RunSettings) -> None:
+    """Refuse to replay decisions recorded on other garments (``--operator replay:FILE``).
+
+    Why: a decision file's pixel coordinates (off-node picks, moved nodes) belong to the
+    garments of the run that recorded them; replayed onto another seed, backend or plan they
+    land on other cloth, silently. The file's first line names its run's settings
+    (:mod:`trees.decision_recorder`); a file that records none is taken as it is.
+
+    Raises
+    ------
+    InputError
+        The recorded settings differ in :data:`~trees.run_options.GARMENT_SETTINGS`, and
+        ``options.replay_anyway`` is not set.
+    """
+    spec = options.operator or ""
+    if options.replay_anyway or options.headset or options.headset_relay:
+        return
+    if not spec.startswith("replay:"):
+        return
+    path = spec.removeprefix("replay:")
+    recorded = read_run_settings(path)
+    if recorded is None:
+        return
+    differ = settings.differences(recorded, GARMENT_SETTINGS)
+    if differ:
+        raise InputError(
+            f"{path} was recorded by a run with other settings ({'; '.join(differ)}): its "
+            "decisions belong to other garments; give that run's --class, --plan, --garments, "
+            "--repeats, --seed and --backend, or --replay-anyway to replay them regardless"
+        )
 
 
 def scripted_operator(options: RunOptions, model: OperatorModel | None) -> OperatorLink:

@@ -3,23 +3,25 @@
 ``foldtree run`` (see :mod:`trees.run_cli`) builds a :class:`~trees.run_options.RunOptions`
 and calls :func:`run_main_job`, which
 
-1. builds the workcell (:mod:`trees.workcell`: the PyBullet cloth simulation or the dry run,
+1. checks the options and, with ``--resume``, the earlier run in the folder
+   (:mod:`trees.resume`); starts the run's journal, ``run.json`` (:mod:`trees.run_journal`);
+2. builds the workcell (:mod:`trees.workcell`: the PyBullet cloth simulation or the dry run,
    each laying generated garments of the class, differing in size, colour, pattern, pose:
    :mod:`trees.garment_items`);
-2. connects the operator (:mod:`trees.operator_wiring`): an in-process operator model
+3. connects the operator (:mod:`trees.operator_wiring`): an in-process operator model
    (``oracle``, ``noisy``, ``replay:FILE``) or the VR headset bridge; every decision the tree
-   receives is recorded to ``DIR/decisions.jsonl`` (replayable with
-   ``--operator replay:DIR/decisions.jsonl``);
-3. ticks the Algorithm 1 tree (:func:`trees.algorithm1.create_root`) until it finishes
+   receives is appended to ``DIR/decisions.jsonl`` as it comes (:mod:`trees.decision_recorder`,
+   replayable with ``--operator replay:DIR/decisions.jsonl``);
+4. ticks the Algorithm 1 tree (:func:`trees.algorithm1.create_root`) until it finishes
    (:mod:`trees.tick_loop`), showing a progress bar on stderr and one line per decision (and
-   the live tree with ``--show-tree``); Ctrl-C acts as the operator's STOP (the robot brakes,
-   then the run ends);
-4. writes the files of :mod:`trees.run_files`: per garment as it finishes, the report and
-   ``run.json`` at the end. A STOP ends the run (``--resume`` continues it,
-   :mod:`trees.resume`): the report then covers the garments finished before it, and the
-   garment the STOP (or a failure, such as a wait timing out under ``--on-timeout fail``)
-   interrupted is written to its folder with ``"stopped": true`` (before image, folds so far)
-   and named in a note of ``report.md``, outside the accuracies.
+   the live tree with ``--show-tree``); Ctrl-C or SIGTERM acts as the operator's STOP (the
+   robot brakes, then the run ends ``interrupted``);
+5. writes the files of :mod:`trees.run_files`: per garment as it finishes (then ``run.json``
+   is brought up to date), the report at the end. A STOP ends the run (``--resume``
+   continues it): the report then covers the garments finished before it, and the garment
+   the STOP (or a failure, such as a wait timing out under ``--on-timeout fail``) interrupted
+   is written to its folder with ``"stopped": true`` (before image, folds so far) and named in
+   a note of ``report.md``, outside the accuracies.
 """
 
 from __future__ import annotations
@@ -44,11 +46,12 @@ from trees.algorithm1 import create_root
 from trees.console_progress import ConsoleProgress
 from trees.decision_recorder import DecisionRecorder, RecordingChannel
 from trees.garment_items import make_jobs
-from trees.operator_wiring import OperatorLink, connect_operator
-from trees.resume import finished_garments, nothing_to_resume
-from trees.run_files import GarmentWriter, RunRecord, write_garment, write_run_files
-from trees.run_options import RunOptions, RunStatus, RunSummary
-from trees.tick_loop import RunBoard, how_it_ended, tick_until_done
+from trees.operator_wiring import OperatorLink, check_replay, connect_operator
+from trees.resume import EarlierRun, earlier_run
+from trees.run_files import GarmentWriter, write_garment, write_report_files
+from trees.run_journal import RunJournal, RunRecord
+from trees.run_options import RunOptions, RunSettings, RunStatus, RunSummary
+from trees.tick_loop import Interrupts, RunBoard, how_it_ended, tick_until_done
 from trees.tree_monitor import TreeMonitor
 from trees.workcell import Workcell, create_workcell
 
@@ -58,13 +61,20 @@ Clock = Callable[[], float]
 
 
 @dataclass(frozen=True)
-class _Garments:
-    """The garments of a run: all of them, those this process folds, and those an earlier
-    run in the same folder finished (``--resume``)."""
+class _Run:
+    """One run's fixed parts: options, settings, journal, all garments, those this process
+    folds, and those an earlier run in the same folder finished (``--resume``)."""
 
+    options: RunOptions
+    settings: RunSettings
+    journal: RunJournal
     jobs: Sequence[GarmentJob]
     todo: Sequence[GarmentJob]
-    carried: Sequence[GarmentOutcome]
+    earlier: EarlierRun
+
+    @property
+    def out_dir(self) -> Path:
+        return Path(self.options.out_dir)
 
 
 @dataclass(frozen=True)
@@ -90,7 +100,32 @@ def run_main_job(
     docstring). ``backend``/``stage``/``operator_model`` override the ones built from the
     options (the experiment reuses one simulator for all its configurations)."""
     stream = err if err is not None else sys.stderr
-    out_dir = Path(options.out_dir)
+    run = _plan_run(options)
+    if options.resume and not run.todo:
+        return _nothing_to_resume(run)
+    if backend is not None and stage is None:
+        raise InputError("run_main_job: a backend was given without its garment stage")
+    check_replay(options, run.settings)
+    _prepare_out_dir(run.out_dir, resume=options.resume)
+    run.journal.start(carried=len(run.earlier.carried))
+    board = RunBoard()
+    try:
+        started = time.monotonic()
+        with Interrupts() as interrupts, contextlib.ExitStack() as stack:
+            if backend is None or stage is None:
+                workcell = create_workcell(options.backend)
+                stack.callback(workcell.close)
+            else:
+                workcell = Workcell(backend, stage)
+            link = stack.enter_context(connect_operator(options, operator_model))
+            ended = _run_tree(run, workcell, link, board, interrupts, stack, stream, clock)
+        return _close_run(run, board, ended, clock=clock, started=started)
+    finally:
+        board.close()
+
+
+def _plan_run(options: RunOptions) -> _Run:
+    """Check the options; the run's garments and, with ``--resume``, what it carries over."""
     options.check()
     jobs = make_jobs(
         options.garment_class,
@@ -99,31 +134,13 @@ def run_main_job(
         seed=options.seed,
         first_index=options.first_index,
     )
-    garments = _Garments(jobs, jobs, ())
+    settings = RunSettings.of(options, len(jobs))
+    out_dir = Path(options.out_dir)
+    earlier = EarlierRun((), 0)
     if options.resume:
-        carried = finished_garments(out_dir, jobs, options)
-        finished = {o.job.index for o in carried}
-        todo = [j for j in jobs if j.index not in finished]
-        if not todo:
-            return nothing_to_resume(options, out_dir, carried, len(jobs))
-        garments = _Garments(jobs, todo, carried)
-    _prepare_out_dir(out_dir, resume=options.resume)
-    if backend is not None and stage is None:
-        raise InputError("run_main_job: a backend was given without its garment stage")
-    board = RunBoard()
-    try:
-        started = time.monotonic()
-        with contextlib.ExitStack() as stack:
-            if backend is None or stage is None:
-                workcell = create_workcell(options.backend)
-                stack.callback(workcell.close)
-            else:
-                workcell = Workcell(backend, stage)
-            link = stack.enter_context(connect_operator(options, operator_model))
-            ended = _run_tree(options, garments, workcell, link, board, stack, stream, clock)
-        return _close_run(options, garments, board, ended, clock=clock, started=started)
-    finally:
-        board.close()
+        earlier = earlier_run(out_dir, jobs, settings)
+    journal = RunJournal(options, settings, out_dir)
+    return _Run(options, settings, journal, jobs, jobs[len(earlier.carried) :], earlier)
 
 
 def _prepare_out_dir(out_dir: Path, *, resume: bool) -> None:
@@ -142,28 +159,30 @@ def _prepare_out_dir(out_dir: Path, *, resume: bool) -> None:
 
 
 def _run_tree(
-    options: RunOptions,
-    garments: _Garments,
+    run: _Run,
     workcell: Workcell,
     link: OperatorLink,
     board: RunBoard,
+    interrupts: Interrupts,
     stack: contextlib.ExitStack,
     stream: TextIO,
     clock: Clock,
 ) -> _TreeRun:
-    """Build the tree of ``todo`` and tick it to its end; everything it opens is closed by
+    """Build the tree of ``run.todo`` and tick it to its end; everything it opens is closed by
     ``stack`` (in reverse order: tree, file writes, decision record, progress display)."""
-    out_dir = Path(options.out_dir)
-    todo = garments.todo
-    label = options.title and f"{options.title} "
-    progress = ConsoleProgress(stream, total=len(todo), label=label)
+    options, todo, carried = run.options, run.todo, run.earlier.carried
+    progress = ConsoleProgress(stream, total=len(todo), label=options.title and f"{options.title} ")
     stack.callback(progress.finish)
     if options.resume:
         progress.line(
-            f"resuming the run in {out_dir}: {len(garments.carried)} of {len(garments.jobs)} "
-            f"garments finished earlier, {len(todo)} to go (from garment {todo[0].index})"
+            f"resuming the run in {run.out_dir}: {len(carried)} of {len(run.jobs)} garments "
+            f"finished earlier, {len(todo)} to go (from garment {todo[0].index})"
         )
-    recorder = DecisionRecorder(out_dir / "decisions.jsonl", append=options.resume)
+    recorder = DecisionRecorder(
+        run.out_dir / "decisions.jsonl",
+        settings=run.settings.to_json_dict(),
+        keep=run.earlier.decisions if options.resume else None,
+    )
     stack.callback(recorder.close)
     channel = RecordingChannel(
         link.channel,
@@ -171,12 +190,14 @@ def _run_tree(
         on_decision=progress.on_decision,
         on_update=progress.on_update,
     )
-    writer = GarmentWriter(out_dir)
+    writer = GarmentWriter(
+        run.out_dir, before_write=recorder.sync, after_write=run.journal.garment_written
+    )
     stack.callback(writer.close)
 
     def garment_done(outcome: GarmentOutcome) -> None:
         progress.garment_done(outcome)
-        writer.submit(outcome)
+        writer.submit(outcome, decisions_recorded=recorder.count)
 
     root = create_root(
         plan=options.plan,
@@ -199,28 +220,31 @@ def _run_tree(
         link=link,
         channel=channel,
         board=board,
+        interrupts=interrupts,
         progress=progress,
         clock=clock,
         tick_period_s=options.tick_period_s,
     )
-    status, message = how_it_ended(root, board, last_decision=channel.last_decision)
+    status, message = how_it_ended(
+        root, board, interrupted=interrupts.count > 0, last_decision=channel.last_decision
+    )
     # the counts are read once the tree has ended: no decision is taken after it
     return _TreeRun(status, message, decisions=recorder.count, tree_changes=monitor.changes)
 
 
+_WHY = {
+    "stopped": "Stopped by the operator",
+    "interrupted": "Interrupted (Ctrl-C or SIGTERM)",
+}
+
+
 def _close_run(
-    options: RunOptions,
-    garments: _Garments,
-    board: RunBoard,
-    ended: _TreeRun,
-    *,
-    clock: Clock,
-    started: float,
+    run: _Run, board: RunBoard, ended: _TreeRun, *, clock: Clock, started: float
 ) -> RunSummary:
     """Write the interrupted garment (if any), the report and ``run.json``; the summary."""
-    out_dir = Path(options.out_dir)
+    out_dir = run.out_dir
     new_results = board.results
-    results = sorted([*garments.carried, *new_results], key=lambda o: o.job.index)
+    results = sorted([*run.earlier.carried, *new_results], key=lambda o: o.job.index)
     status, message = ended.status, ended.message
     notes: list[str] = []
     interrupted = None
@@ -229,44 +253,39 @@ def _close_run(
     if interrupted is not None:
         folder = write_garment(out_dir, interrupted)
         done = sum(e.completed for e in interrupted.executed)
-        why = "Stopped by the operator" if status == "stopped" else f"The run failed ({message})"
+        why = _WHY.get(status, f"The run failed ({message})")
         notes.append(
             f"{why} during garment {interrupted.job.index} "
             f"({interrupted.job.item}, repeat {interrupted.job.repeat + 1}) after {done} "
             f"completed fold(s); it is not counted above (its decisions were incomplete). "
             f"Its before image and folds so far: {folder.relative_to(out_dir)}/."
         )
-        if status == "stopped":
+        if status in _WHY:
             message = (
-                f"stopped by the operator during garment {interrupted.job.index} after {done} "
+                f"{message} during garment {interrupted.job.index} after {done} "
                 f"completed fold(s) (partial result in {folder})"
             )
-    if garments.carried:
+    if run.earlier.carried:
         notes.append(
-            f"Resumed: {len(garments.carried)} garment(s) were finished by an earlier run in "
-            "this folder and are counted above with this run's."
+            f"Resumed: {len(run.earlier.carried)} garment(s) were finished by an earlier run "
+            "in this folder and are counted above with this run's."
         )
     wall = time.monotonic() - started
-    record = RunRecord(
-        status=status,
-        message=message,
-        garments=len(garments.jobs),
-        garments_finished=len(results),
-        garments_carried_over=len(garments.carried),
-        garment_stopped=None if interrupted is None else interrupted.job.index,
-        wall_time_s=wall,
-        decisions_recorded=ended.decisions,
-        tree_changes=ended.tree_changes,
+    rows = write_report_files(run.options, out_dir, results, notes=notes)
+    run.journal.finish(
+        RunRecord(
+            status=status,
+            message=message,
+            garments=len(run.jobs),
+            garments_finished=len(results),
+            garments_carried_over=len(run.earlier.carried),
+            garment_stopped=None if interrupted is None else interrupted.job.index,
+            wall_time_s=wall,
+            decisions_recorded=ended.decisions,
+            tree_changes=ended.tree_changes,
+        )
     )
-    rows = write_run_files(options, out_dir, results, record, notes=notes)
-    return RunSummary(
-        status=status,
-        message=message,
-        outcomes=tuple(results),
-        rows=tuple(rows),
-        wall_time_s=wall,
-        out_dir=out_dir,
-    )
+    return RunSummary(status, message, tuple(results), tuple(rows), wall, out_dir)
 
 
 def _interrupted_garment(
@@ -283,3 +302,24 @@ def _interrupted_garment(
         skeleton=board.get(K.SKELETON),
         before_image=board.get(K.BEFORE_IMAGE),
     )
+
+
+def _nothing_to_resume(run: _Run) -> RunSummary:
+    """A resumed run whose garments were all finished: the files are rewritten, nothing runs."""
+    carried = run.earlier.carried
+    message = f"nothing to resume: all {len(run.jobs)} garments were finished earlier"
+    rows = write_report_files(run.options, run.out_dir, carried)
+    run.journal.finish(
+        RunRecord(
+            status="completed",
+            message=message,
+            garments=len(run.jobs),
+            garments_finished=len(carried),
+            garments_carried_over=len(carried),
+            garment_stopped=None,
+            wall_time_s=0.0,
+            decisions_recorded=run.earlier.decisions,
+            tree_changes=0,
+        )
+    )
+    return RunSummary("completed", message, tuple(carried), tuple(rows), 0.0, run.out_dir)

@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from trees.exit_codes import EXIT_BY_STATUS
+
 FORMATS = ("ascii", "dot", "svg")
 
 
@@ -40,6 +42,12 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="continue the run in --out (after a STOP or a failure): keep the garments it "
         "finished, fold the rest; give the same --class/--plan/--garments/--repeats/--seed",
+    )
+    run.add_argument(
+        "--replay-anyway",
+        action="store_true",
+        help="with --operator replay:FILE, replay decisions recorded by a run with other "
+        "settings (other garments: stale pixel coordinates) instead of refusing",
     )
     run.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     run.add_argument(
@@ -137,13 +145,14 @@ def _run(args: argparse.Namespace) -> int:
             port=args.port,
             timeouts=timeouts,
             resume=args.resume,
+            replay_anyway=args.replay_anyway,
         )
     )
     sys.stdout.write(
         f"{summary.status}: {summary.message}; {len(summary.outcomes)} garment(s) in "
         f"{summary.wall_time_s:.1f} s; report: {summary.out_dir / 'report.md'}\n"
     )
-    return 0 if summary.status != "failed" else 1
+    return EXIT_BY_STATUS[summary.status]
 
 
 def _table1(args: argparse.Namespace) -> int:
@@ -167,7 +176,7 @@ def _table1(args: argparse.Namespace) -> int:
     )
     if result.status != "completed":
         sys.stdout.write(f"{result.status}: {result.message}\n")
-    return 1 if result.status == "failed" else 0
+    return EXIT_BY_STATUS[result.status]
 
 
 def _render(args: argparse.Namespace) -> int:

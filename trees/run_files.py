@@ -3,9 +3,10 @@
 * ``garments/NNN_ITEM_rR/result.json``, ``before.png``, ``after.png`` (and ``new_plan.json``
   when the operator defined a new plan) per garment, from a writer thread
   (:class:`GarmentWriter`) so that encoding images never delays a tick;
-* ``report.md``, ``report.csv`` and ``run.json`` at the end (:func:`write_run_files`).
+* ``report.md`` and ``report.csv`` at the end (:func:`write_report_files`).
 
-``decisions.jsonl`` is the :class:`~trees.decision_recorder.DecisionRecorder`'s.
+``run.json`` is the :class:`~trees.run_journal.RunJournal`'s, ``decisions.jsonl`` the
+:class:`~trees.decision_recorder.DecisionRecorder`'s.
 """
 
 from __future__ import annotations
@@ -13,15 +14,14 @@ from __future__ import annotations
 import concurrent.futures
 import json
 import logging
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from behaviours.workflow_state import GarmentJob, GarmentOutcome
 from skeleton.errors import FoldtreeError
 from skeleton.graph import SkeletonGraph
 from trees.report import ItemRow, item_rows, write_atomic, write_png, write_report
-from trees.run_options import RunOptions, RunStatus
+from trees.run_options import RunOptions
 
 _log = logging.getLogger(__name__)
 
@@ -31,10 +31,18 @@ def garment_dir(out_dir: Path, job: GarmentJob) -> Path:
     return out_dir / "garments" / f"{job.index:03d}_{job.item}_r{job.repeat + 1}"
 
 
-def write_garment(out_dir: Path, outcome: GarmentOutcome) -> Path:
-    """``result.json``, ``before.png``, ``after.png`` of one garment (atomic writes)."""
+def write_garment(
+    out_dir: Path, outcome: GarmentOutcome, *, decisions_recorded: int | None = None
+) -> Path:
+    """``result.json``, ``before.png``, ``after.png`` of one garment (atomic writes, the
+    images first: a garment counts as finished once its ``result.json`` exists).
+
+    ``decisions_recorded``: how many decisions the run's record held when the garment
+    finished (a resumed run keeps exactly those, see :mod:`trees.decision_recorder`)."""
     folder = garment_dir(out_dir, outcome.job)
     doc = outcome.to_json_dict()
+    if decisions_recorded is not None:
+        doc["decisions_recorded"] = decisions_recorded
     if outcome.before_image is not None:
         write_png(folder / "before.png", outcome.before_image)
         doc["before_image"] = "before.png"
@@ -76,18 +84,37 @@ def _write_new_plan(
 
 
 class GarmentWriter:
-    """Writes finished garments (:func:`write_garment`) in one thread, in the order given."""
+    """Writes finished garments (:func:`write_garment`) in one thread, in the order given,
+    calling ``before_write`` before and ``after_write`` after each (in that thread): the run
+    makes its decision record durable before a garment claims it, and journals the garment
+    once its files are on disk."""
 
-    def __init__(self, out_dir: Path) -> None:
+    def __init__(
+        self,
+        out_dir: Path,
+        *,
+        before_write: Callable[[], None] | None = None,
+        after_write: Callable[[], None] | None = None,
+    ) -> None:
         self._out_dir = out_dir
+        self._before_write = before_write
+        self._after_write = after_write
         self._pool = concurrent.futures.ThreadPoolExecutor(
             max_workers=1, thread_name_prefix="writer"
         )
-        self._writes: list[concurrent.futures.Future[Path]] = []
+        self._writes: list[concurrent.futures.Future[None]] = []
 
-    def submit(self, outcome: GarmentOutcome) -> None:
+    def submit(self, outcome: GarmentOutcome, *, decisions_recorded: int | None = None) -> None:
         """Queue ``outcome``'s files; returns at once (called from the tick)."""
-        self._writes.append(self._pool.submit(write_garment, self._out_dir, outcome))
+        self._writes = [w for w in self._writes if not w.done() or w.exception() is not None]
+        self._writes.append(self._pool.submit(self._write, outcome, decisions_recorded))
+
+    def _write(self, outcome: GarmentOutcome, decisions_recorded: int | None) -> None:
+        if self._before_write is not None:
+            self._before_write()
+        write_garment(self._out_dir, outcome, decisions_recorded=decisions_recorded)
+        if self._after_write is not None:
+            self._after_write()
 
     def close(self) -> None:
         """Wait for every queued write; raises the first write's error."""
@@ -98,30 +125,14 @@ class GarmentWriter:
             self._pool.shutdown(wait=True)
 
 
-@dataclass(frozen=True)
-class RunRecord:
-    """What ``run.json`` says about a run besides its settings."""
-
-    status: RunStatus
-    message: str
-    garments: int
-    garments_finished: int
-    garments_carried_over: int
-    garment_stopped: int | None
-    wall_time_s: float
-    decisions_recorded: int
-    tree_changes: int
-
-
-def write_run_files(
+def write_report_files(
     options: RunOptions,
     out_dir: Path,
     results: Sequence[GarmentOutcome],
-    record: RunRecord,
     *,
     notes: Sequence[str] = (),
 ) -> list[ItemRow]:
-    """``report.md``, ``report.csv`` and ``run.json`` (atomic writes); returns the rows."""
+    """``report.md`` and ``report.csv`` (atomic writes); returns the rows."""
     plan = options.plan
     rows = [*options.extra_report_rows]
     rows += item_rows(results, plan=options.plan_name, plan_steps=len(plan.actions))
@@ -130,22 +141,4 @@ def write_run_files(
         f"{options.plan_name!r}, operator {options.operator_label}"
     )
     write_report(out_dir, rows, title=title, notes=notes)
-    doc = {
-        "status": record.status,
-        "message": record.message,
-        "garment_class": options.garment_class.value,
-        "plan": options.plan_name,
-        "plan_steps": len(plan.actions),
-        "operator": options.operator_label,
-        "backend": options.backend,
-        "seed": options.seed,
-        "garments": record.garments,
-        "garments_finished": record.garments_finished,
-        "garments_carried_over": record.garments_carried_over,
-        "garment_stopped": record.garment_stopped,
-        "wall_time_s": record.wall_time_s,
-        "decisions_recorded": record.decisions_recorded,
-        "tree_changes": record.tree_changes,
-    }
-    write_atomic(out_dir / "run.json", json.dumps(doc, indent=1) + "\n")
     return rows

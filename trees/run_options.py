@@ -7,6 +7,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +27,7 @@ if TYPE_CHECKING:
 
 BackendName = Literal["pybullet", "dry-run"]
 BACKENDS: tuple[str, ...] = ("pybullet", "dry-run")
-RunStatus = Literal["completed", "stopped", "failed"]
+RunStatus = Literal["completed", "stopped", "interrupted", "failed"]
 
 
 @dataclass
@@ -50,6 +53,7 @@ class RunOptions:
     first_index: int = 0
     extra_report_rows: Sequence[ItemRow] = field(default_factory=tuple)
     resume: bool = False
+    replay_anyway: bool = False
 
     @property
     def plan_name(self) -> str:
@@ -93,3 +97,76 @@ class RunSummary:
     rows: tuple[ItemRow, ...]
     wall_time_s: float
     out_dir: Path
+
+
+#: The settings that decide which garments a run lays and which plan it replicates: a replayed
+#: decision file must come from a run with the same ones (its pixel coordinates belong to
+#: those garments).
+GARMENT_SETTINGS: tuple[str, ...] = (
+    "garment_class",
+    "plan_sha256",
+    "garments",
+    "items_sha256",
+    "repeats",
+    "seed",
+    "backend",
+    "first_index",
+)
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """What makes two runs the same run: recorded in ``run.json`` and in the first line of
+    ``decisions.jsonl``, compared by ``--resume`` (all of them) and by a replay (the
+    :data:`GARMENT_SETTINGS`). The plan counts by its content
+    (:meth:`~plans.plan.FoldingPlan.content_sha256`), not its name."""
+
+    garment_class: str
+    plan: str
+    plan_sha256: str
+    plan_steps: int
+    garments: int
+    items_sha256: str
+    repeats: int
+    seed: int
+    backend: str
+    operator: str
+    first_index: int
+    wait_timeouts: str
+
+    @staticmethod
+    def of(options: RunOptions, garments: int) -> RunSettings:
+        items = json.dumps([dataclasses.astuple(i) for i in options.items], separators=(",", ":"))
+        timeouts = (
+            "default"
+            if options.timeouts is None
+            else json.dumps(dataclasses.asdict(options.timeouts), sort_keys=True)
+        )
+        return RunSettings(
+            garment_class=options.garment_class.value,
+            plan=options.plan_name,
+            plan_sha256=options.plan.content_sha256(),
+            plan_steps=len(options.plan.actions),
+            garments=garments,
+            items_sha256=hashlib.sha256(items.encode("utf-8")).hexdigest(),
+            repeats=options.repeats,
+            seed=options.seed,
+            backend=options.backend,
+            operator=options.operator_label,
+            first_index=options.first_index,
+            wait_timeouts=timeouts,
+        )
+
+    def to_json_dict(self) -> dict[str, object]:
+        return dataclasses.asdict(self)
+
+    def differences(self, recorded: object, keys: Sequence[str] | None = None) -> list[str]:
+        """``"KEY X then, Y now"`` for every setting (of ``keys``, default all) in which the
+        ``recorded`` settings (a JSON object) differ from these."""
+        now = self.to_json_dict()
+        then = recorded if isinstance(recorded, dict) else {}
+        return [
+            f"{k} {then.get(k)!r} then, {now[k]!r} now"
+            for k in (keys if keys is not None else list(now))
+            if then.get(k) != now[k]
+        ]

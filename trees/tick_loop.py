@@ -1,9 +1,10 @@
 """Ticking the Algorithm 1 tree until it ends, and reading how it ended.
 
 The loop lets a scripted operator act (its clock), reports the operator's link going down and
-up, ticks, and sleeps ``tick_period_s`` between ticks. Ctrl-C is the operator's STOP: the first
-raises the stop flag (the robot brakes, the tree winds down and the run ends ``stopped``); a
-second one aborts at once.
+up, ticks, and sleeps ``tick_period_s`` between ticks. Ctrl-C and SIGTERM (:class:`Interrupts`)
+are the operator's STOP: the first raises the stop flag (the robot brakes, the tree winds down
+and the run ends ``interrupted``); a second one aborts at once (``KeyboardInterrupt``). The
+handlers only count: the loop acts on the count between ticks, so no tick is cut in half.
 
 The runner reads and writes the blackboard through its own client (:class:`RunBoard`), like
 every behaviour, rather than py_trees' process-wide storage.
@@ -11,6 +12,8 @@ every behaviour, rather than py_trees' process-wide storage.
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -70,45 +73,70 @@ class RunBoard:
         self._client.unregister(clear=False)
 
 
+class Interrupts:
+    """SIGINT and SIGTERM while a run is on (a context manager; the previous handlers come
+    back at its end): the first of them is counted, a second raises ``KeyboardInterrupt``.
+    Outside the main thread (where Python delivers no signals) it only counts nothing."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.count = 0
+        self._previous: dict[int, Any] = {}
+
+    def _handler(self, signum: int, frame: object) -> None:
+        self.count += 1
+        if self.count > 1:
+            raise KeyboardInterrupt
+
+    def __enter__(self) -> Interrupts:
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
+
+
 def tick_until_done(
     tree: py_trees.trees.BehaviourTree,
     *,
     link: OperatorLink,
     channel: OperatorChannel,
     board: RunBoard,
+    interrupts: Interrupts,
     progress: ConsoleProgress,
     clock: Clock,
     tick_period_s: float,
 ) -> None:
     """Tick ``tree`` until its root succeeds or fails (see the module docstring)."""
-    stop_requests = 0
+    stop_sent = False
     link.sync_connection()
     was_connected = channel.is_connected()
     if not was_connected:
         progress.line("waiting for the operator to connect (every wait is paused until then)")
     while True:
-        try:
-            link.tick(clock())
-            connected = channel.is_connected()
-            if connected != was_connected:
-                # the user sees why the run stands still (and that it goes on)
-                progress.line(
-                    "operator connected: resuming"
-                    if connected
-                    else "operator disconnected: the tree is paused (a fold already "
-                    "under way finishes)"
-                )
-                was_connected = connected
-            tree.tick()
-            if tree.root.status in (Status.SUCCESS, Status.FAILURE):
-                return
-            time.sleep(tick_period_s)
-        except KeyboardInterrupt:
-            stop_requests += 1
-            if stop_requests > 1:
-                raise
+        if interrupts.count and not stop_sent:
             progress.line("interrupted: stopping the robot (Ctrl-C again to abort)")
             board.request_stop()
+            stop_sent = True
+        link.tick(clock())
+        connected = channel.is_connected()
+        if connected != was_connected:
+            # the user sees why the run stands still (and that it goes on)
+            progress.line(
+                "operator connected: resuming"
+                if connected
+                else "operator disconnected: the tree is paused (a fold already under way finishes)"
+            )
+            was_connected = connected
+        tree.tick()
+        if tree.root.status in (Status.SUCCESS, Status.FAILURE):
+            return
+        time.sleep(tick_period_s)
 
 
 def describe_decision(decision: Decision) -> str:
@@ -137,7 +165,11 @@ def failure_reason(root: py_trees.behaviour.Behaviour) -> str:
 
 
 def how_it_ended(
-    root: py_trees.behaviour.Behaviour, board: RunBoard, *, last_decision: Decision | None = None
+    root: py_trees.behaviour.Behaviour,
+    board: RunBoard,
+    *,
+    interrupted: bool = False,
+    last_decision: Decision | None = None,
 ) -> tuple[RunStatus, str]:
     """The run's status and message once the tree has ended; a failure names the leaf that
     failed and the last decision the tree received (where an unattended run got stuck)."""
@@ -146,6 +178,8 @@ def how_it_ended(
         return "failed", f"{failure_reason(root)}; last decision: {last}"
     if board.halt_failure:
         return "failed", board.halt_failure
+    if interrupted:
+        return "interrupted", "interrupted (Ctrl-C or SIGTERM)"
     if board.stop_requested:
         return "stopped", "stopped by the operator"
     return "completed", "all garments folded"

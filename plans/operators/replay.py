@@ -4,7 +4,9 @@ Why: a recorded run (``foldtree run --record``, or any channel wrapped in
 :class:`trees.decision_recorder.RecordingChannel`) is a reproducible experiment; replaying it
 drives the tree through exactly the same branches without a human.
 
-File format: JSON Lines, one ``Decision.to_json_dict()`` per line (blank lines allowed). On each
+File format: JSON Lines, one ``Decision.to_json_dict()`` per line (blank lines allowed), after
+an optional first line ``{"run_settings": {...}}`` naming the run the decisions came from
+(:data:`RUN_SETTINGS_KEY`; ``foldtree run`` checks it before replaying). On each
 new prompt the replay submits the next decisions up to and including the first one that answers
 that prompt (e.g. MOVE_NODE, MOVE_NODE, ACCEPT_REPRESENTATION), so decisions reach the tree in
 the order they were recorded; a prompt again (its next ``attempt``) gets the decisions that
@@ -25,6 +27,9 @@ from plans.operators.base import OperatorModel
 from skeleton.errors import InputError, SchemaError
 
 _log = logging.getLogger(__name__)
+
+#: The key of a decision file's first line that records the settings of its run.
+RUN_SETTINGS_KEY = "run_settings"
 
 #: The decisions that end each prompt (STOP ends any).
 ANSWERS: dict[WaitingFor, frozenset[DecisionKind]] = {
@@ -60,6 +65,8 @@ def read_decisions(path: str | Path) -> list[Decision]:
             raise SchemaError(f"{p}:{lineno}: not valid JSON ({exc.msg}): {line[:80]!r}") from None
         if not isinstance(doc, dict):
             raise SchemaError(f"{p}:{lineno}: expected a JSON object per line, got {line[:80]!r}")
+        if lineno == 1 and RUN_SETTINGS_KEY in doc:
+            continue
         try:
             decisions.append(Decision.from_json_dict(doc))
         except InputError as exc:

@@ -157,8 +157,10 @@ def test_finish_garment_builds_the_outcome_appends_it_and_hands_it_on() -> None:
     leaf = FinishGarment(clock=clock, on_done=handed.append)
     leaf.tick_once()
     assert leaf.status == Status.SUCCESS
-    (outcome,) = board.get(K.RESULTS)
-    assert handed == [outcome]
+    (kept,) = board.get(K.RESULTS)
+    (outcome,) = handed
+    assert kept == outcome  # the same counts and actions ...
+    assert kept.before_image is None and kept.after_image is None  # ... without the images
     assert outcome.job == JOB and outcome.representation_accepted
     assert outcome.proposals_correct == 1 and outcome.duration_s == pytest.approx(4.5)
     assert outcome.before_image is before and outcome.after_image is after

@@ -54,7 +54,10 @@ def test_all_accepted_replicates_every_action_without_intervention(tree_rig: Rig
     assert outcome.proposals_correct == 2
     assert [e.action.source for e in outcome.executed] == ["proposal", "proposal"]
     assert [e.action.step for e in outcome.executed] == [0, 1]
-    assert outcome.before_image is not None and outcome.after_image is not None
+    assert outcome.before_image is None  # the run keeps the counts, the files get the images
+    (written,) = rig.finished
+    assert written == outcome
+    assert written.before_image is not None and written.after_image is not None
     waits = [p.waiting_for for p in rig.prompts() if p.waiting_for is not WaitingFor.NOTHING]
     assert waits == [
         WaitingFor.REPRESENTATION,

@@ -10,7 +10,14 @@ from pathlib import Path
 
 import pytest
 
+from plans.dialogue import Decision, DecisionKind, PromptUpdate, WaitingFor
+from plans.operators.oracle import OracleOperator
+from plans.plan import load_plan
+from skeleton.garment_classes import GarmentClass
 from trees.cli import main
+from trees.garment_items import default_items
+from trees.run import run_main_job
+from trees.run_options import RunOptions
 
 PLANS = Path(__file__).resolve().parents[2] / "plans"
 PLAN2 = str(PLANS / "short_sleeve_top_2step.json")
@@ -59,7 +66,11 @@ def test_dry_run_writes_report_results_images_and_a_replayable_decision_file(
     )
     assert code == 0
     assert list(csv.DictReader((again / "report.csv").open())) == rows
-    assert (again / "decisions.jsonl").read_text() == (out / "decisions.jsonl").read_text()
+    # the same decisions; the first line records each run's settings (the operator differs)
+    recorded, replayed = ((d / "decisions.jsonl").read_text().splitlines() for d in (out, again))
+    assert replayed[1:] == recorded[1:]
+    first, second = (json.loads(r[0])["run_settings"] for r in (recorded, replayed))
+    assert {k for k in first if first[k] != second[k]} == {"operator"}
 
 
 @pytest.mark.parametrize(
@@ -192,8 +203,36 @@ def _stop_during_second_garment(tmp_path: Path, *, garments: int = 3) -> Path:
         "--operator",
         f"replay:{script}",
     )
-    assert code == 0
+    assert code == 3  # stopped by the operator
     return out
+
+
+class StopsInTheSecondGarment(OracleOperator):
+    """The oracle, who presses STOP instead of asking for the second garment's second step."""
+
+    def decide(self, prompt: PromptUpdate) -> list[Decision]:
+        if (prompt.garment_index, prompt.step, prompt.waiting_for) == (
+            1,
+            1,
+            WaitingFor.PROPOSE_REQUEST,
+        ):
+            return [Decision(kind=DecisionKind.STOP, seq=0)]
+        return super().decide(prompt)
+
+
+def _oracle_stops_in_the_second_garment(tmp_path: Path, *, garments: int = 3) -> Path:
+    """What ``foldtree run ... --garments N --backend dry-run`` (the oracle) does when the
+    operator stops after the second garment's first fold."""
+    options = RunOptions(
+        garment_class=GarmentClass.SHORT_SLEEVE_TOP,
+        plan=load_plan(PLAN2),
+        out_dir=tmp_path / "out",
+        items=default_items(garments, seed=0),
+        backend="dry-run",
+    )
+    summary = run_main_job(options, operator_model=StopsInTheSecondGarment(options.plan))
+    assert summary.status == "stopped"
+    return options.out_dir
 
 
 def test_a_stop_mid_garment_keeps_that_garments_folds_and_reports_the_finished_ones(
@@ -283,10 +322,10 @@ def test_a_noisy_operators_disconnects_show_as_pause_and_resume_lines(
 def test_resume_after_a_stop_keeps_the_finished_garment_and_folds_the_rest(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    out = _stop_during_second_garment(tmp_path)
-    earlier_decisions = (out / "decisions.jsonl").read_text()
+    out = _oracle_stops_in_the_second_garment(tmp_path)
+    earlier = (out / "decisions.jsonl").read_text().splitlines()
     first = sorted((out / "garments").iterdir())[0]
-    first_result = (first / "result.json").read_text()
+    first_result = json.loads((first / "result.json").read_text())
     capsys.readouterr()
 
     code, _ = _run(tmp_path, "--backend", "dry-run", "--garments", "3", "--resume")
@@ -300,7 +339,7 @@ def test_resume_after_a_stop_keeps_the_finished_garment_and_folds_the_rest(
     assert run["status"] == "completed" and run["garment_stopped"] is None
     assert run["garments_finished"] == 3 and run["garments_carried_over"] == 1
     # the finished garment is untouched; the interrupted one is folded again, from the start
-    assert (first / "result.json").read_text() == first_result
+    assert json.loads((first / "result.json").read_text()) == first_result
     results = [
         json.loads((g / "result.json").read_text()) for g in sorted((out / "garments").iterdir())
     ]
@@ -310,22 +349,27 @@ def test_resume_after_a_stop_keeps_the_finished_garment_and_folds_the_rest(
     rows = list(csv.DictReader((out / "report.csv").open()))
     assert len(rows) == 3 and sum(int(r["proposals_correct"]) for r in rows) == 6
     assert "Resumed: 1 garment(s)" in (out / "report.md").read_text()
-    # the decisions of both sessions, the earlier ones first and unchanged
-    decisions = (out / "decisions.jsonl").read_text()
-    assert decisions.startswith(earlier_decisions)
-    assert run["decisions_recorded"] == decisions.count("\n") > earlier_decisions.count("\n")
+    # the first garment's decisions stay, once; the interrupted garment's (accept, propose,
+    # send, stop) move to the discarded file, and its new ones follow
+    kept = 1 + first_result["decisions_recorded"]  # the settings line, then the decisions
+    decisions = (out / "decisions.jsonl").read_text().splitlines()
+    assert decisions[:kept] == earlier[:kept]
+    discarded = (out / "decisions.discarded.jsonl").read_text().splitlines()
+    assert discarded == earlier[kept:]
+    assert [json.loads(d)["kind"] for d in discarded][-1] == "stop"
+    assert run["decisions_recorded"] == len(decisions) - 1 == 15  # 3 garments x 5
 
     # all finished: a second resume runs nothing and says so
     code, _ = _run(tmp_path, "--backend", "dry-run", "--garments", "3", "--resume")
     assert code == 0
     assert "nothing to resume: all 3 garments were finished earlier" in capsys.readouterr().out
-    assert (out / "decisions.jsonl").read_text() == decisions
+    assert (out / "decisions.jsonl").read_text().splitlines() == decisions
 
 
 def test_resume_with_other_settings_or_without_an_earlier_run_is_bad_input(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    out = _stop_during_second_garment(tmp_path)
+    out = _oracle_stops_in_the_second_garment(tmp_path)
     before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     capsys.readouterr()
     code, _ = _run(tmp_path, "--backend", "dry-run", "--garments", "4", "--resume")

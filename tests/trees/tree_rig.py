@@ -44,6 +44,8 @@ class Rig:
     plan: FoldingPlan
     operator: OperatorModel | None
     published: list[OperatorUpdate] = field(default_factory=list)
+    #: every finished garment as the runner gets it (with its images)
+    finished: list[GarmentOutcome] = field(default_factory=list)
     #: like the runner: the operator model decides when the link is up (noisy disconnects)
     follow_operator_link: bool = False
 
@@ -121,6 +123,7 @@ def make_rig(
         GarmentJob(index=i, item="item", repeat=i, garment_class=garment_class, seed=seeds[i])
         for i in range(garments)
     ]
+    finished: list[GarmentOutcome] = []
     root = create_root(
         plan=plan,
         jobs=jobs,
@@ -129,7 +132,8 @@ def make_rig(
         stage=stage if stage is not None else be,
         clock=clock,
         timeouts=timeouts,
+        on_garment_done=finished.append,
     )
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup(timeout=10.0)
-    return Rig(tree, channel, clock, be, plan, operator, published)
+    return Rig(tree, channel, clock, be, plan, operator, published, finished)
