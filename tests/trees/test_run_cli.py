@@ -385,3 +385,48 @@ def test_resume_with_other_settings_or_without_an_earlier_run_is_bad_input(
     assert code == 2
     err = capsys.readouterr().err
     assert "nothing to resume in" in err and "no run.json" in err
+
+
+def test_resume_refuses_another_plan_under_the_same_name_and_step_count(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = _oracle_stops_in_the_second_garment(tmp_path)
+    doc = json.loads(Path(PLAN2).read_text())
+    doc["actions"][1]["lift_height_m"] = 0.2  # the same name, the same 2 steps, another plan
+    other = tmp_path / "short_sleeve_top_2step.json"
+    other.write_text(json.dumps(doc))
+    capsys.readouterr()
+    argv = ["run", "--class", "short_sleeve_top", "--plan", str(other), "--out", str(out)]
+    assert main([*argv, "--backend", "dry-run", "--garments", "3", "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot resume" in err and "plan_sha256" in err and "plan 'short" not in err
+
+
+def test_a_replay_onto_other_garments_is_refused_unless_replay_anyway(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out = _run(tmp_path, "--backend", "dry-run", "--seed", "0")
+    assert code == 0
+    replay = f"replay:{out / 'decisions.jsonl'}"
+    capsys.readouterr()
+    code, again = _run(
+        tmp_path, "--backend", "dry-run", "--seed", "1", "--operator", replay, out="again"
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "recorded by a run with other settings" in err and "seed 0 then, 1 now" in err
+    assert "--replay-anyway" in err
+    assert not again.exists()  # refused before anything was written
+    code, again = _run(
+        tmp_path,
+        "--backend",
+        "dry-run",
+        "--seed",
+        "1",
+        "--operator",
+        replay,
+        "--replay-anyway",
+        out="again",
+    )
+    assert code == 0  # replayed regardless (these decisions carry no coordinates)
+    assert (again / "run.json").is_file()
