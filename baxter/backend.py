@@ -68,12 +68,18 @@ class FoldRequest:
 
 @dataclass(frozen=True)
 class FoldResult:
-    completed: bool  # False when stopped
+    """What a fold did. ``completed``: the motion ran to its end (False when stopped);
+    ``failure``: why it did not fold the cloth although it moved ("" when it did, or when the
+    backend cannot tell): the gripper closed on nothing, or the cloth left it before the
+    release. A backend that cannot plan the fold raises instead."""
+
+    completed: bool
     arm: Arm
     duration_s: float  # trajectory duration [s]
     max_velocity_ratio: float  # max |v|/v_max over samples and joints
     max_acceleration_ratio: float  # max |a|/a_max over samples and joints
     gripper_path_deviation_m: float
+    failure: str = ""
 
 
 @dataclass(frozen=True, kw_only=True)

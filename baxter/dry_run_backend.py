@@ -21,6 +21,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -92,6 +93,7 @@ class DryRunBackend:
         self._lock = threading.Lock()
         self._image: np.ndarray | None = None
         self._overlay: np.ndarray | None = None
+        self._off_cloth_px: np.ndarray | None = None  # (H, W) distance to the garment [px]
         self._q: np.ndarray | None = None  # (14,) joints: left arm s0..w2, then right arm
         self.folds_planned = 0
 
@@ -138,9 +140,11 @@ class DryRunBackend:
         reach_m = workcell_reach_depth_m()
         if length_m > reach_m:
             scene = render(garment.size_scale * reach_m / length_m)
+        off_cloth = cv2.distanceTransform((~scene.mask).astype(np.uint8), cv2.DIST_L2, 5)
         with self._lock:
             self._image = scene.image_rgb.copy()
             self._overlay = scene.image_rgb.copy()
+            self._off_cloth_px = off_cloth
         self._q = _parked()  # the arms wait in their park poses, as in the simulation
         return dict(scene.parts_xy)
 
@@ -195,13 +199,34 @@ class DryRunBackend:
         # back to its park pose after the fold, as the simulation's arm goes: every fold then
         # starts where the simulation's starts, whatever came before it
         q[arm_slice] = _parked()[arm_slice]
-        self._draw_fold(request)
+        failure = self._grasp_failure(request)
+        if not failure:
+            self._draw_fold(request)
         progress("done", 1.0)
-        return plan.result()
+        return replace(plan.result(), failure=failure)
+
+    def _grasp_failure(self, request: FoldRequest) -> str:
+        """Why the simulation would grasp nothing at the pick point: it lies farther from the
+        garment than the simulation's gripper reaches for the nearest cloth node (twice its
+        grasp radius); "" when it would grasp. The cloth does not move in a dry run, so only
+        the garment as laid counts."""
+        from baxter.sim_backend import SimOptions
+
+        with self._lock:
+            off_cloth = self._off_cloth_px
+        if off_cloth is None:
+            return ""
+        x, y = self._camera.world_to_pixel(request.p_world_pick)
+        h, w = off_cloth.shape
+        col, row = min(max(round(x), 0), w - 1), min(max(round(y), 0), h - 1)
+        gap_m = float(off_cloth[row, col]) * self._camera.metres_per_pixel_on_table()
+        if gap_m <= 2 * SimOptions().grasp_radius_m:
+            return ""
+        return f"nothing grasped: the pick point is {gap_m:.3f} m from the garment"
 
     def close(self) -> None:
         with self._lock:
-            self._image = self._overlay = None
+            self._image = self._overlay = self._off_cloth_px = None
 
     # -- the drawing of executed folds ----------------------------------------------------------
     def _draw_fold(self, request: FoldRequest) -> None:

@@ -12,7 +12,10 @@ What goes over the wire:
   ``gripper_topic.format(arm=...)`` (default ``/{arm}_gripper_controller/commands``, a
   ros2_control forward command controller; 0.0 closed, 0.020833 open, the URDF's finger range);
 * the robot state is read from ``sensor_msgs/JointState`` on ``joint_state_topic`` (default
-  ``/robot/joint_states``, Baxter's own topic), and plans start from it;
+  ``/robot/joint_states``, Baxter's own topic), and plans start from it. Its gripper finger
+  joint (``finger_joint``) tells a grasp of nothing: fingers that closed (almost) fully
+  before the release held no cloth (:func:`grasp_failure`); a robot that does not publish the
+  finger joint reports no grasp failures;
 * camera images from ``sensor_msgs/Image`` on ``image_topic``; their geometry is the
   :class:`~skeleton.camera.CameraModel` passed in (calibrated offline).
 
@@ -32,7 +35,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -56,6 +59,7 @@ __all__ = [
     "RosBackend",
     "RosBackendConfig",
     "braking_trajectory",
+    "grasp_failure",
     "image_to_rgb",
     "subscribe_as_controllers",
 ]
@@ -63,6 +67,9 @@ __all__ = [
 #: Finger joint positions [m] of the electric gripper (URDF l_gripper_l_finger_joint range).
 GRIPPER_OPEN_M = 0.020833
 GRIPPER_CLOSED_M = 0.0
+#: A finger nearer than this to closed [m] has nothing between it and the other: even a thin
+#: shirt is a few tenths of a millimetre per layer, and the fingers squeeze one to two.
+MIN_GRASP_GAP_M = 0.0003
 #: History depth of the command topics (trajectories, gripper), on both ends.
 COMMAND_QUEUE_DEPTH = 10
 
@@ -80,6 +87,8 @@ class RosBackendConfig:
     goal_tolerance_rad : final joint error accepted when checking that the robot followed.
     settle_timeout_s : extra time after the trajectory's end for the robot to arrive.
     node_name : the ROS node name.
+    finger_joint : the gripper finger joint in the joint states, ``{side}`` "l" or "r".
+    min_grasp_gap_m : a finger closer than this to closed [m] before the release held no cloth.
     """
 
     trajectory_topic: str = "/{arm}_arm_controller/joint_trajectory"
@@ -92,6 +101,8 @@ class RosBackendConfig:
     goal_tolerance_rad: float = 0.02
     settle_timeout_s: float = 1.0
     node_name: str = "foldtree_baxter"
+    finger_joint: str = "{side}_gripper_l_finger_joint"
+    min_grasp_gap_m: float = MIN_GRASP_GAP_M
 
     def __post_init__(self) -> None:
         for name in ("trajectory_topic", "gripper_topic"):
@@ -103,6 +114,18 @@ class RosBackendConfig:
         for name in ("joint_state_timeout_s", "image_timeout_s", "settle_timeout_s"):
             if not getattr(self, name) > 0:
                 raise BackendError(f"RosBackendConfig.{name} must be positive")
+
+
+def grasp_failure(finger_m: float | None, *, min_gap_m: float, arm: str) -> str:
+    """Why a gripper whose finger is at ``finger_m`` [m from closed] before the release holds
+    no cloth: closed (almost) fully on nothing; "" when it holds some or the position is
+    unknown (``None``)."""
+    if finger_m is None or finger_m >= min_gap_m:
+        return ""
+    return (
+        f"nothing grasped: the {arm} gripper closed to {finger_m * 1000:.2f} mm, nothing "
+        f"between its fingers (less than {min_gap_m * 1000:.2f} mm)"
+    )
 
 
 @dataclass
@@ -262,6 +285,13 @@ class RosBackend:
         value = GRIPPER_CLOSED_M if command == "close" else GRIPPER_OPEN_M
         self._gripper_pubs[arm].publish(Float64MultiArray(data=[value]))
 
+    def _grasp_failure(self, arm: Arm) -> str:
+        """Before the release: why the gripper of ``arm`` holds no cloth ("" when it does, or
+        when the robot does not publish its finger joint)."""
+        name = self.config.finger_joint.format(side=arm[0])
+        finger_m = self.joint_positions().get(name)
+        return grasp_failure(finger_m, min_gap_m=self.config.min_grasp_gap_m, arm=arm)
+
     def execute_fold(
         self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
     ) -> FoldResult:
@@ -279,10 +309,18 @@ class RosBackend:
         t0 = self.clock()
         events = list(traj.gripper_events)
         period = 0.02
+        failure = ""
+
+        def gripper(command: str) -> None:
+            nonlocal failure
+            if command == "open" and not failure:
+                failure = self._grasp_failure(plan.arm)
+            self.command_gripper(plan.arm, command)
+
         while True:
             t = self.clock() - t0
             while events and events[0].time_s <= t:
-                self.command_gripper(plan.arm, events.pop(0).command)
+                gripper(events.pop(0).command)
             if stop.is_set():
                 return self._brake(plan, arm, min(t, traj.duration_s), progress)
             if t >= traj.duration_s:
@@ -290,11 +328,11 @@ class RosBackend:
             progress(traj.phase_at(t), t / traj.duration_s)
             stop.wait(period)
         for event in events:
-            self.command_gripper(plan.arm, event.command)
+            gripper(event.command)
         progress(traj.phase_at(traj.duration_s), 1.0)
         if not self._await_arrival(arm, traj.positions[-1], stop):
             return self._hold(plan, arm, self.clock() - t0, progress)
-        return plan.result(completed=True)
+        return replace(plan.result(completed=True), failure=failure)
 
     def _brake(
         self, plan: FoldPlan, arm: ArmModel, t_stop: float, progress: ProgressCallback

@@ -24,7 +24,7 @@ import numpy as np
 
 from baxter.joint_trajectory import JointTrajectory
 from baxter.model import NEUTRAL_Q, BaxterModel, default_model
-from baxter.ros_backend import RosBackendConfig, subscribe_as_controllers
+from baxter.ros_backend import GRIPPER_OPEN_M, RosBackendConfig, subscribe_as_controllers
 from baxter.ros_node import RosNodeThread
 from skeleton.errors import InputError
 
@@ -48,6 +48,7 @@ class FakeBaxterRobot:
         rate_hz: float = 100.0,
         tracking_lag_s: float = 0.0,
         clock: Callable[[], float] = time.monotonic,
+        closed_finger_m: float | None = None,
     ) -> None:
         from sensor_msgs.msg import Image, JointState
 
@@ -62,6 +63,12 @@ class FakeBaxterRobot:
         self._q = {n: float(v) for n, v in zip(names, np.tile(NEUTRAL_Q, 2), strict=True)}
         if q_initial:
             self._q.update(q_initial)
+        # With ``closed_finger_m`` the robot publishes its finger joints too: open, or this far
+        # from closed once the gripper was told to close (0: it closed on nothing).
+        self._closed_finger_m = closed_finger_m
+        if closed_finger_m is not None:
+            for side in "lr":
+                self._q[self.config.finger_joint.format(side=side)] = GRIPPER_OPEN_M
         self._active: dict[str, ReceivedTrajectory] = {}
         self.received: list[ReceivedTrajectory] = []
         self.gripper_commands: list[tuple[str, float]] = []
@@ -88,8 +95,13 @@ class FakeBaxterRobot:
             self.received.append(rec)
 
     def _on_gripper(self, arm: str, msg: object) -> None:
+        command = float(msg.data[0])  # type: ignore[attr-defined]
         with self._lock:
-            self.gripper_commands.append((arm, float(msg.data[0])))  # type: ignore[attr-defined]
+            self.gripper_commands.append((arm, command))
+            if self._closed_finger_m is not None:
+                finger = self.config.finger_joint.format(side=arm[0])
+                closing = command < GRIPPER_OPEN_M / 2
+                self._q[finger] = self._closed_finger_m if closing else GRIPPER_OPEN_M
 
     def joint_positions(self) -> dict[str, float]:
         """The simulated joints now (advancing the active trajectories)."""

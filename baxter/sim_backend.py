@@ -28,7 +28,7 @@ import logging
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -76,6 +76,11 @@ TABLE_COLOURS: tuple[tuple[float, float, float, float], ...] = (
     (0.42, 0.44, 0.47, 1.0),
     (0.20, 0.42, 0.30, 1.0),
 )
+
+#: A grasped cloth node farther than this from the gripper when it opens has left the
+#: fingers on the way [m]: twice the default grasp radius, well beyond how far the pinched
+#: nodes trail the tip while the arm moves.
+DROP_DISTANCE_M = 0.10
 
 #: Smallest CIE76 colour difference (Lab) between garment and table before the table changes.
 MIN_TABLE_CONTRAST_LAB = 30.0
@@ -245,6 +250,7 @@ class PyBulletBackend:
         #: the braking motion of the last stop (for inspection), None before any stop
         self.last_brake: JointTrajectory | None = None
         self.grasped_vertices = 0
+        self._grasp_failure = ""
         self._lock = threading.RLock()
 
     # -- ExecutionBackend -----------------------------------------------------------------------
@@ -292,6 +298,7 @@ class PyBulletBackend:
             self.last_plan = plan
             arm = plan.arm
             self.grasped_vertices = 0
+            self._grasp_failure = ""
             t_stop = self._play(arm, plan.trajectory, progress=progress, stop=stop)
             if t_stop is not None:
                 braked = self._brake(arm, plan.trajectory, t_stop, progress)
@@ -307,7 +314,7 @@ class PyBulletBackend:
                 if t_park is not None:  # the fold itself is complete; only the parking stops
                     self._brake(arm, park, t_park, progress)
             progress("done", 1.0)
-            return plan.result(completed=True)
+            return replace(plan.result(completed=True), failure=self._grasp_failure)
 
     def _plan(self, request: FoldRequest) -> FoldPlan:
         """Plan the fold from the current joints; an arm choice that cannot reach the whole
@@ -549,11 +556,14 @@ class PyBulletBackend:
         return brake.duration_s
 
     def _gripper(self, arm: Arm, *, close: bool) -> None:
+        """Close (grasp the cloth nodes between the fingers) or open (release them); notes in
+        ``_grasp_failure`` a grasp of nothing, or a cloth no longer at the gripper when it
+        opens (what the fold's :class:`~baxter.backend.FoldResult` reports)."""
         self.scene.set_gripper(arm, closed=close)
         if self.cloth is None:
             return
+        tip = self.scene.gripper_position(arm)
         if close:
-            tip = self.scene.gripper_position(arm)
             self.grasped_vertices = self.cloth.grasp(
                 tip,
                 body_id=self.scene.robot_id,
@@ -561,8 +571,22 @@ class PyBulletBackend:
                 radius_m=self.options.grasp_radius_m,
             )
             _log.info("grasped %d cloth vertices at %s", self.grasped_vertices, np.round(tip, 3))
-        else:
-            self.cloth.release()
+            if self.grasped_vertices == 0:
+                nearest = float(np.min(np.linalg.norm(self.cloth.positions_world() - tip, axis=1)))
+                self._grasp_failure = (
+                    f"nothing grasped: the gripper closed {nearest:.3f} m from the nearest "
+                    "cloth vertex"
+                )
+            return
+        held = self.cloth.anchored_vertices
+        if held.size and not self._grasp_failure:
+            gap = float(np.min(np.linalg.norm(self.cloth.positions_world()[held] - tip, axis=1)))
+            if gap > DROP_DISTANCE_M:
+                self._grasp_failure = (
+                    f"dropped the cloth: the grasped cloth was {gap:.3f} m from the gripper "
+                    "when it opened"
+                )
+        self.cloth.release()
 
     def __enter__(self) -> PyBulletBackend:
         return self

@@ -5,8 +5,9 @@ the operator, and when the stop branch preempts this leaf, ``terminate()`` sets 
 the backend brakes smoothly within the joint limits (the stop branch then waits for rest).
 
 Pixel points become table points through the backend's calibrated camera
-(``CameraModel.pixel_to_table``). Execution failures (unreachable pose, IK) are recorded and the
-run goes on: the paper does not count them either.
+(``CameraModel.pixel_to_table``). Execution failures (a fold that could not be planned, grasped
+nothing or dropped the cloth) are recorded per action and the run goes on: they are never
+counted as executed folds, and the paper leaves them out of its accuracies too.
 """
 
 from __future__ import annotations
@@ -147,8 +148,14 @@ class ExecuteFold(WorkerBehaviour):
                 arm=fold.arm,
                 duration_s=fold.duration_s,
                 wall_time_s=time.monotonic() - self._started,
+                error=fold.failure,
+                failure=fold.failure,
             )
         )
+        if fold.failure:
+            _log.warning("step %d: execution failure: %s", action.step, fold.failure)
+            self.feedback_message = f"step {action.step} failed: {fold.failure}"
+            return Status.SUCCESS
         self.feedback_message = (
             f"step {action.step} {'done' if fold.completed else 'stopped'} with the {fold.arm} "
             f"arm ({fold.duration_s:.1f} s trajectory)"
@@ -158,12 +165,14 @@ class ExecuteFold(WorkerBehaviour):
     def on_error(self, error: FoldtreeError) -> Status:
         action = self._action
         if action is not None:
+            reason = f"{type(error).__name__}: {error}"
             self._record(
                 ExecutedAction(
                     action=action,
                     completed=False,
                     wall_time_s=time.monotonic() - self._started,
-                    error=f"{type(error).__name__}: {error}",
+                    error=reason,
+                    failure=f"could not be planned: {reason}",
                 )
             )
         _log.warning("execution of step %s failed: %s", action.step if action else "?", error)

@@ -150,7 +150,14 @@ class ShownAction:
 
 @dataclass(frozen=True)
 class ExecutedAction:
-    """What the robot did with one action (``error`` is set when execution failed)."""
+    """What the robot did with one action.
+
+    ``completed``: the motion ran to its end. ``failure``: why the fold is an *execution
+    failure* ("" when it is not): it could not be planned, grasped nothing or dropped the
+    cloth. ``error``: what went wrong, for the record (a failure, or the operator's stop).
+    Only a completed fold without a failure counts as executed (:attr:`executed`); a fold the
+    operator stopped is neither executed nor a failure.
+    """
 
     action: ShownAction
     completed: bool
@@ -158,11 +165,18 @@ class ExecutedAction:
     duration_s: float = 0.0
     wall_time_s: float = 0.0
     error: str = ""
+    failure: str = ""
+
+    @property
+    def executed(self) -> bool:
+        return self.completed and not self.failure
 
     def to_json_dict(self) -> dict[str, Any]:
         return {
             **self.action.to_json_dict(),
             "completed": self.completed,
+            "executed": self.executed,
+            "execution_failure": self.failure,
             "arm": self.arm,
             "trajectory_duration_s": self.duration_s,
             "wall_time_s": self.wall_time_s,
@@ -179,6 +193,7 @@ class ExecutedAction:
             duration_s=float(doc.get("trajectory_duration_s", 0.0)),
             wall_time_s=float(doc.get("wall_time_s", 0.0)),
             error=str(doc.get("error", "")),
+            failure=str(doc.get("execution_failure", "")),
         )
 
 

@@ -65,7 +65,7 @@ class ConsoleProgress:
         self.line(
             f"garment {outcome.job.index} ({outcome.job.item}, repeat {outcome.job.repeat + 1}): "
             f"representation {rep}, proposals {outcome.proposals_correct}/{outcome.plan_steps}, "
-            f"{sum(e.completed for e in outcome.executed)}/{len(outcome.executed)} folds "
+            f"{sum(e.executed for e in outcome.executed)}/{len(outcome.executed)} folds "
             f"completed, {outcome.duration_s:.1f} s"
         )
 

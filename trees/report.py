@@ -49,6 +49,7 @@ class ItemRow:
     proposals_correct: int
     executed_ok: int
     executed_total: int
+    execution_failures: int = 0
 
     @property
     def proposals_total(self) -> int:
@@ -83,8 +84,9 @@ def item_rows(outcomes: Iterable[GarmentOutcome], *, plan: str, plan_steps: int)
                 repetitions=len(outs),
                 representations_correct=sum(o.representation_accepted for o in outs),
                 proposals_correct=sum(o.proposals_correct for o in outs),
-                executed_ok=sum(e.completed for e in executed),
+                executed_ok=sum(e.executed for e in executed),
                 executed_total=len(executed),
+                execution_failures=sum(bool(e.failure) for e in executed),
             )
         )
     return rows
@@ -111,7 +113,7 @@ def render_markdown(
     """The table as Markdown (with the paper's numbers beside ours when asked), followed by
     ``notes`` (one paragraph each, e.g. which garment a STOP interrupted)."""
     head = ["Class", "Folding plan", "Item", "Representation accuracy", "Proposal accuracy"]
-    head.append("Folds executed")
+    head += ["Folds executed", "Execution failures"]
     if with_paper:
         head += ["Paper: representation", "Paper: proposal"]
     lines = [f"# {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -125,6 +127,7 @@ def render_markdown(
             r.representation,
             r.proposal,
             f"{r.executed_ok}/{r.executed_total}",
+            str(r.execution_failures),
         ]
         previous = group
         if with_paper:
@@ -132,7 +135,17 @@ def render_markdown(
             cells += list(paper) if paper else ["-", "-"]
         lines.append("| " + " | ".join(cells) + " |")
     rep, prop = _total(rows)
-    total = ["**total**", "", "", f"{rep} ({_pct(rep)})", f"{prop} ({_pct(prop)})", ""]
+    executed = sum(r.executed_ok for r in rows), sum(r.executed_total for r in rows)
+    failures = sum(r.execution_failures for r in rows)
+    total = [
+        "**total**",
+        "",
+        "",
+        f"{rep} ({_pct(rep)})",
+        f"{prop} ({_pct(prop)})",
+        f"{executed[0]}/{executed[1]}",
+        str(failures),
+    ]
     if with_paper:
         papers = [r.paper() for r in rows]
         if all(papers):
@@ -154,8 +167,10 @@ def render_markdown(
         "Representation accuracy: repetitions whose skeleton the operator accepted. Proposal "
         "accuracy: proposals sent to the robot unchanged, out of repetitions x plan steps (a "
         "rejected representation makes all of that repetition's proposals wrong, as in the "
-        "paper). Folds executed: folds the robot completed (execution failures are not "
-        "counted in the accuracies, as in the paper).",
+        "paper). Folds executed: folds the robot carried out to the end, cloth in the gripper, "
+        "out of the folds it was sent. Execution failures: folds that could not be planned, "
+        "grasped nothing or dropped the cloth; they are never counted as executed (and, as in "
+        "the paper, not in the accuracies).",
         "",
     ]
     for note in notes:
@@ -178,6 +193,7 @@ def render_csv(rows: Sequence[ItemRow]) -> str:
             "proposals_total",
             "folds_completed",
             "folds_executed",
+            "execution_failures",
             "paper_representation",
             "paper_proposal",
         ]
@@ -196,6 +212,7 @@ def render_csv(rows: Sequence[ItemRow]) -> str:
                 r.proposals_total,
                 r.executed_ok,
                 r.executed_total,
+                r.execution_failures,
                 *paper,
             ]
         )

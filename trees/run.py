@@ -252,7 +252,7 @@ def _close_run(
         interrupted = _interrupted_garment(board, new_results, now_s=clock())
     if interrupted is not None:
         folder = write_garment(out_dir, interrupted)
-        done = sum(e.completed for e in interrupted.executed)
+        done = sum(e.executed for e in interrupted.executed)
         why = _WHY.get(status, f"The run failed ({message})")
         notes.append(
             f"{why} during garment {interrupted.job.index} "

@@ -16,7 +16,7 @@ from baxter.errors import BackendError
 from baxter.joint_trajectory import JointTrajectory
 from baxter.kinematics import ik_top_down
 from baxter.model import NEUTRAL_Q, default_model
-from baxter.ros_backend import RosBackend, RosBackendConfig
+from baxter.ros_backend import RosBackend, RosBackendConfig, grasp_failure
 from baxter.ros_fake_robot import FakeBaxterRobot
 from baxter.trajectory import PlanOptions
 from skeleton.errors import InputError
@@ -346,3 +346,32 @@ def test_stop_while_the_arm_settles_holds_it_where_it_is(config: RosBackendConfi
 def test_fake_robot_refuses_a_negative_lag(config: RosBackendConfig) -> None:
     with pytest.raises(InputError, match="tracking_lag_s"):
         FakeBaxterRobot(config=config, tracking_lag_s=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("closed_finger_m", "failure"),
+    [(0.0015, ""), (0.0, "nothing grasped: the left gripper closed to 0.00 mm")],
+    ids=["cloth_between_the_fingers", "closed_on_nothing"],
+)
+def test_the_gripper_state_tells_a_fold_that_held_cloth_from_one_that_closed_on_nothing(
+    config: RosBackendConfig, closed_finger_m: float, failure: str
+) -> None:
+    with (
+        FakeBaxterRobot(config=config, q_initial=_start_q(), closed_finger_m=closed_finger_m),
+        RosBackend(config=config, plan_options=OPTIONS) as backend,
+    ):
+        result = backend.execute_fold(
+            FoldRequest(PICK, PLACE, 0.06, arm="left"),
+            progress=lambda phase, frac: None,
+            stop=threading.Event(),
+        )
+    assert result.completed
+    assert result.failure.startswith(failure) and bool(result.failure) == bool(failure)
+
+
+def test_grasp_failure_needs_the_finger_position_to_judge() -> None:
+    assert grasp_failure(None, min_gap_m=0.0003, arm="left") == ""  # not published: unknown
+    assert grasp_failure(0.0003, min_gap_m=0.0003, arm="left") == ""
+    assert grasp_failure(0.0001, min_gap_m=0.0003, arm="right").startswith(
+        "nothing grasped: the right gripper closed to 0.10 mm"
+    )

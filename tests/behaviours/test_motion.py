@@ -5,6 +5,7 @@ preemption brakes the arm."""
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
 import time
 
 import pytest
@@ -65,6 +66,23 @@ def test_a_fold_is_executed_recorded_and_its_progress_shown(
     )
 
 
+def test_a_fold_that_grasps_nothing_is_an_execution_failure_not_an_executed_fold(
+    dry_run: DryRunBackend, channel: ShowingChannel
+) -> None:
+    fold = _sleeve_onto_chest(dry_run)
+    metres_per_px = dry_run.camera().metres_per_pixel_on_table()
+    x, y = fold.pick_xy
+    off_cloth = dataclasses.replace(fold, pick_xy=(x - 0.15 / metres_per_px, y))  # 15 cm off
+    leaf, _, tally = _start(dry_run, channel, off_cloth)
+    assert run_to_end(leaf) == Status.SUCCESS  # the garment goes on
+    (executed,) = tally.executed
+    assert executed.completed  # the arm moved all the way ...
+    assert not executed.executed  # ... but folded nothing
+    assert executed.failure.startswith("nothing grasped: the pick point is 0.1")
+    assert executed.to_json_dict()["execution_failure"] == executed.failure
+    assert leaf.feedback_message == f"step 1 failed: {executed.failure}"
+
+
 def test_a_fold_that_cannot_be_planned_is_recorded_as_failed_and_the_garment_goes_on(
     dry_run: DryRunBackend, channel: ShowingChannel
 ) -> None:
@@ -81,6 +99,8 @@ def test_a_fold_that_cannot_be_planned_is_recorded_as_failed_and_the_garment_goe
     assert run_to_end(leaf) == Status.SUCCESS
     (executed,) = tally.executed
     assert not executed.completed and executed.error
+    assert executed.failure == f"could not be planned: {executed.error}"
+    assert not executed.executed
     assert leaf.feedback_message.startswith("execution failed")
 
 
@@ -106,6 +126,7 @@ def test_preempting_a_fold_brakes_the_arm_and_records_the_interrupted_fold(
     assert not fold.completed  # braked before the end of the trajectory
     (executed,) = tally.executed
     assert not executed.completed and "stopped by the operator" in executed.error
+    assert executed.failure == ""  # stopped: neither executed nor an execution failure
 
 
 def test_executing_without_an_action_is_an_error_naming_the_leaf(

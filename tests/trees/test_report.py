@@ -40,6 +40,26 @@ def test_rows_count_like_table_1_and_sit_beside_the_papers_numbers(tmp_path: Pat
     assert csv_path.read_text().splitlines()[1].startswith("trousers,trousers_2step,2,pois,3,2,3,6")
 
 
+def test_execution_failures_have_their_own_column_and_never_count_as_executed() -> None:
+    from behaviours.workflow_state import ExecutedAction, ShownAction
+
+    shown = ShownAction(0, 3, 4, (10.0, 20.0), (30.0, 40.0), 0.12)
+    folds = (
+        ExecutedAction(shown, completed=True, arm="left"),
+        ExecutedAction(shown, completed=True, arm="left", failure="nothing grasped: 0.2 m"),
+        ExecutedAction(shown, completed=False, failure="could not be planned: IKError"),
+        ExecutedAction(shown, completed=False, error="stopped by the operator"),
+    )
+    job = GarmentJob(index=0, item="pois", repeat=0, garment_class=GarmentClass.TROUSERS)
+    outcome = GarmentOutcome(job, 2, True, 0, folds, 1.0)
+    (row,) = item_rows([outcome], plan="trousers_2step", plan_steps=2)
+    assert (row.executed_ok, row.executed_total, row.execution_failures) == (1, 4, 2)
+    md = render_markdown([row], title="t")
+    assert "| Folds executed | Execution failures |" in md
+    assert "| 1/4 | 2 |" in md
+    assert "| 1/4 | 2 |" in md.split("**total**")[1]  # and in the total
+
+
 def test_an_operator_plan_that_does_not_fit_the_plan_format_does_not_abort_the_run(
     tmp_path: Path,
 ) -> None:
@@ -103,7 +123,10 @@ def test_a_garment_outcome_reads_back_from_its_result_json() -> None:
         plan_steps=2,
         representation_accepted=True,
         proposal_errors=1,
-        executed=(ExecutedAction(shown, True, "left", 4.5, 6.25, ""),),
+        executed=(
+            ExecutedAction(shown, True, "left", 4.5, 6.25, ""),
+            ExecutedAction(shown, True, "left", 4.5, 6.25, "x", failure="nothing grasped: x"),
+        ),
         duration_s=12.5,
         new_plan=(replace(shown, source="new_plan"),),
         stopped=True,
