@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any, Literal, cast
 
 from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, lift_height_in_range
+from plans.json_text import parse_json
 from skeleton.errors import SchemaError
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph
@@ -43,6 +44,11 @@ SCHEMA = "foldtree.plan/1"
 #: action that says no height where the plan has no step to take it from. The range every
 #: lift height must be in is :data:`baxter.backend.MAX_LIFT_HEIGHT_M`'s.
 DEFAULT_LIFT_HEIGHT_M = 0.10
+#: The most actions a plan may have: a garment is folded in a handful (the paper's plans have
+#: 2-4); more is a broken file or a runaway script, not a plan.
+MAX_PLAN_ACTIONS = 64
+#: The largest plan file read [bytes]: the reference skeleton dominates, a few kB.
+MAX_PLAN_FILE_BYTES = 1_000_000
 #: Largest offset magnitude per axis, in garment sizes: anything larger leaves the garment.
 MAX_OFFSET_UV = 1.0
 
@@ -197,6 +203,10 @@ class FoldingPlan:
                 f"garment_class = {gc.value!r}"
             )
         object.__setattr__(self, "actions", tuple(self.actions))
+        if len(self.actions) > MAX_PLAN_ACTIONS:
+            raise PlanError(
+                f"actions: {len(self.actions)} actions; a plan has at most {MAX_PLAN_ACTIONS}"
+            )
         n = len(self.reference.nodes)
         for i, a in enumerate(self.actions):
             if not isinstance(a, FoldAction):
@@ -379,17 +389,22 @@ def load_plan(path: str | os.PathLike[str]) -> FoldingPlan:
     """Read and validate a plan file; every error message starts with the file name."""
     p = Path(path)
     try:
+        size = p.stat().st_size
+        if size > MAX_PLAN_FILE_BYTES:
+            raise PlanError(
+                f"{p}: {size} bytes is larger than a plan file may be "
+                f"({MAX_PLAN_FILE_BYTES} bytes; a plan of {MAX_PLAN_ACTIONS} actions on its "
+                "reference skeleton takes a few tens of kB)"
+            )
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise PlanError(f"{p}: no such plan file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise PlanError(f"{p}: cannot read the plan file: {exc}") from None
     try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise PlanError(
-            f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
-        ) from None
+        doc = parse_json(text, source=str(p))
+    except SchemaError as exc:
+        raise PlanError(str(exc)) from None
     try:
         return FoldingPlan.from_json_dict(doc)
     except PlanError as exc:

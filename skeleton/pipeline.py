@@ -497,8 +497,12 @@ def extract_skeleton_timed(
 
     opts = options or SkeletonOptions()
     img = np.asarray(image_rgb)
-    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] < 8 or img.shape[1] < 8:
-        raise InputError(f"expected an (H, W, 3) RGB image of at least 8x8 px, got {img.shape}")
+    from skeleton.segmentation import MIN_IMAGE_SIDE_PX as side
+
+    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] < side or img.shape[1] < side:
+        raise InputError(
+            f"expected an (H, W, 3) RGB image of at least {side}x{side} px, got {img.shape}"
+        )
     h, w = img.shape[:2]
     wm = _working_mask(img, mask, opts)
     mask_low, strict = wm.mask, wm.strict

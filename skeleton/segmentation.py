@@ -395,6 +395,11 @@ def assess_mask(mask: np.ndarray) -> MaskQuality:
     )
 
 
+#: The smallest image side the skeleton pipeline takes [px]: below it the border statistics
+#: the segmentation starts from have too few pixels to mean anything.
+MIN_IMAGE_SIDE_PX = 16
+
+
 # -- internals -----------------------------------------------------------------------------
 def _check_image(image_rgb: np.ndarray) -> np.ndarray:
     img = np.asarray(image_rgb)
@@ -402,8 +407,11 @@ def _check_image(image_rgb: np.ndarray) -> np.ndarray:
         raise InputError(f"expected an (H, W, 3) RGB image, got an array of shape {img.shape}")
     if img.dtype != np.uint8:
         raise InputError(f"expected a uint8 image (0-255), got dtype {img.dtype}")
-    if img.shape[0] < 16 or img.shape[1] < 16:
-        raise InputError(f"image of {img.shape[1]}x{img.shape[0]} px is too small (min 16x16)")
+    side = MIN_IMAGE_SIDE_PX
+    if img.shape[0] < side or img.shape[1] < side:
+        raise InputError(
+            f"image of {img.shape[1]}x{img.shape[0]} px is too small (min {side}x{side})"
+        )
     return img
 
 

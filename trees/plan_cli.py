@@ -59,6 +59,12 @@ def register(subparsers: Any) -> None:
         "--out", required=True, metavar="PLAN.json", help="plan file to write (atomically)"
     )
     new.add_argument("--name", default=None, help="plan name (default: the output file's stem)")
+    new.add_argument(
+        "--force-class",
+        action="store_true",
+        help="record the plan for --class even when the reference image looks like another "
+        "class (the skeleton's class inference)",
+    )
     new.set_defaults(handler=_handle_plan_new)
 
     propose = subparsers.add_parser(
@@ -100,10 +106,31 @@ def parse_action_spec(spec: str) -> tuple[int, int, float]:
     return int(m.group(1)), int(m.group(2)), height
 
 
+def _check_class(path: str, image: Any, garment_class: Any) -> None:
+    """Refuse a reference image whose garment the skeleton's class inference takes for another
+    class: a plan for trousers recorded on a shirt replicates nothing sensible. An image whose
+    class cannot be inferred is not refused (the extraction with the class given worked)."""
+    from plans.plan import PlanError
+    from skeleton.errors import FoldtreeError
+    from skeleton.pipeline import extract_skeleton
+
+    try:
+        inferred = extract_skeleton(image).garment_class
+    except FoldtreeError:
+        return
+    if inferred is not None and inferred != garment_class:
+        raise PlanError(
+            f"{path}: the garment looks like a {inferred.value}, not a {garment_class.value} "
+            f"(the skeleton's class inference); give --class {inferred.value}, or "
+            "--force-class to record the plan as given"
+        )
+
+
 def _handle_plan_new(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from plans.plan import FoldAction, FoldingPlan, PlanError, save_plan
+    from skeleton.errors import FoldtreeError
     from skeleton.garment_classes import parse_garment_class
     from skeleton.pipeline import extract_skeleton, load_image
 
@@ -116,7 +143,12 @@ def _handle_plan_new(args: argparse.Namespace) -> int:
         except PlanError as exc:
             raise PlanError(f"--action {args.action[k]!r}: {exc}") from None
     image = load_image(args.image)
-    skeleton = extract_skeleton(image, garment_class=garment_class)
+    try:
+        skeleton = extract_skeleton(image, garment_class=garment_class)
+    except FoldtreeError as exc:
+        raise type(exc)(f"{args.image}: {exc}") from None
+    if not args.force_class:
+        _check_class(args.image, image, garment_class)
     n = len(skeleton.nodes)
     for spec, (pick, place, _) in zip(args.action, specs, strict=True):
         for what, node_id in (("pick", pick), ("place", place)):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from behaviours.workflow_state import GarmentJob, GarmentOutcome
 from plans.json_text import parse_json
-from skeleton.errors import InputError
+from skeleton.errors import InputError, SchemaError
 from trees.run_files import garment_dir
 from trees.run_journal import read_journal
 from trees.run_options import RunSettings
@@ -46,10 +46,18 @@ def _check_same_run(out_dir: Path, journal: dict[str, object], settings: RunSett
 def _read_outcome(path: Path, job: GarmentJob) -> tuple[GarmentOutcome, int]:
     """The garment of a ``result.json`` and the decision count recorded with it."""
     try:
-        doc = parse_json(path.read_text(encoding="utf-8"), source=str(path))
+        doc = parse_json(path.read_text(encoding="utf-8"), source=path.name)
         outcome = GarmentOutcome.from_json_dict(doc)
         decisions = int(doc.get("decisions_recorded", 0))
-    except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError) as exc:
+    except (
+        OSError,
+        ValueError,
+        KeyError,
+        TypeError,
+        IndexError,
+        AttributeError,
+        SchemaError,
+    ) as exc:
         raise InputError(
             f"cannot resume: {path} is unreadable ({type(exc).__name__}: {exc}); move that "
             "garment's folder away to fold it again"

@@ -16,13 +16,13 @@ sessions replays fine.
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
 from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate, WaitingFor
+from plans.json_text import parse_json
 from plans.operators.base import OperatorModel
 from skeleton.errors import InputError, SchemaError
 
@@ -59,10 +59,7 @@ def read_decisions(path: str | Path) -> list[Decision]:
     for lineno, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
-        try:
-            doc = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise SchemaError(f"{p}:{lineno}: not valid JSON ({exc.msg}): {line[:80]!r}") from None
+        doc = parse_json(line, source=f"{p}:{lineno}")
         if not isinstance(doc, dict):
             raise SchemaError(f"{p}:{lineno}: expected a JSON object per line, got {line[:80]!r}")
         if lineno == 1 and RUN_SETTINGS_KEY in doc:

@@ -224,3 +224,65 @@ def test_plan_new_with_a_directory_as_out_exits_2_naming_it(
     argv = ["plan", "new", "--class", "short_sleeve_top", "--image", str(image)]
     assert foldtree_main([*argv, "--action", "1:3", "--out", str(tmp_path)]) == 2
     assert "is a directory" in capsys.readouterr().err
+
+
+def test_plan_new_on_a_too_small_image_names_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    tiny = tmp_path / "tiny.png"
+    cv2.imwrite(str(tiny), np.full((10, 12, 3), 200, np.uint8))
+    argv = ["plan", "new", "--class", "short_sleeve_top", "--image", str(tiny)]
+    assert foldtree_main([*argv, "--action", "1:3", "--out", str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err
+    assert f"{tiny}: " in err and "at least 16x16 px" in err
+
+
+def test_plan_new_refuses_a_class_the_reference_image_does_not_show_unless_forced(
+    shirt_images: Images, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = shirt_images.dir / "trousers_on_a_shirt.json"
+    argv = ["plan", "new", "--class", "trousers", "--image", shirt_images.ref]
+    argv += ["--action", "1:3", "--out", str(out)]
+    assert foldtree_main(argv) == 2
+    err = capsys.readouterr().err
+    assert "looks like a short_sleeve_top, not a trousers" in err and "--force-class" in err
+    assert not out.exists()
+    assert foldtree_main([*argv, "--force-class"]) == 0
+    assert load_plan(out).garment_class is GarmentClass.TROUSERS
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ('{"schema": ' + "1" * 5000 + "}", "not valid JSON (Exceeds the limit (4300 digits)"),
+        ("[" * 100_000 + "]" * 100_000, "not valid JSON (nested too deeply)"),
+    ],
+    ids=["5000_digit_integer", "nested_100k_deep"],
+)
+def test_malformed_plan_json_of_any_size_or_depth_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, fragment: str
+) -> None:
+    plan = tmp_path / "bad.json"
+    plan.write_text(text)
+    assert foldtree_main(["propose", "--plan", str(plan), "x.png"]) == 2
+    err = capsys.readouterr().err
+    assert f"{plan}: {fragment}" in err
+
+
+def test_plans_have_size_limits(
+    shirt_plan: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from plans.plan import MAX_PLAN_ACTIONS, MAX_PLAN_FILE_BYTES
+
+    doc = json.loads(shirt_plan.read_text())
+    doc["actions"] = doc["actions"][:1] * (MAX_PLAN_ACTIONS + 1)
+    many = tmp_path / "many.json"
+    many.write_text(json.dumps(doc))
+    assert foldtree_main(["propose", "--plan", str(many), "x.png"]) == 2
+    assert f"65 actions; a plan has at most {MAX_PLAN_ACTIONS}" in capsys.readouterr().err
+    doc["actions"] = doc["actions"][:1] * 100_000  # 13 MB
+    huge = tmp_path / "huge.json"
+    huge.write_text(json.dumps(doc))
+    assert huge.stat().st_size > MAX_PLAN_FILE_BYTES
+    assert foldtree_main(["propose", "--plan", str(huge), "x.png"]) == 2
+    assert "is larger than a plan file may be" in capsys.readouterr().err

@@ -430,3 +430,30 @@ def test_a_replay_onto_other_garments_is_refused_unless_replay_anyway(
     )
     assert code == 0  # replayed regardless (these decisions carry no coordinates)
     assert (again / "run.json").is_file()
+
+
+@pytest.mark.parametrize(
+    "line",
+    ['{"kind": "stop", "seq": ' + "9" * 5000 + "}", "[" * 100_000 + "]" * 100_000],
+    ids=["5000_digit_integer", "nested_100k_deep"],
+)
+def test_a_malformed_decision_file_of_any_size_or_depth_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], line: str
+) -> None:
+    script = tmp_path / "bad.jsonl"
+    script.write_text(line + "\n")
+    code, _ = _run(tmp_path, "--backend", "dry-run", "--operator", f"replay:{script}")
+    assert code == 2
+    assert f"{script}:1: not valid JSON" in capsys.readouterr().err
+
+
+def test_a_resume_onto_a_malformed_result_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = _oracle_stops_in_the_second_garment(tmp_path)
+    first = sorted((out / "garments").iterdir())[0] / "result.json"
+    first.write_text("[" * 100_000)
+    capsys.readouterr()
+    code, _ = _run(tmp_path, "--backend", "dry-run", "--garments", "3", "--resume")
+    assert code == 2
+    assert f"cannot resume: {first} is unreadable" in capsys.readouterr().err
