@@ -28,11 +28,10 @@ from plans.operators.replay import RUN_SETTINGS_KEY
 from skeleton.errors import InputError
 from trees.report import write_atomic
 
-SETTINGS_KEY = RUN_SETTINGS_KEY
-
 
 def settings_line(settings: Mapping[str, Any]) -> str:
-    return json.dumps({SETTINGS_KEY: dict(settings)}, separators=(",", ":")) + "\n"
+    """The first line of a decision file: the settings of the run it records."""
+    return json.dumps({RUN_SETTINGS_KEY: dict(settings)}, separators=(",", ":")) + "\n"
 
 
 def read_settings_line(line: str) -> dict[str, Any] | None:
@@ -41,8 +40,8 @@ def read_settings_line(line: str) -> dict[str, Any] | None:
         doc = json.loads(line)
     except (ValueError, RecursionError):
         return None
-    if isinstance(doc, dict) and isinstance(doc.get(SETTINGS_KEY), dict):
-        return dict(doc[SETTINGS_KEY])
+    if isinstance(doc, dict) and isinstance(doc.get(RUN_SETTINGS_KEY), dict):
+        return dict(doc[RUN_SETTINGS_KEY])
     return None
 
 

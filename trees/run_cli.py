@@ -16,6 +16,13 @@ FORMATS = ("ascii", "dot", "svg")
 
 
 def register(subparsers: Any) -> None:
+    """Add ``run``, ``experiment table1`` and ``tree render`` to the ``foldtree`` dispatcher."""
+    _register_run(subparsers)
+    _register_experiment(subparsers)
+    _register_tree(subparsers)
+
+
+def _register_run(subparsers: Any) -> None:
     run = subparsers.add_parser(
         "run",
         help="run Algorithm 1 (the main job) on generated garments and write a Table-I report",
@@ -40,8 +47,9 @@ def register(subparsers: Any) -> None:
     run.add_argument(
         "--resume",
         action="store_true",
-        help="continue the run in --out (after a STOP or a failure): keep the garments it "
-        "finished, fold the rest; give the same --class/--plan/--garments/--repeats/--seed",
+        help="continue the run in --out (after a STOP, a failure, Ctrl-C, SIGTERM or a crash): "
+        "keep the garments it finished and their decisions, fold the rest; give the same "
+        "--class/--plan/--garments/--repeats/--seed/--backend/--operator",
     )
     run.add_argument(
         "--replay-anyway",
@@ -69,7 +77,8 @@ def register(subparsers: Any) -> None:
         default=None,
         metavar="S",
         help="seconds of connected time each operator wait allows (default: 60 s, 120 s for "
-        "defining an action, 300 s for a new plan)",
+        "defining an action, 300 s for a new plan; with a scripted operator 60 s, and at "
+        "most 3 prompts per wait before the run fails)",
     )
     run.add_argument(
         "--on-timeout",
@@ -79,6 +88,8 @@ def register(subparsers: Any) -> None:
     )
     run.set_defaults(handler=_run)
 
+
+def _register_experiment(subparsers: Any) -> None:
     exp = subparsers.add_parser("experiment", help="reproduce the paper's experiments")
     exp_sub = exp.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
     t1 = exp_sub.add_parser(
@@ -92,6 +103,8 @@ def register(subparsers: Any) -> None:
     t1.add_argument("--plans-dir", type=Path, default=None, help="folder of the plan files")
     t1.set_defaults(handler=_table1)
 
+
+def _register_tree(subparsers: Any) -> None:
     tree = subparsers.add_parser("tree", help="inspect the behaviour tree")
     tree_sub = tree.add_subparsers(dest="tree_command", metavar="SUBCOMMAND", required=True)
     render = tree_sub.add_parser("render", help="render the Algorithm 1 tree")

@@ -76,7 +76,7 @@ class RunBoard:
 class Interrupts:
     """SIGINT and SIGTERM while a run is on (a context manager; the previous handlers come
     back at its end): the first of them is counted, a second raises ``KeyboardInterrupt``.
-    Outside the main thread (where Python delivers no signals) it only counts nothing."""
+    Outside the main thread, where Python delivers no signals, it installs nothing."""
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
