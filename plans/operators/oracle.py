@@ -70,6 +70,7 @@ class OracleOperator(OperatorModel):
         self._skeletons: dict[int, SkeletonGraph] = {}
         self._shown: dict[tuple[int, int], ProposalUpdate] = {}
         self._answered: set[PromptKey] = set()
+        self._latest_garment = -1
 
     @property
     def plan(self) -> FoldingPlan:
@@ -77,13 +78,29 @@ class OracleOperator(OperatorModel):
 
     # -- what the oracle sees ----------------------------------------------------------------
     def observe(self, update: OperatorUpdate) -> None:
-        """Remember what the tree showed (ground truth, skeleton, proposal)."""
+        """Remember what the tree showed (ground truth, skeleton, proposal) of the current
+        garment; a later garment's first update forgets the earlier ones (garments come in
+        order), so that a run of hundreds of garments does not keep every skeleton."""
+        index = getattr(update, "garment_index", None)
+        if isinstance(index, int) and isinstance(
+            update, GroundTruthUpdate | SkeletonUpdate | ProposalUpdate | PromptUpdate
+        ):
+            self._forget_before(index)
         if isinstance(update, GroundTruthUpdate):
             self._truth[update.garment_index] = dict(update.points_xy)
         elif isinstance(update, SkeletonUpdate):
             self._skeletons[update.garment_index] = update.skeleton
         elif isinstance(update, ProposalUpdate):
             self._shown[(update.garment_index, update.step)] = update
+
+    def _forget_before(self, garment_index: int) -> None:
+        if garment_index <= self._latest_garment:
+            return
+        self._latest_garment = garment_index
+        self._truth = {g: t for g, t in self._truth.items() if g >= garment_index}
+        self._skeletons = {g: s for g, s in self._skeletons.items() if g >= garment_index}
+        self._shown = {k: v for k, v in self._shown.items() if k[0] >= garment_index}
+        self._answered = {k for k in self._answered if k[0] >= garment_index}
 
     def is_new_prompt(self, prompt: PromptUpdate) -> bool:
         """True the first time a prompt (and attempt) is seen (re-sent prompts are ignored)."""
