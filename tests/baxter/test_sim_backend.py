@@ -77,12 +77,14 @@ def _fold_left_sleeve(backend: PyBulletBackend, seed: int) -> None:
     over = d < 0.02
     dz = pos[folded, 2][over] - pos[body, 2][i[over]]
     assert over.sum() >= 0.4 * sleeve.sum()
-    # Hardly any folded vertex is under the body; most are clearly on top (coarse cloth: the odd
-    # vertex near the fold line or the body's edge rests level with or just below it).
-    # (PyBullet's soft-body results depend slightly on what ran before in the process: seed 1
-    # gives 0.69 alone and 0.58 after tests/test_cloth.py, hence 0.5 rather than a tight bound.
-    # Before the sleeping-cloth fix seed 0 gave 0.0: only the grasped patch moved.)
-    assert np.mean(dz < -0.002) <= 0.1
+    # Few folded vertices are under the body; most are clearly on top. The margins come from
+    # seeds 0-3, each alone in a fresh process and all four in one process in reverse order
+    # (PyBullet's soft bodies depend on what ran before in the process): under 0.00-0.14,
+    # on top 0.57-0.82, median height 3-30 mm (seeds 0 and 1: 18-30 mm). The cloth is coarse:
+    # some 15 vertices lie over the body, so one vertex level with or just below it near the
+    # fold line is 0.06; a quarter allows for three or four such vertices, a sleeve pushed
+    # under the body would be most of them.
+    assert np.mean(dz < -0.002) <= 0.25
     assert np.mean(dz > 0.001) > 0.5 and np.median(dz) > 0.005
     # The arm went back to its park pose, out of the camera view.
     assert backend.scene.arm_q("left") == pytest.approx(park_q("left"), abs=1e-6)
