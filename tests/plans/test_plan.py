@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from tests.plans.plan_testdata import shirt
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -26,6 +25,7 @@ from plans.plan import (
 )
 from skeleton.errors import InputError, SchemaError
 from skeleton.garment_classes import GarmentClass
+from tests.plans.plan_testdata import shirt
 
 PLANS_DIR = Path(__file__).resolve().parents[2] / "plans"
 

@@ -9,12 +9,12 @@ from typing import Any
 
 import numpy as np
 import pytest
-from tests.plans.plan_testdata import SHIRT_EDGES, SHIRT_NODES, UVNode, make_skeleton, shirt, trousers
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from plans.plan import FoldAction, FoldingPlan, load_plan
 from plans.proposal import (
+    MatchOptions,
     ProposalError,
     match_nodes,
     propose,
@@ -25,6 +25,14 @@ from plans.proposal_check import action_is_correct, reference_part_of_node
 from plans.proposal_eval import PlanScore, evaluate_plans, totals
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph
+from tests.plans.plan_testdata import (
+    SHIRT_EDGES,
+    SHIRT_NODES,
+    UVNode,
+    make_skeleton,
+    shirt,
+    trousers,
+)
 
 SLEEVES_IN = (FoldAction(1, 3, 0.12), FoldAction(2, 3, 0.12))
 
@@ -175,6 +183,51 @@ def test_merged_nodes_let_needed_nodes_share_a_partner() -> None:
     assert m.confidence[1] != m.confidence[2]
     assert min(m.confidence[1], m.confidence[2]) > 0.0
     assert propose(plan, new).representation == "matched"
+
+
+def test_a_shared_partner_costs_exactly_the_shared_node_penalty() -> None:
+    # The same merged-legs trousers: the leg end left out of the one-to-one assignment shares
+    # the node at the penalty times the confidence it would have had on its own.
+    nodes: list[UVNode] = [
+        ((0.0, 0.42), "end", "waist"),
+        ((0.0, 0.05), "junction", "crotch"),
+        ((0.0, -0.45), "end", None),
+    ]
+    new = _variant(nodes, [(0, 1), (1, 2)], garment_class=GarmentClass.TROUSERS)
+    plan = FoldingPlan(GarmentClass.TROUSERS, trousers(), (FoldAction(1, 2), FoldAction(2, 0)))
+    needed = plan.used_nodes()
+    full = match_nodes(plan.reference, new, needed=needed, options=MatchOptions())
+    unpenalised = match_nodes(
+        plan.reference, new, needed=needed, options=MatchOptions(shared_node_penalty=1.0)
+    )
+    shared = [i for i in (1, 2) if full.confidence[i] != unpenalised.confidence[i]]
+    assert len(shared) == 1, "exactly one leg end shares its partner"
+    (i,) = shared
+    assert full.confidence[i] == pytest.approx(0.7 * unpenalised.confidence[i])
+    other = 3 - i
+    assert full.confidence[other] == pytest.approx(unpenalised.confidence[other])
+
+
+def test_an_actions_confidence_is_that_of_its_least_certain_node() -> None:
+    # The chest junction split in two makes the place node (the chest) uncertain while the
+    # sleeve ends stay sure: each action is only as sure as its least certain node.
+    nodes: list[UVNode] = [
+        ((0.0, 0.32), "end", "neck"),
+        ((-0.48, 0.12), "end", "left_sleeve_end"),
+        ((0.48, 0.12), "end", "right_sleeve_end"),
+        ((0.0, 0.16), "junction", None),
+        ((0.0, -0.38), "end", "hem"),
+        ((0.0, 0.02), "junction", None),
+    ]
+    new = _variant(nodes, [(0, 3), (1, 3), (3, 5), (2, 5), (5, 4)])
+    p = propose(_shirt_plan(), new)
+    assert p.representation == "matched", p.reason
+    for plan_action, proposed in zip(SLEEVES_IN, p.actions, strict=True):
+        c_pick = p.node_confidence[plan_action.pick_node]
+        c_place = p.node_confidence[plan_action.place_node]
+        assert c_pick != pytest.approx(c_place), "the test needs nodes of unequal confidence"
+        assert proposed.confidence == pytest.approx(min(c_pick, c_place))
+    assert p.confidence == pytest.approx(min(a.confidence for a in p.actions))
 
 
 def test_wrong_class_is_a_representation_mismatch() -> None:
@@ -384,8 +437,10 @@ def test_proposals_on_real_photos_are_valid_or_explained_mismatches(real_photos_
             sk = extract_skeleton(
                 load_image(real_photos_dir / row["file"]), garment_class=plan.garment_class
             )
-        except FoldtreeError:
-            continue  # the skeleton's own tests judge extraction
+        except FoldtreeError as exc:
+            # An extraction failure is an explained mismatch too, and counts as one.
+            assert str(exc), row["file"]
+            continue
         p = propose(plan, sk)
         if p.representation == "mismatch":
             assert p.actions == () and p.reason, row["file"]
@@ -398,4 +453,7 @@ def test_proposals_on_real_photos_are_valid_or_explained_mismatches(real_photos_
             for x, y in (a.pick_xy, a.place_xy):
                 assert -0.1 * w <= x <= 1.1 * w and -0.1 * h <= y <= 1.1 * h, row["file"]
             assert 0.0 <= a.confidence <= 1.0
-    assert matched > 0
+    # Measured: 58 of the 61 photos of these classes match (2 long sleeve tops and 1 pair of
+    # shorts are explained mismatches); a plan that matches hardly any real garment is broken
+    # even if each mismatch is explained.
+    assert matched >= 0.9 * len(rows), f"only {matched}/{len(rows)} photos matched their plan"

@@ -8,7 +8,6 @@ from collections.abc import Iterator
 
 import py_trees
 import pytest
-from tests.trees.tree_rig import Rig, d, make_rig
 from py_trees.common import Status
 
 from baxter.backend import FoldRequest, FoldResult, ProgressCallback
@@ -26,6 +25,7 @@ from plans.dialogue import (
 )
 from plans.operators.replay import ReplayOperator
 from skeleton.errors import FoldtreeError
+from tests.trees.tree_rig import Rig, d, make_rig
 from trees.algorithm1 import WaitTimeouts, create_root
 from trees.dry_run_backend import DryRunBackend
 from trees.tree_monitor import TreeMonitor
@@ -180,9 +180,8 @@ def test_halt_robot_gives_up_with_a_message_when_the_robot_never_reports_rest() 
     # regression: the stop branch waited for the braking motion without any timeout
     import concurrent.futures
 
-    from tests.trees.tree_rig import FakeClock
-
     from behaviours.operator_inbox import HaltRobot
+    from tests.trees.tree_rig import FakeClock
 
     clock = FakeClock()
     halt = HaltRobot(channel=InProcessChannel(), clock=clock, brake_timeout_s=5.0)
@@ -409,10 +408,9 @@ def test_stop_during_a_simulated_fold_brakes_baxter_and_halts_the_run(rigs: list
 def test_noisy_operator_with_delays_and_disconnects_still_completes_every_garment(
     rigs: list[Rig],
 ) -> None:
-    from tests.trees.tree_rig import PLANS
-
     from plans.operators.factory import make_operator
     from plans.plan import load_plan
+    from tests.trees.tree_rig import PLANS
 
     op = make_operator(
         "noisy:mistake=0,delay=0.2-0.6,disconnect=0.5,disconnect_s=0.5-1.5",

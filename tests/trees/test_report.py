@@ -47,9 +47,8 @@ def test_an_operator_plan_that_does_not_fit_the_plan_format_does_not_abort_the_r
     # badly framed skeleton) made plan_from_actions raise in the writer, ending the experiment
     import json
 
-    from tests.plans.plan_testdata import shirt
-
     from behaviours.workflow_state import ShownAction
+    from tests.plans.plan_testdata import shirt
     from trees.run import write_garment
 
     skeleton = shirt(size_px=40.0)  # a skeleton far too small for the garment
