@@ -82,6 +82,19 @@ def test_overlay_is_written_for_one_image(images: dict[str, Path], tmp_path: Pat
     img = cv2.imread(str(out))
     assert img is not None and img.shape == (480, 640, 3)
     assert "trousers" in r.stdout
+    # The drawing is there: every node of the skeleton is a filled red (canonical) or blue
+    # (extra) disc at its position, and the edges' yellow covers a visible share of the image.
+    doc = json.loads(_run(images["trousers"], "--json", "--class", "trousers").stdout)
+    rgb = cv2.cvtColor(img, cv2.COLOR_BGR2RGB).astype(int)
+    for node in doc["nodes"]:
+        x, y = (round(v) for v in node["xy"])
+        r_, g_, b_ = rgb[y, x]
+        is_red, is_blue = r_ > 180 and g_ < 80 and b_ < 80, b_ > 200 and r_ < 90
+        assert is_red or is_blue, f"node {node['id']} at {(x, y)} is drawn as {(r_, g_, b_)}"
+    yellow = (rgb[..., 0] > 200) & (rgb[..., 1] > 180) & (rgb[..., 2] < 60)
+    original = cv2.cvtColor(cv2.imread(str(images["trousers"])), cv2.COLOR_BGR2RGB).astype(int)
+    was_yellow = (original[..., 0] > 200) & (original[..., 1] > 180) & (original[..., 2] < 60)
+    assert (yellow & ~was_yellow).sum() > 200
 
 
 def test_overlay_with_several_images_needs_a_directory(
