@@ -51,6 +51,7 @@ from skeleton.graph import XY
 from trees.algorithm1 import WaitTimeouts, create_root
 from trees.decision_recorder import DecisionRecorder, RecordingChannel
 from trees.report import ItemRow, item_rows, write_atomic, write_png, write_report
+from trees.run_watch import RunWatch, WatchOptions
 from trees.tree_monitor import TreeMonitor
 
 if TYPE_CHECKING:
@@ -219,6 +220,8 @@ def _operator_label(options: RunOptions) -> str:
         return "headset"
     if options.headset_relay:
         return "headset (ROS 2 relay)"
+    if options.watch.console:
+        return "console"
     return options.operator or ""
 
 
@@ -234,7 +237,7 @@ class RunOptions:
     operator: str | None = "oracle"
     seed: int = 0
     backend: str = "pybullet"
-    show_tree: bool = False
+    show_tree: bool | Literal["full", "compact"] = False
     headset: bool = False
     headset_relay: bool = False
     host: str = "127.0.0.1"
@@ -245,6 +248,7 @@ class RunOptions:
     first_index: int = 0
     extra_report_rows: Sequence[ItemRow] = field(default_factory=tuple)
     resume: bool = False
+    watch: WatchOptions = field(default_factory=WatchOptions)
 
 
 @dataclass(frozen=True)
@@ -622,7 +626,11 @@ def run_main_job(
     model = operator_model
     inner: OperatorChannel
     in_process: InProcessChannel | None = None
-    if options.headset:
+    progress = ConsoleProgress(stream, total=len(todo), label=options.title and f"{options.title} ")
+    watch = RunWatch(out_dir, options.watch, total_garments=len(jobs), line=progress.line)
+    if watch.console is not None:
+        inner = watch.console
+    elif options.headset:
         # The bridge's socket thread hands each decision to the tree; with Python's default
         # 5 ms GIL switch interval a busy tick thread delays that hand-off by up to 5 ms (the
         # bridge benchmark's p99). 1 ms keeps a button press under 2 ms end to end.
@@ -643,21 +651,30 @@ def run_main_job(
         model.attach(in_process.submit)
         inner = in_process
 
-    progress = ConsoleProgress(stream, total=len(todo), label=options.title and f"{options.title} ")
     if options.resume:
         progress.line(
             f"resuming the run in {out_dir}: {len(carried)} of {len(jobs)} garments finished "
             f"earlier, {len(todo)} to go (from garment {todo[0].index})"
         )
     recorder = DecisionRecorder(out_dir / "decisions.jsonl", append=options.resume)
+
+    def on_decision(decision: Decision) -> None:
+        progress.on_decision(decision)
+        watch.on_decision(decision)
+
+    def on_update(update: OperatorUpdate) -> None:
+        progress.on_update(update)
+        watch.on_update(update)
+
     channel = RecordingChannel(
-        inner, recorder=recorder, on_decision=progress.on_decision, on_update=progress.on_update
+        inner, recorder=recorder, on_decision=on_decision, on_update=on_update
     )
     writer = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="writer")
     writes: list[concurrent.futures.Future[Path]] = []
 
     def garment_done(outcome: GarmentOutcome) -> None:
         progress.garment_done(outcome)
+        watch.on_garment_done(outcome, carried)
         writes.append(writer.submit(write_garment, out_dir, outcome))
 
     root = create_root(
@@ -672,7 +689,12 @@ def run_main_job(
     )
     tree = py_trees.trees.BehaviourTree(root)
     monitor = TreeMonitor(tree, channel=channel)
-    if options.show_tree:
+    watch.attach(tree, scale_px_per_m=getattr(backend, "scale_px_per_m", lambda: None)())
+    if options.show_tree == "compact":
+        from trees.tree_compact import CompactTreeLines
+
+        CompactTreeLines(tree, progress.line)
+    elif options.show_tree:
         monitor.add_change_listener(lambda text: progress.line(text))
     started = time.monotonic()
     status: Literal["completed", "stopped", "failed"] = "completed"
@@ -729,6 +751,7 @@ def run_main_job(
             f.result()
         writer.shutdown(wait=True)
         recorder.close()
+        watch.close(status, message)
         progress.finish()
         close = getattr(inner, "close", None)
         if (options.headset or options.headset_relay) and callable(close):

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 FORMATS = ("ascii", "dot", "svg")
+WEB_PORT = 8765
 
 
 def register(subparsers: Any) -> None:
@@ -32,7 +33,37 @@ def register(subparsers: Any) -> None:
         "--operator",
         default=None,
         help="oracle | noisy[:mistake=P,delay=A-B,disconnect=RATE,disconnect_s=A-B] | "
-        "replay:FILE (default oracle; not with --headset)",
+        "replay:FILE | console (a person in the browser; default oracle; not with --headset)",
+    )
+    run.add_argument(
+        "--console-host", default="127.0.0.1", help="operator console address (default loopback)"
+    )
+    run.add_argument(
+        "--console-port", type=int, default=None, help=f"operator console port (default {WEB_PORT})"
+    )
+    run.add_argument(
+        "--viewer", action="store_true", help="serve the live tree viewer (URL printed at start)"
+    )
+    run.add_argument(
+        "--viewer-port",
+        type=int,
+        default=None,
+        help=f"tree viewer port (default {WEB_PORT}; the console's when both are served)",
+    )
+    run.add_argument(
+        "--break-at",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="pause before the node NAME starts (repeatable; continue from the viewer page)",
+    )
+    run.add_argument(
+        "--force-result",
+        action="append",
+        default=[],
+        metavar="NAME=STATUS",
+        help="dry run only: the next time NAME is about to run it ends with STATUS (FAILURE or "
+        "SUCCESS) instead, to test the tree's other branches (repeatable)",
     )
     run.add_argument("--out", required=True, type=Path, help="output folder")
     run.add_argument(
@@ -45,7 +76,15 @@ def register(subparsers: Any) -> None:
     run.add_argument(
         "--backend", choices=("pybullet", "dry-run"), default="pybullet", help="executor"
     )
-    run.add_argument("--show-tree", action="store_true", help="print the tree when it changes")
+    run.add_argument(
+        "--show-tree",
+        nargs="?",
+        const="full",
+        choices=("full", "compact"),
+        default=None,
+        help="print the tree when it changes: the whole tree (default), or --show-tree=compact: "
+        "the tip and its ancestors, one line per change",
+    )
     run.add_argument("--headset", action="store_true", help="operator = VR headset bridge")
     run.add_argument(
         "--headset-relay",
@@ -84,6 +123,19 @@ def register(subparsers: Any) -> None:
     t1.add_argument("--plans-dir", type=Path, default=None, help="folder of the plan files")
     t1.set_defaults(handler=_table1)
 
+    viewer = subparsers.add_parser(
+        "viewer",
+        help="serve the tree viewer on a finished run's tree log",
+        description="Serve the tree viewer page on the tree log of a run folder "
+        "(DIR/tree_log.jsonl): scrub, step and play the run's timeline.",
+    )
+    viewer.add_argument(
+        "run_dir", type=Path, metavar="RUN_DIR", help="a 'foldtree run --out' folder"
+    )
+    viewer.add_argument("--host", default="127.0.0.1", help="address (default loopback)")
+    viewer.add_argument("--port", type=int, default=WEB_PORT, help=f"port (default {WEB_PORT})")
+    viewer.set_defaults(handler=_viewer)
+
     tree = subparsers.add_parser("tree", help="inspect the behaviour tree")
     tree_sub = tree.add_subparsers(dest="tree_command", metavar="SUBCOMMAND", required=True)
     render = tree_sub.add_parser("render", help="render the Algorithm 1 tree")
@@ -98,6 +150,7 @@ def _run(args: argparse.Namespace) -> int:
     from skeleton.garment_classes import parse_garment_class
     from trees.run import RunOptions, default_items, run_main_job
 
+    watch = _watch_options(args)
     if (args.headset or args.headset_relay) and args.operator:
         raise InputError("--operator and --headset exclude each other (the headset operates)")
     if args.headset and args.headset_relay:
@@ -125,7 +178,9 @@ def _run(args: argparse.Namespace) -> int:
             out_dir=args.out,
             items=default_items(args.garments, seed=args.seed),
             repeats=args.repeats,
-            operator=None if args.headset or args.headset_relay else (args.operator or "oracle"),
+            operator=None
+            if args.headset or args.headset_relay or watch.console
+            else (args.operator or "oracle"),
             seed=args.seed,
             backend=args.backend,
             show_tree=args.show_tree,
@@ -135,6 +190,7 @@ def _run(args: argparse.Namespace) -> int:
             port=args.port,
             timeouts=timeouts,
             resume=args.resume,
+            watch=watch,
         )
     )
     sys.stdout.write(
@@ -142,6 +198,60 @@ def _run(args: argparse.Namespace) -> int:
         f"{summary.wall_time_s:.1f} s; report: {summary.out_dir / 'report.md'}\n"
     )
     return 0 if summary.status != "failed" else 1
+
+
+def _watch_options(args: argparse.Namespace) -> Any:
+    """The viewer, console and debugger flags of ``foldtree run``, checked."""
+    from skeleton.errors import InputError
+    from trees.run_watch import WatchOptions
+
+    console = args.operator == "console"
+    ports = {p for p in (args.viewer_port, args.console_port if console else None) if p is not None}
+    if len(ports) > 1:
+        raise InputError(
+            "the tree viewer and the operator console share one web server: give one port "
+            f"(--viewer-port {args.viewer_port} and --console-port {args.console_port} differ)"
+        )
+    port = ports.pop() if ports else WEB_PORT
+    if not 0 <= port <= 65535:
+        raise InputError(f"the web port must be in 0..65535, got {port}")
+    if args.console_port is not None and not console:
+        raise InputError("--console-port needs --operator console")
+    force = []
+    for spec in args.force_result:
+        name, sep, status = spec.rpartition("=")
+        if not sep or not name or status.upper() not in ("FAILURE", "SUCCESS"):
+            raise InputError(
+                f"--force-result {spec!r}: give NAME=FAILURE or NAME=SUCCESS (NAME as in "
+                "'foldtree tree render')"
+            )
+        force.append((name, status.upper()))
+    return WatchOptions(
+        viewer=args.viewer,
+        host=args.console_host if console else "127.0.0.1",
+        port=port,
+        console=console,
+        break_at=tuple(args.break_at),
+        force=tuple(force),
+        allow_forcing=args.backend == "dry-run",
+    )
+
+
+def _viewer(args: argparse.Namespace) -> int:
+    import time
+
+    from trees.recorded_viewer import serve_recording
+
+    app = serve_recording(args.run_dir, host=args.host, port=args.port)
+    sys.stdout.write(f"tree viewer of {args.run_dir}: {app.url('/viewer')} (Ctrl-C to stop)\n")
+    sys.stdout.flush()
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        app.close()
 
 
 def _table1(args: argparse.Namespace) -> int:
