@@ -59,3 +59,15 @@ def real_photos_dir() -> Path:
     if not (SHARED_PHOTOS / "manifest.csv").is_file():
         pytest.skip(f"real garment photos not found at {SHARED_PHOTOS}")
     return SHARED_PHOTOS
+
+
+@pytest.fixture
+def browser() -> Iterator[object]:
+    """A headless Chromium (``tests/vr_bridge/browser.py``); skips where none can be found."""
+    from tests.vr_bridge.browser import new_browser, quit_browser
+
+    driver = new_browser()
+    try:
+        yield driver
+    finally:
+        quit_browser(driver)

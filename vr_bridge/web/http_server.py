@@ -254,6 +254,11 @@ class WebServer:
         for stream in list(self._streams.values()):
             stream.writer.close()
         self._streams.clear()
+        current = asyncio.current_task()
+        tasks = [t for t in asyncio.all_tasks() if t is not current]
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
 
     # -- pushing events (any thread) -----------------------------------------------------------
     def broadcast(self, event: str | Callable[[], str]) -> None:

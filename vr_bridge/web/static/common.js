@@ -127,8 +127,10 @@ const Foldtree = (() => {
 
     fit() {
       const size = this.imageSize || [640, 480];
-      const box = this.canvas.parentElement.getBoundingClientRect();
-      const s = Math.max(0.1, Math.min(box.width / size[0], (box.height || 1e9) / size[1]));
+      const parent = this.canvas.parentElement;
+      const box = parent.getBoundingClientRect();
+      const byWidth = parent.dataset.fit === "width" || !box.height;
+      const s = Math.max(0.1, Math.min(box.width / size[0], byWidth ? 1e9 : box.height / size[1]));
       this.scale = s;
       const dpr = window.devicePixelRatio || 1;
       this.canvas.style.width = `${size[0] * s}px`;

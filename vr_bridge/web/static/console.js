@@ -69,6 +69,7 @@ function hintFor(w) {
 function onPrompt(doc) {
   C.prompt = doc;
   const w = doc.waiting_for;
+  document.body.dataset.prompt = `${doc.garment}:${doc.step}:${w}`;
   if (["representation", "propose_request", "operator_action", "new_plan"].includes(w)) scene.setProposal(null);
   scene.pendingPick = null;
   $("prompt").textContent = w === "nothing" ? doc.message || "the robot is busy" : `Garment ${doc.garment}, step ${doc.step + 1}: ${doc.message}`;

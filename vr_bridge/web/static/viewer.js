@@ -3,7 +3,7 @@
 "use strict";
 
 const COLOURS = { RUNNING: "#f6b73c", SUCCESS: "#66bb6a", FAILURE: "#ef5350", INVALID: "#e0e0e0" };
-const ROW_PX = 26;
+const ROW_PX = 18;
 const INDENT_PX = 22;
 const CHAR_PX = 6.9;
 
@@ -82,7 +82,7 @@ function drawTree() {
     if (node.parent === null || !pos.has(node.parent)) continue;
     const p = pos.get(node.parent);
     const c = pos.get(r.id);
-    root.appendChild(svgEl("path", { class: "edge", d: `M${p.x + 8},${p.y + 20} V${c.y + 10} H${c.x}` }));
+    root.appendChild(svgEl("path", { class: "edge", d: `M${p.x + 8},${p.y + 15} V${c.y + 7.5} H${c.x}` }));
   }
   for (const r of rows) {
     const node = V.tree.nodes[r.id];
@@ -90,13 +90,13 @@ function drawTree() {
     const label = (node.children.length ? (V.collapsed.has(r.id) ? "\u25b8 " : "\u25be ") : "") + kindMark(node) + node.name;
     const w = Math.max(60, label.length * CHAR_PX + 26);
     const g = svgEl("g", { class: "node", "data-id": r.id, "data-name": node.name, transform: `translate(${x},${y})` });
-    g.appendChild(svgEl("rect", { width: w, height: 20, rx: node.kind === "action" || node.kind === "condition" ? 9 : 2 }));
-    const text = svgEl("text", { x: 16, y: 14 });
+    g.appendChild(svgEl("rect", { width: w, height: 15, rx: node.kind === "action" || node.kind === "condition" ? 7 : 2 }));
+    const text = svgEl("text", { x: 14, y: 11.5 });
     text.textContent = label;
     g.appendChild(text);
-    const bp = svgEl("circle", { class: "bp", cx: 7, cy: 10, r: 4, visibility: "hidden" });
+    const bp = svgEl("circle", { class: "bp", cx: 6, cy: 7.5, r: 4, visibility: "hidden" });
     g.appendChild(bp);
-    const forced = svgEl("text", { class: "forced", x: w + 4, y: 14 });
+    const forced = svgEl("text", { class: "forced", x: w + 4, y: 11.5 });
     g.appendChild(forced);
     g.addEventListener("click", (ev) => {
       if (node.children.length && ev.offsetX !== undefined && localX(ev, g) < 28) {
@@ -135,7 +135,11 @@ function fitTree() {
   const bb = root.getBBox();
   const box = $("tree-svg").getBoundingClientRect();
   if (!bb.width || !box.width) return;
-  const k = Math.min(box.width / (bb.width + 20), box.height / (bb.height + 20), 1.6);
+  // Fit the whole tree when that keeps the labels readable; else fit the width and let the
+  // user pan (drag) up and down.
+  const kWidth = box.width / (bb.width + 20);
+  let k = Math.min(kWidth, box.height / (bb.height + 20), 1.6);
+  if (k < 0.8) k = Math.min(kWidth, 0.8);
   V.view = { x: 10 - bb.x * k, y: 10 - bb.y * k, k };
   applyView();
 }
@@ -206,8 +210,12 @@ function renderBlackboard(st) {
   for (const key of Object.keys(st.bb).sort()) {
     const tr = table.insertRow();
     tr.insertCell().textContent = key.replace(/^\/foldtree\//, "");
-    tr.insertCell().textContent = st.bb[key].v;
-    tr.insertCell().textContent = st.bb[key].by;
+    const cell = tr.insertCell();
+    cell.textContent = st.bb[key].v;
+    const by = document.createElement("span");
+    by.className = "by";
+    by.textContent = `by ${st.bb[key].by}`;
+    cell.appendChild(by);
     tr.dataset.key = key;
   }
 }
