@@ -9,7 +9,7 @@ gives a picture.
 from __future__ import annotations
 
 import shutil
-from typing import Literal
+from typing import Any, Literal
 
 import py_trees
 
@@ -17,6 +17,35 @@ from skeleton.errors import FoldtreeError, InputError
 from trees.algorithm1 import create_root
 
 SvgEngine = Literal["auto", "graphviz", "builtin"]
+
+
+def _quoted(name: str) -> str:
+    if len(name) >= 2 and name.startswith('"') and name.endswith('"'):
+        return name
+    return '"' + name.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def quote_dot_names(graph: Any) -> None:
+    """Quote every node name and edge end of a pydot graph (and its subgraphs).
+
+    Why: py_trees names dot nodes after the behaviours, and pydot leaves a name such as
+    ``Accepted: send to robot`` unquoted, which Graphviz reads as node ``Accepted``, port
+    ``" send to robot"`` (it warns and draws edges to the wrong node).
+    """
+    for node in graph.get_nodes():
+        name = node.get_name()
+        if name in ("node", "edge", "graph"):
+            continue
+        port = node.obj_dict.get("port")  # pydot split "a: b" into name "a", port ": b"
+        if port and not name.startswith('"'):
+            name += port
+            node.obj_dict["port"] = None
+        node.set_name(_quoted(name))
+    for edge in graph.get_edges():
+        src, dst = edge.obj_dict["points"]
+        edge.obj_dict["points"] = (_quoted(str(src)), _quoted(str(dst)))
+    for sub in graph.get_subgraphs():
+        quote_dot_names(sub)
 
 
 def render_tree(
@@ -47,6 +76,7 @@ def render_tree(
         return tree_to_svg(tree)
     if fmt in ("dot", "svg"):
         graph = py_trees.display.dot_tree(tree, with_blackboard_variables=False)
+        quote_dot_names(graph)
         if fmt == "dot":
             return str(graph.to_string())
         if shutil.which("dot") is None:

@@ -64,7 +64,7 @@ def _svg_boxes(svg_text: str) -> tuple[list[str], list[tuple[float, float, float
             pts = [tuple(float(v) for v in p.split(",")) for p in poly.get("points", "").split()]
             xs, ys = [p[0] for p in pts], [p[1] for p in pts]
             boxes.append((min(xs), min(ys), max(xs), max(ys)))
-    edges = sum(1 for e in root.iter(f"{SVG}line") if e.get("class") == "edge")
+    edges = sum(1 for e in root.iter(f"{SVG}polyline") if e.get("class") == "edge")
     return labels, boxes, edges
 
 
@@ -85,14 +85,44 @@ def test_svg_render_without_graphviz_draws_every_behaviour_without_overlaps(
             assert not overlap, (a, b)
 
 
-def test_svg_render_puts_children_below_their_parent() -> None:
+def test_svg_render_puts_children_below_their_parent_indented() -> None:
     seq = py_trees.composites.Sequence("Parent & <child>", memory=True)
     seq.add_children([py_trees.behaviours.Success("a"), py_trees.behaviours.Failure("b")])
     labels, boxes, edges = _svg_boxes(tree_to_svg(seq))
     assert "Parent & <child>" in labels[0]  # escaped in the file, intact once parsed
     assert edges == 2
-    assert boxes[1][1] > boxes[0][3] and boxes[2][1] > boxes[0][3]
-    assert boxes[1][2] < boxes[2][0]  # siblings side by side, in order
+    assert boxes[1][1] > boxes[0][3] and boxes[2][1] > boxes[1][3]  # rows in tree order
+    assert boxes[1][0] > boxes[0][0] and boxes[2][0] == boxes[1][0]  # children indented
+
+
+def test_builtin_svg_of_algorithm_1_is_readable_fitted_to_a_laptop_screen() -> None:
+    # the layered drawing was 4313 x 706 px: fitted to 1366 x 768 its labels were 2 px tall
+    root = ET.fromstring(render_tree("svg", create_root(), svg_engine="builtin"))
+    width, height = float(root.get("width", "0")), float(root.get("height", "0"))
+    scale = min(1366 / width, 768 / height)
+    assert float(root.get("font-size", "0")) * scale >= 10.0, (width, height)
+
+
+def test_dot_render_quotes_names_so_a_colon_is_not_a_port() -> None:
+    import pydot
+
+    text = render_tree("dot")
+    assert '"Accepted: send to robot"' in text
+    (graph,) = pydot.graph_from_dot_data(text)
+    names: set[str] = set()
+
+    def walk(g: pydot.Graph) -> None:
+        for n in g.get_nodes():
+            if n.get_name() not in ("node", "edge", "graph"):
+                names.add(n.get_name().strip('"'))
+        for e in g.get_edges():
+            names.update((e.get_source().strip('"'), e.get_destination().strip('"')))
+        for sub in g.get_subgraphs():
+            walk(sub)
+
+    walk(graph)
+    behaviours = {b.name for b in create_root().iterate()}
+    assert names == behaviours  # every edge end is a node: none was cut at a ':'
 
 
 def test_svg_render_from_the_cli_always_writes_an_svg(tmp_path: Path) -> None:

@@ -249,16 +249,19 @@ class WebServer:
         self._loop = None
 
     async def _shutdown(self) -> None:
+        """Close every stream and let its task end by itself (cancelling a connection's task
+        makes asyncio log the cancellation as an error); what is left after 1 s is cancelled."""
         if self._server is not None:
             self._server.close()
         for stream in list(self._streams.values()):
-            stream.writer.close()
-        self._streams.clear()
+            self._drop(stream, "the server is closing")
         current = asyncio.current_task()
         tasks = [t for t in asyncio.all_tasks() if t is not current]
-        for task in tasks:
-            task.cancel()
-        await asyncio.gather(*tasks, return_exceptions=True)
+        if tasks:
+            _, pending = await asyncio.wait(tasks, timeout=1.0)
+            for task in pending:
+                task.cancel()
+            await asyncio.gather(*pending, return_exceptions=True)
 
     # -- pushing events (any thread) -----------------------------------------------------------
     def broadcast(self, event: str | Callable[[], str]) -> None:
@@ -361,10 +364,10 @@ class WebServer:
         try:
             if handler is not None:
                 return handler(request)
-            if request.method == "GET":
-                return self._static(request.path)
             if any(path == request.path for _, path in self._routes):
                 return Response.error(405, f"{request.method} is not allowed on {request.path}")
+            if request.method == "GET":
+                return self._static(request.path)
             return Response.error(404, f"no such endpoint {request.path}")
         except PermissionError as exc:
             return Response.error(403, str(exc))
