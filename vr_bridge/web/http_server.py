@@ -28,6 +28,7 @@ import json
 import logging
 import mimetypes
 import secrets
+import socket
 import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -41,6 +42,7 @@ log = logging.getLogger(__name__)
 
 MAX_HEADER_BYTES = 16 * 1024
 MAX_BODY_BYTES = 1024 * 1024
+STREAM_SNDBUF_BYTES = 16 * 1024
 TOKEN_COOKIE = "foldtree_token"
 TOKEN_HEADER = "x-foldtree-token"
 
@@ -418,6 +420,14 @@ class WebServer:
             await self._write(writer, Response.error(403, str(exc)))
             return
         self._streams[stream.id] = stream
+        # A small send buffer, so that a browser that stops reading is noticed after some 50 KB
+        # (its queue fills, or the drain times out) instead of after megabytes of kernel
+        # buffer; a reading browser drains far faster than the tree produces events.
+        sock = writer.get_extra_info("socket")
+        if sock is not None:
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, STREAM_SNDBUF_BYTES)
+        writer.transport.set_write_buffer_limits(high=STREAM_SNDBUF_BYTES)
         head = (
             "HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-cache\r\n"
             "Connection: keep-alive\r\nX-Accel-Buffering: no\r\n\r\nretry: 1000\n\n"
