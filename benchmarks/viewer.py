@@ -180,7 +180,8 @@ def main() -> None:
                 )
                 results[name].append(res)
                 print(
-                    f"round {r} {name:22s} ticks {res['ticks']:5d}  tick {res['tick_mean_ms']:.3f} ms "
+                    f"round {r} {name:22s} ticks {res['ticks']:5d}  "
+                    f"tick {res['tick_mean_ms']:.3f} ms "
                     f"(p99 {res['tick_p99_ms']:.2f})  period {res['period_ms']:.3f} ms  "
                     f"events/viewer {res['events']}  dropped {res['dropped']}  {res['status']}"
                 )
