@@ -38,14 +38,14 @@ import numpy as np  # noqa: E402
 import py_trees  # noqa: E402
 from py_trees.common import Status  # noqa: E402
 
+from baxter.dry_run_backend import DryRunBackend  # noqa: E402
 from behaviours.operator_channel import InProcessChannel  # noqa: E402
 from plans.operators.oracle import OracleOperator  # noqa: E402
 from plans.plan import load_plan  # noqa: E402
 from skeleton.garment_classes import GarmentClass  # noqa: E402
 from trees.algorithm1 import create_root  # noqa: E402
 from trees.decision_recorder import RecordingChannel  # noqa: E402
-from trees.dry_run_backend import BackendStage, DryRunBackend  # noqa: E402
-from trees.run import default_items, make_jobs  # noqa: E402
+from trees.garment_items import default_items, make_jobs  # noqa: E402
 from trees.run_watch import RunWatch, WatchOptions  # noqa: E402
 from trees.tree_monitor import TreeMonitor  # noqa: E402
 
@@ -122,7 +122,7 @@ def run_config(
         jobs=jobs,
         channel=channel,
         backend=backend,
-        stage=BackendStage(backend),
+        stage=backend,
         on_garment_done=watch.on_garment_done,
     )
     tree = py_trees.trees.BehaviourTree(root)

@@ -148,7 +148,9 @@ def _run(args: argparse.Namespace) -> int:
     from plans.plan import load_plan
     from skeleton.errors import InputError
     from skeleton.garment_classes import parse_garment_class
-    from trees.run import RunOptions, default_items, run_main_job
+    from trees.garment_items import default_items
+    from trees.run import run_main_job
+    from trees.run_options import RunOptions
 
     watch = _watch_options(args)
     if (args.headset or args.headset_relay) and args.operator:
@@ -183,7 +185,7 @@ def _run(args: argparse.Namespace) -> int:
             else (args.operator or "oracle"),
             seed=args.seed,
             backend=args.backend,
-            show_tree=args.show_tree,
+            show_tree=args.show_tree or False,
             headset=args.headset,
             headset_relay=args.headset_relay,
             host=args.host,
@@ -293,7 +295,7 @@ def _render(args: argparse.Namespace) -> int:
         try:
             write_atomic(args.out, text)
         except OSError as exc:
-            # regression: an unwritable --out ended in a traceback
+            # an unwritable --out is bad input, named with its reason
             raise InputError(
                 f"--out {str(args.out)!r}: cannot write: {exc.strerror or exc}"
             ) from None

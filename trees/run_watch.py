@@ -70,6 +70,7 @@ class RunWatch:
         options: WatchOptions,
         *,
         total_garments: int,
+        carried: Sequence[GarmentOutcome] = (),
         line: Callable[[str], None] = _log.info,
     ) -> None:
         if options.force and not options.allow_forcing:
@@ -78,7 +79,7 @@ class RunWatch:
         self._options = options
         self._total = total_garments
         self._line = line
-        self._outcomes: list[GarmentOutcome] = []
+        self._outcomes: list[GarmentOutcome] = list(carried)
         self._log: TreeLog | None = None
         self._writer: TreeLogWriter | None = None
         self.debugger: TreeDebugger | None = None
@@ -169,19 +170,22 @@ class RunWatch:
         if self._log is not None:
             self._log.add_context("decision", decision.to_json_dict())
 
-    def on_garment_done(
-        self, outcome: GarmentOutcome, carried: Sequence[GarmentOutcome] = ()
-    ) -> None:
+    def on_garment_done(self, outcome: GarmentOutcome) -> None:
         self._outcomes.append(outcome)
-        doc = tally_doc([*carried, *self._outcomes], total=self._total)
+        doc = tally_doc(self._outcomes, total=self._total)
         if self.app is not None:
             self.app.set_tally(doc)
         if self._log is not None:
             self._log.add_context("tally", doc)
 
-    def close(self, status: str = "", message: str = "") -> None:
+    def finish(self, status: str, message: str) -> None:
+        """The run ended: the pages say so."""
         if self.app is not None:
             self.app.publish("run", {"status": status, "message": message})
+
+    def close(self) -> None:
+        """Stop serving and close the tree log (idempotent)."""
+        if self.app is not None:
             self.app.close()
         if self._writer is not None:
             self._writer.close()

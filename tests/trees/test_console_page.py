@@ -17,13 +17,15 @@ from typing import Any
 import py_trees
 import pytest
 
+from baxter.dry_run_backend import DryRunBackend
 from plans.dialogue import Decision, DecisionKind
 from plans.plan import load_plan
 from skeleton.garment_classes import GarmentClass
 from tests.trees.web_run import PLAN2
 from tests.vr_bridge.browser import new_browser, quit_browser, screenshot, wait_for
-from trees.dry_run_backend import BackendStage, DryRunBackend
-from trees.run import RunOptions, RunSummary, default_items, run_main_job
+from trees.garment_items import default_items
+from trees.run import run_main_job
+from trees.run_options import RunOptions, RunSummary
 from trees.run_watch import WatchOptions
 
 pytestmark = pytest.mark.slow
@@ -76,9 +78,7 @@ def console_run(out_dir: Path, person: Person, *, time_scale: float = 0.0) -> Ru
         out_dir, operator=None, watch=WatchOptions(console=True, port=0, on_web_ready=ready)
     )
     try:
-        summary = run_main_job(
-            options, err=io.StringIO(), backend=backend, stage=BackendStage(backend)
-        )
+        summary = run_main_job(options, err=io.StringIO(), backend=backend, stage=backend)
     finally:
         backend.close()
         for thread in threads:
@@ -100,7 +100,7 @@ def scripted_run(out_dir: Path, decisions: list[Decision]) -> RunSummary:
             _options(out_dir, operator=f"replay:{script}"),
             err=io.StringIO(),
             backend=backend,
-            stage=BackendStage(backend),
+            stage=backend,
         )
     finally:
         backend.close()

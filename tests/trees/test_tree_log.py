@@ -17,7 +17,9 @@ from skeleton.errors import InputError, SchemaError
 from skeleton.garment_classes import GarmentClass
 from tests.trees.tree_rig import PLANS, make_rig
 from tests.trees.web_run import PLAN2
-from trees.run import RunOptions, default_items, run_main_job
+from trees.garment_items import default_items
+from trees.run import run_main_job
+from trees.run_options import RunOptions
 from trees.tree_compact import CompactTreeLines
 from trees.tree_log import (
     LOG_NAME,

@@ -15,7 +15,8 @@ Decisions arrive as ``POST /api/console/decision`` with the decision's fields as
 (``kind``, ``node_id``, ``xy``, ``pick_node`` ... as in ``Decision.to_json_dict`` without
 ``seq``). The channel numbers them itself (strictly increasing, so the inbox's exactly-once
 rule holds) and checks them before the tree sees them: known kind, node ids of the skeleton
-shown, points inside the camera image, a lift height in (0, 0.5] m.
+shown, points inside the camera image, a lift height in the range every backend accepts
+(``baxter.backend``).
 """
 
 from __future__ import annotations
@@ -25,9 +26,9 @@ import math
 import threading
 from typing import Any
 
+from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, lift_height_in_range
 from behaviours.operator_channel import BufferedChannel
 from plans.dialogue import Decision, DecisionKind, OperatorUpdate, SkeletonUpdate
-from plans.plan import MAX_LIFT_HEIGHT_M
 from skeleton.errors import InputError
 from vr_bridge.web.app import WebApp
 from vr_bridge.web.http_server import Request, Response, sse_event
@@ -170,9 +171,11 @@ class ConsoleChannel(BufferedChannel):
                 raise InputError(f"{name} {xy} is outside the {size[0]}x{size[1]} image")
         lift = doc.get("lift_height_m")
         if lift is not None and not (
-            isinstance(lift, int | float) and math.isfinite(lift) and 0 < lift <= MAX_LIFT_HEIGHT_M
+            isinstance(lift, int | float)
+            and not isinstance(lift, bool)
+            and lift_height_in_range(float(lift))
         ):
-            raise InputError(f"lift_height_m must be in (0, {MAX_LIFT_HEIGHT_M}] m, got {lift!r}")
+            raise InputError(f"lift_height_m must be in {LIFT_HEIGHT_RANGE_TEXT}, got {lift!r}")
 
 
 def open_console_channel(
