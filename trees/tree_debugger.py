@@ -34,7 +34,7 @@ import py_trees
 from py_trees.common import Status
 
 from skeleton.errors import InputError
-from trees.tree_log import _preorder
+from trees.tree_log import preorder
 
 _log = logging.getLogger(__name__)
 
@@ -71,7 +71,7 @@ class TreeDebugger:
         on_change: Callable[[dict[str, Any]], None] | None = None,
     ) -> None:
         self._tree = tree
-        self._nodes = _preorder(tree.root)
+        self._nodes = preorder(tree.root)
         self._protected = frozenset(protected)
         self._allow_forcing = allow_forcing
         self._on_change = on_change
@@ -278,9 +278,9 @@ class TreeDebugger:
 def protected_ids(root: py_trees.behaviour.Behaviour, workflow_name: str) -> set[int]:
     """The ids outside the subtree named ``workflow_name`` (the inbox, the stop branch and
     their parents): they must run on every tick."""
-    nodes = _preorder(root)
+    nodes = preorder(root)
     top = next((n for n in nodes if n.name == workflow_name), None)
     if top is None:
         return set(range(len(nodes)))
-    inside = {n.id for n in _preorder(top)}
+    inside = {n.id for n in preorder(top)}
     return {i for i, n in enumerate(nodes) if n.id not in inside}

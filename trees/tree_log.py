@@ -60,16 +60,16 @@ def node_kind(node: py_trees.behaviour.Behaviour) -> str:
     return "action"
 
 
-def _preorder(root: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
+def preorder(root: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
     """Every node under ``root`` in pre-order (the order of the ids in the log)."""
     out = [root]
     for child in root.children:
-        out += _preorder(child)
+        out += preorder(child)
     return out
 
 
 def tree_structure(root: py_trees.behaviour.Behaviour) -> dict[str, Any]:
-    nodes = _preorder(root)
+    nodes = preorder(root)
     ids = {n.id: i for i, n in enumerate(nodes)}
     return {
         "type": "tree",
@@ -128,7 +128,7 @@ class TreeLog:
         blackboard: bool = True,
     ) -> None:
         self._tree = tree
-        self._nodes = _preorder(tree.root)
+        self._nodes = preorder(tree.root)
         self._index = {n.id: i for i, n in enumerate(self._nodes)}
         self.structure = tree_structure(tree.root)
         self._sinks = list(sinks)

@@ -203,7 +203,6 @@ def test_accepting_everything_matches_the_scripted_run_and_a_second_browser_is_v
             screenshot(other, "console_view_only.png")
         finally:
             quit_browser(other)
-        screenshot(browser, "console_representation.png")
         key(browser, "a")
         for step in (0, 1):
             wait_prompt(browser, step, "propose_request")

@@ -71,7 +71,6 @@ def test_live_run_pauses_at_a_breakpoint_and_its_nodes_change_colour_as_it_conti
             li.text.split()[0] for li in browser.find_elements("css selector", "#decisions li")
         ]
         assert kinds[0] == "accept_representation" and "send_action_to_robot" in kinds
-        screenshot(browser, "viewer_live.png")
         assert run.wait() == 0
     finally:
         run.close()

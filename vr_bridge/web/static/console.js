@@ -13,7 +13,7 @@ const C = {
   controllerPresent: false,
   chosen: 0, // node chosen with the keyboard
   metresPerPx: 0.0013,
-  sending: false,
+  planActions: 0, // actions added to the new plan being defined
 };
 
 // which buttons each prompt enables
@@ -33,6 +33,8 @@ function waitingFor() {
 
 async function send(kind, fields = {}) {
   const doc = { client: clientId, kind, ...fields };
+  // a decision names the prompt it answers, when the tree numbers its prompts
+  if (C.prompt && C.prompt.prompt_id !== undefined && kind !== "stop") doc.prompt_id = C.prompt.prompt_id;
   const res = await Foldtree.post("/api/console/decision", doc);
   if (!res.ok) {
     $("hint").textContent = `not sent: ${res.body.error || res.status}`;
@@ -67,6 +69,7 @@ function hintFor(w) {
 }
 
 function onPrompt(doc) {
+  if (doc.waiting_for === "new_plan" && !(C.prompt && C.prompt.waiting_for === "new_plan")) C.planActions = 0;
   C.prompt = doc;
   const w = doc.waiting_for;
   document.body.dataset.prompt = `${doc.garment}:${doc.step}:${w}`;
@@ -82,7 +85,9 @@ function renderAction() {
   const p = scene.proposal;
   $("action-info").textContent = p
     ? `${p.source === "proposal" ? "proposed" : "defined"}: pick ${p.pick_node ?? "point"} \u2192 place ${p.place_node ?? "point"}, lift ${p.lift_height_m.toFixed(2)} m, confidence ${p.confidence.toFixed(2)}`
-    : "no action shown";
+    : waitingFor() === "new_plan"
+      ? `new plan: ${C.planActions} action(s) added; define the next, or Save Plan`
+      : "no action shown";
   Foldtree.drawSideView($("side-view"), p, C.metresPerPx);
   updateButtons();
 }
@@ -153,6 +158,7 @@ function press(id) {
 async function onButton(ev) {
   const kind = ev.currentTarget.dataset.kind;
   if (await send(kind)) {
+    if (kind === "add_action_to_plan") C.planActions += 1;
     if (kind === "add_action_to_plan" || (kind === "reset_action" && DEFINING.has(waitingFor()))) {
       scene.setProposal(null);
       renderAction();
