@@ -150,6 +150,24 @@ def click_node(driver: Any, node_id: int) -> None:
     ActionChains(driver).move_to_element_with_offset(canvas, round(dx), round(dy)).click().perform()
 
 
+def drag_node(driver: Any, node_id: int, dx: int, dy: int) -> None:
+    """Drag skeleton node ``node_id`` by (dx, dy) screen pixels."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    canvas = driver.find_element("id", "scene")
+    x, y = driver.execute_script(
+        "const xy = consoleUI.scene.nodeClientXY(arguments[0]);"
+        "const r = document.getElementById('scene').getBoundingClientRect();"
+        "return [xy[0] - (r.left + r.width / 2), xy[1] - (r.top + r.height / 2)];",
+        node_id,
+    )
+    chain = ActionChains(driver).move_to_element_with_offset(canvas, round(x), round(y))
+    chain.click_and_hold().move_by_offset(dx // 2, dy // 2).move_by_offset(
+        dx - dx // 2, dy - dy // 2
+    )
+    chain.release().perform()
+
+
 def set_lift(driver: Any, lift_m: float) -> None:
     driver.execute_script(
         "const s = document.getElementById('lift'); s.value = String(arguments[0]);"
@@ -176,7 +194,7 @@ def start(driver: Any, url: str) -> None:
 
 
 # -- the branches ----------------------------------------------------------------------------
-def test_accepting_everything_matches_the_scripted_run_and_a_second_browser_is_view_only(
+def test_moving_a_node_and_accepting_everything_matches_the_scripted_run_one_page_controls(
     browser: Any, tmp_path: Path
 ) -> None:
     def person(url: str) -> None:
@@ -203,6 +221,19 @@ def test_accepting_everything_matches_the_scripted_run_and_a_second_browser_is_v
             screenshot(other, "console_view_only.png")
         finally:
             quit_browser(other)
+        before = browser.execute_script("return consoleUI.scene.skeleton.nodes[5]")
+        scale = browser.execute_script("return consoleUI.scene.scale")
+        drag_node(browser, 5, 20, 12)
+        moved = wait_for(
+            lambda: (
+                (n := browser.execute_script("return consoleUI.scene.skeleton.nodes[5]"))
+                and n["x"] != before["x"]
+                and n
+            ),
+            what="the dragged node to move",
+        )
+        assert moved["x"] - before["x"] == pytest.approx(20 / scale, abs=1.5 / scale)
+        assert moved["y"] - before["y"] == pytest.approx(12 / scale, abs=1.5 / scale)
         key(browser, "a")
         for step in (0, 1):
             wait_prompt(browser, step, "propose_request")
@@ -215,9 +246,12 @@ def test_accepting_everything_matches_the_scripted_run_and_a_second_browser_is_v
 
     summary = console_run(tmp_path / "person", person)
     assert summary.status == "completed"
+    first = json.loads((tmp_path / "person" / "decisions.jsonl").read_text().splitlines()[0])
+    assert first["kind"] == "move_node" and first["node_id"] == 5
     scripted = scripted_run(
         tmp_path / "scripted",
-        [d(DecisionKind.ACCEPT_REPRESENTATION)]
+        [d(DecisionKind.MOVE_NODE, node_id=5, xy=tuple(first["xy"]))]
+        + [d(DecisionKind.ACCEPT_REPRESENTATION)]
         + [d(DecisionKind.PROPOSE_ACTION), d(DecisionKind.SEND_ACTION_TO_ROBOT)] * 2,
     )
     assert scripted.status == "completed"
