@@ -12,8 +12,8 @@ reaches neither the hem nor the neckline. Two operations fix that:
   point nearest to the ray (splitting an edge when needed).
 
 Both work in the pixel coordinates of the mask they are given (the pipeline's working
-resolution). The semantic decisions (which rays to cast for which class) live in
-:mod:`skeleton.canonical`.
+resolution). The semantic decisions (which rays to cast for which class) live in the part
+rules (:mod:`skeleton.canonical`).
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
-"""Compiled measurements of a garment's outline points and mask for :mod:`skeleton.canonical`.
+"""Compiled measurements of a garment's outline points and mask, for the garment frame, the
+class rule and the part rules.
 
-Why: the class rule and the orientation cue (:func:`skeleton.canonical.shape_features`,
+Why: the class rule and the orientation cue (:func:`skeleton.class_inference.shape_features`,
 ``_gap_fraction``) ask a dozen small questions of the same few hundred outline points in
 garment coordinates (the width of a band of ``v``, the lowest point left and right of the
 axis, the highest point near it) and sample the mask along a ray. In numpy each question is

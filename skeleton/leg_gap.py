@@ -42,8 +42,9 @@ import cv2
 import numba
 import numpy as np
 
-from skeleton.canonical import Frame2D, GapProbe
-from skeleton.polyline import mean_centred
+from skeleton.garment_frame import Frame2D
+from skeleton.leg_parts import GapProbe
+from skeleton.polyline import line_zero_crossing
 
 #: Half width of the sampled band around the axis [size].
 BAND_HALF_WIDTH_FRAC = 0.16
@@ -595,17 +596,10 @@ _EMPTY = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
 
 def _line_zero(v: np.ndarray, w: np.ndarray) -> float | None:
     """Where the least-squares line through (v, w) reaches ``-HIDDEN_WIDTH_PX``, if it falls
-    towards +v (a narrowing gap)."""
+    towards +v (a narrowing gap); ``None`` for fewer than 5 rows."""
     if len(v) < 5:
         return None
-    vm, wm, dv, dw = mean_centred(v, w)
-    var = float(dv @ dv)
-    if var < 1e-12:
-        return None
-    slope = float(dv @ dw) / var
-    if slope >= -1e-6:
-        return None
-    return vm - (wm + HIDDEN_WIDTH_PX) / slope
+    return line_zero_crossing(v, w, level=-HIDDEN_WIDTH_PX)
 
 
 def gap_apex(v: np.ndarray, width_px: np.ndarray) -> float | None:
@@ -857,8 +851,8 @@ def make_gap_probe(
     scale: float,
     offset_xy: tuple[float, float],
 ) -> GapProbe:
-    """A :data:`skeleton.canonical.GapProbe` reading the crotch from ``image_rgb``
-    (:func:`crotch_from_image`), for :func:`skeleton.canonical.assign_parts`."""
+    """A :data:`skeleton.leg_parts.GapProbe` reading the crotch from ``image_rgb``
+    (:func:`crotch_from_image`), for :func:`skeleton.leg_parts.assign_legged_parts`."""
 
     def probe(
         frame: Frame2D, v_low: float, v_gap: float, v_max: float

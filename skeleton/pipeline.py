@@ -14,8 +14,10 @@ with the number of pixels peeled (see :mod:`skeleton.thinning`):
 3. pixel graph, spur pruning relative to the garment's size, contraction of junctions that are
    a few pixels apart (:mod:`skeleton.pixel_graph`);
 4. branch ends extended to the outline (:mod:`skeleton.extension`);
-5. garment frame, class (given or inferred) and the semantic parts, adding end nodes at neck,
-   hem and waist where the skeleton has none, then canonical ordering (:mod:`skeleton.canonical`);
+5. garment frame (:mod:`skeleton.garment_frame`, turned by :mod:`skeleton.frame_orientation`),
+   class (given or inferred: :mod:`skeleton.class_inference`) and the semantic parts, adding end
+   nodes at neck, hem and waist where the skeleton has none, then canonical ordering
+   (:mod:`skeleton.canonical`);
 6. coordinates mapped back to full resolution [px] (x right, y down).
 
 Every stage after the first works on the small working mask only. ``benchmarks/skeleton.py``
@@ -41,22 +43,18 @@ import cv2
 import networkx as nx
 import numpy as np
 
-from skeleton.canonical import (
-    Frame2D,
-    assign_parts,
-    boundary_points,
-    canonical_order,
-    estimate_frame,
+from skeleton.canonical import assign_parts, canonical_order
+from skeleton.class_inference import (
     infer_coarse_class,
-    mask_points,
-    orient_frame,
     sleeve_protrusion_of_parts,
     sleeve_reach_of_parts,
     top_class,
 )
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
+from skeleton.frame_orientation import orient_frame
 from skeleton.garment_classes import PARTS, GarmentClass
+from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
 from skeleton.mask_ops import cc_stats8, fill_holes, settle_coverage
@@ -441,7 +439,7 @@ def extract_skeleton(
     mask : (H, W) array, optional
         The caller's garment mask (non-zero = garment); segmentation is skipped.
     garment_class : GarmentClass, optional
-        When omitted the class is inferred (rule in :mod:`skeleton.canonical`).
+        When omitted the class is inferred (rule in :mod:`skeleton.class_inference`).
     options : SkeletonOptions, optional
 
     Returns

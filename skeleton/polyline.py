@@ -1,4 +1,4 @@
-"""Polyline arithmetic on skeleton paths (and the centring of small line fits), compiled, with
+"""Polyline arithmetic on skeleton paths (and small least-squares line fits), compiled, with
 numpy's exact floating-point results.
 
 Why: the pipeline measures and extends a few dozen short paths per garment (branch lengths for
@@ -19,7 +19,7 @@ They return the *same bits* as the numpy expressions they replace, because the s
   ``stop``, or ``start + (i / (num - 1)) * (stop - start)`` when a coordinate does not change
   (``np.linspace``'s two branches).
 
-``tests/test_polyline.py`` compares every kernel with its numpy expression.
+``tests/skeleton/test_polyline.py`` compares every kernel with its numpy expression.
 """
 
 from __future__ import annotations
@@ -233,6 +233,23 @@ def mean_centred(x: np.ndarray, y: np.ndarray) -> tuple[float, float, np.ndarray
         return float(xm), float(ym), dx, dy
     xm_f, ym_f = float(x.mean()), float(y.mean())
     return xm_f, ym_f, x - xm_f, y - ym_f
+
+
+def line_zero_crossing(x: np.ndarray, y: np.ndarray, *, level: float = 0.0) -> float | None:
+    """Where the least-squares line through ``(x, y)`` reaches ``y = level``, if it falls
+    towards +x (slope below -1e-6); ``None`` for a rising, flat or degenerate fit.
+
+    Why: the apex of a narrowing wedge (a leg gap, the notch under a sleeve) is where its
+    width, fitted by a line, reaches zero. Closed form: ``np.polyfit``'s general solver costs
+    more than the rest of the fit."""
+    xm, ym, dx, dy = mean_centred(x, y)
+    var = float(dx @ dx)
+    if var < 1e-12:
+        return None
+    slope = float(dx @ dy) / var
+    if slope >= -1e-6:
+        return None
+    return xm - (ym - level) / slope
 
 
 def linspace_values(start: float, stop: float, num: int) -> list[float]:

@@ -256,7 +256,7 @@ def segment_garment_coverage(
     resolution; the mask fills its top, but the pixels there are blends of garment and
     surface. Their coverage, read from how far their distance from the background model lies
     between the surface's and the garment's (locally), keeps the gap's missing area, which the
-    crotch search (:func:`skeleton.canonical.crotch_apex`) reads with sub-pixel accuracy.
+    crotch search (:func:`skeleton.leg_parts.crotch_apex`) reads with sub-pixel accuracy.
 
     Returns
     -------

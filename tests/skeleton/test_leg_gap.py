@@ -3,20 +3,11 @@
 from __future__ import annotations
 
 import cv2
-import networkx as nx
 import numpy as np
 import pytest
 
-from skeleton.canonical import (
-    Frame2D,
-    assign_parts,
-    axis_runs,
-    estimate_frame,
-    leg_gap_fraction,
-    orient_frame,
-    shape_features,
-)
 from skeleton.garment_classes import GarmentClass
+from skeleton.garment_frame import Frame2D, axis_runs, estimate_frame
 from skeleton.leg_gap import (
     HIDDEN_WIDTH_PX,
     MIN_WIDTH_PX,
@@ -34,9 +25,8 @@ from skeleton.leg_gap import (
     surface_share,
     trace_gap,
 )
-from skeleton.pipeline import SkeletonOptions, build_graph, extract_skeleton
+from skeleton.pipeline import extract_skeleton
 from skeleton.synthetic import generate_garment
-from skeleton.thinning import crop_and_downscale
 
 SURFACE = np.array([60.0, 150.0, 70.0])
 RED = np.array([200.0, 40.0, 40.0])
@@ -185,39 +175,6 @@ def test_crotch_from_image_gives_no_trace_for_an_empty_band() -> None:
     assert trace.apex_v is None and len(trace.v) == 0
 
 
-def _trousers_graph(seed: int) -> tuple[np.ndarray, nx.MultiGraph, Frame2D]:
-    gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(seed))
-    low, _, _ = crop_and_downscale(gm.mask, max_side_px=112)
-    mask_low = low > 0
-    g, frame = build_graph(mask_low, SkeletonOptions())
-    return mask_low, g, frame
-
-
-def test_crotch_goes_where_the_gap_probe_saw_it() -> None:
-    mask_low, g, frame = _trousers_graph(7)
-    seen = (0.02, 0.1)
-    parts = assign_parts(g, mask_low, frame, GarmentClass.TROUSERS, gap_probe=lambda *_args: seen)
-    xy = np.asarray(g.nodes[parts["crotch"]]["xy"])
-    assert frame.uv(xy) == pytest.approx(seen, abs=1e-6)
-
-
-def test_without_an_answer_from_the_probe_the_crotch_is_the_masks() -> None:
-    mask_low, g, frame = _trousers_graph(7)
-    mask_low2, g2, frame2 = _trousers_graph(7)
-    parts = assign_parts(g, mask_low, frame, GarmentClass.TROUSERS, gap_probe=lambda *_args: None)
-    parts2 = assign_parts(g2, mask_low2, frame2, GarmentClass.TROUSERS)
-    assert np.allclose(g.nodes[parts["crotch"]]["xy"], g2.nodes[parts2["crotch"]]["xy"])
-
-
-@pytest.mark.parametrize("cls", [GarmentClass.TROUSERS, GarmentClass.SHORTS, GarmentClass.SKIRT])
-def test_leg_gap_fraction_is_the_gap_of_the_shape_features(cls: GarmentClass) -> None:
-    for seed in range(3):
-        gm = generate_garment(cls, np.random.default_rng(seed))
-        frame = estimate_frame(gm.mask)
-        for f in (frame, frame.flipped()):
-            assert leg_gap_fraction(gm.mask, f) == shape_features(gm.mask, f).gap
-
-
 def test_segmented_striped_trousers_get_their_crotch_from_the_photo() -> None:
     # Seed 5006: striped legs on a floor; the segmentation fills the leg gap's top half.
     gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(5006))
@@ -226,45 +183,6 @@ def test_segmented_striped_trousers_get_their_crotch_from_the_photo() -> None:
     assert crotch is not None
     size = float(np.sqrt(gm.mask.sum()))
     assert np.hypot(*(np.asarray(crotch.xy) - gm.parts_xy["crotch"])) < 0.1 * size
-
-
-def test_a_notch_down_the_waist_of_the_strict_mask_does_not_turn_trousers_upside_down() -> None:
-    # Hand-made shorts-like trousers: a tall waist block over two short legs 4 px apart.
-    mask = np.zeros((100, 60), bool)
-    mask[5:75, 10:50] = True
-    mask[75:95, 10:28] = True
-    mask[75:95, 32:50] = True
-    g, frame = build_graph(mask, SkeletonOptions())
-    assert frame.up[1] < 0  # image up
-    # Shading down the middle of a white waistband: the strict mask (pixels fully covered)
-    # loses a line from the waist down to just above the centroid.
-    strict = mask.copy()
-    strict[5 : int(frame.origin[1]) - 2, 29:31] = False
-    assert leg_gap_fraction(strict, frame.flipped()) > leg_gap_fraction(strict, frame) + 0.15
-    oriented = orient_frame(g, mask, frame, GarmentClass.TROUSERS, strict_mask=strict)
-    assert oriented.up @ frame.up > 0
-    # The same trousers upside down are still turned round.
-    flipped = orient_frame(
-        g, mask[::-1], estimate_frame(mask[::-1]), GarmentClass.TROUSERS, strict_mask=mask[::-1]
-    )
-    assert flipped.up[1] > 0
-
-
-def test_long_legged_trousers_whose_centroid_lies_in_the_gap_are_turned_the_right_way() -> None:
-    # A short waist block over long legs 4 px apart: the centroid lies between the legs.
-    mask = np.zeros((100, 60), bool)
-    mask[5:30, 10:50] = True
-    mask[30:95, 10:28] = True
-    mask[30:95, 32:50] = True
-    frame = estimate_frame(mask)
-    assert not mask[round(frame.origin[1]), round(frame.origin[0])]
-    assert leg_gap_fraction(mask, frame) > 0.5 and leg_gap_fraction(mask, frame.flipped()) == 0
-    g, _ = build_graph(mask, SkeletonOptions())
-    assert orient_frame(g, mask, frame, GarmentClass.TROUSERS).up[1] < 0
-    upside_down = mask[::-1].copy()
-    g2, frame2 = build_graph(upside_down, SkeletonOptions())
-    assert frame2.up[1] < 0  # the class-agnostic frame points to image -y ...
-    assert orient_frame(g2, upside_down, frame2, GarmentClass.TROUSERS).up[1] > 0  # ... turned
 
 
 def test_trace_with_shares_computed_on_demand_equals_the_trace_of_all_shares() -> None:

@@ -1,0 +1,153 @@
+"""A top's armpit line: where its chest point lies on the up axis.
+
+Why: a fold of a top picks or places at the chest, the point on the axis between the two
+armpits. Lee's skeleton puts its sleeve junction near the shoulders, well above that, so the
+armpits are read from the mask instead: each side on its own (:func:`armpit_sides`), and the
+chest is the mean of the two (:func:`armpit_level`).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+
+import cv2
+import numpy as np
+
+from skeleton.garment_frame import Frame2D
+from skeleton.garment_measures import notch_rows, row_exits, sleeve_rows_end
+from skeleton.polyline import line_zero_crossing
+
+#: A row reaches into a sleeve when its half-width exceeds the body's by this [size units].
+ARMPIT_STEP_FRAC = 0.04
+#: An armpit lies at least this far [size units] below the neck's point on the axis ...
+ARMPIT_MIN_BELOW_NECK_FRAC = 0.08
+#: ... and at most this fraction of the axis run (neck to hem) below it.
+ARMPIT_MAX_DEPTH_RATIO = 0.55
+_ARMPIT_ROW_PX = 0.5
+
+
+def armpit_level(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float) -> float | None:
+    """``v`` of a top's armpit line (where its chest point lies on the axis), or ``None``.
+
+    Each side is measured on its own (:func:`armpit_sides`) and the chest is the mean of the
+    two armpits (the point between them on the axis). A rule on the whole width (both
+    sleeves together standing out of the body by some margin) puts the chest above the
+    armpits when the sleeves narrow gradually towards them (rows near the armpit reach only a
+    little beyond the body: simulated cloth), and below them when one side's notch is closed.
+    On a real garment the two sides often disagree (sleeves at different angles, one lying
+    against the body); the mean halves the error of a side that is wrong. ``None`` when
+    neither side shows a sleeve (sleeves lying along the body, not spread).
+    """
+    sides = [v for v in armpit_sides(mask, frame, v_top, v_bottom) if v is not None]
+    if not sides:
+        return None
+    # np.mean of one or two values: a running sum from 0 (numpy's for fewer than 8), divided.
+    total = 0.0
+    for v in sides:
+        total += v
+    return total / len(sides)
+
+
+def _side_profile(
+    mask: np.ndarray, frame: Frame2D, vs: np.ndarray, side: float, reach_px: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Half-width and notch gap [size units] of each row ``v`` on one side of the axis.
+
+    The half-width is how far the row runs from the axis before it first leaves the mask;
+    the gap is how far it then runs outside before it re-enters the mask (``inf`` when it
+    does not): below an armpit that is the notch between the body and the sleeve. ``vs``
+    must be evenly spaced. The rows are sampled every :data:`_ARMPIT_ROW_PX` along ``u``
+    with one nearest-neighbour affine warp of the mask (a few hundred rows of a few hundred
+    samples: gathering them point by point in numpy cost 0.8 ms per top).
+    """
+    step = _ARMPIT_ROW_PX
+    n_t = max(math.ceil(reach_px / step), 2)
+    dv_px = (float(vs[1] - vs[0]) if len(vs) > 1 else 0.0) * frame.size
+    p0 = frame.origin + float(vs[0]) * frame.size * frame.up
+    r = side * step * frame.right
+    # Output (row i, column j) samples the mask at p0 + i * dv_px * up + j * step * side * right.
+    warp = np.array(
+        [[r[0], dv_px * frame.up[0], p0[0]], [r[1], dv_px * frame.up[1], p0[1]]], dtype=np.float64
+    )
+    inside = cv2.warpAffine(
+        mask.astype(np.uint8),
+        warp,
+        (n_t, len(vs)),
+        flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=0,
+    )
+    half, gap = row_exits(inside, step, frame.size)
+    return half, gap
+
+
+def armpit_sides(
+    mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float
+) -> tuple[float | None, float | None]:
+    """``v`` [size units] of the left and right armpit of a top (``None``: no sleeve seen).
+
+    Rows across the axis (every half pixel from the neck ``v_top`` down to the hem
+    ``v_bottom``) are followed outwards on each side. The body's half-width is their median
+    over the lower body (55-90 % of the way down); scanning down from the neck, the sleeve's
+    rows reach more than :data:`ARMPIT_STEP_FRAC` beyond it, and the armpit is where the
+    first such stretch ends. A sleeve that hangs below its armpit leaves a notch between it
+    and the body whose width grows linearly below the apex (two straight edges); the notch
+    of a working-resolution mask shows only where it is about a pixel wide, below the true
+    apex (more so for long sleeves, whose notch is a narrow V), so the apex is found by
+    fitting a line to the notch's width over its top 0.12 size and extrapolating it to zero
+    width, as for a crotch (:func:`crotch_apex`); at most 0.1 size above the visible notch.
+    """
+    if not v_top > v_bottom:
+        return (None, None)
+    h, w = mask.shape
+    corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]) - frame.origin
+    reach_px = float(np.abs(corners @ frame.right).max()) + 1.0
+    vs = np.arange(v_top, v_bottom, -_ARMPIT_ROW_PX / frame.size)
+    n = len(vs)
+    if n < 20:
+        return (None, None)
+    lo, hi = int(0.55 * n), int(0.9 * n)
+    out: list[float | None] = []
+    for side in (-1.0, 1.0):
+        half, gap = _side_profile(mask, frame, vs, side, reach_px)
+        body = float(statistics.median(half[lo:hi].tolist()))
+        # The sleeve's widest row in the upper half; its rows end where the body's begin
+        # (three rows in a row at the body's width: one ragged row does not end a sleeve).
+        # Not the first wide row: a long sleeve hanging down is barely wider than the body
+        # at the shoulder, where a row can be "wide" by a pixel.
+        last = int(sleeve_rows_end(half, body + ARMPIT_STEP_FRAC, n // 2))
+        if last < 0:
+            out.append(None)
+            continue
+        v_arm = 0.5 * float(vs[last] + vs[last + 1])
+        apex = _notch_apex(vs, half, gap, body, last)
+        if apex is not None:
+            v_arm = max(v_arm, apex)
+        # Implausible depths (a "sleeve" that is the collar, or that ends at the hem) say
+        # that this side's sleeve is not spread out; the other side may still be.
+        depth = v_top - v_arm
+        if depth < ARMPIT_MIN_BELOW_NECK_FRAC or depth > ARMPIT_MAX_DEPTH_RATIO * (
+            v_top - v_bottom
+        ):
+            out.append(None)
+            continue
+        out.append(v_arm)
+    return (out[0], out[1])
+
+
+def _notch_apex(
+    vs: np.ndarray, half: np.ndarray, gap: np.ndarray, body: float, last: int
+) -> float | None:
+    """Apex ``v`` of the notch under a sleeve whose rows end at row ``last`` (or ``None``)."""
+    step_v = float(vs[0] - vs[1])
+    # The notch starts within a few rows of the end of the sleeve's rows.
+    a, end = notch_rows(half, gap, body, last, round(0.12 / step_v))
+    if a < 0 or end - a < 4:
+        return None
+    x, y = vs[a:end], gap[a:end]
+    zero = line_zero_crossing(x, y)
+    top = float(vs[a]) + 0.5 * step_v
+    if zero is None:
+        return top
+    return float(min(max(zero, top), top + 0.1))

@@ -1,0 +1,84 @@
+"""The parts of trousers and shorts: leg openings and the crotch (skeleton.leg_parts)."""
+
+from __future__ import annotations
+
+import cv2
+import networkx as nx
+import numpy as np
+import pytest
+
+from skeleton.canonical import assign_parts
+from skeleton.garment_classes import GarmentClass
+from skeleton.garment_frame import Frame2D, axis_runs, estimate_frame
+from skeleton.leg_parts import crotch_apex, leg_opening
+from skeleton.pipeline import SkeletonOptions, build_graph
+from skeleton.synthetic import generate_garment
+from skeleton.thinning import crop_and_downscale
+
+
+def _legs_coverage(*, half_angle: float, apex_y: float) -> np.ndarray:
+    """A 60x80 px block split from ``apex_y`` down by a thin V gap, as area coverage (uint8)."""
+    ss = 16
+    h, w = 80 * ss, 60 * ss
+    ys, xs = np.mgrid[0:h, 0:w].astype(float) / ss
+    inside = (xs > 5) & (xs < 55) & (ys > 5) & (ys < 75)
+    gap = (ys > apex_y) & (np.abs(xs - 30.0) < (ys - apex_y) * np.tan(half_angle))
+    fine = ((inside & ~gap) * 255).astype(np.uint8)
+    return cv2.resize(fine, (60, 80), interpolation=cv2.INTER_AREA)
+
+
+def test_crotch_apex_finds_the_top_of_a_leg_gap_narrower_than_a_pixel() -> None:
+    cov = _legs_coverage(half_angle=np.radians(2.0), apex_y=30.0)
+    frame = estimate_frame(cov >= 128)
+    strict = cov >= 230
+    v_gap = axis_runs(strict, frame)[0][1]
+    apex = crotch_apex(cov, frame, v_gap)
+    v_true = float(frame.uv(np.array([30.0 - 0.5, 30.0 - 0.5]))[1])
+    # The thresholded mask sees the gap start many pixels too low; the apex is within 1 px.
+    assert (v_true - v_gap) * frame.size > 3.0
+    assert abs(apex - v_true) * frame.size < 1.0
+
+
+def test_crotch_apex_keeps_the_gap_top_when_the_legs_are_wide_apart() -> None:
+    cov = _legs_coverage(half_angle=np.radians(25.0), apex_y=30.0)
+    frame = estimate_frame(cov >= 128)
+    v_gap = axis_runs(cov >= 230, frame)[0][1]
+    assert abs(crotch_apex(cov, frame, v_gap) - v_gap) * frame.size < 1.0
+
+
+def test_leg_opening_is_the_middle_of_the_hem_not_its_corner() -> None:
+    cov = _legs_coverage(half_angle=np.radians(25.0), apex_y=40.0)
+    mask = cov >= 128
+    frame = estimate_frame(mask)
+    v_gap = axis_runs(cov >= 230, frame)[0][1]
+    left = leg_opening(mask, frame, v_gap, -1.0)
+    right = leg_opening(mask, frame, v_gap, 1.0)
+    assert left is not None and right is not None
+    # Hem of the left leg: from x=5 to where the gap meets the bottom edge.
+    inner = 30.0 - (75.0 - 40.0) * np.tan(np.radians(25.0))
+    assert abs(left[0] - 0.5 * (5.0 + inner)) < 1.5 and left[1] > 72.0
+    assert abs(right[0] - (59.0 - 0.5 * (5.0 + inner))) < 1.5 and right[1] > 72.0
+
+
+def _trousers_graph(seed: int) -> tuple[np.ndarray, nx.MultiGraph, Frame2D]:
+    gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(seed))
+    low, _, _ = crop_and_downscale(gm.mask, max_side_px=112)
+    mask_low = low > 0
+    g, frame = build_graph(mask_low, SkeletonOptions())
+    return mask_low, g, frame
+
+
+def test_crotch_goes_where_the_gap_probe_saw_it() -> None:
+    mask_low, g, frame = _trousers_graph(7)
+    seen = (0.02, 0.1)
+    parts = assign_parts(g, mask_low, frame, GarmentClass.TROUSERS, gap_probe=lambda *_args: seen)
+    xy = np.asarray(g.nodes[parts["crotch"]]["xy"])
+    assert frame.uv(xy) == pytest.approx(seen, abs=1e-6)
+
+
+def test_without_an_answer_from_the_probe_the_crotch_is_the_masks() -> None:
+    mask_low, g, frame = _trousers_graph(7)
+    mask_low2, g2, frame2 = _trousers_graph(7)
+    parts = assign_parts(g, mask_low, frame, GarmentClass.TROUSERS, gap_probe=lambda *_args: None)
+    parts2 = assign_parts(g2, mask_low2, frame2, GarmentClass.TROUSERS)
+    assert np.allclose(g.nodes[parts["crotch"]]["xy"], g2.nodes[parts2["crotch"]]["xy"])

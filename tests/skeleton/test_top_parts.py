@@ -1,0 +1,120 @@
+"""The parts of a top: chest on the armpit line, neck and hem on the axis (skeleton.top_parts)."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from skeleton.garment_classes import GarmentClass
+from skeleton.pipeline import extract_skeleton
+from skeleton.synthetic import generate_garment
+from tests.skeleton.top_masks import CX, NARROWING_SLEEVE, SUPERSAMPLE, TOP, top_mask
+
+
+def test_pipeline_puts_the_chest_node_of_a_narrowing_sleeved_top_at_the_armpits() -> None:
+    mask = top_mask(NARROWING_SLEEVE)
+    image = np.zeros((*mask.shape, 3), np.uint8)
+    image[mask] = (120, 60, 150)
+    sk = extract_skeleton(image, mask=mask, garment_class=GarmentClass.SHORT_SLEEVE_TOP)
+    chest = sk.node_by_part("chest")
+    assert chest is not None
+    u, v = sk.frame.to_garment(chest.xy)
+    _, v_armpits = sk.frame.to_garment((CX, TOP + 45.0))
+    assert abs(u) < 0.02
+    assert abs(v - v_armpits) < 0.03
+
+
+@pytest.mark.parametrize("cls", [GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP])
+def test_neck_and_hem_of_a_top_lie_on_its_axis(cls: GarmentClass) -> None:
+    # Lee's stem often ends beside the axis (up to 0.06 size to one side); a re-used end is
+    # moved onto the axis point, so the hem is the centre of the hem edge.
+    worst_u, hem_errors = 0.0, []
+    for seed in range(1000, 1012):
+        gm = generate_garment(cls, np.random.default_rng(seed))
+        sk = extract_skeleton(gm.image_rgb, mask=gm.mask, garment_class=cls)
+        for part in ("neck", "hem"):
+            node = sk.node_by_part(part)
+            assert node is not None
+            worst_u = max(worst_u, abs(sk.frame.to_garment(node.xy)[0]))
+        hem = sk.node_by_part("hem")
+        assert hem is not None
+        hem_errors.append(math.dist(hem.xy, gm.parts_xy["hem"]) / sk.frame.size_px)
+    assert worst_u < 0.01
+    assert float(np.mean(hem_errors)) < 0.02
+
+
+def _parts_uv(mask: np.ndarray, cls: GarmentClass) -> dict[str, np.ndarray]:
+    img = np.dstack([mask.astype(np.uint8) * 200] * 3)
+    sk = extract_skeleton(img, mask=mask, garment_class=cls)
+    out = {}
+    for part in ("left_sleeve_end", "right_sleeve_end", "chest", "neck", "hem"):
+        node = sk.node_by_part(part)
+        assert node is not None
+        out[part] = np.asarray(sk.frame.to_garment(node.xy))
+    return out
+
+
+def _rounded_body(corner_px: int) -> np.ndarray:
+    """A 100x150 px body with rounded corners and a neckline, no sleeve showing (drawn at 4x
+    and reduced by area like :func:`top_mask`)."""
+    k, r = SUPERSAMPLE, corner_px * SUPERSAMPLE
+    big = np.zeros((240 * k, 320 * k), np.uint8)
+    x0, x1, y0, y1 = int(CX - 50) * k, int(CX + 50) * k, int(TOP) * k, int(TOP + 150) * k
+    cv2.rectangle(big, (x0 + r, y0), (x1 - r, y1), 255, -1)
+    cv2.rectangle(big, (x0, y0 + r), (x1, y1 - r), 255, -1)
+    for cx, cy in ((x0 + r, y0 + r), (x1 - r, y0 + r), (x0 + r, y1 - r), (x1 - r, y1 - r)):
+        cv2.circle(big, (cx, cy), r, 255, -1)
+    neck = np.array([[CX - 12, TOP], [CX, TOP + 12], [CX + 12, TOP]]) * k
+    cv2.fillPoly(big, [np.rint(neck).astype(np.int32)], 0)
+    return np.asarray(cv2.resize(big, (320, 240), interpolation=cv2.INTER_AREA) >= 128)
+
+
+@pytest.mark.parametrize("corner_px", [10, 20, 30])
+def test_sleeves_without_a_skeleton_branch_get_ends_on_their_sides(corner_px: int) -> None:
+    # Sleeves lying along the body leave a rounded block: the skeleton is one line from neck
+    # to hem and no armpit shows. The sleeve ends must be on the sides (not the neck and the
+    # hem, which put two parts on one node), the chest between neck and hem.
+    uv = _parts_uv(_rounded_body(corner_px), GarmentClass.LONG_SLEEVE_TOP)
+    assert uv["left_sleeve_end"][0] < uv["chest"][0] - 0.3
+    assert uv["right_sleeve_end"][0] > uv["chest"][0] + 0.3
+    assert uv["neck"][1] > uv["chest"][1] + 0.15 and uv["chest"][1] > uv["hem"][1] + 0.5
+
+
+def test_short_sleeves_are_not_the_corners_of_a_flared_hem() -> None:
+    # Short sleeves out at the shoulders and a hem flaring 30 px beyond the body on each side:
+    # the hem's corners stick out farther and lower than the sleeves.
+    flare = [(CX - 50, TOP + 90), (CX + 50, TOP + 90), (CX + 80, TOP + 150),
+             (CX - 80, TOP + 150)]  # fmt: skip
+    mask = top_mask([(0, 0), (30, 18), (22, 34), (0, 26)], fill=flare)
+    uv = _parts_uv(mask, GarmentClass.SHORT_SLEEVE_TOP)
+    for side in ("left_sleeve_end", "right_sleeve_end"):
+        assert uv[side][1] > uv["chest"][1] - 0.25, side  # up at the sleeve, not at the hem
+    assert uv["left_sleeve_end"][0] < -0.4 and uv["right_sleeve_end"][0] > 0.4
+
+
+@pytest.mark.parametrize(
+    "left",
+    [None, [(0, 0), (25, 15), (18, 30), (0, 24)]],
+    ids=["both_sleeves_tiny", "one_sleeve_tiny"],
+)
+def test_tiny_short_sleeves_over_a_flared_hem_are_not_the_hem_corners(
+    left: list[tuple[float, float]] | None,
+) -> None:
+    # Sleeves of 2-3 px over a hem flaring 30-40 px: Lee's skeleton has no branch to a tiny
+    # sleeve but reaches the hem's corners; a short sleeve's end stays up near the armpit line
+    # (measured, or where generated tops have their chest when no armpit shows).
+    if left is None:
+        right = [(0, 0), (3, 5), (3, 20), (0, 20)]
+    else:
+        right = [(0, 0), (2, 6), (2, 30), (0, 30)]
+    flare_px = 40 if left is None else 30
+    flare = [(CX - 50, TOP + 80), (CX + 50, TOP + 80), (CX + 50 + flare_px, TOP + 150),
+             (CX - 50 - flare_px, TOP + 150)]  # fmt: skip
+    uv = _parts_uv(top_mask(right, left, fill=flare), GarmentClass.SHORT_SLEEVE_TOP)
+    for side in ("left_sleeve_end", "right_sleeve_end"):
+        assert uv[side][1] > uv["chest"][1] - 0.25, side
+    assert uv["left_sleeve_end"][0] < -0.3 and uv["right_sleeve_end"][0] > 0.3
+    assert uv["neck"][1] > uv["chest"][1] > uv["hem"][1]
