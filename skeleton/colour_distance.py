@@ -214,7 +214,7 @@ def grid_sq_mahalanobis(
     :func:`nearest_cluster_distances`)."""
     k = len(centres)
     out = np.empty((k, len(rows), len(cols)), dtype=np.float32)
-    _grid(
+    _grid_kernel(
         *_model_args(feat, field_coef, field_limit, centres, inv_cov),
         rows.start,
         rows.step,
@@ -226,7 +226,7 @@ def grid_sq_mahalanobis(
 
 
 @numba.njit(cache=True, nogil=True)
-def _grid(
+def _grid_kernel(
     feat: np.ndarray,
     coef: np.ndarray,
     limit: np.float32,

@@ -14,8 +14,8 @@ image, so these are compiled loops:
   ``cv2.connectedComponentsWithStats`` from a label image (left, top, width, height, area;
   the centroid as the float64 sum of coordinates over the area, as OpenCV divides them);
 * :func:`cc_stats8`: OpenCV's 8-connected BBDT labelling (its labels are kept as they are,
-  so every tie between components breaks as before) with the statistics of
-  :func:`component_stats`.
+  so every tie between components breaks as OpenCV's does) with the statistics of
+  :func:`component_stats`; :func:`largest_component` keeps the largest component.
 
 Tests compare every function with the OpenCV call it replaces on random masks and garments.
 """
@@ -170,6 +170,16 @@ def cc_stats8(u8: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     n, labels = cv2.connectedComponentsWithAlgorithm(u8, 8, cv2.CV_32S, cv2.CCL_BBDT)
     stats, centroids = component_stats(labels, int(n))
     return int(n), labels, stats, centroids
+
+
+def largest_component(mask: np.ndarray) -> np.ndarray:
+    """The largest 8-connected component of ``mask`` (non-zero = foreground) as a bool array
+    (the lowest label of equal areas wins); ``mask != 0`` when it has at most one."""
+    n, labels, stats, _ = cc_stats8(mask.astype(np.uint8))
+    if n <= 2:
+        return mask.astype(bool)
+    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return np.asarray(labels == best)
 
 
 def pick_component(u8: np.ndarray) -> tuple[np.ndarray, int]:

@@ -57,7 +57,7 @@ from skeleton.garment_classes import PARTS, GarmentClass
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
-from skeleton.mask_ops import cc_stats8, fill_holes, settle_coverage
+from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
 from skeleton.pixel_graph import (
     add_along_nodes,
     contract_short_edges,
@@ -170,25 +170,6 @@ def load_image(path: str | os.PathLike[str]) -> np.ndarray:
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
-def _cc_stats8(u8: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-    """``cv2.connectedComponentsWithStats(u8, connectivity=8)`` with the BBDT (Grana)
-    labelling: the same labels, stats and centroids (compared on generated garments and the
-    photos), about half the time of the default algorithm on our working-size masks."""
-    n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
-        u8, 8, cv2.CV_32S, cv2.CCL_BBDT
-    )
-    return int(n), labels, stats, centroids
-
-
-def _largest_blob(mask: np.ndarray) -> np.ndarray:
-    m = mask.astype(np.uint8)
-    n, labels, stats, _ = _cc_stats8(m)
-    if n <= 2:
-        return mask.astype(bool)
-    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return np.asarray(labels == best)
-
-
 @dataclass(frozen=True)
 class WorkingMask:
     """The garment at the working resolution (longest side of its box ``max_side_px``).
@@ -251,10 +232,10 @@ def _reduce(
     best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     box = max(int(stats[best, cv2.CC_STAT_WIDTH]), int(stats[best, cv2.CC_STAT_HEIGHT]))
     if box < 0.8 * max(low.shape):
-        blob = _largest_blob(src)
+        blob = largest_component(src)
         coverage, scale, offset = reduce(blob)
         low = (coverage >= 128).astype(np.uint8)
-        return coverage, _largest_blob(low), scale, offset, int(np.count_nonzero(blob))
+        return coverage, largest_component(low), scale, offset, int(np.count_nonzero(blob))
     return coverage, labels == best, scale, offset, None
 
 
@@ -292,7 +273,9 @@ def _working_mask(
             area = full_px
         else:
             area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
-    mask_low = _fill_holes(kept)
+    # A hole makes a ring in the skeleton: the background not connected to the outside
+    # becomes garment.
+    mask_low = fill_holes(kept).view(np.bool_)
     n_low = int(np.count_nonzero(mask_low))
     if n_low < MIN_MASK_PX_LOWRES:
         raise SegmentationError(
@@ -312,12 +295,6 @@ def _working_mask(
         offset_xy=offset,
         area_px=int(area),
     )
-
-
-def _fill_holes(mask: np.ndarray) -> np.ndarray:
-    """Fill holes (a hole makes a ring in the skeleton): the background not connected to the
-    outside becomes garment (:func:`skeleton.mask_ops.fill_holes`)."""
-    return fill_holes(mask).view(np.bool_)
 
 
 def _outline(
@@ -405,14 +382,31 @@ def _skeleton_graph(
     return result
 
 
-def build_graph(mask_low: np.ndarray, options: SkeletonOptions) -> tuple[nx.MultiGraph, Frame2D]:
-    """Stages 2-4 on a working-resolution mask: the pruned, extended skeleton graph."""
+def _no_lap(_stage: str) -> None:
+    """A :data:`Lap` that times nothing."""
+
+
+#: ``lap(stage)``: called at the end of each piece of work with the name of the stage (of
+#: :data:`STAGES`) that the work since the previous call belongs to.
+Lap = Callable[[str], None]
+
+
+def build_graph(
+    mask_low: np.ndarray, options: SkeletonOptions, *, lap: Lap = _no_lap
+) -> tuple[nx.MultiGraph, Frame2D]:
+    """Stages 2-4 on a working-resolution mask: the pruned, extended skeleton graph and the
+    class-agnostic garment frame (the ``thin``, ``graph``, ``frame`` and ``extend`` stages
+    of :func:`extract_skeleton_timed`, which reports them through ``lap``)."""
     skel = thin_lee(mask_low)
+    lap("thin")
     g = skeleton_to_graph(skel)
     keep_largest_component(g)
+    lap("graph")
     frame = estimate_frame(mask_low)
+    lap("frame")
     prune_spurs(g, min_branch_px=options.min_branch_frac * frame.size)
     contract_short_edges(g, max_edge_px=options.merge_junction_frac * frame.size)
+    lap("graph")
     if options.extend_ends:
         extend_ends_to_outline(
             g,
@@ -420,6 +414,7 @@ def build_graph(mask_low: np.ndarray, options: SkeletonOptions) -> tuple[nx.Mult
             direction_px=options.direction_frac * frame.size,
             retract_px=options.retract_frac * frame.size,
         )
+    lap("extend")
     return g, frame
 
 
@@ -487,10 +482,10 @@ def extract_skeleton_timed(
     times: dict[str, float] = {}
     t0 = clock()
 
-    def lap(name: str) -> None:
+    def lap(stage: str) -> None:
         nonlocal t0
         t1 = clock()
-        times[name] = (t1 - t0) * 1000.0
+        times[stage] = times.get(stage, 0.0) + (t1 - t0) * 1000.0
         t0 = t1
 
     opts = options or SkeletonOptions()
@@ -499,31 +494,38 @@ def extract_skeleton_timed(
         raise InputError(f"expected an (H, W, 3) RGB image of at least 8x8 px, got {img.shape}")
     h, w = img.shape[:2]
     wm = _working_mask(img, mask, opts)
-    mask_low, strict = wm.mask, wm.strict
     lap("mask")
-    skel = thin_lee(mask_low)
-    lap("thin")
-    g = skeleton_to_graph(skel)
-    keep_largest_component(g)
-    lap("graph")
-    frame = estimate_frame(mask_low)
-    lap("frame")
-    prune_spurs(g, min_branch_px=opts.min_branch_frac * frame.size)
-    contract_short_edges(g, max_edge_px=opts.merge_junction_frac * frame.size)
-    times["graph"] += (clock() - t0) * 1000.0
-    t0 = clock()
-    if opts.extend_ends:
-        extend_ends_to_outline(
-            g,
-            mask_low,
-            direction_px=opts.direction_frac * frame.size,
-            retract_px=opts.retract_frac * frame.size,
-        )
-    lap("extend")
+    g, frame = build_graph(wm.mask, opts, lap=lap)
+    cls, frame, parts = _class_and_parts(
+        g, wm, frame, img, garment_class=garment_class, photo_probe=mask is None
+    )
+    if opts.along_spacing_frac is not None:
+        add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
+    order = canonical_order(g, parts, frame, cls)
+    lap("parts")
+    result = _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts)
+    lap("output")
+    return result, times
 
+
+def _class_and_parts(
+    g: nx.MultiGraph,
+    wm: WorkingMask,
+    frame: Frame2D,
+    img: np.ndarray,
+    *,
+    garment_class: GarmentClass | None,
+    photo_probe: bool,
+) -> tuple[GarmentClass, Frame2D, dict[str, Hashable]]:
+    """Stage 5 up to the canonical order: the class (given, or inferred), the frame turned
+    by the class cue, and the parts assigned (edits ``g``).
+
+    Legs and skirts are told from the shape; a top's sleeve length from its assigned parts,
+    so the parts of a top are assigned once (as a top), then the class is settled.
+    ``photo_probe``: the crotch of legged garments may be read from the photo (the pipeline
+    segmented it, so the masks may have lost the leg gap's narrow top)."""
+    mask_low, strict = wm.mask, wm.strict
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
-    # Class: legs and skirts from the shape; a top's sleeve length from its assigned parts,
-    # so the parts of a top are assigned once (as a top), then the class is settled.
     cls = garment_class
     if cls is None:
         cls = infer_coarse_class(
@@ -542,7 +544,7 @@ def extract_skeleton_timed(
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
     probe = None
-    if mask is None and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+    if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
     parts = assign_parts(
         g,
@@ -559,14 +561,7 @@ def extract_skeleton_timed(
             sleeve_reach_of_parts(g, parts, frame),
             protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
         )
-    if opts.along_spacing_frac is not None:
-        add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
-    order = canonical_order(g, parts, frame, cls)
-    lap("parts")
-
-    result = _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts)
-    lap("output")
-    return result, times
+    return cls, frame, parts
 
 
 __all__ = [

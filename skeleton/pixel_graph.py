@@ -48,29 +48,29 @@ def path_length(path: np.ndarray) -> float:
 
 
 def node_degree(g: nx.MultiGraph, v: Hashable) -> int:
-    """``g.degree(v)`` (a self-loop counts twice), read from the adjacency dict directly:
-    networkx builds a view object on every ``g.degree`` access, which costs more than the
-    count, and the pipeline asks for degrees a few hundred times per garment."""
-    nbrs = g._adj[v]
-    d = sum(len(keyed) for keyed in nbrs.values())
-    return d + len(nbrs[v]) if v in nbrs else d
+    """``g.degree(v)`` (a self-loop counts twice) through the degree view's item access:
+    calling the view builds a new one per call, indexing it does not (the view is cached on
+    the graph), and the pipeline asks for degrees a few hundred times per garment."""
+    return int(g.degree[v])
 
 
 def end_edge(g: nx.MultiGraph, v: Hashable) -> tuple[Hashable, Any, dict[str, Any]]:
     """``(neighbour, key, data)`` of the first edge at ``v`` in ``g.edges(v)`` order (the only
-    one of an end node), without networkx's edge views."""
-    for u, keyed in g._adj[v].items():
+    one of an end node), from the adjacency view (an edge view costs more to build)."""
+    for u, keyed in g.adj[v].items():
         for k, d in keyed.items():
             return u, k, d
     raise KeyError(f"node {v!r} has no edge")
 
 
 def edge_list(g: nx.MultiGraph) -> list[tuple[Hashable, Hashable, Any, dict[str, Any]]]:
-    """``list(g.edges(keys=True, data=True))``, in the same order, read from the adjacency
-    dict directly (each edge once, from the first of its nodes in node order)."""
+    """``list(g.edges(keys=True, data=True))``, in the same order, read from
+    ``g.adjacency()`` (each edge once, from the first of its nodes in node order): its plain
+    neighbour dicts cost a fifth of the edge view's (or the adjacency view's) iteration on
+    the pipeline's graphs of a few dozen edges, which it walks a few hundred times."""
     out = []
     seen = set()
-    for n, nbrs in g._adj.items():
+    for n, nbrs in g.adjacency():
         for nbr, keyed in nbrs.items():
             if nbr not in seen:
                 for k, d in keyed.items():
@@ -107,7 +107,7 @@ def shortest_node_path(
         raise nx.NodeNotFound(f"Target {target} is not in G")
     if source == target:
         return [source]
-    adj = g._adj
+    adj = dict(g.adjacency())  # plain dicts: the search reads them hundreds of times
     dists: tuple[dict[Hashable, float], dict[Hashable, float]] = ({}, {})
     preds: tuple[dict[Hashable, Hashable | None], ...] = ({source: None}, {target: None})
     seen: tuple[dict[Hashable, float], dict[Hashable, float]] = ({source: 0}, {target: 0})
@@ -237,8 +237,8 @@ def skeleton_to_graph(skeleton: np.ndarray) -> nx.MultiGraph:
 
 def refresh_kinds(g: nx.MultiGraph) -> None:
     """Set ``kind`` from the degree (``along`` nodes keep their kind while degree is 2)."""
-    # The node attribute dicts directly (``g.nodes[v]`` builds a view per access).
-    for v, attrs in g._node.items():
+    # The node view's items are the attribute dicts themselves.
+    for v, attrs in g.nodes.items():
         d = node_degree(g, v)
         if d == 1:
             attrs["kind"] = "end"
@@ -264,7 +264,7 @@ def keep_largest_component(g: nx.MultiGraph) -> None:
 def _is_connected(g: nx.MultiGraph) -> bool:
     """Whether ``g`` has at most one connected component (one search over the adjacency
     dict; the usual case, where networkx's component listing costs more)."""
-    adj = g._adj
+    adj = dict(g.adjacency())
     if len(adj) <= 1:
         return True
     start = next(iter(adj))
@@ -417,11 +417,12 @@ def _other_neighbour(nbrs: np.ndarray, cur: int, prev: int) -> int:
 
 def merge_degree2_nodes(g: nx.MultiGraph, *, keep: frozenset[Hashable] = frozenset()) -> None:
     """Remove nodes with exactly two (non-loop) edges, joining their paths into one edge."""
-    for v in list(g._node):
-        if v in keep or node_degree(g, v) != 2 or g._node[v].get("kind") == "along":
+    nodes = g.nodes
+    for v in list(nodes):
+        if v in keep or node_degree(g, v) != 2 or nodes[v].get("kind") == "along":
             continue
-        # The two edges at v (g.edges(v) order), from the adjacency dict directly.
-        inc = [(u, d) for u, keyed in g._adj[v].items() for d in keyed.values()]
+        # The two edges at v (g.edges(v) order), from the adjacency view.
+        inc = [(u, d) for u, keyed in g.adj[v].items() for d in keyed.values()]
         if len(inc) != 2 or any(u == v for u, _ in inc):
             continue
         (a, da), (b, db) = inc
@@ -468,7 +469,7 @@ def prune_spurs(g: nx.MultiGraph, *, min_branch_px: float) -> None:
 def set_node_xy(g: nx.MultiGraph, v: Hashable, xy: tuple[float, float]) -> None:
     """Move a node and the matching end point of every incident edge path."""
     g.nodes[v]["xy"] = (float(xy[0]), float(xy[1]))
-    for b, keyed in g._adj[v].items():
+    for b, keyed in g.adj[v].items():
         for d in keyed.values():
             path = d["path"].copy()
             if d["start"] == v or v == b:

@@ -57,6 +57,7 @@ Pixel coordinates are ``(x, y)`` [px], x to the right, y down; masks are ``(H, W
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -77,7 +78,7 @@ from skeleton.errors import InputError, SegmentationError
 from skeleton.hysteresis import open_and_seed, otsu_doubled
 from skeleton.kmeans import lloyd_compact, median_farthest_seeds, nearest_seed_labels
 from skeleton.local_stats import lightness_std, nearest_rank
-from skeleton.mask_ops import cc_stats8, drop_open_gaps, fill_holes, pick_component
+from skeleton.mask_ops import drop_open_gaps, fill_holes, largest_component, pick_component
 
 _log = logging.getLogger(__name__)
 
@@ -209,11 +210,7 @@ def segment_garment(
     full = cv2.resize(soft, (w, h), interpolation=cv2.INTER_LINEAR)
     mask_u8 = (full >= 0.5).astype(np.uint8)
     # Interpolation can cut a diagonal one-pixel bridge of the low-res mask: keep one piece.
-    n, labels = cv2.connectedComponents(mask_u8, connectivity=8)
-    if n <= 2:
-        return mask_u8.astype(bool)
-    areas = np.bincount(labels.ravel(), minlength=n)
-    return labels == 1 + int(np.argmax(areas[1:]))
+    return largest_component(mask_u8)
 
 
 def segment_garment_lowres(
@@ -328,7 +325,7 @@ def clean_mask(
     out = soft >= 0.5
     if not out.any():
         raise SegmentationError("the mask has no component left after cleaning")
-    out = _largest_component(out)
+    out = largest_component(out)
     frac = float(out.mean())
     if frac < min_area_frac:
         raise SegmentationError(
@@ -439,22 +436,16 @@ def _kmeans(x: np.ndarray, k: int, iters: int = 8) -> tuple[np.ndarray, np.ndarr
     return lloyd_compact(x, labels, seeds, max_iter=iters, eps=0.1)
 
 
-_BORDER_CACHE: dict[tuple[int, int, int], np.ndarray] = {}
-
-
+@functools.lru_cache(maxsize=32)
 def _border_index(h: int, w: int, b: int) -> np.ndarray:
-    """Flat indices of the ``b`` px wide frame of an ``(h, w)`` image (cached, read-only)."""
-    hit = _BORDER_CACHE.get((h, w, b))
-    if hit is None:
-        band = np.zeros((h, w), dtype=bool)
-        band[:b] = band[-b:] = True
-        band[:, :b] = band[:, -b:] = True
-        hit = np.flatnonzero(band)
-        hit.setflags(write=False)
-        if len(_BORDER_CACHE) > 32:
-            _BORDER_CACHE.clear()
-        _BORDER_CACHE[(h, w, b)] = hit
-    return hit
+    """Flat indices of the ``b`` px wide frame of an ``(h, w)`` image (read-only: cached per
+    image size, as every image of a size has the same frame)."""
+    band = np.zeros((h, w), dtype=bool)
+    band[:b] = band[-b:] = True
+    band[:, :b] = band[:, -b:] = True
+    idx = np.flatnonzero(band)
+    idx.setflags(write=False)
+    return idx
 
 
 def _lab(small: np.ndarray, opts: SegmentationOptions) -> np.ndarray:
@@ -608,19 +599,21 @@ class _BackgroundModel:
 
 
 def _background_distance(
-    feat: np.ndarray, border_idx: np.ndarray, opts: SegmentationOptions
+    feat: np.ndarray, border_px: int, opts: SegmentationOptions
 ) -> tuple[_BackgroundModel, np.ndarray, np.ndarray]:
     """The background model, the Euclidean distance of every pixel to the nearest cluster
     centre [Lab units] and the field-corrected lightness, both ``(h, w)``.
 
     When a border cluster turns out to be the garment reaching into the border, the border
     samples on and next to it (blends, its shadow) are left out and the model is fitted again
-    from the rest of the border. The distance maps are computed once, for the final model."""
+    from the rest of the border. The distance maps are computed once, for the final model.
+    ``border_px``: the width of the border frame the samples come from."""
     h, w = feat.shape[:2]
+    border_idx = _border_index(h, w, border_px)
     # A regular subsample of the border is plenty for a handful of clusters.
     step = max(1, len(border_idx) // 320)
     sample = border_idx[::step]
-    design = _border_design(border_idx, step, h, w)
+    design = _border_design(h, w, border_px, step)
     model, garment = _distance_pass(feat, sample, design, opts)
     if garment.any():
         r = max(2, round(0.03 * max(h, w)))
@@ -635,23 +628,15 @@ def _background_distance(
     return model, d_abs, light
 
 
-_DESIGN_CACHE: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _border_design(border_idx: np.ndarray, step: int, h: int, w: int) -> np.ndarray:
-    """The lightness field's design rows of the border samples ``border_idx[::step]``
-    (read-only; cached per border index array, which :func:`_border_index` caches per image
-    size: the design is the same for every image of a size)."""
-    key = (id(border_idx), step)
-    hit = _DESIGN_CACHE.get(key)
-    if hit is None or hit[0] is not border_idx:
-        design = lightness_field_design(*normalised_coords(border_idx[::step], h, w))
-        design.setflags(write=False)
-        if len(_DESIGN_CACHE) > 32:
-            _DESIGN_CACHE.clear()
-        # Holding ``border_idx`` keeps its id from being reused by another array.
-        hit = _DESIGN_CACHE[key] = (border_idx, design)
-    return hit[1]
+@functools.lru_cache(maxsize=32)
+def _border_design(h: int, w: int, border_px: int, step: int) -> np.ndarray:
+    """The lightness field's design rows of the border samples
+    ``_border_index(h, w, border_px)[::step]`` (read-only: cached per image size, as the
+    design is the same for every image of a size)."""
+    border_idx = _border_index(h, w, border_px)
+    design = lightness_field_design(*normalised_coords(border_idx[::step], h, w))
+    design.setflags(write=False)
+    return design
 
 
 def _distance_pass(
@@ -804,34 +789,6 @@ def _open_texture_only(tex: np.ndarray, fg: np.ndarray) -> np.ndarray:
     return (tex & fg) | opened
 
 
-def _cc_stats8(u8: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-    """``cv2.connectedComponentsWithStats(u8, connectivity=8)``: OpenCV's BBDT (Grana)
-    labels (the same as the default algorithm's, about half its time on our working-size
-    masks) with compiled statistics (:func:`skeleton.mask_ops.cc_stats8`)."""
-    return cc_stats8(u8)
-
-
-def _fill_holes(u8: np.ndarray) -> np.ndarray:
-    """Fill the regions of background not connected to the image border (uint8 0/1)."""
-    return fill_holes(u8)
-
-
-def _largest_component(mask: np.ndarray) -> np.ndarray:
-    n, labels, stats, _ = _cc_stats8(mask.astype(np.uint8))
-    if n <= 2:
-        return mask.astype(bool)
-    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return labels == best
-
-
-def _pick_component(u8: np.ndarray) -> tuple[np.ndarray, int]:
-    """The component most like a garment: large and central, not a strip along the border
-    (compiled scoring: :func:`skeleton.mask_ops.pick_component`).
-
-    Returns the component as uint8 0/1 and the number of image sides it touches."""
-    return pick_component(u8)
-
-
 def _clean_u8(u8: np.ndarray, *, close_px: int, smooth_sigma: float, fill: bool) -> np.ndarray:
     """Close, pick one component, fill holes, smooth. Returns a float32 soft mask (0..1)."""
     soft = _clean_piece(u8, close_px=close_px, fill=fill).astype(np.float32)
@@ -848,8 +805,9 @@ def _clean_piece(u8: np.ndarray, *, close_px: int, fill: bool) -> np.ndarray:
         p = close_px + 1
         padded = cv2.copyMakeBorder(u8, p, p, p, p, cv2.BORDER_CONSTANT, value=0)
         u8 = cv2.morphologyEx(padded, cv2.MORPH_CLOSE, k)[p:-p, p:-p]
-    comp, _ = _pick_component(u8)
-    return _fill_holes(comp) if fill else comp
+    # The component most like a garment: large and central, not a strip along the border.
+    comp, _ = pick_component(u8)
+    return fill_holes(comp) if fill else comp
 
 
 def _segment_soft(
@@ -869,9 +827,9 @@ def _segment_soft(
     h, w = small.shape[:2]
     lab = _lab(small, opts)
     feat = _features(lab)
-    b = max(2, round(opts.border_frac * min(h, w)))
-    border_idx = _border_index(h, w, b)
-    model, d_abs, light = _background_distance(feat, border_idx, opts)
+    border_px = max(2, round(opts.border_frac * min(h, w)))
+    border_idx = _border_index(h, w, border_px)
+    model, d_abs, light = _background_distance(feat, border_px, opts)
     fg = _threshold(feat, light, model, d_abs, opts)
     tex = None
     if opts.texture_factor > 0:
@@ -1034,7 +992,7 @@ def _reopen_gaps(comp: np.ndarray, raw: np.ndarray, *, min_px: int) -> np.ndarra
     if not dropped:
         return comp
     # Removing a gap may cut a sliver off: keep the main piece.
-    return _largest_component(out).view(np.uint8)
+    return largest_component(out).view(np.uint8)
 
 
 def _threshold(

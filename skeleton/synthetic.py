@@ -25,6 +25,7 @@ vectorised numpy everywhere else).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Literal, get_args
@@ -331,21 +332,14 @@ def _check_image_size(image_size: tuple[int, int]) -> tuple[int, int]:
     return w, h
 
 
-def _grid(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel-centre coordinates ``(xx, yy)`` as float32 ``(h, w)`` arrays (cached, read-only)."""
-    key = (w, h)
-    hit = _GRID_CACHE.get(key)
-    if hit is None:
-        xx, yy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
-        xx.setflags(write=False)
-        yy.setflags(write=False)
-        if len(_GRID_CACHE) > 8:
-            _GRID_CACHE.clear()
-        hit = _GRID_CACHE[key] = (xx, yy)
-    return hit
-
-
-_GRID_CACHE: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+@functools.lru_cache(maxsize=8)
+def _pixel_grid(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel-centre coordinates ``(xx, yy)`` as float32 ``(h, w)`` arrays (read-only: cached
+    per image size, as every scene of a size draws on the same grid)."""
+    xx, yy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+    xx.setflags(write=False)
+    yy.setflags(write=False)
+    return xx, yy
 
 
 def _smooth_noise(rng: np.random.Generator, w: int, h: int, cells: float) -> np.ndarray:
@@ -360,7 +354,7 @@ def _smooth_noise(rng: np.random.Generator, w: int, h: int, cells: float) -> np.
 def _rotated_coords(
     rng: np.random.Generator, w: int, h: int, angle_deg: float | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    xx, yy = _grid(w, h)
+    xx, yy = _pixel_grid(w, h)
     a = math.radians(float(rng.uniform(0, 180)) if angle_deg is None else angle_deg)
     c, s = math.cos(a), math.sin(a)
     return xx * c + yy * s, -xx * s + yy * c
@@ -587,7 +581,7 @@ def _paint_garment(
 
     Patterns are defined in the garment's own frame [m], so they move with the garment."""
     w, h = view.w, view.h
-    xx, yy = _grid(w, h)
+    xx, yy = _pixel_grid(w, h)
     cx, cy = view.to_view(centre_xy)
     a = math.radians(rotation_deg)
     c, s = math.cos(a), math.sin(a)

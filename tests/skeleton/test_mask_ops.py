@@ -13,6 +13,7 @@ from skeleton.mask_ops import (
     drop_open_gaps,
     drop_open_regions,
     fill_holes,
+    largest_component,
     pick_component,
     settle_coverage,
 )
@@ -80,6 +81,22 @@ def test_cc_stats8_equals_opencv_connected_components_with_stats(seed: int) -> N
         np.testing.assert_array_equal(labels2, labels)
         np.testing.assert_array_equal(stats2, stats)
         np.testing.assert_array_equal(centroids2, centroids)  # NaN where a label is empty
+
+
+def test_largest_component_is_the_largest_opencv_component_the_first_of_equal_areas() -> None:
+    for m in _random_masks(4, 300):
+        n, labels = cv2.connectedComponents(m, connectivity=8)
+        if n <= 2:
+            expected = m != 0
+        else:
+            areas = np.bincount(labels.ravel(), minlength=n)
+            expected = labels == 1 + int(np.argmax(areas[1:]))
+        out = largest_component(m)
+        assert out.dtype == np.bool_
+        np.testing.assert_array_equal(out, expected)
+    two_equal = np.zeros((3, 7), np.uint8)
+    two_equal[1, 1:3] = two_equal[1, 4:6] = 1
+    assert largest_component(two_equal)[1].tolist() == [0, 1, 1, 0, 0, 0, 0]
 
 
 def test_component_stats_of_a_given_label_image() -> None:
