@@ -59,7 +59,9 @@ def cast_ray(
     """
     h, w = mask.shape
     if max_len_px is None:
-        max_len_px = math.hypot(h, w)  # Python's hypot, as before (numba's is C's)
+        # Python's hypot, not numba's (C's): the two may differ in the last bit, and the
+        # length bounds the ray's samples.
+        max_len_px = math.hypot(h, w)
     u8 = mask.view(np.uint8) if mask.dtype == np.bool_ else mask
     return _cast(
         u8,
@@ -118,7 +120,7 @@ def _last_inside(mask: np.ndarray, sx: float, sy: float, dx: float, dy: float, n
     """Index of the last of the ``n`` samples ``start + i * 0.5 * d`` inside ``mask`` (0 when
     the start is outside). Compiled: the ray leaves the garment after a few dozen samples and
     the pipeline casts dozens of rays per garment. The arithmetic is the float64
-    ``start + t * d`` with round-half-even (``np.rint``), as the plain-Python loop had it."""
+    ``start + t * d`` with round-half-even (``np.rint``), the samples' definition."""
     h, w = mask.shape
     prev = 0
     for i in range(n):
@@ -183,10 +185,11 @@ def _extended_path(
     """One end branch of :func:`extend_ends_to_outline`: ``path`` runs from the end node; the
     new path (from the new end on the outline), or an empty array when the end stays.
 
-    Compiled as one step (it was a dozen numpy calls on a few dozen points per end); the
-    arithmetic is the numpy original's: the retraction's cut by ``searchsorted`` on the
-    cumulative segment norms, :func:`_end_direction`, :func:`cast_ray`'s samples and the
-    straight piece as ``np.linspace(hit, path[i0], n + 1)[:-1]``.
+    Compiled as one step (in numpy: a dozen calls on a few dozen points per end, whose
+    overhead is the whole cost); the arithmetic is numpy's for the same steps: the
+    retraction's cut by ``searchsorted`` on the cumulative segment norms,
+    :func:`_end_direction`, :func:`cast_ray`'s samples and the straight piece as
+    ``np.linspace(hit, path[i0], n + 1)[:-1]``.
     """
     n = path.shape[0]
     empty = np.empty((0, 2), np.float64)

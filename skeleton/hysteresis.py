@@ -1,9 +1,9 @@
 """The segmentation's foreground decision by hysteresis on the distance maps, compiled.
 
-Why: :func:`skeleton.segmentation._threshold` was a dozen array passes (Otsu's threshold on a
-uint8 copy of the distances, two comparisons, a morphological opening, a connected-components
-labelling and two label look-ups), each small at the working resolution but each with its
-overhead. The same result in fewer passes:
+Why: in numpy and OpenCV calls, :func:`skeleton.segmentation._threshold` is a dozen array
+passes (Otsu's threshold on a uint8 copy of the distances, two comparisons, a morphological
+opening, a connected-components labelling and two label look-ups), each small at the working
+resolution but each with its overhead. The same result in fewer passes:
 
 * :func:`otsu_doubled`: Otsu's threshold of ``clip(2 d, 0, 255)`` as uint8 (as
   ``cv2.threshold(..., THRESH_OTSU)`` computes it: float64 class means over the 256-bin

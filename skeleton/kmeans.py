@@ -2,8 +2,8 @@
 
 Why: the segmentation clusters its border samples once or twice per image (a handful of
 clusters, ~320 samples). OpenCV's ``cv2.kmeans`` costs little, but the farthest-point
-initialisation around it, written with numpy, was a dozen small array passes per cluster.
-Both run here as compiled loops:
+initialisation around it is, in numpy, a dozen small array passes per cluster. Both run here
+as compiled loops:
 
 * :func:`farthest_point_seeds`: the first seed is given (the samples' median), each next seed
   is the sample farthest from all seeds so far, until ``k`` seeds or every sample lies within

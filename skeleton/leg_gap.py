@@ -572,7 +572,8 @@ def _follow_kernel(
         total = 0.0
         moment = 0.0
         for j in range(j0, j1):
-            # float64 of a float32 share (as before the shares were computed here).
+            # The float64 of a float32 share: the value a precomputed float32 share map
+            # (follow_gap's input) holds.
             qq = _share_at(q, rgb, start, step, is_surface, inv_dd, i, j_off + j)
             if qq >= q_floor:
                 total += qq
@@ -650,8 +651,8 @@ def _apex_rows(
     wide_depth: float,
     rewiden: float,
 ) -> tuple[bool, float, np.ndarray, bool, float, np.ndarray]:  # pragma: no cover - compiled
-    """The rows of :func:`gap_apex`'s two line fits (compiled: they were some twenty numpy
-    calls on arrays of a few dozen rows): ``(found, v_seen, fit_rows, has_wide, v_wide,
+    """The rows of :func:`gap_apex`'s two line fits (compiled: in numpy, some twenty calls on
+    arrays of a few dozen rows): ``(found, v_seen, fit_rows, has_wide, v_wide,
     wide_fit_rows)``.
 
     ``v_seen`` is the last row at least ``min_width`` wide; the fit rows lie at most
@@ -750,19 +751,66 @@ def crotch_from_image(
         The band's lowest level [size] (below the hems, where the surface is seen); default
         0.08 below ``v_start``.
     """
-    empty = GapTrace(np.zeros(0), np.zeros(0), np.zeros(0), None)
+    v_lo = v_start - 0.08 if v_bottom is None else min(v_bottom, v_start - 0.08)
+    band = _band_grid(frame, scale, offset_xy, v_lo=v_lo, v_start=v_start, v_max=v_max)
+    if band is None:
+        return _EMPTY
+    rgb, gar, sur = _band_samples(image_rgb, coverage, band)
+    n_gar, n_sur = int(np.count_nonzero(gar)), int(np.count_nonzero(sur))
+    if n_gar < 30 or n_sur < 12:
+        return _EMPTY
+    model = BlendModel.fit(_clusters(rgb, sur, n_sur, 4), _clusters(rgb, gar, n_gar, 3))
+    # A garment whose own colours read as surface (a grey print on a grey floor) makes the
+    # share meaningless: then the photo says nothing about the gap.
+    g_px = _subsample(rgb, gar, n_gar, GUARD_SAMPLES)
+    g_share = model.surface_share(g_px).reshape(g_px.shape[:-1])
+    if np.count_nonzero(g_share >= 0.5) > MAX_GARMENT_AS_SURFACE * len(g_px):
+        return _EMPTY
+    return _trace_in_band(rgb, model, band, v_start)
+
+
+@dataclass(frozen=True)
+class _BandGrid:
+    """The sampling grid of :func:`crotch_from_image` around the garment's axis.
+
+    ``v`` (rows) and ``u`` (columns) [size]; ``su``, ``sv`` the column and row steps
+    [full-res px]; ``size_px`` the garment's size at full resolution; ``lx``, ``ly`` the
+    grid's points at the working resolution and ``fx``, ``fy`` at full resolution
+    (float32 maps for ``cv2.remap``)."""
+
+    v: np.ndarray
+    u: np.ndarray
+    su: float
+    sv: float
+    size_px: float
+    lx: np.ndarray
+    ly: np.ndarray
+    fx: np.ndarray
+    fy: np.ndarray
+
+
+def _band_grid(
+    frame: Frame2D,
+    scale: float,
+    offset_xy: tuple[float, float],
+    *,
+    v_lo: float,
+    v_start: float,
+    v_max: float,
+) -> _BandGrid | None:
+    """The grid from ``v_lo`` up to ``v_max`` over the band's half-width either side of
+    the axis, or ``None`` when it would have fewer than 8 rows or columns."""
     if v_max <= v_start:
-        return empty
+        return None
     size_px = frame.size / scale
     # About one full-resolution pixel across the axis (the gap's blends must be sampled),
     # two along it (the width changes slowly along the gap).
     su = max(1.0, size_px / MAX_SIZE_STEPS)
     sv = ROW_STEP_FACTOR * su
-    v_lo = v_start - 0.08 if v_bottom is None else min(v_bottom, v_start - 0.08)
     v = np.arange(v_lo, v_max + 1e-9, sv / size_px)
     u = np.arange(-BAND_HALF_WIDTH_FRAC, BAND_HALF_WIDTH_FRAC + 1e-9, su / size_px)
     if len(v) < 8 or len(u) < 8:
-        return empty
+        return None
     # Grid points at working resolution, then at full resolution.
     vv, uu = (v * frame.size).astype(np.float32), (u * frame.size).astype(np.float32)
     ox, oy = float(frame.origin[0]), float(frame.origin[1])
@@ -772,41 +820,41 @@ def crotch_from_image(
     inv = np.float32(1.0 / scale)
     fx = (lx + np.float32(0.5)) * inv + np.float32(offset_xy[0] - 0.5)
     fy = (ly + np.float32(0.5)) * inv + np.float32(offset_xy[1] - 0.5)
+    return _BandGrid(v, u, su, sv, size_px, lx, ly, fx, fy)
+
+
+def _band_samples(
+    image_rgb: np.ndarray, coverage: np.ndarray, band: _BandGrid
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The photo's float32 RGB on the band's grid, and which samples are surely garment and
+    surely surface (bool).
+
+    Garment colours come from the working mask (not only its fully covered pixels: the alpha
+    matte gives a print's motifs partial coverage), away from the axis, where a gap that the
+    segmentation filled would pass its surface off as garment."""
     rgb = cv2.remap(
-        np.asarray(image_rgb), fx, fy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+        np.asarray(image_rgb), band.fx, band.fy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
     ).astype(np.float32)
     cov = np.asarray(coverage, dtype=np.uint8)
-    # Garment colours from the working mask (not only its fully covered pixels: the alpha
-    # matte gives a print's motifs partial coverage), away from the axis, where a gap that
-    # the segmentation filled would pass its surface off as garment.
     sure_garment = cv2.erode((cov >= 128).view(np.uint8), _CROSS3, iterations=2)
     sure_surface = 1 - cv2.dilate((cov > 0).view(np.uint8), _CROSS3)
-    gar = cv2.remap(sure_garment, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
-    gar &= (np.abs(u) > GARMENT_MIN_U_FRAC)[None, :]
-    sur = cv2.remap(sure_surface, lx, ly, cv2.INTER_NEAREST, borderValue=0) > 0
-    n_gar, n_sur = int(np.count_nonzero(gar)), int(np.count_nonzero(sur))
-    if n_gar < 30 or n_sur < 12:
-        return empty
-    surface_c = _clusters(rgb, sur, n_sur, 4)
-    garment_c = _clusters(rgb, gar, n_gar, 3)
+    gar = cv2.remap(sure_garment, band.lx, band.ly, cv2.INTER_NEAREST, borderValue=0) > 0
+    gar &= (np.abs(band.u) > GARMENT_MIN_U_FRAC)[None, :]
+    sur = cv2.remap(sure_surface, band.lx, band.ly, cv2.INTER_NEAREST, borderValue=0) > 0
+    return rgb, gar, sur
 
-    model = BlendModel.fit(surface_c, garment_c)
 
-    def share(block: np.ndarray) -> np.ndarray:
-        return model.surface_share(block).reshape(block.shape[:-1])
+def _trace_in_band(rgb: np.ndarray, model: BlendModel, band: _BandGrid, v_start: float) -> GapTrace:
+    """:func:`trace_gap` on the band's samples with the surface shares computed where the
+    trace looks (the same values as computing them all first).
 
-    # A garment whose own colours read as surface (a grey print on a grey floor) makes the
-    # share meaningless: then the photo says nothing about the gap.
-    g_px = _subsample(rgb, gar, n_gar, GUARD_SAMPLES)
-    if np.count_nonzero(share(g_px) >= 0.5) > MAX_GARMENT_AS_SURFACE * len(g_px):
-        return empty
-    # Strategy: the shares are computed where the trace needs them: across the band on the
-    # rows where it starts, then in a corridor around the gap (wide enough for its start).
+    Strategy: across the band on the rows where the gap starts
+    (:func:`find_gap_start`), then in a corridor around the gap, wide enough for its start
+    (:func:`follow_gap`)."""
+    v, u, su, sv, size_px = band.v, band.u, band.su, band.sv, band.size_px
     start_row = int(np.argmin(np.abs(v - v_start)))
     step_px = (su, sv)
     last = min(len(v), start_row + _start_rows(size_px, step_px))
-    # find_gap_start on share(rgb[start_row:last]), with the shares computed where the
-    # search looks (the same values).
     start = _gap_start(
         _NO_Q,
         rgb[start_row:last],
@@ -818,14 +866,12 @@ def crotch_from_image(
         step_px,
     )
     if start is None:
-        return empty
+        return _EMPTY
     k, a, b = start
     first = start_row + k
     half_cols = max(round(CORRIDOR_FRAC * size_px / su), (b - a + 1) // 2 + 4)
     mid = (a + b) // 2
     j0, j1 = max(mid - half_cols, 0), min(mid + half_cols + 1, len(u))
-    # follow_gap on share(rgb[first:, j0:j1]), with the shares computed where the trace
-    # looks (the same values).
     n, widths, centres = _follow_kernel(
         np.zeros((0, 0), np.float32),
         rgb[first:],

@@ -344,7 +344,7 @@ def _skeleton_graph(
             )
         )
     # All edge paths mapped, measured and converted to tuples at once (one numpy call each
-    # instead of several per edge: the paths are short and the calls' overhead dominated).
+    # instead of several per edge: the paths are short, so the calls' overhead dominates).
     ends = []
     oriented = []
     for a, b, _k, d in edge_list(g):

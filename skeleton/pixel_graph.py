@@ -283,8 +283,8 @@ def _pixel_neighbours(
     sk: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """Skeleton pixels in raster order (``ys``, ``xs``, as ``np.nonzero``), the indices of
-    each one's 8 neighbours in :data:`_OFFSETS` order (-1 = none) and their count
-    (compiled: it was eight gathers over a padded index image)."""
+    each one's 8 neighbours in :data:`_OFFSETS` order (-1 = none) and their count, in one
+    compiled raster pass (in numpy: eight gathers over a padded index image)."""
     h, w = sk.shape
     index = np.full((h + 2, w + 2), -1, dtype=np.int64)
     n = 0

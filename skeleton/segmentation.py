@@ -560,9 +560,9 @@ def _refine_tail(
     out: np.ndarray,
 ) -> None:
     """The per-pixel decision of :func:`_refine_boundary` in one compiled pass (float32, the
-    arithmetic of the numpy version): each band pixel with garment and surface around it goes
-    to the nearer of their mean distances. Only where the garment is locally uniform compared
-    to its contrast with the surface: on a striped or printed garment the local mean is no
+    arithmetic numpy does on the dense maps): each band pixel with garment and surface around
+    it goes to the nearer of their mean distances. Only where the garment is locally uniform
+    compared to its contrast with the surface: on a striped or printed garment the local mean is no
     garment colour at all, and a stripe near the surface's colour would be cut out of the
     outline; ``keep`` pixels stay garment."""
     one = np.float32(1.0)
@@ -948,7 +948,7 @@ def _coverage_tail(
     cov: np.ndarray,
 ) -> None:
     """The per-pixel part of :func:`_coverage` in one compiled pass, with the float32
-    arithmetic the dense numpy maps had (garment level ``g``, its variance, surface level
+    arithmetic numpy does on the dense maps (garment level ``g``, its variance, surface level
     ``b``, the uniformity test and the blend fraction), written into ``cov`` where it holds:
     on every garment pixel (the filled top of a gap lies deep inside the mask, its distance
     well below the garment's) and the ring just outside the outline."""

@@ -170,25 +170,73 @@ def generate_garment(
     noise_sigma:
         Standard deviation of the sensor noise [grey levels] (default uniform 1-4).
     """
+    # Longer than the stages it calls only by its parameters' documentation.
     w, h = _check_image_size(image_size)
-    if pattern is None:
-        pattern_name = PATTERNS[int(rng.integers(len(PATTERNS)))]
-    elif pattern in PATTERNS:
-        pattern_name = str(pattern)
-    else:
-        raise InputError(f"unknown pattern {pattern!r}; valid: {', '.join(PATTERNS)}")
-    if background is None:
-        background_name = BACKGROUNDS[int(rng.integers(len(BACKGROUNDS)))]
-    elif background in BACKGROUNDS:
-        background_name = str(background)
-    else:
-        raise InputError(f"unknown background {background!r}; valid: {', '.join(BACKGROUNDS)}")
+    pattern_name = _choose(rng, pattern, PATTERNS, "pattern")
+    background_name = _choose(rng, background, BACKGROUNDS, "background")
     if size_scale is None:
         size_scale = float(rng.uniform(0.7, 1.15))
     shape = garment_shape(garment_class, rng, size_scale=size_scale)
-
     if rotation_deg is None:
         rotation_deg = float(rng.uniform(-ROTATION_RANGE_DEG, ROTATION_RANGE_DEG))
+    scale_px_per_m, centre_xy = _fit_in_image(
+        rng, shape, (w, h), rotation_deg, scale_px_per_m=scale_px_per_m, centre_xy=centre_xy
+    )
+    outline_xy, parts_xy = place_shape_in_image(
+        shape, centre_xy=centre_xy, rotation_deg=rotation_deg, scale_px_per_m=scale_px_per_m
+    )
+    mask, alpha_u8 = _rasterise(outline_xy, w, h)
+    bg_low, bg_palette, colour, background_name = _surface_and_colour(
+        rng, (w, h), background_name, colour_rgb, redraw_surface=background is None
+    )
+    img = _lay_garment(
+        rng,
+        bg_low,
+        bg_palette,
+        (w, h),
+        pattern_name,
+        colour,
+        alpha_u8,
+        _GarmentPlacement(outline_xy, parts_xy, centre_xy, rotation_deg, scale_px_per_m),
+    )
+    image_rgb = _photograph(rng, img, alpha_u8, shadow=shadow, blur=blur, noise_sigma=noise_sigma)
+    return SyntheticGarment(
+        image_rgb=image_rgb,
+        mask=mask,
+        parts_xy=parts_xy,
+        outline_xy=outline_xy,
+        shape=shape,
+        garment_class=GarmentClass(garment_class),
+        rotation_deg=float(rotation_deg),
+        scale_px_per_m=float(scale_px_per_m),
+        centre_xy=(float(centre_xy[0]), float(centre_xy[1])),
+        pattern=pattern_name,
+        background=background_name,
+    )
+
+
+# -- the stages of a scene ------------------------------------------------------------------
+def _choose(rng: np.random.Generator, value: str | None, valid: tuple[str, ...], what: str) -> str:
+    """``value`` when it is one of ``valid``, a random one of them when it is ``None``."""
+    if value is None:
+        return valid[int(rng.integers(len(valid)))]
+    if value in valid:
+        return str(value)
+    raise InputError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
+
+
+def _fit_in_image(
+    rng: np.random.Generator,
+    shape: GarmentShape,
+    size: tuple[int, int],
+    rotation_deg: float,
+    *,
+    scale_px_per_m: float | None,
+    centre_xy: XY | None,
+) -> tuple[float, XY]:
+    """The image scale [px/m] and the garment's centre [px], each drawn when ``None``: the
+    garment spans 45-85 % of what fits in the image, fully inside it with a margin."""
+    w, h = size
     margin = MARGIN_FRAC * min(w, h)
     # Extent of the rotated shape at 1 px/m, to fit it into the image.
     unit_outline, _ = place_shape_in_image(
@@ -210,47 +258,96 @@ def generate_garment(
             float(rng.uniform(y_min, y_max)) if y_max > y_min else h / 2 - (lo_px[1] + hi_px[1]) / 2
         )
         centre_xy = (cx, cy)
-    outline_xy, parts_xy = place_shape_in_image(
-        shape, centre_xy=centre_xy, rotation_deg=rotation_deg, scale_px_per_m=scale_px_per_m
-    )
+    return scale_px_per_m, centre_xy
 
-    # -- masks: exact (8-connected fill, sub-pixel vertices) and anti-aliased alpha ---------
+
+def _rasterise(outline_xy: np.ndarray, w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+    """The garment's exact mask (8-connected fill, sub-pixel vertices; bool) and its
+    anti-aliased alpha (uint8)."""
     shift = 4
     pts = [np.round(outline_xy * (1 << shift)).astype(np.int32).reshape(-1, 1, 2)]
     mask_u8 = np.zeros((h, w), np.uint8)
     cv2.fillPoly(mask_u8, pts, 255, lineType=cv2.LINE_8, shift=shift)
     alpha_u8 = np.zeros((h, w), np.uint8)
     cv2.fillPoly(alpha_u8, pts, 255, lineType=cv2.LINE_AA, shift=shift)
-    mask = mask_u8 > 0
+    return mask_u8 > 0, alpha_u8
 
-    # -- scene -----------------------------------------------------------------------------
-    # Strategy: textures and the garment's appearance are painted at half resolution on large
-    # images and upscaled (they are smooth at the pixel scale anyway); only the alpha edge,
-    # the lighting multiply and the sensor noise are full resolution. The garment is painted
-    # only inside its bounding box.
+
+def _paint_factor(w: int, h: int) -> tuple[int, int, int]:
+    """``(f, wl, hl)``: textures, the garment's look and the lighting are painted at
+    ``1 / f`` of the resolution, ``wl`` x ``hl`` px (they are smooth at the pixel scale;
+    large images take half resolution, then are upscaled)."""
     f = 2 if w * h > 120_000 else 1
-    wl, hl = -(-w // f), -(-h // f)
+    return f, -(-w // f), -(-h // f)
+
+
+def _surface_and_colour(
+    rng: np.random.Generator,
+    size: tuple[int, int],
+    background_name: str,
+    colour_rgb: tuple[int, int, int] | None,
+    *,
+    redraw_surface: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """The surface painted at the paint resolution, its palette (Lab), the garment's main
+    colour (float32 RGB; drawn to contrast with the surface when ``colour_rgb`` is ``None``)
+    and the surface's name.
+
+    A given colour on a random surface (``redraw_surface``): like a person laying a white
+    shirt on a dark table, the surface is redrawn (a few times) when it would camouflage the
+    garment."""
     if colour_rgb is not None:
         colour = np.clip(np.asarray(colour_rgb, dtype=np.float32), 0, 255)
         if colour.shape != (3,):
             raise InputError(f"colour_rgb must be three numbers 0-255, got {colour_rgb!r}")
+    _f, wl, hl = _paint_factor(*size)
     bg_low = _BACKGROUND_PAINTERS[background_name](rng, wl, hl)
     bg_palette = _palette_lab(bg_low)
     if colour_rgb is None:
-        colour = _contrasting_colour(rng, bg_palette)
-    elif background is None:
-        # A given colour on a random surface: like a person laying a white shirt on a dark
-        # table, redraw the surface (a few times) when it would camouflage the garment.
+        return bg_low, bg_palette, _contrasting_colour(rng, bg_palette), background_name
+    if redraw_surface:
         for _ in range(8):
             if _contrast_lab(colour, bg_palette) >= MIN_CONTRAST_LAB:
                 break
             background_name = BACKGROUNDS[int(rng.integers(len(BACKGROUNDS)))]
             bg_low = _BACKGROUND_PAINTERS[background_name](rng, wl, hl)
             bg_palette = _palette_lab(bg_low)
-    img = cv2.resize(bg_low, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else bg_low
+    return bg_low, bg_palette, colour, background_name
 
-    x0, y0 = np.floor(outline_xy.min(axis=0)).astype(int) - 1
-    x1, y1 = np.ceil(outline_xy.max(axis=0)).astype(int) + 2
+
+@dataclass(frozen=True)
+class _GarmentPlacement:
+    """Where the garment lies: outline and parts [px], centre [px], rotation [deg] and scale
+    [px/m] (as drawn by :func:`generate_garment`)."""
+
+    outline_xy: np.ndarray
+    parts_xy: dict[str, XY]
+    centre_xy: XY
+    rotation_deg: float
+    scale_px_per_m: float
+
+
+def _lay_garment(
+    rng: np.random.Generator,
+    bg_low: np.ndarray,
+    bg_palette: np.ndarray,
+    size: tuple[int, int],
+    pattern_name: str,
+    colour: np.ndarray,
+    alpha_u8: np.ndarray,
+    at: _GarmentPlacement,
+) -> np.ndarray:
+    """The full-resolution float32 RGB scene: the surface with the garment on it, blended by
+    ``alpha_u8``.
+
+    Strategy: the garment's appearance is painted at the paint resolution
+    (:func:`_paint_factor`) only inside its bounding box and upscaled; only the alpha edge is
+    full resolution."""
+    w, h = size
+    f, _wl, _hl = _paint_factor(w, h)
+    img = cv2.resize(bg_low, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else bg_low
+    x0, y0 = np.floor(at.outline_xy.min(axis=0)).astype(int) - 1
+    x1, y1 = np.ceil(at.outline_xy.max(axis=0)).astype(int) + 2
     x0, y0, x1, y1 = max(0, x0), max(0, y0), min(w, x1), min(h, y1)
     if x1 > x0 and y1 > y0:
         lx0, ly0 = x0 // f, y0 // f
@@ -261,10 +358,10 @@ def generate_garment(
             pattern_name,
             colour,
             bg_palette,
-            np.asarray(centre_xy, dtype=float),
-            parts_xy,
-            rotation_deg,
-            scale_px_per_m,
+            np.asarray(at.centre_xy, dtype=float),
+            at.parts_xy,
+            at.rotation_deg,
+            at.scale_px_per_m,
         )
         if f > 1:
             look = cv2.resize(look_low, ((lx1 - lx0) * f, (ly1 - ly0) * f))
@@ -274,7 +371,23 @@ def generate_garment(
         a = (alpha_u8[y0:y1, x0:x1].astype(np.float32) * np.float32(1 / 255))[..., None]
         crop = img[y0:y1, x0:x1]
         crop += (look - crop) * a
+    return img
 
+
+def _photograph(
+    rng: np.random.Generator,
+    img: np.ndarray,
+    alpha_u8: np.ndarray,
+    *,
+    shadow: bool | None,
+    blur: bool | None,
+    noise_sigma: float | None,
+) -> np.ndarray:
+    """The scene ``img`` (float32 RGB, edited) as a camera sees it (uint8): uneven light, a
+    soft drop shadow around the garment, sensor noise and a slight blur (each drawn when
+    ``None``, see :func:`generate_garment`)."""
+    h, w = img.shape[:2]
+    f, wl, hl = _paint_factor(w, h)
     light_low = _lighting(rng, wl, hl)
     if shadow is None:
         shadow = bool(rng.random() < 0.7)
@@ -303,22 +416,10 @@ def generate_garment(
     if blur is None:
         blur = bool(rng.random() < 0.3)
     np.clip(img, 0, 255, out=img)
-    image_rgb = img.astype(np.uint8)
+    image_rgb: np.ndarray = img.astype(np.uint8)
     if blur:
         image_rgb = cv2.GaussianBlur(image_rgb, (0, 0), float(rng.uniform(0.5, 1.0)))
-    return SyntheticGarment(
-        image_rgb=image_rgb,
-        mask=mask,
-        parts_xy=parts_xy,
-        outline_xy=outline_xy,
-        shape=shape,
-        garment_class=GarmentClass(garment_class),
-        rotation_deg=float(rotation_deg),
-        scale_px_per_m=float(scale_px_per_m),
-        centre_xy=(float(centre_xy[0]), float(centre_xy[1])),
-        pattern=pattern_name,
-        background=background_name,
-    )
+    return image_rgb
 
 
 # -- helpers -------------------------------------------------------------------------------

@@ -258,7 +258,7 @@ def test_blend_model_pairs_each_garment_colour_with_every_surface_colour_then_ea
 
 
 def _gap_apex_numpy(v: np.ndarray, width_px: np.ndarray) -> float | None:
-    """gap_apex as it was written in numpy (the reference of the compiled row selection)."""
+    """gap_apex in numpy (the reference of the compiled row selection)."""
     from skeleton.leg_gap import (
         FIT_DEPTH_FRAC,
         FIT_MIN_WIDTH_PX,

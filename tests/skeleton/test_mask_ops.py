@@ -108,7 +108,7 @@ def test_component_stats_of_a_given_label_image() -> None:
 
 
 def _reference_pick(u8: np.ndarray) -> tuple[np.ndarray, int]:
-    """The numpy scoring the compiled pick replaced."""
+    """The reference: the same scoring in numpy on OpenCV's component statistics."""
     h, w = u8.shape
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(u8, connectivity=8)
     if n <= 1:

@@ -93,7 +93,7 @@ def test_class_is_inferred_right_on_at_least_80_percent_of_the_photos(
     real_photos_dir: Path,
 ) -> None:
     # The rule is set on generated garments only; the photos measure how it generalises
-    # (50/61 when this floor was set, every class at least 8/11).
+    # (measured 50/61, every class at least 8/11: the floor leaves a margin of a photo).
     rows = [r for r in _rows(real_photos_dir) if r["class"] in _CLASS_OF]
     right: dict[str, list[bool]] = {}
     for r in rows:

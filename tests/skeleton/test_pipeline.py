@@ -90,8 +90,8 @@ def test_load_image_names_the_missing_or_undecodable_file(tmp_path: Path) -> Non
 def test_a_far_away_speck_in_the_given_mask_changes_neither_the_skeleton_nor_its_resolution() -> (
     None
 ):
-    # Regression guard for the low-resolution largest-blob step: a speck far from the
-    # garment stretches the crop's box; the crop is then redone from the largest blob.
+    # The largest-blob step runs at the low resolution: a speck far from the garment
+    # stretches the crop's box, and the crop must then be redone from the largest blob.
     gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(3))
     clean = extract_skeleton(gm.image_rgb, mask=gm.mask, garment_class=GarmentClass.TROUSERS)
     specked = gm.mask.copy()
@@ -140,9 +140,9 @@ def test_segment_side_is_validated() -> None:
         (GarmentClass.SHORT_SLEEVE_TOP, 10),
         (GarmentClass.LONG_SLEEVE_TOP, 10),
         (GarmentClass.SKIRT, 11),
-        # Measured on seeds 5000-5049: trousers 47/50, shorts 50/50 since the crotch is read
-        # from the photo at full resolution (skeleton.leg_gap; 24/50 and 29/50 before, 6/50
-        # and 19/50 before the leg gap was kept open); on these 12 seeds 12 and 12.
+        # Measured on seeds 5000-5049: trousers 47/50, shorts 50/50 with the crotch read
+        # from the photo at full resolution (skeleton.leg_gap; 24/50 and 29/50 from the
+        # working-resolution coverage alone); on these 12 seeds 12 and 12.
         (GarmentClass.TROUSERS, 11),
         (GarmentClass.SHORTS, 11),
     ],

@@ -119,8 +119,9 @@ def test_garment_touching_the_image_border_is_still_found() -> None:
 
 
 def test_two_tone_garment_with_one_half_near_the_surface_colour_is_kept_whole() -> None:
-    # Regression: a black-and-white shirt on a beige table lost its white half, because the
-    # black half raised the (Otsu-derived) threshold above the white half's contrast.
+    # A black-and-white shirt on a beige table: the black half raises the (Otsu-derived)
+    # threshold above the white half's contrast, and the white half must be kept all the
+    # same (it is connected to the strongly different black half: hysteresis).
     rng = np.random.default_rng(10)
     img = _noisy_background(rng, rgb=(205, 190, 170))
     truth = _rect_mask()
@@ -133,9 +134,9 @@ def test_two_tone_garment_with_one_half_near_the_surface_colour_is_kept_whole() 
 
 
 def test_bright_spot_of_light_next_to_the_garment_stays_background() -> None:
-    # Regression: a lamp's bright spot on a bed sheet, brighter than anything at the border
-    # and touching the garment, was taken for part of the garment (lightness gets a wider
-    # floor of spread than colour in the background model).
+    # A lamp's bright spot on a bed sheet, brighter than anything at the border and touching
+    # the garment, must not pass for part of the garment (lightness gets a wider floor of
+    # spread than colour in the background model).
     rng = np.random.default_rng(12)
     h, w = 240, 320
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
@@ -328,9 +329,9 @@ def test_generated_garments_iou_over_many_seeds() -> None:
 def test_black_skirt_reaching_the_top_border_comes_out_whole(
     real_photos_dir: Path, max_side_px: int
 ) -> None:
-    # Regression: the skirt's colour and its blends with the white sheet formed border
-    # clusters where the waistband touches the top edge; dropping only the skirt's own cluster
-    # left the blends to swallow most of the skirt (at 128 px: 9% of the image, not 60%).
+    # The skirt's colour and its blends with the white sheet form border clusters where the
+    # waistband touches the top edge; dropping only the skirt's own cluster would leave the
+    # blends to swallow most of the skirt (at 128 px: 9% of the image, not 60%).
     path = real_photos_dir / "skirt" / "cds_ea6195ca-94fd-4ffa-b133-81f56df1d446.jpg"
     if not path.is_file():
         pytest.skip(f"{path} not found")
@@ -396,7 +397,8 @@ def test_a_narrow_gap_between_striped_legs_stays_surface() -> None:
 @pytest.mark.parametrize("cls", [GarmentClass.TROUSERS, GarmentClass.SHORTS])
 def test_generated_leg_gaps_stay_mostly_surface(cls: GarmentClass) -> None:
     # Measured on seeds 5000-5049 at 224 px: median filled share 0.06 (trousers) and 0.09
-    # (shorts); before the texture cue and the hole filling were fixed, 0.36 and 0.38.
+    # (shorts); a texture cue that fills narrow strips or a hole filling that fills open gaps
+    # gives 0.36 and 0.38.
     fills = []
     for seed in range(5000, 5008):
         gm = generate_garment(cls, np.random.default_rng(seed))
