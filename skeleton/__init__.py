@@ -5,3 +5,8 @@ graph whose nodes are the candidate pick and place points. ``skeleton`` is the b
 foldtree: the root exception and the garment classes live here because every other package
 depends on them.
 """
+
+from skeleton.kernel_cache import configure_numba_cache
+
+# Before any module of the package defines a numba kernel (see skeleton.kernel_cache).
+configure_numba_cache()

@@ -1,11 +1,12 @@
 """Compile (or load from the cache) the skeleton's numba kernels before they are needed.
 
 Why: the pipeline's loops are numba kernels with ``cache=True``. On the first run of a fresh
-checkout numba compiles them, which takes 35-45 s in all here; later runs load them from
-``skeleton/__pycache__`` in well under a second. Compiling lazily would put that minute inside
-the first skeleton extraction, where it looks like a hang and trips deadlines (a behaviour
-tree's worker, a test's timeout, a headset waiting for the skeleton). :func:`compile_kernels`
-pays it up front, where the caller can say so.
+checkout numba compiles them, which takes 35-45 s in all here; later runs load them from the
+cache (``skeleton/__pycache__``, or a per-user directory: :mod:`skeleton.kernel_cache`) in well
+under a second. Compiling lazily would put that minute inside the first skeleton extraction,
+where it looks like a hang and trips deadlines (a behaviour tree's worker, a test's timeout, a
+headset waiting for the skeleton). :func:`compile_kernels` pays it up front, where the caller
+can say so.
 """
 
 from __future__ import annotations
