@@ -63,6 +63,16 @@ def _kernels_cached() -> bool:
     return any(next(r.rglob("*.nbi"), None) is not None for r in roots if r.is_dir())
 
 
+def _kernel_cache_dir() -> str:
+    """Where numba caches the kernels: NUMBA_CACHE_DIR when set (skeleton sets it to a
+    per-user directory when the package folder is read-only), else next to the sources."""
+    import skeleton
+
+    return os.environ.get("NUMBA_CACHE_DIR") or str(
+        Path(skeleton.__file__).resolve().parent / "__pycache__"
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -74,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # a hang and trips the deadlines of whatever waits for the skeleton.
         print(
             "foldtree: first run of this checkout: compiling the skeleton's kernels once "
-            "(under a minute; cached in skeleton/__pycache__)",
+            f"(under a minute; cached in {_kernel_cache_dir()})",
             file=sys.stderr,
         )
         from skeleton.warmup import compile_kernels
