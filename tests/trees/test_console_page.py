@@ -136,18 +136,26 @@ def key(driver: Any, keys: str) -> None:
     ActionChains(driver).send_keys(keys).perform()
 
 
-def click_node(driver: Any, node_id: int) -> None:
-    """Click on skeleton node ``node_id`` where the page draws it."""
-    from selenium.webdriver.common.action_chains import ActionChains
-
-    canvas = driver.find_element("id", "scene")
+def node_offset(driver: Any, node_id: int) -> tuple[int, int]:
+    """Where the page draws node ``node_id``, from the canvas centre [screen px] (Selenium's
+    offsets are from an element's centre)."""
     dx, dy = driver.execute_script(
         "const xy = consoleUI.scene.nodeClientXY(arguments[0]);"
         "const r = document.getElementById('scene').getBoundingClientRect();"
         "return [xy[0] - (r.left + r.width / 2), xy[1] - (r.top + r.height / 2)];",
         node_id,
     )
-    ActionChains(driver).move_to_element_with_offset(canvas, round(dx), round(dy)).click().perform()
+    return round(dx), round(dy)
+
+
+def click_node(driver: Any, node_id: int) -> None:
+    """Click on skeleton node ``node_id`` where the page draws it."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    canvas = driver.find_element("id", "scene")
+    ActionChains(driver).move_to_element_with_offset(
+        canvas, *node_offset(driver, node_id)
+    ).click().perform()
 
 
 def drag_node(driver: Any, node_id: int, dx: int, dy: int) -> None:
@@ -155,13 +163,7 @@ def drag_node(driver: Any, node_id: int, dx: int, dy: int) -> None:
     from selenium.webdriver.common.action_chains import ActionChains
 
     canvas = driver.find_element("id", "scene")
-    x, y = driver.execute_script(
-        "const xy = consoleUI.scene.nodeClientXY(arguments[0]);"
-        "const r = document.getElementById('scene').getBoundingClientRect();"
-        "return [xy[0] - (r.left + r.width / 2), xy[1] - (r.top + r.height / 2)];",
-        node_id,
-    )
-    chain = ActionChains(driver).move_to_element_with_offset(canvas, round(x), round(y))
+    chain = ActionChains(driver).move_to_element_with_offset(canvas, *node_offset(driver, node_id))
     chain.click_and_hold().move_by_offset(dx // 2, dy // 2).move_by_offset(
         dx - dx // 2, dy - dy // 2
     )
