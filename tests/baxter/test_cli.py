@@ -98,7 +98,7 @@ def test_node_id_not_in_the_skeleton_lists_the_valid_ids(
 
 @pytest.mark.parametrize(
     ("text", "expected"),
-    [("1:3", (1, 3, None)), ("0:2:0.15", (0, 2, 0.15)), (" 4:1:0 ", (4, 1, 0.0))],
+    [("1:3", (1, 3, None)), ("0:2:0.15", (0, 2, 0.15)), (" 4:1:0.5 ", (4, 1, 0.5))],
 )
 def test_parse_action_reads_pick_place_and_height(
     text: str, expected: tuple[int, int, float | None]
@@ -106,7 +106,7 @@ def test_parse_action_reads_pick_place_and_height(
     assert parse_action(text) == expected
 
 
-@pytest.mark.parametrize("text", ["1:1", "1:2:-0.1", "1:2:nan", "1:2:3:4", ""])
+@pytest.mark.parametrize("text", ["1:1", "1:2:-0.1", "1:2:0", "1:2:0.51", "1:2:nan", "1:2:3:4", ""])
 def test_parse_action_rejects_malformed_actions(text: str) -> None:
     with pytest.raises(InputError, match="--action"):
         parse_action(text)
@@ -115,7 +115,7 @@ def test_parse_action_rejects_malformed_actions(text: str) -> None:
 def test_unwritable_out_directory_is_a_bad_input_not_a_traceback(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # Regression: `--out /proc/nope` ended in a FileNotFoundError traceback (exit 1).
+    # An output path under a regular file cannot be created: that is the user's input.
     blocker = tmp_path / "file"
     blocker.write_text("")
     code = main(["sim", "fold", "--garment", "skirt", "--out", str(blocker / "sub")])
