@@ -124,3 +124,160 @@ class ExecutionBackend(Protocol):
         ...
 
     def close(self) -> None: ...
+
+
+# -- telemetry: what a backend reports of its robot while it works ------------------------------
+
+#: The gripper closure a telemetry sample reports: 0 open, 1 closed.
+GripperClosure = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class JointStateSample:
+    """Both arms at ``stamp_s`` [s, the backend's clock]: ``positions_rad`` and
+    ``velocities_rad_s`` (14,) in :data:`ARM_JOINT_ORDER`, and each gripper's closure
+    (left, right; 0 open, 1 closed)."""
+
+    stamp_s: float
+    positions_rad: np.ndarray
+    velocities_rad_s: np.ndarray
+    gripper_closed: GripperClosure
+
+
+@dataclass(frozen=True)
+class TrajectoryStarted:
+    """``arm`` starts ``trajectory`` (a :class:`baxter.joint_trajectory.JointTrajectory`) at
+    ``stamp_s``; ``kind`` says what it is for (``fold``, ``park``, ``brake``)."""
+
+    stamp_s: float
+    arm: Arm
+    trajectory: object
+    kind: str
+
+
+@dataclass(frozen=True)
+class GripperCommanded:
+    stamp_s: float
+    arm: Arm
+    closed: bool
+
+
+@dataclass(frozen=True)
+class GraspReport:
+    """What a closing gripper took hold of: cloth vertices (``None`` where unknown, e.g. a
+    real robot) at the finger tips ``p_world_tip`` [m]."""
+
+    stamp_s: float
+    arm: Arm
+    grasped_vertices: int | None
+    p_world_tip: tuple[float, float, float] | None
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """An overhead image (H, W, 3) uint8 at ``stamp_s``; ``capture`` for an image the workflow
+    asked for (full size), ``stream`` for the frames taken during motions (possibly scaled
+    down, see :meth:`Telemetry.request_camera`)."""
+
+    stamp_s: float
+    image_rgb: np.ndarray
+    kind: Literal["capture", "stream"]
+
+
+@dataclass(frozen=True)
+class GarmentTruth:
+    """Simulation ground truth at ``stamp_s``: the garment's semantic parts and its cloth mesh
+    vertices (N, 3) in the world frame [m] (N = 0 where there is no mesh, the dry run)."""
+
+    stamp_s: float
+    parts_world: Mapping[str, tuple[float, float, float]]
+    vertices_world: np.ndarray
+
+
+TelemetryEvent = (
+    JointStateSample
+    | TrajectoryStarted
+    | GripperCommanded
+    | GraspReport
+    | CameraFrame
+    | GarmentTruth
+)
+TelemetryObserver = Callable[[TelemetryEvent], None]
+
+#: The order of :attr:`JointStateSample.positions_rad`: the left arm s0..w2, then the right.
+ARM_JOINT_ORDER: tuple[str, ...] = tuple(
+    f"{arm}_{j}" for arm in ("left", "right") for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
+)
+
+
+class Telemetry:
+    """Where a backend reports what its robot does, stamped on the backend's clock.
+
+    Why in the backend: only it knows the control rate, the joint states it commands or
+    reads, the trajectories it plans and what its gripper took hold of; a recorder or a live
+    ROS 2 view subscribes here and the workflow stays out of it. ``clock`` is the one clock of
+    every stamp: simulated time in a simulation (``simulated``), the system clock on a real
+    robot. Observers are called on the backend's threads and must return quickly (a recorder
+    queues). With no observer, a backend skips the work of reporting (:attr:`active`).
+    """
+
+    def __init__(self, clock: Callable[[], float], *, simulated: bool) -> None:
+        self._clock = clock
+        self.simulated = simulated
+        self._observers: list[TelemetryObserver] = []
+        self._lock = threading.Lock()
+        self._camera_period_s: float | None = None
+        self.camera_scale = 1.0
+        self._next_frame_s = -math.inf
+
+    def now_s(self) -> float:
+        return float(self._clock())
+
+    @property
+    def active(self) -> bool:
+        return bool(self._observers)
+
+    def subscribe(self, observer: TelemetryObserver) -> Callable[[], None]:
+        """Add ``observer``; returns the function that removes it again."""
+        with self._lock:
+            self._observers = [*self._observers, observer]
+
+        def unsubscribe() -> None:
+            with self._lock:
+                self._observers = [o for o in self._observers if o is not observer]
+
+        return unsubscribe
+
+    def emit(self, event: TelemetryEvent) -> None:
+        for observer in self._observers:
+            observer(event)
+
+    def request_camera(self, rate_hz: float | None, *, scale: float = 1.0) -> None:
+        """Ask for :class:`CameraFrame` ``stream`` frames at ``rate_hz`` [Hz, on the clock]
+        during motions (``None``: none), ``scale`` times the camera's size (a simulation renders
+        them; a smaller image costs less)."""
+        if rate_hz is not None and not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise InputError(f"camera rate must be > 0 Hz, got {rate_hz!r}")
+        if not 0 < scale <= 1:
+            raise InputError(f"camera scale must be in (0, 1], got {scale!r}")
+        self._camera_period_s = None if rate_hz is None else 1.0 / rate_hz
+        self.camera_scale = float(scale)
+        self._next_frame_s = -math.inf
+
+    def camera_frame_due(self, stamp_s: float) -> bool:
+        """Whether a stream frame is due at ``stamp_s`` (then the next one is one period on)."""
+        period = self._camera_period_s
+        if period is None or not self._observers or stamp_s < self._next_frame_s:
+            return False
+        # the schedule keeps the rate (a late frame does not push the ones after it) unless it
+        # fell a whole period behind (between motions), when it starts again from now
+        behind = stamp_s - self._next_frame_s > period
+        self._next_frame_s = stamp_s + period if behind else self._next_frame_s + period
+        return True
+
+
+class TelemetrySource(Protocol):
+    """A backend that reports through a :class:`Telemetry` (all of ours do)."""
+
+    @property
+    def telemetry(self) -> Telemetry: ...

@@ -28,11 +28,18 @@ import numpy as np
 from baxter.backend import (
     LAY_CENTRE_JITTER_M,
     LAY_YAW_JITTER_DEG,
+    CameraFrame,
     FoldRequest,
     FoldResult,
     GarmentLayout,
+    GarmentTruth,
+    GripperCommanded,
+    JointStateSample,
     ProgressCallback,
+    Telemetry,
+    TrajectoryStarted,
 )
+from baxter.joint_trajectory import JointTrajectory
 from skeleton.camera import CameraModel
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.graph import XY
@@ -87,6 +94,12 @@ class DryRunBackend:
         self._overlay: np.ndarray | None = None
         self._q: np.ndarray | None = None  # (14,) joints: left arm s0..w2, then right arm
         self.folds_planned = 0
+        self._parts_px: dict[str, XY] = {}
+        self._gripper_closed = [0.0, 0.0]  # left, right
+        # the rehearsal's simulated time [s]: each walked trajectory advances it by its duration
+        self._sim_time_s = 0.0
+        #: what the rehearsal reports, on its simulated clock (:class:`~baxter.backend.Telemetry`)
+        self.telemetry = Telemetry(lambda: self._sim_time_s, simulated=True)
 
     # -- the stage side (laying garments) ---------------------------------------------------
     def scale_px_per_m(self) -> float:
@@ -134,6 +147,7 @@ class DryRunBackend:
         with self._lock:
             self._image = scene.image_rgb.copy()
             self._overlay = scene.image_rgb.copy()
+            self._parts_px = dict(scene.parts_xy)
         return dict(scene.parts_xy)
 
     # -- ExecutionBackend ---------------------------------------------------------------------
@@ -144,7 +158,10 @@ class DryRunBackend:
         with self._lock:
             if self._overlay is None:
                 raise FoldtreeError("dry run: no garment has been laid yet (lay_garment first)")
-            return self._overlay.copy()
+            image = self._overlay.copy()
+        if self.telemetry.active:
+            self._report_capture(image)
+        return image
 
     def execute_fold(
         self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
@@ -167,10 +184,16 @@ class DryRunBackend:
         t_prev = 0.0
         stopped_at: float | None = None
         last_phase = ""
+        t_start = self._sim_time_s
+        if self.telemetry.active:
+            self.telemetry.emit(TrajectoryStarted(t_start, plan.arm, traj, "fold"))
         for i, t in enumerate(times):
             if stop.is_set():
                 stopped_at = float(t)
                 break
+            self._sim_time_s = t_start + float(t)
+            if self.telemetry.active:
+                self._report_sample(plan.arm, traj, i)
             phase = traj.phase_at(float(t))
             if phase != last_phase or i % 10 == 0:
                 progress(phase, float(t) / duration if duration > 0 else 1.0)
@@ -181,6 +204,7 @@ class DryRunBackend:
         arm_slice = slice(0, 7) if plan.arm == "left" else slice(7, 14)
         k = len(times) - 1 if stopped_at is None else int(np.searchsorted(times, stopped_at))
         q[arm_slice] = np.asarray(traj.positions[min(k, len(times) - 1)])
+        self._sim_time_s = t_start + (duration if stopped_at is None else stopped_at)
         if stopped_at is not None:
             progress("stopped", stopped_at / duration if duration > 0 else 0.0)
             return plan.result(completed=False, duration_s=stopped_at)
@@ -191,6 +215,53 @@ class DryRunBackend:
     def close(self) -> None:
         with self._lock:
             self._image = self._overlay = None
+
+    # -- telemetry ------------------------------------------------------------------------------
+    def _report_sample(self, arm: str, traj: JointTrajectory, i: int) -> None:
+        """Sample ``i`` of ``traj`` is reached (the clock is at it): its gripper events, the
+        joint state of both arms, and a stream frame when one is due."""
+        side = 0 if arm == "left" else 1
+        t_prev = float(traj.times_s[i - 1]) if i > 0 else -1.0
+        now = self._sim_time_s
+        for event in traj.gripper_events:
+            if t_prev < event.time_s <= float(traj.times_s[i]):
+                shut = event.command == "close"
+                self._gripper_closed[side] = 1.0 if shut else 0.0
+                self.telemetry.emit(GripperCommanded(now, "left" if side == 0 else "right", shut))
+        q = np.array(self._q if self._q is not None else np.zeros(14), dtype=float)
+        v = np.zeros(14)
+        q[7 * side : 7 * side + 7] = traj.positions[i]
+        v[7 * side : 7 * side + 7] = traj.velocities[i]
+        closed = (self._gripper_closed[0], self._gripper_closed[1])
+        self.telemetry.emit(JointStateSample(now, q, v, closed))
+        if self.telemetry.camera_frame_due(now):
+            with self._lock:
+                image = None if self._overlay is None else self._overlay.copy()
+            if image is not None:
+                self.telemetry.emit(CameraFrame(now, self._scaled(image), "stream"))
+
+    def _scaled(self, image: np.ndarray) -> np.ndarray:
+        k = self.telemetry.camera_scale
+        if k >= 1:
+            return image
+        h, w = image.shape[:2]
+        size = (max(16, round(w * k)), max(16, round(h * k)))
+        return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+
+    def _report_capture(self, image: np.ndarray) -> None:
+        """A capture: the joints at rest, the image, and where the garment's parts lie."""
+        from baxter.sim_scene import park_q
+
+        now = self._sim_time_s
+        q = self._q if self._q is not None else np.concatenate([park_q("left"), park_q("right")])
+        closed = (self._gripper_closed[0], self._gripper_closed[1])
+        self.telemetry.emit(JointStateSample(now, np.array(q, dtype=float), np.zeros(14), closed))
+        self.telemetry.emit(CameraFrame(now, image, "capture"))
+        with self._lock:
+            parts = dict(self._parts_px)
+        cam = self._camera
+        truth = {name: cam.pixel_to_table(xy) for name, xy in parts.items()}
+        self.telemetry.emit(GarmentTruth(now, truth, np.zeros((0, 3))))
 
     # -- the drawing of executed folds ----------------------------------------------------------
     def _draw_fold(self, request: FoldRequest) -> None:

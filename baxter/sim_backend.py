@@ -41,10 +41,12 @@ from baxter.backend import (
     FoldResult,
     GarmentLayout,
     ProgressCallback,
+    Telemetry,
 )
 from baxter.cloth import Cloth, ClothParams, garment_to_world, triangulate_outline
 from baxter.cloth_texture import fabric_texture, parse_pattern, second_colour
 from baxter.sim_scene import SceneConfig, SimScene, park_q
+from baxter.sim_telemetry import SimReporter
 from skeleton.camera import CameraModel
 from skeleton.errors import InputError
 
@@ -245,6 +247,8 @@ class PyBulletBackend:
         #: the braking motion of the last stop (for inspection), None before any stop
         self.last_brake: JointTrajectory | None = None
         self.grasped_vertices = 0
+        #: what the workcell reports (joint states, trajectories, grippers, frames, truth)
+        self.reporter = SimReporter(self.scene)
         self._lock = threading.RLock()
 
     # -- ExecutionBackend -----------------------------------------------------------------------
@@ -255,7 +259,14 @@ class PyBulletBackend:
     def capture_image(self) -> np.ndarray:
         """The overhead camera's current RGB image (H, W, 3) uint8."""
         with self._lock:
-            return self.scene.render()
+            image = self.scene.render()
+            self.reporter.captured(image, self.cloth)
+            return image
+
+    @property
+    def telemetry(self) -> Telemetry:
+        """:class:`~baxter.backend.TelemetrySource`: stamped on the simulation's clock."""
+        return self.reporter.telemetry
 
     def close(self) -> None:
         with self._lock:
@@ -298,6 +309,7 @@ class PyBulletBackend:
                 if self.cloth is not None:
                     self.cloth.release()
                 self.scene.set_gripper(arm, closed=False)
+                self._report_gripper(arm, close=False)
                 return plan.result(completed=False, duration_s=t_stop + braked)
             if self.options.park_after_fold:
                 park = joint_move_trajectory(
@@ -388,6 +400,7 @@ class PyBulletBackend:
             for arm in ("left", "right"):
                 self.scene.set_arm_state(arm, park_q(arm))
                 self.scene.set_gripper(arm, closed=False)
+            self.reporter.opened_all()
             second = None if pattern_name == "plain" else second_colour(np.asarray(rgba[:3]))
             table = table_colour_for(
                 rgba,
@@ -511,6 +524,7 @@ class PyBulletBackend:
         pace = self.options.max_realtime_factor
         wall_start = time.monotonic()
         last_phase = ""
+        self.reporter.trajectory(arm, traj)
         for k in range(1, n_steps + 1):
             t = min(k * dt, duration)
             if pace is not None:
@@ -523,8 +537,10 @@ class PyBulletBackend:
             self.scene.set_arm_state(arm, q, v)
             while next_event < len(events) and events[next_event].time_s <= t + 1e-9:
                 self._gripper(arm, close=events[next_event].command == "close")
+                self._report_gripper(arm, close=events[next_event].command == "close")
                 next_event += 1
             self._step(1)
+            self.reporter.stepped(arm, v)
             if self.cloth is not None and k % check == 0:
                 self.cloth.check_stable(self.scene.sim_time_s)
             phase = traj.phase_at(t)
@@ -563,6 +579,11 @@ class PyBulletBackend:
             _log.info("grasped %d cloth vertices at %s", self.grasped_vertices, np.round(tip, 3))
         else:
             self.cloth.release()
+
+    def _report_gripper(self, arm: Arm, *, close: bool) -> None:
+        grasped = self.grasped_vertices if close and self.cloth is not None else None
+        tip = self.scene.gripper_position(arm)
+        self.reporter.gripper(arm, closed=close, grasped_vertices=grasped, p_world_tip=tip)
 
     def __enter__(self) -> PyBulletBackend:
         return self

@@ -327,12 +327,14 @@ class SimScene:
             self._p.stepSimulation(physicsClientId=self.client_id)
         self.sim_time_s += n * self.config.physics_dt_s
 
-    def render(self) -> np.ndarray:
-        """The overhead camera's RGB image (H, W, 3) uint8 (TinyRenderer, CPU)."""
+    def render(self, size_px: tuple[int, int] | None = None) -> np.ndarray:
+        """The overhead camera's RGB image (H, W, 3) uint8 (TinyRenderer, CPU); ``size_px``
+        (W, H) renders the same view smaller (its cost grows with the pixels)."""
         p, cam = self._p, self.camera
+        width, height = size_px if size_px is not None else (cam.width, cam.height)
         _, _, rgba, _, _ = p.getCameraImage(
-            cam.width,
-            cam.height,
+            width,
+            height,
             viewMatrix=view_matrix(cam),
             projectionMatrix=projection_matrix(cam),
             renderer=p.ER_TINY_RENDERER,
@@ -344,7 +346,7 @@ class SimScene:
             shadow=0,
             physicsClientId=self.client_id,
         )
-        img = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
+        img = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
         return np.ascontiguousarray(img[:, :, :3])
 
     def add_marker(

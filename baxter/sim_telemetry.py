@@ -1,0 +1,115 @@
+"""What the PyBullet workcell reports through its :class:`~baxter.backend.Telemetry`.
+
+Why a module of its own: the simulation backend calls these few hooks at the points where
+something happens (a physics step of a motion, a gripper event, a capture), and everything
+else about reporting (the joint order, the gripper closure, rendering the stream frames at
+their rate and size, the cloth's ground truth) stays here, out of the physics code.
+
+The clock is the simulation's: ``SimScene.sim_time_s`` [s], advanced by every physics step.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from baxter.backend import (
+    Arm,
+    CameraFrame,
+    GarmentTruth,
+    GraspReport,
+    GripperCommanded,
+    JointStateSample,
+    Telemetry,
+    TrajectoryStarted,
+)
+
+if TYPE_CHECKING:
+    from baxter.cloth import Cloth
+    from baxter.joint_trajectory import JointTrajectory
+    from baxter.sim_scene import SimScene
+
+
+def trajectory_kind(trajectory: JointTrajectory) -> str:
+    """``brake``, ``move`` (one phase: a park or retreat move) or ``fold``."""
+    labels = [span.label for span in trajectory.phases]
+    if labels and labels[0] == "brake":
+        return "brake"
+    return "move" if len(labels) <= 1 else "fold"
+
+
+class SimReporter:
+    """The telemetry of one simulated workcell (see the module docstring)."""
+
+    def __init__(self, scene: SimScene) -> None:
+        self._scene = scene
+        self.telemetry = Telemetry(lambda: scene.sim_time_s, simulated=True)
+        self._closed = {"left": 0.0, "right": 0.0}
+
+    def _joint_state(self, arm: Arm | None = None, v: np.ndarray | None = None) -> None:
+        scene = self._scene
+        velocities = np.zeros(14)
+        if arm is not None and v is not None:
+            velocities[slice(0, 7) if arm == "left" else slice(7, 14)] = v
+        self.telemetry.emit(
+            JointStateSample(
+                stamp_s=scene.sim_time_s,
+                positions_rad=np.concatenate([scene.arm_q("left"), scene.arm_q("right")]),
+                velocities_rad_s=velocities,
+                gripper_closed=(self._closed["left"], self._closed["right"]),
+            )
+        )
+
+    def trajectory(self, arm: Arm, trajectory: JointTrajectory) -> None:
+        """``arm`` starts playing ``trajectory`` now."""
+        if self.telemetry.active:
+            self.telemetry.emit(
+                TrajectoryStarted(
+                    self._scene.sim_time_s, arm, trajectory, trajectory_kind(trajectory)
+                )
+            )
+
+    def stepped(self, arm: Arm, v: np.ndarray) -> None:
+        """One physics step of a motion of ``arm`` (joint velocities ``v`` [rad/s]) is done:
+        the joint state, and a stream frame when one is due."""
+        telemetry = self.telemetry
+        if not telemetry.active:
+            return
+        self._joint_state(arm, v)
+        now = self._scene.sim_time_s
+        if telemetry.camera_frame_due(now):
+            cam = self._scene.camera
+            k = telemetry.camera_scale
+            size = (max(16, round(cam.width * k)), max(16, round(cam.height * k)))
+            image = self._scene.render(size_px=size if k < 1 else None)
+            telemetry.emit(CameraFrame(now, image, "stream"))
+
+    def gripper(
+        self, arm: Arm, *, closed: bool, grasped_vertices: int | None, p_world_tip: np.ndarray
+    ) -> None:
+        """The gripper of ``arm`` closed (having taken ``grasped_vertices``) or opened."""
+        self._closed[arm] = 1.0 if closed else 0.0
+        if not self.telemetry.active:
+            return
+        now = self._scene.sim_time_s
+        self.telemetry.emit(GripperCommanded(now, arm, closed))
+        if closed:
+            tip = tuple(float(c) for c in p_world_tip)
+            self.telemetry.emit(GraspReport(now, arm, grasped_vertices, (tip[0], tip[1], tip[2])))
+
+    def opened_all(self) -> None:
+        """Both grippers are open (a new garment is laid)."""
+        self._closed = {"left": 0.0, "right": 0.0}
+
+    def captured(self, image: np.ndarray, cloth: Cloth | None) -> None:
+        """The workflow captured ``image``: the joints, the image and the cloth's ground truth."""
+        if not self.telemetry.active:
+            return
+        now = self._scene.sim_time_s
+        self._joint_state()
+        self.telemetry.emit(CameraFrame(now, image, "capture"))
+        if cloth is not None:
+            self.telemetry.emit(
+                GarmentTruth(now, cloth.ground_truth_parts_world(), cloth.positions_world())
+            )
