@@ -43,6 +43,7 @@ from skeleton.errors import InputError
 from trees.algorithm1 import create_root
 from trees.console_progress import ConsoleProgress
 from trees.decision_recorder import DecisionRecorder, RecordingChannel
+from trees.episodes.run_hook import record_run
 from trees.garment_items import make_jobs
 from trees.operator_wiring import OperatorLink, connect_operator
 from trees.resume import finished_garments, nothing_to_resume
@@ -165,8 +166,18 @@ def _run_tree(
         )
     recorder = DecisionRecorder(out_dir / "decisions.jsonl", append=options.resume)
     stack.callback(recorder.close)
+    recording = stack.enter_context(
+        record_run(
+            options.recording,
+            out_dir=out_dir,
+            backend=workcell.backend,
+            jobs=todo,
+            plan_doc=options.plan.to_json_dict(),
+            run_doc={"operator": options.operator_label, "backend": options.backend},
+        )
+    )
     channel = RecordingChannel(
-        link.channel,
+        recording.wrap(link.channel),
         recorder=recorder,
         on_decision=progress.on_decision,
         on_update=progress.on_update,
@@ -177,6 +188,7 @@ def _run_tree(
     def garment_done(outcome: GarmentOutcome) -> None:
         progress.garment_done(outcome)
         writer.submit(outcome)
+        recording.garment_done(outcome)
 
     root = create_root(
         plan=options.plan,
@@ -191,6 +203,7 @@ def _run_tree(
     tree = py_trees.trees.BehaviourTree(root)
     stack.callback(tree.shutdown)
     monitor = TreeMonitor(tree, channel=channel)
+    recording.watch_tree(monitor)
     if options.show_tree:
         monitor.add_change_listener(lambda text: progress.line(text))
     tree.setup(timeout=15.0)

@@ -16,6 +16,7 @@ from behaviours.workflow_state import GarmentOutcome
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
 from trees.algorithm1 import WaitTimeouts
+from trees.episodes.options import RecordingOptions
 from trees.garment_items import ItemSpec
 from trees.report import ItemRow
 
@@ -50,6 +51,7 @@ class RunOptions:
     first_index: int = 0
     extra_report_rows: Sequence[ItemRow] = field(default_factory=tuple)
     resume: bool = False
+    recording: RecordingOptions = field(default_factory=RecordingOptions)
 
     @property
     def plan_name(self) -> str:
