@@ -18,6 +18,7 @@ from typing import TextIO
 
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
+from trees.episodes.options import RecordingOptions
 from trees.garment_items import ItemSpec
 from trees.report import ItemRow, render_markdown, write_report
 from trees.run import run_main_job
@@ -100,6 +101,7 @@ def run_table1(
     plans_dir: Path = PLANS_DIR,
     configurations: Sequence[Configuration] = TABLE1,
     err: TextIO | None = None,
+    recording: RecordingOptions | None = None,
 ) -> Table1Result:
     """Run every configuration (one shared backend); the Markdown table is also written to
     ``out_dir/report.md`` and ``report.csv`` (also when a STOP or failure ended it early)."""
@@ -137,6 +139,7 @@ def run_table1(
                     backend=backend_name,
                     title=cfg.name,
                     first_index=next_index,
+                    recording=recording or RecordingOptions(),
                 ),
                 err=stream,
                 backend=workcell.backend,

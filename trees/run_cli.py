@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from trees.episodes.options import add_recording_arguments, recording_options
+
 FORMATS = ("ascii", "dot", "svg")
 
 
@@ -69,6 +71,7 @@ def register(subparsers: Any) -> None:
         default="retry_prompt",
         help="what a wait does on timeout: prompt again (default) or fail the run",
     )
+    add_recording_arguments(run)
     run.set_defaults(handler=_run)
 
     exp = subparsers.add_parser("experiment", help="reproduce the paper's experiments")
@@ -82,6 +85,7 @@ def register(subparsers: Any) -> None:
     t1.add_argument("--backend", choices=("pybullet", "dry-run"), default="pybullet")
     t1.add_argument("--seed", type=int, default=0)
     t1.add_argument("--plans-dir", type=Path, default=None, help="folder of the plan files")
+    add_recording_arguments(t1)
     t1.set_defaults(handler=_table1)
 
     tree = subparsers.add_parser("tree", help="inspect the behaviour tree")
@@ -137,6 +141,7 @@ def _run(args: argparse.Namespace) -> int:
             port=args.port,
             timeouts=timeouts,
             resume=args.resume,
+            recording=recording_options(args),
         )
     )
     sys.stdout.write(
@@ -160,6 +165,7 @@ def _table1(args: argparse.Namespace) -> int:
         backend_name=args.backend,
         seed=args.seed,
         plans_dir=args.plans_dir or PLANS_DIR,
+        recording=recording_options(args),
     )
     sys.stdout.write(result.table + "\n")
     sys.stdout.write(

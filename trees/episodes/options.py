@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from skeleton.errors import InputError
 
@@ -41,3 +42,32 @@ class RecordingOptions:
     @property
     def active(self) -> bool:
         return self.record or self.ros
+
+
+def add_recording_arguments(parser: Any) -> None:
+    """``--no-record``, ``--ros``, ``--camera-rate`` on a ``foldtree`` subcommand."""
+    parser.add_argument(
+        "--no-record",
+        action="store_true",
+        help="do not record the episodes (DIR/episodes/*.mcap, one per garment repetition)",
+    )
+    parser.add_argument(
+        "--ros",
+        action="store_true",
+        help="publish the recorded messages live on ROS 2 (/joint_states, /tf, camera, markers, "
+        "tree status, /robot_description latched)",
+    )
+    parser.add_argument(
+        "--camera-rate",
+        type=float,
+        default=RecordingOptions.camera_rate_hz,
+        metavar="HZ",
+        help="camera frames per second recorded during motions (default 10)",
+    )
+
+
+def recording_options(args: Any) -> RecordingOptions:
+    """The :class:`RecordingOptions` of parsed :func:`add_recording_arguments` flags."""
+    return RecordingOptions(
+        record=not args.no_record, ros=args.ros, camera_rate_hz=float(args.camera_rate)
+    )
