@@ -178,6 +178,55 @@ def _tasks_table(tasks: Sequence[str]) -> pa.Table:
     return table.replace_schema_metadata({b"pandas": json.dumps(pandas_meta).encode()})
 
 
+def _episode_row(e: int, ep: EpisodeRows, task: str, start: int, fps: float) -> dict[str, Any]:
+    """LeRobot's columns of one episode (its frames are ``start .. start + length``), its
+    per-episode statistics, and our metadata."""
+    n = len(ep.state)
+    row: dict[str, Any] = {
+        "episode_index": e,
+        "tasks": [task],
+        "length": n,
+        "data/chunk_index": 0,
+        "data/file_index": 0,
+        "dataset_from_index": start,
+        "dataset_to_index": start + n,
+        f"videos/{VIDEO_KEY}/chunk_index": 0,
+        f"videos/{VIDEO_KEY}/file_index": 0,
+        f"videos/{VIDEO_KEY}/from_timestamp": start / fps,
+        f"videos/{VIDEO_KEY}/to_timestamp": (start + n) / fps,
+        "meta/episodes/chunk_index": 0,
+        "meta/episodes/file_index": 0,
+        **ep.meta,
+    }
+    for key, values in (("observation.state", ep.state), ("action", ep.action)):
+        for stat, v in _stats(values).items():
+            row[f"stats/{key}/{stat}"] = v
+    return row
+
+
+def _data_table(episodes: Sequence[EpisodeRows], task_index: Sequence[int], fps: float) -> pa.Table:
+    """One row per frame of all ``episodes``, in order."""
+    k = episodes[0].state.shape[1]
+    n = [len(ep.state) for ep in episodes]
+    vectors = pa.list_(pa.float32(), k)
+    return pa.table(
+        {
+            "observation.state": pa.array(
+                np.concatenate([ep.state for ep in episodes]).tolist(), vectors
+            ),
+            "action": pa.array(np.concatenate([ep.action for ep in episodes]).tolist(), vectors),
+            "observation.clock_s": pa.array(
+                np.concatenate([ep.clock_s for ep in episodes]), pa.float64()
+            ),
+            "timestamp": pa.array(np.concatenate([np.arange(m) / fps for m in n]), pa.float32()),
+            "frame_index": pa.array(np.concatenate([np.arange(m) for m in n]), pa.int64()),
+            "episode_index": pa.array(np.repeat(np.arange(len(n)), n), pa.int64()),
+            "index": pa.array(np.arange(sum(n)), pa.int64()),
+            "task_index": pa.array(np.repeat(np.asarray(task_index), n), pa.int64()),
+        }
+    )
+
+
 def write_dataset(
     out_dir: Path,
     episodes: Sequence[EpisodeRows],
@@ -192,86 +241,25 @@ def write_dataset(
     for ep in episodes:
         if task_of(ep.meta) not in tasks:
             tasks.append(task_of(ep.meta))
+    task_index = [tasks.index(task_of(ep.meta)) for ep in episodes]
     frames = [f for ep in episodes for f in ep.frames]
     size_wh = (frames[0].shape[1], frames[0].shape[0])
-    codec = encode_video(
-        out_dir / VIDEO_PATH.format(video_key=VIDEO_KEY, chunk_index=0, file_index=0),
-        frames,
-        fps=fps,
+    video = out_dir / VIDEO_PATH.format(video_key=VIDEO_KEY, chunk_index=0, file_index=0)
+    codec = encode_video(video, frames, fps=fps)
+    starts = np.concatenate([[0], np.cumsum([len(ep.state) for ep in episodes])]).tolist()
+    rows = [
+        _episode_row(e, ep, tasks[task_index[e]], int(starts[e]), fps)
+        for e, ep in enumerate(episodes)
+    ]
+    _write_parquet(
+        out_dir / DATA_PATH.format(chunk_index=0, file_index=0),
+        _data_table(episodes, task_index, fps),
     )
-    data_cols: dict[str, list[Any]] = {
-        k: []
-        for k in (
-            "observation.state",
-            "action",
-            "observation.clock_s",
-            "timestamp",
-            "frame_index",
-            "episode_index",
-            "index",
-            "task_index",
-        )
-    }
-    ep_rows: list[dict[str, Any]] = []
-    start = 0
-    for e, ep in enumerate(episodes):
-        n = len(ep.state)
-        task_index = tasks.index(task_of(ep.meta))
-        data_cols["observation.state"] += list(ep.state)
-        data_cols["action"] += list(ep.action)
-        data_cols["observation.clock_s"] += ep.clock_s.tolist()
-        data_cols["timestamp"] += (np.arange(n) / fps).tolist()
-        data_cols["frame_index"] += list(range(n))
-        data_cols["episode_index"] += [e] * n
-        data_cols["index"] += list(range(start, start + n))
-        data_cols["task_index"] += [task_index] * n
-        row: dict[str, Any] = {
-            "episode_index": e,
-            "tasks": [task_of(ep.meta)],
-            "length": n,
-            "data/chunk_index": 0,
-            "data/file_index": 0,
-            "dataset_from_index": start,
-            "dataset_to_index": start + n,
-            f"videos/{VIDEO_KEY}/chunk_index": 0,
-            f"videos/{VIDEO_KEY}/file_index": 0,
-            f"videos/{VIDEO_KEY}/from_timestamp": start / fps,
-            f"videos/{VIDEO_KEY}/to_timestamp": (start + n) / fps,
-            "meta/episodes/chunk_index": 0,
-            "meta/episodes/file_index": 0,
-            **ep.meta,
-        }
-        for key, values in (("observation.state", ep.state), ("action", ep.action)):
-            for stat, v in _stats(values).items():
-                row[f"stats/{key}/{stat}"] = v
-        ep_rows.append(row)
-        start += n
-    k = len(state_names)
-    data = pa.table(
-        {
-            "observation.state": pa.array(
-                [list(map(float, s)) for s in data_cols["observation.state"]],
-                pa.list_(pa.float32(), k),
-            ),
-            "action": pa.array(
-                [list(map(float, a)) for a in data_cols["action"]], pa.list_(pa.float32(), k)
-            ),
-            "observation.clock_s": pa.array(data_cols["observation.clock_s"], pa.float64()),
-            "timestamp": pa.array(data_cols["timestamp"], pa.float32()),
-            **{
-                c: pa.array(data_cols[c], pa.int64())
-                for c in ("frame_index", "episode_index", "index", "task_index")
-            },
-        }
-    )
-    _write_parquet(out_dir / DATA_PATH.format(chunk_index=0, file_index=0), data)
-    _write_parquet(out_dir / EPISODES_PATH, pa.Table.from_pylist(ep_rows))
+    _write_parquet(out_dir / EPISODES_PATH, pa.Table.from_pylist(rows))
     _write_parquet(out_dir / TASKS_PATH, _tasks_table(tasks))
-    all_state = np.concatenate([ep.state for ep in episodes])
-    all_action = np.concatenate([ep.action for ep in episodes])
     stats = {
-        "observation.state": _stats(all_state),
-        "action": _stats(all_action),
+        "observation.state": _stats(np.concatenate([ep.state for ep in episodes])),
+        "action": _stats(np.concatenate([ep.action for ep in episodes])),
         "observation.clock_s": _stats(np.concatenate([ep.clock_s for ep in episodes])),
         VIDEO_KEY: _image_stats(np.stack(frames)),
     }
@@ -279,7 +267,7 @@ def write_dataset(
         "codebase_version": CODEBASE_VERSION,
         "robot_type": "baxter",
         "total_episodes": len(episodes),
-        "total_frames": start,
+        "total_frames": int(starts[-1]),
         "total_tasks": len(tasks),
         "chunks_size": 1000,
         "data_files_size_in_mb": 100,
