@@ -7,6 +7,12 @@ changes and each finished garment. Every listener only stamps the event on the r
 queues it; a writer thread turns the events into messages (:class:`RunEncoder`) and hands them
 to the sinks: the current episode's file and, with ``--ros``, the live publisher.
 
+Why the writer takes the queue in batches (every :data:`DRAIN_PERIOD_S`) rather than waking
+for each event: a thread woken per event takes the interpreter lock from the simulation up to
+120 times a second, and each handover can stall the physics for a switch interval (5 ms):
+a PyBullet run with recording took 1.46 times as long with per-event wakeups, 1.08 times
+with batches (one run each, same machine and load).
+
 Episodes: a garment's episode starts with the first update about it (``LayGarment`` prompts
 before the stage lays it) and ends when the tree records its outcome; a STOP, Ctrl-C or a
 failure ends the open one as ``stopped`` when the run closes. Log times never decrease within a
@@ -16,8 +22,8 @@ predecessor's time, its header keeps its own stamp).
 
 from __future__ import annotations
 
+import collections
 import logging
-import queue
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -45,6 +51,9 @@ Sink = Callable[[Topic, int, bytes], None]
 Clock = Callable[[], float]
 
 EPISODES_DIR = "episodes"
+
+#: How often the writer thread takes the queued events [s] (see the module docstring).
+DRAIN_PERIOD_S = 0.25
 
 
 def episode_path(out_dir: Path, garment_index: int) -> Path:
@@ -97,7 +106,8 @@ class EpisodeRecorder:
         self._clock = clock
         self._sinks = list(sinks)
         self._own_images = telemetry is None
-        self._queue: queue.SimpleQueue[tuple[str, float, Any] | None] = queue.SimpleQueue()
+        self._queue: collections.deque[tuple[str, float, Any]] = collections.deque()
+        self._closing = threading.Event()
         self._current: int | None = None  # garment of the open episode (tick thread's view)
         self._finished: set[int] = set()
         self._file: EpisodeFile | None = None
@@ -115,10 +125,10 @@ class EpisodeRecorder:
 
     # -- listeners (any thread): stamp and queue -----------------------------------------------
     def _put(self, kind: str, payload: Any, stamp_s: float | None = None) -> None:
-        self._queue.put((kind, self._clock() if stamp_s is None else stamp_s, payload))
+        self._queue.append((kind, self._clock() if stamp_s is None else stamp_s, payload))
 
     def _on_telemetry(self, event: TelemetryEvent) -> None:
-        self._queue.put(("telemetry", event.stamp_s, event))
+        self._queue.append(("telemetry", event.stamp_s, event))
 
     def on_update(self, update: OperatorUpdate) -> None:
         """The tree published ``update`` (tree thread)."""
@@ -161,7 +171,7 @@ class EpisodeRecorder:
             if self._current is not None:
                 self._current = None
                 self._put("end", None)
-            self._queue.put(None)
+            self._closing.set()
             self._thread.join(timeout_s)
             if self._thread.is_alive():
                 _log.error("the episode recorder did not finish writing within %.0f s", timeout_s)
@@ -170,16 +180,19 @@ class EpisodeRecorder:
     # -- the writer thread ---------------------------------------------------------------------
     def _drain(self) -> None:
         while True:
-            item = self._queue.get()
-            if item is None:
+            closing = self._closing.wait(DRAIN_PERIOD_S)
+            while self._queue:
+                self._write(*self._queue.popleft())
+            if closing:
                 return
-            kind, stamp_s, payload = item
-            try:
-                self._handle(kind, to_ns(stamp_s), payload)
-            except Exception:  # a recording fault must not end the run; it is logged once per kind
-                self.errors += 1
-                if self.errors <= 3:
-                    _log.exception("episode recorder: could not record a %s event", kind)
+
+    def _write(self, kind: str, stamp_s: float, payload: Any) -> None:
+        try:
+            self._handle(kind, to_ns(stamp_s), payload)
+        except Exception:  # a recording fault must not end the run; the first few are logged
+            self.errors += 1
+            if self.errors <= 3:
+                _log.exception("episode recorder: could not record a %s event", kind)
 
     def _handle(self, kind: str, stamp: int, payload: Any) -> None:
         enc = self._encoder
