@@ -44,6 +44,7 @@ from skeleton.errors import InputError
 from trees.algorithm1 import create_root
 from trees.console_progress import ConsoleProgress
 from trees.decision_recorder import DecisionRecorder, RecordingChannel
+from trees.episodes.run_hook import record_run
 from trees.garment_items import make_jobs
 from trees.operator_wiring import OperatorLink, connect_operator
 from trees.resume import finished_garments, nothing_to_resume
@@ -188,8 +189,21 @@ def _run_tree(
         progress.on_update(update)
         watch.on_update(update)
 
+    recording = stack.enter_context(
+        record_run(
+            options.recording,
+            out_dir=out_dir,
+            backend=workcell.backend,
+            jobs=todo,
+            plan_doc=options.plan.to_json_dict(),
+            run_doc={"operator": options.operator_label, "backend": options.backend},
+        )
+    )
     channel = RecordingChannel(
-        link.channel, recorder=recorder, on_decision=on_decision, on_update=on_update
+        recording.wrap(link.channel),
+        recorder=recorder,
+        on_decision=on_decision,
+        on_update=on_update,
     )
     writer = GarmentWriter(out_dir)
     stack.callback(writer.close)
@@ -198,6 +212,7 @@ def _run_tree(
         progress.garment_done(outcome)
         watch.on_garment_done(outcome)
         writer.submit(outcome)
+        recording.garment_done(outcome)
 
     root = create_root(
         plan=options.plan,
@@ -213,6 +228,7 @@ def _run_tree(
     stack.callback(tree.shutdown)
     monitor = TreeMonitor(tree, channel=channel)
     watch.attach(tree, scale_px_per_m=_scale_px_per_m(workcell.backend))
+    recording.watch_tree(monitor)
     if options.show_tree == "compact":
         CompactTreeLines(tree, progress.line)
     elif options.show_tree:
