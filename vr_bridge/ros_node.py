@@ -5,9 +5,9 @@ topics are reliable and transient-local with depth 1 (a late joiner gets the cur
 decisions reliable and transient-local with a deep history (a tree that starts after the relay
 still gets them; seq dedupes), camera frames reliable, volatile, depth 2.
 
-:class:`RosNodeThread` (a node with its own ``rclpy.Context`` and spin thread) moved down to
-:mod:`baxter.ros_node`, since the robot side needs it too and may not import this package; it is
-re-exported here so that ``from vr_bridge.ros_node import RosNodeThread`` keeps working.
+:class:`RosNodeThread` (a node with its own ``rclpy.Context`` and spin thread) lives in
+:mod:`baxter.ros_node`, since the robot side needs it too and may not import this package; it
+is re-exported here for the bridge's modules and tests.
 """
 
 from __future__ import annotations
