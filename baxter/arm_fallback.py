@@ -10,6 +10,7 @@ such folds run on the real robot exactly as they do in simulation.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -33,13 +34,15 @@ def plan_fold_either_arm(
     *,
     model: BaxterModel | None = None,
     options: PlanOptions | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> FoldPlan:
     """:func:`baxter.trajectory.plan_fold`, retrying with each arm when the arm choice fails.
 
     A request that names its arm is planned for that arm only (the caller decided). Otherwise
     the planner's own choice is tried first; if it raises :class:`IKError` (a point of the
     path, typically the pre-grasp, is out of that arm's reach), the left and then the right arm
-    are planned explicitly and the first that succeeds is returned.
+    are planned explicitly and the first that succeeds is returned. ``should_stop``: see
+    :func:`baxter.trajectory.plan_fold`.
 
     Raises
     ------
@@ -50,14 +53,20 @@ def plan_fold_either_arm(
     from baxter.trajectory import plan_fold
 
     try:
-        return plan_fold(request, q_current, model=model, options=options)
+        return plan_fold(request, q_current, model=model, options=options, should_stop=should_stop)
     except IKError as first:
         if request.arm is not None:
             raise
         reasons = [str(first)]
         for arm in _ARMS:
             try:
-                plan = plan_fold(replace(request, arm=arm), q_current, model=model, options=options)
+                plan = plan_fold(
+                    replace(request, arm=arm),
+                    q_current,
+                    model=model,
+                    options=options,
+                    should_stop=should_stop,
+                )
             except IKError as exc:
                 reasons.append(f"{arm} arm: {exc}")
                 continue

@@ -227,7 +227,9 @@ class RosBackend:
         return image_to_rgb(msg)
 
     # ---------------------------------------------------------------- motion
-    def plan(self, request: FoldRequest) -> FoldPlan:
+    def plan(
+        self, request: FoldRequest, *, should_stop: Callable[[], bool] | None = None
+    ) -> FoldPlan:
         """Plan ``request`` from the robot's current joints.
 
         Without an arm in the request, an arm choice that cannot reach the whole path (e.g. the
@@ -235,7 +237,11 @@ class RosBackend:
         simulation (:func:`baxter.arm_fallback.plan_fold_either_arm`).
         """
         return plan_fold_either_arm(
-            request, self.joint_positions(), model=self.model, options=self.plan_options
+            request,
+            self.joint_positions(),
+            model=self.model,
+            options=self.plan_options,
+            should_stop=should_stop,
         )
 
     def publish_trajectory(self, arm: Arm, trajectory: JointTrajectory) -> None:
@@ -266,7 +272,7 @@ class RosBackend:
         self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
     ) -> FoldResult:
         """Plan from the current joints, publish, follow; brake smoothly if ``stop`` is set."""
-        plan = self.plan(request)
+        plan = self.plan(request, should_stop=stop.is_set)
         return self.execute_plan(plan, progress=progress, stop=stop)
 
     def execute_plan(

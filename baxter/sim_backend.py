@@ -28,6 +28,7 @@ import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -280,7 +281,7 @@ class PyBulletBackend:
         with self._lock:
             if self.cloth is not None and self.cloth.is_grasped:
                 self.cloth.release()
-            plan = self._plan(request)
+            plan = self._plan(request, should_stop=stop.is_set)
             self.last_plan = plan
             arm = plan.arm
             self.grasped_vertices = 0
@@ -301,13 +302,19 @@ class PyBulletBackend:
             progress("done", 1.0)
             return plan.result(completed=True)
 
-    def _plan(self, request: FoldRequest) -> FoldPlan:
+    def _plan(
+        self, request: FoldRequest, *, should_stop: Callable[[], bool] | None = None
+    ) -> FoldPlan:
         """Plan the fold from the current joints; an arm choice that cannot reach the whole
         path falls back to the other arm (:func:`baxter.arm_fallback.plan_fold_either_arm`)."""
         from baxter.arm_fallback import plan_fold_either_arm
 
         return plan_fold_either_arm(
-            request, self.joint_state(), model=self.model, options=self.plan_options
+            request,
+            self.joint_state(),
+            model=self.model,
+            options=self.plan_options,
+            should_stop=should_stop,
         )
 
     def park(self, *, stop: threading.Event | None = None) -> None:

@@ -28,6 +28,7 @@ pins plans to catch that).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -61,6 +62,7 @@ class PlanOptions:
     gripper_dwell_s : time the arm holds still while the gripper closes / opens [s].
     sample_rate_hz : rate of the output samples [Hz].
     max_refinements : rounds of adding via points where the path deviates.
+    time_budget_s : planning gives up (``TrajectoryError``) after this much wall time [s].
     ik : options of the IK solver.
     collision : clearances the planned motion must keep from the robot's body, its other arm
         and the table (:mod:`baxter.collision`); ``None`` skips the check.
@@ -74,6 +76,7 @@ class PlanOptions:
     gripper_dwell_s: float = 0.4
     sample_rate_hz: float = 100.0
     max_refinements: int = 6
+    time_budget_s: float = 20.0
     ik: IKOptions = field(default_factory=IKOptions)
     collision: CollisionOptions | None = field(default_factory=CollisionOptions)
 
@@ -87,6 +90,40 @@ class PlanOptions:
             raise TrajectoryError("via_velocity_scale must lie in [0, 1]")
         if self.gripper_dwell_s < 0 or self.max_refinements < 0:
             raise TrajectoryError("gripper_dwell_s and max_refinements must be >= 0")
+        if not self.time_budget_s > 0:
+            raise TrajectoryError("PlanOptions.time_budget_s must be positive")
+
+
+#: No Baxter arm reaches farther than this from the base origin [m]; a point beyond is refused
+#: before anything is sampled (the path's sample count grows with its length).
+MAX_REACH_M = 2.0
+
+
+def _check_reach(request: FoldRequest) -> None:
+    for name, p in (("pick", request.p_world_pick), ("place", request.p_world_place)):
+        v = np.asarray(p, dtype=float)
+        if not np.all(np.isfinite(v)) or float(np.linalg.norm(v)) > MAX_REACH_M:
+            raise IKError(
+                f"the {name} point {tuple(float(x) for x in v)} m is out of reach (more than "
+                f"{MAX_REACH_M} m from the robot base)"
+            )
+    if not 0.0 <= request.lift_height_m <= MAX_REACH_M:
+        raise TrajectoryError(f"lift_height_m {request.lift_height_m} is not in [0, {MAX_REACH_M}]")
+
+
+class _Budget:
+    """Wall-time budget and stop request of one planning call, checked between stages."""
+
+    def __init__(self, budget_s: float, should_stop: Callable[[], bool] | None) -> None:
+        self._deadline = time.monotonic() + budget_s
+        self._budget_s = budget_s
+        self._should_stop = should_stop
+
+    def check(self, stage: str) -> None:
+        if self._should_stop is not None and self._should_stop():
+            raise TrajectoryError(f"planning stopped by the operator ({stage})")
+        if time.monotonic() > self._deadline:
+            raise TrajectoryError(f"planning took more than {self._budget_s} s ({stage})")
 
 
 @dataclass(frozen=True, eq=False)
@@ -524,6 +561,7 @@ def plan_fold(
     model: BaxterModel | None = None,
     options: PlanOptions | None = None,
     rng: np.random.Generator | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> FoldPlan:
     """Plan one pick-lift-place fold from the current joints.
 
@@ -535,6 +573,9 @@ def plan_fold(
     model : the robot model (default: our URDF).
     options : :class:`PlanOptions`.
     rng : random generator for IK restarts (default: seeded, deterministic).
+    should_stop : polled between planning stages; when it returns True planning ends with a
+        ``TrajectoryError`` (the operator pressed STOP). So does exceeding
+        ``options.time_budget_s``.
 
     The table is taken to be the plane of the lower of the pick and place points (the garment
     lies on it); the motion must keep clear of it, of the robot's body and of the other arm
@@ -549,6 +590,8 @@ def plan_fold(
     """
     model = model if model is not None else default_model()
     options = options if options is not None else PlanOptions()
+    _check_reach(request)
+    budget = _Budget(options.time_budget_s, should_stop)
     if request.lift_height_m < 0:
         raise TrajectoryError(f"lift_height_m must be >= 0, got {request.lift_height_m}")
     if request.lift_height_m < 1e-4 and np.allclose(
@@ -598,6 +641,7 @@ def plan_fold(
         Q_all = ik_path(
             arm, np.vstack(points), q_pre, options=options.ik, rng=rng, seed_solves_first=True
         )
+        budget.check("inverse kinematics")
         start = 0
         for curve, sp in zip(used, params, strict=True):
             Q = Q_all[start : start + sp.size]
@@ -610,6 +654,7 @@ def plan_fold(
     dirty = list(range(len(chains)))
     chain_worst = [0.0] * len(chains)
     for _round in range(options.max_refinements + 1):
+        budget.check("refinement")
         refine: dict[int, list[int]] = {}
         checked = _check_deviations(
             arm, [chains[ci] for ci in dirty], [timed[ci] for ci in dirty], options
@@ -632,6 +677,7 @@ def plan_fold(
         )
 
     traj, chain_windows = _assemble(arm, chains, timed, options)
+    budget.check("collision check")
     if options.collision is not None:
         check_motion(
             arm_name,

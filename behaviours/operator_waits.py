@@ -5,7 +5,14 @@ for; every ``update()`` consumes the decisions the :class:`~behaviours.operator_
 queued on the blackboard, in arrival order, until one answers the prompt (SUCCESS, the verdict on
 the blackboard). Decisions that belong to a later wait (the operator pressed "Propose Action"
 while the representation was shown, which accepts it) are left in the queue for that wait;
-decisions that make no sense now are dropped with a warning in the feedback.
+decisions that make no sense now are dropped with a warning in the feedback and refused to their
+sender (:meth:`~behaviours.operator_channel.OperatorChannel.refuse`).
+
+Every prompt carries an id; a wait accepts only decisions that name its prompt (a reminder
+keeps the id). So a decision made before a prompt was shown (a double tap of Propose and Send
+while the previous fold still runs, a re-send from another run) never answers it. A decision
+that answers one wait and belongs to the next is carried over with its prompt id cleared.
+Points are checked against the image before any action is built from them.
 
 Timeouts use the injected clock, count only while an operator is connected ("paused: operator
 disconnected" otherwise, and the queue is left untouched, so a disconnect neither loses nor
@@ -23,6 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar, Literal
 
+import numpy as np
 import py_trees
 from py_trees.common import Status
 
@@ -32,6 +40,7 @@ from behaviours.perception import apply_move_node
 from behaviours.worker import get_or, register_keys
 from behaviours.workflow_state import ActionSource, ShownAction
 from plans.dialogue import Decision, DecisionKind, PromptUpdate, SkeletonUpdate, WaitingFor
+from plans.plan import DEFAULT_LIFT_HEIGHT_M, MAX_LIFT_HEIGHT_M
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.graph import SkeletonGraph
 
@@ -40,8 +49,7 @@ _log = logging.getLogger(__name__)
 Clock = Callable[[], float]
 TimeoutAction = Literal["fail", "retry_prompt", "default"]
 
-#: Lift height of an operator-defined action when neither the decision nor the plan gives one [m].
-DEFAULT_LIFT_HEIGHT_M = 0.10
+__all__ = ["DEFAULT_LIFT_HEIGHT_M", "Handling", "OperatorWait", "TimeoutPolicy"]
 
 
 @dataclass(frozen=True)
@@ -85,6 +93,36 @@ class Handling(enum.Enum):
     IGNORED = "ignored"  # makes no sense now: dropped with a warning
 
 
+def check_lift_height(decision: Decision, lift_height_m: float) -> float:
+    """``lift_height_m`` if it lies in (0, MAX_LIFT_HEIGHT_M] m, else :class:`InputError`."""
+    if not (math.isfinite(lift_height_m) and 0.0 < lift_height_m <= MAX_LIFT_HEIGHT_M):
+        raise InputError(
+            f"{decision.kind.value} (seq {decision.seq}): lift_height_m {lift_height_m!r} is "
+            f"not in (0, {MAX_LIFT_HEIGHT_M}] m"
+        )
+    return lift_height_m
+
+
+def check_image_point(
+    decision: Decision, xy: tuple[float, float], image_size: tuple[int, int] | None, what: str
+) -> tuple[float, float]:
+    """``xy`` [px] if it lies on the ``(width, height)`` image, else :class:`InputError`.
+
+    Why here: a point far off the image becomes a table point kilometres away, and planning a
+    fold to it would allocate and compute without bound."""
+    if image_size is None:
+        raise InputError(
+            f"{decision.kind.value} (seq {decision.seq}): there is no image to place {what} on yet"
+        )
+    w, h = image_size
+    x, y = float(xy[0]), float(xy[1])
+    if not (math.isfinite(x) and math.isfinite(y) and 0 <= x < w and 0 <= y < h):
+        raise InputError(
+            f"{decision.kind.value} (seq {decision.seq}): {what} {xy} is outside the {w}x{h} image"
+        )
+    return (x, y)
+
+
 def action_from_decision(
     decision: Decision,
     skeleton: SkeletonGraph | None,
@@ -92,12 +130,17 @@ def action_from_decision(
     step: int,
     source: ActionSource,
     default_lift_height_m: float,
+    image_size: tuple[int, int] | None = None,
 ) -> ShownAction:
-    """The action an operator defined (DEFINE_ACTION); xy overrides the node position."""
+    """The action an operator defined (DEFINE_ACTION); xy overrides the node position.
+
+    ``image_size`` (width, height) [px] bounds the points; default: the skeleton's image."""
+    if image_size is None and skeleton is not None:
+        image_size = skeleton.image_size
 
     def point(node: int | None, xy: tuple[float, float] | None, what: str) -> tuple[float, float]:
         if xy is not None:
-            return (float(xy[0]), float(xy[1]))
+            return check_image_point(decision, xy, image_size, f"{what}_xy")
         if node is None:
             raise InputError(
                 f"define_action (seq {decision.seq}) gives neither {what}_node nor {what}_xy"
@@ -117,7 +160,7 @@ def action_from_decision(
         place_node=decision.place_node,
         pick_xy=point(decision.pick_node, decision.pick_xy, "pick"),
         place_xy=point(decision.place_node, decision.place_xy, "place"),
-        lift_height_m=default_lift_height_m if lift is None else lift,
+        lift_height_m=default_lift_height_m if lift is None else check_lift_height(decision, lift),
         confidence=1.0,
         source=source,
     )
@@ -150,12 +193,13 @@ class OperatorWait(py_trees.behaviour.Behaviour):
         self.blackboard = self.attach_blackboard_client(name=name)
         register_keys(
             self.blackboard,
-            reads=(K.OPERATOR_CONNECTED, K.CURRENT_JOB, K.STEP, K.PLAN),
+            reads=(K.OPERATOR_CONNECTED, K.CURRENT_JOB, K.STEP, K.PLAN, K.CAMERA_IMAGE),
             writes=(K.PENDING_DECISIONS, K.SKELETON, K.CURRENT_ACTION),
         )
         self._elapsed_s = 0.0
         self._last_s = 0.0
         self._prompts = 0
+        self._prompt_id = 0
         self._skip_reason = ""
         self.decisions_handled = 0
 
@@ -172,14 +216,21 @@ class OperatorWait(py_trees.behaviour.Behaviour):
         self._elapsed_s = 0.0
         self._last_s = self._clock()
         self._prompts = 0
+        self._prompt_id = self._channel.new_prompt_id() if self._channel is not None else 0
         self._skip_reason = self.on_start()
-        if not self._skip_reason:
-            self._prompt()
 
     def update(self) -> Status:
         if self._skip_reason:
             self.feedback_message = self._skip_reason
             return Status.SUCCESS
+        pending: deque[Decision] = get_or(self.blackboard, K.PENDING_DECISIONS, deque())
+        notes: list[str] = []
+        if self._prompts == 0:
+            # A decision carried over from the previous wait may answer this one at once:
+            # then no prompt is shown (an operator must never see a prompt already answered).
+            if self._consume(pending, notes, carried_only=True):
+                return Status.SUCCESS
+            self._prompt()
         now = self._clock()
         dt = max(0.0, now - self._last_s)
         self._last_s = now
@@ -189,19 +240,8 @@ class OperatorWait(py_trees.behaviour.Behaviour):
             )
             return Status.RUNNING
         self._elapsed_s += dt
-        pending: deque[Decision] = get_or(self.blackboard, K.PENDING_DECISIONS, deque())
-        notes: list[str] = []
-        while pending:
-            decision = pending[0]
-            handling = self._handle_safely(decision, notes)
-            if handling is not Handling.DEFER_DONE:
-                pending.popleft()
-            if handling in (Handling.DONE, Handling.DEFER_DONE):
-                self.decisions_handled += 1
-                self.feedback_message = self.verdict() + "".join(f"; {n}" for n in notes)
-                return Status.SUCCESS
-            if handling is Handling.CONSUMED:
-                self.decisions_handled += 1
+        if self._consume(pending, notes, carried_only=False):
+            return Status.SUCCESS
         timeout = self._policy.timeout_s
         if timeout is not None and self._elapsed_s >= timeout:
             return self._on_timeout()
@@ -211,31 +251,58 @@ class OperatorWait(py_trees.behaviour.Behaviour):
         )
         return Status.RUNNING
 
+    def _consume(self, pending: deque[Decision], notes: list[str], *, carried_only: bool) -> bool:
+        """Handle queued decisions in order; ``True`` (feedback set) once one answers the
+        prompt. ``carried_only`` stops at the first decision the tree did not carry over."""
+        while pending and not (carried_only and pending[0].prompt_id is not None):
+            decision = pending[0]
+            handling = self._handle_safely(decision, notes)
+            if handling is Handling.DEFER_DONE:
+                pending[0] = replace(decision, prompt_id=None)  # carried to the next wait
+            else:
+                pending.popleft()
+            if handling is not Handling.IGNORED:
+                self.decisions_handled += 1
+            if handling in (Handling.DONE, Handling.DEFER_DONE):
+                self.feedback_message = self.verdict() + "".join(f"; {n}" for n in notes)
+                return True
+        return False
+
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:
             self.feedback_message = "interrupted"
 
     # -- helpers ------------------------------------------------------------------------------
+    @property
+    def prompt_id(self) -> int:
+        """The id of the prompt this wait showed (decisions must name it)."""
+        return self._prompt_id
+
     def _handle_safely(self, decision: Decision, notes: list[str]) -> Handling:
+        """Handle ``decision``; one that does not answer this prompt, or that makes no sense
+        now, is refused to its sender with the reason and noted in the feedback."""
+        if decision.prompt_id is not None and decision.prompt_id != self._prompt_id:
+            reason = (
+                f"answers prompt {decision.prompt_id}, not the prompt shown now "
+                f"({self._prompt_id}, {self.waiting_for}): nothing was done"
+            )
+            return self._ignore(decision, reason, notes)
         try:
             handling = self.handle(decision)
         except InputError as exc:
-            handling = Handling.IGNORED
-            notes.append(f"ignored {decision.kind} (seq {decision.seq}): {exc}")
-            _log.warning("%s: ignored %s: %s", self.name, decision.kind, exc)
-            return handling
+            return self._ignore(decision, str(exc), notes)
         if handling is Handling.IGNORED:
-            notes.append(
-                f"ignored {decision.kind} (seq {decision.seq}) while waiting for {self.waiting_for}"
-            )
-            _log.warning(
-                "%s: ignored %s (seq %d) while waiting for %s",
-                self.name,
-                decision.kind,
-                decision.seq,
-                self.waiting_for,
+            return self._ignore(
+                decision, f"makes no sense while waiting for {self.waiting_for}", notes
             )
         return handling
+
+    def _ignore(self, decision: Decision, reason: str, notes: list[str]) -> Handling:
+        notes.append(f"ignored {decision.kind} (seq {decision.seq}): {reason}")
+        _log.warning("%s: ignored %s (seq %d): %s", self.name, decision.kind, decision.seq, reason)
+        if self._channel is not None and decision.seq >= 0:
+            self._channel.refuse(decision, f"{decision.kind.value} seq {decision.seq} {reason}")
+        return Handling.IGNORED
 
     def _on_timeout(self) -> Status:
         policy = self._policy
@@ -244,7 +311,7 @@ class OperatorWait(py_trees.behaviour.Behaviour):
             self.feedback_message = f"timed out: {what}"
             return Status.FAILURE
         if policy.on_timeout == "default" and policy.default_decision is not None:
-            synthetic = Decision(kind=policy.default_decision, seq=-1)
+            synthetic = Decision(kind=policy.default_decision, seq=-1, prompt_id=None)
             notes: list[str] = []
             handling = self._handle_safely(synthetic, notes)
             if handling in (Handling.DONE, Handling.DEFER_DONE):
@@ -276,6 +343,7 @@ class OperatorWait(py_trees.behaviour.Behaviour):
                 step=self.step,
                 waiting_for=self.waiting_for,
                 message=message,
+                prompt_id=self._prompt_id,
             )
         )
 
@@ -292,6 +360,40 @@ class OperatorWait(py_trees.behaviour.Behaviour):
     def skeleton(self) -> SkeletonGraph | None:
         skeleton: SkeletonGraph | None = get_or(self.blackboard, K.SKELETON, None)
         return skeleton
+
+    @property
+    def image_size(self) -> tuple[int, int] | None:
+        """(width, height) [px] of the image the operator places points on."""
+        skeleton = self.skeleton
+        if skeleton is not None:
+            return skeleton.image_size
+        image = get_or(self.blackboard, K.CAMERA_IMAGE, None)
+        if isinstance(image, np.ndarray) and image.ndim >= 2:
+            return (int(image.shape[1]), int(image.shape[0]))
+        return None
+
+    def define_action(self, decision: Decision, *, step: int, source: ActionSource) -> None:
+        """Show the action ``decision`` defines for ``step`` (default lift: the plan's)."""
+        self.show_action(
+            action_from_decision(
+                decision,
+                self.skeleton,
+                step=step,
+                source=source,
+                default_lift_height_m=self.plan_lift_height_m(step),
+                image_size=self.image_size,
+            )
+        )
+
+    def set_lift(self, decision: Decision, action: ShownAction | None) -> Handling:
+        """SET_LIFT_HEIGHT on the action shown."""
+        if action is None or decision.lift_height_m is None:
+            raise InputError(
+                f"set_lift_height (seq {decision.seq}) needs an action shown and lift_height_m"
+            )
+        lift = check_lift_height(decision, decision.lift_height_m)
+        self.show_action(replace(action, lift_height_m=lift))
+        return Handling.CONSUMED
 
     def move_node(self, decision: Decision) -> Handling:
         skeleton = self.skeleton
@@ -433,10 +535,7 @@ class WaitForProposalDecision(OperatorWait):
             self.blackboard.set(K.PROPOSAL_ACCEPTED, False)
             return Handling.DEFER_DONE
         if kind is DecisionKind.SET_LIFT_HEIGHT and action is not None:
-            if decision.lift_height_m is None:
-                raise InputError(f"set_lift_height (seq {decision.seq}) needs lift_height_m")
-            self.show_action(replace(action, lift_height_m=decision.lift_height_m))
-            return Handling.CONSUMED
+            return self.set_lift(decision, action)
         if kind is DecisionKind.MOVE_NODE:
             return self.move_node(decision)  # for later steps; the shown action keeps its points
         return Handling.IGNORED
@@ -466,21 +565,10 @@ class WaitForOperatorAction(OperatorWait):
         kind = decision.kind
         action: ShownAction | None = get_or(self.blackboard, K.CURRENT_ACTION, None)
         if kind is DecisionKind.DEFINE_ACTION:
-            self.show_action(
-                action_from_decision(
-                    decision,
-                    self.skeleton,
-                    step=self.step,
-                    source="operator",
-                    default_lift_height_m=self.plan_lift_height_m(self.step),
-                )
-            )
+            self.define_action(decision, step=self.step, source="operator")
             return Handling.CONSUMED
         if kind is DecisionKind.SET_LIFT_HEIGHT:
-            if action is None or decision.lift_height_m is None:
-                raise InputError("set_lift_height needs a defined action and lift_height_m")
-            self.show_action(replace(action, lift_height_m=decision.lift_height_m))
-            return Handling.CONSUMED
+            return self.set_lift(decision, action)
         if kind is DecisionKind.RESET_ACTION:
             self.blackboard.set(K.CURRENT_ACTION, None)
             return Handling.CONSUMED
@@ -535,22 +623,10 @@ class WaitForNewPlan(OperatorWait):
         if kind is DecisionKind.MOVE_NODE:
             return self.move_node(decision)
         if kind is DecisionKind.DEFINE_ACTION:
-            step = len(actions)
-            self.show_action(
-                action_from_decision(
-                    decision,
-                    self.skeleton,
-                    step=step,
-                    source="new_plan",
-                    default_lift_height_m=self.plan_lift_height_m(step),
-                )
-            )
+            self.define_action(decision, step=len(actions), source="new_plan")
             return Handling.CONSUMED
         if kind is DecisionKind.SET_LIFT_HEIGHT:
-            if draft is None or decision.lift_height_m is None:
-                raise InputError("set_lift_height needs a drafted action and lift_height_m")
-            self.show_action(replace(draft, lift_height_m=decision.lift_height_m))
-            return Handling.CONSUMED
+            return self.set_lift(decision, draft)
         if kind is DecisionKind.RESET_ACTION:
             self.blackboard.set(K.CURRENT_ACTION, None)
             return Handling.CONSUMED

@@ -10,6 +10,7 @@ The future is the one lock-guarded handoff between the worker thread and the tre
 from __future__ import annotations
 
 import concurrent.futures
+import logging
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -17,6 +18,11 @@ import py_trees
 from py_trees.common import Access, Status
 
 from skeleton.errors import FoldtreeError
+
+_log = logging.getLogger(__name__)
+
+#: How long shutdown waits for work still running [s] (planning is bounded well below it).
+SHUTDOWN_WAIT_S = 10.0
 
 
 def register_keys(
@@ -78,6 +84,12 @@ class WorkerBehaviour(py_trees.behaviour.Behaviour):
         except FoldtreeError as exc:
             self.poll_running()
             return self.on_error(exc)
+        except Exception as exc:  # a bug or exhaustion in the work: the run ends, reported
+            _log.exception("%s: the work failed unexpectedly", self.name)
+            self.poll_running()
+            return self.on_error(
+                FoldtreeError(f"{self.name}: unexpected {type(exc).__name__}: {exc}")
+            )
         self.poll_running()
         return self.on_done(result)
 
@@ -89,8 +101,21 @@ class WorkerBehaviour(py_trees.behaviour.Behaviour):
         self._future = None
 
     def shutdown(self) -> None:
+        """Stop the worker; waits at most :data:`SHUTDOWN_WAIT_S` for work still running."""
         if self._executor is not None:
-            self._executor.shutdown(wait=True, cancel_futures=True)
+            future = self._future
+            if future is not None and not future.done():
+                self.cancel_work()
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            if future is not None and not future.done():
+                try:
+                    future.exception(timeout=SHUTDOWN_WAIT_S)
+                except (concurrent.futures.TimeoutError, concurrent.futures.CancelledError):
+                    _log.warning(
+                        "%s: work still running %.0f s after shutdown; leaving it",
+                        self.name,
+                        SHUTDOWN_WAIT_S,
+                    )
             self._executor = None
 
     # -- for subclasses ---------------------------------------------------------------------

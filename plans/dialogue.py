@@ -10,9 +10,12 @@ words travel (queues, threads, sockets) is the channel's business
 
 from __future__ import annotations
 
+import itertools
+import secrets
+import threading
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 
@@ -42,6 +45,14 @@ class Decision:
 
     ``pick_xy``/``place_xy`` [px] override the node positions when the operator placed a point
     off the skeleton.
+
+    ``prompt_id`` names the :class:`PromptUpdate` the decision answers: a wait accepts only
+    decisions for the prompt it showed (STOP answers none and is always accepted). ``None``
+    marks a decision the tree itself carried over from the wait it answered to the next one
+    (Propose Action while the representation is shown); channels never deliver ``None``.
+    ``source`` is the transport's name for who sent it (a headset connection), so that a
+    refusal reaches the sender; it is not part of the decision's value. Neither is recorded
+    in a decision file (:meth:`to_json_dict`): a replay answers the prompts of its own run.
     """
 
     kind: DecisionKind
@@ -53,6 +64,8 @@ class Decision:
     pick_xy: XY | None = None
     place_xy: XY | None = None
     lift_height_m: float | None = None
+    prompt_id: int | None = field(default=None, compare=False)
+    source: int | None = field(default=None, compare=False)
 
     def to_json_dict(self) -> dict[str, Any]:
         doc: dict[str, Any] = {"kind": self.kind.value, "seq": self.seq}
@@ -183,6 +196,30 @@ class PromptUpdate:
     step: int
     waiting_for: WaitingFor
     message: str = ""
+    prompt_id: int = 0  # what decisions answering this prompt name; 0 = answers nothing
+
+
+#: Prompt ids stay below 2**53 so that a headset can send them as exact doubles.
+MAX_PROMPT_ID: Final = 2**53 - 1
+_COUNTER_BITS: Final = 21
+
+
+class PromptIds:
+    """Allocates prompt ids that no other run uses: a random session number in the high bits,
+    a counter in the low ones. Why random: a decision made for a prompt of an earlier run (a
+    relay that replays, a headset that re-sends) must never match a prompt of this one."""
+
+    def __init__(self, session: int | None = None) -> None:
+        self.session = secrets.randbits(52 - _COUNTER_BITS) | 1 if session is None else session
+        if not 0 < self.session < 2 ** (53 - _COUNTER_BITS):
+            raise InputError(f"prompt session {session!r} is out of range")
+        self._counter = itertools.count(1)
+        self._lock = threading.Lock()
+
+    def next(self) -> int:
+        with self._lock:
+            n = next(self._counter) % (1 << _COUNTER_BITS) or next(self._counter)
+        return (self.session << _COUNTER_BITS) | n
 
 
 @dataclass(frozen=True)

@@ -121,3 +121,6 @@ class RecordingChannel(OperatorChannel):
 
     def latest_updates(self) -> list[OperatorUpdate]:
         return self._inner.latest_updates()
+
+    def refuse(self, decision: Decision, reason: str) -> None:
+        self._inner.refuse(decision, reason)

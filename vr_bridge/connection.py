@@ -44,6 +44,33 @@ class Connection:
     paused_since: float | None = None  # the transport's buffer is full
     closing: bool = False
     refusals: int = 0
+    first_frame_at: float | None = None
+    partial_since: float | None = None  # a frame has started arriving but is not complete
+    tokens: float = -1.0  # decision rate limit bucket (-1: not yet filled)
+    tokens_at: float = 0.0
+
+    def take_token(self, now: float, *, rate_hz: float, burst: int) -> bool:
+        """One decision's worth of the rate limit (a token bucket); ``False`` when empty."""
+        if self.tokens < 0:
+            self.tokens = float(burst)
+        else:
+            self.tokens = min(float(burst), self.tokens + (now - self.tokens_at) * rate_hz)
+        self.tokens_at = now
+        if self.tokens < 1.0:
+            return False
+        self.tokens -= 1.0
+        return True
+
+    def frames_arrived(self, now: float, *, complete: int, buffered: int) -> None:
+        """Track receive progress: ``complete`` frames decoded, ``buffered`` bytes of a frame
+        still incomplete."""
+        if complete:
+            self.last_rx = now
+            if self.first_frame_at is None:
+                self.first_frame_at = now
+            self.partial_since = now if buffered else None
+        elif buffered and self.partial_since is None:
+            self.partial_since = now
 
     def queue_system(self, data: bytes, *, limit: int, count: FrameCounter) -> bool:
         """Queue a system frame; ``False`` when ``limit`` frames are already waiting (the

@@ -4,20 +4,26 @@ Why embedded: the decision travels headset -> TCP -> this process -> ``DecisionI
 ROS hop, so the operator's button press reaches the waiting behaviour's ``poll()`` in well under
 a millisecond on loopback.
 
-Exactly-once: the headset numbers its decisions (``seq``); the inbox drops a seq it has seen, and
-after every decision (and on every (re)connect) the bridge sends ``/foldtree/operator/next_seq``,
-so a headset can re-send every decision it holds no acknowledgement for without duplicating one.
-While no headset is attached :meth:`HeadsetChannel.is_connected` is false (waiting behaviours
-pause); a headset that (re)connects and subscribes gets the latest message of every topic.
+Exactly-once: each connection numbers its decisions (``seq``) from 0, or, after declaring a
+stable client id on ``/foldtree/operator/client``, continues that client's numbering across
+reconnects. The inbox drops a seq that sender already sent, and after every decision (and in
+answer to the client id) the bridge sends that connection ``/foldtree/operator/next_seq``, so
+a headset can re-send every decision it holds no acknowledgement for without duplicating one.
+A decision for a prompt that is not the current one is refused with ``__error``; STOP is always
+accepted and acknowledged. While no headset is attached :meth:`HeadsetChannel.is_connected` is
+false (waiting behaviours pause); a headset that (re)connects and subscribes gets the latest
+message of every topic.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Hashable
+from dataclasses import replace
 
 from behaviours.operator_channel import BufferedChannel
-from plans.dialogue import OperatorUpdate
+from plans.dialogue import Decision, DecisionKind, OperatorUpdate
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
@@ -28,6 +34,28 @@ log = logging.getLogger(__name__)
 
 #: Environment variable holding the shared secret (also read by ``foldtree bridge``).
 SECRET_ENV = "FOLDTREE_HEADSET_SECRET"
+#: Longest client id a headset may declare.
+MAX_CLIENT_ID_CHARS = 64
+
+
+def client_key(client_id: int, declared: dict[int, str]) -> Hashable:
+    """The sender whose seq space a connection's decisions use: its declared client id, or
+    the connection itself."""
+    name = declared.get(client_id)
+    return ("client", name) if name is not None else ("connection", client_id)
+
+
+def parse_client_id(payload: bytes) -> str:
+    """The client id a ``/foldtree/operator/client`` frame declares (1-64 printable chars)."""
+    from std_msgs.msg import String
+
+    name = str(hi.deserialize(payload, String).data)
+    if not 0 < len(name) <= MAX_CLIENT_ID_CHARS or not name.isprintable():
+        raise InputError(
+            f"{hi.CLIENT_TOPIC}: a client id is 1-{MAX_CLIENT_ID_CHARS} printable characters, "
+            f"got {name[:80]!r}"
+        )
+    return name
 
 
 class HeadsetChannel(BufferedChannel):
@@ -42,11 +70,12 @@ class HeadsetChannel(BufferedChannel):
         super().__init__()
         self._jpeg_quality = jpeg_quality
         self.duplicates_dropped = 0
+        self.refused = 0
+        self._declared: dict[int, str] = {}  # connection -> declared client id
         self._server = BridgeServer(
             config,
             on_message=self._on_headset_message,
             on_clients_changed=self._on_clients_changed,
-            on_client_ready=lambda _cid: self._publish_next_seq(),
         )
         self._outbox = CoalescingOutbox(
             self._send_update, depth=CAMERA_DEPTH, name="headset-outbox"
@@ -56,12 +85,18 @@ class HeadsetChannel(BufferedChannel):
         except BridgeError:
             self._outbox.close()
             raise
-        self._publish_next_seq()
 
     # -- tree side -------------------------------------------------------------------------
     def publish(self, update: OperatorUpdate) -> None:
-        self._latest.record(update)
+        self._record(update)
         self._outbox.put(update)
+
+    def refuse(self, decision: Decision, reason: str) -> None:
+        """Tell the headset connection that sent ``decision`` why the tree refused it."""
+        self.refused += 1
+        log.info("refused %s (seq %d): %s", decision.kind.value, decision.seq, reason)
+        if decision.source is not None:
+            self._server.tell(decision.source, p.ERROR, reason)
 
     # -- extras ----------------------------------------------------------------------------
     @property
@@ -115,13 +150,21 @@ class HeadsetChannel(BufferedChannel):
 
     # -- server side (loop thread) ---------------------------------------------------------
     def _on_headset_message(self, client_id: int, topic: str, payload: bytes) -> None:
-        decision = hi.decision_from_frame(topic, payload)
-        if self._inbox.put(decision):
-            log.debug("decision %s seq %d from client %d", decision.kind, decision.seq, client_id)
-        else:
-            self.duplicates_dropped += 1
-            log.info("dropped re-sent decision %s seq %d", decision.kind.value, decision.seq)
-        self._publish_next_seq()
+        if topic == hi.CLIENT_TOPIC:
+            self._declared[client_id] = parse_client_id(payload)
+            self._send_next_seq(client_id)
+            return
+        decision = replace(hi.decision_from_frame(topic, payload), source=client_id)
+        sender = client_key(client_id, self._declared)
+        reason = self.accept(decision, sender)
+        self._send_next_seq(client_id)
+        if reason is not None:
+            if "re-send" in reason:
+                self.duplicates_dropped += 1
+            raise InputError(reason)
+        log.debug("decision %s seq %d from client %d", decision.kind, decision.seq, client_id)
+        if decision.kind is DecisionKind.STOP:
+            self._server.tell(client_id, p.LOG, f"stop: received (seq {decision.seq})")
 
     def _on_clients_changed(self, count: int) -> None:
         if count > 0:
@@ -130,9 +173,11 @@ class HeadsetChannel(BufferedChannel):
             self._connected.clear()
             log.info("headset disconnected: waiting behaviours pause")
 
-    def _publish_next_seq(self) -> None:
-        msg = hi.next_seq_message(self._inbox.highest_seq + 1)
-        self._server.publish(hi.NEXT_SEQ_TOPIC, hi.serialize(msg))
+    def _send_next_seq(self, client_id: int) -> None:
+        next_seq = self._inbox.next_seq(client_key(client_id, self._declared))
+        self._server.send_to(
+            client_id, hi.NEXT_SEQ_TOPIC, hi.serialize(hi.next_seq_message(next_seq))
+        )
 
     def _send_update(self, update: OperatorUpdate) -> None:
         for topic, msg in hi.update_to_messages(update, jpeg_quality=self._jpeg_quality):

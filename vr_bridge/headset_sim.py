@@ -19,6 +19,7 @@ import select
 import socket
 import threading
 import time
+import uuid
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -285,10 +286,14 @@ _SUBSCRIBE_ORDER = (
 class HeadsetSimulator:
     """Drives an :class:`OperatorModel` through a :class:`HeadsetClient`.
 
-    Sequence numbers: the model counts from 0; on the wire each decision carries
-    ``base + model_seq`` where ``base`` is the first ``next_seq`` the bridge announced, so a
-    restarted simulator continues above what the bridge already accepted. Decisions stay in an
-    unacknowledged list until ``next_seq`` passes them and are re-sent after a reconnect.
+    Sequence numbers: the simulator declares a client id (``/foldtree/operator/client``) so
+    that its seq space survives reconnects; the model counts from 0 and on the wire each
+    decision carries ``base + model_seq`` where ``base`` is the first ``next_seq`` the bridge
+    announced. Decisions stay in an unacknowledged list until ``next_seq`` passes them and are
+    re-sent after a reconnect.
+
+    Prompts: every decision is stamped with the id of the latest prompt handed to the model
+    (the prompt the operator is looking at), as the app does.
 
     Prompt gating: through the relay, topics travel over DDS, which orders messages per topic
     only, so a prompt may overtake the skeleton or proposal it refers to. A prompt is therefore
@@ -310,6 +315,8 @@ class HeadsetSimulator:
     ) -> None:
         self.model = model
         self.client = HeadsetClient(host, port, secret=secret)
+        self.client_id = f"headset-sim-{uuid.uuid4().hex[:12]}"
+        self._shown_prompt_id = 0
         self._subscribe_camera = subscribe_camera
         self._backoff_s = backoff_s
         self._clock = clock
@@ -325,6 +332,7 @@ class HeadsetSimulator:
         self.decisions_resent = 0
         self.connects = 0
         self.errors: list[str] = []
+        self.resend_errors: list[str] = []  # re-sends the bridge had already: expected
         self._prompt_hold_s = prompt_hold_s
         self._held_prompt: tuple[PromptUpdate, float] | None = None
         self._skeleton_garments: set[int] = set()
@@ -336,12 +344,17 @@ class HeadsetSimulator:
     def _submit(self, decision: Decision) -> bool:
         with self._lock:
             if self._base is None:
-                self._held.append(decision)
+                self._held.append(self._stamped(decision))
                 return True
-            wire = replace(decision, seq=self._base + decision.seq)
+            wire = replace(self._stamped(decision), seq=self._base + decision.seq)
             self._unacked[wire.seq] = wire
         self._send_decision(wire)
         return True
+
+    def _stamped(self, decision: Decision) -> Decision:
+        if decision.prompt_id is not None:
+            return decision
+        return replace(decision, prompt_id=self._shown_prompt_id)
 
     def _send_decision(self, decision: Decision) -> None:
         if not self.client.connected:
@@ -365,8 +378,11 @@ class HeadsetSimulator:
         self.connects += 1
         with self._lock:
             self._resend_pending = True
-        for topic in hi.DECISION_TOPICS.values():
+        for topic in (*hi.DECISION_TOPICS.values(), hi.CLIENT_TOPIC):
             c.register_publisher(topic, hi.TOPICS_BY_NAME[topic].message_name)
+        from std_msgs.msg import String
+
+        c.publish(hi.CLIENT_TOPIC, String(data=self.client_id))
         c.register_ros_service(hi.RESEND_STATE_SERVICE, "std_srvs/Trigger")
         c.register_unity_service(hi.PING_SERVICE, "std_srvs/Trigger")
         for topic in _SUBSCRIBE_ORDER:
@@ -420,7 +436,7 @@ class HeadsetSimulator:
             level = {p.LOG: logging.INFO, p.WARN: logging.WARNING}.get(topic, logging.ERROR)
             log.log(level, "bridge says: %s", text)
             if topic == p.ERROR:
-                self.errors.append(text)
+                (self.resend_errors if "re-send" in text else self.errors).append(text)
             return
         if frame.is_syscommand:
             return
@@ -470,6 +486,7 @@ class HeadsetSimulator:
                 return
             log.info("prompt %s: its state did not arrive; handing it over anyway", prompt)
         self._held_prompt = None
+        self._shown_prompt_id = prompt.prompt_id
         self.model.on_update(prompt)
 
     def run(

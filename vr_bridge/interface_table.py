@@ -52,6 +52,11 @@ class ServiceSpec:
     meaning: str
 
 
+#: The version of this interface, announced in the handshake's metadata (``"interface"``).
+#: 2: every decision is a named-values record naming the prompt it answers; sequence numbers
+#: per connection (or declared client); next_seq per connection; STOP always accepted.
+INTERFACE_VERSION: Final = "foldtree-headset/2"
+
 PREFIX: Final = "/foldtree"
 MARKER_FRAME: Final = "foldtree_image"
 MARKER_M_PER_PX: Final = 0.001  # 1 px is shown as 1 mm in RViz/Foxglove
@@ -59,6 +64,9 @@ POINT_FRAME: Final = "image"
 
 # -- headset -> bridge ---------------------------------------------------------------------
 AUTH_TOPIC: Final = f"{PREFIX}/auth"
+#: The headset's stable client id (``std_msgs/String``): its decisions' seq space survives
+#: reconnects. Without it every connection numbers from 0 on its own.
+CLIENT_TOPIC: Final = f"{PREFIX}/operator/client"
 BUTTON_TOPICS: Final[dict[DecisionKind, str]] = {
     DecisionKind.ACCEPT_REPRESENTATION: f"{PREFIX}/operator/accept_representation",
     DecisionKind.REJECT_REPRESENTATION: f"{PREFIX}/operator/reject_representation",
@@ -90,6 +98,13 @@ NEXT_SEQ_TOPIC: Final = f"{PREFIX}/operator/next_seq"
 GROUND_TRUTH_TOPIC: Final = f"{PREFIX}/sim/ground_truth"
 #: ROS 2 side only (relay -> tree): whether a headset is attached to the relay.
 HEADSET_CONNECTED_TOPIC: Final = f"{PREFIX}/headset/connected"
+#: ROS 2 side only (tree -> relay, ``std_msgs/UInt64``, latched): the run the tree is in; the
+#: relay numbers and stamps the decisions it forwards for that run only.
+SESSION_TOPIC: Final = f"{PREFIX}/operator/session"
+#: ROS 2 side only (tree -> relay, ``std_msgs/String`` JSON ``{"session_id", "seq",
+#: "reason"}``): a decision the tree refused; the relay tells the headset that sent it.
+REFUSALS_TOPIC: Final = f"{PREFIX}/operator/refusals"
+ROS_ONLY_TOPICS: Final = (HEADSET_CONNECTED_TOPIC, SESSION_TOPIC, REFUSALS_TOPIC)
 
 # -- services ------------------------------------------------------------------------------
 RESEND_STATE_SERVICE: Final = f"{PREFIX}/resend_state"
@@ -111,27 +126,39 @@ _BUTTON_MEANING: Final[dict[DecisionKind, str]] = {
 
 TOPICS: Final[tuple[TopicSpec, ...]] = (
     *(
-        TopicSpec(t, "std_msgs/UInt64", Direction.HEADSET_TO_BRIDGE, _BUTTON_MEANING[k])
+        TopicSpec(
+            t,
+            "sensor_msgs/JointState",
+            Direction.HEADSET_TO_BRIDGE,
+            f"{_BUTTON_MEANING[k]}: "
+            + ("seq (prompt_id optional)" if k is DecisionKind.STOP else "seq, prompt_id"),
+        )
         for k, t in BUTTON_TOPICS.items()
     ),
     TopicSpec(
         RECORD_TOPICS[DecisionKind.MOVE_NODE],
         "sensor_msgs/JointState",
         Direction.HEADSET_TO_BRIDGE,
-        "move a skeleton node: seq, node_id, x_px, y_px",
+        "move a skeleton node: seq, prompt_id, node_id, x_px, y_px",
     ),
     TopicSpec(
         RECORD_TOPICS[DecisionKind.DEFINE_ACTION],
         "sensor_msgs/JointState",
         Direction.HEADSET_TO_BRIDGE,
-        "define the action: seq, pick_node and/or pick_x_px, pick_y_px, place_node and/or "
-        "place_x_px, place_y_px, optional lift_height_m",
+        "define the action: seq, prompt_id, pick_node and/or pick_x_px, pick_y_px, place_node "
+        "and/or place_x_px, place_y_px, optional lift_height_m",
     ),
     TopicSpec(
         RECORD_TOPICS[DecisionKind.SET_LIFT_HEIGHT],
         "sensor_msgs/JointState",
         Direction.HEADSET_TO_BRIDGE,
-        "set the middle-node height of the action shown: seq, lift_height_m",
+        "set the middle-node height of the action shown: seq, prompt_id, lift_height_m",
+    ),
+    TopicSpec(
+        CLIENT_TOPIC,
+        "std_msgs/String",
+        Direction.HEADSET_TO_BRIDGE,
+        "the headset's stable client id (1-64 printable characters)",
     ),
     TopicSpec(
         AUTH_TOPIC,
@@ -187,13 +214,15 @@ TOPICS: Final[tuple[TopicSpec, ...]] = (
         PROMPT_TOPIC,
         "std_msgs/String",
         Direction.BRIDGE_TO_HEADSET,
-        'JSON {"garment_index", "step", "waiting_for", "message"}: what the tree waits for',
+        'JSON {"garment_index", "step", "waiting_for", "message", "prompt_id"}: what the '
+        "tree waits for",
     ),
     TopicSpec(
         NEXT_SEQ_TOPIC,
         "std_msgs/UInt64",
         Direction.BRIDGE_TO_HEADSET,
-        "the lowest decision seq the bridge accepts next (acknowledges all below)",
+        "to one connection: the lowest decision seq it may send next (acknowledges all below)",
+        latched=False,
     ),
     TopicSpec(
         GROUND_TRUTH_TOPIC,
@@ -227,5 +256,8 @@ def is_decision_topic(topic: str) -> bool:
 
 
 def headset_topics(direction: Direction) -> list[TopicSpec]:
-    """The topics of ``direction`` that carry data (the secret's topic excluded)."""
-    return [t for t in TOPICS if t.direction is direction and t.name != AUTH_TOPIC]
+    """The topics of ``direction`` that carry data (the secret and the client id excluded)."""
+    return [t for t in TOPICS if t.direction is direction and t.name not in _CONTROL_TOPICS]
+
+
+_CONTROL_TOPICS: Final = (AUTH_TOPIC, CLIENT_TOPIC)

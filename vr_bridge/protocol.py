@@ -49,7 +49,8 @@ AUTH: Final = "__auth"
 
 SYSCOMMAND_PREFIX: Final = "__"
 PROTOCOL_VERSION: Final = "v0.7.0"
-HANDSHAKE_METADATA: Final = json.dumps({"protocol": "ROS2"})
+#: System command payloads are small; a larger one is refused before it is parsed.
+MAX_SYSCOMMAND_JSON_BYTES: Final = 64 * 1024
 #: Unity numbers the service requests it sends from 101; the server numbers its own from 1001.
 FIRST_UNITY_SRV_ID: Final = 101
 FIRST_SERVER_SRV_ID: Final = 1001
@@ -113,10 +114,19 @@ def encode_syscommand(
     return encode_frame(command, body, null_terminate=null_terminate)
 
 
-def encode_handshake() -> bytes:
+def handshake_metadata(interface: str | None = None) -> str:
+    """The handshake's ``metadata``: a JSON string, ``{"protocol": "ROS2"}`` plus the version
+    of the interface served when given (the stock connector ignores the extra key)."""
+    doc = {"protocol": "ROS2"}
+    if interface is not None:
+        doc["interface"] = interface
+    return json.dumps(doc)
+
+
+def encode_handshake(interface: str | None = None) -> bytes:
     """The server's first frame: ``__handshake {"version": "v0.7.0", "metadata": ...}``."""
     return encode_syscommand(
-        HANDSHAKE, {"version": PROTOCOL_VERSION, "metadata": HANDSHAKE_METADATA}
+        HANDSHAKE, {"version": PROTOCOL_VERSION, "metadata": handshake_metadata(interface)}
     )
 
 
@@ -124,13 +134,20 @@ def parse_syscommand_params(frame: Frame) -> dict[str, Any]:
     """The JSON object of a system command frame (one trailing NUL allowed).
 
     Raises :class:`ProtocolError` naming the command when the payload is not UTF-8 JSON
-    describing an object. An empty payload means ``{}`` (Unity's ``__topic_list``).
+    describing an object, is larger than :data:`MAX_SYSCOMMAND_JSON_BYTES`, nests too deep or
+    holds an integer too long to convert. An empty payload means ``{}`` (Unity's
+    ``__topic_list``).
     """
     raw = frame.payload
     if raw.endswith(b"\x00"):
         raw = raw[:-1]
     if not raw.strip():
         return {}
+    if len(raw) > MAX_SYSCOMMAND_JSON_BYTES:
+        raise ProtocolError(
+            f"system command {frame.destination!r}: {len(raw)} bytes of JSON exceed the limit "
+            f"of {MAX_SYSCOMMAND_JSON_BYTES}"
+        )
     try:
         doc = json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
@@ -142,6 +159,11 @@ def parse_syscommand_params(frame: Frame) -> dict[str, Any]:
         raise ProtocolError(
             f"system command {frame.destination!r}: payload is not JSON ({exc.msg} at column "
             f"{exc.colno}): {raw[:80]!r}"
+        ) from None
+    except (ValueError, RecursionError) as exc:  # over-long integers, too deep nesting
+        raise ProtocolError(
+            f"system command {frame.destination!r}: payload is not acceptable JSON "
+            f"({type(exc).__name__}: {str(exc)[:120]})"
         ) from None
     if not isinstance(doc, dict):
         raise ProtocolError(

@@ -2,23 +2,43 @@
 
 Why: headset, tree and robot can run on different machines; the tree then uses
 :class:`vr_bridge.ros_channel.RosOperatorChannel`. The relay forwards exactly the headset
-interface (nothing else can be published through it), validates every decision before it
-reaches ROS 2, forwards the display topics as raw CDR (no re-serialization), announces
-``/foldtree/headset/connected`` and offers the headset's ping as a ROS 2 service.
+interface (nothing else can be published through it), forwards the display topics as raw CDR
+(no re-serialization), announces ``/foldtree/headset/connected`` and offers the headset's ping
+as a ROS 2 service.
+
+Decisions are the relay's business until they reach ROS 2: it validates each one, de-duplicates
+it per headset connection (or declared client id) and acknowledges it with that connection's
+``next_seq``, then publishes a freshly serialized record numbered in the tree's run: the tree
+announces its session on ``/foldtree/operator/session``, and the relay stamps that
+``session_id`` and its own contiguous ``seq`` (from 0 in each session) on what it forwards, so a
+decision is never delivered to a run it was not made in. What the tree refuses comes back on
+``/foldtree/operator/refusals`` and reaches the headset that sent it as ``__error``.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
 import functools
+import itertools
+import json
 import logging
+import threading
+from collections import OrderedDict
+from dataclasses import replace
 from typing import Any
 
 from baxter.ros_node import RosNodeThread
+from behaviours.operator_channel import DecisionInbox
+from plans.dialogue import DecisionKind
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
+from vr_bridge import protocol as p
+from vr_bridge.embedded import client_key, parse_client_id
 from vr_bridge.ros_node import qos_for
 from vr_bridge.server import BridgeError, BridgeServer, ServerConfig
+
+#: Forwarded decisions whose sender the relay remembers (for the tree's refusals).
+_REMEMBERED = 1024
 
 log = logging.getLogger(__name__)
 
@@ -52,6 +72,13 @@ class BridgeRelay:
             Bool, hi.HEADSET_CONNECTED_TOPIC, qos_for(hi.HEADSET_CONNECTED_TOPIC)
         )
         self._connected_pub.publish(Bool(data=False))
+        self._lock = threading.Lock()
+        self._inbox = DecisionInbox()  # per-sender seq dedupe; nothing is queued in it
+        self._declared: dict[int, str] = {}
+        self._session: int | None = None
+        self._ros_seq = itertools.count()
+        self._senders: OrderedDict[int, tuple[int, int]] = OrderedDict()  # seq -> (conn, seq)
+        self.forwarded = 0
         self._resend_client = node.create_client(
             Trigger, hi.RESEND_STATE_SERVICE, callback_group=group
         )
@@ -71,7 +98,9 @@ class BridgeRelay:
                 callback_group=forward,
             )
             for spec in hi.headset_topics(hi.Direction.BRIDGE_TO_HEADSET)
+            if spec.name != hi.NEXT_SEQ_TOPIC  # acknowledgements are the relay's own
         ]
+        self._subs += self._session_subscriptions(node, forward)
         self._ping = node.create_service(
             Trigger, hi.PING_SERVICE, self._on_ping, callback_group=group
         )
@@ -84,6 +113,12 @@ class BridgeRelay:
     @property
     def port(self) -> int:
         return self._server.port
+
+    @property
+    def session_id(self) -> int | None:
+        """The tree session decisions are forwarded for (``None`` before a tree announced one)."""
+        with self._lock:
+            return self._session
 
     @property
     def server(self) -> BridgeServer:
@@ -102,10 +137,88 @@ class BridgeRelay:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def _session_subscriptions(self, node: Any, group: Any) -> list[Any]:
+        from std_msgs.msg import String, UInt64
+
+        return [
+            node.create_subscription(
+                UInt64,
+                hi.SESSION_TOPIC,
+                self._on_session,
+                qos_for(hi.SESSION_TOPIC),
+                callback_group=group,
+            ),
+            node.create_subscription(
+                String,
+                hi.REFUSALS_TOPIC,
+                self._on_refusal,
+                qos_for(hi.REFUSALS_TOPIC),
+                callback_group=group,
+            ),
+        ]
+
     # -- headset -> ROS 2 (server loop thread) ---------------------------------------------
     def _to_ros(self, client_id: int, topic: str, payload: bytes) -> None:
-        hi.decision_from_frame(topic, payload)  # validates the fields; InputError -> __error
-        self._pubs[topic].publish(payload)
+        if topic == hi.CLIENT_TOPIC:
+            self._declared[client_id] = parse_client_id(payload)
+            self._send_next_seq(client_id)
+            return
+        decision = hi.decision_from_frame(topic, payload)  # InputError -> __error
+        sender = client_key(client_id, self._declared)
+        fresh = self._inbox.admit(decision, sender)
+        self._send_next_seq(client_id)
+        if not fresh:
+            raise InputError(
+                f"{decision.kind.value} seq {decision.seq} was already received from this "
+                "sender: dropped as a re-send"
+            )
+        with self._lock:
+            session = self._session
+            if session is None and decision.kind is not DecisionKind.STOP:
+                raise InputError(
+                    f"{decision.kind.value} seq {decision.seq}: no tree is running (no "
+                    f"{hi.SESSION_TOPIC} seen); start `foldtree run --headset-relay`"
+                )
+            ros_seq = next(self._ros_seq)
+            self._senders[ros_seq] = (client_id, decision.seq)
+            while len(self._senders) > _REMEMBERED:
+                self._senders.popitem(last=False)
+        _, msg = hi.decision_to_message(replace(decision, seq=ros_seq), session_id=session)
+        self._pubs[topic].publish(msg)
+        self.forwarded += 1
+        if decision.kind is DecisionKind.STOP:
+            self._server.tell(client_id, p.LOG, f"stop: received (seq {decision.seq})")
+
+    def _send_next_seq(self, client_id: int) -> None:
+        next_seq = self._inbox.next_seq(client_key(client_id, self._declared))
+        self._server.send_to(
+            client_id, hi.NEXT_SEQ_TOPIC, hi.serialize(hi.next_seq_message(next_seq))
+        )
+
+    def _on_session(self, msg: Any) -> None:
+        session = int(msg.data)
+        with self._lock:
+            if session == self._session:
+                return
+            self._session = session
+            self._ros_seq = itertools.count()
+            self._senders.clear()
+        log.info("the tree's session is %d: forwarding decisions for it", session)
+
+    def _on_refusal(self, msg: Any) -> None:
+        try:
+            doc = json.loads(msg.data)
+            session, seq, reason = int(doc["session_id"]), int(doc["seq"]), str(doc["reason"])
+        except (ValueError, KeyError, TypeError) as exc:
+            log.warning("ignored a malformed refusal from the tree: %s", exc)
+            return
+        with self._lock:
+            sender = self._senders.get(seq) if session == self._session else None
+        if sender is not None:
+            client_id, headset_seq = sender
+            self._server.tell(
+                client_id, p.ERROR, f"{reason} (your seq {headset_seq}, relayed as seq {seq})"
+            )
 
     def _to_headset(self, topic: str, data: bytes) -> None:
         self._server.publish(topic, data)

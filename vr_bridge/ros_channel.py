@@ -6,17 +6,24 @@ and takes decisions from its decision topics, the same table the TCP bridge uses
 ``/foldtree/headset/connected``; on every reconnect this channel re-publishes the latest update
 of each kind.
 
+Runs: the channel announces a random session id on ``/foldtree/operator/session``; the relay
+numbers the decisions it forwards per session and stamps the session on them, and a decision
+of another session is refused (STOP excepted). Refusals go back on
+``/foldtree/operator/refusals`` for the relay to pass to the headset.
+
 Why a reorder buffer: each decision kind has its own topic, and DDS orders messages per topic
 only, so "move node (seq 4)" may arrive after "accept (seq 5)". Handing seq 5 to the inbox first
 would make it drop seq 4 as a re-send. Decisions are therefore released in seq order; a gap
 (a seq that never arrives) is given up after ``gap_timeout_s`` and the waiting decisions are
-released in order.
+released in order. At most :data:`MAX_EARLY` decisions wait; more are refused.
 """
 
 from __future__ import annotations
 
 import functools
+import json
 import logging
+import secrets
 import threading
 import time
 from collections.abc import Callable
@@ -24,13 +31,16 @@ from typing import Any
 
 from baxter.ros_node import RosNodeThread
 from behaviours.operator_channel import BufferedChannel
-from plans.dialogue import Decision, OperatorUpdate
+from plans.dialogue import Decision, DecisionKind, OperatorUpdate
 from skeleton.errors import FoldtreeError, InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge.outbox import CAMERA_DEPTH, CoalescingOutbox
 from vr_bridge.ros_node import qos_for
 
 log = logging.getLogger(__name__)
+
+#: Decisions that may wait for a missing lower seq.
+MAX_EARLY = 256
 
 
 class RosOperatorChannel(BufferedChannel):
@@ -45,10 +55,11 @@ class RosOperatorChannel(BufferedChannel):
         gap_timeout_s: float = 0.5,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        from std_msgs.msg import Bool
+        from std_msgs.msg import Bool, String, UInt64
         from std_srvs.srv import Trigger
 
         super().__init__()
+        self.session_id = secrets.randbits(52) | 1
         self._jpeg_quality = jpeg_quality
         self.duplicates_dropped = 0
         self.gaps_skipped = 0
@@ -60,8 +71,17 @@ class RosOperatorChannel(BufferedChannel):
         node = self._ros.node
         self._pubs: dict[str, Any] = {}
         for spec in hi.headset_topics(hi.Direction.BRIDGE_TO_HEADSET):
+            if spec.name == hi.NEXT_SEQ_TOPIC:
+                continue  # the relay acknowledges each headset connection itself
             cls = hi.message_class(spec.message_name)
             self._pubs[spec.name] = node.create_publisher(cls, spec.name, qos_for(spec.name))
+        self._refusals = node.create_publisher(
+            String, hi.REFUSALS_TOPIC, qos_for(hi.REFUSALS_TOPIC)
+        )
+        self._session_pub = node.create_publisher(
+            UInt64, hi.SESSION_TOPIC, qos_for(hi.SESSION_TOPIC)
+        )
+        self._session_pub.publish(UInt64(data=self.session_id))
         self._subs = [
             node.create_subscription(
                 hi.topic_message_class(topic),
@@ -88,12 +108,19 @@ class RosOperatorChannel(BufferedChannel):
             self._send_update, depth=CAMERA_DEPTH, name="ros-operator-outbox"
         )
         self._gap_timer = node.create_timer(min(0.05, gap_timeout_s / 4), self.release_overdue)
-        self._publish_next_seq()
 
     # -- OperatorChannel ---------------------------------------------------------------------
     def publish(self, update: OperatorUpdate) -> None:
-        self._latest.record(update)
+        self._record(update)
         self._outbox.put(update)
+
+    def refuse(self, decision: Decision, reason: str) -> None:
+        """Send the refusal to the relay, which tells the headset that sent ``decision``."""
+        from std_msgs.msg import String
+
+        log.info("refused %s (seq %d): %s", decision.kind.value, decision.seq, reason)
+        doc = {"session_id": self.session_id, "seq": decision.seq, "reason": reason}
+        self._refusals.publish(String(data=json.dumps(doc)))
 
     # -- extras ------------------------------------------------------------------------------
     def wait_connected(self, timeout_s: float) -> bool:
@@ -135,26 +162,47 @@ class RosOperatorChannel(BufferedChannel):
     # -- callbacks (executor threads) ----------------------------------------------------
     def _on_decision(self, topic: str, msg: Any) -> None:
         try:
-            decision = hi.decision_from_message(topic, msg)
+            decision, session = hi.decision_and_session(topic, msg)
         except InputError as exc:
             log.warning("ignored a bad decision on %s: %s", topic, exc)
+            return
+        stop = decision.kind is DecisionKind.STOP
+        if stop:
+            self._inbox.queue(decision)  # at once, whatever its seq or session
+        if stop and session != self.session_id:
+            return
+        if session != self.session_id:
+            self.refuse(
+                decision,
+                f"{decision.kind.value}: made for another run (session "
+                f"{session}, this run is {self.session_id}): refused",
+            )
             return
         with self._order_lock:
             expected = self._inbox.highest_seq + 1
             if decision.seq < expected or decision.seq in self._early:
-                self.duplicates_dropped += 1
+                self.duplicates_dropped += 0 if stop else 1
             elif decision.seq > expected:
-                self._early[decision.seq] = (decision, self._clock())
-                return
+                if len(self._early) >= MAX_EARLY and not stop:
+                    self.refuse(decision, "too many decisions wait for a missing one: refused")
+                else:
+                    self._early[decision.seq] = (decision, self._clock())
             else:
-                self._inbox.put(decision)
+                self._deliver(decision)
                 self._release_contiguous()
-        self._publish_next_seq()
+
+    def _deliver(self, decision: Decision) -> None:
+        if decision.kind is DecisionKind.STOP:
+            self._inbox.admit(decision)  # queued on arrival; only its seq counts here
+            return
+        reason = self.accept(decision)
+        if reason is not None:
+            self.refuse(decision, reason)
 
     def _release_contiguous(self) -> None:
         nxt = self._inbox.highest_seq + 1
         while nxt in self._early:
-            self._inbox.put(self._early.pop(nxt)[0])
+            self._deliver(self._early.pop(nxt)[0])
             nxt += 1
 
     def release_overdue(self) -> None:
@@ -172,9 +220,8 @@ class RosOperatorChannel(BufferedChannel):
                 first - 1,
             )
             self.gaps_skipped += 1
-            self._inbox.put(self._early.pop(first)[0])
+            self._deliver(self._early.pop(first)[0])
             self._release_contiguous()
-        self._publish_next_seq()
 
     def _on_connected(self, msg: Any) -> None:
         if msg.data and not self._connected.is_set():
@@ -199,11 +246,7 @@ class RosOperatorChannel(BufferedChannel):
         latest = self._latest.snapshot()
         for update in latest:
             self._outbox.put(update)
-        self._publish_next_seq()
         return len(latest)
-
-    def _publish_next_seq(self) -> None:
-        self._pubs[hi.NEXT_SEQ_TOPIC].publish(hi.next_seq_message(self._inbox.highest_seq + 1))
 
     def _send_update(self, update: OperatorUpdate) -> None:
         for topic, msg in hi.update_to_messages(update, jpeg_quality=self._jpeg_quality):

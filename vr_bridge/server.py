@@ -58,6 +58,10 @@ __all__ = [
 ]
 
 _LOOPBACK = ("127.0.0.1", "localhost", "::1")
+#: Refusals per connection logged as warnings; later ones go to debug (a flood must not
+#: flood the console).
+_LOGGED_REFUSALS = 8
+_STOP_TOPIC = table.DECISION_TOPICS[table.DecisionKind.STOP]
 
 
 class BridgeServer:
@@ -92,6 +96,7 @@ class BridgeServer:
         self._started = threading.Event()
         self._start_error: BaseException | None = None
         self._stopped = False
+        self._loop_thread_id = -1
 
     # -- lifecycle -----------------------------------------------------------------------
     def start(self) -> BridgeServer:
@@ -143,6 +148,7 @@ class BridgeServer:
         self.close()
 
     def _run(self) -> None:
+        self._loop_thread_id = threading.get_ident()
         loop = asyncio.new_event_loop()
         self._loop = loop
         asyncio.set_event_loop(loop)
@@ -190,6 +196,59 @@ class BridgeServer:
         frame = p.encode_frame(topic, payload)
         with contextlib.suppress(RuntimeError):  # the loop closed while we were called
             loop.call_soon_threadsafe(self._publish_in_loop, spec, frame)
+
+    def send_to(self, client_id: int, topic: str, payload: bytes) -> None:
+        """Send a message on a bridge->headset topic to one connection only (thread safe;
+        immediate when called from the loop thread, e.g. from ``on_message``)."""
+        self._in_loop(self._send_to_in_loop, client_id, p.encode_frame(topic, payload), topic)
+
+    def tell(self, client_id: int, command: str, text: str) -> None:
+        """Send ``__log`` / ``__warn`` / ``__error`` ``text`` to one connection (thread safe)."""
+        self._in_loop(self._tell_in_loop, client_id, command, text)
+
+    def _in_loop(self, fn: Callable[..., None], *args: Any) -> None:
+        loop = self._loop
+        if loop is None or self._stopped:
+            return
+        if threading.get_ident() == self._loop_thread_id:
+            fn(*args)
+            return
+        with contextlib.suppress(RuntimeError):  # the loop closed while we were called
+            loop.call_soon_threadsafe(fn, *args)
+
+    def _send_to_in_loop(self, client_id: int, frame: bytes, topic: str) -> None:
+        conn = self._clients.get(client_id)
+        if conn is not None and conn.authenticated:
+            conn.queue_topic(topic, frame, self._count_frame)
+
+    def _tell_in_loop(self, client_id: int, command: str, text: str) -> None:
+        conn = self._clients.get(client_id)
+        if conn is not None:
+            if command == p.ERROR:
+                log.info("client %d: %s", client_id, text)
+            self.send_log(conn, command, text)
+
+    def registrations(self, timeout_s: float = 2.0) -> list[dict[str, list[str]]]:
+        """What every connection has registered, read in the loop thread (for tools and tests
+        that must know a registration landed before relying on it)."""
+
+        def snapshot() -> list[dict[str, list[str]]]:
+            return [
+                {
+                    "publishes": sorted(c.publishes),
+                    "subscriptions": sorted(c.subscriptions),
+                    "ros_services": sorted(c.ros_services),
+                    "unity_services": sorted(c.unity_services),
+                }
+                for c in self._clients.values()
+            ]
+
+        loop = self._loop
+        if loop is None or self._stopped:
+            return []
+        fut: concurrent.futures.Future[list[dict[str, list[str]]]] = concurrent.futures.Future()
+        loop.call_soon_threadsafe(lambda: fut.set_result(snapshot()))
+        return fut.result(timeout=timeout_s)
 
     def client_count(self) -> int:
         """Authenticated connections (the headset counts as attached)."""
@@ -254,7 +313,8 @@ class BridgeServer:
                 f"(last: {text[:200]})",
             )
             return
-        log.warning("client %d (%s): refused: %s", conn.id, conn.peer, text)
+        level = logging.WARNING if conn.refusals <= _LOGGED_REFUSALS else logging.DEBUG
+        log.log(level, "client %d (%s): refused: %s", conn.id, conn.peer, text)
         self.send_log(conn, p.ERROR, text)
 
     def replay_latched(self, conn: Connection) -> int:
@@ -319,7 +379,16 @@ class BridgeServer:
 
     async def _housekeeping(self) -> None:
         cfg = self.config
-        period = min(cfg.keepalive_interval_s, cfg.auth_timeout_s, cfg.idle_timeout_s) / 4
+        period = (
+            min(
+                cfg.keepalive_interval_s,
+                cfg.auth_timeout_s,
+                cfg.idle_timeout_s,
+                cfg.handshake_timeout_s,
+                cfg.frame_timeout_s,
+            )
+            / 4
+        )
         while True:
             await asyncio.sleep(period)
             now = time.monotonic()
@@ -328,7 +397,17 @@ class BridgeServer:
 
     def _check_deadlines(self, conn: Connection, now: float) -> None:
         cfg = self.config
-        if not conn.authenticated and now - conn.connected_at > cfg.auth_timeout_s:
+        if conn.first_frame_at is None and now - conn.connected_at > cfg.handshake_timeout_s:
+            self.close_connection(
+                conn, f"no complete frame within {cfg.handshake_timeout_s} s of connecting"
+            )
+        elif conn.partial_since is not None and now - conn.partial_since > cfg.frame_timeout_s:
+            self.close_connection(
+                conn,
+                f"a frame took more than {cfg.frame_timeout_s} s to arrive (too slow: the "
+                "bridge closes connections that trickle)",
+            )
+        elif not conn.authenticated and now - conn.connected_at > cfg.auth_timeout_s:
             self.close_connection(conn, f"not authenticated within {cfg.auth_timeout_s} s")
         elif now - conn.last_rx > cfg.idle_timeout_s:
             self.close_connection(
@@ -360,27 +439,53 @@ class BridgeServer:
         with self._count_lock:
             self._stats.connections += 1
         log.info("headset connection %d from %s", conn.id, conn.peer)
-        transport.write(p.encode_handshake())
-        if len(self._clients) > self.config.max_clients:
-            self.close_connection(
-                conn, f"too many connections (limit {self.config.max_clients}); try later"
-            )
-            return conn
-        if self.config.secret is None:
+        transport.write(p.encode_handshake(table.INTERFACE_VERSION))
+        self._make_room(conn)
+        if self.config.secret is None and not conn.closing:
             self._set_ready(conn)
         return conn
+
+    def _make_room(self, newcomer: Connection) -> None:
+        """Enforce the slots: without a secret every connection is a headset, and one over
+        ``max_clients`` is refused; with a secret a newcomer waits to authenticate in one of
+        ``max_pending`` slots, displacing the oldest waiting connection when they are full, so
+        clients that never authenticate cannot lock the headset out."""
+        cfg = self.config
+        others = [c for c in self._clients.values() if c is not newcomer]
+        if cfg.secret is None:
+            if len(others) >= cfg.max_clients:
+                self.close_connection(
+                    newcomer, f"too many connections (limit {cfg.max_clients}); try later"
+                )
+            return
+        waiting = [c for c in others if not c.authenticated]
+        if len(waiting) >= cfg.max_pending:
+            oldest = min(waiting, key=lambda c: c.connected_at)
+            self.close_connection(
+                oldest,
+                f"displaced: all {cfg.max_pending} slots for connections that have not "
+                "authenticated are taken and a newer connection arrived",
+            )
 
     def _data_received(self, conn: Connection, decoder: p.FrameDecoder, data: bytes) -> None:
         if conn.closing:
             return
-        conn.last_rx = time.monotonic()
         try:
-            for frame in decoder.feed(data):
+            frames = decoder.feed(data)
+            conn.frames_arrived(
+                time.monotonic(), complete=len(frames), buffered=decoder.buffered_bytes
+            )
+            for frame in frames:
                 self._handle_frame(conn, frame)
                 if conn.closing:
                     return
         except p.ProtocolError as exc:
             self.close_connection(conn, f"protocol error: {exc}")
+        except Exception as exc:  # never let asyncio drop the connection without a word
+            log.exception("client %d: handling a frame failed", conn.id)
+            self.close_connection(
+                conn, f"the bridge failed to handle a frame ({type(exc).__name__}: {exc})"
+            )
 
     # -- frames (loop thread) ------------------------------------------------------------
     def _handle_frame(self, conn: Connection, frame: p.Frame) -> None:
@@ -416,6 +521,16 @@ class BridgeServer:
             return
         if self._on_message is None:
             return
+        if table.is_decision_topic(topic) and topic != _STOP_TOPIC:
+            cfg = self.config
+            now = time.monotonic()
+            if not conn.take_token(now, rate_hz=cfg.decision_rate_hz, burst=cfg.decision_burst):
+                self.refuse(
+                    conn,
+                    f"{topic}: rate limit: at most {cfg.decision_rate_hz:g} decisions/s "
+                    f"(bursts of {cfg.decision_burst}) per connection; dropped, not acknowledged",
+                )
+                return
         try:
             self._on_message(conn.id, topic, frame.payload)
         except p.ProtocolError as exc:
@@ -438,9 +553,15 @@ class BridgeServer:
         if not auth.secret_matches(secret, expected):
             self.close_connection(conn, "wrong shared secret")
             return
-        if not conn.authenticated:
-            self.send_log(conn, p.LOG, "authenticated")
-            self._set_ready(conn)
+        if conn.authenticated:
+            return
+        if self._ready_count >= self.config.max_clients:
+            self.close_connection(
+                conn, f"too many headsets (limit {self.config.max_clients}); try later"
+            )
+            return
+        self.send_log(conn, p.LOG, "authenticated")
+        self._set_ready(conn)
 
     def _handle_syscommand(self, conn: Connection, frame: p.Frame) -> None:
         command = frame.destination

@@ -23,6 +23,9 @@ class ServiceTimeoutError(BridgeError):
 _POSITIVE_TIMES = (
     "service_timeout_s",
     "auth_timeout_s",
+    "handshake_timeout_s",
+    "frame_timeout_s",
+    "decision_rate_hz",
     "idle_timeout_s",
     "keepalive_interval_s",
     "stall_timeout_s",
@@ -31,7 +34,17 @@ _POSITIVE_TIMES = (
 
 @dataclass(frozen=True)
 class ServerConfig:
-    """Limits and addresses of the server; all times in seconds."""
+    """Limits and addresses of the server; all times in seconds.
+
+    What keeps a real headset able to get in (``docs/headset_interface.md`` §6): a connection
+    must send a complete frame within ``handshake_timeout_s`` and, with a secret, authenticate
+    within ``auth_timeout_s``; a frame it started must be complete within ``frame_timeout_s``
+    (a client trickling bytes is closed); ``idle_timeout_s`` counts from the last complete
+    frame. ``max_clients`` headsets may be authenticated at once; with a secret, up to
+    ``max_pending`` more may wait to authenticate, and a newcomer displaces the oldest of those.
+    Decisions other than STOP are limited per connection to ``decision_rate_hz`` on average
+    with bursts of ``decision_burst``; beyond that they are refused with ``__error``.
+    """
 
     host: str = "127.0.0.1"
     port: int = 10000
@@ -45,6 +58,11 @@ class ServerConfig:
     stall_timeout_s: float = 5.0
     write_buffer_bytes: int = 256 * 1024
     max_clients: int = 8
+    max_pending: int = 8
+    handshake_timeout_s: float = 5.0
+    frame_timeout_s: float = 2.0
+    decision_rate_hz: float = 20.0
+    decision_burst: int = 64
     #: refusals (``__error`` answers) one connection may earn before it is closed: a client
     #: that keeps sending what the interface refuses is broken or hostile, and each refusal
     #: costs a logged warning.
@@ -60,8 +78,9 @@ class ServerConfig:
                 raise InputError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.max_frame_bytes < 64:
             raise InputError(f"max_frame_bytes must be >= 64, got {self.max_frame_bytes}")
-        if self.max_clients < 1:
-            raise InputError(f"max_clients must be >= 1, got {self.max_clients}")
+        for name in ("max_clients", "max_pending", "decision_burst"):
+            if getattr(self, name) < 1:
+                raise InputError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.max_refusals < 1:
             raise InputError(f"max_refusals must be >= 1, got {self.max_refusals}")
         if self.max_queued_frames < 4:

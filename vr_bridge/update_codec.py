@@ -52,11 +52,17 @@ _JSON_RECORDS: Final[dict[type, tuple[str, tuple[_Field, ...]]]] = {
     ),
     PromptUpdate: (
         PROMPT_TOPIC,
-        (("garment_index", int), ("step", int), ("waiting_for", WaitingFor), ("message", str)),
+        (
+            ("garment_index", int),
+            ("step", int),
+            ("waiting_for", WaitingFor),
+            ("message", str),
+            ("prompt_id", int),
+        ),
     ),
 }
 _RECORD_BY_TOPIC: Final = {topic: (cls, fields) for cls, (topic, fields) in _JSON_RECORDS.items()}
-_OPTIONAL_FIELDS: Final = {"message": "", "ascii": ""}
+_OPTIONAL_FIELDS: Final[dict[str, Any]] = {"message": "", "ascii": "", "prompt_id": 0}
 
 
 def _camera_messages(update: CameraImageUpdate, jpeg_quality: int) -> list[tuple[str, Any]]:
@@ -170,8 +176,9 @@ def _decode(topic: str, msg: Any) -> OperatorUpdate | None:
         cls, fields = record
         doc = _json_doc(topic, msg)
         values = {
-            name: conv(doc[name] if name not in _OPTIONAL_FIELDS else doc.get(name, ""))
+            name: conv(doc[name] if name not in _OPTIONAL_FIELDS else doc.get(name, default))
             for name, conv in fields
+            for default in (_OPTIONAL_FIELDS.get(name),)
         }
         update: OperatorUpdate = cls(**values)
         return update

@@ -28,7 +28,11 @@ _log = logging.getLogger(__name__)
 #: The decisions that end each prompt (STOP ends any).
 ANSWERS: dict[WaitingFor, frozenset[DecisionKind]] = {
     WaitingFor.REPRESENTATION: frozenset(
-        {DecisionKind.ACCEPT_REPRESENTATION, DecisionKind.REJECT_REPRESENTATION}
+        {
+            DecisionKind.ACCEPT_REPRESENTATION,
+            DecisionKind.REJECT_REPRESENTATION,
+            DecisionKind.PROPOSE_ACTION,  # accepts the representation (and asks for a proposal)
+        }
     ),
     WaitingFor.PROPOSE_REQUEST: frozenset({DecisionKind.PROPOSE_ACTION}),
     WaitingFor.PROPOSAL_DECISION: frozenset(

@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
-from std_msgs.msg import String, UInt64
+from std_msgs.msg import String
 
 from plans.dialogue import (
     CameraImageUpdate,
@@ -79,13 +79,17 @@ def channel() -> Iterator[HeadsetChannel]:
     ch.close()
 
 
-def headset(ch: HeadsetChannel, *, subscribe: tuple[str, ...] = ()) -> HeadsetClient:
+def headset(
+    ch: HeadsetChannel, *, subscribe: tuple[str, ...] = (), client_id: str | None = None
+) -> HeadsetClient:
     c = HeadsetClient("127.0.0.1", ch.port)
     c.connect()
-    for topic in hi.DECISION_TOPICS.values():
+    for topic in (*hi.DECISION_TOPICS.values(), hi.CLIENT_TOPIC):
         c.register_publisher(topic, hi.TOPICS_BY_NAME[topic].message_name)
     for topic in subscribe:
         c.subscribe(topic, hi.TOPICS_BY_NAME[topic].message_name)
+    if client_id is not None:
+        c.publish(hi.CLIENT_TOPIC, String(data=client_id))
     return c
 
 
@@ -94,14 +98,23 @@ def read_topic(c: HeadsetClient, topic: str, timeout_s: float = WAIT_S) -> objec
     return hi.deserialize(frame.payload, hi.topic_message_class(topic))
 
 
+P = 2**52 + 5  # a prompt id near the top of the range: must survive as an exact double
+
 ALL_DECISIONS = [
-    Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=0),
-    Decision(DecisionKind.REJECT_REPRESENTATION, seq=1),
-    Decision(DecisionKind.MOVE_NODE, seq=2, node_id=3, xy=(120.5, 88.25)),
-    Decision(DecisionKind.PROPOSE_ACTION, seq=3),
-    Decision(DecisionKind.SEND_ACTION_TO_ROBOT, seq=4),
-    Decision(DecisionKind.RESET_ACTION, seq=5),
-    Decision(DecisionKind.DEFINE_ACTION, seq=6, pick_node=1, place_node=2, lift_height_m=0.12),
+    Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=0, prompt_id=P),
+    Decision(DecisionKind.REJECT_REPRESENTATION, seq=1, prompt_id=P),
+    Decision(DecisionKind.MOVE_NODE, seq=2, node_id=3, xy=(120.5, 88.25), prompt_id=P),
+    Decision(DecisionKind.PROPOSE_ACTION, seq=3, prompt_id=P),
+    Decision(DecisionKind.SEND_ACTION_TO_ROBOT, seq=4, prompt_id=P),
+    Decision(DecisionKind.RESET_ACTION, seq=5, prompt_id=P),
+    Decision(
+        DecisionKind.DEFINE_ACTION,
+        seq=6,
+        pick_node=1,
+        place_node=2,
+        lift_height_m=0.12,
+        prompt_id=P,
+    ),
     Decision(
         DecisionKind.DEFINE_ACTION,
         seq=7,
@@ -110,14 +123,21 @@ ALL_DECISIONS = [
         pick_xy=(10.0, 20.0),
         place_xy=(30.0, 40.5),
         lift_height_m=0.1,
+        prompt_id=P,
     ),
     Decision(
-        DecisionKind.DEFINE_ACTION, seq=12, pick_xy=(1.0, 2.0), place_node=0, lift_height_m=None
+        DecisionKind.DEFINE_ACTION,
+        seq=12,
+        pick_xy=(1.0, 2.0),
+        place_node=0,
+        lift_height_m=None,
+        prompt_id=P,
     ),
-    Decision(DecisionKind.SET_LIFT_HEIGHT, seq=8, lift_height_m=0.2),
-    Decision(DecisionKind.ADD_ACTION_TO_PLAN, seq=9),
-    Decision(DecisionKind.SAVE_PLAN, seq=10),
+    Decision(DecisionKind.SET_LIFT_HEIGHT, seq=8, lift_height_m=0.2, prompt_id=P),
+    Decision(DecisionKind.ADD_ACTION_TO_PLAN, seq=9, prompt_id=P),
+    Decision(DecisionKind.SAVE_PLAN, seq=10, prompt_id=P),
     Decision(DecisionKind.STOP, seq=11),
+    Decision(DecisionKind.STOP, seq=13, prompt_id=P),
 ]
 
 
@@ -125,7 +145,8 @@ ALL_DECISIONS = [
 def test_every_decision_survives_the_ros_message_round_trip(decision: Decision) -> None:
     topic, msg = hi.decision_to_message(decision)
     back = hi.deserialize(hi.serialize(msg), hi.topic_message_class(topic))
-    assert hi.decision_from_message(topic, back) == decision
+    got = hi.decision_from_message(topic, back)
+    assert got == decision and got.prompt_id == decision.prompt_id
 
 
 def test_every_decision_kind_has_its_own_topic() -> None:
@@ -136,13 +157,16 @@ def test_every_decision_kind_has_its_own_topic() -> None:
 @pytest.mark.parametrize(
     ("topic_kind", "names", "values", "message"),
     [
-        (DecisionKind.MOVE_NODE, ["seq", "node_id", "x_px"], [1, 2, 3], "missing field 'y_px'"),
-        (DecisionKind.MOVE_NODE, ["seq", "node_id", "x_px", "y_px"], [1, 2.5, 3, 4], "integer"),
-        (DecisionKind.SET_LIFT_HEIGHT, ["seq", "lift_height_m"], [1, -0.1], "must be > 0"),
-        (DecisionKind.DEFINE_ACTION, ["seq", "pick_node"], [1, 2], "give place_node or"),
-        (DecisionKind.DEFINE_ACTION, ["seq", "pick_x_px", "place_node"], [1, 2, 3], "pick_y_px"),
-        (DecisionKind.SET_LIFT_HEIGHT, ["seq", "seq"], [1, 2], "duplicate"),
-        (DecisionKind.SET_LIFT_HEIGHT, ["seq", "lift_height_m"], [1, float("nan")], "finite"),
+        (DecisionKind.MOVE_NODE, ["node_id", "x_px"], [2, 3], "missing field 'y_px'"),
+        (DecisionKind.MOVE_NODE, ["node_id", "x_px", "y_px"], [2.5, 3, 4], "integer"),
+        (DecisionKind.MOVE_NODE, ["node_id", "x_px", "y_px"], [2, 1e12, 4], "outside any image"),
+        (DecisionKind.SET_LIFT_HEIGHT, ["lift_height_m"], [-0.1], "lift_height_m must be in"),
+        (DecisionKind.SET_LIFT_HEIGHT, ["lift_height_m"], [7.0], "lift_height_m must be in"),
+        (DecisionKind.DEFINE_ACTION, ["pick_node"], [2], "give place_node or"),
+        (DecisionKind.DEFINE_ACTION, ["pick_x_px", "place_node"], [2, 3], "pick_y_px"),
+        (DecisionKind.SET_LIFT_HEIGHT, ["seq"], [2], "duplicate"),
+        (DecisionKind.SET_LIFT_HEIGHT, ["lift_height_m"], [float("nan")], "finite"),
+        (DecisionKind.SEND_ACTION_TO_ROBOT, ["x"], [1.0], "unknown fields"),
     ],
 )
 def test_bad_decision_records_are_rejected_naming_the_field(
@@ -150,20 +174,58 @@ def test_bad_decision_records_are_rejected_naming_the_field(
 ) -> None:
     from sensor_msgs.msg import JointState
 
-    msg = JointState(name=names, position=[float(v) for v in values])
+    msg = JointState(name=["seq", "prompt_id", *names], position=[1.0, 5.0, *map(float, values)])
     with pytest.raises(InputError, match=message):
         hi.decision_from_message(hi.DECISION_TOPICS[topic_kind], msg)
 
 
+@pytest.mark.parametrize(
+    ("names", "values", "message"),
+    [
+        (["seq"], [1.0], "missing field 'prompt_id'"),
+        (["seq", "prompt_id"], [2.0**53, 1.0], "0..2\\*\\*53-1"),
+        (["seq", "prompt_id"], [-1.0, 1.0], "'seq' must be an integer"),
+    ],
+)
+def test_a_decision_without_its_prompt_or_with_a_seq_out_of_range_is_refused(
+    names: list[str], values: list[float], message: str
+) -> None:
+    from sensor_msgs.msg import JointState
+
+    msg = JointState(name=names, position=values)
+    with pytest.raises(InputError, match=message):
+        hi.decision_from_message(hi.DECISION_TOPICS[DecisionKind.PROPOSE_ACTION], msg)
+
+
+def show_prompt(ch: HeadsetChannel, waiting_for: WaitingFor = WaitingFor.REPRESENTATION) -> int:
+    """Publish a prompt as a wait does; returns its id."""
+    prompt_id = ch.new_prompt_id()
+    ch.publish(PromptUpdate(0, 0, waiting_for, prompt_id=prompt_id))
+    return prompt_id
+
+
+def errors_of(c: HeadsetClient, n: int = 1) -> list[str]:
+    """The texts of the next ``n`` ``__error`` frames."""
+    out: list[str] = []
+    deadline = time.monotonic() + WAIT_S
+    while len(out) < n:
+        assert time.monotonic() < deadline, f"only {len(out)} of {n} __error frames: {out}"
+        for f in c.read(0.05):
+            if isinstance(f, p.Frame) and f.destination == p.ERROR:
+                out.append(str(p.parse_syscommand_params(f)["text"]))
+    return out
+
+
 def test_decision_sent_over_tcp_reaches_poll_exactly_once(channel: HeadsetChannel) -> None:
     c = headset(channel, subscribe=(hi.NEXT_SEQ_TOPIC,))
-    assert read_topic(c, hi.NEXT_SEQ_TOPIC).data == 0  # type: ignore[attr-defined]
     wait_until(channel.is_connected)
-    d = Decision(DecisionKind.MOVE_NODE, seq=0, node_id=1, xy=(5.0, 6.0))
+    pid = show_prompt(channel)
+    d = Decision(DecisionKind.MOVE_NODE, seq=0, node_id=1, xy=(5.0, 6.0), prompt_id=pid)
     c.publish(*hi.decision_to_message(d))
     assert poll_one(channel) == d
     assert read_topic(c, hi.NEXT_SEQ_TOPIC).data == 1  # type: ignore[attr-defined]
-    c.publish(*hi.decision_to_message(d))  # re-sent (e.g. no ack seen): dropped
+    c.publish(*hi.decision_to_message(d))  # re-sent (e.g. no ack seen): dropped, and said so
+    assert "dropped as a re-send" in errors_of(c)[0]
     c.publish(*hi.decision_to_message(Decision(DecisionKind.STOP, seq=1)))
     assert poll_one(channel).kind is DecisionKind.STOP
     assert channel.poll() is None and channel.duplicates_dropped == 1
@@ -176,14 +238,11 @@ def test_invalid_decision_is_refused_with_error_and_the_link_survives(
     from sensor_msgs.msg import JointState
 
     c = headset(channel)
-    bad = JointState(name=["seq", "lift_height_m"], position=[0.0, -1.0])
+    pid = show_prompt(channel)
+    bad = JointState(name=["seq", "prompt_id", "lift_height_m"], position=[0.0, pid, -1.0])
     c.publish(hi.DECISION_TOPICS[DecisionKind.SET_LIFT_HEIGHT], bad)
-    errors = []
-    deadline = time.monotonic() + WAIT_S
-    while not errors and time.monotonic() < deadline:
-        errors = [f for f in c.read(0.05) if isinstance(f, p.Frame) and f.destination == p.ERROR]
-    assert "must be > 0" in p.parse_syscommand_params(errors[0])["text"]
-    c.publish(hi.DECISION_TOPICS[DecisionKind.STOP], UInt64(data=0))
+    assert "lift_height_m must be in" in errors_of(c)[0]
+    c.publish(*hi.decision_to_message(Decision(DecisionKind.STOP, seq=1)))
     assert poll_one(channel).kind is DecisionKind.STOP
     c.close()
 
@@ -191,25 +250,29 @@ def test_invalid_decision_is_refused_with_error_and_the_link_survives(
 def test_disconnect_pauses_and_reconnect_resends_latest_state_without_losing_decisions(
     channel: HeadsetChannel,
 ) -> None:
-    c = headset(channel, subscribe=(hi.PROMPT_TOPIC,))
+    c = headset(channel, subscribe=(hi.PROMPT_TOPIC,), client_id="quest-1")
     wait_until(channel.is_connected)
-    channel.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION))
+    pid = show_prompt(channel)
     read_topic(c, hi.PROMPT_TOPIC)
-    c.publish(*hi.decision_to_message(Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=0)))
+    accept = Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=0, prompt_id=pid)
+    c.publish(*hi.decision_to_message(accept))
     c.close()
     wait_until(lambda: not channel.is_connected())
     # the tree moves on while the headset is away
-    channel.publish(PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST, "press Propose"))
+    pid2 = channel.new_prompt_id()
+    channel.publish(PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST, "press Propose", pid2))
     assert channel.flush()
     assert poll_one(channel).kind is DecisionKind.ACCEPT_REPRESENTATION  # not lost
 
-    again = headset(channel, subscribe=(hi.NEXT_SEQ_TOPIC, hi.PROMPT_TOPIC))
-    wait_until(channel.is_connected)
+    again = headset(channel, subscribe=(hi.NEXT_SEQ_TOPIC, hi.PROMPT_TOPIC), client_id="quest-1")
+    assert read_topic(again, hi.NEXT_SEQ_TOPIC).data == 1  # type: ignore[attr-defined]
     prompt = hi.update_from_message(hi.PROMPT_TOPIC, read_topic(again, hi.PROMPT_TOPIC))
-    assert prompt == PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST, "press Propose")
+    assert prompt == PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST, "press Propose", pid2)
     # the headset re-sends seq 0 (unsure whether it arrived) and continues with seq 1
-    again.publish(*hi.decision_to_message(Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=0)))
-    again.publish(*hi.decision_to_message(Decision(DecisionKind.PROPOSE_ACTION, seq=1)))
+    again.publish(*hi.decision_to_message(accept))
+    again.publish(
+        *hi.decision_to_message(Decision(DecisionKind.PROPOSE_ACTION, seq=1, prompt_id=pid2))
+    )
     assert poll_one(channel).kind is DecisionKind.PROPOSE_ACTION
     assert channel.poll() is None
     again.close()
@@ -229,7 +292,9 @@ def test_ping_reaches_the_headset_and_returns_its_answer(channel: HeadsetChannel
     c = headset(channel)
     c.register_unity_service(hi.PING_SERVICE, "std_srvs/Trigger")
     wait_until(channel.is_connected)
-    time.sleep(0.05)
+    wait_until(
+        lambda: any(hi.PING_SERVICE in r["unity_services"] for r in channel.server.registrations())
+    )
     import threading
 
     answer: list[str] = []

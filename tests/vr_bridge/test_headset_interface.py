@@ -76,7 +76,8 @@ def test_documented_foldtree_topics_all_exist_in_the_interface() -> None:
     known = (
         set(hi.TOPICS_BY_NAME)
         | set(hi.SERVICES_BY_NAME)
-        | {hi.HEADSET_CONNECTED_TOPIC, hi.PREFIX + "/"}
+        | set(hi.ROS_ONLY_TOPICS)
+        | {hi.PREFIX + "/"}
     )
     text = DOC.read_text(encoding="utf-8")
     named = set(re.findall(r"`(/foldtree/[A-Za-z0-9_/]*)`", text))
@@ -97,21 +98,42 @@ def _hex_dumps() -> list[bytes]:
     ]
 
 
+#: Alignment padding of the example press's JointState CDR (rclpy leaves it uninitialised);
+#: the doc shows it as 0.
+_PRESS_PADDING = ((0x47, 0x49), (0x63, 0x65), (0x69, 0x6D), (0x85, 0x8D))
+
+
+def _zeroed(frame: bytes, ranges: tuple[tuple[int, int], ...]) -> bytes:
+    out = bytearray(frame)
+    for a, b in ranges:
+        out[a:b] = bytes(b - a)
+    return bytes(out)
+
+
 def test_example_session_hex_dumps_are_the_bytes_the_code_produces() -> None:
     from std_msgs.msg import UInt64
     from std_srvs.srv import Trigger
 
+    from plans.dialogue import Decision
     from vr_bridge import protocol as p
 
     accept = hi.DECISION_TOPICS[hi.DecisionKind.ACCEPT_REPRESENTATION]
+    _, press = hi.decision_to_message(
+        Decision(hi.DecisionKind.ACCEPT_REPRESENTATION, seq=0, prompt_id=4194305), t_s=0.0
+    )
     expected = [
-        p.encode_handshake(),
+        p.encode_handshake(hi.INTERFACE_VERSION),
         p.encode_syscommand(
             p.PUBLISH,
-            {"topic": accept, "message_name": "std_msgs/UInt64", "queue_size": 10, "latch": False},
+            {
+                "topic": accept,
+                "message_name": "sensor_msgs/JointState",
+                "queue_size": 10,
+                "latch": False,
+            },
             null_terminate=True,
         ),
-        p.encode_frame(accept, hi.serialize(UInt64(data=0)), null_terminate=True),
+        _zeroed(p.encode_frame(accept, hi.serialize(press), null_terminate=True), _PRESS_PADDING),
         p.encode_frame(hi.NEXT_SEQ_TOPIC, hi.serialize(UInt64(data=1))),
         p.encode_syscommand(p.REQUEST, {"srv_id": p.FIRST_UNITY_SRV_ID}, null_terminate=True)
         + p.encode_frame(
@@ -124,3 +146,17 @@ def test_example_session_hex_dumps_are_the_bytes_the_code_produces() -> None:
         return [*frames[:-1], frames[-1][:-3] + b"\x00\x00\x00"]
 
     assert zero_padding(_hex_dumps()) == zero_padding(expected)
+
+
+def test_the_example_press_decodes_to_the_decision_the_doc_describes() -> None:
+    from vr_bridge import protocol as p
+
+    (frame,) = p.FrameDecoder().feed(_hex_dumps()[2])
+    decision = hi.decision_from_frame(frame.destination, frame.payload)
+    assert decision.kind is hi.DecisionKind.ACCEPT_REPRESENTATION
+    assert (decision.seq, decision.prompt_id) == (0, 4194305)
+
+
+def test_the_doc_names_the_interface_version_the_bridge_announces() -> None:
+    text = DOC.read_text(encoding="utf-8")
+    assert f"**`{hi.INTERFACE_VERSION}`**" in text

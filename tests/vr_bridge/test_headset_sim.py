@@ -203,7 +203,9 @@ def test_headset_sim_answers_the_bridge_ping(
 ) -> None:
     ch, _ = running_sim
     wait_until(ch.is_connected)
-    time.sleep(0.1)  # the service registration follows the connect
+    wait_until(
+        lambda: any(hi.PING_SERVICE in r["unity_services"] for r in ch.server.registrations())
+    )
     assert ch.ping_headset(timeout_s=2.0) == "foldtree headset-sim"
 
 
@@ -260,22 +262,22 @@ def test_cli_headset_sim_runs_until_the_bridge_goes_away(replay_file: Path) -> N
 def test_regression_cli_headset_sim_that_never_reaches_a_bridge_fails_naming_the_address(
     replay_file: Path,
 ) -> None:
-    """It used to exit 0 ("0 decisions sent over 0 connection(s)") on a wrong --port."""
+    """A wrong --port must fail (exit 1) naming the address, not exit 0 having sent nothing."""
     import socket
 
-    with socket.socket() as s:  # a port with nothing listening
+    with socket.socket() as s:  # bound, never listening, kept for the test: refuses connects
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = subprocess.run(
-        [
-            *(sys.executable, "-m", "trees.cli", "headset-sim", "--port", str(port)),
-            *("--operator", f"replay:{replay_file}", "--give-up-after", "0.2"),
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=30,
-    )
+        proc = subprocess.run(
+            [
+                *(sys.executable, "-m", "trees.cli", "headset-sim", "--port", str(port)),
+                *("--operator", f"replay:{replay_file}", "--give-up-after", "0.2"),
+            ],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
     assert proc.returncode == 1, proc.stderr
     assert f"no bridge reachable at 127.0.0.1:{port}" in proc.stderr
 
@@ -375,20 +377,18 @@ def test_model_disconnect_pauses_the_channel_and_reconnect_resends_the_state() -
 def test_foldtree_run_headset_with_the_oracle_sim_runs_the_experiment_over_tcp(
     tmp_path: Path,
 ) -> None:
-    import socket
+    import re
 
     plan = REPO / "plans" / "short_sleeve_top_2step.json"
     if not plan.is_file():
         pytest.skip(f"example plan {plan} not found")
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
     out = tmp_path / "run"
     proc = subprocess.Popen(
         [
             sys.executable,
             "-m",
             "trees.cli",
+            "-v",  # the bridge logs the port the OS gave it (--port 0)
             "run",
             "--class",
             "short_sleeve_top",
@@ -396,7 +396,7 @@ def test_foldtree_run_headset_with_the_oracle_sim_runs_the_experiment_over_tcp(
             str(plan),
             "--headset",
             "--port",
-            str(port),
+            "0",
             "--backend",
             "dry-run",
             "--out",
@@ -407,6 +407,16 @@ def test_foldtree_run_headset_with_the_oracle_sim_runs_the_experiment_over_tcp(
         stderr=subprocess.PIPE,
         text=True,
     )
+    assert proc.stderr is not None
+    head: list[str] = []
+    port = 0
+    for line in proc.stderr:
+        head.append(line)
+        m = re.search(r"headset bridge listening on [\d.]+:(\d+)", line)
+        if m:
+            port = int(m.group(1))
+            break
+    assert port, "".join(head)
     sim = HeadsetSimulator(make_operator("oracle", plan=plan), port=port, subscribe_camera=False)
     stop = threading.Event()
     thread = threading.Thread(

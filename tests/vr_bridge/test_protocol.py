@@ -55,11 +55,30 @@ def test_server_frames_carry_no_terminator() -> None:
 
 
 def test_handshake_announces_version_0_7_and_ros2_metadata_as_a_json_string() -> None:
-    (frame,) = p.FrameDecoder().feed(p.encode_handshake())
+    (frame,) = p.FrameDecoder().feed(p.encode_handshake("foldtree-headset/2"))
     assert frame.destination == "__handshake"
     doc = json.loads(frame.payload)
     assert doc["version"] == "v0.7.0"
-    assert json.loads(doc["metadata"]) == {"protocol": "ROS2"}
+    assert json.loads(doc["metadata"]) == {"protocol": "ROS2", "interface": "foldtree-headset/2"}
+    (plain,) = p.FrameDecoder().feed(p.encode_handshake())
+    assert json.loads(json.loads(plain.payload)["metadata"]) == {"protocol": "ROS2"}
+
+
+def test_the_bridge_announces_the_interface_version() -> None:
+    from vr_bridge import headset_interface as hi
+    from vr_bridge.headset_sim import HeadsetClient
+    from vr_bridge.server import BridgeServer, ServerConfig
+
+    with BridgeServer(ServerConfig(port=0)) as srv:
+        c = HeadsetClient("127.0.0.1", srv.port)
+        c.connect()
+        assert c.handshake is not None
+        assert (
+            json.loads(c.handshake["metadata"])["interface"]
+            == hi.INTERFACE_VERSION
+            == ("foldtree-headset/2")
+        )
+        c.close()
 
 
 def test_cdr_payload_trailing_nul_is_kept() -> None:

@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import json
+import re
+import signal
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
+from dataclasses import replace
+from pathlib import Path
 
 import pytest
 from std_msgs.msg import String
@@ -41,13 +48,34 @@ def tree_and_relay() -> Iterator[tuple[RosOperatorChannel, BridgeRelay]]:
 def headset(relay: BridgeRelay) -> HeadsetClient:
     c = HeadsetClient("127.0.0.1", relay.port)
     c.connect()
-    for topic in hi.DECISION_TOPICS.values():
+    for topic in (*hi.DECISION_TOPICS.values(), hi.CLIENT_TOPIC):
         c.register_publisher(topic, hi.TOPICS_BY_NAME[topic].message_name)
     c.register_ros_service(hi.RESEND_STATE_SERVICE, "std_srvs/Trigger")
     c.register_unity_service(hi.PING_SERVICE, "std_srvs/Trigger")
     c.subscribe(hi.NEXT_SEQ_TOPIC, "std_msgs/UInt64")
     c.subscribe(hi.PROMPT_TOPIC, "std_msgs/String")
     return c
+
+
+def show_prompt(channel: RosOperatorChannel, waiting_for: WaitingFor, message: str = "") -> int:
+    """Publish a prompt as a wait does; returns its id."""
+    pid = channel.new_prompt_id()
+    channel.publish(PromptUpdate(0, 0, waiting_for, message, prompt_id=pid))
+    return pid
+
+
+def errors_of(c: HeadsetClient) -> list[str]:
+    """The texts of the ``__error`` frames that arrive within WAIT_S (at least one)."""
+    deadline = time.monotonic() + WAIT_S
+    errors: list[str] = []
+    while not errors and time.monotonic() < deadline:
+        errors = [
+            str(p.parse_syscommand_params(f)["text"])
+            for f in c.read(0.02)
+            if isinstance(f, p.Frame) and f.destination == p.ERROR
+        ]
+    assert errors, "no __error arrived"
+    return errors
 
 
 def read_topic(c: HeadsetClient, topic: str) -> object:
@@ -73,21 +101,24 @@ def test_prompt_reaches_the_headset_and_decisions_reach_the_tree_over_ros(
 ) -> None:
     channel, relay = tree_and_relay
     assert not channel.is_connected()
-    channel.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION, "check the skeleton"))
+    pid = show_prompt(channel, WaitingFor.REPRESENTATION, "check the skeleton")
     c = headset(relay)
     assert channel.wait_connected(WAIT_S)
     msg = read_topic(c, hi.PROMPT_TOPIC)
     assert isinstance(msg, String)
     assert hi.update_from_message(hi.PROMPT_TOPIC, msg) == PromptUpdate(
-        0, 0, WaitingFor.REPRESENTATION, "check the skeleton"
+        0, 0, WaitingFor.REPRESENTATION, "check the skeleton", prompt_id=pid
     )
-    moved = Decision(DecisionKind.MOVE_NODE, seq=0, node_id=1, xy=(3.0, 4.0))
+    wait_until(lambda: relay.session_id == channel.session_id)
+    moved = Decision(DecisionKind.MOVE_NODE, seq=0, node_id=1, xy=(3.0, 4.0), prompt_id=pid)
     c.publish(*hi.decision_to_message(moved))
-    c.publish(*hi.decision_to_message(moved))  # a re-send is deduplicated by the tree
-    c.publish(*hi.decision_to_message(Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=1)))
+    c.publish(*hi.decision_to_message(moved))  # a re-send: dropped by the relay, with a reason
+    accept = Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=1, prompt_id=pid)
+    c.publish(*hi.decision_to_message(accept))
     assert poll_one(channel) == moved
     assert poll_one(channel).kind is DecisionKind.ACCEPT_REPRESENTATION
-    wait_until(lambda: channel.duplicates_dropped == 1)
+    assert "dropped as a re-send" in errors_of(c)[0]
+    assert relay.forwarded == 2
     c.close()
     wait_until(lambda: not channel.is_connected())
 
@@ -144,7 +175,9 @@ def test_tree_pings_the_headset_through_the_relay(
     channel, relay = tree_and_relay
     c = headset(relay)
     assert channel.wait_connected(WAIT_S)
-    time.sleep(0.05)  # the service registration follows the connect
+    wait_until(
+        lambda: any(hi.PING_SERVICE in r["unity_services"] for r in relay.server.registrations())
+    )
     answer: list[str] = []
     t = threading.Thread(target=lambda: answer.append(channel.ping_headset(timeout_s=3.0)))
     t.start()
@@ -166,15 +199,12 @@ def test_invalid_decision_is_refused_by_the_relay_and_never_reaches_ros(
     channel, relay = tree_and_relay
     c = headset(relay)
     assert channel.wait_connected(WAIT_S)
-    bad = JointState(name=["seq", "node_id"], position=[0.0, 1.0])  # no x_px, y_px
+    bad = JointState(name=["seq", "prompt_id", "node_id"], position=[0.0, 1.0, 1.0])  # no xy
     c.publish(hi.DECISION_TOPICS[DecisionKind.MOVE_NODE], bad)
-    deadline = time.monotonic() + WAIT_S
-    errors: list[p.Frame] = []
-    while not errors and time.monotonic() < deadline:
-        errors = [f for f in c.read(0.02) if isinstance(f, p.Frame) and f.destination == p.ERROR]
-    assert "missing field 'x_px'" in p.parse_syscommand_params(errors[0])["text"]
+    assert "missing field 'x_px'" in errors_of(c)[0]
     c.publish(*hi.decision_to_message(Decision(DecisionKind.STOP, seq=0)))
     assert poll_one(channel).kind is DecisionKind.STOP
+    assert relay.forwarded == 1
     c.close()
 
 
@@ -198,8 +228,12 @@ def test_resend_state_without_a_tree_answers_with_error_instead_of_hanging() -> 
         c.close()
 
 
+RosSend = Callable[[Decision, "int | None"], None]
+
+
 @pytest.fixture
-def ros_publisher() -> Iterator[Callable[[Decision], None]]:
+def ros_publisher() -> Iterator[RosSend]:
+    """Publishes decisions on ROS 2 as a relay does (``session_id`` stamped)."""
     from vr_bridge.ros_node import RosNodeThread, qos_for
 
     ros = RosNodeThread("test_decision_source")
@@ -208,8 +242,8 @@ def ros_publisher() -> Iterator[Callable[[Decision], None]]:
         for t in hi.DECISION_TOPICS.values()
     }
 
-    def send(decision: Decision) -> None:
-        topic, msg = hi.decision_to_message(decision)
+    def send(decision: Decision, session_id: int | None) -> None:
+        topic, msg = hi.decision_to_message(decision, session_id=session_id)
         pubs[topic].publish(msg)
 
     yield send
@@ -217,17 +251,22 @@ def ros_publisher() -> Iterator[Callable[[Decision], None]]:
 
 
 def test_decisions_arriving_out_of_order_on_different_topics_are_released_in_seq_order(
-    ros_publisher: Callable[[Decision], None],
+    ros_publisher: RosSend,
 ) -> None:
     now = [0.0]
     with RosOperatorChannel(node_name="reorder_tree", clock=lambda: now[0]) as channel:
-        ros_publisher(Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=1))
+        pid = show_prompt(channel, WaitingFor.REPRESENTATION)
+
+        def send(decision: Decision) -> None:
+            ros_publisher(replace(decision, prompt_id=pid), channel.session_id)
+
+        send(Decision(DecisionKind.ACCEPT_REPRESENTATION, seq=1))
         wait_until(lambda: bool(channel._early))  # seq 1 waits for seq 0
         assert channel.poll() is None
-        ros_publisher(Decision(DecisionKind.MOVE_NODE, seq=0, node_id=2, xy=(1.0, 2.0)))
+        send(Decision(DecisionKind.MOVE_NODE, seq=0, node_id=2, xy=(1.0, 2.0)))
         assert poll_one(channel).seq == 0
         assert poll_one(channel).seq == 1
-        ros_publisher(Decision(DecisionKind.STOP, seq=5))  # 2..4 never come
+        send(Decision(DecisionKind.PROPOSE_ACTION, seq=5))  # 2..4 never come
         wait_until(lambda: bool(channel._early))
         channel.release_overdue()
         assert channel.poll() is None  # not overdue yet on the injected clock
@@ -236,34 +275,34 @@ def test_decisions_arriving_out_of_order_on_different_topics_are_released_in_seq
         assert poll_one(channel).seq == 5 and channel.gaps_skipped == 1
 
 
-def test_cli_bridge_serves_a_headset_and_stops_cleanly_on_sigint() -> None:
-    import signal
-    import socket
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    with socket.socket() as s:  # a free port for the child
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+def start_cli_bridge() -> tuple[subprocess.Popen[str], int]:
+    """``foldtree bridge --port 0`` in a child; returns it and the port it reports binding
+    (the OS picks a free port and the bridge keeps it: no port is probed and reused)."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "trees.cli", "bridge", "--port", str(port)],
+        [sys.executable, "-m", "trees.cli", "bridge", "--port", "0"],
         cwd=Path(__file__).resolve().parents[2],
         stderr=subprocess.PIPE,
         text=True,
     )
+    assert proc.stderr is not None
+    seen = []
+    for line in proc.stderr:  # ends when the child exits
+        seen.append(line)
+        m = re.search(r"headset relay on [\d.]+:(\d+)", line)
+        if m:
+            return proc, int(m.group(1))
+    raise AssertionError(f"foldtree bridge reported no port: {''.join(seen)}")
+
+
+def test_cli_bridge_serves_a_headset_and_stops_cleanly_on_sigint() -> None:
+    proc, port = start_cli_bridge()
     try:
         c = HeadsetClient("127.0.0.1", port)
-        deadline = time.monotonic() + WAIT_S
-        while True:
-            try:
-                c.connect()
-                break
-            except Exception:
-                if time.monotonic() > deadline or proc.poll() is not None:
-                    raise
-                time.sleep(0.05)
-        assert c.handshake == {"version": "v0.7.0", "metadata": '{"protocol": "ROS2"}'}
+        c.connect()
+        assert c.handshake == {
+            "version": "v0.7.0",
+            "metadata": json.dumps({"protocol": "ROS2", "interface": hi.INTERFACE_VERSION}),
+        }
         c.close()
     finally:
         proc.send_signal(signal.SIGINT)
@@ -272,33 +311,11 @@ def test_cli_bridge_serves_a_headset_and_stops_cleanly_on_sigint() -> None:
 
 
 def test_a_relay_that_dies_without_a_word_disconnects_the_tree_after_its_lease() -> None:
-    import signal
-    import socket
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
     with RosOperatorChannel(node_name="tree_watching_relay") as channel:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "trees.cli", "bridge", "--port", str(port)],
-            cwd=Path(__file__).resolve().parents[2],
-            stderr=subprocess.PIPE,
-            text=True,
-        )
+        proc, port = start_cli_bridge()
         try:
             c = HeadsetClient("127.0.0.1", port)
-            deadline = time.monotonic() + WAIT_S
-            while True:
-                try:
-                    c.connect()
-                    break
-                except Exception:
-                    if time.monotonic() > deadline or proc.poll() is not None:
-                        raise
-                    time.sleep(0.05)
+            c.connect()
             assert channel.wait_connected(WAIT_S)
             proc.send_signal(signal.SIGKILL)  # no "disconnected" message can be sent
             proc.communicate(timeout=10)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import socket
 import struct
 import time
@@ -123,6 +124,11 @@ def wait_until(pred: Callable[[], bool], timeout_s: float = WAIT_S) -> None:
         time.sleep(0.005)
 
 
+def registered(server: BridgeServer, kind: str, name: str, n: int = 1) -> None:
+    """Wait until ``n`` connections registered ``name`` (``kind``: "subscriptions", ...)."""
+    wait_until(lambda: sum(name in r[kind] for r in server.registrations()) >= n)
+
+
 def stop_topic() -> str:
     from plans.dialogue import DecisionKind
 
@@ -171,8 +177,14 @@ def test_a_client_that_keeps_sending_refused_requests_is_closed_and_others_keep_
     srv = BridgeServer(ServerConfig(port=0, max_refusals=5)).start()
     hostile, fine = RawClient(srv.port), RawClient(srv.port)
     try:
-        for i in range(8):
-            hostile.pub("/robot/limb/left/joint_command", String(data=f"go {i}"))
+        hostile.send(  # in one write: nothing is sent after the bridge closed (an RST would
+            b"".join(  # discard the __error still unread)
+                p.encode_frame(
+                    "/robot/limb/left/joint_command", hi.serialize(String(data=f"go {i}"))
+                )
+                for i in range(8)
+            )
+        )
         text = ""
         while "refused requests" not in text:
             text = str(p.parse_syscommand_params(hostile.wait_dest(p.ERROR))["text"])
@@ -202,8 +214,7 @@ def test_published_state_reaches_two_clients_and_is_latched_for_late_subscribers
     a, b = connect(), connect()
     for c in (a, b):
         c.subscribe(hi.PROMPT_TOPIC)
-    wait_until(lambda: server.client_count() == 2)
-    time.sleep(0.05)  # let both subscriptions land before publishing (ordering on the wire)
+    registered(server, "subscriptions", hi.PROMPT_TOPIC, n=2)
     server.publish(hi.PROMPT_TOPIC, hi.serialize(String(data='{"x":1}')))
     for c in (a, b):
         f = c.wait_dest(hi.PROMPT_TOPIC)
@@ -228,22 +239,39 @@ def test_oversize_frame_closes_only_that_connection(
 
 
 @pytest.mark.parametrize(
-    "garbage",
+    ("garbage", "reason"),
     [
-        p.encode_frame("__publish", b"{oops", null_terminate=True),
-        p.encode_frame("__publish", b'{"topic": 3, "message_name": "x"}'),
-        p.encode_frame("__request", b'{"srv_id": "one"}'),
-        struct.pack("<I", 4) + b"/a\x00b" + struct.pack("<I", 0),
+        (p.encode_frame("__publish", b"{oops", null_terminate=True), "payload is not JSON"),
+        (
+            p.encode_frame("__publish", b'{"topic": 3, "message_name": "x"}'),
+            "parameter 'topic' must be a string",
+        ),
+        (p.encode_frame("__request", b'{"srv_id": "one"}'), "'srv_id' must be an integer"),
+        (struct.pack("<I", 4) + b"/a\x00b" + struct.pack("<I", 0), "contains a NUL byte"),
+        (p.encode_frame("__publish", b'{"a": ' + b"7" * 5000 + b"}"), "not acceptable JSON"),
+        (p.encode_frame("__publish", b"[" * 30_000 + b"]" * 30_000), "not acceptable JSON"),
+        (p.encode_frame("__publish", b"[" * 100_000 + b"]" * 100_000), "exceed the limit"),
     ],
-    ids=["bad-json", "topic-not-string", "srv-id-not-int", "nul-in-destination"],
+    ids=[
+        "bad-json",
+        "topic-not-string",
+        "srv-id-not-int",
+        "nul-in-destination",
+        "5000-digit-int",
+        "deep-json",
+        "100k-deep-json",
+    ],
 )
-def test_malformed_input_closes_the_connection_with_a_reason(
-    connect: Callable[[], RawClient], garbage: bytes
-) -> None:
-    c = connect()
-    c.send(garbage)
-    c.wait_dest(p.ERROR)
-    c.wait_closed()
+def test_malformed_input_closes_the_connection_with_a_reason(garbage: bytes, reason: str) -> None:
+    with BridgeServer(ServerConfig(port=0)) as srv:
+        c = RawClient(srv.port)
+        try:
+            c.send(garbage)
+            assert reason in p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+            c.wait_closed()
+            assert srv.stats().closed_for_errors == 1  # closed for its error, not a crash
+        finally:
+            c.close()
 
 
 def test_malformed_cdr_on_a_decision_topic_closes_the_connection(
@@ -256,7 +284,8 @@ def test_malformed_cdr_on_a_decision_topic_closes_the_connection(
         try:
             c.register(stop_topic())
             c.send(p.encode_frame(stop_topic(), b"\x00\x01\x00\x00\x01", null_terminate=True))
-            assert "not a valid UInt64" in p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+            text = p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+            assert "not a valid JointState" in text
             c.wait_closed()
         finally:
             c.close()
@@ -358,7 +387,7 @@ def test_bridge_calls_the_headset_service_and_gets_its_answer(
 ) -> None:
     c = connect()
     c.sys(p.UNITY_SERVICE, {"topic": hi.PING_SERVICE, "message_name": "std_srvs/Trigger"})
-    time.sleep(0.05)  # registration lands before the call
+    registered(server, "unity_services", hi.PING_SERVICE)
     fut = server.call_unity_service(hi.PING_SERVICE, hi.serialize(Trigger.Request()))
     req = p.parse_syscommand_params(c.wait_dest(p.REQUEST))
     assert req["srv_id"] >= p.FIRST_SERVER_SRV_ID
@@ -379,7 +408,7 @@ def test_bridge_call_to_a_silent_headset_times_out_and_tells_the_headset(
 ) -> None:
     c = connect()
     c.sys(p.UNITY_SERVICE, {"topic": hi.PING_SERVICE, "message_name": "std_srvs/Trigger"})
-    time.sleep(0.05)
+    registered(server, "unity_services", hi.PING_SERVICE)
     fut = server.call_unity_service(hi.PING_SERVICE, b"\x00\x01\x00\x00\x00", timeout_s=0.2)
     with pytest.raises(ServiceTimeoutError, match=r"timed out after 0\.2 s"):
         fut.result(WAIT_S)
@@ -400,8 +429,7 @@ def test_stalled_client_does_not_block_publish_and_fast_client_gets_the_newest_f
     stalled.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
     for c in (stalled, fast):
         c.subscribe(hi.CAMERA_TOPIC)
-    wait_until(lambda: server.client_count() == 2)
-    time.sleep(0.05)
+    registered(server, "subscriptions", hi.CAMERA_TOPIC, n=2)
     frame = bytes(200_000)
     for i in range(60):
         server.publish(hi.CAMERA_TOPIC, frame[:-4] + struct.pack("<I", i))
@@ -549,12 +577,12 @@ def test_a_client_that_stops_reading_is_disconnected_after_the_stall_timeout() -
     stalled.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
     try:
         stalled.subscribe(hi.CAMERA_TOPIC)
-        wait_until(lambda: srv.client_count() == 1)
-        time.sleep(0.05)
+        registered(srv, "subscriptions", hi.CAMERA_TOPIC)
         deadline = time.monotonic() + WAIT_S
         while srv.client_count() == 1:  # keep the headset's buffers full until it is dropped
             srv.publish(hi.CAMERA_TOPIC, bytes(300_000))
-            time.sleep(0.02)
+            with contextlib.suppress(AssertionError):  # dropped within 20 ms: done
+                wait_until(lambda: srv.client_count() == 0, timeout_s=0.02)
             assert time.monotonic() < deadline, "the stalled client was never disconnected"
         assert srv.stats().closed_for_errors == 1
     finally:
