@@ -203,14 +203,15 @@ class InProcessChannel(BufferedChannel):
         self._connected.set()
 
     # operator side
-    def submit(self, decision: Decision) -> bool:
+    def submit(self, decision: Decision, *, sender: Hashable = None) -> bool:
         """Hand over a decision of the in-process operator; ``False`` when refused.
 
         The operator lives in this process and sees every update as it is published, so
         the decision answers the prompt it is shown now: it is stamped with that prompt.
+        ``sender`` names the seq space (several operator threads number on their own).
         """
         stamped = replace(decision, prompt_id=self._current_prompt_id)
-        reason = self.accept(stamped)
+        reason = self.accept(stamped, sender)
         if reason is not None:
             self.refuse(stamped, reason)
         return reason is None

@@ -57,24 +57,57 @@ def test_resent_decision_is_delivered_once() -> None:
 
 
 def test_decisions_from_many_threads_are_each_delivered_once() -> None:
+    """Four senders, each numbering its own decisions and sending each twice: every one of
+    the 2000 arrives exactly once, each sender's in its order."""
     ch = InProcessChannel()
     seqs = list(range(2000))
+    accepted = [0] * 4
 
-    def worker(part: list[int]) -> None:
-        for s in part:
-            ch.submit(Decision(DecisionKind.MOVE_NODE, s, node_id=0, xy=(0.0, 0.0)))
-            ch.submit(Decision(DecisionKind.MOVE_NODE, s, node_id=0, xy=(0.0, 0.0)))
+    def worker(sender: int) -> None:
+        for s in seqs[sender::4]:
+            d = Decision(DecisionKind.MOVE_NODE, s, node_id=0, xy=(float(sender), 0.0))
+            accepted[sender] += ch.submit(d, sender=sender)
+            accepted[sender] += ch.submit(d, sender=sender)  # the re-send is dropped
 
-    threads = [threading.Thread(target=worker, args=(seqs[i::4],)) for i in range(4)]
+    threads = [threading.Thread(target=worker, args=(i,)) for i in range(4)]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
-    got = []
+    got: list[Decision] = []
     while (d := ch.poll()) is not None:
-        got.append(d.seq)
-    assert len(got) == len(set(got))  # never twice
-    assert got == sorted(got)  # in order
+        got.append(d)
+    assert sorted(d.seq for d in got) == seqs  # all 2000, none twice
+    assert accepted == [500] * 4
+    for sender in range(4):
+        mine = [d.seq for d in got if d.xy == (float(sender), 0.0)]
+        assert mine == seqs[sender::4]  # in the order sent
+
+
+def test_one_sender_cannot_poison_another_and_stop_is_never_dropped() -> None:
+    ch = InProcessChannel()
+    assert ch.submit(Decision(DecisionKind.RESET_ACTION, 2**53 - 1), sender="hostile")
+    assert ch.submit(Decision(DecisionKind.PROPOSE_ACTION, 0), sender="operator")
+    assert ch.submit(Decision(DecisionKind.STOP, 5), sender="hostile")  # below its highest
+    kinds = [d.kind for d in iter(ch.poll, None)]
+    assert kinds == [DecisionKind.RESET_ACTION, DecisionKind.PROPOSE_ACTION, DecisionKind.STOP]
+
+
+def test_a_decision_for_a_prompt_that_is_not_shown_is_refused_naming_both() -> None:
+    ch = InProcessChannel()
+    ch.publish(PromptUpdate(0, 0, WaitingFor.REPRESENTATION, prompt_id=ch.new_prompt_id()))
+    stale = Decision(DecisionKind.ACCEPT_REPRESENTATION, 0, prompt_id=12345)
+    reason = ch.accept(stale, "headset")
+    assert reason is not None and "answers prompt 12345" in reason
+    assert ch.poll() is None
+    # its seq counts as received: the sender must not send it again
+    assert "dropped as a re-send" in str(ch.accept(stale, "headset"))
+
+
+def test_prompt_ids_never_repeat_across_channels() -> None:
+    a, b = InProcessChannel(), InProcessChannel()
+    ids = [a.new_prompt_id() for _ in range(100)] + [b.new_prompt_id() for _ in range(100)]
+    assert len(set(ids)) == 200 and all(0 < i < 2**53 for i in ids)
 
 
 def test_reconnect_resends_latest_update_of_each_kind() -> None:

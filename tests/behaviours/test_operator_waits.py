@@ -1,0 +1,315 @@
+"""The waiting leaves in-process: what each prompt does with each decision, and that a decision
+only ever answers the prompt it names."""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+from types import SimpleNamespace
+
+import numpy as np
+import py_trees
+import pytest
+from py_trees.common import Status
+
+from behaviours import blackboard_keys as K
+from behaviours.operator_channel import InProcessChannel
+from behaviours.operator_waits import (
+    OperatorWait,
+    WaitForNewPlan,
+    WaitForOperatorAction,
+    WaitForProposalDecision,
+    WaitForProposeRequest,
+    WaitForRepresentation,
+)
+from behaviours.workflow_state import ShownAction
+from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate, ProposalUpdate
+from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
+
+A = DecisionKind
+#: A plan whose steps lift to different heights, so a default taken from the wrong step shows.
+LIFTS_M = (0.05, 0.15, 0.25)
+
+
+def small_skeleton() -> SkeletonGraph:
+    nodes = (
+        SkeletonNode(0, (100.0, 50.0), "end", "neck"),
+        SkeletonNode(1, (40.0, 90.0), "end", "left_sleeve_end"),
+        SkeletonNode(2, (100.0, 90.0), "junction", "chest"),
+    )
+    edges = (
+        SkeletonEdge.from_path(0, 2, [(100, 50), (100, 70), (100, 90)]),
+        SkeletonEdge.from_path(1, 2, [(40, 90), (100, 90)]),
+    )
+    return SkeletonGraph(
+        image_size=(200, 150),
+        nodes=nodes,
+        edges=edges,
+        mask_area_px=5000,
+        frame=GarmentFrame((100.0, 80.0), 0.1, 70.7),
+    )
+
+
+@dataclass
+class Rig:
+    """One wait on the blackboard, with an in-process channel that records what it shows and
+    what it refuses."""
+
+    wait: OperatorWait
+    channel: InProcessChannel
+    shown: list[OperatorUpdate]
+    refused: list[tuple[Decision, str]]
+
+    @property
+    def pending(self) -> deque[Decision]:
+        queue: deque[Decision] = py_trees.blackboard.Blackboard.get(K.PENDING_DECISIONS)
+        return queue
+
+    @property
+    def prompt(self) -> PromptUpdate:
+        return [u for u in self.shown if isinstance(u, PromptUpdate)][-1]
+
+    def send(self, kind: DecisionKind, **fields: object) -> Decision:
+        """A decision answering the prompt shown now, queued as the inbox would."""
+        seq = len(self.refused) + len(self.shown) + len(self.pending) + 1000
+        decision = Decision(kind, seq=seq, prompt_id=self.prompt.prompt_id, **fields)  # type: ignore[arg-type]
+        self.pending.append(decision)
+        return decision
+
+    def tick(self) -> Status:
+        self.wait.tick_once()
+        return self.wait.status
+
+    def get(self, key: str) -> object:
+        return py_trees.blackboard.Blackboard.get(key)
+
+
+def _rig(wait: OperatorWait, *, skeleton: SkeletonGraph | None = None, step: int = 0) -> Rig:
+    shown: list[OperatorUpdate] = []
+    refused: list[tuple[Decision, str]] = []
+
+    class Recording(InProcessChannel):
+        def refuse(self, decision: Decision, reason: str) -> None:
+            refused.append((decision, reason))
+
+    channel = Recording(on_update=shown.append)
+    wait._channel = channel
+    bb = py_trees.blackboard.Blackboard
+    bb.set(K.PENDING_DECISIONS, deque())
+    bb.set(K.OPERATOR_CONNECTED, True)
+    bb.set(K.CURRENT_JOB, SimpleNamespace(index=3))
+    bb.set(K.STEP, step)
+    bb.set(K.PLAN, SimpleNamespace(actions=[SimpleNamespace(lift_height_m=h) for h in LIFTS_M]))
+    bb.set(K.SKELETON, skeleton)
+    bb.set(K.CAMERA_IMAGE, np.zeros((150, 200, 3), np.uint8))
+    wait.setup()
+    return Rig(wait, channel, shown, refused)
+
+
+def _shown_action(step: int = 1) -> ShownAction:
+    return ShownAction(
+        step=step,
+        pick_node=1,
+        place_node=2,
+        pick_xy=(40.0, 90.0),
+        place_xy=(100.0, 90.0),
+        lift_height_m=0.1,
+        confidence=0.8,
+    )
+
+
+@pytest.fixture
+def proposal_rig() -> Iterator[Rig]:
+    rig = _rig(
+        WaitForProposalDecision(channel=None, clock=lambda: 0.0), skeleton=small_skeleton(), step=1
+    )
+    py_trees.blackboard.Blackboard.set(K.CURRENT_ACTION, _shown_action())
+    assert rig.tick() == Status.RUNNING  # shows its prompt
+    yield rig
+
+
+def test_proposal_prompt_set_lift_keeps_the_proposal_and_shows_the_new_height(
+    proposal_rig: Rig,
+) -> None:
+    rig = proposal_rig
+    rig.send(A.SET_LIFT_HEIGHT, lift_height_m=0.2)
+    assert rig.tick() == Status.RUNNING
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.lift_height_m == 0.2
+    assert action.pick_node == 1 and action.place_node == 2  # the pick and place stay
+    shown = [u for u in rig.shown if isinstance(u, ProposalUpdate)]
+    assert shown[-1].lift_height_m == 0.2
+
+
+def test_proposal_prompt_move_node_moves_the_skeleton_but_not_the_shown_action(
+    proposal_rig: Rig,
+) -> None:
+    rig = proposal_rig
+    rig.send(A.MOVE_NODE, node_id=1, xy=(50.0, 95.0))
+    assert rig.tick() == Status.RUNNING
+    skeleton = rig.get(K.SKELETON)
+    assert isinstance(skeleton, SkeletonGraph) and skeleton.node(1).xy == (50.0, 95.0)
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.pick_xy == (40.0, 90.0)
+
+
+def test_proposal_prompt_define_rejects_the_proposal_and_carries_the_definition_over(
+    proposal_rig: Rig,
+) -> None:
+    rig = proposal_rig
+    rig.send(A.DEFINE_ACTION, pick_node=0, place_node=2)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.get(K.PROPOSAL_ACCEPTED) is False
+    (carried,) = rig.pending
+    assert carried.kind is A.DEFINE_ACTION and carried.prompt_id is None  # for the next wait
+
+
+def test_operator_action_takes_the_carried_definition_with_the_plan_lift_of_its_step(
+    proposal_rig: Rig,
+) -> None:
+    rig = proposal_rig
+    rig.send(A.DEFINE_ACTION, pick_node=0, place_node=2)
+    assert rig.tick() == Status.SUCCESS
+    carried = list(rig.pending)
+    define = _rig(
+        WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton(), step=1
+    )
+    define.pending.extend(carried)
+    assert define.tick() == Status.RUNNING
+    action = define.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction)
+    assert action.lift_height_m == LIFTS_M[1]  # step 1's lift, not step 0's or 2's
+    assert (action.pick_xy, action.place_xy) == ((100.0, 50.0), (100.0, 90.0))
+    define.send(A.SEND_ACTION_TO_ROBOT)
+    assert define.tick() == Status.SUCCESS
+
+
+def test_a_send_for_the_previous_prompt_never_approves_a_proposal_nobody_saw() -> None:
+    """The double tap: Propose and Send pressed together on the propose prompt. The Send
+    names the propose prompt, so the proposal shown afterwards is not approved by it."""
+    propose = _rig(
+        WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton()
+    )
+    assert propose.tick() == Status.RUNNING
+    propose.send(A.PROPOSE_ACTION)
+    stale_send = propose.send(A.SEND_ACTION_TO_ROBOT)
+    assert propose.tick() == Status.SUCCESS
+    left = list(propose.pending)
+    assert left == [stale_send]
+
+    decide = _rig(
+        WaitForProposalDecision(channel=None, clock=lambda: 0.0), skeleton=small_skeleton()
+    )
+    py_trees.blackboard.Blackboard.set(K.CURRENT_ACTION, _shown_action(step=0))
+    decide.pending.extend(left)
+    assert decide.tick() == Status.RUNNING
+    assert decide.get(K.PROPOSAL_ACCEPTED) is None  # not approved
+    ((refused, reason),) = decide.refused
+    assert refused.seq == stale_send.seq
+    assert f"answers prompt {stale_send.prompt_id}" in reason and "nothing was done" in reason
+    assert decide.prompt.prompt_id != stale_send.prompt_id
+
+
+def test_a_decision_from_another_run_is_refused_even_if_it_would_answer() -> None:
+    rig = _rig(WaitForRepresentation(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    other_run = InProcessChannel().new_prompt_id()
+    rig.pending.append(Decision(A.ACCEPT_REPRESENTATION, seq=0, prompt_id=other_run))
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.REPRESENTATION_ACCEPTED) is None and len(rig.refused) == 1
+
+
+def test_a_reminder_keeps_the_prompt_id_so_an_answer_in_flight_still_counts() -> None:
+    now = [0.0]
+    from behaviours.operator_waits import TimeoutPolicy
+
+    wait = WaitForRepresentation(
+        channel=None, clock=lambda: now[0], timeout=TimeoutPolicy(timeout_s=1.0)
+    )
+    rig = _rig(wait, skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    first = rig.prompt
+    now[0] = 2.0
+    assert rig.tick() == Status.RUNNING  # prompted again
+    assert rig.prompt.message.endswith("(reminder)") and rig.prompt.prompt_id == first.prompt_id
+    rig.pending.append(Decision(A.ACCEPT_REPRESENTATION, seq=1, prompt_id=first.prompt_id))
+    assert rig.tick() == Status.SUCCESS
+
+
+def test_a_point_off_the_image_is_refused_before_any_action_is_built() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_xy=(5e5, 10.0))
+    rig.send(A.DEFINE_ACTION, pick_xy=(-1.0, 10.0), place_node=2)
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.CURRENT_ACTION) is None
+    reasons = [r for _, r in rig.refused]
+    assert len(reasons) == 2 and all("outside the 200x150 image" in r for r in reasons)
+
+
+def test_a_lift_height_out_of_range_is_refused() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2, lift_height_m=0.9)
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.CURRENT_ACTION) is None and "not in (0, 0.5] m" in rig.refused[0][1]
+
+
+@pytest.fixture
+def new_plan_rig() -> Rig:
+    rig = _rig(WaitForNewPlan(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    return rig
+
+
+def test_new_plan_defaults_each_step_to_its_own_lift_height(new_plan_rig: Rig) -> None:
+    rig = new_plan_rig
+    for step in range(3):
+        rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+        rig.send(A.ADD_ACTION_TO_PLAN)
+        assert rig.tick() == Status.RUNNING
+        actions = rig.get(K.NEW_PLAN_ACTIONS)
+        assert isinstance(actions, list) and len(actions) == step + 1
+    assert [a.lift_height_m for a in actions] == list(LIFTS_M)
+    assert [a.step for a in actions] == [0, 1, 2]
+
+
+def test_new_plan_reset_discards_the_draft_and_set_lift_changes_it(new_plan_rig: Rig) -> None:
+    rig = new_plan_rig
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.RESET_ACTION)
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.CURRENT_ACTION) is None
+    rig.send(A.ADD_ACTION_TO_PLAN)  # nothing drafted: refused
+    assert rig.tick() == Status.RUNNING
+    assert (
+        rig.get(K.NEW_PLAN_ACTIONS) == [] and "before an action was defined" in rig.refused[-1][1]
+    )
+    rig.send(A.DEFINE_ACTION, pick_node=0, place_node=2)
+    rig.send(A.SET_LIFT_HEIGHT, lift_height_m=0.3)
+    rig.send(A.ADD_ACTION_TO_PLAN)
+    assert rig.tick() == Status.RUNNING
+    (action,) = rig.get(K.NEW_PLAN_ACTIONS)  # type: ignore[misc]
+    assert action.lift_height_m == 0.3 and action.source == "new_plan"
+
+
+def test_new_plan_save_with_no_action_is_refused_and_keeps_waiting(new_plan_rig: Rig) -> None:
+    rig = new_plan_rig
+    rig.send(A.SAVE_PLAN)
+    assert rig.tick() == Status.RUNNING
+    assert "save_plan with no actions" in rig.refused[-1][1]
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.ADD_ACTION_TO_PLAN)
+    rig.send(A.SAVE_PLAN)
+    tally = SimpleNamespace(new_plan=None)
+    py_trees.blackboard.Blackboard.set(K.TALLY, tally)
+    assert rig.tick() == Status.SUCCESS
+    assert tally.new_plan is not None and len(tally.new_plan) == 1
+
+
+def test_a_carried_decision_that_answers_at_once_shows_no_prompt() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    rig.pending.append(replace(Decision(A.PROPOSE_ACTION, seq=4), prompt_id=None))
+    assert rig.tick() == Status.SUCCESS
+    assert not any(isinstance(u, PromptUpdate) for u in rig.shown)
