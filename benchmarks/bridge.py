@@ -26,6 +26,10 @@ samples the frame reaches ``data_received`` within ~0.08 ms and the bridge's han
 thread that computes without sleeping holds the GIL, and the bridge thread then waits for the
 interpreter's 5 ms switch interval (``sys.getswitchinterval()``) per hand-off.
 
+The bridge's decision rate limit (20/s per connection, bursts of 64) is raised here: the
+benchmark measures the path of one decision, and sends thousands back to back. Every decision
+names the prompt shown (as a headset does), so the prompt check runs on each.
+
 Run: ``.venv/bin/python benchmarks/bridge.py [--n 2000] [--camera-s 5] [--relay]``.
 """
 
@@ -46,11 +50,32 @@ sys.path[:] = [e for e in sys.path if Path(e or ".").resolve() != _HERE]
 
 import numpy as np  # noqa: E402
 
-from plans.dialogue import CameraImageUpdate, DecisionKind  # noqa: E402
+from plans.dialogue import (  # noqa: E402
+    CameraImageUpdate,
+    Decision,
+    DecisionKind,
+    PromptUpdate,
+    WaitingFor,
+)
 from vr_bridge import headset_interface as hi  # noqa: E402
 from vr_bridge import protocol as p  # noqa: E402
-from vr_bridge.embedded import open_headset_channel  # noqa: E402
+from vr_bridge.embedded import HeadsetChannel  # noqa: E402
 from vr_bridge.headset_sim import HeadsetClient  # noqa: E402
+from vr_bridge.server import ServerConfig  # noqa: E402
+
+#: No rate limit in the way of a latency measurement (see the module docstring).
+UNLIMITED = {"decision_rate_hz": 1e9, "decision_burst": 10**9}
+
+
+def open_channel() -> HeadsetChannel:
+    return HeadsetChannel(ServerConfig(port=0, **UNLIMITED))  # type: ignore[arg-type]
+
+
+def show_prompt(channel: object) -> int:
+    """Publish a prompt on ``channel`` as a wait does; returns the id decisions must name."""
+    pid = int(channel.new_prompt_id())  # type: ignore[attr-defined]
+    channel.publish(PromptUpdate(0, 0, WaitingFor.PROPOSE_REQUEST, prompt_id=pid))  # type: ignore[attr-defined]
+    return pid
 
 
 def pct(samples_s: list[float]) -> tuple[float, float]:
@@ -98,13 +123,14 @@ def decision_latency(
 ) -> list[float]:
     """The tree polls every ``poll_period_s`` (sleeping between polls releases the GIL, as a
     ticking tree does; a busy-polling loop would starve the bridge threads of the GIL)."""
-    topic = hi.DECISION_TOPICS[DecisionKind.PROPOSE_ACTION]
-    from std_msgs.msg import UInt64
-
+    pid = show_prompt(channel)
     out = []
     poll = channel.poll  # type: ignore[attr-defined]
     for seq in range(first_seq, first_seq + n):
-        frame = p.encode_frame(topic, hi.serialize(UInt64(data=seq)), null_terminate=True)
+        topic, msg = hi.decision_to_message(
+            Decision(DecisionKind.PROPOSE_ACTION, seq=seq, prompt_id=pid), t_s=0.0
+        )
+        frame = p.encode_frame(topic, hi.serialize(msg), null_terminate=True)
         t0 = time.perf_counter()
         client.send_raw(frame)
         while (d := poll()) is None:
@@ -154,7 +180,7 @@ def camera_run(fps: float | None, duration_s: float) -> tuple[int, int, float, f
     """Returns (published, received, receive rate [fps], mean JPEG size [kB], where dropped)."""
     rng = np.random.default_rng(0)
     frames = [camera_image(rng) for _ in range(4)]
-    with open_headset_channel(port=0) as ch:
+    with open_channel() as ch:
         client = headset_for(ch.port, camera=True)
         ch.wait_connected(5.0)
         time.sleep(0.2)
@@ -201,7 +227,7 @@ def decision_latency_with_camera(n: int) -> tuple[list[float], list[float], int,
     echo baseline, camera frames published, received)."""
     rng = np.random.default_rng(1)
     frames = [camera_image(rng) for _ in range(4)]
-    with open_headset_channel(port=0) as ch:
+    with open_channel() as ch:
         client = headset_for(ch.port)
         viewer = headset_for(ch.port, camera=True)
         ch.wait_connected(5.0)
@@ -254,14 +280,16 @@ def relay_latency(n: int) -> list[float]:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     from vr_bridge.relay import BridgeRelay
     from vr_bridge.ros_channel import RosOperatorChannel
-    from vr_bridge.server import ServerConfig
 
     with (
         RosOperatorChannel(node_name="bench_tree") as ch,
-        BridgeRelay(ServerConfig(port=0), node_name="bench_bridge") as relay,
+        BridgeRelay(ServerConfig(port=0, **UNLIMITED), node_name="bench_bridge") as relay,  # type: ignore[arg-type]
     ):
         client = headset_for(relay.port)
         ch.wait_connected(10.0)
+        deadline = time.monotonic() + 10.0
+        while relay.session_id != ch.session_id and time.monotonic() < deadline:
+            time.sleep(0.01)
         time.sleep(0.5)
         decision_latency(ch, client, 100)  # warm-up
         out = decision_latency(ch, client, n, first_seq=100)
@@ -284,7 +312,7 @@ def main(argv: list[str]) -> int:
     base_all: list[float] = []
     emb_all: list[float] = []
     best: tuple[float, float, float] | None = None  # (emb p99, emb p50, base p99)
-    with open_headset_channel(port=0) as ch:
+    with open_channel() as ch:
         client = headset_for(ch.port)
         ch.wait_connected(5.0)
         decision_latency(ch, client, 200)  # warm-up (imports, allocator)

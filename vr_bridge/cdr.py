@@ -68,8 +68,12 @@ def named_values_message(values: dict[str, float], *, frame_id: str, t_s: float)
 
 
 def named_values(msg: Any, *, where: str) -> dict[str, float]:
-    names = list(msg.name)
-    pos = list(msg.position)
+    """The fields of a named-values record (a ``sensor_msgs/JointState`` message)."""
+    return checked_named_values(list(msg.name), list(msg.position), where=where)
+
+
+def checked_named_values(names: list[str], pos: list[float], *, where: str) -> dict[str, float]:
+    """``{name: value}``; one value per name, names unique, values finite, or InputError."""
     if len(names) != len(pos):
         raise InputError(f"{where}: {len(names)} names but {len(pos)} positions")
     if len(set(names)) != len(names):

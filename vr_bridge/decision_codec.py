@@ -18,7 +18,13 @@ from typing import Any, Final
 from plans.dialogue import Decision, DecisionKind
 from plans.plan import MAX_LIFT_HEIGHT_M
 from skeleton.errors import InputError
-from vr_bridge.cdr import deserialize, named_values, named_values_message, topic_message_class
+from vr_bridge.cdr import (
+    checked_named_values,
+    deserialize,
+    named_values,
+    named_values_message,
+    topic_message_class,
+)
 from vr_bridge.interface_table import (
     DECISION_TOPICS,
     KIND_BY_TOPIC,
@@ -46,6 +52,9 @@ _FIELDS: Final[dict[DecisionKind, tuple[str, ...]]] = {
     ),
     DecisionKind.SET_LIFT_HEIGHT: ("lift_height_m",),
 }
+
+
+_ALLOWED: Final = {k: frozenset(_COMMON + _FIELDS.get(k, ())) for k in DecisionKind}
 
 
 def _int_field(values: dict[str, float], name: str, *, where: str) -> int:
@@ -142,7 +151,27 @@ def decision_from_frame(topic: str, payload: bytes) -> Decision:
     validates its fields. A payload that does not decode is a :class:`ProtocolError` (the
     connection is malformed); a topic without decisions or a bad field is an
     :class:`InputError` (answered with ``__error``, the connection stays)."""
-    return decision_and_session(topic, decode_record(topic, payload))[0]
+    return decision_and_session_of_payload(topic, payload)[0]
+
+
+def decision_and_session_of_payload(topic: str, payload: bytes) -> tuple[Decision, int | None]:
+    """:func:`decision_and_session` straight from CDR bytes (the fast path of every decision);
+    bytes that are no record raise :class:`ProtocolError`."""
+    from vr_bridge.record_cdr import read_named_values
+
+    if not is_decision_topic(topic):
+        raise InputError(f"topic {topic!r} carries no decision")
+    _, names, positions = read_named_values(payload, where=topic)
+    return _decision_from_values(topic, checked_named_values(names, positions, where=topic))
+
+
+def decision_payload(decision: Decision, *, session_id: int | None = None) -> bytes:
+    """The CDR bytes of ``decision``'s record (stamp 0), without rclpy."""
+    from vr_bridge.record_cdr import named_values_payload
+
+    return named_values_payload(
+        decision_values(decision, session_id=session_id), frame_id=POINT_FRAME
+    )
 
 
 def decode_record(topic: str, payload: bytes) -> Any:
@@ -164,14 +193,18 @@ def decision_from_message(topic: str, msg: Any) -> Decision:
 
 def decision_and_session(topic: str, msg: Any) -> tuple[Decision, int | None]:
     """The decision of a record and the ``session_id`` the relay stamped on it (if any)."""
-    kind = KIND_BY_TOPIC.get(topic)
-    if kind is None:
+    if topic not in KIND_BY_TOPIC:
         raise InputError(f"topic {topic!r} carries no operator decision")
-    values = named_values(msg, where=topic)
-    allowed = _COMMON + _FIELDS.get(kind, ())
-    unknown = sorted(set(values) - set(allowed))
-    if unknown:
-        raise InputError(f"{topic}: unknown fields {unknown}; valid: {list(allowed)}")
+    return _decision_from_values(topic, named_values(msg, where=topic))
+
+
+def _decision_from_values(topic: str, values: dict[str, float]) -> tuple[Decision, int | None]:
+    kind = KIND_BY_TOPIC[topic]
+    allowed = _ALLOWED[kind]
+    if not allowed.issuperset(values):
+        unknown = sorted(set(values) - allowed)
+        valid = list(_COMMON + _FIELDS.get(kind, ()))
+        raise InputError(f"{topic}: unknown fields {unknown}; valid: {valid}")
     seq = _int_field(values, "seq", where=topic)
     if "prompt_id" in values or kind is not DecisionKind.STOP:
         prompt_id: int | None = _int_field(values, "prompt_id", where=topic)
@@ -223,8 +256,10 @@ __all__ = [
     "MAX_WIRE_INT",
     "RECORD_TOPICS",
     "decision_and_session",
+    "decision_and_session_of_payload",
     "decision_from_frame",
     "decision_from_message",
+    "decision_payload",
     "decision_to_message",
     "decision_values",
     "decode_record",

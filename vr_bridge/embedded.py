@@ -28,6 +28,7 @@ from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
 from vr_bridge.outbox import CAMERA_DEPTH, CoalescingOutbox
+from vr_bridge.record_cdr import uint64_payload
 from vr_bridge.server import BridgeError, BridgeServer, ServerConfig
 
 log = logging.getLogger(__name__)
@@ -175,9 +176,7 @@ class HeadsetChannel(BufferedChannel):
 
     def _send_next_seq(self, client_id: int) -> None:
         next_seq = self._inbox.next_seq(client_key(client_id, self._declared))
-        self._server.send_to(
-            client_id, hi.NEXT_SEQ_TOPIC, hi.serialize(hi.next_seq_message(next_seq))
-        )
+        self._server.send_to(client_id, hi.NEXT_SEQ_TOPIC, uint64_payload(next_seq))
 
     def _send_update(self, update: OperatorUpdate) -> None:
         for topic, msg in hi.update_to_messages(update, jpeg_quality=self._jpeg_quality):

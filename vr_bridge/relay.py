@@ -33,7 +33,9 @@ from plans.dialogue import DecisionKind
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
+from vr_bridge.decision_codec import decision_payload
 from vr_bridge.embedded import client_key, parse_client_id
+from vr_bridge.record_cdr import uint64_payload
 from vr_bridge.ros_node import qos_for
 from vr_bridge.server import BridgeError, BridgeServer, ServerConfig
 
@@ -183,17 +185,15 @@ class BridgeRelay:
             self._senders[ros_seq] = (client_id, decision.seq)
             while len(self._senders) > _REMEMBERED:
                 self._senders.popitem(last=False)
-        _, msg = hi.decision_to_message(replace(decision, seq=ros_seq), session_id=session)
-        self._pubs[topic].publish(msg)
+        forwarded = replace(decision, seq=ros_seq)
+        self._pubs[topic].publish(decision_payload(forwarded, session_id=session))
         self.forwarded += 1
         if decision.kind is DecisionKind.STOP:
             self._server.tell(client_id, p.LOG, f"stop: received (seq {decision.seq})")
 
     def _send_next_seq(self, client_id: int) -> None:
         next_seq = self._inbox.next_seq(client_key(client_id, self._declared))
-        self._server.send_to(
-            client_id, hi.NEXT_SEQ_TOPIC, hi.serialize(hi.next_seq_message(next_seq))
-        )
+        self._server.send_to(client_id, hi.NEXT_SEQ_TOPIC, uint64_payload(next_seq))
 
     def _on_session(self, msg: Any) -> None:
         session = int(msg.data)

@@ -34,6 +34,7 @@ from behaviours.operator_channel import BufferedChannel
 from plans.dialogue import Decision, DecisionKind, OperatorUpdate
 from skeleton.errors import FoldtreeError, InputError
 from vr_bridge import headset_interface as hi
+from vr_bridge.decision_codec import decision_and_session_of_payload
 from vr_bridge.outbox import CAMERA_DEPTH, CoalescingOutbox
 from vr_bridge.ros_node import qos_for
 
@@ -88,6 +89,7 @@ class RosOperatorChannel(BufferedChannel):
                 topic,
                 functools.partial(self._on_decision, topic),
                 qos_for(topic),
+                raw=True,
             )
             for topic in hi.DECISION_TOPICS.values()
         ]
@@ -160,10 +162,10 @@ class RosOperatorChannel(BufferedChannel):
         self.close()
 
     # -- callbacks (executor threads) ----------------------------------------------------
-    def _on_decision(self, topic: str, msg: Any) -> None:
+    def _on_decision(self, topic: str, payload: bytes) -> None:
         try:
-            decision, session = hi.decision_and_session(topic, msg)
-        except InputError as exc:
+            decision, session = decision_and_session_of_payload(topic, payload)
+        except InputError as exc:  # ProtocolError included: bytes that are no record
             log.warning("ignored a bad decision on %s: %s", topic, exc)
             return
         stop = decision.kind is DecisionKind.STOP

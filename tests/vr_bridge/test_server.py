@@ -285,7 +285,7 @@ def test_malformed_cdr_on_a_decision_topic_closes_the_connection(
             c.register(stop_topic())
             c.send(p.encode_frame(stop_topic(), b"\x00\x01\x00\x00\x01", null_terminate=True))
             text = p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
-            assert "not a valid JointState" in text
+            assert "CDR field at byte 4 needs 4 bytes" in text
             c.wait_closed()
         finally:
             c.close()
