@@ -41,6 +41,16 @@ _log = logging.getLogger(__name__)
 
 #: Senders whose highest seq is remembered; the least recently heard is forgotten first.
 MAX_SENDERS = 64
+#: How every refusal of a re-sent decision ends (a headset may tell them from other refusals:
+#: a re-send after a reconnect is expected).
+RESEND_REFUSAL = "dropped as a re-send"
+
+
+def resend_refusal(decision: Decision, next_seq: int) -> str:
+    return (
+        f"{decision.kind.value} seq {decision.seq} was already received from this sender "
+        f"(next_seq {next_seq}): {RESEND_REFUSAL}"
+    )
 
 
 class OperatorChannel(ABC):
@@ -174,10 +184,7 @@ class BufferedChannel(OperatorChannel):
         """Queue ``decision`` for the tree, or return why it is refused (it is then not
         queued, but its seq counts as seen: the sender must not send it again)."""
         if not self._inbox.admit(decision, sender):
-            return (
-                f"{decision.kind.value} seq {decision.seq} was already received from this "
-                f"sender (next_seq {self._inbox.next_seq(sender)}): dropped as a re-send"
-            )
+            return resend_refusal(decision, self._inbox.next_seq(sender))
         if decision.kind is not DecisionKind.STOP:
             current = self._current_prompt_id
             if decision.prompt_id != current:

@@ -220,6 +220,14 @@ class OperatorWait(py_trees.behaviour.Behaviour):
         self._skip_reason = self.on_start()
 
     def update(self) -> Status:
+        try:
+            return self._update()
+        except Exception as exc:  # a bug must end the run with a reason, not crash the tick
+            _log.exception("%s failed", self.name)
+            self.feedback_message = f"failed: unexpected {type(exc).__name__}: {exc}"
+            return Status.FAILURE
+
+    def _update(self) -> Status:
         if self._skip_reason:
             self.feedback_message = self._skip_reason
             return Status.SUCCESS

@@ -22,7 +22,7 @@ import os
 from collections.abc import Hashable
 from dataclasses import replace
 
-from behaviours.operator_channel import BufferedChannel
+from behaviours.operator_channel import RESEND_REFUSAL, BufferedChannel
 from plans.dialogue import Decision, DecisionKind, OperatorUpdate
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
@@ -160,7 +160,7 @@ class HeadsetChannel(BufferedChannel):
         reason = self.accept(decision, sender)
         self._send_next_seq(client_id)
         if reason is not None:
-            if "re-send" in reason:
+            if reason.endswith(RESEND_REFUSAL):
                 self.duplicates_dropped += 1
             raise InputError(reason)
         log.debug("decision %s seq %d from client %d", decision.kind, decision.seq, client_id)

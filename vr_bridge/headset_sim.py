@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
+from behaviours.operator_channel import RESEND_REFUSAL
 from plans.dialogue import (
     Decision,
     GroundTruthUpdate,
@@ -436,7 +437,7 @@ class HeadsetSimulator:
             level = {p.LOG: logging.INFO, p.WARN: logging.WARNING}.get(topic, logging.ERROR)
             log.log(level, "bridge says: %s", text)
             if topic == p.ERROR:
-                (self.resend_errors if "re-send" in text else self.errors).append(text)
+                (self.resend_errors if RESEND_REFUSAL in text else self.errors).append(text)
             return
         if frame.is_syscommand:
             return

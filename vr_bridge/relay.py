@@ -28,7 +28,7 @@ from dataclasses import replace
 from typing import Any
 
 from baxter.ros_node import RosNodeThread
-from behaviours.operator_channel import DecisionInbox
+from behaviours.operator_channel import DecisionInbox, resend_refusal
 from plans.dialogue import DecisionKind
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
@@ -170,10 +170,7 @@ class BridgeRelay:
         fresh = self._inbox.admit(decision, sender)
         self._send_next_seq(client_id)
         if not fresh:
-            raise InputError(
-                f"{decision.kind.value} seq {decision.seq} was already received from this "
-                "sender: dropped as a re-send"
-            )
+            raise InputError(resend_refusal(decision, self._inbox.next_seq(sender)))
         with self._lock:
             session = self._session
             if session is None and decision.kind is not DecisionKind.STOP:

@@ -313,3 +313,15 @@ def test_a_carried_decision_that_answers_at_once_shows_no_prompt() -> None:
     rig.pending.append(replace(Decision(A.PROPOSE_ACTION, seq=4), prompt_id=None))
     assert rig.tick() == Status.SUCCESS
     assert not any(isinstance(u, PromptUpdate) for u in rig.shown)
+
+
+def test_a_bug_in_a_wait_fails_the_wait_with_a_message_instead_of_crashing_the_tick() -> None:
+    class Broken(WaitForProposeRequest):
+        def handle(self, decision: Decision) -> object:  # type: ignore[override]
+            raise RuntimeError("handler bug")
+
+    rig = _rig(Broken(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.PROPOSE_ACTION)
+    assert rig.tick() == Status.FAILURE
+    assert rig.wait.feedback_message == "failed: unexpected RuntimeError: handler bug"
