@@ -1,0 +1,123 @@
+"""The operator inbox (the tree's one reader of the channel) and the stop branch's halt."""
+
+from __future__ import annotations
+
+import concurrent.futures
+from collections import deque
+from types import SimpleNamespace
+
+import py_trees
+import pytest
+from py_trees.common import Status
+
+from behaviours import blackboard_keys as K
+from behaviours.operator_channel import InProcessChannel
+from behaviours.operator_inbox import HaltRobot, OperatorInbox
+from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate, WaitingFor
+from skeleton.errors import FoldtreeError
+
+A = DecisionKind
+bb = py_trees.blackboard.Blackboard
+
+
+def _inbox(channel: InProcessChannel | None) -> OperatorInbox:
+    inbox = OperatorInbox(channel=channel)
+    if channel is not None:
+        inbox.setup()
+    return inbox
+
+
+def test_decisions_move_to_the_queue_in_order_and_stop_raises_the_flag() -> None:
+    channel = InProcessChannel()
+    inbox = _inbox(channel)
+    assert bb.get(K.STOP_REQUESTED) is False and list(bb.get(K.PENDING_DECISIONS)) == []
+    for seq, kind in enumerate([A.MOVE_NODE, A.STOP, A.ACCEPT_REPRESENTATION]):
+        channel.submit(Decision(kind, seq, node_id=0, xy=(1.0, 1.0)))
+    inbox.tick_once()
+    assert inbox.status == Status.SUCCESS
+    assert [d.kind for d in bb.get(K.PENDING_DECISIONS)] == [A.MOVE_NODE, A.ACCEPT_REPRESENTATION]
+    assert bb.get(K.STOP_REQUESTED) is True
+    assert inbox.feedback_message == "connected; 2 pending, 3 new"
+    inbox.tick_once()  # nothing new: the queue is kept for the waits
+    assert len(bb.get(K.PENDING_DECISIONS)) == 2 and "0 new" in inbox.feedback_message
+
+
+def test_the_link_state_is_written_every_tick() -> None:
+    channel = InProcessChannel()
+    inbox = _inbox(channel)
+    assert bb.get(K.OPERATOR_CONNECTED) is True
+    channel.set_connected(False)
+    inbox.tick_once()
+    assert bb.get(K.OPERATOR_CONNECTED) is False
+    assert inbox.feedback_message.startswith("paused: operator disconnected")
+    channel.set_connected(True)
+    inbox.tick_once()
+    assert bb.get(K.OPERATOR_CONNECTED) is True
+
+
+def test_a_missing_queue_is_recreated() -> None:
+    channel = InProcessChannel()
+    inbox = _inbox(channel)
+    bb.unset(K.PENDING_DECISIONS)
+    channel.submit(Decision(A.PROPOSE_ACTION, 0))
+    inbox.tick_once()
+    queue = bb.get(K.PENDING_DECISIONS)
+    assert isinstance(queue, deque) and [d.kind for d in queue] == [A.PROPOSE_ACTION]
+
+
+def test_without_a_channel_setup_fails_with_a_reason_and_update_fails() -> None:
+    inbox = OperatorInbox(channel=None)
+    with pytest.raises(FoldtreeError, match="needs an operator channel"):
+        inbox.setup()
+    inbox.tick_once()
+    assert inbox.status == Status.FAILURE and inbox.feedback_message == "no operator channel"
+
+
+def _halt(now: list[float], shown: list[OperatorUpdate]) -> HaltRobot:
+    halt = HaltRobot(
+        channel=InProcessChannel(on_update=shown.append), clock=lambda: now[0], brake_timeout_s=5.0
+    )
+    bb.set(K.CURRENT_JOB, SimpleNamespace(index=4))
+    return halt
+
+
+def test_halt_waits_for_the_braking_fold_then_succeeds_and_tells_the_operator() -> None:
+    now, shown = [0.0], []
+    halt = _halt(now, shown)
+    braking: concurrent.futures.Future[None] = concurrent.futures.Future()
+    bb.set(K.MOTION_FUTURE, braking)
+    halt.tick_once()
+    assert halt.status == Status.RUNNING and halt.feedback_message.endswith("robot braking")
+    assert shown == [PromptUpdate(4, 0, WaitingFor.NOTHING, "stopped by the operator")]
+    now[0] = 4.9
+    halt.tick_once()
+    assert halt.status == Status.RUNNING
+    braking.set_result(None)
+    halt.tick_once()
+    assert halt.status == Status.SUCCESS and halt.feedback_message.endswith("robot at rest")
+    assert bb.get(K.HALT_FAILURE) == ""
+
+
+def test_halt_gives_up_after_its_timeout_and_says_to_check_the_robot() -> None:
+    now, shown = [0.0], []
+    halt = _halt(now, shown)
+    bb.set(K.MOTION_FUTURE, concurrent.futures.Future())  # never done
+    halt.tick_once()
+    now[0] = 5.1
+    halt.tick_once()
+    assert halt.status == Status.SUCCESS  # the run must end either way
+    failure = bb.get(K.HALT_FAILURE)
+    assert "did not report rest within 5 s" in failure and "check the robot" in failure
+
+
+def test_halt_with_nothing_moving_succeeds_at_once() -> None:
+    halt = _halt([0.0], [])
+    bb.set(K.MOTION_FUTURE, None)
+    halt.tick_once()
+    assert halt.status == Status.SUCCESS
+
+
+@pytest.mark.parametrize("timeout_s", [0.0, -1.0])
+def test_halt_needs_a_positive_brake_timeout(timeout_s: float) -> None:
+    with pytest.raises(FoldtreeError, match="brake_timeout_s must be > 0"):
+        HaltRobot(channel=None, brake_timeout_s=timeout_s)
