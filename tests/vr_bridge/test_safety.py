@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable, Iterator
 
 import pytest
@@ -209,7 +210,9 @@ def test_a_client_that_never_authenticates_is_closed_after_the_auth_timeout() ->
             c.send(p.KEEPALIVE)
             c.subscribe(hi.PROMPT_TOPIC)
             text = ""
+            deadline = time.monotonic() + 5.0
             while not text:  # keep the link busy: only the missing secret may close it
+                assert time.monotonic() < deadline, "never closed for the missing secret"
                 c.send(p.KEEPALIVE)
                 c._recv(0.05)
                 errors = [f for f in c.frames if f.destination == p.ERROR]
