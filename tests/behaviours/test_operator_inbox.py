@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures
+import logging
 from collections import deque
 from types import SimpleNamespace
 
@@ -42,17 +43,27 @@ def test_decisions_move_to_the_queue_in_order_and_stop_raises_the_flag() -> None
     assert len(bb.get(K.PENDING_DECISIONS)) == 2 and "0 new" in inbox.feedback_message
 
 
-def test_the_link_state_is_written_every_tick() -> None:
+def test_the_link_state_is_written_every_tick_and_each_change_logged_once(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
     channel = InProcessChannel()
     inbox = _inbox(channel)
     assert bb.get(K.OPERATOR_CONNECTED) is True
-    channel.set_connected(False)
-    inbox.tick_once()
-    assert bb.get(K.OPERATOR_CONNECTED) is False
-    assert inbox.feedback_message.startswith("paused: operator disconnected")
-    channel.set_connected(True)
-    inbox.tick_once()
+    with caplog.at_level(logging.INFO, logger="behaviours.operator_inbox"):
+        inbox.tick_once()
+        channel.set_connected(False)
+        inbox.tick_once()
+        inbox.tick_once()
+        assert bb.get(K.OPERATOR_CONNECTED) is False
+        assert inbox.feedback_message.startswith("paused: operator disconnected")
+        channel.set_connected(True)
+        inbox.tick_once()
+        inbox.tick_once()
     assert bb.get(K.OPERATOR_CONNECTED) is True
+    assert [r.getMessage() for r in caplog.records] == [
+        "operator disconnected",
+        "operator reconnected",
+    ]
 
 
 def test_a_missing_queue_is_recreated() -> None:
@@ -67,29 +78,35 @@ def test_a_missing_queue_is_recreated() -> None:
 
 def test_without_a_channel_setup_fails_with_a_reason_and_update_fails() -> None:
     inbox = OperatorInbox(channel=None)
-    with pytest.raises(FoldtreeError, match="needs an operator channel"):
+    with pytest.raises(
+        FoldtreeError, match=r"^the operator inbox needs an operator channel; none was given$"
+    ):
         inbox.setup()
     inbox.tick_once()
     assert inbox.status == Status.FAILURE and inbox.feedback_message == "no operator channel"
 
 
-def _halt(now: list[float], shown: list[OperatorUpdate]) -> HaltRobot:
+T0 = 100.0  # the clock does not start at 0
+
+
+def _halt(now: list[float], shown: list[OperatorUpdate], *, job: bool = True) -> HaltRobot:
     halt = HaltRobot(
         channel=InProcessChannel(on_update=shown.append), clock=lambda: now[0], brake_timeout_s=5.0
     )
-    bb.set(K.CURRENT_JOB, SimpleNamespace(index=4))
+    if job:
+        bb.set(K.CURRENT_JOB, SimpleNamespace(index=4))
     return halt
 
 
 def test_halt_waits_for_the_braking_fold_then_succeeds_and_tells_the_operator() -> None:
-    now, shown = [0.0], []
+    now, shown = [T0], []
     halt = _halt(now, shown)
     braking: concurrent.futures.Future[None] = concurrent.futures.Future()
     bb.set(K.MOTION_FUTURE, braking)
     halt.tick_once()
     assert halt.status == Status.RUNNING and halt.feedback_message.endswith("robot braking")
     assert shown == [PromptUpdate(4, 0, WaitingFor.NOTHING, "stopped by the operator")]
-    now[0] = 4.9
+    now[0] = T0 + 5.0  # exactly the timeout: still braking
     halt.tick_once()
     assert halt.status == Status.RUNNING
     braking.set_result(None)
@@ -99,25 +116,35 @@ def test_halt_waits_for_the_braking_fold_then_succeeds_and_tells_the_operator() 
 
 
 def test_halt_gives_up_after_its_timeout_and_says_to_check_the_robot() -> None:
-    now, shown = [0.0], []
+    now, shown = [T0], []
     halt = _halt(now, shown)
     bb.set(K.MOTION_FUTURE, concurrent.futures.Future())  # never done
     halt.tick_once()
-    now[0] = 5.1
+    now[0] = T0 + 5.1
     halt.tick_once()
     assert halt.status == Status.SUCCESS  # the run must end either way
     failure = bb.get(K.HALT_FAILURE)
-    assert "did not report rest within 5 s" in failure and "check the robot" in failure
+    assert failure == (
+        "stopped by the operator, but the robot did not report rest within 5 s: check the "
+        "robot (its own e-stop) before going near it"
+    )
+    assert halt.feedback_message == failure
 
 
-def test_halt_with_nothing_moving_succeeds_at_once() -> None:
-    halt = _halt([0.0], [])
+def test_halt_with_nothing_moving_succeeds_at_once_and_without_a_job_names_garment_0() -> None:
+    shown: list[OperatorUpdate] = []
+    halt = _halt([T0], shown, job=False)
     bb.set(K.MOTION_FUTURE, None)
     halt.tick_once()
     assert halt.status == Status.SUCCESS
+    assert [u.garment_index for u in shown if isinstance(u, PromptUpdate)] == [0]
+
+
+def test_halt_accepts_a_brake_timeout_below_a_second() -> None:
+    assert HaltRobot(channel=None, brake_timeout_s=0.5) is not None
 
 
 @pytest.mark.parametrize("timeout_s", [0.0, -1.0])
 def test_halt_needs_a_positive_brake_timeout(timeout_s: float) -> None:
-    with pytest.raises(FoldtreeError, match="brake_timeout_s must be > 0"):
+    with pytest.raises(FoldtreeError, match=r"^brake_timeout_s must be > 0 s, got -?\d"):
         HaltRobot(channel=None, brake_timeout_s=timeout_s)

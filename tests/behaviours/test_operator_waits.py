@@ -325,3 +325,125 @@ def test_a_bug_in_a_wait_fails_the_wait_with_a_message_instead_of_crashing_the_t
     rig.send(A.PROPOSE_ACTION)
     assert rig.tick() == Status.FAILURE
     assert rig.wait.feedback_message == "failed: unexpected RuntimeError: handler bug"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"timeout_s": 0.0}, "timeout_s must be a positive number of seconds, got 0.0"),
+        ({"timeout_s": float("inf")}, "timeout_s must be a positive number of seconds, got inf"),
+        ({"timeout_s": float("nan")}, "timeout_s must be a positive number of seconds, got nan"),
+        ({"on_timeout": "wait"}, "on_timeout 'wait' is not one of: fail, retry_prompt, default"),
+        ({"on_timeout": "default"}, "on_timeout='default' needs a default_decision"),
+        ({"max_prompts": 0}, "max_prompts must be >= 1, got 0"),
+    ],
+)
+def test_a_bad_timeout_policy_is_refused_naming_the_option(
+    kwargs: dict[str, object], message: str
+) -> None:
+    from behaviours.operator_waits import TimeoutPolicy
+    from skeleton.errors import InputError
+
+    with pytest.raises(InputError) as info:
+        TimeoutPolicy(**kwargs)  # type: ignore[arg-type]
+    assert str(info.value) == message
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"timeout_s": 1e-3, "on_timeout": "fail"},
+        {"on_timeout": "default", "default_decision": DecisionKind.ACCEPT_REPRESENTATION},
+        {"on_timeout": "retry_prompt", "max_prompts": 1},
+    ],
+)
+def test_good_timeout_policies_are_accepted(kwargs: dict[str, object]) -> None:
+    from behaviours.operator_waits import TimeoutPolicy
+
+    assert TimeoutPolicy(**kwargs).on_timeout == kwargs["on_timeout"]  # type: ignore[arg-type]
+
+
+def _timed(policy_kwargs: dict[str, object]) -> tuple[Rig, list[float]]:
+    from behaviours.operator_waits import TimeoutPolicy
+
+    now = [10.0]
+    wait = WaitForRepresentation(
+        channel=None,
+        clock=lambda: now[0],
+        timeout=TimeoutPolicy(timeout_s=1.0, **policy_kwargs),  # type: ignore[arg-type]
+    )
+    rig = _rig(wait, skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    return rig, now
+
+
+def test_on_timeout_fail_fails_the_wait_saying_what_it_waited_for() -> None:
+    rig, now = _timed({"on_timeout": "fail"})
+    now[0] = 10.99
+    assert rig.tick() == Status.RUNNING
+    now[0] = 11.0
+    assert rig.tick() == Status.FAILURE
+    assert rig.wait.feedback_message == "timed out: no answer for representation within 1.0 s"
+
+
+def test_on_timeout_default_acts_as_the_default_decision() -> None:
+    rig, now = _timed(
+        {"on_timeout": "default", "default_decision": DecisionKind.ACCEPT_REPRESENTATION}
+    )
+    now[0] = 11.5
+    assert rig.tick() == Status.SUCCESS
+    assert rig.get(K.REPRESENTATION_ACCEPTED) is True and rig.refused == []
+    assert rig.wait.feedback_message == (
+        "timed out, default accept_representation: representation accepted"
+    )
+
+
+def test_a_default_that_does_not_answer_fails_the_wait() -> None:
+    rig, now = _timed({"on_timeout": "default", "default_decision": DecisionKind.SAVE_PLAN})
+    now[0] = 11.5
+    assert rig.tick() == Status.FAILURE
+    assert rig.wait.feedback_message.startswith(
+        "timed out and the default save_plan does not answer representation"
+    )
+    assert rig.refused == []  # a synthetic decision has no sender to tell
+
+
+def test_reminders_stop_after_max_prompts() -> None:
+    rig, now = _timed({"on_timeout": "retry_prompt", "max_prompts": 2})
+    now[0] = 11.0
+    assert rig.tick() == Status.RUNNING
+    assert (
+        rig.wait.feedback_message == "no answer for representation within 1.0 s: prompted again (2)"
+    )
+    now[0] = 12.0
+    assert rig.tick() == Status.FAILURE
+    assert rig.wait.feedback_message == (
+        "timed out after 2 prompts: no answer for representation within 1.0 s"
+    )
+
+
+def test_a_disconnected_operator_pauses_the_timeout() -> None:
+    rig, now = _timed({"on_timeout": "fail"})
+    py_trees.blackboard.Blackboard.set(K.OPERATOR_CONNECTED, False)
+    now[0] = 20.0
+    assert rig.tick() == Status.RUNNING
+    assert rig.wait.feedback_message == "paused: operator disconnected (waiting for representation)"
+    py_trees.blackboard.Blackboard.set(K.OPERATOR_CONNECTED, True)
+    now[0] = 20.5
+    assert rig.tick() == Status.RUNNING
+    assert rig.wait.feedback_message == "waiting for representation (0.5/1.0 s)"
+
+
+@pytest.mark.parametrize(
+    ("lift_m", "ok"), [(0.5, True), (1e-6, True), (0.0, False), (0.5001, False)]
+)
+def test_the_lift_height_range_is_open_at_0_and_closed_at_the_maximum(
+    lift_m: float, ok: bool
+) -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2, lift_height_m=lift_m)
+    assert rig.tick() == Status.RUNNING
+    action = rig.get(K.CURRENT_ACTION)
+    assert (isinstance(action, ShownAction) and action.lift_height_m == lift_m) is ok
+    assert bool(rig.refused) is not ok
