@@ -95,6 +95,8 @@ def _halt(now: list[float], shown: list[OperatorUpdate], *, job: bool = True) ->
     )
     if job:
         bb.set(K.CURRENT_JOB, SimpleNamespace(index=4))
+    else:
+        bb.unset(K.CURRENT_JOB)
     return halt
 
 
