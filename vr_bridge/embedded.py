@@ -46,6 +46,18 @@ def client_key(client_id: int, declared: dict[int, str]) -> Hashable:
     return ("client", name) if name is not None else ("connection", client_id)
 
 
+#: Connections whose declared client id is remembered (the oldest is forgotten first).
+MAX_DECLARED = 256
+
+
+def declare_client(declared: dict[int, str], client_id: int, payload: bytes) -> None:
+    """Record the client id connection ``client_id`` declares (bounded, oldest dropped)."""
+    declared.pop(client_id, None)
+    declared[client_id] = parse_client_id(payload)
+    while len(declared) > MAX_DECLARED:
+        del declared[next(iter(declared))]
+
+
 def parse_client_id(payload: bytes) -> str:
     """The client id a ``/foldtree/operator/client`` frame declares (1-64 printable chars)."""
     from std_msgs.msg import String
@@ -152,7 +164,7 @@ class HeadsetChannel(BufferedChannel):
     # -- server side (loop thread) ---------------------------------------------------------
     def _on_headset_message(self, client_id: int, topic: str, payload: bytes) -> None:
         if topic == hi.CLIENT_TOPIC:
-            self._declared[client_id] = parse_client_id(payload)
+            declare_client(self._declared, client_id, payload)
             self._send_next_seq(client_id)
             return
         decision = replace(hi.decision_from_frame(topic, payload), source=client_id)

@@ -34,7 +34,7 @@ from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
 from vr_bridge.decision_codec import decision_payload
-from vr_bridge.embedded import client_key, parse_client_id
+from vr_bridge.embedded import client_key, declare_client
 from vr_bridge.record_cdr import uint64_payload
 from vr_bridge.ros_node import qos_for
 from vr_bridge.server import BridgeError, BridgeServer, ServerConfig
@@ -162,7 +162,7 @@ class BridgeRelay:
     # -- headset -> ROS 2 (server loop thread) ---------------------------------------------
     def _to_ros(self, client_id: int, topic: str, payload: bytes) -> None:
         if topic == hi.CLIENT_TOPIC:
-            self._declared[client_id] = parse_client_id(payload)
+            declare_client(self._declared, client_id, payload)
             self._send_next_seq(client_id)
             return
         decision = hi.decision_from_frame(topic, payload)  # InputError -> __error

@@ -11,6 +11,7 @@ import pytest
 from std_msgs.msg import String
 
 from plans.dialogue import Decision, DecisionKind, PromptUpdate, WaitingFor
+from skeleton.errors import InputError
 from tests.vr_bridge.test_server import RawClient, wait_until
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
@@ -328,3 +329,14 @@ def test_a_record_with_trailing_bytes_is_taken_and_the_link_survives(
         assert [d.kind for d in poll_n(ch, 2)] == [A.PROPOSE_ACTION, A.STOP]
     finally:
         c.close()
+
+
+def test_declared_client_ids_are_remembered_for_a_bounded_number_of_connections() -> None:
+    from vr_bridge.embedded import MAX_DECLARED, declare_client
+
+    declared: dict[int, str] = {}
+    for cid in range(MAX_DECLARED + 50):
+        declare_client(declared, cid, hi.serialize(String(data=f"quest-{cid}")))
+    assert len(declared) == MAX_DECLARED and min(declared) == 50
+    with pytest.raises(InputError, match="1-64 printable characters"):
+        declare_client(declared, 1, hi.serialize(String(data="x" * 65)))
