@@ -25,30 +25,12 @@ from behaviours.operator_waits import (
 )
 from behaviours.workflow_state import ShownAction
 from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate, ProposalUpdate
-from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
+from skeleton.graph import SkeletonGraph
+from tests.behaviours.graphs import small_skeleton
 
 A = DecisionKind
 #: A plan whose steps lift to different heights, so a default taken from the wrong step shows.
 LIFTS_M = (0.05, 0.15, 0.25)
-
-
-def small_skeleton() -> SkeletonGraph:
-    nodes = (
-        SkeletonNode(0, (100.0, 50.0), "end", "neck"),
-        SkeletonNode(1, (40.0, 90.0), "end", "left_sleeve_end"),
-        SkeletonNode(2, (100.0, 90.0), "junction", "chest"),
-    )
-    edges = (
-        SkeletonEdge.from_path(0, 2, [(100, 50), (100, 70), (100, 90)]),
-        SkeletonEdge.from_path(1, 2, [(40, 90), (100, 90)]),
-    )
-    return SkeletonGraph(
-        image_size=(200, 150),
-        nodes=nodes,
-        edges=edges,
-        mask_area_px=5000,
-        frame=GarmentFrame((100.0, 80.0), 0.1, 70.7),
-    )
 
 
 @dataclass

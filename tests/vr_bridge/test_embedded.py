@@ -23,7 +23,7 @@ from plans.dialogue import (
     WaitingFor,
 )
 from skeleton.errors import InputError
-from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
+from tests.behaviours.graphs import small_skeleton
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
 from vr_bridge.embedded import HeadsetChannel, open_headset_channel
@@ -51,25 +51,6 @@ def poll_one(ch: HeadsetChannel) -> Decision:
 
     wait_until(got)
     return out[0]
-
-
-def small_skeleton() -> SkeletonGraph:
-    nodes = (
-        SkeletonNode(0, (100.0, 50.0), "end", "neck"),
-        SkeletonNode(1, (40.0, 90.0), "end", "left_sleeve_end"),
-        SkeletonNode(2, (100.0, 90.0), "junction", "chest"),
-    )
-    edges = (
-        SkeletonEdge.from_path(0, 2, [(100, 50), (100, 70), (100, 90)]),
-        SkeletonEdge.from_path(1, 2, [(40, 90), (100, 90)]),
-    )
-    return SkeletonGraph(
-        image_size=(200, 150),
-        nodes=nodes,
-        edges=edges,
-        mask_area_px=5000,
-        frame=GarmentFrame((100.0, 80.0), 0.1, 70.7),
-    )
 
 
 @pytest.fixture

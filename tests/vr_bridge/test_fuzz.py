@@ -141,23 +141,28 @@ def _still_served(good: Headset, channel: BufferedChannel, tag: str) -> None:
     assert [d.kind for d in got] == [A.PROPOSE_ACTION] and got[0].prompt_id == pid
 
 
+def _fuzz_and_check(port: int, channel: BufferedChannel, caplog: pytest.LogCaptureFixture) -> None:
+    """A well-behaved headset on ``port`` through the fuzzing; then the checks."""
+    good = Headset(port)
+    good.subscribe(hi.PROMPT_TOPIC)
+    try:
+        channel.publish(
+            PromptUpdate(0, 0, WaitingFor.PROPOSAL_DECISION, prompt_id=channel.new_prompt_id())
+        )
+        got = _fuzz_against(port, good, channel)
+        assert {d.kind for d in got} <= {A.STOP}
+        assert not good.closed
+        _still_served(good, channel, "after the fuzz")
+        assert not [r for r in caplog.records if r.name == "asyncio"]  # no "Fatal error"
+    finally:
+        good.close()
+
+
 def test_fuzzed_frames_against_the_embedded_bridge_move_nothing_and_it_keeps_serving(
     caplog: pytest.LogCaptureFixture,
 ) -> None:
     with HeadsetChannel(ServerConfig(port=0)) as channel:
-        good = Headset(channel.port)
-        good.subscribe(hi.PROMPT_TOPIC)
-        try:
-            channel.publish(
-                PromptUpdate(0, 0, WaitingFor.PROPOSAL_DECISION, prompt_id=channel.new_prompt_id())
-            )
-            got = _fuzz_against(channel.port, good, channel)
-            assert {d.kind for d in got} <= {A.STOP}
-            assert not good.closed
-            _still_served(good, channel, "after the fuzz")
-            assert not [r for r in caplog.records if r.name == "asyncio"]  # no "Fatal error"
-        finally:
-            good.close()
+        _fuzz_and_check(channel.port, channel, caplog)
 
 
 @pytest.mark.ros
@@ -172,16 +177,4 @@ def test_fuzzed_frames_against_the_relay_move_nothing_and_it_keeps_serving(
         BridgeRelay(ServerConfig(port=0), node_name="fuzz_bridge") as relay,
     ):
         wait_until(lambda: relay.session_id == channel.session_id, timeout_s=8.0)
-        good = Headset(relay.port)
-        good.subscribe(hi.PROMPT_TOPIC)
-        try:
-            channel.publish(
-                PromptUpdate(0, 0, WaitingFor.PROPOSAL_DECISION, prompt_id=channel.new_prompt_id())
-            )
-            got = _fuzz_against(relay.port, good, channel)
-            assert {d.kind for d in got} <= {A.STOP}
-            assert not good.closed
-            _still_served(good, channel, "after the relay fuzz")
-            assert not [r for r in caplog.records if r.name == "asyncio"]
-        finally:
-            good.close()
+        _fuzz_and_check(relay.port, channel, caplog)

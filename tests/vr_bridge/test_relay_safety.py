@@ -48,6 +48,16 @@ def poll_n(channel: RosOperatorChannel, n: int) -> list[Decision]:
     return got
 
 
+def send_burst(c: Headset, prompt_id: int, n: int) -> None:
+    """``n`` decisions for ``prompt_id`` in one write."""
+    c.send(
+        b"".join(
+            Headset.frame(Decision(A.MOVE_NODE, s, 1, (2.0, 3.0), prompt_id=prompt_id))
+            for s in range(n)
+        )
+    )
+
+
 def errors(c: Headset, n: int) -> list[str]:
     return [
         str(
@@ -105,12 +115,7 @@ def test_a_burst_the_relay_accepts_arrives_whole_and_in_order(relay: BridgeRelay
     c = Headset(relay.port)
     try:
         burst = relay.config.decision_burst
-        c.send(
-            b"".join(
-                Headset.frame(Decision(A.MOVE_NODE, s, 1, (2.0, 3.0), prompt_id=pid))
-                for s in range(burst)
-            )
-        )
+        send_burst(c, pid, burst)
         got = poll_n(channel, burst)
         assert [d.seq for d in got] == list(range(burst))
         assert channel.gaps_skipped == 0
@@ -124,12 +129,7 @@ def test_a_burst_beyond_the_limit_is_refused_never_lost_silently(relay: BridgeRe
     c = Headset(relay.port)
     try:
         burst = relay.config.decision_burst
-        c.send(
-            b"".join(
-                Headset.frame(Decision(A.MOVE_NODE, s, 1, (2.0, 3.0), prompt_id=pid))
-                for s in range(200)
-            )
-        )
+        send_burst(c, pid, 200)
         got = poll_n(channel, burst)
         texts = errors(c, 65)  # 64 refusals answered, then closed with a reason
         assert all("rate limit" in t for t in texts[:64])

@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Iterator
+from typing import NamedTuple
 
 import pytest
 from std_msgs.msg import String
@@ -59,6 +60,35 @@ def make_channel() -> Iterator[Callable[..., HeadsetChannel]]:
         ch.close()
 
 
+@pytest.fixture
+def connect() -> Iterator[Callable[..., Headset]]:
+    """Headsets that are closed after the test, whatever it asserted."""
+    made: list[Headset] = []
+
+    def make(port: int, **kwargs: str) -> Headset:
+        made.append(Headset(port, **kwargs))
+        return made[-1]
+
+    yield make
+    for c in made:
+        c.close()
+
+
+class Link(NamedTuple):
+    """A bridge, a headset connected to it, and the id of the prompt it shows."""
+
+    channel: HeadsetChannel
+    headset: Headset
+    prompt_id: int
+
+
+@pytest.fixture
+def link(make_channel: Callable[..., HeadsetChannel], connect: Callable[..., Headset]) -> Link:
+    ch = make_channel()
+    c = connect(ch.port)
+    return Link(ch, c, show(ch))
+
+
 def show(ch: HeadsetChannel, waiting_for: WaitingFor = WaitingFor.PROPOSAL_DECISION) -> int:
     pid = ch.new_prompt_id()
     ch.publish(PromptUpdate(0, 1, waiting_for, prompt_id=pid))
@@ -106,71 +136,58 @@ def test_stop_gets_through_whatever_another_connection_sent_and_is_acknowledged(
         hostile.close()
 
 
-def test_a_dropped_re_send_is_answered_with_error_naming_why(
-    make_channel: Callable[..., HeadsetChannel],
-) -> None:
-    ch = make_channel()
-    c = Headset(ch.port)
-    try:
-        pid = show(ch)
-        c.decide(A.SEND_ACTION_TO_ROBOT, 4, pid)
-        c.decide(A.SEND_ACTION_TO_ROBOT, 4, pid)
-        assert "seq 4 was already received" in c.error()
-        assert len(poll_n(ch, 1)) == 1 and drain(ch) == []
-    finally:
-        c.close()
+def test_a_dropped_re_send_is_answered_with_error_naming_why(link: Link) -> None:
+    ch, c, pid = link
+    c.decide(A.SEND_ACTION_TO_ROBOT, 4, pid)
+    c.decide(A.SEND_ACTION_TO_ROBOT, 4, pid)
+    assert "seq 4 was already received" in c.error()
+    assert len(poll_n(ch, 1)) == 1 and drain(ch) == []
 
 
 # -- finding 3: a decision for a prompt nobody saw -------------------------------------------
 def test_a_decision_for_a_prompt_that_is_not_shown_is_refused_and_nothing_moves(
     make_channel: Callable[..., HeadsetChannel],
+    connect: Callable[..., Headset],
 ) -> None:
     ch = make_channel()
-    c = Headset(ch.port)
-    try:
-        propose = show(ch, WaitingFor.PROPOSE_REQUEST)
-        c.decide(A.PROPOSE_ACTION, 0, propose)
-        assert poll_n(ch, 1)[0].prompt_id == propose
-        decide = show(ch)  # the next step's proposal is shown
-        c.decide(A.SEND_ACTION_TO_ROBOT, 1, propose)  # a lagging re-send of the double tap
-        text = c.error()
-        assert f"answers prompt {propose}" in text and f"shown now is {decide}" in text
-        assert drain(ch) == []
-        c.decide(A.SEND_ACTION_TO_ROBOT, 2, decide)
-        assert poll_n(ch, 1)[0].prompt_id == decide
-    finally:
-        c.close()
+    c = connect(ch.port)
+    propose = show(ch, WaitingFor.PROPOSE_REQUEST)
+    c.decide(A.PROPOSE_ACTION, 0, propose)
+    assert poll_n(ch, 1)[0].prompt_id == propose
+    decide = show(ch)  # the next step's proposal is shown
+    c.decide(A.SEND_ACTION_TO_ROBOT, 1, propose)  # a lagging re-send of the double tap
+    text = c.error()
+    assert f"answers prompt {propose}" in text and f"shown now is {decide}" in text
+    assert drain(ch) == []
+    c.decide(A.SEND_ACTION_TO_ROBOT, 2, decide)
+    assert poll_n(ch, 1)[0].prompt_id == decide
 
 
 def test_a_new_run_accepts_no_decision_made_for_the_previous_one(
     make_channel: Callable[..., HeadsetChannel],
+    connect: Callable[..., Headset],
 ) -> None:
     first = make_channel()
     old = show(first)
     second = make_channel()
     show(second)
-    c = Headset(second.port)
-    try:
-        c.decide(A.SEND_ACTION_TO_ROBOT, 0, old)
-        assert "refused, nothing was done" in c.error()
-        assert drain(second) == []
-    finally:
-        c.close()
+    c = connect(second.port)
+    c.decide(A.SEND_ACTION_TO_ROBOT, 0, old)
+    assert "refused, nothing was done" in c.error()
+    assert drain(second) == []
 
 
 # -- finding 4 (the edge): points far off any image ------------------------------------------
 def test_a_point_far_off_the_image_is_refused_at_the_bridge(
     make_channel: Callable[..., HeadsetChannel],
+    connect: Callable[..., Headset],
 ) -> None:
     ch = make_channel()
-    c = Headset(ch.port)
-    try:
-        pid = show(ch, WaitingFor.OPERATOR_ACTION)
-        c.decide(A.DEFINE_ACTION, 0, pid, pick_node=1, place_xy=(1e12, 10.0))
-        assert "far outside any image" in c.error()
-        assert drain(ch) == []
-    finally:
-        c.close()
+    c = connect(ch.port)
+    pid = show(ch, WaitingFor.OPERATOR_ACTION)
+    c.decide(A.DEFINE_ACTION, 0, pid, pick_node=1, place_xy=(1e12, 10.0))
+    assert "far outside any image" in c.error()
+    assert drain(ch) == []
 
 
 # -- finding 5: the connection slots can be squatted -----------------------------------------
@@ -270,28 +287,27 @@ def test_an_authenticating_headset_displaces_clients_squatting_every_slot() -> N
 
 # -- finding 6: floods -------------------------------------------------------------------------
 def test_decisions_beyond_the_rate_limit_are_refused_and_stop_still_passes(
-    make_channel: Callable[..., HeadsetChannel], caplog: pytest.LogCaptureFixture
+    make_channel: Callable[..., HeadsetChannel],
+    connect: Callable[..., Headset],
+    caplog: pytest.LogCaptureFixture,
 ) -> None:
     ch = make_channel(decision_rate_hz=1.0, decision_burst=10, max_refusals=100)
-    c = Headset(ch.port)
-    try:
-        pid = show(ch)
-        with caplog.at_level(logging.WARNING, logger="vr_bridge.server"):
-            c.send(
-                b"".join(
-                    Headset.frame(Decision(A.MOVE_NODE, s, 0, (1.0, 1.0), prompt_id=pid))
-                    for s in range(40)
-                )
+    c = connect(ch.port)
+    pid = show(ch)
+    with caplog.at_level(logging.WARNING, logger="vr_bridge.server"):
+        c.send(
+            b"".join(
+                Headset.frame(Decision(A.MOVE_NODE, s, 0, (1.0, 1.0), prompt_id=pid))
+                for s in range(40)
             )
-            c.decide(A.STOP, 40, None)
-            got = poll_n(ch, 11)
-            texts = [c.error() for _ in range(30)]
-        assert [d.kind for d in got].count(A.MOVE_NODE) == 10 and got[-1].kind is A.STOP
-        assert all("rate limit" in t for t in texts)
-        refusal_logs = [r for r in caplog.records if "refused" in r.getMessage()]
-        assert len(refusal_logs) <= 8  # a flood does not flood the console
-    finally:
-        c.close()
+        )
+        c.decide(A.STOP, 40, None)
+        got = poll_n(ch, 11)
+        texts = [c.error() for _ in range(30)]
+    assert [d.kind for d in got].count(A.MOVE_NODE) == 10 and got[-1].kind is A.STOP
+    assert all("rate limit" in t for t in texts)
+    refusal_logs = [r for r in caplog.records if "refused" in r.getMessage()]
+    assert len(refusal_logs) <= 8  # a flood does not flood the console
 
 
 def test_an_exception_while_handling_a_frame_closes_only_that_connection_with_a_reason(
@@ -316,19 +332,12 @@ def test_an_exception_while_handling_a_frame_closes_only_that_connection_with_a_
             good.close()
 
 
-def test_a_record_with_trailing_bytes_is_taken_and_the_link_survives(
-    make_channel: Callable[..., HeadsetChannel],
-) -> None:
-    ch = make_channel()
-    c = Headset(ch.port)
-    try:
-        pid = show(ch)
-        topic, msg = hi.decision_to_message(Decision(A.PROPOSE_ACTION, 0, prompt_id=pid))
-        c.send(p.encode_frame(topic, hi.serialize(msg) + bytes(100), null_terminate=True))
-        c.decide(A.STOP, 1, None)
-        assert [d.kind for d in poll_n(ch, 2)] == [A.PROPOSE_ACTION, A.STOP]
-    finally:
-        c.close()
+def test_a_record_with_trailing_bytes_is_taken_and_the_link_survives(link: Link) -> None:
+    ch, c, pid = link
+    topic, msg = hi.decision_to_message(Decision(A.PROPOSE_ACTION, 0, prompt_id=pid))
+    c.send(p.encode_frame(topic, hi.serialize(msg) + bytes(100), null_terminate=True))
+    c.decide(A.STOP, 1, None)
+    assert [d.kind for d in poll_n(ch, 2)] == [A.PROPOSE_ACTION, A.STOP]
 
 
 def test_declared_client_ids_are_remembered_for_a_bounded_number_of_connections() -> None:
