@@ -4,16 +4,17 @@ and the validated decision a received frame carries.
 Every decision is a named-values record (``sensor_msgs/JointState``: ``name[i]`` names a field,
 ``position[i]`` holds its value; ``header.frame_id`` ``"image"`` for pixel coordinates, x right,
 y down). ``seq`` is always present, ``prompt_id`` names the prompt the decision answers (STOP
-may omit it), ``session_id`` is added by the relay on the ROS 2 side. Integers travel as exact
-doubles, so they must stay below 2**53. Every field is checked here, at the edge: a value out of
-range is refused with a message naming it before anything downstream sees it.
+may omit it), ``session_id`` and ``relay_id`` are added by the relay on the ROS 2 side.
+Integers travel as exact doubles, so they must stay below 2**53. Every field is checked here,
+at the edge: a value out of range is refused with a message naming it before anything
+downstream sees it.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import replace
-from typing import Any, Final
+from typing import Any, Final, NamedTuple
 
 from plans.dialogue import Decision, DecisionKind
 from plans.plan import MAX_LIFT_HEIGHT_M
@@ -38,7 +39,17 @@ MAX_WIRE_INT: Final = 2**53 - 1
 #: Pixel coordinates beyond this are refused outright (the waits check against the image).
 MAX_ABS_PX: Final = 1e6
 
-_COMMON: Final = ("seq", "prompt_id", "session_id")
+_COMMON: Final = ("seq", "prompt_id", "session_id", "relay_id")
+
+
+class RelayStamp(NamedTuple):
+    """What the relay adds to a decision it forwards: the tree's run it is for, and which
+    relay numbered it (its ``seq`` counts in that relay's sequence)."""
+
+    session_id: int | None = None
+    relay_id: int | None = None
+
+
 _FIELDS: Final[dict[DecisionKind, tuple[str, ...]]] = {
     DecisionKind.MOVE_NODE: ("node_id", "x_px", "y_px"),
     DecisionKind.DEFINE_ACTION: (
@@ -114,13 +125,15 @@ def _define_values(decision: Decision) -> dict[str, float]:
     return values
 
 
-def decision_values(decision: Decision, *, session_id: int | None = None) -> dict[str, float]:
+def decision_values(decision: Decision, *, stamp: RelayStamp | None = None) -> dict[str, float]:
     """The named values of ``decision``'s record (what :func:`decision_to_message` sends)."""
     values: dict[str, float] = {"seq": float(decision.seq)}
     if decision.prompt_id is not None:
         values["prompt_id"] = float(decision.prompt_id)
-    if session_id is not None:
-        values["session_id"] = float(session_id)
+    if stamp is not None and stamp.session_id is not None:
+        values["session_id"] = float(stamp.session_id)
+    if stamp is not None and stamp.relay_id is not None:
+        values["relay_id"] = float(stamp.relay_id)
     kind = decision.kind
     if kind is DecisionKind.MOVE_NODE:
         if decision.node_id is None or decision.xy is None:
@@ -142,7 +155,7 @@ def decision_to_message(
     ``session_id``)."""
     now = time.time() if t_s is None else t_s
     topic = DECISION_TOPICS[decision.kind]
-    values = decision_values(decision, session_id=session_id)
+    values = decision_values(decision, stamp=RelayStamp(session_id))
     return topic, named_values_message(values, frame_id=POINT_FRAME, t_s=now)
 
 
@@ -154,7 +167,7 @@ def decision_from_frame(topic: str, payload: bytes) -> Decision:
     return decision_and_session_of_payload(topic, payload)[0]
 
 
-def decision_and_session_of_payload(topic: str, payload: bytes) -> tuple[Decision, int | None]:
+def decision_and_session_of_payload(topic: str, payload: bytes) -> tuple[Decision, RelayStamp]:
     """:func:`decision_and_session` straight from CDR bytes (the fast path of every decision);
     bytes that are no record raise :class:`ProtocolError`."""
     from vr_bridge.record_cdr import read_named_values
@@ -165,13 +178,11 @@ def decision_and_session_of_payload(topic: str, payload: bytes) -> tuple[Decisio
     return _decision_from_values(topic, checked_named_values(names, positions, where=topic))
 
 
-def decision_payload(decision: Decision, *, session_id: int | None = None) -> bytes:
-    """The CDR bytes of ``decision``'s record (stamp 0), without rclpy."""
+def decision_payload(decision: Decision, *, stamp: RelayStamp | None = None) -> bytes:
+    """The CDR bytes of ``decision``'s record (header stamp 0), without rclpy."""
     from vr_bridge.record_cdr import named_values_payload
 
-    return named_values_payload(
-        decision_values(decision, session_id=session_id), frame_id=POINT_FRAME
-    )
+    return named_values_payload(decision_values(decision, stamp=stamp), frame_id=POINT_FRAME)
 
 
 def decode_record(topic: str, payload: bytes) -> Any:
@@ -191,14 +202,14 @@ def decision_from_message(topic: str, msg: Any) -> Decision:
     return decision_and_session(topic, msg)[0]
 
 
-def decision_and_session(topic: str, msg: Any) -> tuple[Decision, int | None]:
-    """The decision of a record and the ``session_id`` the relay stamped on it (if any)."""
+def decision_and_session(topic: str, msg: Any) -> tuple[Decision, RelayStamp]:
+    """The decision of a record and what the relay stamped on it (if anything)."""
     if topic not in KIND_BY_TOPIC:
         raise InputError(f"topic {topic!r} carries no operator decision")
     return _decision_from_values(topic, named_values(msg, where=topic))
 
 
-def _decision_from_values(topic: str, values: dict[str, float]) -> tuple[Decision, int | None]:
+def _decision_from_values(topic: str, values: dict[str, float]) -> tuple[Decision, RelayStamp]:
     kind = KIND_BY_TOPIC[topic]
     allowed = _ALLOWED[kind]
     if not allowed.issuperset(values):
@@ -210,9 +221,11 @@ def _decision_from_values(topic: str, values: dict[str, float]) -> tuple[Decisio
         prompt_id: int | None = _int_field(values, "prompt_id", where=topic)
     else:
         prompt_id = None
-    session = _int_field(values, "session_id", where=topic) if "session_id" in values else None
+    stamp = RelayStamp(
+        *(_int_field(values, k, where=topic) if k in values else None for k in RelayStamp._fields)
+    )
     decision = Decision(kind=kind, seq=seq, prompt_id=prompt_id)
-    return _with_fields(decision, values, where=topic), session
+    return _with_fields(decision, values, where=topic), stamp
 
 
 def _with_fields(decision: Decision, values: dict[str, float], *, where: str) -> Decision:
@@ -255,6 +268,7 @@ __all__ = [
     "MAX_ABS_PX",
     "MAX_WIRE_INT",
     "RECORD_TOPICS",
+    "RelayStamp",
     "decision_and_session",
     "decision_and_session_of_payload",
     "decision_from_frame",

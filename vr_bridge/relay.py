@@ -10,8 +10,9 @@ Decisions are the relay's business until they reach ROS 2: it validates each one
 it per headset connection (or declared client id) and acknowledges it with that connection's
 ``next_seq``, then publishes a freshly serialized record numbered in the tree's run: the tree
 announces its session on ``/foldtree/operator/session``, and the relay stamps that
-``session_id`` and its own contiguous ``seq`` (from 0 in each session) on what it forwards, so a
-decision is never delivered to a run it was not made in. What the tree refuses comes back on
+``session_id``, its own ``relay_id`` and its own contiguous ``seq`` (from 0 in each session) on
+what it forwards, so a decision is never delivered to a run it was not made in, and a relay
+restarted during a run starts a sequence of its own. What the tree refuses comes back on
 ``/foldtree/operator/refusals`` and reaches the headset that sent it as ``__error``.
 """
 
@@ -22,6 +23,7 @@ import functools
 import itertools
 import json
 import logging
+import secrets
 import threading
 from collections import OrderedDict
 from dataclasses import replace
@@ -33,7 +35,7 @@ from plans.dialogue import DecisionKind
 from skeleton.errors import InputError
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
-from vr_bridge.decision_codec import decision_payload
+from vr_bridge.decision_codec import RelayStamp, decision_payload
 from vr_bridge.embedded import client_key, declare_client
 from vr_bridge.record_cdr import uint64_payload
 from vr_bridge.ros_node import qos_for
@@ -78,6 +80,8 @@ class BridgeRelay:
         self._inbox = DecisionInbox()  # per-sender seq dedupe; nothing is queued in it
         self._declared: dict[int, str] = {}
         self._session: int | None = None
+        #: This relay's id: a tree orders the decisions of each relay by their own seq.
+        self.relay_id = secrets.randbits(52) | 1
         self._ros_seq = itertools.count()
         self._senders: OrderedDict[int, tuple[int, int]] = OrderedDict()  # seq -> (conn, seq)
         self.forwarded = 0
@@ -166,6 +170,13 @@ class BridgeRelay:
             self._send_next_seq(client_id)
             return
         decision = hi.decision_from_frame(topic, payload)  # InputError -> __error
+        if self._pubs[topic].get_subscription_count() == 0 and self.session_id is not None:
+            # volatile topics: published now it would be lost; not acknowledged, so the
+            # headset sends it again
+            raise InputError(
+                f"{decision.kind.value} seq {decision.seq}: the tree does not listen on {topic} "
+                "yet; not accepted, send it again"
+            )
         sender = client_key(client_id, self._declared)
         fresh = self._inbox.admit(decision, sender)
         self._send_next_seq(client_id)
@@ -182,8 +193,8 @@ class BridgeRelay:
             self._senders[ros_seq] = (client_id, decision.seq)
             while len(self._senders) > _REMEMBERED:
                 self._senders.popitem(last=False)
-        forwarded = replace(decision, seq=ros_seq)
-        self._pubs[topic].publish(decision_payload(forwarded, session_id=session))
+        stamp = RelayStamp(session, self.relay_id)
+        self._pubs[topic].publish(decision_payload(replace(decision, seq=ros_seq), stamp=stamp))
         self.forwarded += 1
         if decision.kind is DecisionKind.STOP:
             self._server.tell(client_id, p.LOG, f"stop: received (seq {decision.seq})")

@@ -68,6 +68,7 @@ class RosOperatorChannel(BufferedChannel):
         self._clock = clock
         self._order_lock = threading.Lock()
         self._early: dict[int, tuple[Decision, float]] = {}  # seq -> (decision, arrival time)
+        self._relay: int | None = None  # whose sequence the decisions count in
         self._ros = RosNodeThread(node_name, domain_id=domain_id)
         node = self._ros.node
         self._pubs: dict[str, Any] = {}
@@ -164,24 +165,25 @@ class RosOperatorChannel(BufferedChannel):
     # -- callbacks (executor threads) ----------------------------------------------------
     def _on_decision(self, topic: str, payload: bytes) -> None:
         try:
-            decision, session = decision_and_session_of_payload(topic, payload)
+            decision, stamp = decision_and_session_of_payload(topic, payload)
         except InputError as exc:  # ProtocolError included: bytes that are no record
             log.warning("ignored a bad decision on %s: %s", topic, exc)
             return
         stop = decision.kind is DecisionKind.STOP
         if stop:
             self._inbox.queue(decision)  # at once, whatever its seq or session
-        if stop and session != self.session_id:
+        if stop and stamp.session_id != self.session_id:
             return
-        if session != self.session_id:
+        if stamp.session_id != self.session_id:
             self.refuse(
                 decision,
                 f"{decision.kind.value}: made for another run (session "
-                f"{session}, this run is {self.session_id}): refused",
+                f"{stamp.session_id}, this run is {self.session_id}): refused",
             )
             return
         with self._order_lock:
-            expected = self._inbox.highest_seq + 1
+            self._follow_relay(stamp.relay_id)
+            expected = self._inbox.next_seq(self._relay)
             if decision.seq < expected or decision.seq in self._early:
                 self.duplicates_dropped += 0 if stop else 1
             elif decision.seq > expected:
@@ -193,16 +195,25 @@ class RosOperatorChannel(BufferedChannel):
                 self._deliver(decision)
                 self._release_contiguous()
 
+    def _follow_relay(self, relay_id: int | None) -> None:
+        """Decisions count in their relay's sequence; a new relay (restarted) starts a new
+        one, and what still waited for the old relay is released in its order."""
+        if relay_id == self._relay:
+            return
+        for seq in sorted(self._early):
+            self._deliver(self._early.pop(seq)[0])
+        self._relay = relay_id
+
     def _deliver(self, decision: Decision) -> None:
         if decision.kind is DecisionKind.STOP:
-            self._inbox.admit(decision)  # queued on arrival; only its seq counts here
+            self._inbox.admit(decision, self._relay)  # queued on arrival; its seq counts here
             return
-        reason = self.accept(decision)
+        reason = self.accept(decision, self._relay)
         if reason is not None:
             self.refuse(decision, reason)
 
     def _release_contiguous(self) -> None:
-        nxt = self._inbox.highest_seq + 1
+        nxt = self._inbox.next_seq(self._relay)
         while nxt in self._early:
             self._deliver(self._early.pop(nxt)[0])
             nxt += 1
@@ -218,7 +229,7 @@ class RosOperatorChannel(BufferedChannel):
             first = min(self._early)
             log.warning(
                 "decisions %d..%d never arrived; releasing the later ones",
-                self._inbox.highest_seq + 1,
+                self._inbox.next_seq(self._relay),
                 first - 1,
             )
             self.gaps_skipped += 1

@@ -243,7 +243,10 @@ def ros_publisher() -> Iterator[RosSend]:
     }
 
     def send(decision: Decision, session_id: int | None) -> None:
-        topic, msg = hi.decision_to_message(decision, session_id=session_id)
+        topic, msg = hi.decision_to_message(decision, session_id=session_id)  # one relay
+        # decisions are volatile: one published before the tree's subscription matched is
+        # gone (the relay checks the same before it acknowledges a decision)
+        wait_until(lambda: pubs[topic].get_subscription_count() > 0)
         pubs[topic].publish(msg)
 
     yield send

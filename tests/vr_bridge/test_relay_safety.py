@@ -183,3 +183,29 @@ def test_the_relay_answers_a_client_id_with_its_next_seq_across_reconnects(
             again.close()
     finally:
         channel.close()
+
+
+def test_a_relay_restarted_during_a_run_starts_its_own_sequence_and_nothing_is_dropped() -> None:
+    """The tree orders each relay's decisions by that relay's seq: a new relay numbering from
+    0 again must not have its decisions dropped as re-sends of the old one's."""
+    first = BridgeRelay(ServerConfig(port=0), node_name="first_relay")
+    channel, pid = start_run(first, "restart_run")
+    try:
+        c = Headset(first.port)
+        for seq in range(3):
+            c.decide(A.MOVE_NODE, seq, pid, node_id=1, xy=(1.0, float(seq)))
+        assert [d.seq for d in poll_n(channel, 3)] == [0, 1, 2]
+        c.close()
+        first.close()
+        second = BridgeRelay(ServerConfig(port=0), node_name="second_relay")
+        try:
+            wait_until(lambda: second.session_id == channel.session_id, timeout_s=WAIT_S)
+            again = Headset(second.port)
+            again.decide(A.SEND_ACTION_TO_ROBOT, 0, pid)
+            (got,) = poll_n(channel, 1)
+            assert got.kind is A.SEND_ACTION_TO_ROBOT and channel.duplicates_dropped == 0
+            again.close()
+        finally:
+            second.close()
+    finally:
+        channel.close()
