@@ -26,6 +26,13 @@ samples the frame reaches ``data_received`` within ~0.08 ms and the bridge's han
 thread that computes without sleeping holds the GIL, and the bridge thread then waits for the
 interpreter's 5 ms switch interval (``sys.getswitchinterval()``) per hand-off.
 
+Measured for interface version 2 (2026-12, this repository's shared 2-core box at load ~8,
+n=2000 per path, main before and this code after, run back to back): embedded decision p50
+0.260 -> 0.184 ms, p99 8.0 -> 8.0 ms (the plain socket echo beside it: p99 2.4-3.4 ms, so the
+tail is the machine's); relay decision p50 7.6 -> 4.4 ms, p99 44 -> 17 ms. Interface 2 decodes
+decision records and writes ``next_seq`` without rclpy (``vr_bridge.record_cdr``): rclpy took
+~45 us to deserialize a record, the hand-written reader ~10 us.
+
 The bridge's decision rate limit (20/s per connection, bursts of 64) is raised here: the
 benchmark measures the path of one decision, and sends thousands back to back. Every decision
 names the prompt shown (as a headset does), so the prompt check runs on each.
