@@ -177,7 +177,7 @@ def test_regression_stale_next_seq_on_a_live_link_does_not_resend_a_decision(
     replay_file: Path,
 ) -> None:
     """A ``next_seq`` the bridge sent before a decision reached it acknowledges less than was
-    sent; the sim used to re-send on every such message, not only after a reconnect."""
+    sent; re-sending on it (rather than only after a reconnect) would send the decision twice."""
     from std_msgs.msg import UInt64
 
     model = make_operator(f"replay:{replay_file}")

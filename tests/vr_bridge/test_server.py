@@ -483,7 +483,7 @@ def test_secret_on_the_auth_topic_works_for_the_stock_unity_connector() -> None:
 def test_regression_topic_list_before_auth_does_not_close_a_stock_connector() -> None:
     """ROS-TCP-Connector 0.7 sends, on its own, keepalive -> registrations -> ``__topic_list``
     (``OnConnectionStartedCallback`` -> ``RefreshTopicsList``) before the app can publish the
-    secret. The bridge used to close the connection on that ``__topic_list``."""
+    secret; closing the connection on that ``__topic_list`` would lock the stock app out."""
     srv = BridgeServer(ServerConfig(port=0, secret="s3cret")).start()
     c = RawClient(srv.port)
     try:
