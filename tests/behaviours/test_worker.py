@@ -91,13 +91,20 @@ def test_a_foldtree_error_in_the_work_fails_the_leaf_saying_why() -> None:
         leaf.shutdown()
 
 
-def test_an_unexpected_error_in_the_work_is_not_hidden_as_a_failure() -> None:
+def test_an_unexpected_error_in_the_work_fails_the_leaf_naming_it_and_is_logged(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    # A bug or an exhaustion (MemoryError) in the work must end the run with its report
+    # written (so --resume works), not escape the tick as a traceback; it is not hidden either:
+    # the error is logged with its traceback and handed to on_error under the leaf's name.
     leaf = Gated(error=ValueError("a bug"))
     leaf.setup()
     try:
         leaf.gate.set()
-        with pytest.raises(ValueError, match="a bug"):
-            tick_until_done(leaf)
+        with caplog.at_level("ERROR", logger="behaviours.worker"):
+            assert tick_until_done(leaf) == Status.FAILURE
+        assert "failed unexpectedly" in caplog.text and "ValueError: a bug" in caplog.text
+        assert "unexpected ValueError: a bug" in leaf.feedback_message
     finally:
         leaf.shutdown()
 

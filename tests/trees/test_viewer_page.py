@@ -57,7 +57,11 @@ def test_live_run_pauses_at_a_breakpoint_and_its_nodes_change_colour_as_it_conti
         # the wait never started: no prompt, so the oracle made no decision
         assert browser.find_elements("css selector", "#decisions li") == []
         assert "Accept or reject representation" in browser.find_element("id", "debug-note").text
-        assert fill(browser, "Capture image, extract skeleton") == GREEN
+        # the page may show the pause before the last snapshot's colours (separate events)
+        wait_for(
+            lambda: fill(browser, "Capture image, extract skeleton") == GREEN,
+            what="the finished capture to be green",
+        )
         assert fill(browser, "Accept or reject representation") == ORANGE
         screenshot(browser, "viewer_paused.png")
 
