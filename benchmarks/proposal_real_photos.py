@@ -10,15 +10,12 @@ its pick and its place point both lie within 12 % of the garment box's diagonal 
 points of the parts the plan means. The paper's plain rule (same adjacency matrix,
 :func:`plans.proposal.propose_by_adjacency`) runs on the same skeletons in the same process.
 
-The photos are split deterministically into a **tuning** half and a **held-out** half (per
-class, files sorted by the SHA-256 of their name, alternating): tune on the tuning half only;
-the held-out half is the honest figure. Both are printed, with the class inferred from the
-photo (no class given) and the confidence's AUROC for right against wrong proposals.
+The photos are split deterministically into a **tuning** half and a **held-out** half: tune on
+the tuning half only; the held-out half is the honest figure. Both are printed, with the class
+inferred from the photo (no class given) and the confidence's AUROC for right against wrong
+proposals.
 
-Parts the labels do not name directly: ``chest`` = the point between the armpits (the middle
-of the two; with one armpit hidden, that armpit's height on the neck-hem line). Left and right
-are the garment frame's (the viewer's when the garment points up), so the labels' image-left
-and image-right are swapped for a garment lying upside down.
+Part positions from the labels, and the split: :mod:`skeleton.photo_labels`.
 
 Run: ``.venv/bin/python benchmarks/proposal_real_photos.py [-v] [--photos DIR]``.
 """
@@ -26,9 +23,6 @@ Run: ``.venv/bin/python benchmarks/proposal_real_photos.py [-v] [--photos DIR]``
 from __future__ import annotations
 
 import argparse
-import collections
-import csv
-import hashlib
 import math
 import os
 import sys
@@ -46,6 +40,14 @@ from plans.proposal import Proposal, propose, propose_by_adjacency  # noqa: E402
 from skeleton.errors import FoldtreeError  # noqa: E402
 from skeleton.garment_classes import GarmentClass  # noqa: E402
 from skeleton.graph import SkeletonGraph  # noqa: E402
+from skeleton.photo_labels import (  # noqa: E402
+    HALVES,
+    TOP_CLASSES,
+    XY,
+    LabelledPhoto,
+    read_labelled_photos,
+    truth_parts,
+)
 from skeleton.pipeline import extract_skeleton, load_image  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -64,97 +66,10 @@ CLASSES: dict[str, tuple[GarmentClass, tuple[tuple[str, str], ...]]] = {
     "skirt": (GarmentClass.SKIRT, (("hem", "waist"),)),
     "dress": (GarmentClass.SHORT_SLEEVE_TOP, (("hem", "neck"),)),
 }
-TOP_CLASSES = {GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP}
-HALVES = ("tuning", "held-out")
-
-XY = tuple[float, float]
 
 
-@dataclass
-class Photo:
-    file: str
-    folder: str
-    half: str
-    diagonal_px: float
-    points: dict[str, XY]
-
-    @property
-    def tolerance_px(self) -> float:
-        return TOLERANCE_FRAC_OF_DIAGONAL * self.diagonal_px
-
-
-def _read_photos(root: Path) -> list[Photo]:
-    with open(root / "boxes.csv", newline="") as fh:
-        boxes = {r["file"]: r for r in csv.DictReader(fh)}
-    points: dict[str, dict[str, XY]] = collections.defaultdict(dict)
-    with open(root / "keypoints.csv", newline="") as fh:
-        for r in csv.DictReader(fh):
-            points[r["file"]][r["point"]] = (float(r["x"]), float(r["y"]))
-    by_folder: dict[str, list[str]] = collections.defaultdict(list)
-    with open(root / "manifest.csv", newline="") as fh:
-        for r in csv.DictReader(fh):
-            if r["class"] in CLASSES:
-                by_folder[r["class"]].append(r["file"])
-    photos = []
-    for folder, files in by_folder.items():
-        for k, f in enumerate(sorted(files, key=split_key)):
-            b = boxes[f]
-            diag = math.hypot(float(b["x1"]) - float(b["x0"]), float(b["y1"]) - float(b["y0"]))
-            photos.append(Photo(f, folder, HALVES[k % 2], diag, points[f]))
-    return photos
-
-
-def split_key(file: str) -> str:
-    """The order that decides the halves: the SHA-256 of the file's name (no path)."""
-    return hashlib.sha256(Path(file).name.encode()).hexdigest()
-
-
-def _mid(a: XY, b: XY) -> XY:
-    return ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
-
-
-def _foot_on_line(p: XY, a: XY, b: XY) -> XY:
-    ab = np.subtract(b, a)
-    t = float(np.dot(np.subtract(p, a), ab) / max(float(np.dot(ab, ab)), 1e-9))
-    q = np.add(a, t * ab)
-    return (float(q[0]), float(q[1]))
-
-
-def truth_parts(photo: Photo) -> dict[str, XY]:
-    """The labelled positions of our part names, left/right in the garment's frame."""
-    p = photo.points
-    cls = CLASSES[photo.folder][0]
-    out: dict[str, XY] = {}
-    if cls in TOP_CLASSES:
-        top, bottom, pairs = "neck_center", "hem_center", [("left_sleeve_end", "right_sleeve_end")]
-        names = {"neck_center": "neck", "hem_center": "hem"}
-    elif cls == GarmentClass.SKIRT:
-        top, bottom, pairs = "waist_center", "hem_center", []
-        names = {"waist_center": "waist", "hem_center": "hem"}
-    else:
-        top, bottom, pairs = "waist_center", "crotch", [("left_leg_end", "right_leg_end")]
-        names = {"waist_center": "waist", "crotch": "crotch"}
-    for label, part in names.items():
-        if label in p:
-            out[part] = p[label]
-    if top not in p or bottom not in p:
-        return out
-    up = np.subtract(p[top], p[bottom])
-    right = np.array([-up[1], up[0]])  # image x right, y down: the garment's right of "up"
-    upside_down = float(np.dot(right, (1.0, 0.0))) < 0
-    for a, b in pairs:
-        if upside_down:
-            a, b = b, a
-        for src, dst in ((a, pairs[0][0]), (b, pairs[0][1])):
-            if src in p:
-                out[dst] = p[src]
-    if cls in TOP_CLASSES:
-        la, ra = p.get("left_armpit"), p.get("right_armpit")
-        if la is not None and ra is not None:
-            out["chest"] = _mid(la, ra)
-        elif la is not None or ra is not None:
-            out["chest"] = _foot_on_line(la or ra, p[top], p[bottom])  # type: ignore[arg-type]
-    return out
+def tolerance_px(photo: LabelledPhoto) -> float:
+    return TOLERANCE_FRAC_OF_DIAGONAL * photo.diagonal_px
 
 
 def _nearest_node(skeleton: SkeletonGraph, xy: XY) -> tuple[int, float]:
@@ -163,7 +78,7 @@ def _nearest_node(skeleton: SkeletonGraph, xy: XY) -> tuple[int, float]:
     return skeleton.nodes[k].id, d[k]
 
 
-def plan_on_reference(photo: Photo, skeleton: SkeletonGraph) -> FoldingPlan | None:
+def plan_on_reference(photo: LabelledPhoto, skeleton: SkeletonGraph) -> FoldingPlan | None:
     """The class's plan with the nodes a user would click (nearest to each labelled part), or
     None when some part the plan needs has no node within the tolerance or no label."""
     cls, steps = CLASSES[photo.folder]
@@ -176,7 +91,7 @@ def plan_on_reference(photo: Photo, skeleton: SkeletonGraph) -> FoldingPlan | No
             _nearest_node(skeleton, truth[pick]),
             _nearest_node(skeleton, truth[place]),
         )
-        if max(di, dj) > photo.tolerance_px or i == j:
+        if max(di, dj) > tolerance_px(photo) or i == j:
             return None
         actions.append(FoldAction(i, j))
     return FoldingPlan.create(cls, skeleton, actions, name=f"{photo.folder}_reference")
@@ -193,28 +108,30 @@ class Tally:
     seconds: list[float] = field(default_factory=list)
 
 
-def judged_steps(photo: Photo, steps: tuple[tuple[str, str], ...]) -> list[int]:
+def judged_steps(photo: LabelledPhoto, steps: tuple[tuple[str, str], ...]) -> list[int]:
     """The steps whose two parts are labelled on ``photo`` (a hidden part cannot be judged)."""
     truth = truth_parts(photo)
     return [k for k, (a, b) in enumerate(steps) if a in truth and b in truth]
 
 
-def _right(proposal: Proposal, photo: Photo, steps: tuple[tuple[str, str], ...]) -> dict[int, bool]:
+def _right(
+    proposal: Proposal, photo: LabelledPhoto, steps: tuple[tuple[str, str], ...]
+) -> dict[int, bool]:
     """Per judged step: are pick and place within the tolerance of the labelled parts?"""
     truth = truth_parts(photo)
     judged = judged_steps(photo, steps)
     if proposal.representation != "matched":
         return dict.fromkeys(judged, False)
     return {
-        a.step: math.dist(a.pick_xy, truth[steps[a.step][0]]) <= photo.tolerance_px
-        and math.dist(a.place_xy, truth[steps[a.step][1]]) <= photo.tolerance_px
+        a.step: math.dist(a.pick_xy, truth[steps[a.step][0]]) <= tolerance_px(photo)
+        and math.dist(a.place_xy, truth[steps[a.step][1]]) <= tolerance_px(photo)
         for a in proposal.actions
         if a.step in judged
     }
 
 
-def _can_serve(skeleton: SkeletonGraph, photo: Photo, part: str) -> bool:
-    return _nearest_node(skeleton, truth_parts(photo)[part])[1] <= photo.tolerance_px
+def _can_serve(skeleton: SkeletonGraph, photo: LabelledPhoto, part: str) -> bool:
+    return _nearest_node(skeleton, truth_parts(photo)[part])[1] <= tolerance_px(photo)
 
 
 def auroc(right: list[float], wrong: list[float]) -> float:
@@ -240,7 +157,7 @@ def main(argv: list[str]) -> int:
     if not (args.photos / "keypoints.csv").is_file():
         print(f"no labelled photos: {args.photos / 'keypoints.csv'} not found", file=sys.stderr)
         return 2
-    photos = _read_photos(args.photos)
+    photos = read_labelled_photos(args.photos)
     skeletons: dict[str, SkeletonGraph | None] = {}
     inferred: dict[str, GarmentClass | None] = {}
     seconds: dict[str, float] = {}

@@ -23,7 +23,7 @@ import numpy as np
 from skeleton.errors import SkeletonError
 from skeleton.extension import cast_ray, ensure_end_node, move_end_to
 from skeleton.garment_frame import Frame2D, axis_point, axis_runs, mask_points
-from skeleton.garment_measures import inside_point, side_region
+from skeleton.garment_measures import side_region
 from skeleton.part_nodes import end_tolerances, junction_between, node_xy, nodes_uv, pick_end_pair
 from skeleton.pixel_graph import set_node_xy
 from skeleton.polyline import line_zero_crossing
@@ -81,10 +81,10 @@ def leg_opening(
     along the leg's principal axis when the leg is clearly elongated (a trouser leg, which
     may be splayed), else straight down the garment (a short leg is about as wide as it is
     long, and its hem runs across the garment's axis). For a trouser leg the slab's mean is
-    returned; for a short leg, whose hem may slant, the hem point below the middle of the
-    leg's width over its lowest 0.1 size. Either way the middle of the opening, not the
-    corner that Lee's forking branch runs to. ``None`` when there is no leg region of
-    reasonable size. ``pts`` = :func:`mask_points` of ``mask`` and ``uv`` = their garment
+    returned; for a short leg, whose hem may slant, the middle of its two hem corners
+    (:func:`short_leg_opening`). Either way the middle of the opening, not the corner that
+    Lee's forking branch runs to. ``None`` when there is no leg region of reasonable size.
+    ``pts`` = :func:`mask_points` of ``mask`` and ``uv`` = their garment
     coordinates, when the caller has them.
     """
     if pts is None:
@@ -92,30 +92,47 @@ def leg_opening(
     if uv is None:
         uv = frame.uv(pts)
     p, c = side_region(pts, uv, float(side), 0.0, -math.inf, float(v_crotch - 0.02))
-    if len(p) < max(20, 0.01 * len(pts)):
-        return None
+    min_px = max(20, 0.01 * len(pts))
     down = -frame.up
-    d = p - c
-    a = down
-    major = _major_axis(d)
+    major = _major_axis(p - c) if len(p) >= min_px else None
     if major is not None:
         major = major * (1.0 if major @ down >= 0 else -1.0)
-        if major @ down > math.cos(math.radians(40.0)):
-            a = major
-    proj = d @ a
-    if a is down:
-        # A short leg: its hem may slant (real shorts) and its lowest pixels gather at one
-        # corner, so the opening is the hem point in the middle of the leg's width over its
-        # lowest 0.1 size, found with a ray down from there.
-        band = p[proj >= proj.max() - 0.1 * frame.size]
-        ub = frame.uv(band)
-        u_mid = 0.5 * (float(ub[:, 0].min()) + float(ub[:, 0].max()))
-        v_top = float(ub[:, 1].max())
-        start = frame.origin + frame.size * (u_mid * frame.right + v_top * frame.up)
-        if inside_point(mask, start[0], start[1]):
-            return cast_ray(mask, start, down)
+    if major is None or major @ down <= math.cos(math.radians(40.0)):
+        # Not a long leg (or only a sliver below the crotch: a slanted short hem).
+        below, _ = side_region(pts, uv, float(side), 0.0, -math.inf, 0.0)
+        return short_leg_opening(below, frame, side) if len(below) >= min_px else None
+    proj = (p - c) @ major
     slab = p[proj >= proj.max() - 0.04 * frame.size]
     return np.asarray(slab.mean(axis=0), dtype=float)
+
+
+#: How much a short leg's hem corners are sought towards the sides, per unit down: the outer
+#: corner is the leg's extreme point down and out at 45 degrees, the inner one down and in at
+#: about 27 degrees from straight down (steeper, so that the narrow top of the leg gap beside
+#: the crotch never wins over the hem).
+OUTER_CORNER_SLOPE = 1.0
+INNER_CORNER_SLOPE = 0.5
+
+
+def short_leg_opening(leg_px: np.ndarray, frame: Frame2D, side: float) -> np.ndarray:
+    """Centre [px] of a short leg's opening: the middle of its two hem corners.
+
+    Why corners: a short leg is about as wide as it is long and its hem often slants (running
+    shorts: the inner seam is longer), so its lowest pixels gather at one corner, and no
+    band of the lowest pixels finds the middle. The hem's two corners are extreme points of
+    the leg, whatever the slant: the outer one farthest down-and-out, the inner one farthest
+    down-and-in (:data:`OUTER_CORNER_SLOPE`, :data:`INNER_CORNER_SLOPE`); the opening's
+    centre, where the labels and a fold put it, lies between them.
+
+    ``leg_px`` (n, 2) = the mask pixels [px] of that side below the centroid (not only below
+    the crotch: a slanted hem's outer corner may lie higher than the crotch), ``side`` -1 for
+    the left leg, +1 right.
+    """
+    uv = frame.uv(leg_px)
+    down = -uv[:, 1]
+    outer = leg_px[int(np.argmax(down + OUTER_CORNER_SLOPE * side * uv[:, 0]))]
+    inner = leg_px[int(np.argmax(down - INNER_CORNER_SLOPE * side * uv[:, 0]))]
+    return np.asarray(0.5 * (outer + inner), dtype=float)
 
 
 def crotch_apex(

@@ -60,6 +60,21 @@ def test_leg_opening_is_the_middle_of_the_hem_not_its_corner() -> None:
     assert abs(right[0] - (59.0 - 0.5 * (5.0 + inner))) < 1.5 and right[1] > 72.0
 
 
+def test_a_slanted_short_leg_opens_between_its_corners_even_above_the_crotch() -> None:
+    # Running shorts, wider than long: the hems slant up from the crotch (y=60) to side
+    # slits whose corners (y=48) lie above the crotch, so the leg below the crotch is a sliver
+    # at the inner corner; the opening's middle lies between the two corners.
+    poly = np.array([[10, 5], [110, 5], [115, 48], [62, 62], [60, 58], [58, 62], [5, 48]])
+    mask = np.zeros((70, 120), np.uint8)
+    cv2.fillPoly(mask, [poly.astype(np.int32)], 1)
+    frame = estimate_frame(mask > 0)
+    left = leg_opening(mask > 0, frame, float(frame.uv(np.array([60.0, 58.0]))[1]), -1.0)
+    right = leg_opening(mask > 0, frame, float(frame.uv(np.array([60.0, 58.0]))[1]), 1.0)
+    assert left is not None and right is not None
+    assert np.hypot(*(left - (31.5, 55.0))) < 4.0
+    assert np.hypot(*(right - (88.5, 55.0))) < 4.0
+
+
 def _trousers_graph(seed: int) -> tuple[np.ndarray, nx.MultiGraph, Frame2D]:
     gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(seed))
     low, _, _ = crop_and_downscale(gm.mask, max_side_px=112)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 
 from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph
+from skeleton.photo_labels import FOLDER_CLASS, read_labelled_photos, truth_parts
 from skeleton.pipeline import extract_skeleton, load_image
 
 pytestmark = pytest.mark.photos
@@ -70,7 +72,6 @@ def test_photos_give_one_plausible_mask_and_a_skeleton(real_photos_dir: Path) ->
     [
         "longsleeve",
         "pants",
-        "shorts",
         "skirt",
         "tshirt",
     ],
@@ -87,6 +88,27 @@ def test_photos_of_each_class_have_the_expected_structure(
         good.append(_plausible_structure(sk))
     rate = sum(good) / len(good)
     assert rate >= 0.9, f"{folder}: {sum(good)}/{len(good)}"
+
+
+@pytest.mark.parametrize("folder", sorted(FOLDER_CLASS))
+def test_part_nodes_lie_on_the_labelled_parts_of_the_photos(
+    real_photos_dir: Path, folder: str
+) -> None:
+    # Judged against the hand labels (12 % of the box diagonal, as the proposal benchmark),
+    # which replace the structural plausibility check for shorts: a running short's hem
+    # slants, so the middle of its opening lies about as high as the crotch, which the check
+    # forbade. Measured: every folder 0.85-1.0 of its labelled parts, tuning and held-out
+    # halves together; the floor leaves a margin of about a photo.
+    right, n = 0, 0
+    for ph in read_labelled_photos(real_photos_dir):
+        if ph.folder != folder:
+            continue
+        sk = extract_skeleton(load_image(real_photos_dir / ph.file), garment_class=ph.garment_class)
+        for part, xy in truth_parts(ph).items():
+            node = sk.node_by_part(part)
+            n += 1
+            right += node is not None and math.dist(node.xy, xy) <= 0.12 * ph.diagonal_px
+    assert right >= 0.8 * n, f"{folder}: {right}/{n}"
 
 
 def test_class_is_inferred_right_on_at_least_80_percent_of_the_photos(
