@@ -36,13 +36,12 @@ sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != os.path.dirna
 import numpy as np  # noqa: E402
 
 from plans.plan import FoldAction, FoldingPlan  # noqa: E402
-from plans.proposal import Proposal, propose, propose_by_adjacency  # noqa: E402
+from plans.proposal import MatchOptions, Proposal, propose, propose_by_adjacency  # noqa: E402
 from skeleton.errors import FoldtreeError  # noqa: E402
-from skeleton.garment_classes import GarmentClass  # noqa: E402
+from skeleton.garment_classes import TOP_CLASSES, GarmentClass  # noqa: E402
 from skeleton.graph import SkeletonGraph  # noqa: E402
 from skeleton.photo_labels import (  # noqa: E402
     HALVES,
-    TOP_CLASSES,
     XY,
     LabelledPhoto,
     read_labelled_photos,
@@ -149,10 +148,102 @@ def _extract(image: np.ndarray, cls: GarmentClass | None) -> SkeletonGraph | Non
         return None
 
 
+def _reference(
+    photos: list[LabelledPhoto], skeletons: dict[str, SkeletonGraph | None]
+) -> tuple[LabelledPhoto, FoldingPlan] | None:
+    """The first tuning photo (split order) whose skeleton can carry the class's plan."""
+    for p in photos:
+        sk = skeletons[p.file]
+        if p.half == "tuning" and sk is not None:
+            plan = plan_on_reference(p, sk)
+            if plan is not None:
+                return p, plan
+    return None
+
+
+@dataclass
+class Results:
+    tally: dict[tuple[str, str], Tally]
+    references: dict[str, str] = field(default_factory=dict)
+    conf_right: list[float] = field(default_factory=list)
+    conf_wrong: list[float] = field(default_factory=list)
+
+
+def _evaluate(
+    photos: list[LabelledPhoto],
+    skeletons: dict[str, SkeletonGraph | None],
+    inferred: dict[str, GarmentClass | None],
+    options: MatchOptions,
+    verbose: bool,
+) -> tuple[Results, dict[str, FoldingPlan]]:
+    res = Results({(f, h): Tally() for f in CLASSES for h in HALVES})
+    plans = {}
+    for folder, (cls, steps) in CLASSES.items():
+        mine = [p for p in photos if p.folder == folder]
+        ref = _reference(mine, skeletons)
+        if ref is None:
+            print(f"{folder}: no tuning photo can carry the plan", file=sys.stderr)
+            continue
+        res.references[folder], plans[folder] = ref[0].file, ref[1]
+        for ph in mine:
+            t = res.tally[(folder, ph.half)]
+            g = inferred[ph.file]
+            t.photos += 1
+            t.class_ok += g == cls or (folder == "dress" and g in TOP_CLASSES)
+            if ph is ref[0]:
+                continue
+            judged = judged_steps(ph, steps)
+            t.actions += len(judged)
+            sk = skeletons[ph.file]
+            if sk is None:
+                if verbose:
+                    print(f"  {ph.file}: no skeleton")
+                continue
+            ours = propose(ref[1], sk, options=options)
+            ok = _right(ours, ph, steps)
+            t.ours += sum(ok.values())
+            t.plain += sum(_right(propose_by_adjacency(ref[1], sk), ph, steps).values())
+            t.can_serve += sum(
+                _can_serve(sk, ph, steps[k][0]) and _can_serve(sk, ph, steps[k][1]) for k in judged
+            )
+            for a in ours.actions:
+                if a.step in ok:
+                    (res.conf_right if ok[a.step] else res.conf_wrong).append(a.confidence)
+            if verbose and not all(ok.values()):
+                verdict = "".join("+" if ok[k] else "-" for k in sorted(ok))
+                print(f"  {ph.half:8} {ph.file}: {ours.representation} {verdict} {ours.reason}")
+    return res, plans
+
+
+def _cross_class(
+    root: Path, photos: list[LabelledPhoto], plans: dict[str, FoldingPlan], options: MatchOptions
+) -> tuple[int, int]:
+    """Every photo of our five classes under every other class's plan: (matched, tried);
+    the class check should make every one a mismatch."""
+    matched = tried = 0
+    for ph in photos:
+        if ph.folder == "dress":
+            continue
+        image = load_image(root / ph.file)
+        for folder, plan in plans.items():
+            if folder in ("dress", ph.folder):
+                continue
+            tried += 1
+            sk = _extract(image, plan.garment_class)
+            matched += sk is not None and propose(plan, sk, options=options).representation == (
+                "matched"
+            )
+    return matched, tried
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--photos", type=Path, default=PHOTOS, help="folder with the labels")
     ap.add_argument("-v", "--verbose", action="store_true", help="print every wrong proposal")
+    ap.add_argument(
+        "--class-check", choices=("class", "family", "off"), default="family", help="propose's"
+    )
+    ap.add_argument("--no-cross", action="store_true", help="skip the other classes' plans")
     args = ap.parse_args(argv)
     if not (args.photos / "keypoints.csv").is_file():
         print(f"no labelled photos: {args.photos / 'keypoints.csv'} not found", file=sys.stderr)
@@ -168,55 +259,12 @@ def main(argv: list[str]) -> int:
         seconds[ph.file] = time.perf_counter() - t0
         free = _extract(image, None)
         inferred[ph.file] = None if free is None else free.garment_class
-
-    tally = {(f, h): Tally() for f in CLASSES for h in HALVES}
-    conf_right: list[float] = []
-    conf_wrong: list[float] = []
-    references = {}
-    for folder, (cls, steps) in CLASSES.items():
-        mine = [p for p in photos if p.folder == folder]
-        ref = next(
-            (
-                (p, plan)
-                for p in mine
-                if p.half == "tuning"
-                and (sk := skeletons[p.file]) is not None
-                and (plan := plan_on_reference(p, sk)) is not None
-            ),
-            None,
-        )
-        if ref is None:
-            print(f"{folder}: no tuning photo can carry the plan", file=sys.stderr)
-            continue
-        references[folder] = ref[0].file
-        for ph in mine:
-            t = tally[(folder, ph.half)]
-            g = inferred[ph.file]
-            t.photos += 1
-            t.class_ok += g == cls or (folder == "dress" and g in TOP_CLASSES)
-            if ph is ref[0]:
-                continue
-            judged = judged_steps(ph, steps)
-            t.actions += len(judged)
-            sk = skeletons[ph.file]
-            if sk is None:
-                if args.verbose:
-                    print(f"  {ph.file}: no skeleton")
-                continue
-            ours = propose(ref[1], sk)
-            ok = _right(ours, ph, steps)
-            t.ours += sum(ok.values())
-            t.plain += sum(_right(propose_by_adjacency(ref[1], sk), ph, steps).values())
-            t.can_serve += sum(
-                _can_serve(sk, ph, steps[k][0]) and _can_serve(sk, ph, steps[k][1]) for k in judged
-            )
-            for a in ours.actions:
-                if a.step in ok:
-                    (conf_right if ok[a.step] else conf_wrong).append(a.confidence)
-            if args.verbose and not all(ok.values()):
-                verdict = "".join("+" if ok[k] else "-" for k in sorted(ok))
-                print(f"  {ph.half:8} {ph.file}: {ours.representation} {verdict} {ours.reason}")
-    _print_report(tally, references, conf_right, conf_wrong, seconds)
+    options = MatchOptions(class_check=args.class_check)
+    res, plans = _evaluate(photos, skeletons, inferred, options, args.verbose)
+    _print_report(res.tally, res.references, res.conf_right, res.conf_wrong, seconds)
+    if not args.no_cross:
+        matched, tried = _cross_class(args.photos, photos, plans, options)
+        print(f"other classes' plans (class check {args.class_check!r}): {matched}/{tried} matched")
     return 0
 
 

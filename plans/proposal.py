@@ -41,9 +41,14 @@ import numpy as np
 
 from plans.plan import Arm, FoldingPlan
 from skeleton.errors import FoldtreeError
+from skeleton.garment_classes import TOP_CLASSES, GarmentClass
 from skeleton.graph import XY, SkeletonGraph
 
 Representation = Literal["matched", "mismatch"]
+#: How :func:`propose` checks the garment's class against the plan's: ``"class"`` = the
+#: class the shape suggests must be the plan's, ``"family"`` = only tops, legged garments and
+#: skirts are told apart, ``"off"`` = the class the skeleton was extracted as is trusted.
+ClassCheck = Literal["class", "family", "off"]
 Method = Literal["adjacency", "matching", "none"]
 
 
@@ -77,6 +82,8 @@ class MatchOptions:
     #: across the garment (a longer body, shorter sleeves) when three or more parts are
     #: shared; ``"similarity"`` allows one uniform scale only.
     alignment: Literal["affine", "similarity"] = "affine"
+    #: The class check of :func:`propose` (:data:`ClassCheck`).
+    class_check: ClassCheck = "family"
 
     def __post_init__(self) -> None:
         for name in (
@@ -415,13 +422,30 @@ def match_nodes(
 # -- proposals ----------------------------------------------------------------------------------
 
 
-def _class_mismatch(plan: FoldingPlan, skeleton: SkeletonGraph) -> str | None:
+def _family(cls: GarmentClass) -> str:
+    if cls in TOP_CLASSES:
+        return "top"
+    return "legs" if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS) else "skirt"
+
+
+def _class_mismatch(
+    plan: FoldingPlan, skeleton: SkeletonGraph, check: ClassCheck = "class"
+) -> str | None:
     if skeleton.garment_class is not None and skeleton.garment_class != plan.garment_class:
         return (
             f"the plan is for {plan.garment_class.value!r} but the skeleton is of class "
             f"{skeleton.garment_class.value!r}"
         )
-    return None
+    seen = skeleton.shape_class
+    if check == "off" or seen is None or seen == plan.garment_class:
+        return None
+    if check == "family" and _family(seen) == _family(plan.garment_class):
+        return None
+    return (
+        f"the plan is for {plan.garment_class.value!r} but the garment's shape is that of "
+        f"a {seen.value!r} (skeleton.class_inference); propose a plan of that class, or "
+        "correct the class if the photo is misread"
+    )
 
 
 def _same_representation(reference: SkeletonGraph, skeleton: SkeletonGraph) -> bool:
@@ -470,7 +494,7 @@ def propose(
     returned when the class differs or a node the plan needs has no credible partner.
     """
     opts = options or MatchOptions()
-    reason = _class_mismatch(plan, skeleton)
+    reason = _class_mismatch(plan, skeleton, opts.class_check)
     if reason is not None:
         return Proposal("mismatch", (), reason=reason, method="none")
     needed = plan.used_nodes()
@@ -529,7 +553,7 @@ def propose(
 def propose_by_adjacency(plan: FoldingPlan, skeleton: SkeletonGraph) -> Proposal:
     """The paper's replication rule, as a baseline: same adjacency matrix -> same node ids,
     anything else is a representation mismatch (no geometry, no confidence)."""
-    reason = _class_mismatch(plan, skeleton)
+    reason = _class_mismatch(plan, skeleton, "off")
     if reason is not None:
         return Proposal("mismatch", (), reason=reason, method="none")
     if not _same_representation(plan.reference, skeleton):

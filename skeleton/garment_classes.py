@@ -34,6 +34,9 @@ PARTS: dict[GarmentClass, tuple[str, ...]] = {
     GarmentClass.SKIRT: ("waist", "hem"),
 }
 
+#: The classes that are tops (their parts are the same; only the sleeves' length differs).
+TOP_CLASSES = frozenset({GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP})
+
 
 def parse_garment_class(value: str) -> GarmentClass:
     """Parse a class name given by a user, accepting ``-`` for ``_`` and any case."""

@@ -116,6 +116,11 @@ class SkeletonGraph:
     frame: GarmentFrame
     garment_class: GarmentClass | None = None
     outline_xy: tuple[XY, ...] = field(default=(), repr=False)
+    #: The class the garment's shape suggests (:mod:`skeleton.class_inference`), measured
+    #: also when the caller gave ``garment_class``, so that a plan can tell a garment of
+    #: another class (:func:`plans.proposal.propose`); ``None`` = not measured (a skeleton
+    #: read from JSON: the observation belongs to the photo, not to a stored reference).
+    shape_class: GarmentClass | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         for i, node in enumerate(self.nodes):

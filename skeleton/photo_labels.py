@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from skeleton.errors import InputError
-from skeleton.garment_classes import GarmentClass
+from skeleton.garment_classes import TOP_CLASSES, GarmentClass
 
 XY = tuple[float, float]
 
@@ -45,7 +45,6 @@ FOLDER_CLASS: dict[str, GarmentClass] = {
     "dress": GarmentClass.SHORT_SLEEVE_TOP,
 }
 HALVES = ("tuning", "held-out")
-TOP_CLASSES = frozenset({GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP})
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Hashable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -46,6 +46,7 @@ import numpy as np
 from skeleton.canonical import assign_parts, canonical_order
 from skeleton.class_inference import (
     infer_coarse_class,
+    infer_garment_class,
     sleeve_protrusion_of_parts,
     sleeve_reach_of_parts,
     top_class,
@@ -53,7 +54,7 @@ from skeleton.class_inference import (
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
-from skeleton.garment_classes import PARTS, GarmentClass
+from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
@@ -496,14 +497,16 @@ def extract_skeleton_timed(
     wm = _working_mask(img, mask, opts)
     lap("mask")
     g, frame = build_graph(wm.mask, opts, lap=lap)
-    cls, frame, parts = _class_and_parts(
+    cls, frame, parts, shape_cls = _class_and_parts(
         g, wm, frame, img, garment_class=garment_class, photo_probe=mask is None
     )
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)
     lap("parts")
-    result = _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts)
+    result = replace(
+        _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts), shape_class=shape_cls
+    )
     lap("output")
     return result, times
 
@@ -516,9 +519,10 @@ def _class_and_parts(
     *,
     garment_class: GarmentClass | None,
     photo_probe: bool,
-) -> tuple[GarmentClass, Frame2D, dict[str, Hashable]]:
+) -> tuple[GarmentClass, Frame2D, dict[str, Hashable], GarmentClass]:
     """Stage 5 up to the canonical order: the class (given, or inferred), the frame turned
-    by the class cue, and the parts assigned (edits ``g``).
+    by the class cue, the parts assigned (edits ``g``), and the class the shape suggests
+    (the inferred one, also when a class is given: a plan checks it).
 
     Legs and skirts are told from the shape; a top's sleeve length from its assigned parts,
     so the parts of a top are assigned once (as a top), then the class is settled.
@@ -526,11 +530,11 @@ def _class_and_parts(
     segmented it, so the masks may have lost the leg gap's narrow top)."""
     mask_low, strict = wm.mask, wm.strict
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
-    cls = garment_class
-    if cls is None:
-        cls = infer_coarse_class(
-            mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
-        )
+    coarse = infer_coarse_class(
+        mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
+    )
+    cls = coarse if garment_class is None else garment_class
+    free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
     frame = orient_frame(
         g,
@@ -561,7 +565,20 @@ def _class_and_parts(
             sleeve_reach_of_parts(g, parts, frame),
             protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
         )
-    return cls, frame, parts
+    if garment_class is None:
+        return cls, frame, parts, cls
+    if coarse is not None:
+        return cls, frame, parts, coarse
+    if work_cls in TOP_CLASSES:
+        shape_cls = top_class(
+            sleeve_reach_of_parts(g, parts, frame),
+            protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
+        )
+    else:
+        # A top's shape under another class: its sleeves need a top's part assignment
+        # (on a copy; only a garment that is no top pays for it).
+        shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
+    return cls, frame, parts, shape_cls
 
 
 __all__ = [

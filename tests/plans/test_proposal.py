@@ -237,6 +237,51 @@ def test_wrong_class_is_a_representation_mismatch() -> None:
     assert "trousers" in p.reason and "short_sleeve_top" in p.reason
 
 
+@pytest.mark.parametrize(
+    ("plan_file", "garment"),
+    [
+        ("trousers_2step", GarmentClass.SHORT_SLEEVE_TOP),
+        ("short_sleeve_top_2step", GarmentClass.TROUSERS),
+        ("skirt_1step", GarmentClass.LONG_SLEEVE_TOP),
+    ],
+)
+def test_a_garment_of_another_class_under_a_plan_is_a_mismatch_with_a_reason(
+    plan_file: str, garment: GarmentClass
+) -> None:
+    # The skeleton is extracted as the plan's class (as `foldtree propose` does), so its
+    # parts are forced onto the plan's; the shape's own class tells the garment apart.
+    from skeleton.pipeline import extract_skeleton
+    from skeleton.synthetic import generate_garment
+
+    plan = load_plan(PLANS_DIR / f"{plan_file}.json")
+    gm = generate_garment(garment, np.random.default_rng(31))
+    sk = extract_skeleton(gm.image_rgb, garment_class=plan.garment_class)
+    assert sk.garment_class is plan.garment_class and sk.shape_class is not None
+    p = propose(plan, sk)
+    assert p.representation == "mismatch" and p.actions == ()
+    assert f"the garment's shape is that of a {garment.value!r}" in p.reason
+    # A garment of the plan's class is matched.
+    same = generate_garment(plan.garment_class, np.random.default_rng(31))
+    own = extract_skeleton(same.image_rgb, garment_class=plan.garment_class)
+    assert own.shape_class is plan.garment_class
+    assert propose(plan, own).representation == "matched"
+
+
+def test_the_class_check_tells_only_families_apart_by_default() -> None:
+    # Short- and long-sleeved tops have the same parts, and the shape rule confuses them
+    # more often than it confuses a top with trousers (docs/plans.md, class check).
+    plan = _shirt_plan()
+    long_one = replace(shirt(), shape_class=GarmentClass.LONG_SLEEVE_TOP)
+    assert propose(plan, long_one).representation == "matched"
+    strict = MatchOptions(class_check="class")
+    assert propose(plan, long_one, options=strict).representation == "mismatch"
+    legs = replace(shirt(), shape_class=GarmentClass.SHORTS)
+    assert propose(plan, legs).representation == "mismatch"
+    assert propose(plan, legs, options=MatchOptions(class_check="off")).representation == (
+        "matched"
+    )
+
+
 def test_missing_needed_part_is_a_representation_mismatch_naming_the_node() -> None:
     # A sleeveless top: nothing anywhere near the reference sleeve ends.
     nodes: list[UVNode] = [
@@ -453,7 +498,9 @@ def test_proposals_on_real_photos_are_valid_or_explained_mismatches(real_photos_
             for x, y in (a.pick_xy, a.place_xy):
                 assert -0.1 * w <= x <= 1.1 * w and -0.1 * h <= y <= 1.1 * h, row["file"]
             assert 0.0 <= a.confidence <= 1.0
-    # Measured: 58 of the 61 photos of these classes match (2 long sleeve tops and 1 pair of
-    # shorts are explained mismatches); a plan that matches hardly any real garment is broken
-    # even if each mismatch is explained.
-    assert matched >= 0.9 * len(rows), f"only {matched}/{len(rows)} photos matched their plan"
+    # Measured: 50 of the 61 photos of these classes match. Without the class check 58 did
+    # (2 long sleeve tops and 1 pair of shorts are explained mismatches); the check rejects
+    # the photos whose shape the class rule reads as another family (shorts or long sleeves
+    # as skirts, skirts as tops: docs/plans.md, "The class check"). A plan that matches
+    # hardly any real garment is broken even if each mismatch is explained.
+    assert matched >= 0.8 * len(rows), f"only {matched}/{len(rows)} photos matched their plan"
