@@ -52,6 +52,14 @@ ClassCheck = Literal["class", "family", "off"]
 Method = Literal["adjacency", "matching", "none"]
 
 
+#: An action whose confidence is below this should be shown to the operator for a closer
+#: look (``foldtree propose --overlay`` draws it orange). Measured (docs/plans.md): on the
+#: generated garments every wrong proposal was below it; on the real photos confidence
+#: separates right from wrong far less well (AUROC about 0.6), so no threshold makes a
+#: proposal safe to accept unseen.
+REVIEW_BELOW_CONFIDENCE = 0.7
+
+
 class ProposalError(FoldtreeError):
     """No action can be proposed (representation mismatch, or no such step in the plan)."""
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -64,6 +65,61 @@ def draw_overlay(
             cv2.FONT_HERSHEY_SIMPLEX, font, (255, 255, 255), thick,
         )  # fmt: skip
     return out
+
+
+_ARROW = (40, 255, 60)
+_ARROW_FLAGGED = (255, 140, 0)
+
+
+@dataclass(frozen=True)
+class Arrow:
+    """A pick -> place arrow [px] with its label (e.g. step, lift height, confidence);
+    ``flagged`` draws it in the warning colour (a proposal the operator should check)."""
+
+    start_xy: tuple[float, float]
+    end_xy: tuple[float, float]
+    label: str
+    flagged: bool = False
+
+
+def draw_arrows(image_rgb: np.ndarray, arrows: Sequence[Arrow], *, title: str = "") -> np.ndarray:
+    """An RGB copy of ``image_rgb`` with arrows (green, orange when flagged), each label
+    beside its arrow's middle, and ``title`` at the bottom left.
+
+    Why here and generic: the skeleton package draws; what an arrow means (a plan's action)
+    belongs to the layers above, which build the arrows."""
+    out = np.ascontiguousarray(image_rgb[..., :3].copy())
+    h, w = out.shape[:2]
+    s = max(h, w) / 640.0
+    thick = max(1, round(2 * s))
+    font = 0.45 * s + 0.15
+    for a in arrows:
+        p = (round(a.start_xy[0]), round(a.start_xy[1]))
+        q = (round(a.end_xy[0]), round(a.end_xy[1]))
+        colour = _ARROW_FLAGGED if a.flagged else _ARROW
+        cv2.arrowedLine(out, p, q, (0, 0, 0), thick + 3, cv2.LINE_AA, tipLength=0.08)
+        cv2.arrowedLine(out, p, q, colour, thick + 1, cv2.LINE_AA, tipLength=0.08)
+        cv2.circle(out, p, max(3, round(5 * s)), colour, -1, cv2.LINE_AA)
+        # The label beside the arrow's middle, kept inside the image.
+        (tw, th), _ = cv2.getTextSize(a.label, cv2.FONT_HERSHEY_SIMPLEX, font, thick + 2)
+        x = min(max((p[0] + q[0]) // 2 + round(6 * s), 2), max(w - tw - 2, 2))
+        y = min(max((p[1] + q[1]) // 2, th + 2), max(h - round(30 * s), th + 2))
+        _text(out, a.label, (x, y), font, thick, colour)
+    if title:
+        _text(out, title, (5, h - round(8 * s)), font, thick, (255, 255, 255))
+    return out
+
+
+def _text(
+    out: np.ndarray,
+    text: str,
+    org: tuple[int, int],
+    font: float,
+    thick: int,
+    colour: tuple[int, int, int],
+) -> None:
+    cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, font, (0, 0, 0), thick + 2, cv2.LINE_AA)
+    cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, font, colour, thick, cv2.LINE_AA)
 
 
 def contact_sheet(

@@ -11,7 +11,14 @@ import argparse
 import json
 import re
 import sys
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from plans.proposal import Proposal
+    from skeleton.graph import SkeletonGraph
 
 _ACTION_RE = re.compile(r"^\s*(\d+)\s*:\s*(\d+)\s*(?::\s*([^:\s]+)\s*)?$")
 
@@ -74,6 +81,15 @@ def register(subparsers: Any) -> None:
     )
     propose.add_argument("images", nargs="+", metavar="IMAGE", help="garment images")
     propose.add_argument("--json", action="store_true", help="JSON Lines output")
+    propose.add_argument(
+        "--overlay",
+        metavar="DIR",
+        default=None,
+        help=(
+            "write DIR/<image stem>.proposal.png per image: the skeleton and the proposed "
+            "pick -> place arrows (step, lift height, confidence; orange = check it)"
+        ),
+    )
     propose.set_defaults(handler=_handle_propose)
 
 
@@ -101,8 +117,6 @@ def parse_action_spec(spec: str) -> tuple[int, int, float]:
 
 
 def _handle_plan_new(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from plans.plan import FoldAction, FoldingPlan, PlanError, save_plan
     from skeleton.garment_classes import parse_garment_class
     from skeleton.pipeline import extract_skeleton, load_image
@@ -158,6 +172,8 @@ def _handle_propose(args: argparse.Namespace) -> int:
     from skeleton.pipeline import extract_skeleton, load_image
 
     plan = load_plan(args.plan)
+    if args.overlay is not None and not Path(args.overlay).is_dir():
+        raise InputError(f"--overlay {args.overlay!r}: not an existing directory (create it first)")
     code = 0
     for path in args.images:
         try:
@@ -168,7 +184,10 @@ def _handle_propose(args: argparse.Namespace) -> int:
             continue
         try:
             skeleton = extract_skeleton(image, garment_class=plan.garment_class)
-            doc: dict[str, Any] = {"path": path, **propose(plan, skeleton).to_json_dict()}
+            proposal = propose(plan, skeleton)
+            doc: dict[str, Any] = {"path": path, **proposal.to_json_dict()}
+            if args.overlay is not None:
+                _write_proposal_overlay(Path(args.overlay), path, image, skeleton, proposal)
         except InputError as exc:
             _report_bad_image(path, exc)
             code = 2
@@ -177,9 +196,43 @@ def _handle_propose(args: argparse.Namespace) -> int:
             # No usable skeleton (e.g. no garment found) is a representation failure, which is
             # a result for this image, not bad input.
             doc = {"path": path, "representation": "mismatch", "actions": [], "reason": str(exc)}
+            if args.overlay is not None:
+                _write_proposal_overlay(Path(args.overlay), path, image, None, None, str(exc))
         sys.stdout.write((json.dumps(doc) if args.json else _describe(doc)) + "\n")
         sys.stdout.flush()
     return code
+
+
+def _write_proposal_overlay(
+    out_dir: Path,
+    path: str,
+    image: np.ndarray,
+    skeleton: SkeletonGraph | None,
+    proposal: Proposal | None,
+    reason: str = "",
+) -> None:
+    """``out_dir/<stem>.proposal.png``: the skeleton, and per action an arrow from pick to
+    place labelled with its step (1-based, as an operator counts), lift height and
+    confidence; actions below :data:`plans.proposal.REVIEW_BELOW_CONFIDENCE` in orange. A
+    mismatch shows the skeleton (if any) and the reason."""
+    from plans.proposal import REVIEW_BELOW_CONFIDENCE
+    from skeleton.overlay import Arrow, draw_arrows, draw_overlay, write_png
+
+    arrows = [
+        Arrow(
+            a.pick_xy,
+            a.place_xy,
+            f"{a.step + 1}: lift {a.lift_height_m:.2f} m, conf {a.confidence:.2f}",
+            flagged=a.confidence < REVIEW_BELOW_CONFIDENCE,
+        )
+        for a in (proposal.actions if proposal is not None else ())
+    ]
+    if proposal is not None and proposal.representation == "matched":
+        title = f"matched, confidence {proposal.confidence:.2f}"
+    else:
+        title = f"mismatch: {proposal.reason if proposal is not None else reason}"[:90]
+    base = image if skeleton is None else draw_overlay(image, skeleton)
+    write_png(out_dir / f"{Path(path).stem}.proposal.png", draw_arrows(base, arrows, title=title))
 
 
 def _report_bad_image(path: str, exc: Exception) -> None:

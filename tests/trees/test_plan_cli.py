@@ -131,6 +131,43 @@ def test_propose_prints_one_json_line_per_image_on_the_right_parts(
             assert action_is_correct(plan, proposed, garment.parts_xy, size_px)
 
 
+def test_propose_overlay_draws_each_garments_pick_to_place_arrows(
+    shirt_plan: Path, shirt_images: Images, tmp_path: Path
+) -> None:
+    from skeleton.overlay import Arrow, draw_arrows
+
+    paths = shirt_images.new
+    r = _run("propose", "--plan", str(shirt_plan), *paths, "--json", "--overlay", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    for line, path in zip(r.stdout.splitlines(), paths, strict=True):
+        doc = json.loads(line)
+        drawn = cv2.imread(str(tmp_path / f"{Path(path).stem}.proposal.png"))
+        assert drawn is not None
+        image = cv2.imread(path)
+        assert drawn.shape == image.shape
+        # The arrows' colour (green, or orange for a low confidence) lies along each arrow.
+        rgb = cv2.cvtColor(drawn, cv2.COLOR_BGR2RGB).astype(int)
+        arrow_colour = (np.abs(rgb - (40, 255, 60)).sum(axis=2) < 60) | (
+            np.abs(rgb - (255, 140, 0)).sum(axis=2) < 60
+        )
+        for a in doc["actions"]:
+            (px, py), (qx, qy) = a["pick"]["xy"], a["place"]["xy"]
+            mid = (round((px + qx) / 2), round((py + qy) / 2))
+            near = arrow_colour[mid[1] - 3 : mid[1] + 4, mid[0] - 3 : mid[0] + 4]
+            assert near.any(), (path, a)
+    # The labels: a drawing with them differs from one without, at the arrows' starts.
+    blank = np.zeros((120, 200, 3), np.uint8)
+    plain = draw_arrows(blank, [Arrow((20.0, 20.0), (150.0, 90.0), "")])
+    labelled = draw_arrows(blank, [Arrow((20.0, 20.0), (150.0, 90.0), "1: lift 0.10 m")])
+    assert (labelled != plain).any()
+
+
+def test_propose_overlay_needs_an_existing_directory(shirt_plan: Path, tmp_path: Path) -> None:
+    r = _run("propose", "--plan", str(shirt_plan), "x.png", "--overlay", str(tmp_path / "no"))
+    assert r.returncode == 2
+    assert "--overlay" in r.stderr and "not an existing directory" in r.stderr
+
+
 def test_propose_keeps_going_past_a_bad_image_and_exits_2(
     shirt_plan: Path, shirt_images: Images, tmp_path: Path
 ) -> None:
