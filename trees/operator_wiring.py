@@ -1,5 +1,7 @@
-"""Connecting the operator of a run: a scripted operator model in this process, or a person in
-the VR headset (on the embedded bridge, or relayed over ROS 2 by ``foldtree bridge``).
+"""Connecting the operator of a run: a scripted operator model in this process, a person in
+the VR headset (on the embedded bridge, or relayed over ROS 2 by ``foldtree bridge``), or a
+person at the operator console in the browser (its channel is opened with the run's web pages,
+:class:`trees.run_watch.RunWatch`, and handed in).
 
 The tree only sees an :class:`~behaviours.operator_channel.OperatorChannel`; a scripted model
 additionally needs the run's clock (its delays and disconnects are driven by ``tick``), which
@@ -94,10 +96,15 @@ def scripted_operator(options: RunOptions, model: OperatorModel | None) -> Opera
 
 
 @contextlib.contextmanager
-def connect_operator(options: RunOptions, model: OperatorModel | None) -> Iterator[OperatorLink]:
-    """The run's operator for the duration of the block: the headset (its bridge closed at
-    the end), the relayed headset, or ``model`` / the scripted operator of the options."""
-    if options.headset:
+def connect_operator(
+    options: RunOptions, model: OperatorModel | None, *, console: OperatorChannel | None = None
+) -> Iterator[OperatorLink]:
+    """The run's operator for the duration of the block: the operator ``console``, the headset
+    (its bridge closed at the end), the relayed headset, or ``model`` / the scripted operator
+    of the options."""
+    if console is not None:
+        yield OperatorLink(channel=console)
+    elif options.headset:
         with switch_interval(HEADSET_SWITCH_INTERVAL_S):
             channel = open_headset(options.host, options.port)
             _log.info("waiting for the headset on %s:%d", options.host, options.port)

@@ -38,17 +38,21 @@ import py_trees
 from baxter.backend import ExecutionBackend, GarmentStage
 from behaviours import blackboard_keys as K
 from behaviours.workflow_state import GarmentJob, GarmentOutcome
+from plans.dialogue import Decision, OperatorUpdate
 from plans.operators.base import OperatorModel
 from skeleton.errors import InputError
 from trees.algorithm1 import create_root
 from trees.console_progress import ConsoleProgress
 from trees.decision_recorder import DecisionRecorder, RecordingChannel
+from trees.episodes.run_hook import record_run
 from trees.garment_items import make_jobs
 from trees.operator_wiring import OperatorLink, connect_operator
 from trees.resume import finished_garments, nothing_to_resume
 from trees.run_files import GarmentWriter, RunRecord, write_garment, write_run_files
 from trees.run_options import RunOptions, RunStatus, RunSummary
+from trees.run_watch import RunWatch
 from trees.tick_loop import RunBoard, how_it_ended, tick_until_done
+from trees.tree_compact import CompactTreeLines
 from trees.tree_monitor import TreeMonitor
 from trees.workcell import Workcell, create_workcell
 
@@ -119,8 +123,18 @@ def run_main_job(
                 stack.callback(workcell.close)
             else:
                 workcell = Workcell(backend, stage)
-            link = stack.enter_context(connect_operator(options, operator_model))
-            ended = _run_tree(options, garments, workcell, link, board, stack, stream, clock)
+            watch = RunWatch(
+                out_dir,
+                options.watch,
+                total_garments=len(jobs),
+                carried=garments.carried,
+                line=_line_writer(stream),
+            )
+            stack.callback(watch.close)
+            link = stack.enter_context(
+                connect_operator(options, operator_model, console=watch.console)
+            )
+            ended = _run_tree(options, garments, workcell, link, board, stack, stream, clock, watch)
         return _close_run(options, garments, board, ended, clock=clock, started=started)
     finally:
         board.close()
@@ -150,6 +164,7 @@ def _run_tree(
     stack: contextlib.ExitStack,
     stream: TextIO,
     clock: Clock,
+    watch: RunWatch,
 ) -> _TreeRun:
     """Build the tree of ``todo`` and tick it to its end; everything it opens is closed by
     ``stack`` (in reverse order: tree, file writes, decision record, progress display)."""
@@ -165,18 +180,39 @@ def _run_tree(
         )
     recorder = DecisionRecorder(out_dir / "decisions.jsonl", append=options.resume)
     stack.callback(recorder.close)
+
+    def on_decision(decision: Decision) -> None:
+        progress.on_decision(decision)
+        watch.on_decision(decision)
+
+    def on_update(update: OperatorUpdate) -> None:
+        progress.on_update(update)
+        watch.on_update(update)
+
+    recording = stack.enter_context(
+        record_run(
+            options.recording,
+            out_dir=out_dir,
+            backend=workcell.backend,
+            jobs=todo,
+            plan_doc=options.plan.to_json_dict(),
+            run_doc={"operator": options.operator_label, "backend": options.backend},
+        )
+    )
     channel = RecordingChannel(
-        link.channel,
+        recording.wrap(link.channel),
         recorder=recorder,
-        on_decision=progress.on_decision,
-        on_update=progress.on_update,
+        on_decision=on_decision,
+        on_update=on_update,
     )
     writer = GarmentWriter(out_dir)
     stack.callback(writer.close)
 
     def garment_done(outcome: GarmentOutcome) -> None:
         progress.garment_done(outcome)
+        watch.on_garment_done(outcome)
         writer.submit(outcome)
+        recording.garment_done(outcome)
 
     root = create_root(
         plan=options.plan,
@@ -191,7 +227,11 @@ def _run_tree(
     tree = py_trees.trees.BehaviourTree(root)
     stack.callback(tree.shutdown)
     monitor = TreeMonitor(tree, channel=channel)
-    if options.show_tree:
+    watch.attach(tree, scale_px_per_m=_scale_px_per_m(workcell.backend))
+    recording.watch_tree(monitor)
+    if options.show_tree == "compact":
+        CompactTreeLines(tree, progress.line)
+    elif options.show_tree:
         monitor.add_change_listener(lambda text: progress.line(text))
     tree.setup(timeout=15.0)
     tick_until_done(
@@ -204,8 +244,23 @@ def _run_tree(
         tick_period_s=options.tick_period_s,
     )
     status, message = how_it_ended(root, board)
+    watch.finish(status, message)
     # the counts are read once the tree has ended: no decision is taken after it
     return _TreeRun(status, message, decisions=recorder.count, tree_changes=monitor.changes)
+
+
+def _line_writer(stream: TextIO) -> Callable[[str], None]:
+    def line(text: str) -> None:
+        stream.write(text + "\n")
+        stream.flush()
+
+    return line
+
+
+def _scale_px_per_m(backend: ExecutionBackend) -> float | None:
+    """The camera's scale on the table, for the console's side view (when the backend has it)."""
+    scale = getattr(backend, "scale_px_per_m", None)
+    return float(scale()) if callable(scale) else None
 
 
 def _close_run(
