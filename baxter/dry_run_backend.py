@@ -21,6 +21,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -45,6 +46,13 @@ from skeleton.errors import FoldtreeError, InputError
 from skeleton.graph import XY
 
 _log = logging.getLogger(__name__)
+
+
+def _parked() -> np.ndarray:
+    """Both arms' joints (14,) in their park poses (left s0..w2, then right) [rad]."""
+    from baxter.sim_scene import park_q
+
+    return np.concatenate([park_q("left"), park_q("right")])
 
 
 def workcell_reach_depth_m() -> float:
@@ -92,6 +100,7 @@ class DryRunBackend:
         self._lock = threading.Lock()
         self._image: np.ndarray | None = None
         self._overlay: np.ndarray | None = None
+        self._off_cloth_px: np.ndarray | None = None  # (H, W) distance to the garment [px]
         self._q: np.ndarray | None = None  # (14,) joints: left arm s0..w2, then right arm
         self.folds_planned = 0
         self._parts_px: dict[str, XY] = {}
@@ -144,10 +153,13 @@ class DryRunBackend:
         reach_m = workcell_reach_depth_m()
         if length_m > reach_m:
             scene = render(garment.size_scale * reach_m / length_m)
+        off_cloth = cv2.distanceTransform((~scene.mask).astype(np.uint8), cv2.DIST_L2, 5)
         with self._lock:
             self._image = scene.image_rgb.copy()
             self._overlay = scene.image_rgb.copy()
             self._parts_px = dict(scene.parts_xy)
+            self._off_cloth_px = off_cloth
+        self._q = _parked()  # the arms wait in their park poses, as in the simulation
         return dict(scene.parts_xy)
 
     # -- ExecutionBackend ---------------------------------------------------------------------
@@ -167,13 +179,12 @@ class DryRunBackend:
         self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
     ) -> FoldResult:
         from baxter.arm_fallback import plan_fold_either_arm
-        from baxter.sim_scene import park_q
 
         if self._q is None:
             # Start where the simulated workcell starts (the park pose, arms out of the
             # camera's view), and plan with the same arm fallback, so that a rehearsal calls
             # reachable exactly what the simulation executes.
-            self._q = np.concatenate([park_q("left"), park_q("right")])
+            self._q = _parked()
         q = self._q
         progress("planning", 0.0)
         plan = plan_fold_either_arm(request, q)
@@ -202,19 +213,44 @@ class DryRunBackend:
                 time.sleep(self._time_scale * max(0.0, float(t) - t_prev))
             t_prev = float(t)
         arm_slice = slice(0, 7) if plan.arm == "left" else slice(7, 14)
-        k = len(times) - 1 if stopped_at is None else int(np.searchsorted(times, stopped_at))
-        q[arm_slice] = np.asarray(traj.positions[min(k, len(times) - 1)])
         self._sim_time_s = t_start + (duration if stopped_at is None else stopped_at)
         if stopped_at is not None:
+            # braked where it was, as the simulation leaves it
+            k = int(np.searchsorted(times, stopped_at))
+            q[arm_slice] = np.asarray(traj.positions[min(k, len(times) - 1)])
             progress("stopped", stopped_at / duration if duration > 0 else 0.0)
             return plan.result(completed=False, duration_s=stopped_at)
-        self._draw_fold(request)
+        # back to its park pose after the fold, as the simulation's arm goes: every fold then
+        # starts where the simulation's starts, whatever came before it
+        q[arm_slice] = _parked()[arm_slice]
+        failure = self._grasp_failure(request)
+        if not failure:
+            self._draw_fold(request)
         progress("done", 1.0)
-        return plan.result()
+        return replace(plan.result(), failure=failure)
+
+    def _grasp_failure(self, request: FoldRequest) -> str:
+        """Why the simulation would grasp nothing at the pick point: it lies farther from the
+        garment than the simulation's gripper reaches for the nearest cloth node (twice its
+        grasp radius); "" when it would grasp. The cloth does not move in a dry run, so only
+        the garment as laid counts."""
+        from baxter.sim_backend import SimOptions
+
+        with self._lock:
+            off_cloth = self._off_cloth_px
+        if off_cloth is None:
+            return ""
+        x, y = self._camera.world_to_pixel(request.p_world_pick)
+        h, w = off_cloth.shape
+        col, row = min(max(round(x), 0), w - 1), min(max(round(y), 0), h - 1)
+        gap_m = float(off_cloth[row, col]) * self._camera.metres_per_pixel_on_table()
+        if gap_m <= 2 * SimOptions().grasp_radius_m:
+            return ""
+        return f"nothing grasped: the pick point is {gap_m:.3f} m from the garment"
 
     def close(self) -> None:
         with self._lock:
-            self._image = self._overlay = None
+            self._image = self._overlay = self._off_cloth_px = None
 
     # -- telemetry ------------------------------------------------------------------------------
     def _report_sample(self, arm: str, traj: JointTrajectory, i: int) -> None:

@@ -353,8 +353,15 @@ class OperatorWait(py_trees.behaviour.Behaviour):
                 waiting_for=self.waiting_for,
                 message=message,
                 prompt_id=self._prompt_id,
+                attempt=self._prompts - 1,
             )
         )
+
+    def prompt_again(self) -> None:
+        """Ask again from the start (the operator discarded what it had given so far): a new
+        prompt, which operators answer anew, with the full timeout."""
+        self._elapsed_s = 0.0
+        self._prompt()
 
     @property
     def garment_index(self) -> int:
@@ -580,6 +587,7 @@ class WaitForOperatorAction(OperatorWait):
             return self.set_lift(decision, action)
         if kind is DecisionKind.RESET_ACTION:
             self.blackboard.set(K.CURRENT_ACTION, None)
+            self.prompt_again()  # the operator defines the action anew
             return Handling.CONSUMED
         if kind is DecisionKind.MOVE_NODE:
             return self.move_node(decision)

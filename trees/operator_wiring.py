@@ -17,9 +17,12 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from behaviours.operator_channel import InProcessChannel, OperatorChannel
+from behaviours.operator_waits import TimeoutPolicy
 from plans.operators.base import OperatorModel
 from skeleton.errors import FoldtreeError, InputError
-from trees.run_options import RunOptions
+from trees.algorithm1 import WaitTimeouts
+from trees.decision_recorder import read_run_settings
+from trees.run_options import GARMENT_SETTINGS, RunOptions, RunSettings
 
 _log = logging.getLogger(__name__)
 
@@ -59,6 +62,15 @@ def open_headset_relay() -> OperatorChannel:
     return RosOperatorChannel()
 
 
+#: How often a wait prompts a scripted operator before it gives up, ending the run as failed:
+#: a scripted operator answers every prompt it is shown, so a wait it leaves unanswered this
+#: often means it never will, and an unattended run must end rather than wait forever.
+SCRIPTED_PROMPT_BUDGET = 3
+#: The timeout of every wait with a scripted operator [s of connected time] unless
+#: ``--wait-timeout`` says otherwise: the slowest noisy operator answers within seconds.
+SCRIPTED_WAIT_TIMEOUT_S = 60.0
+
+
 @dataclass
 class OperatorLink:
     """The operator's side of a run: the ``channel`` the tree talks to and, for a scripted
@@ -76,10 +88,52 @@ class OperatorLink:
         self.model.tick(now_s)
         self.sync_connection()
 
+    def wait_timeouts(self, asked: WaitTimeouts | None) -> WaitTimeouts | None:
+        """The waits' timeouts: ``asked`` (``None``: the tree's defaults) for a person; for a
+        scripted operator a :data:`SCRIPTED_WAIT_TIMEOUT_S` timeout (unless asked otherwise)
+        and at most :data:`SCRIPTED_PROMPT_BUDGET` prompts per wait."""
+        if self.model is None:
+            return asked
+        if asked is None:
+            asked = WaitTimeouts.uniform(TimeoutPolicy(SCRIPTED_WAIT_TIMEOUT_S))
+        return asked.with_prompt_budget(SCRIPTED_PROMPT_BUDGET)
+
     def sync_connection(self) -> None:
         """A scripted operator's link is up while the model wants it (noisy disconnects)."""
         if self.model is not None and self.in_process is not None:
             self.in_process.set_connected(self.model.wants_connection)
+
+
+def check_replay(options: RunOptions, settings: RunSettings) -> None:
+    """Refuse to replay decisions recorded on other garments (``--operator replay:FILE``).
+
+    Why: a decision file's pixel coordinates (off-node picks, moved nodes) belong to the
+    garments of the run that recorded them; replayed onto another seed, backend or plan they
+    land on other cloth, silently. The file's first line names its run's settings
+    (:mod:`trees.decision_recorder`); a file that records none is taken as it is.
+
+    Raises
+    ------
+    InputError
+        The recorded settings differ in :data:`~trees.run_options.GARMENT_SETTINGS`, and
+        ``options.replay_anyway`` is not set.
+    """
+    spec = options.operator or ""
+    if options.replay_anyway or options.headset or options.headset_relay:
+        return
+    if not spec.startswith("replay:"):
+        return
+    path = spec.removeprefix("replay:")
+    recorded = read_run_settings(path)
+    if recorded is None:
+        return
+    differ = settings.differences(recorded, GARMENT_SETTINGS)
+    if differ:
+        raise InputError(
+            f"{path} was recorded by a run with other settings ({'; '.join(differ)}): its "
+            "decisions belong to other garments; give that run's --class, --plan, --garments, "
+            "--repeats, --seed and --backend, or --replay-anyway to replay them regardless"
+        )
 
 
 def scripted_operator(options: RunOptions, model: OperatorModel | None) -> OperatorLink:

@@ -11,12 +11,21 @@ from pathlib import Path
 from typing import Any
 
 from trees.episodes.options import add_recording_arguments, recording_options
+from trees.exit_codes import EXIT_BY_STATUS
 
 FORMATS = ("ascii", "dot", "svg")
 WEB_PORT = 8765
 
 
 def register(subparsers: Any) -> None:
+    """Add ``run``, ``experiment table1`` and ``tree render`` to the ``foldtree`` dispatcher."""
+    _register_run(subparsers)
+    _register_experiment(subparsers)
+    _register_viewer(subparsers)
+    _register_tree(subparsers)
+
+
+def _register_run(subparsers: Any) -> None:
     run = subparsers.add_parser(
         "run",
         help="run Algorithm 1 (the main job) on generated garments and write a Table-I report",
@@ -71,8 +80,15 @@ def register(subparsers: Any) -> None:
     run.add_argument(
         "--resume",
         action="store_true",
-        help="continue the run in --out (after a STOP or a failure): keep the garments it "
-        "finished, fold the rest; give the same --class/--plan/--garments/--repeats/--seed",
+        help="continue the run in --out (after a STOP, a failure, Ctrl-C, SIGTERM or a crash): "
+        "keep the garments it finished and their decisions, fold the rest; give the same "
+        "--class/--plan/--garments/--repeats/--seed/--backend/--operator",
+    )
+    run.add_argument(
+        "--replay-anyway",
+        action="store_true",
+        help="with --operator replay:FILE, replay decisions recorded by a run with other "
+        "settings (other garments: stale pixel coordinates) instead of refusing",
     )
     run.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     run.add_argument(
@@ -102,7 +118,8 @@ def register(subparsers: Any) -> None:
         default=None,
         metavar="S",
         help="seconds of connected time each operator wait allows (default: 60 s, 120 s for "
-        "defining an action, 300 s for a new plan)",
+        "defining an action, 300 s for a new plan; with a scripted operator 60 s, and at "
+        "most 3 prompts per wait before the run fails)",
     )
     run.add_argument(
         "--on-timeout",
@@ -113,6 +130,8 @@ def register(subparsers: Any) -> None:
     add_recording_arguments(run)
     run.set_defaults(handler=_run)
 
+
+def _register_experiment(subparsers: Any) -> None:
     exp = subparsers.add_parser("experiment", help="reproduce the paper's experiments")
     exp_sub = exp.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
     t1 = exp_sub.add_parser(
@@ -127,6 +146,8 @@ def register(subparsers: Any) -> None:
     add_recording_arguments(t1)
     t1.set_defaults(handler=_table1)
 
+
+def _register_viewer(subparsers: Any) -> None:
     viewer = subparsers.add_parser(
         "viewer",
         help="serve the tree viewer on a finished run's tree log",
@@ -140,6 +161,8 @@ def register(subparsers: Any) -> None:
     viewer.add_argument("--port", type=int, default=WEB_PORT, help=f"port (default {WEB_PORT})")
     viewer.set_defaults(handler=_viewer)
 
+
+def _register_tree(subparsers: Any) -> None:
     tree = subparsers.add_parser("tree", help="inspect the behaviour tree")
     tree_sub = tree.add_subparsers(dest="tree_command", metavar="SUBCOMMAND", required=True)
     render = tree_sub.add_parser("render", help="render the Algorithm 1 tree")
@@ -198,13 +221,14 @@ def _run(args: argparse.Namespace) -> int:
             resume=args.resume,
             watch=watch,
             recording=recording_options(args),
+            replay_anyway=args.replay_anyway,
         )
     )
     sys.stdout.write(
         f"{summary.status}: {summary.message}; {len(summary.outcomes)} garment(s) in "
         f"{summary.wall_time_s:.1f} s; report: {summary.out_dir / 'report.md'}\n"
     )
-    return 0 if summary.status != "failed" else 1
+    return EXIT_BY_STATUS[summary.status]
 
 
 def _watch_options(args: argparse.Namespace) -> Any:
@@ -283,7 +307,7 @@ def _table1(args: argparse.Namespace) -> int:
     )
     if result.status != "completed":
         sys.stdout.write(f"{result.status}: {result.message}\n")
-    return 1 if result.status == "failed" else 0
+    return EXIT_BY_STATUS[result.status]
 
 
 def _render(args: argparse.Namespace) -> int:

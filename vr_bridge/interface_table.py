@@ -214,8 +214,8 @@ TOPICS: Final[tuple[TopicSpec, ...]] = (
         PROMPT_TOPIC,
         "std_msgs/String",
         Direction.BRIDGE_TO_HEADSET,
-        'JSON {"garment_index", "step", "waiting_for", "message", "prompt_id"}: what the '
-        "tree waits for",
+        'JSON {"garment_index", "step", "waiting_for", "message", "prompt_id", "attempt"}: '
+        "what the tree waits for (attempt counts a wait's prompts from 0)",
     ),
     TopicSpec(
         NEXT_SEQ_TOPIC,

@@ -58,11 +58,17 @@ _JSON_RECORDS: Final[dict[type, tuple[str, tuple[_Field, ...]]]] = {
             ("waiting_for", WaitingFor),
             ("message", str),
             ("prompt_id", int),
+            ("attempt", int),
         ),
     ),
 }
 _RECORD_BY_TOPIC: Final = {topic: (cls, fields) for cls, (topic, fields) in _JSON_RECORDS.items()}
-_OPTIONAL_FIELDS: Final[dict[str, Any]] = {"message": "", "ascii": "", "prompt_id": 0}
+_OPTIONAL_FIELDS: Final[dict[str, Any]] = {
+    "message": "",
+    "ascii": "",
+    "prompt_id": 0,
+    "attempt": 0,
+}
 
 
 def _camera_messages(update: CameraImageUpdate, jpeg_quality: int) -> list[tuple[str, Any]]:
