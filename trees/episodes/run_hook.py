@@ -12,12 +12,9 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import signal
-import threading
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from types import FrameType
 
 from baxter.backend import ExecutionBackend, Telemetry
 from baxter.link_frames import default_link_frames
@@ -82,7 +79,6 @@ def record_run(
 ) -> Iterator[RunRecording]:
     """Record the run for the duration of the block (see the module docstring)."""
     with contextlib.ExitStack() as stack:
-        stack.enter_context(sigterm_as_interrupt())
         if not options.active:
             yield RunRecording(None)
             return
@@ -110,21 +106,3 @@ def record_run(
             telemetry.request_camera(options.camera_rate_hz, scale=options.stream_scale)
             stack.callback(telemetry.request_camera, None)
         yield RunRecording(recorder)
-
-
-@contextlib.contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises ``KeyboardInterrupt`` in the main thread for the duration of the block
-    (the tick loop turns it into the operator's STOP); nothing off the main thread."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum: int, frame: FrameType | None) -> None:
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
