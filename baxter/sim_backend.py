@@ -28,6 +28,7 @@ import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
@@ -41,10 +42,12 @@ from baxter.backend import (
     FoldResult,
     GarmentLayout,
     ProgressCallback,
+    Telemetry,
 )
 from baxter.cloth import Cloth, ClothParams, garment_to_world, triangulate_outline
 from baxter.cloth_texture import fabric_texture, parse_pattern, second_colour
 from baxter.sim_scene import SceneConfig, SimScene, park_q
+from baxter.sim_telemetry import SimReporter
 from skeleton.camera import CameraModel
 from skeleton.errors import InputError
 
@@ -250,6 +253,8 @@ class PyBulletBackend:
         #: the braking motion of the last stop (for inspection), None before any stop
         self.last_brake: JointTrajectory | None = None
         self.grasped_vertices = 0
+        #: what the workcell reports (joint states, trajectories, grippers, frames, truth)
+        self.reporter = SimReporter(self.scene)
         self._grasp_failure = ""
         self._lock = threading.RLock()
 
@@ -261,7 +266,14 @@ class PyBulletBackend:
     def capture_image(self) -> np.ndarray:
         """The overhead camera's current RGB image (H, W, 3) uint8."""
         with self._lock:
-            return self.scene.render()
+            image = self.scene.render()
+            self.reporter.captured(image, self.cloth)
+            return image
+
+    @property
+    def telemetry(self) -> Telemetry:
+        """:class:`~baxter.backend.TelemetrySource`: stamped on the simulation's clock."""
+        return self.reporter.telemetry
 
     def close(self) -> None:
         with self._lock:
@@ -294,7 +306,7 @@ class PyBulletBackend:
         with self._lock:
             if self.cloth is not None and self.cloth.is_grasped:
                 self.cloth.release()
-            plan = self._plan(request)
+            plan = self._plan(request, should_stop=stop.is_set)
             self.last_plan = plan
             arm = plan.arm
             self.grasped_vertices = 0
@@ -305,6 +317,7 @@ class PyBulletBackend:
                 if self.cloth is not None:
                     self.cloth.release()
                 self.scene.set_gripper(arm, closed=False)
+                self._report_gripper(arm, close=False)
                 return plan.result(completed=False, duration_s=t_stop + braked)
             if self.options.park_after_fold:
                 park = joint_move_trajectory(
@@ -316,13 +329,19 @@ class PyBulletBackend:
             progress("done", 1.0)
             return replace(plan.result(completed=True), failure=self._grasp_failure)
 
-    def _plan(self, request: FoldRequest) -> FoldPlan:
+    def _plan(
+        self, request: FoldRequest, *, should_stop: Callable[[], bool] | None = None
+    ) -> FoldPlan:
         """Plan the fold from the current joints; an arm choice that cannot reach the whole
         path falls back to the other arm (:func:`baxter.arm_fallback.plan_fold_either_arm`)."""
         from baxter.arm_fallback import plan_fold_either_arm
 
         return plan_fold_either_arm(
-            request, self.joint_state(), model=self.model, options=self.plan_options
+            request,
+            self.joint_state(),
+            model=self.model,
+            options=self.plan_options,
+            should_stop=should_stop,
         )
 
     def park(self, *, stop: threading.Event | None = None) -> None:
@@ -395,6 +414,7 @@ class PyBulletBackend:
             for arm in ("left", "right"):
                 self.scene.set_arm_state(arm, park_q(arm))
                 self.scene.set_gripper(arm, closed=False)
+            self.reporter.opened_all()
             second = None if pattern_name == "plain" else second_colour(np.asarray(rgba[:3]))
             table = table_colour_for(
                 rgba,
@@ -518,6 +538,7 @@ class PyBulletBackend:
         pace = self.options.max_realtime_factor
         wall_start = time.monotonic()
         last_phase = ""
+        self.reporter.trajectory(arm, traj)
         for k in range(1, n_steps + 1):
             t = min(k * dt, duration)
             if pace is not None:
@@ -530,8 +551,10 @@ class PyBulletBackend:
             self.scene.set_arm_state(arm, q, v)
             while next_event < len(events) and events[next_event].time_s <= t + 1e-9:
                 self._gripper(arm, close=events[next_event].command == "close")
+                self._report_gripper(arm, close=events[next_event].command == "close")
                 next_event += 1
             self._step(1)
+            self.reporter.stepped(arm, v)
             if self.cloth is not None and k % check == 0:
                 self.cloth.check_stable(self.scene.sim_time_s)
             phase = traj.phase_at(t)
@@ -587,6 +610,11 @@ class PyBulletBackend:
                     "when it opened"
                 )
         self.cloth.release()
+
+    def _report_gripper(self, arm: Arm, *, close: bool) -> None:
+        grasped = self.grasped_vertices if close and self.cloth is not None else None
+        tip = self.scene.gripper_position(arm)
+        self.reporter.gripper(arm, closed=close, grasped_vertices=grasped, p_world_tip=tip)
 
     def __enter__(self) -> PyBulletBackend:
         return self

@@ -40,18 +40,22 @@ import py_trees
 from baxter.backend import ExecutionBackend, GarmentStage
 from behaviours import blackboard_keys as K
 from behaviours.workflow_state import GarmentJob, GarmentOutcome
+from plans.dialogue import Decision, OperatorUpdate
 from plans.operators.base import OperatorModel
 from skeleton.errors import InputError
 from trees.algorithm1 import create_root
 from trees.console_progress import ConsoleProgress
 from trees.decision_recorder import DecisionRecorder, RecordingChannel
+from trees.episodes.run_hook import record_run
 from trees.garment_items import make_jobs
 from trees.operator_wiring import OperatorLink, check_replay, connect_operator
 from trees.resume import EarlierRun, earlier_run
 from trees.run_files import GarmentWriter, write_garment, write_report_files
 from trees.run_journal import RunJournal, RunRecord
 from trees.run_options import RunOptions, RunSettings, RunStatus, RunSummary
+from trees.run_watch import RunWatch
 from trees.tick_loop import Interrupts, RunBoard, how_it_ended, tick_until_done
+from trees.tree_compact import CompactTreeLines
 from trees.tree_monitor import TreeMonitor
 from trees.workcell import Workcell, create_workcell
 
@@ -117,8 +121,20 @@ def run_main_job(
                 stack.callback(workcell.close)
             else:
                 workcell = Workcell(backend, stage)
-            link = stack.enter_context(connect_operator(options, operator_model))
-            ended = _run_tree(run, workcell, link, board, interrupts, stack, stream, clock)
+            watch = RunWatch(
+                run.out_dir,
+                options.watch,
+                total_garments=len(run.jobs),
+                carried=run.earlier.carried,
+                line=_line_writer(stream),
+            )
+            stack.callback(watch.close)
+            link = stack.enter_context(
+                connect_operator(options, operator_model, console=watch.console)
+            )
+            ended = _run_tree(
+                run, workcell, link, board, _Watchers(interrupts, watch), stack, stream, clock
+            )
         return _close_run(run, board, ended, clock=clock, started=started)
     finally:
         board.close()
@@ -158,19 +174,31 @@ def _prepare_out_dir(out_dir: Path, *, resume: bool) -> None:
         )
 
 
+@dataclass(frozen=True)
+class _Watchers:
+    """What watches a run besides the progress display: Ctrl-C/SIGTERM and the web pages."""
+
+    interrupts: Interrupts
+    watch: RunWatch
+
+
 def _run_tree(
     run: _Run,
     workcell: Workcell,
     link: OperatorLink,
     board: RunBoard,
-    interrupts: Interrupts,
+    watchers: _Watchers,
     stack: contextlib.ExitStack,
     stream: TextIO,
     clock: Clock,
 ) -> _TreeRun:
     """Build the tree of ``run.todo`` and tick it to its end; everything it opens is closed by
-    ``stack`` (in reverse order: tree, file writes, decision record, progress display)."""
+    ``stack`` (in reverse order: tree, file writes, episodes, decision record, progress).
+
+    Why one function of ~90 lines: it is the wiring of one run, each statement one part
+    plugged into the next; split, the parts would travel as long argument lists."""
     options, todo, carried = run.options, run.todo, run.earlier.carried
+    interrupts, watch = watchers.interrupts, watchers.watch
     progress = ConsoleProgress(stream, total=len(todo), label=options.title and f"{options.title} ")
     stack.callback(progress.finish)
     if options.resume:
@@ -184,11 +212,30 @@ def _run_tree(
         keep=run.earlier.decisions if options.resume else None,
     )
     stack.callback(recorder.close)
+
+    def on_decision(decision: Decision) -> None:
+        progress.on_decision(decision)
+        watch.on_decision(decision)
+
+    def on_update(update: OperatorUpdate) -> None:
+        progress.on_update(update)
+        watch.on_update(update)
+
+    recording = stack.enter_context(
+        record_run(
+            options.recording,
+            out_dir=run.out_dir,
+            backend=workcell.backend,
+            jobs=todo,
+            plan_doc=options.plan.to_json_dict(),
+            run_doc={"operator": options.operator_label, "backend": options.backend},
+        )
+    )
     channel = RecordingChannel(
-        link.channel,
+        recording.wrap(link.channel),
         recorder=recorder,
-        on_decision=progress.on_decision,
-        on_update=progress.on_update,
+        on_decision=on_decision,
+        on_update=on_update,
     )
     writer = GarmentWriter(
         run.out_dir, before_write=recorder.sync, after_write=run.journal.garment_written
@@ -197,7 +244,9 @@ def _run_tree(
 
     def garment_done(outcome: GarmentOutcome) -> None:
         progress.garment_done(outcome)
+        watch.on_garment_done(outcome)
         writer.submit(outcome, decisions_recorded=recorder.count)
+        recording.garment_done(outcome)
 
     root = create_root(
         plan=options.plan,
@@ -212,7 +261,11 @@ def _run_tree(
     tree = py_trees.trees.BehaviourTree(root)
     stack.callback(tree.shutdown)
     monitor = TreeMonitor(tree, channel=channel)
-    if options.show_tree:
+    watch.attach(tree, scale_px_per_m=_scale_px_per_m(workcell.backend))
+    recording.watch_tree(monitor)
+    if options.show_tree == "compact":
+        CompactTreeLines(tree, progress.line)
+    elif options.show_tree:
         monitor.add_change_listener(lambda text: progress.line(text))
     tree.setup(timeout=15.0)
     tick_until_done(
@@ -228,8 +281,23 @@ def _run_tree(
     status, message = how_it_ended(
         root, board, interrupted=interrupts.count > 0, last_decision=channel.last_decision
     )
+    watch.finish(status, message)
     # the counts are read once the tree has ended: no decision is taken after it
     return _TreeRun(status, message, decisions=recorder.count, tree_changes=monitor.changes)
+
+
+def _line_writer(stream: TextIO) -> Callable[[str], None]:
+    def line(text: str) -> None:
+        stream.write(text + "\n")
+        stream.flush()
+
+    return line
+
+
+def _scale_px_per_m(backend: ExecutionBackend) -> float | None:
+    """The camera's scale on the table, for the console's side view (when the backend has it)."""
+    scale = getattr(backend, "scale_px_per_m", None)
+    return float(scale()) if callable(scale) else None
 
 
 _WHY = {

@@ -19,8 +19,10 @@ from behaviours.workflow_state import GarmentOutcome
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
 from trees.algorithm1 import WaitTimeouts
+from trees.episodes.options import RecordingOptions
 from trees.garment_items import ItemSpec
 from trees.report import ItemRow
+from trees.run_watch import WatchOptions
 
 if TYPE_CHECKING:
     from plans.plan import FoldingPlan
@@ -42,7 +44,7 @@ class RunOptions:
     operator: str | None = "oracle"
     seed: int = 0
     backend: str = "pybullet"
-    show_tree: bool = False
+    show_tree: bool | Literal["full", "compact"] = False
     headset: bool = False
     headset_relay: bool = False
     host: str = "127.0.0.1"
@@ -53,6 +55,8 @@ class RunOptions:
     first_index: int = 0
     extra_report_rows: Sequence[ItemRow] = field(default_factory=tuple)
     resume: bool = False
+    watch: WatchOptions = field(default_factory=WatchOptions)
+    recording: RecordingOptions = field(default_factory=RecordingOptions)
     replay_anyway: bool = False
 
     @property
@@ -66,6 +70,8 @@ class RunOptions:
             return "headset"
         if self.headset_relay:
             return "headset (ROS 2 relay)"
+        if self.watch.console:
+            return "console"
         return self.operator or ""
 
     def check(self) -> None:

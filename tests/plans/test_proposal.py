@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from plans.plan import FoldAction, FoldingPlan, load_plan
 from plans.proposal import (
+    MatchOptions,
     ProposalError,
     match_nodes,
     propose,
@@ -184,11 +185,101 @@ def test_merged_nodes_let_needed_nodes_share_a_partner() -> None:
     assert propose(plan, new).representation == "matched"
 
 
+def test_a_shared_partner_costs_exactly_the_shared_node_penalty() -> None:
+    # The same merged-legs trousers: the leg end left out of the one-to-one assignment shares
+    # the node at the penalty times the confidence it would have had on its own.
+    nodes: list[UVNode] = [
+        ((0.0, 0.42), "end", "waist"),
+        ((0.0, 0.05), "junction", "crotch"),
+        ((0.0, -0.45), "end", None),
+    ]
+    new = _variant(nodes, [(0, 1), (1, 2)], garment_class=GarmentClass.TROUSERS)
+    plan = FoldingPlan(GarmentClass.TROUSERS, trousers(), (FoldAction(1, 2), FoldAction(2, 0)))
+    needed = plan.used_nodes()
+    full = match_nodes(plan.reference, new, needed=needed, options=MatchOptions())
+    unpenalised = match_nodes(
+        plan.reference, new, needed=needed, options=MatchOptions(shared_node_penalty=1.0)
+    )
+    shared = [i for i in (1, 2) if full.confidence[i] != unpenalised.confidence[i]]
+    assert len(shared) == 1, "exactly one leg end shares its partner"
+    (i,) = shared
+    assert full.confidence[i] == pytest.approx(0.7 * unpenalised.confidence[i])
+    other = 3 - i
+    assert full.confidence[other] == pytest.approx(unpenalised.confidence[other])
+
+
+def test_an_actions_confidence_is_that_of_its_least_certain_node() -> None:
+    # The chest junction split in two makes the place node (the chest) uncertain while the
+    # sleeve ends stay sure: each action is only as sure as its least certain node.
+    nodes: list[UVNode] = [
+        ((0.0, 0.32), "end", "neck"),
+        ((-0.48, 0.12), "end", "left_sleeve_end"),
+        ((0.48, 0.12), "end", "right_sleeve_end"),
+        ((0.0, 0.16), "junction", None),
+        ((0.0, -0.38), "end", "hem"),
+        ((0.0, 0.02), "junction", None),
+    ]
+    new = _variant(nodes, [(0, 3), (1, 3), (3, 5), (2, 5), (5, 4)])
+    p = propose(_shirt_plan(), new)
+    assert p.representation == "matched", p.reason
+    for plan_action, proposed in zip(SLEEVES_IN, p.actions, strict=True):
+        c_pick = p.node_confidence[plan_action.pick_node]
+        c_place = p.node_confidence[plan_action.place_node]
+        assert c_pick != pytest.approx(c_place), "the test needs nodes of unequal confidence"
+        assert proposed.confidence == pytest.approx(min(c_pick, c_place))
+    assert p.confidence == pytest.approx(min(a.confidence for a in p.actions))
+
+
 def test_wrong_class_is_a_representation_mismatch() -> None:
     p = propose(_shirt_plan(), trousers())
     assert p.representation == "mismatch"
     assert p.actions == ()
     assert "trousers" in p.reason and "short_sleeve_top" in p.reason
+
+
+@pytest.mark.parametrize(
+    ("plan_file", "garment"),
+    [
+        ("trousers_2step", GarmentClass.SHORT_SLEEVE_TOP),
+        ("short_sleeve_top_2step", GarmentClass.TROUSERS),
+        ("skirt_1step", GarmentClass.LONG_SLEEVE_TOP),
+    ],
+)
+def test_a_garment_of_another_class_under_a_plan_is_a_mismatch_with_a_reason(
+    plan_file: str, garment: GarmentClass
+) -> None:
+    # The skeleton is extracted as the plan's class (as `foldtree propose` does), so its
+    # parts are forced onto the plan's; the shape's own class tells the garment apart.
+    from skeleton.pipeline import extract_skeleton
+    from skeleton.synthetic import generate_garment
+
+    plan = load_plan(PLANS_DIR / f"{plan_file}.json")
+    gm = generate_garment(garment, np.random.default_rng(31))
+    sk = extract_skeleton(gm.image_rgb, garment_class=plan.garment_class)
+    assert sk.garment_class is plan.garment_class and sk.shape_class is not None
+    p = propose(plan, sk)
+    assert p.representation == "mismatch" and p.actions == ()
+    assert f"the garment's shape is that of a {garment.value!r}" in p.reason
+    # A garment of the plan's class is matched.
+    same = generate_garment(plan.garment_class, np.random.default_rng(31))
+    own = extract_skeleton(same.image_rgb, garment_class=plan.garment_class)
+    assert own.shape_class is plan.garment_class
+    assert propose(plan, own).representation == "matched"
+
+
+def test_the_class_check_tells_only_families_apart_by_default() -> None:
+    # Short- and long-sleeved tops have the same parts, and the shape rule confuses them
+    # more often than it confuses a top with trousers (docs/plans.md, class check).
+    plan = _shirt_plan()
+    long_one = replace(shirt(), shape_class=GarmentClass.LONG_SLEEVE_TOP)
+    assert propose(plan, long_one).representation == "matched"
+    strict = MatchOptions(class_check="class")
+    assert propose(plan, long_one, options=strict).representation == "mismatch"
+    legs = replace(shirt(), shape_class=GarmentClass.SHORTS)
+    assert propose(plan, legs).representation == "mismatch"
+    assert propose(plan, legs, options=MatchOptions(class_check="off")).representation == (
+        "matched"
+    )
 
 
 def test_missing_needed_part_is_a_representation_mismatch_naming_the_node() -> None:
@@ -391,8 +482,10 @@ def test_proposals_on_real_photos_are_valid_or_explained_mismatches(real_photos_
             sk = extract_skeleton(
                 load_image(real_photos_dir / row["file"]), garment_class=plan.garment_class
             )
-        except FoldtreeError:
-            continue  # the skeleton's own tests judge extraction
+        except FoldtreeError as exc:
+            # An extraction failure is an explained mismatch too, and counts as one.
+            assert str(exc), row["file"]
+            continue
         p = propose(plan, sk)
         if p.representation == "mismatch":
             assert p.actions == () and p.reason, row["file"]
@@ -405,4 +498,9 @@ def test_proposals_on_real_photos_are_valid_or_explained_mismatches(real_photos_
             for x, y in (a.pick_xy, a.place_xy):
                 assert -0.1 * w <= x <= 1.1 * w and -0.1 * h <= y <= 1.1 * h, row["file"]
             assert 0.0 <= a.confidence <= 1.0
-    assert matched > 0
+    # Measured: 50 of the 61 photos of these classes match. Without the class check 58 did
+    # (2 long sleeve tops and 1 pair of shorts are explained mismatches); the check rejects
+    # the photos whose shape the class rule reads as another family (shorts or long sleeves
+    # as skirts, skirts as tops: docs/plans.md, "The class check"). A plan that matches
+    # hardly any real garment is broken even if each mismatch is explained.
+    assert matched >= 0.8 * len(rows), f"only {matched}/{len(rows)} photos matched their plan"
