@@ -96,3 +96,19 @@ def test_noisy_mistakes_flip_verdicts_but_never_the_send_of_a_defined_action(
     # a reset instead of the send would discard the operator's own action and stall the wait
     defined = Asked(always_wrong())(_prompt(WaitingFor.OPERATOR_ACTION))
     assert defined == [DecisionKind.DEFINE_ACTION, DecisionKind.SEND_ACTION_TO_ROBOT]
+
+
+def test_the_oracle_keeps_only_the_current_garments_view(plan: FoldingPlan) -> None:
+    from plans.dialogue import GroundTruthUpdate
+
+    oracle = OracleOperator(plan)
+    for garment in range(50):
+        oracle.observe(
+            GroundTruthUpdate(garment, "short_sleeve_top", {"chest": (1.0, float(garment))})
+        )
+        oracle.is_new_prompt(
+            PromptUpdate(garment_index=garment, step=0, waiting_for=WaitingFor.REPRESENTATION)
+        )
+    # a run of hundreds of garments must not keep every garment's skeleton and truth
+    assert list(oracle._truth) == [49]
+    assert {key[0] for key in oracle._answered} == {49}
