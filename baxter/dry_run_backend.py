@@ -29,6 +29,7 @@ import numpy as np
 from baxter.backend import (
     LAY_CENTRE_JITTER_M,
     LAY_YAW_JITTER_DEG,
+    Arm,
     CameraFrame,
     FoldRequest,
     FoldResult,
@@ -222,6 +223,8 @@ class DryRunBackend:
             return plan.result(completed=False, duration_s=stopped_at)
         # back to its park pose after the fold, as the simulation's arm goes: every fold then
         # starts where the simulation's starts, whatever came before it
+        if self.telemetry.active:
+            self._report_park_move(plan.arm, traj)
         q[arm_slice] = _parked()[arm_slice]
         failure = self._grasp_failure(request)
         if not failure:
@@ -275,6 +278,24 @@ class DryRunBackend:
                 image = None if self._overlay is None else self._overlay.copy()
             if image is not None:
                 self.telemetry.emit(CameraFrame(now, self._scaled(image), "stream"))
+
+    def _report_park_move(self, arm: Arm, fold: JointTrajectory) -> None:
+        """The arm's move from the fold's end back to its park pose, as the simulation plays
+        it (a jerk-limited joint move), so the recorded joint states never jump."""
+        from baxter.model import default_model
+        from baxter.sim_backend import joint_move_trajectory
+
+        q_end = np.asarray(fold.positions[-1], dtype=float)
+        q_park = _parked()[slice(0, 7) if arm == "left" else slice(7, 14)]
+        if np.allclose(q_end, q_park, atol=1e-6):
+            return
+        dt_s = float(fold.times_s[1] - fold.times_s[0]) if len(fold.times_s) > 1 else 0.01
+        move = joint_move_trajectory(default_model().arm(arm), q_end, q_park, dt_s=dt_s)
+        t_start = self._sim_time_s
+        self.telemetry.emit(TrajectoryStarted(t_start, arm, move, "move"))
+        for i, t in enumerate(move.times_s):
+            self._sim_time_s = t_start + float(t)
+            self._report_sample(arm, move, i)
 
     def _scaled(self, image: np.ndarray) -> np.ndarray:
         k = self.telemetry.camera_scale

@@ -19,6 +19,7 @@ import pytest
 
 from baxter.dry_run_backend import DryRunBackend
 from plans.dialogue import Decision, DecisionKind
+from plans.operators.replay import read_decisions
 from plans.plan import load_plan
 from skeleton.garment_classes import GarmentClass
 from tests.trees.web_run import PLAN2
@@ -112,7 +113,10 @@ def d(kind: DecisionKind, **fields: Any) -> Decision:
 
 def assert_same_run(person: Path, scripted: Path) -> None:
     assert (person / "report.csv").read_text() == (scripted / "report.csv").read_text()
-    assert (person / "decisions.jsonl").read_text() == (scripted / "decisions.jsonl").read_text()
+    # the decisions, not the settings line: it names the operator, console or replay
+    assert read_decisions(person / "decisions.jsonl") == read_decisions(
+        scripted / "decisions.jsonl"
+    )
     a, b = (json.loads((p / "run.json").read_text()) for p in (person, scripted))
     for key in ("status", "garments_finished", "garment_stopped", "decisions_recorded"):
         assert a[key] == b[key], key
@@ -248,7 +252,7 @@ def test_moving_a_node_and_accepting_everything_matches_the_scripted_run_one_pag
 
     summary = console_run(tmp_path / "person", person)
     assert summary.status == "completed"
-    first = json.loads((tmp_path / "person" / "decisions.jsonl").read_text().splitlines()[0])
+    first = read_decisions(tmp_path / "person" / "decisions.jsonl")[0].to_json_dict()
     assert first["kind"] == "move_node" and first["node_id"] == 5
     scripted = scripted_run(
         tmp_path / "scripted",

@@ -82,7 +82,7 @@ def test_sigterm_stops_the_run_and_closes_the_open_episode_as_stopped(tmp_path: 
     try:
         _wait_for(lambda: _joint_states_in(partial), proc, "the garment's episode")
         proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=120) == 0
+        assert proc.wait(timeout=120) == 130  # interrupted, as a shell reports SIGINT
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -91,4 +91,4 @@ def test_sigterm_stops_the_run_and_closes_the_open_episode_as_stopped(tmp_path: 
     messages = by_topic(out / "episodes" / "episode_0000.mcap")
     end = json_docs(messages, "/foldtree/episode")[-1]
     assert end["event"] == "end" and end["stopped"]
-    assert json.loads((out / "run.json").read_text())["status"] == "stopped"
+    assert json.loads((out / "run.json").read_text())["status"] == "interrupted"

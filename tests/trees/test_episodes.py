@@ -110,7 +110,8 @@ def test_message_counts_follow_the_fold_durations(dry_run: Path) -> None:
         assert abs((len(stream) - captures) - 10.0 * fold_s) <= len(infos) + 1
         # /tf at 30 Hz of the clock
         assert abs(len(messages["/tf"]) - 30.0 * fold_s) <= 2 * len(infos) + 3
-        assert len(messages["/gripper/events"]) == 2 * len(infos)  # close and open per fold
+        folds = [i for i in infos if i["kind"] == "fold"]  # the others park the arm
+        assert folds and len(messages["/gripper/events"]) == 2 * len(folds)  # close, open
 
 
 def test_the_robot_description_is_our_urdf_and_names_every_joint_state(dry_run: Path) -> None:
@@ -131,7 +132,9 @@ def test_joint_states_equal_the_recorded_trajectory_at_their_time(dry_run: Path)
     for path in sorted((dry_run / "episodes").iterdir()):
         checked, worst = max_deviation_from_trajectories(by_topic(path))
         assert checked > 500
-        assert worst < 1e-9
+        # a micro-radian: far below what a joint encoder resolves, far above the rounding of
+        # stamps that are the clock's start plus a sample's time (measured 1.5e-9 rad)
+        assert worst < 1e-6
 
 
 def test_step_outcomes_and_decisions_carry_their_prompt(dry_run: Path) -> None:

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -12,6 +11,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from plans.operators.replay import read_decisions
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -90,7 +91,7 @@ def test_foldtree_run_reaches_a_relayed_headset_over_ros2(tmp_path: Path) -> Non
                 proc.communicate()
     assert run.returncode == 0, stderr
     assert "all garments folded" in stdout + stderr
-    recorded = [json.loads(line) for line in (out / "decisions.jsonl").read_text().splitlines()]
+    recorded = [d.to_json_dict() for d in read_decisions(out / "decisions.jsonl")]
     seqs = [d["seq"] for d in recorded]
     assert len(seqs) >= 5 and seqs == sorted(set(seqs))  # each decision exactly once, in order
     kinds = [d["kind"] for d in recorded]

@@ -12,6 +12,7 @@ import py_trees
 import pytest
 
 from plans.operators.oracle import OracleOperator
+from plans.operators.replay import read_decisions
 from plans.plan import load_plan
 from skeleton.errors import InputError, SchemaError
 from skeleton.garment_classes import GarmentClass
@@ -127,7 +128,7 @@ def test_every_run_writes_its_tree_log(tmp_path: Path) -> None:
     names = [n["name"] for n in structure["nodes"]]
     assert names[0] == "Foldtree" and "Robot performs action" in names
     kinds = [r["kind"] for r in records if r["type"] == "ctx"]
-    assert kinds.count("decision") == len((tmp_path / "decisions.jsonl").read_text().splitlines())
+    assert kinds.count("decision") == len(read_decisions(tmp_path / "decisions.jsonl"))
     assert {"prompt", "skeleton", "proposal", "progress", "tally"} <= set(kinds)
     last = statuses_at(structure, records, max(r["tick"] for r in records))
     assert last[0] == "SUCCESS"

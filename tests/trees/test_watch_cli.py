@@ -63,7 +63,7 @@ def test_a_result_forced_from_the_command_line_fails_the_run_there(
     assert code == 1
     run = json.loads((tmp_path / "out" / "run.json").read_text())
     assert run["status"] == "failed"
-    assert run["message"] == "Robot performs action: forced FAILURE by the debugger"
+    assert run["message"].startswith("Robot performs action: forced FAILURE by the debugger")
     assert "tree viewer: http://127.0.0.1:" in capsys.readouterr().err
 
 

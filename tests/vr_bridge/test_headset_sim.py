@@ -23,6 +23,7 @@ from plans.dialogue import (
 )
 from plans.operators.base import OperatorModel
 from plans.operators.factory import make_operator
+from plans.operators.replay import read_decisions
 from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from vr_bridge import headset_interface as hi
 from vr_bridge.embedded import HeadsetChannel, open_headset_channel
@@ -430,7 +431,7 @@ def test_foldtree_run_headset_with_the_oracle_sim_runs_the_experiment_over_tcp(
         thread.join(WAIT_S)
     assert proc.returncode == 0, err
     assert "all garments folded" in stdout + err
-    recorded = [json.loads(line) for line in (out / "decisions.jsonl").read_text().splitlines()]
+    recorded = [d.to_json_dict() for d in read_decisions(out / "decisions.jsonl")]
     seqs = [d["seq"] for d in recorded]
     assert seqs == sorted(set(seqs)) and len(seqs) >= 3  # each decision exactly once
     assert sim.errors == []
