@@ -34,13 +34,14 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
+from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, lift_height_in_range
 from behaviours import blackboard_keys as K
 from behaviours.operator_channel import OperatorChannel
 from behaviours.perception import apply_move_node
 from behaviours.worker import get_or, register_keys
 from behaviours.workflow_state import ActionSource, ShownAction
 from plans.dialogue import Decision, DecisionKind, PromptUpdate, SkeletonUpdate, WaitingFor
-from plans.plan import DEFAULT_LIFT_HEIGHT_M, MAX_LIFT_HEIGHT_M
+from plans.plan import DEFAULT_LIFT_HEIGHT_M
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.graph import SkeletonGraph
 
@@ -48,8 +49,6 @@ _log = logging.getLogger(__name__)
 
 Clock = Callable[[], float]
 TimeoutAction = Literal["fail", "retry_prompt", "default"]
-
-__all__ = ["DEFAULT_LIFT_HEIGHT_M", "Handling", "OperatorWait", "TimeoutPolicy"]
 
 
 @dataclass(frozen=True)
@@ -94,11 +93,11 @@ class Handling(enum.Enum):
 
 
 def check_lift_height(decision: Decision, lift_height_m: float) -> float:
-    """``lift_height_m`` if it lies in (0, MAX_LIFT_HEIGHT_M] m, else :class:`InputError`."""
-    if not (math.isfinite(lift_height_m) and 0.0 < lift_height_m <= MAX_LIFT_HEIGHT_M):
+    """``lift_height_m`` if it lies in the one lift-height range, else :class:`InputError`."""
+    if not lift_height_in_range(lift_height_m):
         raise InputError(
             f"{decision.kind.value} (seq {decision.seq}): lift_height_m {lift_height_m!r} is "
-            f"not in (0, {MAX_LIFT_HEIGHT_M}] m"
+            f"not in {LIFT_HEIGHT_RANGE_TEXT}"
         )
     return lift_height_m
 

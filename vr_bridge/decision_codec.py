@@ -16,8 +16,8 @@ import time
 from dataclasses import replace
 from typing import Any, Final, NamedTuple
 
+from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, lift_height_in_range
 from plans.dialogue import Decision, DecisionKind
-from plans.plan import MAX_LIFT_HEIGHT_M
 from skeleton.errors import InputError
 from vr_bridge.cdr import (
     checked_named_values,
@@ -92,10 +92,8 @@ def _lift(values: dict[str, float], *, where: str, required: bool) -> float | No
             raise InputError(f"{where}: missing field 'lift_height_m'")
         return None
     lift = values["lift_height_m"]
-    if not 0.0 < lift <= MAX_LIFT_HEIGHT_M:
-        raise InputError(
-            f"{where}: lift_height_m must be in (0, {MAX_LIFT_HEIGHT_M}] m, got {lift}"
-        )
+    if not lift_height_in_range(lift):
+        raise InputError(f"{where}: lift_height_m must be in {LIFT_HEIGHT_RANGE_TEXT}, got {lift}")
     return lift
 
 

@@ -11,6 +11,9 @@ arc to the place point).
 
 ``time_scale`` 0 walks the trajectory instantly (tests, quick rehearsals), 1 in real time.
 STOP is honoured between samples; the result then says how far the trajectory got.
+
+It is also its own :class:`~baxter.backend.GarmentStage` (:meth:`DryRunBackend.lay_garment`),
+laying garments where, and as large as, the PyBullet workcell lays them.
 """
 
 from __future__ import annotations
@@ -18,13 +21,25 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Mapping
 
 import cv2
 import numpy as np
 
-from baxter.backend import FoldRequest, FoldResult, ProgressCallback
-from behaviours.workflow_state import GarmentJob
+from baxter.backend import (
+    LAY_CENTRE_JITTER_M,
+    LAY_YAW_JITTER_DEG,
+    CameraFrame,
+    FoldRequest,
+    FoldResult,
+    GarmentLayout,
+    GarmentTruth,
+    GripperCommanded,
+    JointStateSample,
+    ProgressCallback,
+    Telemetry,
+    TrajectoryStarted,
+)
+from baxter.joint_trajectory import JointTrajectory
 from skeleton.camera import CameraModel
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.graph import XY
@@ -32,45 +47,29 @@ from skeleton.graph import XY
 _log = logging.getLogger(__name__)
 
 
-#: Fallback for :func:`workcell_reach_depth_m` when the simulation package cannot be imported.
-REACH_DEPTH_M = 0.48
-
-
 def workcell_reach_depth_m() -> float:
     """Baxter's top-down reach on the table in x [m]; longer garments are scaled down to fit.
 
-    Read from the PyBullet backend's ``SimOptions`` so the dry run lays garments exactly as
-    the simulation does (regression: a copied 0.62 m went stale when the simulation moved to
-    0.48 m, and the dry run then called trouser folds unreachable that the simulation folds).
+    Read from the PyBullet backend's ``SimOptions`` so that the dry run lays garments exactly
+    as the simulation does, and calls reachable what the simulation folds.
     """
-    try:
-        from baxter.sim_backend import SimOptions
-    except ImportError:  # pragma: no cover - the simulation package is part of foldtree
-        return REACH_DEPTH_M
+    from baxter.sim_backend import SimOptions
+
     return float(SimOptions().reach_depth_m)
 
 
 def workcell_garment_centre_m() -> tuple[float, float]:
     """Where the workcell lays garments on the table (x, y) [m], in the robot's reach."""
-    try:
-        from baxter.sim_scene import SceneConfig
-    except ImportError:  # pragma: no cover
-        return (0.52, 0.0)
+    from baxter.sim_scene import SceneConfig
+
     return SceneConfig().garment_centre_m
 
 
 def workcell_camera() -> CameraModel:
     """The simulated workcell's overhead camera (the PyBullet scene's, so that a dry run sees
     the garment exactly where the simulation and its reachable workspace put it)."""
-    try:
-        from baxter.sim_scene import SceneConfig
-    except ImportError:  # pragma: no cover - the simulation package is part of foldtree
-        return CameraModel.overhead(
-            fov_y_deg=52.0,
-            p_world_eye=(0.68, 0.0, 1.05),
-            p_world_target=(0.68, 0.0, -0.2),
-            table_height_m=-0.2,
-        )
+    from baxter.sim_scene import SceneConfig
+
     return SceneConfig().camera_model()
 
 
@@ -95,47 +94,60 @@ class DryRunBackend:
         self._overlay: np.ndarray | None = None
         self._q: np.ndarray | None = None  # (14,) joints: left arm s0..w2, then right arm
         self.folds_planned = 0
+        self._parts_px: dict[str, XY] = {}
+        self._gripper_closed = [0.0, 0.0]  # left, right
+        # the rehearsal's simulated time [s]: each walked trajectory advances it by its duration
+        self._sim_time_s = 0.0
+        #: what the rehearsal reports, on its simulated clock (:class:`~baxter.backend.Telemetry`)
+        self.telemetry = Telemetry(lambda: self._sim_time_s, simulated=True)
 
     # -- the stage side (laying garments) ---------------------------------------------------
     def scale_px_per_m(self) -> float:
         return 1.0 / self._camera.metres_per_pixel_on_table()
 
-    def reset_garment(self, job: GarmentJob) -> dict[str, XY]:
-        """Render the garment of ``job`` on the table; return its true part positions [px]."""
+    def lay_garment(self, garment: GarmentLayout) -> dict[str, XY]:
+        """:class:`~baxter.backend.GarmentStage`: render ``garment`` on the table; return its
+        true part positions [px].
+
+        Like the simulated workcell: garments longer than the reach depth are scaled to fit,
+        laid around the workcell's garment centre (+-:data:`~baxter.backend.LAY_CENTRE_JITTER_M`),
+        turned by up to +-:data:`~baxter.backend.LAY_YAW_JITTER_DEG`. The length is that of the
+        shape actually drawn (a second render with the fitted scale and the same seed draws the
+        same shape, scaled), not an estimate.
+        """
         from skeleton.synthetic import SyntheticGarment, generate_garment
 
-        # Like the simulated workcell: garments longer than the reach depth are scaled to fit,
-        # laid around the workcell's garment centre (+-3 cm), turned by up to +-15 degrees.
-        # The length is that of the shape actually drawn (a second render with the fitted
-        # scale and the same seed draws the same shape, scaled), not an estimate.
         cam = self._camera
         gx, gy = workcell_garment_centre_m()
 
         def render(size_scale: float) -> SyntheticGarment:
-            rng = np.random.default_rng(job.seed)
-            dx, dy = rng.uniform(-0.03, 0.03, size=2)
+            rng = np.random.default_rng(garment.seed)
+            dx, dy = rng.uniform(-LAY_CENTRE_JITTER_M, LAY_CENTRE_JITTER_M, size=2)
             centre = cam.world_to_pixel((gx + dx, gy + dy, cam.table_height_m))
-            rotation = job.rotation_deg if job.rotation_deg is not None else rng.uniform(-15, 15)
+            rotation = garment.rotation_deg
+            if rotation is None:
+                rotation = rng.uniform(-LAY_YAW_JITTER_DEG, LAY_YAW_JITTER_DEG)
             return generate_garment(
-                job.garment_class,
+                garment.garment_class,
                 rng,
                 image_size=(cam.width, cam.height),
                 rotation_deg=float(rotation),
                 scale_px_per_m=self.scale_px_per_m(),
                 size_scale=size_scale,
                 centre_xy=centre,
-                pattern=job.pattern,  # type: ignore[arg-type]
-                colour_rgb=job.colour_rgb,
+                pattern=garment.pattern,  # type: ignore[arg-type]
+                colour_rgb=garment.colour_rgb,
             )
 
-        scene = render(job.size_scale)
+        scene = render(garment.size_scale)
         length_m = float(scene.shape.extent_m[1])
         reach_m = workcell_reach_depth_m()
         if length_m > reach_m:
-            scene = render(job.size_scale * reach_m / length_m)
+            scene = render(garment.size_scale * reach_m / length_m)
         with self._lock:
             self._image = scene.image_rgb.copy()
             self._overlay = scene.image_rgb.copy()
+            self._parts_px = dict(scene.parts_xy)
         return dict(scene.parts_xy)
 
     # -- ExecutionBackend ---------------------------------------------------------------------
@@ -145,8 +157,11 @@ class DryRunBackend:
     def capture_image(self) -> np.ndarray:
         with self._lock:
             if self._overlay is None:
-                raise FoldtreeError("dry run: no garment has been laid yet (reset_garment first)")
-            return self._overlay.copy()
+                raise FoldtreeError("dry run: no garment has been laid yet (lay_garment first)")
+            image = self._overlay.copy()
+        if self.telemetry.active:
+            self._report_capture(image)
+        return image
 
     def execute_fold(
         self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
@@ -169,10 +184,16 @@ class DryRunBackend:
         t_prev = 0.0
         stopped_at: float | None = None
         last_phase = ""
+        t_start = self._sim_time_s
+        if self.telemetry.active:
+            self.telemetry.emit(TrajectoryStarted(t_start, plan.arm, traj, "fold"))
         for i, t in enumerate(times):
             if stop.is_set():
                 stopped_at = float(t)
                 break
+            self._sim_time_s = t_start + float(t)
+            if self.telemetry.active:
+                self._report_sample(plan.arm, traj, i)
             phase = traj.phase_at(float(t))
             if phase != last_phase or i % 10 == 0:
                 progress(phase, float(t) / duration if duration > 0 else 1.0)
@@ -183,6 +204,7 @@ class DryRunBackend:
         arm_slice = slice(0, 7) if plan.arm == "left" else slice(7, 14)
         k = len(times) - 1 if stopped_at is None else int(np.searchsorted(times, stopped_at))
         q[arm_slice] = np.asarray(traj.positions[min(k, len(times) - 1)])
+        self._sim_time_s = t_start + (duration if stopped_at is None else stopped_at)
         if stopped_at is not None:
             progress("stopped", stopped_at / duration if duration > 0 else 0.0)
             return plan.result(completed=False, duration_s=stopped_at)
@@ -193,6 +215,53 @@ class DryRunBackend:
     def close(self) -> None:
         with self._lock:
             self._image = self._overlay = None
+
+    # -- telemetry ------------------------------------------------------------------------------
+    def _report_sample(self, arm: str, traj: JointTrajectory, i: int) -> None:
+        """Sample ``i`` of ``traj`` is reached (the clock is at it): its gripper events, the
+        joint state of both arms, and a stream frame when one is due."""
+        side = 0 if arm == "left" else 1
+        t_prev = float(traj.times_s[i - 1]) if i > 0 else -1.0
+        now = self._sim_time_s
+        for event in traj.gripper_events:
+            if t_prev < event.time_s <= float(traj.times_s[i]):
+                shut = event.command == "close"
+                self._gripper_closed[side] = 1.0 if shut else 0.0
+                self.telemetry.emit(GripperCommanded(now, "left" if side == 0 else "right", shut))
+        q = np.array(self._q if self._q is not None else np.zeros(14), dtype=float)
+        v = np.zeros(14)
+        q[7 * side : 7 * side + 7] = traj.positions[i]
+        v[7 * side : 7 * side + 7] = traj.velocities[i]
+        closed = (self._gripper_closed[0], self._gripper_closed[1])
+        self.telemetry.emit(JointStateSample(now, q, v, closed))
+        if self.telemetry.camera_frame_due(now):
+            with self._lock:
+                image = None if self._overlay is None else self._overlay.copy()
+            if image is not None:
+                self.telemetry.emit(CameraFrame(now, self._scaled(image), "stream"))
+
+    def _scaled(self, image: np.ndarray) -> np.ndarray:
+        k = self.telemetry.camera_scale
+        if k >= 1:
+            return image
+        h, w = image.shape[:2]
+        size = (max(16, round(w * k)), max(16, round(h * k)))
+        return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+
+    def _report_capture(self, image: np.ndarray) -> None:
+        """A capture: the joints at rest, the image, and where the garment's parts lie."""
+        from baxter.sim_scene import park_q
+
+        now = self._sim_time_s
+        q = self._q if self._q is not None else np.concatenate([park_q("left"), park_q("right")])
+        closed = (self._gripper_closed[0], self._gripper_closed[1])
+        self.telemetry.emit(JointStateSample(now, np.array(q, dtype=float), np.zeros(14), closed))
+        self.telemetry.emit(CameraFrame(now, image, "capture"))
+        with self._lock:
+            parts = dict(self._parts_px)
+        cam = self._camera
+        truth = {name: cam.pixel_to_table(xy) for name, xy in parts.items()}
+        self.telemetry.emit(GarmentTruth(now, truth, np.zeros((0, 3))))
 
     # -- the drawing of executed folds ----------------------------------------------------------
     def _draw_fold(self, request: FoldRequest) -> None:
@@ -208,14 +277,3 @@ class DryRunBackend:
             cv2.circle(img, p, 6, (80, 200, 255), 2, cv2.LINE_AA)
             cv2.arrowedLine(img, p, q, (30, 60, 220), 2, cv2.LINE_AA, tipLength=0.08)
             cv2.circle(img, q, 6, (30, 60, 220), -1, cv2.LINE_AA)
-
-
-class BackendStage:
-    """A :class:`~behaviours.bookkeeping.GarmentStage` for backends with ``reset_garment(job)``
-    (the dry run; the PyBullet adapter in :mod:`trees.run` wraps its own)."""
-
-    def __init__(self, backend: DryRunBackend) -> None:
-        self._backend = backend
-
-    def lay(self, job: GarmentJob) -> Mapping[str, XY] | None:
-        return self._backend.reset_garment(job)
