@@ -50,8 +50,6 @@ _log = logging.getLogger(__name__)
 Clock = Callable[[], float]
 TimeoutAction = Literal["fail", "retry_prompt", "default"]
 
-__all__ = ["DEFAULT_LIFT_HEIGHT_M", "Handling", "OperatorWait", "TimeoutPolicy"]
-
 
 @dataclass(frozen=True)
 class TimeoutPolicy:

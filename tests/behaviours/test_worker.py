@@ -91,20 +91,20 @@ def test_a_foldtree_error_in_the_work_fails_the_leaf_saying_why() -> None:
         leaf.shutdown()
 
 
-def test_an_unexpected_error_in_the_work_fails_the_leaf_naming_it_and_is_logged(
+def test_an_unexpected_error_in_the_work_fails_the_leaf_naming_it_and_logs_the_traceback(
     caplog: pytest.LogCaptureFixture,
 ) -> None:
-    # A bug or an exhaustion (MemoryError) in the work must end the run with its report
-    # written (so --resume works), not escape the tick as a traceback; it is not hidden either:
-    # the error is logged with its traceback and handed to on_error under the leaf's name.
+    """A bug (or exhaustion, e.g. MemoryError) in the work ends the run as failed with a
+    report, not with a traceback out of the tick; the traceback is logged, not hidden."""
     leaf = Gated(error=ValueError("a bug"))
     leaf.setup()
     try:
         leaf.gate.set()
-        with caplog.at_level("ERROR", logger="behaviours.worker"):
-            assert tick_until_done(leaf) == Status.FAILURE
-        assert "failed unexpectedly" in caplog.text and "ValueError: a bug" in caplog.text
-        assert "unexpected ValueError: a bug" in leaf.feedback_message
+        tick_until_done(leaf)
+        assert leaf.status == Status.FAILURE
+        assert leaf.feedback_message == "failed: Gated work: unexpected ValueError: a bug"
+        (record,) = [r for r in caplog.records if r.name == "behaviours.worker"]
+        assert record.exc_info is not None and record.exc_info[0] is ValueError
     finally:
         leaf.shutdown()
 

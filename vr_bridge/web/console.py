@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import math
 import threading
+from dataclasses import replace
 from typing import Any
 
 from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, lift_height_in_range
@@ -56,7 +57,7 @@ class ConsoleChannel(BufferedChannel):
 
     # -- tree side -------------------------------------------------------------------------
     def publish(self, update: OperatorUpdate) -> None:
-        self._latest.record(update)
+        self._record(update)
         if isinstance(update, SkeletonUpdate):
             with self._lock:
                 self._node_count = len(update.skeleton.nodes)
@@ -127,6 +128,7 @@ class ConsoleChannel(BufferedChannel):
         doc = request.json()
         client = str(doc.pop("client", ""))
         doc.pop("seq", None)
+        prompt_id = doc.pop("prompt_id", None)
         kind = doc.get("kind")
         with self._lock:
             controls = client != "" and client == self._controller
@@ -140,7 +142,16 @@ class ConsoleChannel(BufferedChannel):
             self.check(doc)
             decision = Decision.from_json_dict({**doc, "seq": self._next_seq})
             self._next_seq += 1
-            self._inbox.put(decision)
+            # the page answers the prompt it names, or else the one shown now
+            if isinstance(prompt_id, bool) or not isinstance(prompt_id, int | None):
+                raise InputError(f"prompt_id must be an integer, got {prompt_id!r}")
+            stamped = replace(
+                decision, prompt_id=self.current_prompt_id if prompt_id is None else prompt_id
+            )
+            reason = self.accept(stamped, client)
+            if reason is not None:
+                self.refused += 1
+                raise InputError(reason)
         log.debug("console decision %s seq %d", decision.kind, decision.seq)
         return Response.json({"ok": True, "seq": decision.seq})
 
