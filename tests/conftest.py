@@ -32,11 +32,12 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_PHOTOS = REPO_ROOT.parent / "shared" / "data" / "real_garments"
 
 
-@pytest.fixture(scope="session", autouse=True)
-def _compiled_skeleton_kernels() -> None:
+def pytest_sessionstart(session: pytest.Session) -> None:
     """Compile (or load) the skeleton's numba kernels before the first test: in a fresh clone
-    (CI) compiling takes 35-45 s, which would otherwise land inside whichever test
-    extracts a skeleton first and trip its deadline (a tree rig's 30 s, a ROS wait)."""
+    (CI) compiling takes 35-45 s, which would otherwise land inside whichever test extracts a
+    skeleton first and trip its deadline (a tree rig's 30 s, a ROS wait). A session hook, not
+    a fixture: a fixture runs inside the first test's pytest-timeout, and on a loaded machine
+    a compile past it failed that fixture and so every test of the session."""
     from skeleton.warmup import compile_kernels
 
     compile_kernels()
