@@ -429,3 +429,129 @@ def test_the_lift_height_range_is_open_at_0_and_closed_at_the_maximum(
     action = rig.get(K.CURRENT_ACTION)
     assert (isinstance(action, ShownAction) and action.lift_height_m == lift_m) is ok
     assert bool(rig.refused) is not ok
+
+
+@pytest.mark.parametrize(
+    ("xy", "ok"),
+    [((0.0, 0.0), True), ((199.5, 149.5), True), ((200.0, 10.0), False), ((10.0, 150.0), False)],
+)
+def test_points_on_the_image_edge_are_in_and_beyond_it_out(
+    xy: tuple[float, float], ok: bool
+) -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_xy=xy, place_node=2)
+    rig.tick()
+    assert (rig.get(K.CURRENT_ACTION) is not None) is ok
+
+
+@pytest.mark.parametrize(
+    ("xy", "ok"), [((199.0, 149.0), True), ((150.0, 10.0), True), ((10.0, 160.0), False)]
+)
+def test_without_a_skeleton_points_are_bounded_by_the_camera_image(
+    xy: tuple[float, float], ok: bool
+) -> None:
+    rig = _rig(WaitForNewPlan(channel=None, clock=lambda: 0.0), skeleton=None)  # camera 200x150
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_xy=xy, place_xy=(5.0, 5.0))
+    rig.tick()
+    assert (rig.get(K.CURRENT_ACTION) is not None) is ok
+
+
+def test_action_from_decision_bounds_points_by_the_skeletons_image() -> None:
+    from behaviours.operator_waits import action_from_decision
+    from skeleton.errors import InputError
+
+    d = Decision(A.DEFINE_ACTION, 3, pick_xy=(250.0, 10.0), place_node=2)
+    with pytest.raises(InputError, match="outside the 200x150 image"):
+        action_from_decision(
+            d, small_skeleton(), step=0, source="operator", default_lift_height_m=0.1
+        )
+    with pytest.raises(InputError, match="pick_node 3 is not a skeleton node \\(there are 3\\)"):
+        action_from_decision(
+            Decision(A.DEFINE_ACTION, 4, pick_node=3, place_node=2),
+            small_skeleton(),
+            step=0,
+            source="operator",
+            default_lift_height_m=0.1,
+        )
+    with pytest.raises(InputError, match="\\(there are 0\\)"):
+        action_from_decision(
+            Decision(A.DEFINE_ACTION, 5, pick_node=0, place_node=2),
+            None,
+            step=0,
+            source="operator",
+            default_lift_height_m=0.1,
+        )
+    action = action_from_decision(
+        Decision(A.DEFINE_ACTION, 6, pick_node=1, place_node=2),
+        small_skeleton(),
+        step=2,
+        source="operator",
+        default_lift_height_m=0.1,
+    )
+    assert (action.step, action.confidence, action.lift_height_m) == (2, 1.0, 0.1)
+
+
+def test_a_step_beyond_the_plan_defaults_to_the_default_lift_height(new_plan_rig: Rig) -> None:
+    from plans.plan import DEFAULT_LIFT_HEIGHT_M
+
+    rig = new_plan_rig
+    for _ in range(len(LIFTS_M) + 1):
+        rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+        rig.send(A.ADD_ACTION_TO_PLAN)
+    rig.tick()
+    actions = rig.get(K.NEW_PLAN_ACTIONS)
+    assert isinstance(actions, list) and actions[-1].lift_height_m == DEFAULT_LIFT_HEIGHT_M
+
+
+def test_representation_verdicts() -> None:
+    accept = _rig(WaitForRepresentation(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    accept.tick()
+    accept.send(A.ACCEPT_REPRESENTATION)
+    assert accept.tick() == Status.SUCCESS and accept.get(K.REPRESENTATION_ACCEPTED) is True
+    assert accept.wait.feedback_message == "representation accepted"
+    reject = _rig(WaitForRepresentation(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    reject.tick()
+    reject.send(A.REJECT_REPRESENTATION)
+    assert reject.tick() == Status.SUCCESS and reject.get(K.REPRESENTATION_ACCEPTED) is False
+    assert reject.wait.feedback_message == "representation rejected"
+    none = _rig(WaitForRepresentation(channel=None, clock=lambda: 0.0), skeleton=None)
+    py_trees.blackboard.Blackboard.set(K.SKELETON_ERROR, "")
+    assert none.tick() == Status.SUCCESS and none.get(K.REPRESENTATION_ACCEPTED) is False
+    assert none.wait.feedback_message == "rejected: no skeleton (extraction failed)"
+    assert not any(isinstance(u, PromptUpdate) for u in none.shown)
+
+
+@pytest.mark.parametrize(
+    ("kind", "accepted", "verdict"),
+    [
+        (A.SEND_ACTION_TO_ROBOT, True, "proposal accepted"),
+        (A.RESET_ACTION, False, "proposal rejected"),
+    ],
+)
+def test_proposal_verdicts(
+    proposal_rig: Rig, kind: DecisionKind, accepted: bool, verdict: str
+) -> None:
+    proposal_rig.send(kind)
+    assert proposal_rig.tick() == Status.SUCCESS
+    assert proposal_rig.get(K.PROPOSAL_ACCEPTED) is accepted
+    assert proposal_rig.wait.feedback_message == verdict
+    assert proposal_rig.wait.decisions_handled == 1
+
+
+def test_no_proposal_rejects_at_once_without_a_prompt() -> None:
+    rig = _rig(WaitForProposalDecision(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    py_trees.blackboard.Blackboard.set(K.CURRENT_ACTION, None)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.get(K.PROPOSAL_ACCEPTED) is False
+    assert rig.wait.feedback_message == "rejected: the robot has no proposal for this step"
+    assert rig.shown == []
+
+
+def test_the_new_plan_prompt_says_how_to_work_without_a_skeleton() -> None:
+    rig = _rig(WaitForNewPlan(channel=None, clock=lambda: 0.0), skeleton=None)
+    py_trees.blackboard.Blackboard.set(K.SKELETON_ERROR, "")
+    rig.tick()
+    assert rig.prompt.message.startswith("no skeleton (extraction failed): define each action")
+    assert rig.prompt.garment_index == 3 and rig.prompt.waiting_for.value == "new_plan"
