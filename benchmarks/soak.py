@@ -14,7 +14,8 @@ garments (least squares over the samples after the first 10 %, past the start-up
 
 Linux only (``/proc``). Run:
 
-    .venv/bin/python benchmarks/soak.py [--garments 500] [--seeds 0 1 2] [--out DIR]
+    .venv/bin/python benchmarks/soak.py [--garments 500] [--seeds 0 1 2] [--out DIR] \
+        [-- RUN_ARGS, e.g. --no-record]
 """
 
 from __future__ import annotations
@@ -83,11 +84,13 @@ def _finished(out: Path) -> int:
         return 0
 
 
-def soak(seed: int, garments: int, out: Path, *, every_s: float) -> Soak:
+def soak(
+    seed: int, garments: int, out: Path, *, every_s: float, extra: list[str] | None = None
+) -> Soak:
     argv = [sys.executable, "-m", "trees.cli", "run", "--class", "short_sleeve_top"]
     argv += ["--plan", str(PLAN), "--garments", str(garments), "--repeats", "1"]
     argv += ["--operator", "noisy", "--backend", "dry-run", "--seed", str(seed)]
-    argv += ["--out", str(out)]
+    argv += ["--out", str(out), *(extra or [])]
     result = Soak(seed, garments)
     started = time.monotonic()
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -111,9 +114,15 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--every", type=float, default=0.5, help="sampling period [s]")
     ap.add_argument("--out", type=Path, default=None, help="keep the runs here")
+    ap.add_argument(
+        "run_args", nargs="*", help="more `foldtree run` arguments after --, e.g. -- --no-record"
+    )
     args = ap.parse_args(argv)
     root = args.out or Path(tempfile.mkdtemp(prefix="foldtree_soak_"))
-    print(f"soak: {args.garments} garments per seed, noisy operator, dry run, {PLAN.name}")
+    print(
+        f"soak: {args.garments} garments per seed, noisy operator, dry run, {PLAN.name} "
+        f"{' '.join(args.run_args)}"
+    )
     head = (
         f"{'seed':>4} {'exit':>4} {'status':<10} {'wall [s]':>9} {'garm/min':>8} "
         f"{'peak [MB]':>9} {'@10% [MB]':>9} {'end [MB]':>9} {'MB/100 garm':>11}"
@@ -121,7 +130,7 @@ def main(argv: list[str]) -> int:
     print(head)
     results = []
     for seed in args.seeds:
-        r = soak(seed, args.garments, root / f"seed{seed}", every_s=args.every)
+        r = soak(seed, args.garments, root / f"seed{seed}", every_s=args.every, extra=args.run_args)
         results.append(r)
         print(
             f"{r.seed:>4} {r.code!s:>4} {r.status:<10} {r.wall_s:>9.0f} "

@@ -171,7 +171,7 @@ class RunWatch:
             self._log.add_context("decision", decision.to_json_dict())
 
     def on_garment_done(self, outcome: GarmentOutcome) -> None:
-        self._outcomes.append(outcome)
+        self._outcomes.append(outcome.without_images())  # the tally needs the counts only
         doc = tally_doc(self._outcomes, total=self._total)
         if self.app is not None:
             self.app.set_tally(doc)

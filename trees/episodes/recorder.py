@@ -54,6 +54,15 @@ EPISODES_DIR = "episodes"
 
 #: How often the writer thread takes the queued events [s] (see the module docstring).
 DRAIN_PERIOD_S = 0.25
+#: The most telemetry events queued before the backend's thread waits for the writer: a dry
+#: run (or a simulation on a loaded machine) reports faster than the writer encodes, and an
+#: unbounded queue grew by ~1,200 events (camera frames among them) per garment, to 5 GB in a
+#: 500-garment run. The wait falls on the backend's thread (a worker), never on the tree's
+#: tick; it ends when the writer has taken half the queue, when the recorder closes, or when
+#: the writer is gone. A few seconds of telemetry at the control rate.
+MAX_QUEUED_EVENTS = 2_000
+#: How often a waiting backend thread looks again whether the writer is still there [s].
+_RECHECK_S = 1.0
 
 
 def episode_path(out_dir: Path, garment_index: int) -> Path:
@@ -107,6 +116,9 @@ class EpisodeRecorder:
         self._sinks = list(sinks)
         self._own_images = telemetry is None
         self._queue: collections.deque[tuple[str, float, Any]] = collections.deque()
+        self._room = threading.Condition()  # the writer took events: waiting telemetry may go on
+        self._waiting = 0  # backend threads waiting for room (guarded by ``_room``)
+        self.peak_queued = 0  # the most telemetry events the queue held
         self._closing = threading.Event()
         self._current: int | None = None  # garment of the open episode (tick thread's view)
         self._finished: set[int] = set()
@@ -128,7 +140,34 @@ class EpisodeRecorder:
         self._queue.append((kind, self._clock() if stamp_s is None else stamp_s, payload))
 
     def _on_telemetry(self, event: TelemetryEvent) -> None:
+        """A backend thread's event: queued once the writer has room (see
+        :data:`MAX_QUEUED_EVENTS`)."""
+        if len(self._queue) >= MAX_QUEUED_EVENTS:
+            with self._room:
+                self._waiting += 1
+                try:
+                    while not self._room.wait_for(self._has_room, timeout=_RECHECK_S):
+                        pass
+                finally:
+                    self._waiting -= 1
         self._queue.append(("telemetry", event.stamp_s, event))
+        self.peak_queued = max(self.peak_queued, len(self._queue))
+
+    @property
+    def backends_waiting(self) -> int:
+        """How many backend threads wait for the writer to make room now."""
+        return self._waiting
+
+    def _has_room(self) -> bool:
+        return (
+            len(self._queue) < MAX_QUEUED_EVENTS // 2
+            or self._closing.is_set()
+            or not self._thread.is_alive()
+        )
+
+    def _wake_waiting(self) -> None:
+        with self._room:
+            self._room.notify_all()
 
     def on_update(self, update: OperatorUpdate) -> None:
         """The tree published ``update`` (tree thread)."""
@@ -172,6 +211,7 @@ class EpisodeRecorder:
                 self._current = None
                 self._put("end", None)
             self._closing.set()
+            self._wake_waiting()
             self._thread.join(timeout_s)
             if self._thread.is_alive():
                 _log.error("the episode recorder did not finish writing within %.0f s", timeout_s)
@@ -179,12 +219,17 @@ class EpisodeRecorder:
 
     # -- the writer thread ---------------------------------------------------------------------
     def _drain(self) -> None:
-        while True:
-            closing = self._closing.wait(DRAIN_PERIOD_S)
-            while self._queue:
-                self._write(*self._queue.popleft())
-            if closing:
-                return
+        try:
+            while True:
+                closing = self._closing.wait(DRAIN_PERIOD_S)
+                while self._queue:
+                    self._write(*self._queue.popleft())
+                    if self._waiting and len(self._queue) < MAX_QUEUED_EVENTS // 2:
+                        self._wake_waiting()
+                if closing:
+                    return
+        finally:
+            self._wake_waiting()  # nobody waits on a writer that is gone
 
     def _write(self, kind: str, stamp_s: float, payload: Any) -> None:
         try:
