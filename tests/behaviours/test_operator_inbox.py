@@ -150,3 +150,25 @@ def test_halt_accepts_a_brake_timeout_below_a_second() -> None:
 def test_halt_needs_a_positive_brake_timeout(timeout_s: float) -> None:
     with pytest.raises(FoldtreeError, match=r"^brake_timeout_s must be > 0 s, got -?\d"):
         HaltRobot(channel=None, brake_timeout_s=timeout_s)
+
+
+def test_default_names_are_the_ones_docs_tree_md_and_break_at_use() -> None:
+    # `--break-at NAME` and the viewer address nodes by these names
+    assert OperatorInbox(channel=None).name == "Operator inbox"
+    assert HaltRobot(channel=None).name == "Halt robot"
+
+
+def test_halt_waits_30_s_by_default_as_docs_tree_md_says(caplog: pytest.LogCaptureFixture) -> None:
+    now = [T0]
+    halt = HaltRobot(channel=None, clock=lambda: now[0])
+    bb.set(K.MOTION_FUTURE, concurrent.futures.Future())  # never done
+    halt.tick_once()
+    now[0] = T0 + 30.0
+    halt.tick_once()
+    assert halt.status == Status.RUNNING
+    now[0] = T0 + 30.01
+    with caplog.at_level(logging.ERROR, logger="behaviours.operator_inbox"):
+        halt.tick_once()
+    assert halt.status == Status.SUCCESS
+    assert "did not report rest within 30 s" in bb.get(K.HALT_FAILURE)
+    assert [r.getMessage() for r in caplog.records] == [bb.get(K.HALT_FAILURE)]

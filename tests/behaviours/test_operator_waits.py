@@ -24,7 +24,14 @@ from behaviours.operator_waits import (
     WaitForRepresentation,
 )
 from behaviours.workflow_state import ShownAction
-from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate, ProposalUpdate
+from plans.dialogue import (
+    Decision,
+    DecisionKind,
+    OperatorUpdate,
+    PromptUpdate,
+    ProposalUpdate,
+    SkeletonUpdate,
+)
 from skeleton.graph import SkeletonGraph
 from tests.behaviours.graphs import small_skeleton
 
@@ -555,3 +562,74 @@ def test_the_new_plan_prompt_says_how_to_work_without_a_skeleton() -> None:
     rig.tick()
     assert rig.prompt.message.startswith("no skeleton (extraction failed): define each action")
     assert rig.prompt.garment_index == 3 and rig.prompt.waiting_for.value == "new_plan"
+
+
+def test_set_lift_needs_both_an_action_shown_and_a_height() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    no_action = rig.send(A.SET_LIFT_HEIGHT, lift_height_m=0.2)  # nothing defined yet
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1] == (
+        no_action,
+        f"set_lift_height seq {no_action.seq} set_lift_height (seq {no_action.seq}) needs an "
+        "action shown and lift_height_m",
+    )
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    no_height = rig.send(A.SET_LIFT_HEIGHT)
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1][0] == no_height and "needs an action shown" in rig.refused[-1][1]
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.lift_height_m == LIFTS_M[0]
+
+
+def test_set_lift_out_of_range_on_a_proposal_is_refused_naming_the_decision(
+    proposal_rig: Rig,
+) -> None:
+    rig = proposal_rig
+    bad = rig.send(A.SET_LIFT_HEIGHT, lift_height_m=0.9)
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1][0] == bad
+    assert (
+        f"set_lift_height (seq {bad.seq}): lift_height_m 0.9 is not in (0, 0.5] m"
+        in (rig.refused[-1][1])
+    )
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.lift_height_m == 0.1  # unchanged
+
+
+def test_move_node_without_a_skeleton_is_refused_saying_so() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=None)
+    assert rig.tick() == Status.RUNNING
+    move = rig.send(A.MOVE_NODE, node_id=0, xy=(1.0, 1.0))
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1] == (
+        move,
+        f"move_node seq {move.seq} there is no skeleton to move a node of",
+    )
+
+
+def test_move_node_shows_the_moved_skeleton_for_the_current_garment() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.MOVE_NODE, node_id=1, xy=(50.0, 95.0))
+    assert rig.tick() == Status.RUNNING
+    (update,) = [u for u in rig.shown if isinstance(u, SkeletonUpdate)]
+    assert update.garment_index == 3
+    assert update.skeleton is rig.get(K.SKELETON)
+    assert update.skeleton.node(1).xy == (50.0, 95.0)
+
+
+def test_operator_action_and_new_plan_verdicts(new_plan_rig: Rig) -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    rig.tick()
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.SEND_ACTION_TO_ROBOT)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.wait.feedback_message == "operator action sent to the robot"
+    plan = new_plan_rig
+    for _ in range(2):
+        plan.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+        plan.send(A.ADD_ACTION_TO_PLAN)
+    plan.send(A.SAVE_PLAN)
+    assert plan.tick() == Status.SUCCESS
+    assert plan.wait.feedback_message == "new plan saved with 2 action(s)"
