@@ -21,19 +21,10 @@ from plans.proposal import (
 from skeleton.garment_classes import GarmentClass
 from tests.plans.plan_testdata import SHIRT_EDGES, SHIRT_NODES, UVNode, make_skeleton, shirt
 
-WEIGHTS = (
-    "w_position",
-    "w_part",
-    "w_kind",
-    "w_degree",
-    "w_structure",
-    "max_distance_uv",
-    "max_cost",
-    "margin_scale",
-)
+WEIGHTS = "w_position w_part w_kind w_degree w_structure max_distance_uv max_cost margin_scale"
 
 
-@pytest.mark.parametrize("name", WEIGHTS)
+@pytest.mark.parametrize("name", WEIGHTS.split())
 @pytest.mark.parametrize("value", [-0.01, math.inf, math.nan])
 def test_every_weight_must_be_finite_and_non_negative(name: str, value: float) -> None:
     with pytest.raises(ValueError, match=rf"^MatchOptions\.{name} = .* must be finite and >= 0$"):
