@@ -104,5 +104,17 @@ class CdrWriter:
         self.time(stamp_ns)
         self.string(frame_id)
 
+    @property
+    def size(self) -> int:
+        """Bytes written so far, the encapsulation header included (template offsets)."""
+        return len(self._buf)
+
     def getvalue(self) -> bytes:
         return bytes(self._buf)
+
+
+def put_time(buf: bytearray, offset: int, stamp_ns: int) -> None:
+    """Overwrite the ``builtin_interfaces/Time`` at ``offset`` of an encoded message (a
+    template's stamp: its layout does not depend on the value)."""
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    struct.pack_into("<iI", buf, offset, sec, nanosec)

@@ -70,6 +70,8 @@ class RunEncoder:
         self.joint_names: tuple[str, ...] = (*ARM_JOINT_ORDER, *others, *fingers)
         self._fingers = tuple(fingers)
         self._n_other = len(others)
+        self._joint_state_msg = msg.JointStateTemplate(self.joint_names)
+        self._tf_msg: msg.TfTemplate | None = None  # its frames are known at the first /tf
         self._tf_period_ns = to_ns(1.0 / options.tf_rate_hz)
         self._next_tf_ns = -(2**62)
         self.last_state: JointStateSample | None = None
@@ -135,7 +137,7 @@ class RunEncoder:
         positions = np.concatenate([sample.positions_rad, extra])
         velocities = np.concatenate([sample.velocities_rad_s, np.zeros(extra.size)])
         out: list[Message] = [
-            (T.JOINT_STATES, stamp, msg.joint_state(stamp, self.joint_names, positions, velocities))
+            (T.JOINT_STATES, stamp, self._joint_state_msg.encode(stamp, positions, velocities))
         ]
         if stamp >= self._next_tf_ns:
             behind = stamp - self._next_tf_ns > self._tf_period_ns
@@ -145,8 +147,14 @@ class RunEncoder:
             moving = self._frames.moving_transforms(
                 dict(zip(self.joint_names, positions.tolist(), strict=True))
             )
-            out.append((T.TF, stamp, msg.tf_message(stamp, [_tf(m) for m in moving])))
+            out.append((T.TF, stamp, self._tf(stamp, moving)))
         return out
+
+    def _tf(self, stamp: int, moving: Sequence[LinkTransform]) -> bytes:
+        frames = [(m.parent, m.child) for m in moving]
+        if self._tf_msg is None or list(self._tf_msg.frames) != frames:
+            self._tf_msg = msg.TfTemplate(frames)
+        return self._tf_msg.encode(stamp, [(*m.t, *m.q) for m in moving])
 
     def _trajectory(self, event: TrajectoryStarted, stamp: int) -> list[Message]:
         """The planned motion, and what ``JointTrajectory`` has no field for: the arm, what

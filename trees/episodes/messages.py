@@ -8,12 +8,13 @@ the ``mcap_ros2`` decoder against those definitions.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from trees.episodes.cdr import CdrWriter
+from trees.episodes.cdr import CdrWriter, put_time
 
 RGBA = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
@@ -34,13 +35,43 @@ def joint_state(
     stamp_ns: int, names: Sequence[str], positions: np.ndarray, velocities: np.ndarray
 ) -> bytes:
     """``sensor_msgs/JointState`` (no efforts)."""
-    w = CdrWriter()
-    w.header(stamp_ns, "")
-    w.strings(names)
-    w.f64_seq(positions)
-    w.f64_seq(velocities)
-    w.f64_seq(())
-    return w.getvalue()
+    return JointStateTemplate(names).encode(stamp_ns, positions, velocities)
+
+
+class JointStateTemplate:
+    """``sensor_msgs/JointState`` of fixed joint names, encoded by filling a template.
+
+    Why: the run records joint states at the control rate, and encoding the 16 names anew for
+    every sample cost the writer thread more than everything else it records. With the names
+    and the frame fixed, every field keeps its offset: only the stamp and the two arrays change.
+    """
+
+    def __init__(self, names: Sequence[str], frame_id: str = "") -> None:
+        self.names = tuple(names)
+        n = len(self.names)
+        w = CdrWriter()
+        w.header(0, frame_id)
+        w.strings(self.names)
+        w.f64_seq(np.zeros(n))
+        self._positions_at = w.size - 8 * n
+        w.f64_seq(np.zeros(n))
+        self._velocities_at = w.size - 8 * n
+        w.f64_seq(())
+        self._template = w.getvalue()
+        self._n = n
+
+    def encode(self, stamp_ns: int, positions: np.ndarray, velocities: np.ndarray) -> bytes:
+        buf = bytearray(self._template)
+        put_time(buf, 4, stamp_ns)
+        self._put(buf, self._positions_at, positions, "positions")
+        self._put(buf, self._velocities_at, velocities, "velocities")
+        return bytes(buf)
+
+    def _put(self, buf: bytearray, offset: int, values: np.ndarray, what: str) -> None:
+        array = np.ascontiguousarray(values, dtype="<f8").reshape(-1)
+        if array.size != self._n:
+            raise ValueError(f"a JointState of {self._n} joints got {array.size} {what}")
+        buf[offset : offset + 8 * self._n] = array.tobytes()
 
 
 def compressed_image(stamp_ns: int, frame_id: str, data: bytes, fmt: str = "jpeg") -> bytes:
@@ -111,14 +142,41 @@ class Transform:
 
 def tf_message(stamp_ns: int, transforms: Sequence[Transform]) -> bytes:
     """``tf2_msgs/TFMessage``."""
-    w = CdrWriter()
-    w.u32(len(transforms))
-    for tr in transforms:
-        w.header(stamp_ns, tr.parent)
-        w.string(tr.child)
-        w.f64s(*tr.t)
-        w.f64s(*tr.q)
-    return w.getvalue()
+    template = TfTemplate([(tr.parent, tr.child) for tr in transforms])
+    return template.encode(stamp_ns, [(*tr.t, *tr.q) for tr in transforms])
+
+
+class TfTemplate:
+    """``tf2_msgs/TFMessage`` of a fixed list of (parent, child) frames, encoded by filling
+    a template (the reason is :class:`JointStateTemplate`'s: ``/tf`` goes at 30 Hz with 19
+    frames, each with two frame names)."""
+
+    def __init__(self, frames: Sequence[tuple[str, str]]) -> None:
+        self.frames = tuple(frames)
+        w = CdrWriter()
+        w.u32(len(self.frames))
+        self._slots: list[tuple[int, int]] = []  # (stamp offset, translation offset)
+        for parent, child in self.frames:
+            w.u32(0)  # aligns the stamp to 4, as the header would
+            stamp_at = w.size - 4
+            w.u32(0)
+            w.string(parent)
+            w.string(child)
+            w.f64s(0.0, 0.0, 0.0)
+            t_at = w.size - 24
+            w.f64s(0.0, 0.0, 0.0, 1.0)
+            self._slots.append((stamp_at, t_at))
+        self._template = w.getvalue()
+
+    def encode(self, stamp_ns: int, poses: Sequence[Sequence[float]]) -> bytes:
+        """``poses``: per frame, ``(tx, ty, tz, qx, qy, qz, qw)`` [m, unit quaternion]."""
+        if len(poses) != len(self._slots):
+            raise ValueError(f"a TFMessage of {len(self._slots)} frames got {len(poses)} poses")
+        buf = bytearray(self._template)
+        for (stamp_at, t_at), pose in zip(self._slots, poses, strict=True):
+            put_time(buf, stamp_at, stamp_ns)
+            struct.pack_into("<7d", buf, t_at, *pose)
+        return bytes(buf)
 
 
 @dataclass(frozen=True)
