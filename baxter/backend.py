@@ -270,6 +270,11 @@ class Telemetry:
         self.camera_scale = float(scale)
         self._next_frame_s = -math.inf
 
+    @property
+    def streaming(self) -> bool:
+        """Whether someone listens and stream frames are asked for."""
+        return self._camera_period_s is not None and bool(self._observers)
+
     def camera_frame_due(self, stamp_s: float) -> bool:
         """Whether a stream frame is due at ``stamp_s`` (then the next one is one period on)."""
         period = self._camera_period_s

@@ -434,6 +434,8 @@ class Cloth:
         self.p_world_rest = (T[:3, :3] @ xyz.T).T + T[:3, 3]
         lo, hi = mesh.vertices_m.min(axis=0), mesh.vertices_m.max(axis=0)
         self.uv = (mesh.vertices_m - lo) / np.maximum(hi - lo, 1e-9)
+        self.rgba = rgba
+        self.texture_rgb = texture_rgb
         self.body_id = self._load(self.p_world_rest)
         p.changeVisualShape(
             self.body_id,
@@ -540,6 +542,20 @@ class Cloth:
             self.body_id, -1, flags=self._p.MESH_DATA_SIMULATION_MESH, physicsClientId=self._cid
         )
         return np.asarray(pos, dtype=float).reshape(-1, 3)
+
+    def node_positions(self) -> np.ndarray:
+        """(M, 3) PyBullet's simulation nodes [m], in PyBullet's order (not :attr:`mesh`'s):
+        what :meth:`set_node_positions` of the same cloth in another client takes."""
+        return self._raw_nodes()
+
+    def set_node_positions(self, nodes: np.ndarray) -> None:
+        """Move every node to ``nodes`` (:meth:`node_positions`), for a copy of the cloth that
+        is rendered and never stepped."""
+        self._p.resetMeshData(
+            self.body_id,
+            vertices=np.asarray(nodes, dtype=float).tolist(),
+            physicsClientId=self._cid,
+        )
 
     # -- state ----------------------------------------------------------------------------------
 

@@ -254,7 +254,7 @@ class PyBulletBackend:
         self.last_brake: JointTrajectory | None = None
         self.grasped_vertices = 0
         #: what the workcell reports (joint states, trajectories, grippers, frames, truth)
-        self.reporter = SimReporter(self.scene)
+        self.reporter = SimReporter(self.scene, cloth=lambda: self.cloth)
         self._grasp_failure = ""
         self._lock = threading.RLock()
 
@@ -277,6 +277,7 @@ class PyBulletBackend:
 
     def close(self) -> None:
         with self._lock:
+            self.reporter.close()
             self.scene.close()
 
     def joint_state(self) -> dict[str, float]:
@@ -546,6 +547,7 @@ class PyBulletBackend:
                 if ahead_s > 0:
                     stop.wait(ahead_s)  # wakes at once when the operator stops
             if stop.is_set():
+                self.reporter.motion_done()
                 return (k - 1) * dt
             q, v, _ = traj.state_at(t)
             self.scene.set_arm_state(arm, q, v)
@@ -561,6 +563,7 @@ class PyBulletBackend:
             if phase != last_phase or k % 12 == 0 or k == n_steps:
                 progress(phase, t / duration)
                 last_phase = phase
+        self.reporter.motion_done()
         return None
 
     def _brake(

@@ -208,6 +208,7 @@ class SimScene:
             from baxter.model import DEFAULT_URDF_PATH
 
             urdf_path = str(DEFAULT_URDF_PATH)
+        self.urdf_path = urdf_path
         try:
             self.robot_id = p.loadURDF(
                 urdf_path, basePosition=[0, 0, 0], useFixedBase=True, physicsClientId=cid
@@ -369,6 +370,30 @@ class SimScene:
             self.table_id, -1, rgbaColor=list(rgba), physicsClientId=self.client_id
         )
         self.table_rgba = rgba
+
+    def robot_joint_positions(self) -> list[float]:
+        """Every joint's position of the robot [rad or m], by PyBullet joint index (arms,
+        grippers, head): the pose a copy of the scene needs to look the same."""
+        p, cid, robot = self._p, self.client_id, self.robot_id
+        n = p.getNumJoints(robot, physicsClientId=cid)
+        return [float(s[0]) for s in p.getJointStates(robot, range(n), physicsClientId=cid)]
+
+    def pose_robot(self, joint_positions: list[float]) -> None:
+        """Put every joint at ``joint_positions`` (:meth:`robot_joint_positions`), at rest;
+        for a copy of a scene that is rendered, never stepped."""
+        p, cid, robot = self._p, self.client_id, self.robot_id
+        for j, q in enumerate(joint_positions):
+            p.resetJointState(robot, j, q, 0.0, physicsClientId=cid)
+
+    def sync_soft_body_visuals(self) -> None:
+        """Make the renderer show soft-body nodes moved by ``resetMeshData``, which it takes
+        only from a physics step: one step of 1 us without gravity (the nodes move < 1 um).
+        Only for a copy of a scene that is rendered, never simulated (it changes the time
+        step and gravity for good)."""
+        p, cid = self._p, self.client_id
+        p.setGravity(0, 0, 0, physicsClientId=cid)
+        p.setPhysicsEngineParameter(fixedTimeStep=1e-6, physicsClientId=cid)
+        p.stepSimulation(physicsClientId=cid)
 
     def remove_body(self, body_id: int) -> None:
         self._p.removeBody(body_id, physicsClientId=self.client_id)

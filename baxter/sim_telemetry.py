@@ -10,6 +10,8 @@ The clock is the simulation's: ``SimScene.sim_time_s`` [s], advanced by every ph
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -24,11 +26,15 @@ from baxter.backend import (
     Telemetry,
     TrajectoryStarted,
 )
+from baxter.sim_scene import SimulationError
+from baxter.stream_mirror import StreamMirror
 
 if TYPE_CHECKING:
     from baxter.cloth import Cloth
     from baxter.joint_trajectory import JointTrajectory
     from baxter.sim_scene import SimScene
+
+_log = logging.getLogger(__name__)
 
 
 def trajectory_kind(trajectory: JointTrajectory) -> str:
@@ -40,12 +46,26 @@ def trajectory_kind(trajectory: JointTrajectory) -> str:
 
 
 class SimReporter:
-    """The telemetry of one simulated workcell (see the module docstring)."""
+    """The telemetry of one simulated workcell (see the module docstring).
 
-    def __init__(self, scene: SimScene) -> None:
+    ``cloth`` returns the garment on the table (for the stream renderer's copy of it);
+    ``mirror_frames``: render the stream frames in a :class:`~baxter.stream_mirror.StreamMirror`
+    process (else on the simulation's thread, as also when that process fails).
+    """
+
+    def __init__(
+        self,
+        scene: SimScene,
+        *,
+        cloth: Callable[[], Cloth | None] = lambda: None,
+        mirror_frames: bool = True,
+    ) -> None:
         self._scene = scene
+        self._cloth = cloth
         self.telemetry = Telemetry(lambda: scene.sim_time_s, simulated=True)
         self._closed = {"left": 0.0, "right": 0.0}
+        self._use_mirror = mirror_frames
+        self._mirror: StreamMirror | None = None
 
     def _joint_state(self, arm: Arm | None = None, v: np.ndarray | None = None) -> None:
         scene = self._scene
@@ -82,8 +102,66 @@ class SimReporter:
             cam = self._scene.camera
             k = telemetry.camera_scale
             size = (max(16, round(cam.width * k)), max(16, round(cam.height * k)))
-            image = self._scene.render(size_px=size if k < 1 else None)
-            telemetry.emit(CameraFrame(now, image, "stream"))
+            if not self._frame_by_mirror(now, size if k < 1 else None):
+                image = self._scene.render(size_px=size if k < 1 else None)
+                telemetry.emit(CameraFrame(now, image, "stream"))
+        self._mirrored_frames(wait=False)
+
+    @property
+    def mirror(self) -> StreamMirror | None:
+        """The stream renderer process, while one runs."""
+        return self._mirror
+
+    def motion_done(self) -> None:
+        """A motion ended (or stopped): its last stream frames are reported before anything
+        that follows it."""
+        self._mirrored_frames(wait=True)
+
+    def close(self) -> None:
+        """End the stream renderer process, if one runs."""
+        if self._mirror is not None:
+            self._mirror.close()
+            self._mirror = None
+
+    def _start_mirror(self) -> None:
+        if self._use_mirror and self._mirror is None and self.telemetry.streaming:
+            scene = self._scene
+            try:
+                self._mirror = StreamMirror(scene.config, urdf_path=scene.urdf_path)
+            except SimulationError as exc:
+                self._give_up_mirror(exc)
+
+    def _frame_by_mirror(self, now: float, size: tuple[int, int] | None) -> bool:
+        """Ask the renderer process for the frame of this instant; False: render it here."""
+        self._start_mirror()
+        mirror = self._mirror
+        if mirror is None:
+            return False
+        scene, cloth = self._scene, self._cloth()
+        try:
+            mirror.show(cloth, scene.table_rgba)
+            nodes = None if cloth is None else cloth.node_positions()
+            mirror.request(now, scene.robot_joint_positions(), nodes, size)
+        except SimulationError as exc:
+            self._give_up_mirror(exc)
+            return False
+        return True
+
+    def _mirrored_frames(self, *, wait: bool) -> None:
+        if self._mirror is None:
+            return
+        try:
+            frames = self._mirror.collect(wait=wait)
+        except SimulationError as exc:
+            self._give_up_mirror(exc)
+            return
+        for stamp_s, image in frames:
+            self.telemetry.emit(CameraFrame(stamp_s, image, "stream"))
+
+    def _give_up_mirror(self, exc: SimulationError) -> None:
+        _log.warning("%s; rendering the stream frames in the simulation from now on", exc)
+        self._use_mirror = False
+        self.close()
 
     def gripper(
         self, arm: Arm, *, closed: bool, grasped_vertices: int | None, p_world_tip: np.ndarray
@@ -106,6 +184,8 @@ class SimReporter:
         """The workflow captured ``image``: the joints, the image and the cloth's ground truth."""
         if not self.telemetry.active:
             return
+        self._mirrored_frames(wait=True)
+        self._start_mirror()  # before the first motion, so that it is ready for its frames
         now = self._scene.sim_time_s
         self._joint_state()
         self.telemetry.emit(CameraFrame(now, image, "capture"))

@@ -2,8 +2,11 @@
 
 Goal (issue 14): with recording within 10 % of without. The same PyBullet run (one
 garment, the 2-step plan, the oracle operator) is timed with and without recording,
-alternating, in one process, so the ratio compares like with like; the bytes per episode and
-the messages per second of the clock are printed too.
+alternating, in one process, so the ratio compares like with like; the bytes per episode are
+printed too. Besides the wall time, the CPU time of this process and of its children (the
+stream renderer, :mod:`baxter.stream_mirror`) is printed: on a loaded machine the wall time
+says more about the other programs than about recording, and the CPU times show where the
+work went (the renderer's runs on the other core of an idle machine).
 
     .venv/bin/python benchmarks/recording.py [--pairs N] [--backend pybullet|dry-run]
 """
@@ -12,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import resource
 import statistics
 import sys
 import tempfile
@@ -31,10 +35,17 @@ from trees.run_options import RunOptions  # noqa: E402
 PLAN = Path(__file__).resolve().parents[1] / "plans" / "short_sleeve_top_2step.json"
 
 
-def one(backend: str, *, record: bool, seed: int) -> tuple[float, list[int], float]:
-    """Wall time [s], the episode sizes [bytes] and the recorded span [s] of one run."""
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def one(backend: str, *, record: bool, seed: int) -> tuple[float, list[int], float, float]:
+    """Wall time [s], the episode sizes [bytes], this process's CPU time [s] and its
+    children's [s] of one run."""
     with tempfile.TemporaryDirectory() as tmp:
         started = time.monotonic()
+        cpu, children = time.process_time(), _children_cpu_s()
         summary = run_main_job(
             RunOptions(
                 garment_class=GarmentClass.SHORT_SLEEVE_TOP,
@@ -49,10 +60,11 @@ def one(backend: str, *, record: bool, seed: int) -> tuple[float, list[int], flo
             err=io.StringIO(),
         )
         wall = time.monotonic() - started
+        cpu, children = time.process_time() - cpu, _children_cpu_s() - children
         if summary.status != "completed":
             raise SystemExit(f"run {summary.status}: {summary.message}")
         sizes = [p.stat().st_size for p in sorted((Path(tmp) / "episodes").glob("*.mcap"))]
-        return wall, sizes, summary.outcomes[0].duration_s
+        return wall, sizes, cpu, children
 
 
 def main() -> None:
@@ -61,22 +73,25 @@ def main() -> None:
     parser.add_argument("--backend", default="pybullet", choices=("pybullet", "dry-run"))
     args = parser.parse_args()
     one(args.backend, record=True, seed=99)  # warm-up: imports, kernels, first render
-    on: list[float] = []
-    off: list[float] = []
+    ratios: list[tuple[float, float]] = []
     sizes: list[int] = []
     for i in range(args.pairs):
-        w_off, _, _ = one(args.backend, record=False, seed=i)
-        w_on, s, _ = one(args.backend, record=True, seed=i)
-        off.append(w_off)
-        on.append(w_on)
+        w_off, _, c_off, _ = one(args.backend, record=False, seed=i)
+        w_on, s, c_on, c_child = one(args.backend, record=True, seed=i)
+        ratios.append((w_on / w_off, c_on / c_off))
         sizes += s
-        print(f"pair {i}: without {w_off:.2f} s, with {w_on:.2f} s, ratio {w_on / w_off:.3f}")
-    ratio = statistics.median(a / b for a, b in zip(on, off, strict=True))
+        print(
+            f"pair {i}: wall without {w_off:.2f} s, with {w_on:.2f} s (ratio {w_on / w_off:.3f}); "
+            f"CPU without {c_off:.2f} s, with {c_on:.2f} s (ratio {c_on / c_off:.3f}) "
+            f"+ {c_child:.2f} s in the stream renderer"
+        )
+    wall_ratio = statistics.median(r[0] for r in ratios)
+    cpu_ratio = statistics.median(r[1] for r in ratios)
     size_mb = statistics.median(sizes) / 1e6
     print(
-        f"{args.backend}: recording/no-recording wall time median ratio {ratio:.3f} over "
-        f"{args.pairs} pairs (goal <= 1.10); episode size median {size_mb:.2f} MB "
-        f"({min(sizes)}-{max(sizes)} bytes)"
+        f"{args.backend}: recording/no-recording median ratio over {args.pairs} pairs: wall "
+        f"{wall_ratio:.3f} (goal <= 1.10), this process's CPU {cpu_ratio:.3f}; episode size "
+        f"median {size_mb:.2f} MB ({min(sizes)}-{max(sizes)} bytes)"
     )
 
 

@@ -1,0 +1,125 @@
+"""The stream renderer process: its frames show the simulation's state, in order, and a run
+goes on rendering in-process when the renderer dies."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from baxter.backend import CameraFrame, TelemetryEvent
+from baxter.sim_backend import PyBulletBackend
+from baxter.stream_mirror import MAX_IN_FLIGHT, StreamMirror
+
+SIZE = (160, 120)
+
+
+@pytest.fixture(scope="module")
+def backend() -> Iterator[PyBulletBackend]:
+    b = PyBulletBackend()
+    b.reset_garment("short_sleeve_top", np.random.default_rng(4))
+    yield b
+    b.close()
+
+
+@pytest.fixture
+def mirror(backend: PyBulletBackend) -> Iterator[StreamMirror]:
+    m = StreamMirror(backend.scene.config, urdf_path=backend.scene.urdf_path)
+    yield m
+    m.close()
+
+
+def _mirrored(mirror: StreamMirror, backend: PyBulletBackend, stamp_s: float) -> np.ndarray:
+    scene, cloth = backend.scene, backend.cloth
+    assert cloth is not None
+    mirror.show(cloth, scene.table_rgba)
+    mirror.request(stamp_s, scene.robot_joint_positions(), cloth.node_positions(), SIZE)
+    [(stamp, image)] = mirror.collect(wait=True)
+    assert stamp == stamp_s
+    return image
+
+
+def _diff(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a.astype(int) - b.astype(int)).mean())
+
+
+def test_a_mirrored_frame_shows_the_same_robot_pose_and_cloth_as_the_simulation(
+    backend: PyBulletBackend, mirror: StreamMirror
+) -> None:
+    scene, cloth = backend.scene, backend.cloth
+    assert cloth is not None
+    first = _mirrored(mirror, backend, 0.5)
+    assert _diff(first, scene.render(size_px=SIZE)) < 1.0
+
+    rest = cloth.node_positions()
+    moved = rest.copy()
+    moved[: len(moved) // 2, 0] += 0.12  # half the garment slid 12 cm: a visible change
+    cloth.set_node_positions(moved)
+    q = scene.arm_q("left")
+    scene.set_arm_state("left", q + np.array([0.6, 0.3, 0.0, 0.4, 0.0, 0.3, 0.0]))
+    scene.step(1)  # the simulation's renderer, too, shows moved nodes after a step
+    try:
+        second = _mirrored(mirror, backend, 0.6)
+        assert _diff(second, first) > 2.0  # the copy followed the change ...
+        assert _diff(second, scene.render(size_px=SIZE)) < 1.0  # ... to the same image
+    finally:
+        cloth.set_node_positions(rest)
+        scene.set_arm_state("left", q)
+        scene.step(1)
+
+
+def test_frames_come_back_in_the_order_asked_with_their_stamps(
+    backend: PyBulletBackend, mirror: StreamMirror
+) -> None:
+    scene, cloth = backend.scene, backend.cloth
+    assert cloth is not None
+    mirror.show(cloth, scene.table_rgba)
+    stamps = [0.1 * k for k in range(2 * MAX_IN_FLIGHT + 1)]
+    got: list[float] = []
+    for s in stamps:  # more than MAX_IN_FLIGHT: the later requests wait for earlier frames
+        mirror.request(s, scene.robot_joint_positions(), cloth.node_positions(), SIZE)
+        got += [stamp for stamp, _ in mirror.collect()]
+    got += [stamp for stamp, image in mirror.collect(wait=True) if image.shape == (120, 160, 3)]
+    assert got == stamps
+
+
+def test_the_renderer_ends_on_close_and_when_its_parent_s_end_closes(
+    backend: PyBulletBackend,
+) -> None:
+    first = StreamMirror(backend.scene.config, urdf_path=backend.scene.urdf_path)
+    first.close()
+    assert not first.alive
+    second = StreamMirror(backend.scene.config, urdf_path=backend.scene.urdf_path)
+    second._conn.close()  # as when the parent dies: the socket's far end sees end of file
+    second._proc.wait(30.0)
+    assert not second.alive
+
+
+def test_a_run_goes_on_rendering_in_the_simulation_when_the_renderer_dies() -> None:
+    b = PyBulletBackend()
+    try:
+        b.reset_garment("skirt", np.random.default_rng(1))
+        frames: list[CameraFrame] = []
+
+        def keep(event: TelemetryEvent) -> None:
+            if isinstance(event, CameraFrame) and event.kind == "stream":
+                frames.append(event)
+
+        b.telemetry.subscribe(keep)
+        b.telemetry.request_camera(10.0, scale=0.25)
+        b.capture_image()  # starts the renderer before the first motion
+        mirror = b.reporter.mirror
+        assert mirror is not None and mirror.alive
+        mirror._proc.kill()
+        mirror._proc.wait(30.0)
+        reporter, arm, v = b.reporter, "left", np.zeros(7)
+        for _ in range(30):  # a quarter second of steps at 120 Hz: 2-3 frames due
+            b.scene.sim_time_s += b.scene.dt_s
+            reporter.stepped(arm, v)
+        reporter.motion_done()
+        assert reporter.mirror is None
+        assert len(frames) >= 2
+        assert all(f.image_rgb.shape == (120, 160, 3) for f in frames)
+    finally:
+        b.close()
