@@ -172,3 +172,12 @@ def test_halt_waits_30_s_by_default_as_docs_tree_md_says(caplog: pytest.LogCaptu
     assert halt.status == Status.SUCCESS
     assert "did not report rest within 30 s" in bb.get(K.HALT_FAILURE)
     assert [r.getMessage() for r in caplog.records] == [bb.get(K.HALT_FAILURE)]
+
+
+def test_stop_is_logged_with_its_seq(caplog: pytest.LogCaptureFixture) -> None:
+    channel = InProcessChannel()
+    inbox = _inbox(channel)
+    channel.submit(Decision(A.STOP, seq=41))
+    with caplog.at_level(logging.WARNING, logger="behaviours.operator_inbox"):
+        inbox.tick_once()
+    assert [r.getMessage() for r in caplog.records] == ["operator pressed STOP (seq 41)"]

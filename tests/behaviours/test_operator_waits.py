@@ -633,3 +633,47 @@ def test_operator_action_and_new_plan_verdicts(new_plan_rig: Rig) -> None:
     plan.send(A.SAVE_PLAN)
     assert plan.tick() == Status.SUCCESS
     assert plan.wait.feedback_message == "new plan saved with 2 action(s)"
+
+
+def test_a_reset_while_defining_gives_the_operator_the_full_timeout_anew() -> None:
+    from behaviours.operator_waits import TimeoutPolicy
+
+    now = [0.0]
+    rig = _rig(
+        WaitForOperatorAction(
+            channel=None,
+            clock=lambda: now[0],
+            timeout=TimeoutPolicy(timeout_s=10.0, on_timeout="fail"),
+        ),
+        skeleton=small_skeleton(),
+    )
+    assert rig.tick() == Status.RUNNING
+    now[0] = 9.0
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.RESET_ACTION)
+    assert rig.tick() == Status.RUNNING
+    prompts = [u for u in rig.shown if isinstance(u, PromptUpdate)]
+    assert [p.attempt for p in prompts] == [0, 1]  # asked anew, same prompt id
+    assert prompts[0].prompt_id == prompts[1].prompt_id
+    now[0] = 18.5  # 9.5 s since the reset: within a fresh 10 s
+    assert rig.tick() == Status.RUNNING
+    assert rig.wait.feedback_message == "waiting for operator_action (9.5/10.0 s)"
+    now[0] = 19.0
+    assert rig.tick() == Status.FAILURE
+
+
+def test_propose_during_the_representation_prompt_accepts_it_and_stays_queued() -> None:
+    rig = _rig(WaitForRepresentation(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.PROPOSE_ACTION)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.get(K.REPRESENTATION_ACCEPTED) is True
+    assert rig.wait.feedback_message == "representation accepted"
+    (carried,) = rig.pending
+    assert carried.kind is A.PROPOSE_ACTION and carried.prompt_id is None
+    request = _rig(
+        WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton()
+    )
+    request.pending.append(carried)
+    assert request.tick() == Status.SUCCESS
+    assert request.wait.feedback_message == "proposal requested"

@@ -119,3 +119,33 @@ def test_a_plan_saved_by_bare_name_goes_to_the_working_directory(
     save_plan(plan, "bare.json")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bare.json"]
     assert (tmp_path / "bare.json").read_text(encoding="utf-8") == plan_to_json(plan)
+
+
+def test_the_content_hash_names_what_the_plan_does_not_what_it_is_called() -> None:
+    base = FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(), (ACTION,), name="a")
+    digest = base.content_sha256()
+    assert re.fullmatch(r"[0-9a-f]{64}", digest)
+    renamed = FoldingPlan(
+        GarmentClass.SHORT_SLEEVE_TOP,
+        shirt(),
+        (ACTION,),
+        name="b",
+        created_utc="2026-01-02T03:04:05Z",
+    )
+    assert renamed.content_sha256() == digest
+    others = [
+        FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(), (FoldAction(1, 3, 0.2),)),
+        FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(), (ACTION, ACTION)),
+        FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(size_px=210.0), (ACTION,)),
+        FoldingPlan(GarmentClass.LONG_SLEEVE_TOP, shirt(garment_class=None), (ACTION,)),
+    ]
+    assert len({digest, *(p.content_sha256() for p in others)}) == 5
+
+
+def test_the_content_hash_survives_saving_and_loading(tmp_path: Path) -> None:
+    from plans.plan import load_plan
+
+    plan = FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(), (ACTION,), name="a")
+    assert load_plan(save_plan(plan, tmp_path / "p.json")).content_sha256() == (
+        plan.content_sha256()
+    )

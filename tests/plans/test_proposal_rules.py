@@ -183,3 +183,29 @@ def test_both_offsets_move_the_points_in_the_new_garments_frame(angle_deg: float
     p, q = new.node(1).xy, new.node(3).xy
     assert proposed.pick_xy == pytest.approx((p[0] + d_pick[0], p[1] + d_pick[1]))
     assert proposed.place_xy == pytest.approx((q[0] + d_place[0], q[1] + d_place[1]))
+
+
+def test_the_json_of_a_proposal_is_what_propose_json_prints() -> None:
+    p = propose_by_adjacency(_plan(), shirt())
+    doc = p.to_json_dict()
+    assert doc["representation"] == "matched" and doc["reason"] == p.reason
+    first = doc["actions"][0]
+    a = p.actions[0]
+    assert first == {
+        "step": 0,
+        "pick": {"node": 1, "xy": [a.pick_xy[0], a.pick_xy[1]]},
+        "place": {"node": 3, "xy": [a.place_xy[0], a.place_xy[1]]},
+        "lift_height_m": 0.12,
+        "confidence": 1.0,
+    }
+    assert len(doc["actions"]) == 2 and doc["actions"][1]["step"] == 1
+    mismatch = propose_by_adjacency(_plan(), shirt(garment_class=GarmentClass.TROUSERS))
+    assert mismatch.to_json_dict() == {
+        "representation": "mismatch",
+        "actions": [],
+        "reason": mismatch.reason,
+    }
+
+
+def test_an_actions_json_confidence_is_rounded_to_four_places() -> None:
+    assert _action(0.123456).to_json_dict()["confidence"] == 0.1235
