@@ -304,7 +304,9 @@ def test_a_carried_decision_that_answers_at_once_shows_no_prompt() -> None:
     assert not any(isinstance(u, PromptUpdate) for u in rig.shown)
 
 
-def test_a_bug_in_a_wait_fails_the_wait_with_a_message_instead_of_crashing_the_tick() -> None:
+def test_a_bug_in_a_wait_fails_the_wait_with_a_message_instead_of_crashing_the_tick(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
     class Broken(WaitForProposeRequest):
         def handle(self, decision: Decision) -> object:  # type: ignore[override]
             raise RuntimeError("handler bug")
@@ -312,8 +314,12 @@ def test_a_bug_in_a_wait_fails_the_wait_with_a_message_instead_of_crashing_the_t
     rig = _rig(Broken(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
     assert rig.tick() == Status.RUNNING
     rig.send(A.PROPOSE_ACTION)
-    assert rig.tick() == Status.FAILURE
+    with caplog.at_level("ERROR", logger="behaviours.operator_waits"):
+        assert rig.tick() == Status.FAILURE
     assert rig.wait.feedback_message == "failed: unexpected RuntimeError: handler bug"
+    (record,) = caplog.records
+    assert record.getMessage() == "Adjust nodes, request proposal failed"
+    assert record.exc_info is not None  # with the traceback
 
 
 @pytest.mark.parametrize(
@@ -677,3 +683,133 @@ def test_propose_during_the_representation_prompt_accepts_it_and_stays_queued() 
     request.pending.append(carried)
     assert request.tick() == Status.SUCCESS
     assert request.wait.feedback_message == "proposal requested"
+
+
+def test_an_operators_action_names_its_nodes_step_and_source() -> None:
+    rig = _rig(
+        WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton(), step=1
+    )
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    assert rig.tick() == Status.RUNNING
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction)
+    assert (action.pick_node, action.place_node, action.step) == (1, 2, 1)
+    assert (action.source, action.confidence) == ("operator", 1.0)
+
+
+def test_a_reset_discards_the_operators_action_so_send_is_refused() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.RESET_ACTION)
+    send = rig.send(A.SEND_ACTION_TO_ROBOT)
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.CURRENT_ACTION) is None
+    assert rig.refused[-1] == (
+        send,
+        f"send_action_to_robot seq {send.seq} send_action_to_robot before an action was defined",
+    )
+
+
+def test_a_decision_that_makes_no_sense_is_noted_in_the_feedback_and_logged(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    import logging
+
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    odd = rig.send(A.SAVE_PLAN)
+    with caplog.at_level(logging.WARNING, logger="behaviours.operator_waits"):
+        assert rig.tick() == Status.RUNNING
+    reason = "makes no sense while waiting for propose_request"
+    assert rig.wait.feedback_message == (
+        f"waiting for propose_request; ignored save_plan (seq {odd.seq}): {reason}"
+    )
+    assert [r.getMessage() for r in caplog.records] == [
+        f"Adjust nodes, request proposal: ignored save_plan (seq {odd.seq}): {reason}"
+    ]
+
+
+def test_only_a_reminder_says_it_is_one() -> None:
+    from behaviours.operator_waits import TimeoutPolicy
+
+    now = [0.0]
+    rig = _rig(
+        WaitForProposeRequest(
+            channel=None, clock=lambda: now[0], timeout=TimeoutPolicy(timeout_s=1.0)
+        ),
+        skeleton=small_skeleton(),
+    )
+    assert rig.tick() == Status.RUNNING
+    now[0] = 1.0
+    assert rig.tick() == Status.RUNNING
+    messages = [u.message for u in rig.shown if isinstance(u, PromptUpdate)]
+    assert messages == [
+        "adjust nodes if needed, then press Propose Action",
+        "adjust nodes if needed, then press Propose Action (reminder)",
+    ]
+
+
+def test_a_wait_given_no_message_shows_its_default_and_a_given_one_replaces_it() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    rig.tick()
+    assert rig.prompt.message == "adjust nodes if needed, then press Propose Action"
+    own = _rig(
+        WaitForProposeRequest(channel=None, clock=lambda: 0.0, message="press Propose"),
+        skeleton=small_skeleton(),
+    )
+    own.tick()
+    assert own.prompt.message == "press Propose"
+
+
+def test_a_preempted_wait_says_it_was_interrupted() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.wait.stop(Status.INVALID)
+    assert rig.wait.feedback_message == "interrupted"
+
+
+def test_default_wait_names_are_the_ones_docs_tree_md_and_break_at_use() -> None:
+    names = [
+        cls(channel=None, clock=lambda: 0.0).name
+        for cls in (
+            WaitForRepresentation,
+            WaitForProposeRequest,
+            WaitForProposalDecision,
+            WaitForOperatorAction,
+            WaitForNewPlan,
+        )
+    ]
+    assert names == [
+        "Accept or reject representation",
+        "Adjust nodes, request proposal",
+        "Accept or reset proposal",
+        "Operator defines action",
+        "Operator defines new plan",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("error", "said"), [(None, "extraction failed"), ("no garment found", "no garment found")]
+)
+def test_the_new_plan_prompt_without_a_skeleton_names_why(error: str | None, said: str) -> None:
+    rig = _rig(WaitForNewPlan(channel=None, clock=lambda: 0.0), skeleton=None)
+    if error is None:
+        py_trees.blackboard.Blackboard.unset(K.SKELETON_ERROR)
+    else:
+        py_trees.blackboard.Blackboard.set(K.SKELETON_ERROR, error)
+    rig.tick()
+    assert rig.prompt.message == (
+        f"no skeleton ({said}): define each action by its pick and place points on the camera "
+        "image, add it to the plan, then save the plan"
+    )
+
+
+def test_without_a_link_state_on_the_board_the_operator_counts_as_connected() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    py_trees.blackboard.Blackboard.unset(K.OPERATOR_CONNECTED)
+    assert rig.tick() == Status.RUNNING
+    assert rig.wait.feedback_message == "waiting for propose_request"
+    rig.send(A.PROPOSE_ACTION)
+    assert rig.tick() == Status.SUCCESS
