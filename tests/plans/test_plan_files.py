@@ -149,3 +149,14 @@ def test_the_content_hash_survives_saving_and_loading(tmp_path: Path) -> None:
     assert load_plan(save_plan(plan, tmp_path / "p.json")).content_sha256() == (
         plan.content_sha256()
     )
+
+
+def test_the_content_hash_of_a_plan_does_not_change_between_versions() -> None:
+    # `--resume` compares this digest with the one an earlier run wrote into run.json: a new
+    # version that hashed the same plan differently would refuse every resume. The plan's
+    # JSON is the same on every machine by construction (the pixel coordinates of an unturned
+    # frame are IEEE sums and products, correctly rounded everywhere; no trigonometry, no BLAS).
+    plan = FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(), (ACTION,), name="a")
+    assert plan.content_sha256() == (
+        "23639647c57e4f7454b2437c5f275a5c721599771978c0730e72ed00acb0ab19"
+    )

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from plans.plan import FoldAction, FoldingPlan
@@ -15,6 +16,8 @@ from plans.proposal import (
     ProposedAction,
     _confidence,
     _part_index,
+    _similarity,
+    match_nodes,
     propose,
     propose_by_adjacency,
 )
@@ -209,3 +212,42 @@ def test_the_json_of_a_proposal_is_what_propose_json_prints() -> None:
 
 def test_an_actions_json_confidence_is_rounded_to_four_places() -> None:
     assert _action(0.123456).to_json_dict()["confidence"] == 0.1235
+
+
+def _turn(angle_rad: float) -> np.ndarray:
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, -s], [s, c]])
+
+
+def test_the_similarity_fit_recovers_scale_turn_and_shift() -> None:
+    src = np.array([[0.0, 0.3], [-0.5, 0.1], [0.5, 0.12], [0.05, -0.4]])
+    rot = _turn(0.4)
+    dst = 1.3 * src @ rot.T + np.array([0.2, -0.1])
+    scale, fitted, t = _similarity(src, dst)
+    assert scale == pytest.approx(1.3, abs=1e-9)
+    assert fitted == pytest.approx(rot, abs=1e-9)
+    assert t == pytest.approx([0.2, -0.1], abs=1e-9)
+
+
+def test_the_similarity_fit_never_mirrors() -> None:
+    # the best fit to a mirrored garment is still a proper rotation (a garment is not turned
+    # over between two photos); its scale shrinks to the part that a rotation can explain
+    src = np.array([[0.0, 0.3], [-0.5, 0.1], [0.5, 0.12], [0.05, -0.4]])
+    mirrored = src * np.array([-1.0, 1.0])
+    scale, rot, _ = _similarity(src, mirrored)
+    assert np.linalg.det(rot) == pytest.approx(1.0)
+    assert 0.0 <= scale < 1.0
+
+
+def test_similarity_alignment_matches_a_turned_rescaled_shirt_by_its_sleeve_ends() -> None:
+    # only the two sleeve ends are labelled: the similarity fitted on them absorbs a garment
+    # frame that is 20 deg off and a garment 30 % larger than the frame says
+    nodes: list[UVNode] = [
+        (tuple(1.3 * _turn(math.radians(20)) @ np.array(uv)), kind, part)  # type: ignore[misc]
+        for uv, kind, part in SHIRT_NODES
+    ]
+    nodes = [(uv, kind, part if "sleeve" in (part or "") else None) for uv, kind, part in nodes]
+    new = make_skeleton(nodes, SHIRT_EDGES)
+    opts = MatchOptions(alignment="similarity")
+    match = match_nodes(shirt(), new, options=opts)
+    assert match.node_map == {i: i for i in range(5)}
