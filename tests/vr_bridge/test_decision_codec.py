@@ -274,6 +274,8 @@ def test_bytes_that_are_no_record_are_a_protocol_error() -> None:
     for call in (decision_from_frame, decode_record):
         with pytest.raises(ProtocolError):
             call(topic, b"\x00\x01\x00\x00\x07")
+    with pytest.raises(ProtocolError, match=r"^payload of 5 bytes is not a valid JointState CDR"):
+        decode_record(topic, b"\x00\x01\x00\x00\x07")
 
 
 def test_decode_record_gives_the_message_of_a_decision_frame() -> None:
