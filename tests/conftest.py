@@ -32,6 +32,17 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_PHOTOS = REPO_ROOT.parent / "shared" / "data" / "real_garments"
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_configure(config: pytest.Config) -> None:
+    """Developers' runs go in a random order (pytest-randomly, a dev extra: it prints the
+    seed, ``-p randomly --randomly-seed=N`` repeats an order) so that a test depending on
+    another's leftovers shows; CI keeps the file order and Python's own random seeding, so a
+    landing does not depend on the order a run happens to draw (as with hypothesis above)."""
+    if os.environ.get("CI") and config.pluginmanager.hasplugin("randomly"):
+        config.option.randomly_reorganize = False
+        config.option.randomly_reset_seed = False
+
+
 def pytest_sessionstart(session: pytest.Session) -> None:
     """Compile (or load) the skeleton's numba kernels before the first test: in a fresh clone
     (CI) compiling takes 35-45 s, which would otherwise land inside whichever test extracts a
