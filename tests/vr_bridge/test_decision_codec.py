@@ -72,7 +72,9 @@ def _refused(kind: DecisionKind, **values: float) -> str:
     topic, payload = _frame(kind, **values)
     with pytest.raises(InputError) as info:
         decision_from_frame(topic, payload)
-    return str(info.value)
+    message = str(info.value)
+    assert message.startswith(f"{topic}: "), "a refusal names the topic it came on"
+    return message
 
 
 def _ids(decision: Decision) -> tuple[int | None, ...]:
