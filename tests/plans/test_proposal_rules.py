@@ -251,3 +251,12 @@ def test_similarity_alignment_matches_a_turned_rescaled_shirt_by_its_sleeve_ends
     opts = MatchOptions(alignment="similarity")
     match = match_nodes(shirt(), new, options=opts)
     assert match.node_map == {i: i for i in range(5)}
+
+
+def test_a_reference_of_one_node_is_matched_too() -> None:
+    one: list[UVNode] = [((0.0, 0.1), "end", "hem")]
+    reference = make_skeleton(one, [])
+    new = make_skeleton([((0.02, 0.08), "end", "hem")], [], angle_deg=5.0)
+    match = match_nodes(reference, new)
+    assert match.node_map == {0: 0} and 0.0 < match.confidence[0] <= 1.0
+    assert match_nodes(reference, make_skeleton([], [])).node_map == {}
