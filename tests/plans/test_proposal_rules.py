@@ -260,3 +260,41 @@ def test_a_reference_of_one_node_is_matched_too() -> None:
     match = match_nodes(reference, new)
     assert match.node_map == {0: 0} and 0.0 < match.confidence[0] <= 1.0
     assert match_nodes(reference, make_skeleton([], [])).node_map == {}
+
+
+def test_two_equally_close_candidates_halve_the_confidence() -> None:
+    # one reference node, two new nodes at the same distance: the ambiguity factor is 0.5
+    reference = make_skeleton([((0.0, 0.1), "end", None)], [])
+    new = make_skeleton([((0.05, 0.1), "end", None), ((-0.05, 0.1), "end", None)], [])
+    match = match_nodes(reference, new)
+    assert len(match.node_map) == 1
+    cost = match.cost[0]
+    assert cost == pytest.approx(0.05, abs=1e-9)  # the aligned distance, nothing else differs
+    assert match.confidence[0] == pytest.approx(0.5 * (1 - cost / 0.7), abs=1e-9)
+    # and the other way round: two reference nodes near one new node
+    both = make_skeleton([((0.05, 0.1), "end", None), ((-0.05, 0.1), "end", None)], [])
+    one = make_skeleton([((0.0, 0.1), "end", None)], [])
+    match = match_nodes(both, one)
+    ((i, _),) = match.node_map.items()
+    assert match.confidence[i] == pytest.approx(0.5 * (1 - match.cost[i] / 0.7), abs=1e-9)
+
+
+def test_an_identical_skeleton_matches_every_node_at_no_cost() -> None:
+    match = match_nodes(shirt(), shirt())
+    assert match.node_map == {i: i for i in range(5)}
+    assert all(match.cost[i] == pytest.approx(0.0, abs=1e-9) for i in range(5))
+
+
+def test_needed_nodes_share_a_partner_even_after_one_that_has_none() -> None:
+    # merged legs and no waist in view: the waist (node 0) has no credible partner, and the
+    # leg end left out of the one-to-one match still shares the one leg end there is
+    from tests.plans.plan_testdata import trousers
+
+    nodes: list[UVNode] = [((0.0, 0.05), "junction", "crotch"), ((0.0, -0.45), "end", None)]
+    new = make_skeleton(nodes, [(0, 1)], garment_class=GarmentClass.TROUSERS)
+    match = match_nodes(trousers(), new, needed=(0, 1, 2, 99))
+    assert 0 not in match.node_map and 99 not in match.node_map
+    assert match.node_map[1] == match.node_map[2] == 1
+    shared = min(match.confidence[1], match.confidence[2])
+    assert 0.0 < shared < max(match.confidence[1], match.confidence[2])
+    assert all(0.0 <= match.cost[i] < 0.7 for i in (1, 2))
