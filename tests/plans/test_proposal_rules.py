@@ -22,6 +22,7 @@ from plans.proposal import (
     propose_by_adjacency,
 )
 from skeleton.garment_classes import GarmentClass
+from skeleton.graph import SkeletonGraph
 from tests.plans.plan_testdata import SHIRT_EDGES, SHIRT_NODES, UVNode, make_skeleton, shirt
 
 WEIGHTS = "w_position w_part w_kind w_degree w_structure max_distance_uv max_cost margin_scale"
@@ -298,3 +299,30 @@ def test_needed_nodes_share_a_partner_even_after_one_that_has_none() -> None:
     shared = min(match.confidence[1], match.confidence[2])
     assert 0.0 < shared < max(match.confidence[1], match.confidence[2])
     assert all(0.0 <= match.cost[i] < 0.7 for i in (1, 2))
+
+
+def _two_near_one() -> tuple[SkeletonGraph, SkeletonGraph, MatchOptions]:
+    # reference nodes 0 and 1 both near the new node 0; node 0 is the farther, so the
+    # one-to-one match gives new node 0 to reference node 1 and node 0 must share it
+    reference = make_skeleton([((0.04, 0.1), "end", None), ((0.0, 0.1), "end", None)], [])
+    new = make_skeleton([((0.01, 0.1), "end", None)], [])
+    return reference, new, MatchOptions(max_cost=0.2, margin_scale=1.0)
+
+
+def test_a_needed_node_left_out_shares_the_best_node_at_the_penalty() -> None:
+    reference, new, opts = _two_near_one()
+    match = match_nodes(reference, new, options=opts, needed=(0, 1, 2))  # 2 is no node
+    assert match.node_map == {0: 0, 1: 0}
+    assert match.cost[0] == pytest.approx(0.03, abs=1e-9)
+    # nothing else in the new skeleton: no ambiguity, only the penalty
+    assert match.confidence[0] == pytest.approx(0.7 * (1 - 0.03 / 0.2), abs=1e-9)
+
+
+def test_a_shared_partners_confidence_falls_with_a_second_candidate() -> None:
+    reference, _, opts = _two_near_one()
+    # a second new node, too costly to be matched (beyond max_cost) but an alternative
+    new = make_skeleton([((0.01, 0.1), "end", None), ((0.04, -0.12), "end", None)], [])
+    match = match_nodes(reference, new, options=opts, needed=(0, 1))
+    assert match.node_map == {0: 0, 1: 0}
+    quality = 1 - match.cost[0] / 0.2
+    assert 0.7 * 0.5 * quality < match.confidence[0] < 0.7 * quality
