@@ -14,8 +14,10 @@ from plans.plan import FoldAction, FoldingPlan
 from plans.proposal import (
     MatchOptions,
     ProposedAction,
+    _align,
     _confidence,
     _part_index,
+    _plausible,
     _similarity,
     match_nodes,
     propose,
@@ -326,3 +328,114 @@ def test_a_shared_partners_confidence_falls_with_a_second_candidate() -> None:
     assert match.node_map == {0: 0, 1: 0}
     quality = 1 - match.cost[0] / 0.2
     assert 0.7 * 0.5 * quality < match.confidence[0] < 0.7 * quality
+
+
+# -- propose(): which path, and what a mismatch carries -----------------------------------------
+def test_a_missing_needed_node_is_a_matching_mismatch_with_what_was_matched() -> None:
+    nodes: list[UVNode] = [
+        ((0.0, 0.32), "end", "neck"),
+        ((0.0, 0.10), "junction", "chest"),
+        ((0.0, -0.38), "end", "hem"),
+    ]
+    p = propose(_plan(), make_skeleton(nodes, [(0, 1), (1, 2)]))
+    assert (p.representation, p.method, p.actions) == ("mismatch", "matching", ())
+    assert p.node_map == {0: 0, 3: 1, 4: 2}
+    assert set(p.node_confidence) == {0, 3, 4}
+    assert p.reason == (
+        "no credible match in the new skeleton for reference node(s) 1 (left_sleeve_end), "
+        "2 (right_sleeve_end)"
+    )
+
+
+def test_another_class_is_refused_before_any_matching() -> None:
+    p = propose(_plan(), replace(shirt(), shape_class=GarmentClass.TROUSERS))
+    assert (p.representation, p.method, p.actions, p.node_map) == ("mismatch", "none", (), {})
+    assert p.reason == (
+        "the plan is for 'short_sleeve_top' but the garment's shape is that of a 'trousers' "
+        "(skeleton.class_inference); propose a plan of that class, or correct the class if the "
+        "photo is misread"
+    )
+
+
+def test_same_node_count_with_other_edges_is_matched_not_carried_over() -> None:
+    rewired = make_skeleton(SHIRT_NODES, [(0, 3), (1, 3), (2, 4), (3, 4)])
+    p = propose(_plan(), rewired)
+    assert p.method == "matching"
+    assert propose_by_adjacency(_plan(), rewired).representation == "mismatch"
+
+
+def test_the_fast_path_confidence_falls_to_half_at_the_distance_gate() -> None:
+    # the chest moved by a fifth of the gate (0.06 of 0.30 garment sizes): the ends anchor the
+    # alignment, so only the chest's confidence falls, to 1 - 0.5 * 0.2
+    moved = [((0.06, 0.10), "junction", "chest") if p == "chest" else (uv, k, p)
+             for uv, k, p in SHIRT_NODES]  # fmt: skip
+    p = propose(_plan(), make_skeleton(moved, SHIRT_EDGES))
+    assert p.method == "adjacency"
+    assert p.node_confidence[3] == pytest.approx(0.9, abs=1e-9)
+    assert all(p.node_confidence[i] == pytest.approx(1.0, abs=1e-9) for i in (0, 1, 2, 4))
+    far = [((0.0, -0.25), "junction", "chest") if p == "chest" else (uv, k, p)
+           for uv, k, p in SHIRT_NODES]  # fmt: skip
+    assert propose(_plan(), make_skeleton(far, SHIRT_EDGES)).node_confidence[3] == (
+        pytest.approx(0.5, abs=1e-9)
+    )
+
+
+def test_the_reason_says_when_needed_nodes_share_a_new_node() -> None:
+    spur: list[UVNode] = [*SHIRT_NODES, ((0.2, -0.2), "end", None)]
+    unshared = propose(_plan(), make_skeleton(spur, [*SHIRT_EDGES, (3, 5)]))
+    assert unshared.method == "matching" and "share" not in unshared.reason
+    assert unshared.reason == (
+        "matched 5/5 reference nodes to a skeleton with 6 nodes by garment-frame position "
+        "and graph structure"
+    )
+    reference, new, opts = _two_near_one()
+    plan = FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, reference, (FoldAction(0, 1),))
+    shared = propose(plan, replace(new, garment_class=None), options=opts)
+    assert shared.reason.endswith("; some needed nodes share a new node")
+
+
+# -- the alignment --------------------------------------------------------------------------------
+def _similar(uv: np.ndarray, scale: float = 1.2, angle_rad: float = 0.2) -> np.ndarray:
+    return np.asarray(scale * uv @ _turn(angle_rad).T + np.array([0.05, -0.03]))
+
+
+REF_UV = np.array([[0.0, 0.32], [-0.48, 0.12], [0.48, 0.12], [0.0, 0.1], [0.0, -0.38]])
+
+
+def test_two_shared_parts_align_the_reference_by_a_similarity() -> None:
+    new_uv = _similar(REF_UV)[::-1]  # the new garment numbers its nodes the other way
+    aligned = _align(REF_UV, new_uv, [(1, 3), (2, 2)], affine=True)
+    assert aligned == pytest.approx(_similar(REF_UV), abs=1e-9)
+    assert _align(REF_UV, new_uv, [(1, 3)], affine=True) is REF_UV  # one part: frames only
+
+
+def test_three_shared_parts_fit_an_affine_map_exactly_without_dropping_one() -> None:
+    stretch = np.array([[1.3, 0.0], [0.0, 0.8]])
+    new_uv = REF_UV @ stretch.T
+    aligned = _align(REF_UV, new_uv, [(0, 0), (1, 1), (4, 4)], affine=True)
+    assert aligned == pytest.approx(new_uv, abs=1e-9)
+
+
+def test_one_mislabelled_part_of_four_is_dropped_from_a_similarity_fit() -> None:
+    new_uv = _similar(REF_UV)
+    wrong = new_uv.copy()
+    wrong[0] += (0.3, -0.2)  # the neck labelled where it is not
+    aligned = _align(REF_UV, wrong, [(0, 0), (1, 1), (2, 2), (4, 4)], affine=False)
+    assert aligned == pytest.approx(new_uv, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("lin", "plausible"),
+    [
+        (np.eye(2), True),
+        (0.9 * np.eye(2), True),
+        (np.diag([1.5, 0.7]), True),
+        (_turn(math.radians(40)), True),
+        (np.diag([-1.0, 1.0]), False),  # a mirror
+        (np.diag([1.7, 1.0]), False),
+        (np.diag([1.0, 0.5]), False),
+        (_turn(math.radians(50)), False),
+    ],
+)
+def test_only_garment_like_maps_are_plausible(lin: np.ndarray, plausible: bool) -> None:
+    assert _plausible(lin) is plausible
