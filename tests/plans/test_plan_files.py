@@ -160,3 +160,54 @@ def test_the_content_hash_of_a_plan_does_not_change_between_versions() -> None:
     assert plan.content_sha256() == (
         "23639647c57e4f7454b2437c5f275a5c721599771978c0730e72ed00acb0ab19"
     )
+
+
+@pytest.mark.parametrize(
+    ("doc_of", "message"),
+    [
+        (lambda d: [d], r"^the document must be a JSON object, got list$"),
+        (lambda d: d | {"reference": [1]}, r"^reference = \[1\] must be a skeleton object$"),
+        (
+            lambda d: d | {"actions": [{"pick_node": -2, "place_node": 1}]},
+            r"^actions\[0\]\.pick_node = -2 must be a non-negative node id$",
+        ),
+        (
+            lambda d: (
+                d | {"actions": [{"pick_node": 1, "place_node": 3, "place_offset_uv": [2, 0]}]}
+            ),
+            r"^actions\[0\]\.place_offset_uv = \[2, 0\]: each component must be within",
+        ),
+    ],
+)
+def test_a_bad_plan_document_is_refused_naming_the_field(doc_of: object, message: str) -> None:
+    from plans.plan import PlanError
+
+    doc = FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(), (ACTION,)).to_json_dict()
+    with pytest.raises(PlanError, match=message):
+        FoldingPlan.from_json_dict(doc_of(doc))  # type: ignore[operator]
+
+
+def test_a_plan_file_without_a_stamp_or_name_loads_with_empty_ones(tmp_path: Path) -> None:
+    import json
+
+    from plans.plan import load_plan
+
+    doc = FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(), (ACTION,)).to_json_dict()
+    del doc["created_utc"], doc["name"]
+    (tmp_path / "p.json").write_text(json.dumps(doc))
+    plan = load_plan(tmp_path / "p.json")
+    assert (plan.created_utc, plan.name) == ("", "")
+
+
+def test_a_plan_file_too_large_is_refused_saying_how_large_a_plan_is(tmp_path: Path) -> None:
+    from plans.plan import MAX_PLAN_FILE_BYTES, PlanError, load_plan
+
+    big = tmp_path / "big.json"
+    big.write_bytes(b" " * (MAX_PLAN_FILE_BYTES + 1))
+    with pytest.raises(PlanError) as info:
+        load_plan(big)
+    assert str(info.value) == (
+        f"{big}: {MAX_PLAN_FILE_BYTES + 1} bytes is larger than a plan file may be "
+        f"({MAX_PLAN_FILE_BYTES} bytes; a plan of 64 actions on its reference skeleton takes a "
+        "few tens of kB)"
+    )
