@@ -27,6 +27,7 @@ import numpy as np  # noqa: E402
 
 from plans.plan import load_plan  # noqa: E402
 from plans.proposal_eval import HELDOUT_SEED, evaluate_plans, totals  # noqa: E402
+from skeleton.garment_shapes import VARIETIES  # noqa: E402
 
 PLANS_DIR = Path(__file__).resolve().parents[1] / "plans"
 
@@ -36,11 +37,21 @@ def main(argv: list[str]) -> int:
     ap.add_argument("plans", nargs="*", help="plan files (default: plans/*.json)")
     ap.add_argument("--garments", type=int, default=40, help="held-out garments per class")
     ap.add_argument("--seed", type=int, default=HELDOUT_SEED, help="held-out seed root")
+    ap.add_argument(
+        "--variety",
+        choices=VARIETIES,
+        default="standard",
+        help="the generator's shapes and scenes (extended: wide shorts, flared and pleated "
+        "skirts, sleeves along the body, +-180 deg, low contrast, gingham and florals)",
+    )
     args = ap.parse_args(argv)
     paths = [Path(p) for p in args.plans] or sorted(PLANS_DIR.glob("*.json"))
     plans = [load_plan(p) for p in paths]
     t0 = time.perf_counter()
-    scores = evaluate_plans(plans, garments_per_class=args.garments, seed=args.seed)
+    scores = evaluate_plans(
+        plans, garments_per_class=args.garments, seed=args.seed, variety=args.variety
+    )
+    print(f"variety {args.variety}, seed root {args.seed}, {args.garments} garments per class")
     wall = time.perf_counter() - t0
 
     head = (

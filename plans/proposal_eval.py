@@ -26,6 +26,7 @@ from plans.proposal import Proposal, propose, propose_by_adjacency
 from plans.proposal_check import action_is_correct, skeleton_can_serve_action
 from skeleton.errors import FoldtreeError
 from skeleton.garment_classes import GarmentClass
+from skeleton.garment_shapes import Variety
 from skeleton.graph import SkeletonGraph
 
 _log = logging.getLogger(__name__)
@@ -89,8 +90,10 @@ def evaluate_plans(
     garments_per_class: int,
     seed: int = HELDOUT_SEED,
     methods: dict[str, Proposer] | None = None,
+    variety: Variety = "standard",
 ) -> list[PlanScore]:
-    """Propose every plan on ``garments_per_class`` held-out garments of its class."""
+    """Propose every plan on ``garments_per_class`` held-out garments of its class (drawn
+    from the generator's ``variety`` of shapes and scenes)."""
     from skeleton.pipeline import extract_skeleton
     from skeleton.synthetic import generate_garment
 
@@ -101,7 +104,9 @@ def evaluate_plans(
     ]
     for cls in dict.fromkeys(p.garment_class for p in plans):
         for k in range(garments_per_class):
-            garment = generate_garment(cls, heldout_garment_rng(cls, k, seed=seed))
+            garment = generate_garment(
+                cls, heldout_garment_rng(cls, k, seed=seed), variety=variety
+            )
             size_px = float(np.sqrt(np.count_nonzero(garment.mask)))
             try:
                 skeleton: SkeletonGraph | None = extract_skeleton(

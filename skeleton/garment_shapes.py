@@ -30,11 +30,16 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 import numpy as np
 
 from skeleton.errors import InputError
 from skeleton.garment_classes import PARTS, GarmentClass
+
+Variety = Literal["standard", "extended"]
+#: The shape families :func:`garment_shape` can draw from (see its docstring).
+VARIETIES: tuple[str, ...] = get_args(Variety)
 
 #: Target spacing of the outline's vertices [m].
 VERTEX_SPACING_M = 0.015
@@ -91,7 +96,11 @@ class GarmentShape:
 
 
 def garment_shape(
-    garment_class: GarmentClass, rng: np.random.Generator, *, size_scale: float = 1.0
+    garment_class: GarmentClass,
+    rng: np.random.Generator,
+    *,
+    size_scale: float = 1.0,
+    variety: Variety = "standard",
 ) -> GarmentShape:
     """Draw a random flat garment of one class.
 
@@ -103,6 +112,15 @@ def garment_shape(
         Source of randomness (the shape is a pure function of its state).
     size_scale:
         Multiplies every length, e.g. 0.6 for children's clothes; must be in (0, 10].
+    variety:
+        ``"standard"``: the proportions the pipeline was first built on (and the cloth
+        simulation meshes). ``"extended"``: far more shapes, to measure the pipeline on
+        garments it was not shaped around: wide short shorts whose legs nearly touch (a
+        crotch gap of a few millimetres, inseams of 3-15 cm, slanted hems with side slits),
+        trousers with legs together or flared, flared skirts up to a half circle, pleated
+        skirts (a zigzag hem), pencil skirts, skirts whose waist edge dips, tops whose sleeves
+        point anywhere from near horizontal to lying along the body with a gap of a few
+        millimetres, and sleeves longer than the body.
 
     Returns
     -------
@@ -111,8 +129,11 @@ def garment_shape(
     """
     if not (isinstance(size_scale, int | float) and 0.0 < size_scale <= 10.0):
         raise InputError(f"size_scale must be a number in (0, 10], got {size_scale!r}")
+    if variety not in VARIETIES:
+        raise InputError(f"unknown variety {variety!r}; valid: {', '.join(VARIETIES)}")
+    builders = _BUILDERS if variety == "standard" else _EXTENDED_BUILDERS
     try:
-        builder = _BUILDERS[GarmentClass(garment_class)]
+        builder = builders[GarmentClass(garment_class)]
     except ValueError:
         valid = ", ".join(c.value for c in GarmentClass)
         raise InputError(f"unknown garment class {garment_class!r}; valid: {valid}") from None
@@ -279,6 +300,197 @@ _BUILDERS = {
     GarmentClass.TROUSERS: _trousers,
     GarmentClass.SHORTS: _shorts,
     GarmentClass.SKIRT: _skirt,
+}
+
+
+# -- extended families (variety="extended") -------------------------------------------------
+def _sleeve_quad(
+    rng: np.random.Generator,
+    shoulder: np.ndarray,
+    armpit: np.ndarray,
+    side_dir: np.ndarray,
+    *,
+    length: float,
+    opening_w: float,
+    angle_deg: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Opening bottom (inner), top (outer) and centre of a sleeve of ``length`` [m] hanging
+    ``angle_deg`` below the horizontal from its root (shoulder to armpit).
+
+    A sleeve steeper than the body's side would cross it: then its inner edge runs down
+    beside the side (unit ``side_dir``, armpit to hem corner) to a gap of 2-25 mm at the
+    opening, the wedge between a sleeve lying along the body and the body."""
+    a = math.radians(angle_deg)
+    root_mid = 0.5 * (shoulder + armpit)
+    axis = np.array([math.cos(a), -math.sin(a)])
+    up_side = np.array([math.sin(a), math.cos(a)])
+    centre = root_mid + length * axis
+    bottom = centre - 0.5 * opening_w * up_side
+    inner = bottom - armpit
+    side_normal = np.array([-side_dir[1], side_dir[0]])  # outward (+x) for a side going down
+    if side_normal[0] < 0:
+        side_normal = -side_normal
+    gap = float(np.dot(inner, side_normal))
+    min_gap = float(rng.uniform(0.002, 0.025))
+    if gap < min_gap:
+        # Place the inner edge's end beside the side line, at the sleeve's reach down it.
+        reach = float(np.dot(inner, side_dir))
+        bottom = armpit + reach * side_dir + min_gap * side_normal
+        inner = bottom - armpit
+        d = inner / float(np.linalg.norm(inner))
+        out = np.array([-d[1], d[0]]) if -d[1] > 0 else np.array([d[1], -d[0]])
+        top = bottom + opening_w * out
+        return bottom, top, 0.5 * (bottom + top)
+    return bottom, centre + 0.5 * opening_w * up_side, centre
+
+
+def _top_extended(rng: np.random.Generator, *, long_sleeves: bool) -> _Built:
+    u = rng.uniform
+    body_half_w = u(0.15, 0.26)
+    hem_half_w = body_half_w * u(0.9, 1.15)
+    length = u(0.55, 0.80)
+    neck_half_w = u(0.055, 0.10)
+    neck_depth = u(0.03, 0.12)
+    shoulder_drop = u(0.01, 0.06)
+    shoulder_half_w = body_half_w + u(-0.015, 0.02)
+    armpit_depth = u(0.17, 0.27)
+    if long_sleeves:
+        sleeve_len = u(0.45, 0.70)
+        sleeve_angle = u(15.0, 90.0)  # from near horizontal to along the body
+        opening_w = u(0.07, 0.12)
+    else:
+        sleeve_len = u(0.07, 0.20)
+        sleeve_angle = u(10.0, 60.0)
+        opening_w = u(0.11, 0.19)
+    shoulder = np.array([shoulder_half_w, -shoulder_drop])
+    armpit = np.array([body_half_w, -armpit_depth])
+    hem_corner = np.array([hem_half_w, -length])
+    side = hem_corner - armpit
+    side_dir = side / float(np.linalg.norm(side))
+    bottom, top, centre = _sleeve_quad(
+        rng,
+        shoulder,
+        armpit,
+        side_dir,
+        length=sleeve_len,
+        opening_w=opening_w,
+        angle_deg=sleeve_angle,
+    )
+    right: list[tuple[float, float]] = [
+        (hem_half_w, -length),
+        (float(armpit[0]), float(armpit[1])),
+        (float(bottom[0]), float(bottom[1])),
+        (float(top[0]), float(top[1])),
+        (float(shoulder[0]), float(shoulder[1])),
+    ]
+    n_neck = 10
+    neck_right = [
+        (neck_half_w * math.cos(t), -neck_depth * math.sin(t))
+        for t in np.linspace(0.0, math.pi / 2, n_neck)
+    ]
+    half = right + neck_right[:-1]
+    pts = [(0.0, -length), *half, (0.0, -neck_depth), *_mirror(half)]
+    round_mask = np.ones(len(pts), dtype=bool)
+    for i, p in enumerate(pts):
+        if abs(p[1]) < neck_depth + 1e-9 and abs(p[0]) < neck_half_w - 1e-9:
+            round_mask[i] = False
+    round_mask[0] = False
+    parts = {
+        "neck": (0.0, -neck_depth),
+        "hem": (0.0, -length),
+        "chest": (0.0, -armpit_depth),
+        "right_sleeve_end": (float(centre[0]), float(centre[1])),
+        "left_sleeve_end": (float(-centre[0]), float(centre[1])),
+    }
+    return np.array(pts, dtype=float), round_mask, parts
+
+
+def _legged_extended(rng: np.random.Generator, *, long_legs: bool) -> _Built:
+    u = rng.uniform
+    waist_half_w = u(0.16, 0.27)
+    hip_half_w = waist_half_w + u(0.0, 0.05)
+    if long_legs:
+        crotch_depth = u(0.22, 0.34)
+        length = crotch_depth + u(0.60, 0.85)
+        spread = u(-0.02, 0.15)  # tapered to flared legs
+        gap_x = u(0.003, 0.06)  # half the gap between the hems: legs together to apart
+        slant = 0.0
+    else:
+        crotch_depth = u(0.20, 0.34)
+        length = crotch_depth + u(0.03, 0.17)  # inseams of 3-17 cm: wide short shorts
+        spread = u(0.0, 0.10)
+        gap_x = u(0.002, 0.05)
+        slant = u(0.0, 0.06) if rng.random() < 0.4 else 0.0  # side slits: outer corner higher
+    hip_depth = min(u(0.12, 0.22), length - slant - 0.04)
+    outer_hem_x = hip_half_w + spread
+    inner_hem_x = gap_x
+    right = [
+        (0.0, 0.0),
+        (waist_half_w, 0.0),
+        (hip_half_w, -hip_depth),
+        (outer_hem_x, -length + slant),
+        (inner_hem_x, -length),
+        (0.0, -crotch_depth),
+    ]
+    pts = right + [(-x, y) for x, y in reversed(right[1:-1])]
+    round_mask = np.ones(len(pts), dtype=bool)
+    round_mask[0] = False
+    round_mask[5] = False
+    leg_end = (0.5 * (outer_hem_x + inner_hem_x), -length + 0.5 * slant)
+    parts = {
+        "waist": (0.0, 0.0),
+        "crotch": (0.0, -crotch_depth),
+        "right_leg_end": (float(leg_end[0]), float(leg_end[1])),
+        "left_leg_end": (float(-leg_end[0]), float(leg_end[1])),
+    }
+    return np.array(pts, dtype=float), round_mask, parts
+
+
+def _skirt_extended(rng: np.random.Generator) -> _Built:
+    u = rng.uniform
+    waist_half_w = u(0.14, 0.24)
+    length = u(0.35, 0.85)
+    kind = rng.random()
+    if kind < 0.25:  # pencil
+        hem_half_w = waist_half_w * u(0.9, 1.15)
+        sag = u(0.0, 0.02)
+    else:  # A-line to a flat-laid half circle
+        hem_half_w = waist_half_w + length * u(0.15, 1.0)
+        sag = u(0.0, 0.25) * (hem_half_w - waist_half_w)
+    dip = u(0.0, 0.03) if rng.random() < 0.4 else 0.0  # the waist edge curving down
+    n_pleats = int(rng.integers(8, 21)) if rng.random() < 0.35 else 0
+    pleat_amp = u(0.008, 0.025)
+    n_hem = max(15, 4 * n_pleats + 1)
+    xs = np.linspace(hem_half_w, -hem_half_w, n_hem)
+    hem = []
+    for i, x in enumerate(xs):
+        y = -length - sag * (1 - (x / hem_half_w) ** 2)
+        if n_pleats and 0 < i < n_hem - 1:
+            y += pleat_amp * (0.5 - 0.5 * math.cos(2 * math.pi * n_pleats * i / (n_hem - 1)))
+        hem.append((float(x), float(y)))
+    n_waist = 7
+    waist = [
+        (float(x), float(-dip * (1 - (x / waist_half_w) ** 2)))
+        for x in np.linspace(-waist_half_w, waist_half_w, n_waist)
+    ]
+    centre_hem = hem[n_hem // 2]
+    # Waist centre first, then leftwards along the waist, down the hem, back to the right.
+    pts = [waist[n_waist // 2], *waist[n_waist // 2 - 1 :: -1], *hem[::-1]]
+    pts += waist[-1 : n_waist // 2 : -1]
+    round_mask = np.zeros(len(pts), dtype=bool)
+    left_corner = n_waist // 2
+    right_corner = len(pts) - (n_waist // 2)
+    round_mask[[left_corner, left_corner + 1, right_corner - 1, right_corner]] = True
+    parts = {"waist": (0.0, -dip), "hem": (0.0, float(centre_hem[1]))}
+    return np.array(pts, dtype=float), round_mask, parts
+
+
+_EXTENDED_BUILDERS = {
+    GarmentClass.SHORT_SLEEVE_TOP: lambda rng: _top_extended(rng, long_sleeves=False),
+    GarmentClass.LONG_SLEEVE_TOP: lambda rng: _top_extended(rng, long_sleeves=True),
+    GarmentClass.TROUSERS: lambda rng: _legged_extended(rng, long_legs=True),
+    GarmentClass.SHORTS: lambda rng: _legged_extended(rng, long_legs=False),
+    GarmentClass.SKIRT: _skirt_extended,
 }
 
 

@@ -16,7 +16,8 @@ with grout, patterned floors), the light is uneven (gradient, vignette), the gar
 soft shadow and has soft wrinkle shading, and there is sensor noise and sometimes blur. What is
 avoided on purpose: a garment of the same colour as its background (the garment's main colour
 is at least :data:`MIN_CONTRAST_LAB` in CIE Lab from 98% of the surface's colours, pattern colours
-at least 20), which no colour-based method can separate.
+at least 20), which no colour-based method can separate; the extended variety comes closer
+(:data:`LOW_CONTRAST_LAB`, 12-22) in some scenes, as beige shorts on a beige carpet do.
 
 Everything is drawn from the ``rng`` passed in, so one seed gives one image; rendering a
 640x480 scene takes a few milliseconds (low-resolution noise fields upscaled with OpenCV,
@@ -35,17 +36,25 @@ import numpy as np
 
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
-from skeleton.garment_shapes import GarmentShape, garment_shape
+from skeleton.garment_shapes import VARIETIES, GarmentShape, Variety, garment_shape
 
 XY = tuple[float, float]
-Pattern = Literal["plain", "stripes", "dots", "print"]
+Pattern = Literal["plain", "stripes", "dots", "print", "gingham", "floral"]
 Background = Literal["table", "bed", "blanket", "tiles", "floor"]
-PATTERNS: tuple[str, ...] = get_args(Pattern)
+#: The patterns the standard variety draws from.
+PATTERNS: tuple[str, ...] = ("plain", "stripes", "dots", "print")
+#: Every pattern; the extended variety draws from all of them.
+ALL_PATTERNS: tuple[str, ...] = get_args(Pattern)
 BACKGROUNDS: tuple[str, ...] = get_args(Background)
 
 #: Minimum CIE Lab distance between the garment's and the background's mean colours.
 MIN_CONTRAST_LAB = 30.0
-#: Default range of the random rotation [deg].
+#: The extended variety's low-contrast scenes: the garment's main colour is this far (CIE Lab)
+#: from 98% of the surface's colours (beige on a beige carpet, white on a white sheet) ...
+LOW_CONTRAST_LAB = (12.0, 22.0)
+#: ... in this share of its scenes.
+LOW_CONTRAST_SHARE = 0.3
+#: Default range of the random rotation [deg] (the extended variety turns garments +-180).
 ROTATION_RANGE_DEG = 30.0
 #: Margin kept free around the garment, as a fraction of the image's smaller side.
 MARGIN_FRAC = 0.04
@@ -138,6 +147,7 @@ def generate_garment(
     shadow: bool | None = None,
     blur: bool | None = None,
     noise_sigma: float | None = None,
+    variety: Variety = "standard",
 ) -> SyntheticGarment:
     """Render one random flat garment on a random surface.
 
@@ -169,16 +179,28 @@ def generate_garment(
         Whether to draw a soft drop shadow (default 70%) and to blur slightly (default 30%).
     noise_sigma:
         Standard deviation of the sensor noise [grey levels] (default uniform 1-4).
+    variety:
+        ``"standard"`` (the default scenes) or ``"extended"``: the shapes of
+        :func:`skeleton.garment_shapes.garment_shape`'s extended variety, rotations of
+        +-180 deg, gingham and floral patterns besides the others, and in
+        :data:`LOW_CONTRAST_SHARE` of the scenes a main colour only :data:`LOW_CONTRAST_LAB`
+        from the surface's. A draw of the standard variety is the same as before this option.
     """
     # Longer than the stages it calls only by its parameters' documentation.
     w, h = _check_image_size(image_size)
-    pattern_name = _choose(rng, pattern, PATTERNS, "pattern")
+    if variety not in VARIETIES:
+        raise InputError(f"unknown variety {variety!r}; valid: {', '.join(VARIETIES)}")
+    extended = variety == "extended"
+    pattern_name = _choose(
+        rng, pattern, ALL_PATTERNS if extended else PATTERNS, "pattern", also=ALL_PATTERNS
+    )
     background_name = _choose(rng, background, BACKGROUNDS, "background")
     if size_scale is None:
         size_scale = float(rng.uniform(0.7, 1.15))
-    shape = garment_shape(garment_class, rng, size_scale=size_scale)
+    shape = garment_shape(garment_class, rng, size_scale=size_scale, variety=variety)
     if rotation_deg is None:
-        rotation_deg = float(rng.uniform(-ROTATION_RANGE_DEG, ROTATION_RANGE_DEG))
+        turn = 180.0 if extended else ROTATION_RANGE_DEG
+        rotation_deg = float(rng.uniform(-turn, turn))
     scale_px_per_m, centre_xy = _fit_in_image(
         rng, shape, (w, h), rotation_deg, scale_px_per_m=scale_px_per_m, centre_xy=centre_xy
     )
@@ -186,8 +208,14 @@ def generate_garment(
         shape, centre_xy=centre_xy, rotation_deg=rotation_deg, scale_px_per_m=scale_px_per_m
     )
     mask, alpha_u8 = _rasterise(outline_xy, w, h)
+    low_contrast = extended and colour_rgb is None and bool(rng.random() < LOW_CONTRAST_SHARE)
     bg_low, bg_palette, colour, background_name = _surface_and_colour(
-        rng, (w, h), background_name, colour_rgb, redraw_surface=background is None
+        rng,
+        (w, h),
+        background_name,
+        colour_rgb,
+        redraw_surface=background is None,
+        low_contrast=low_contrast,
     )
     img = _lay_garment(
         rng,
@@ -216,13 +244,22 @@ def generate_garment(
 
 
 # -- the stages of a scene ------------------------------------------------------------------
-def _choose(rng: np.random.Generator, value: str | None, valid: tuple[str, ...], what: str) -> str:
-    """``value`` when it is one of ``valid``, a random one of them when it is ``None``."""
+def _choose(
+    rng: np.random.Generator,
+    value: str | None,
+    valid: tuple[str, ...],
+    what: str,
+    *,
+    also: tuple[str, ...] = (),
+) -> str:
+    """``value`` when it is one of ``valid`` (or ``also``), a random one of ``valid`` when it
+    is ``None``."""
     if value is None:
         return valid[int(rng.integers(len(valid)))]
-    if value in valid:
+    if value in valid or value in also:
         return str(value)
-    raise InputError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
+    names = dict.fromkeys((*valid, *also))
+    raise InputError(f"unknown {what} {value!r}; valid: {', '.join(names)}")
 
 
 def _fit_in_image(
@@ -288,6 +325,7 @@ def _surface_and_colour(
     colour_rgb: tuple[int, int, int] | None,
     *,
     redraw_surface: bool,
+    low_contrast: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     """The surface painted at the paint resolution, its palette (Lab), the garment's main
     colour (float32 RGB; drawn to contrast with the surface when ``colour_rgb`` is ``None``)
@@ -304,7 +342,12 @@ def _surface_and_colour(
     bg_low = _BACKGROUND_PAINTERS[background_name](rng, wl, hl)
     bg_palette = _palette_lab(bg_low)
     if colour_rgb is None:
-        return bg_low, bg_palette, _contrasting_colour(rng, bg_palette), background_name
+        colour = (
+            _low_contrast_colour(rng, bg_palette)
+            if low_contrast
+            else _contrasting_colour(rng, bg_palette)
+        )
+        return bg_low, bg_palette, colour, background_name
     if redraw_surface:
         for _ in range(8):
             if _contrast_lab(colour, bg_palette) >= MIN_CONTRAST_LAB:
@@ -509,6 +552,28 @@ def _contrasting_colour(
     return best
 
 
+def _low_contrast_colour(rng: np.random.Generator, palette_lab: np.ndarray) -> np.ndarray:
+    """A colour close to one of the surface's: one of its palette colours moved by a random
+    Lab step, until it lies :data:`LOW_CONTRAST_LAB` from 98% of the surface's colours (the
+    nearest of 40 tries otherwise)."""
+    lo, hi = LOW_CONTRAST_LAB
+    target = float(rng.uniform(lo, hi))
+    best, best_err = _random_colour(rng), math.inf
+    for _ in range(40):
+        base = palette_lab[int(rng.integers(len(palette_lab)))]
+        step = rng.normal(size=3) * np.array([1.5, 1.0, 1.0])  # mostly lighter or darker
+        lab = base + step / (np.linalg.norm(step) + 1e-9) * float(rng.uniform(lo, 2.5 * hi))
+        lab[0] = float(np.clip(lab[0], 5.0, 98.0))
+        px = lab.astype(np.float32).reshape(1, 1, 3)
+        rgb = np.clip(cv2.cvtColor(px, cv2.COLOR_LAB2RGB).reshape(3) * 255.0, 0, 255)
+        err = abs(_contrast_lab(rgb.astype(np.float32), palette_lab) - target)
+        if err < best_err:
+            best, best_err = rgb.astype(np.float32), err
+        if err < 2.0:
+            break
+    return best
+
+
 def _shade(base: np.ndarray, factor: np.ndarray) -> np.ndarray:
     return factor[..., None] * base.reshape(1, 1, 3)
 
@@ -697,6 +762,23 @@ def _paint_garment(
             second = np.clip(255.0 - second, 0, 255).astype(np.float32)
         if pattern in ("stripes", "dots"):
             sel = geometric_pattern_mask(pattern, u_m, v_m, rng)  # type: ignore[arg-type]
+        elif pattern == "gingham":
+            # Bands both ways in the garment frame: three tones (both, one, no band).
+            period = float(rng.uniform(0.01, 0.04))
+            band_u = (np.mod(u_m, period) < 0.5 * period).astype(np.float32)
+            band_v = (np.mod(v_m, period) < 0.5 * period).astype(np.float32)
+            mix = (0.5 * (band_u + band_v))[..., None]
+            img = (img * (1 - mix) + second.reshape(1, 1, 3) * mix).astype(np.float32)
+            sel = np.zeros((h, w), dtype=bool)
+        elif pattern == "floral":
+            # Small flowers of two colours, densely scattered, on the main colour.
+            third = _contrasting_colour(rng, bg_palette, 20.0)
+            cells = float(rng.uniform(30, 60)) * max(w, h) * view.f / max(scale_px_per_m, 1.0)
+            petals = _smooth_noise(rng, w, h, cells)
+            centres = _smooth_noise(rng, w, h, cells)
+            cut = float(rng.uniform(0.4, 0.9))
+            img = np.where((centres > cut + 0.6)[..., None], third.reshape(1, 1, 3), img)
+            sel = (petals > cut) & ~(centres > cut + 0.6)
         else:  # print: organic blobs over the garment and a logo on the front
             blobs = _smooth_noise(rng, w, h, float(rng.uniform(6, 16)))
             sel = blobs > float(rng.uniform(0.3, 0.9))
