@@ -126,13 +126,28 @@ def shape_features_from_uv(mask: np.ndarray, frame: Frame2D, uv: np.ndarray) -> 
     hi = np.array([v_bottom + 0.95 * height, v_bottom + 0.15 * height, v_bottom + 1.0 * height])
     w_upper, w_bottom, w_top = band_widths(uv, lo, hi).tolist()
     ratio = w_upper / max(w_bottom, 1e-6)
-    top_hit = cast_ray(mask, frame.origin, frame.up)
-    v_top_axis = top_near_axis(uv, 0.15, v_top)
-    neck_dip = max(v_top_axis - float(frame.uv(top_hit)[1]), 0.0) / height
+    neck_dip = _neck_dip(mask, frame, uv, v_top, height)
     leg_ratio = gap * height / max(w_top, 1e-6)
     return ShapeFeatures(
         gap=gap, width_ratio=ratio, height=height, leg_ratio=leg_ratio, neck_dip=neck_dip
     )
+
+
+def neck_dip_from_uv(mask: np.ndarray, frame: Frame2D, uv: np.ndarray) -> float:
+    """:attr:`ShapeFeatures.neck_dip` alone, from the outline's garment coordinates ``uv``."""
+    v_top, v_bottom = float(uv[:, 1].max()), float(uv[:, 1].min())
+    return _neck_dip(mask, frame, uv, v_top, max(v_top - v_bottom, 1e-6))
+
+
+def _neck_dip(
+    mask: np.ndarray, frame: Frame2D, uv: np.ndarray, v_top: float, height: float
+) -> float:
+    """How far the outline dips at the top of the axis [fraction of the height]: from the
+    highest outline point near the axis (|u| < 0.15) down to where the axis leaves the mask
+    upwards."""
+    top_hit = cast_ray(mask, frame.origin, frame.up)
+    v_top_axis = top_near_axis(uv, 0.15, v_top)
+    return max(v_top_axis - float(frame.uv(top_hit)[1]), 0.0) / height
 
 
 def _gap_fraction(mask: np.ndarray, frame: Frame2D, uv: np.ndarray, height: float) -> float:

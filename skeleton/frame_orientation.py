@@ -4,12 +4,15 @@ Why: :func:`skeleton.garment_frame.estimate_frame` points up towards image -y, w
 for a garment rotated less than 90 deg and wrong for one lying upside down. The parts of a
 class have an order along the axis that says which end is up, when it is clear:
 
-* tops: the sleeves' junction lies above the centroid;
+* tops: the neckline dips into the outline at the top of the axis, the hem does not (else:
+  the sleeves' junction lies above the centroid);
 * trousers and shorts: the legs split below the waist, i.e. the crotch junction lies above the
   bottom of the leg gap (the gap is measured on the strict mask, checked on the loose one);
 * skirts: the waist is narrower than the hem.
 
-A weak cue leaves the frame as it is.
+A garment may lie at any angle, so each cue is compared both ways up with a small margin;
+only a cue that is the same both ways (a pencil skirt, legs whose gap shows at neither end)
+leaves the frame pointing to image -y.
 """
 
 from __future__ import annotations
@@ -17,10 +20,29 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 
-from skeleton.class_inference import leg_gap_from_uv, outline_uv, shape_features_from_uv
+from skeleton.class_inference import (
+    leg_gap_from_uv,
+    neck_dip_from_uv,
+    outline_uv,
+    shape_features_from_uv,
+)
 from skeleton.garment_classes import GarmentClass
 from skeleton.garment_frame import Frame2D
 from skeleton.top_parts import top_chest_xy
+
+#: A skirt is turned when its top is this much wider than its bottom (and the other way
+#: round narrower): nearly symmetric, as a garment may lie at any angle; a pencil skirt,
+#: equally wide at both ends, keeps the image's up.
+SKIRT_FLIP_RATIO = 1.03
+#: Trousers and shorts are turned when their legs' gap, as a share of the height, is this
+#: much longer measured from the other end.
+LEGS_FLIP_MARGIN = 0.03
+#: A top lies with its neck where the outline dips more at the top of the axis, when the two
+#: ends' dips differ by this share of the height (generated necklines dip 0.02-0.16, hems at
+#: most 0.01) ...
+TOP_DIP_MARGIN = 0.015
+#: ... else it is turned when the sleeves' junction lies this far [size] below the centroid.
+TOP_CHEST_LOW = 0.15
 
 
 def orient_frame(
@@ -43,14 +65,14 @@ def orient_frame(
         f_up = shape_features_from_uv(mask, frame, uv)
         f_down = shape_features_from_uv(mask, flipped, -uv)
         # A skirt's waist (top) is narrower than its hem: width_ratio < 1 when upright.
-        if f_up.width_ratio > 1.15 and f_down.width_ratio < 1.0 / 1.15:
+        if f_up.width_ratio > SKIRT_FLIP_RATIO and f_down.width_ratio < 1.0 / SKIRT_FLIP_RATIO:
             return flipped
         return frame
     if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         m, mb = (mask, boundary) if strict_mask is None else (strict_mask, strict_boundary)
         uv = outline_uv(m, frame, mb)
         up_gap, down_gap = leg_gap_from_uv(m, frame, uv), leg_gap_from_uv(m, flipped, -uv)
-        if not down_gap > up_gap + 0.15:
+        if not down_gap > up_gap + LEGS_FLIP_MARGIN:
             return frame
         if strict_mask is None:
             return flipped
@@ -60,9 +82,15 @@ def orient_frame(
         # legs' gap the other way round.
         uv = outline_uv(mask, frame, boundary)
         loose_up, loose_down = leg_gap_from_uv(mask, frame, uv), leg_gap_from_uv(mask, flipped, -uv)
-        return frame if loose_up > loose_down + 0.15 else flipped
-    # Tops: the sleeves' junction lies above the centroid.
+        return frame if loose_up > loose_down + LEGS_FLIP_MARGIN else flipped
+    # Tops: the neckline dips into the outline, the hem does not.
+    uv = outline_uv(mask, frame, boundary)
+    dip_here, dip_there = neck_dip_from_uv(mask, frame, uv), neck_dip_from_uv(mask, flipped, -uv)
+    if abs(dip_there - dip_here) >= TOP_DIP_MARGIN:
+        return flipped if dip_there > dip_here else frame
+    # No neckline either way (a V-neck the mask filled): the sleeves' junction lies above
+    # the centroid.
     chest_xy = top_chest_xy(g, frame)
-    if chest_xy is not None and frame.uv(chest_xy)[1] < -0.15:
+    if chest_xy is not None and frame.uv(chest_xy)[1] < -TOP_CHEST_LOW:
         return flipped
     return frame

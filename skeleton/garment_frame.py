@@ -8,13 +8,14 @@ its position, size and rotation in the image. The frame makes those words coordi
     Origin = mask centroid; size = sqrt(mask area). The up axis is the principal axis of the
     mask (second moments) that is nearer to image vertical: every garment we handle is
     mirror-symmetric, and the symmetry axis of a symmetric shape is always one of its principal
-    axes, whatever the elongation. When the two second moments are nearly equal (shorts and
-    skirts can be as wide as tall) the principal axes are arbitrary, so the axis is the one of
-    best mirror symmetry of the outline within +-50 deg of image vertical (5 deg steps, then
+    axes, whatever the elongation. Of the two principal axes it is the one the outline is more
+    nearly mirror-symmetric about (a garment turned 90 deg lies with its up axis horizontal;
+    within 2 % the more vertical one). When the two second moments are nearly equal (shorts
+    and skirts can be as wide as tall) the principal axes are arbitrary, so the axis is the
+    one of best mirror symmetry of the outline among all directions (5 deg steps, then
     1 deg; among equally good axes, the most vertical). The sign is the one pointing to
-    image -y; :func:`skeleton.frame_orientation.orient_frame` then flips it when a class cue
-    clearly says the garment lies upside down. This is exact for rotations up to +-45 deg;
-    beyond that it is best effort.
+    image -y; :func:`skeleton.frame_orientation.orient_frame` then settles it from a class
+    cue (which end is the neck or the waist), so any rotation is read.
 
 Garment coordinates: ``u`` right, ``v`` up, unit = size (:meth:`Frame2D.uv`). Left/right are the
 viewer's left/right in the garment frame (``u < 0`` is left). The axis helpers
@@ -41,7 +42,10 @@ from skeleton.garment_measures import (
 )
 
 _ANISOTROPY_FOR_SYMMETRY = 0.15
-_SYMMETRY_SEARCH_DEG = 50.0
+#: Half the range of axes searched around image vertical when the moments say nothing: all.
+_SYMMETRY_SEARCH_DEG = 90.0
+#: Two principal axes whose symmetry costs differ by less than this share are a tie.
+_SYMMETRY_TIE_FRAC = 0.02
 
 
 @dataclass(frozen=True)
@@ -136,30 +140,50 @@ def estimate_frame(mask: np.ndarray) -> Frame2D:
     theta = 0.5 * math.atan2(2.0 * mu11, mu20 - mu02)
     e1 = np.array([math.cos(theta), math.sin(theta)])
     e2 = np.array([-math.sin(theta), math.cos(theta)])
-    axis = e1 if abs(e1[1]) >= abs(e2[1]) else e2
     lam = np.sqrt((mu20 - mu02) ** 2 + 4 * mu11**2)
     anisotropy = lam / max(mu20 + mu02, 1e-9)
+    pts, dist = _symmetry_field(m)
     if anisotropy < _ANISOTROPY_FOR_SYMMETRY:
-        pts = _outline_points(m)
-        if len(pts) > 240:
-            pts = pts[:: len(pts) // 240 + 1]
-        edge = np.full(m.shape, 255, dtype=np.uint8)
-        edge[np.rint(pts[:, 1]).astype(int), np.rint(pts[:, 0]).astype(int)] = 0
-        dist = cv2.distanceTransform(edge, cv2.DIST_L2, 3)
         # Nearly equal second moments: the principal axes say nothing (a square-ish pair of
-        # shorts, a skirt), so search around image vertical, coarse then fine.
-        centre = -90.0
-        for half, step in ((_SYMMETRY_SEARCH_DEG, 5.0), (4.0, 1.0)):
-            degs = np.arange(centre - half, centre + half + 1e-9, step)
-            rad = np.radians(degs)
-            cands = np.stack([np.cos(rad), np.sin(rad)], axis=1)
-            # Among equally symmetric axes (a square's four) prefer the most vertical.
-            costs = _symmetry_costs(pts, dist, origin, cands) + 0.01 * np.abs(degs + 90.0)
-            k = int(np.argmin(costs))
-            centre, axis = float(degs[k]), cands[k]
+        # shorts, a skirt), so search every axis, coarse then fine, from image vertical.
+        axis = _most_symmetric_axis(pts, dist, origin)
+    else:
+        # The symmetry axis is one of the two principal axes: the one the outline is more
+        # nearly mirror-symmetric about (a garment turned 90 deg has its up axis horizontal).
+        axes = np.stack([e1, e2])
+        costs = _symmetry_costs(pts, dist, origin, axes)
+        vertical = np.abs(axes[:, 1])
+        # Equally symmetric (within 2 %): the more vertical one, as before any turn.
+        costs = costs + _SYMMETRY_TIE_FRAC * float(costs.max()) * (vertical < vertical.max())
+        axis = axes[int(np.argmin(costs))]
     if axis[1] > 0:
         axis = -axis
     return Frame2D(origin=origin, up=axis / np.linalg.norm(axis), size=math.sqrt(area))
+
+
+def _symmetry_field(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The outline's points (at most ~240) and the distance image to them, the two inputs
+    of :func:`_symmetry_costs`."""
+    pts = _outline_points(m)
+    if len(pts) > 240:
+        pts = pts[:: len(pts) // 240 + 1]
+    edge = np.full(m.shape, 255, dtype=np.uint8)
+    edge[np.rint(pts[:, 1]).astype(int), np.rint(pts[:, 0]).astype(int)] = 0
+    return pts, cv2.distanceTransform(edge, cv2.DIST_L2, 3)
+
+
+def _most_symmetric_axis(pts: np.ndarray, dist: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """The axis of best mirror symmetry over all directions (5 deg steps, then 1 deg);
+    among equally good axes (a square's four) the most vertical."""
+    centre, axis = -90.0, np.array([0.0, -1.0])
+    for half, step in ((_SYMMETRY_SEARCH_DEG, 5.0), (4.0, 1.0)):
+        degs = np.arange(centre - half, centre + half + 1e-9, step)
+        rad = np.radians(degs)
+        cands = np.stack([np.cos(rad), np.sin(rad)], axis=1)
+        costs = _symmetry_costs(pts, dist, origin, cands) + 0.01 * np.abs(degs + 90.0)
+        k = int(np.argmin(costs))
+        centre, axis = float(degs[k]), cands[k]
+    return axis
 
 
 def axis_point(frame: Frame2D, v: float) -> np.ndarray:
