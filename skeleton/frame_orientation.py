@@ -21,6 +21,9 @@ import networkx as nx
 import numpy as np
 
 from skeleton.class_inference import (
+    SHORTS_MIN_GAP,
+    TOP_MIN_NECK_DIP,
+    TOP_NECKLINE_DIP,
     leg_gap_from_uv,
     neck_dip_from_uv,
     outline_uv,
@@ -34,12 +37,14 @@ from skeleton.top_parts import top_chest_xy
 #: round narrower): nearly symmetric, as a garment may lie at any angle; a pencil skirt,
 #: equally wide at both ends, keeps the image's up.
 SKIRT_FLIP_RATIO = 1.03
-#: Trousers and shorts are turned when their legs' gap, as a share of the height, is this
-#: much longer measured from the other end.
+#: Trousers and shorts are turned when the other end shows a leg gap (at least the class
+#: rule's ``SHORTS_MIN_GAP`` of the height: a waistband's notch on real shorts reaches 0.08)
+#: this much longer than this end's.
 LEGS_FLIP_MARGIN = 0.03
 #: A top lies with its neck where the outline dips more at the top of the axis, when the two
 #: ends' dips differ by this share of the height (generated necklines dip 0.02-0.16, hems at
-#: most 0.01) ...
+#: most 0.01) and the dip is a neckline by the class rule: ``TOP_NECKLINE_DIP`` to turn the
+#: garment over (a real shirt's curved hem dips up to 0.05), ``TOP_MIN_NECK_DIP`` to keep it ...
 TOP_DIP_MARGIN = 0.015
 #: ... else it is turned when the sleeves' junction lies this far [size] below the centroid.
 TOP_CHEST_LOW = 0.15
@@ -72,7 +77,7 @@ def orient_frame(
         m, mb = (mask, boundary) if strict_mask is None else (strict_mask, strict_boundary)
         uv = outline_uv(m, frame, mb)
         up_gap, down_gap = leg_gap_from_uv(m, frame, uv), leg_gap_from_uv(m, flipped, -uv)
-        if not down_gap > up_gap + LEGS_FLIP_MARGIN:
+        if not (down_gap >= SHORTS_MIN_GAP and down_gap > up_gap + LEGS_FLIP_MARGIN):
             return frame
         if strict_mask is None:
             return flipped
@@ -86,8 +91,10 @@ def orient_frame(
     # Tops: the neckline dips into the outline, the hem does not.
     uv = outline_uv(mask, frame, boundary)
     dip_here, dip_there = neck_dip_from_uv(mask, frame, uv), neck_dip_from_uv(mask, flipped, -uv)
-    if abs(dip_there - dip_here) >= TOP_DIP_MARGIN:
-        return flipped if dip_there > dip_here else frame
+    if dip_there >= TOP_NECKLINE_DIP and dip_there > dip_here + TOP_DIP_MARGIN:
+        return flipped
+    if dip_here >= TOP_MIN_NECK_DIP and dip_here > dip_there + TOP_DIP_MARGIN:
+        return frame
     # No neckline either way (a V-neck the mask filled): the sleeves' junction lies above
     # the centroid.
     chest_xy = top_chest_xy(g, frame)

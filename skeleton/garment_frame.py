@@ -9,11 +9,11 @@ its position, size and rotation in the image. The frame makes those words coordi
     mask (second moments) that is nearer to image vertical: every garment we handle is
     mirror-symmetric, and the symmetry axis of a symmetric shape is always one of its principal
     axes, whatever the elongation. Of the two principal axes it is the one the outline is more
-    nearly mirror-symmetric about (a garment turned 90 deg lies with its up axis horizontal;
-    within 2 % the more vertical one). When the two second moments are nearly equal (shorts
+    nearly mirror-symmetric about (a garment turned 90 deg lies with its up axis horizontal),
+    with a prior for image vertical (:data:`_TURN_PRIOR_FRAC`). When the two second moments are nearly equal (shorts
     and skirts can be as wide as tall) the principal axes are arbitrary, so the axis is the
     one of best mirror symmetry of the outline among all directions (5 deg steps, then
-    1 deg; among equally good axes, the most vertical). The sign is the one pointing to
+    1 deg; with the same prior). The sign is the one pointing to
     image -y; :func:`skeleton.frame_orientation.orient_frame` then settles it from a class
     cue (which end is the neck or the waist), so any rotation is read.
 
@@ -44,8 +44,12 @@ from skeleton.garment_measures import (
 _ANISOTROPY_FOR_SYMMETRY = 0.15
 #: Half the range of axes searched around image vertical when the moments say nothing: all.
 _SYMMETRY_SEARCH_DEG = 90.0
-#: Two principal axes whose symmetry costs differ by less than this share are a tie.
-_SYMMETRY_TIE_FRAC = 0.02
+#: Laundry is mostly laid out upright: an axis turned 90 deg from image vertical must be
+#: (1 + this) times more mirror-symmetric than it to be taken (less for smaller turns).
+#: Measured: on the 71 (mostly upright) photos the other principal axis is at most 1.44 times
+#: more symmetric than the vertical one (ragged masks of lost segmentations), on generated
+#: garments turned by more than 50 deg their own axis 2-15 times (a few lost masks 1-1.4).
+_TURN_PRIOR_FRAC = 1.0
 
 
 @dataclass(frozen=True)
@@ -154,7 +158,7 @@ def estimate_frame(mask: np.ndarray) -> Frame2D:
         costs = _symmetry_costs(pts, dist, origin, axes)
         vertical = np.abs(axes[:, 1])
         # Equally symmetric (within 2 %): the more vertical one, as before any turn.
-        costs = costs + _SYMMETRY_TIE_FRAC * float(costs.max()) * (vertical < vertical.max())
+        costs = costs * (1.0 + _TURN_PRIOR_FRAC * (vertical < vertical.max()))
         axis = axes[int(np.argmin(costs))]
     if axis[1] > 0:
         axis = -axis
@@ -173,14 +177,16 @@ def _symmetry_field(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _most_symmetric_axis(pts: np.ndarray, dist: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """The axis of best mirror symmetry over all directions (5 deg steps, then 1 deg);
-    among equally good axes (a square's four) the most vertical."""
+    """The axis of best mirror symmetry over all directions (5 deg steps, then 1 deg), the
+    cost weighted by :data:`_TURN_PRIOR_FRAC` for the turn from image vertical (so among
+    equally good axes, a square's four, the most vertical)."""
     centre, axis = -90.0, np.array([0.0, -1.0])
     for half, step in ((_SYMMETRY_SEARCH_DEG, 5.0), (4.0, 1.0)):
         degs = np.arange(centre - half, centre + half + 1e-9, step)
         rad = np.radians(degs)
         cands = np.stack([np.cos(rad), np.sin(rad)], axis=1)
-        costs = _symmetry_costs(pts, dist, origin, cands) + 0.01 * np.abs(degs + 90.0)
+        turn = np.abs(degs + 90.0) / 90.0
+        costs = _symmetry_costs(pts, dist, origin, cands) * (1.0 + _TURN_PRIOR_FRAC * turn)
         k = int(np.argmin(costs))
         centre, axis = float(degs[k]), cands[k]
     return axis
