@@ -104,9 +104,7 @@ def evaluate_plans(
     ]
     for cls in dict.fromkeys(p.garment_class for p in plans):
         for k in range(garments_per_class):
-            garment = generate_garment(
-                cls, heldout_garment_rng(cls, k, seed=seed), variety=variety
-            )
+            garment = generate_garment(cls, heldout_garment_rng(cls, k, seed=seed), variety=variety)
             size_px = float(np.sqrt(np.count_nonzero(garment.mask)))
             try:
                 skeleton: SkeletonGraph | None = extract_skeleton(

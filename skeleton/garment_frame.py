@@ -10,8 +10,9 @@ its position, size and rotation in the image. The frame makes those words coordi
     mirror-symmetric, and the symmetry axis of a symmetric shape is always one of its principal
     axes, whatever the elongation. Of the two principal axes it is the one the outline is more
     nearly mirror-symmetric about (a garment turned 90 deg lies with its up axis horizontal),
-    with a prior for image vertical (:data:`_TURN_PRIOR_FRAC`). When the two second moments are nearly equal (shorts
-    and skirts can be as wide as tall) the principal axes are arbitrary, so the axis is the
+    with a prior for image vertical (:data:`_TURN_PRIOR_FRAC`). When the two second moments
+    are nearly equal (shorts and skirts can be as wide as tall) the principal axes are
+    arbitrary, so the axis is the
     one of best mirror symmetry of the outline among all directions (5 deg steps, then
     1 deg; with the same prior). The sign is the one pointing to
     image -y; :func:`skeleton.frame_orientation.orient_frame` then settles it from a class
