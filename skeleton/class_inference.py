@@ -76,6 +76,10 @@ SHORTS_MIN_GAP = 0.1
 #: (see :func:`gap_cover`; generated skirts' spurious gaps 0.99-1, shorts and trousers at
 #: most 0.85, legs together at the crotch closing part of it).
 GAP_HOLE_MIN_COVER = 0.9
+#: A notch at the top of the axis narrower at half depth than this share of its depth is the
+#: gap between two legs (generated crotches 0.02-0.8, real trousers' 0-0.8 when the legs lie
+#: apart), not a neckline (generated 0.76-9, photos 0.82-8).
+CROTCH_MAX_NOTCH_ASPECT = 0.7
 #: A long sleeve's end lies at least this far [size] beside the torso's side; an end nearer
 #: to the body is a hem corner of a top whose short sleeves show no branch of their own.
 LONG_SLEEVE_MIN_PROTRUSION = 0.1
@@ -131,6 +135,36 @@ def shape_features_from_uv(mask: np.ndarray, frame: Frame2D, uv: np.ndarray) -> 
     return ShapeFeatures(
         gap=gap, width_ratio=ratio, height=height, leg_ratio=leg_ratio, neck_dip=neck_dip
     )
+
+
+def notch_aspect(mask: np.ndarray, frame: Frame2D, uv: np.ndarray) -> float:
+    """Width at half depth over depth of the notch at the top of the axis (``inf``: none).
+
+    Why: a neckline and a crotch are both notches at one end of the axis, and a garment
+    lying upside down shows the one where the other belongs. Their shapes differ: a
+    neckline is a wide scoop (generated ones 0.8-6 times as wide at half depth as deep), the
+    gap between two legs a narrow slit (0.02-1). ``uv``: the outline's garment coordinates.
+    """
+    v_top = float(uv[:, 1].max())
+    v_rim = top_near_axis(uv, 0.15, v_top)
+    v_hit = float(frame.uv(cast_ray(mask, frame.origin, frame.up))[1])
+    depth_px = (v_rim - v_hit) * frame.size
+    if depth_px < 1.0:
+        return math.inf
+    mid = frame.origin + (v_hit * frame.size + 0.5 * depth_px) * frame.up
+    u8 = mask.view(np.uint8) if mask.dtype == np.bool_ else mask
+    reach = float(np.hypot(*mask.shape))
+    n = max(math.ceil(reach / 0.5), 1)
+    width = 0.0
+    for side in (-1.0, 1.0):
+        d = side * frame.right
+        i = first_inside_on_ray(
+            u8, float(mid[0]), float(mid[1]), float(d[0]), float(d[1]), 0.0, 0.5, n
+        )
+        if i < 0:
+            return math.inf
+        width += 0.5 * i
+    return width / depth_px
 
 
 def neck_dip_from_uv(mask: np.ndarray, frame: Frame2D, uv: np.ndarray) -> float:
@@ -296,6 +330,28 @@ def infer_coarse_class(
     """
     if strict_mask is None:
         strict_mask, strict_boundary = mask, boundary
+    cls = _coarse_class_this_way_up(mask, frame, strict_mask, boundary, strict_boundary)
+    if cls is not None:
+        return cls
+    # A top by its shape, with a narrow slit where the neckline would be: the gap between
+    # two legs, the garment lying upside down (a neckline is a wide scoop).
+    if notch_aspect(mask, frame, outline_uv(mask, frame, boundary)) < CROTCH_MAX_NOTCH_ASPECT:
+        turned = _coarse_class_this_way_up(
+            mask, frame.flipped(), strict_mask, boundary, strict_boundary
+        )
+        if turned in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+            return turned
+    return None
+
+
+def _coarse_class_this_way_up(
+    mask: np.ndarray,
+    frame: Frame2D,
+    strict_mask: np.ndarray,
+    boundary: np.ndarray | None,
+    strict_boundary: np.ndarray | None,
+) -> GarmentClass | None:
+    """:func:`infer_coarse_class` with the garment's up as ``frame`` says."""
     f = shape_features(strict_mask, frame, boundary=strict_boundary)
     if f.gap >= LEGGED_MIN_GAP:
         span_px = f.gap * f.height * frame.size
