@@ -571,6 +571,20 @@ def _class_and_parts(
         )
     if garment_class is None:
         return cls, frame, parts, cls
+    if (
+        cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS)
+        and frame.up @ free_frame.up < 0
+        and _family(coarse) != _family(cls)
+    ):
+        # The legs' gap turned the garment over: its shape is read that way up too (upside
+        # down, the gap looks like a neckline). Not for the other classes' cues: a skirt's
+        # (the narrower end up) turns a top over as well, and a top's (a neckline) turns
+        # shorts over, whose gap between the legs can be as wide as a neckline.
+        turned = infer_coarse_class(
+            mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
+        )
+        if _family(turned) == _family(cls):
+            coarse = turned
     if coarse is not None:
         return cls, frame, parts, coarse
     if work_cls in TOP_CLASSES:
@@ -583,6 +597,13 @@ def _class_and_parts(
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
     return cls, frame, parts, shape_cls
+
+
+def _family(cls: GarmentClass | None) -> str:
+    """Tops (``None``: a top whose sleeves are not yet measured), legged garments, skirts."""
+    if cls is None or cls in TOP_CLASSES:
+        return "top"
+    return "legged" if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS) else "skirt"
 
 
 __all__ = [
