@@ -58,3 +58,28 @@ def test_flipped_frame_maps_points_to_exactly_the_negated_coordinates() -> None:
         frame = _random_frame(rng)
         pts = rng.integers(0, 112, (int(rng.integers(1, 500)), 2)).astype(float)
         assert np.array_equal(frame.flipped().uv(pts), -frame.uv(pts))
+
+
+def _axis_error_deg(frame: Frame2D, rotation_deg: float) -> float:
+    """Angle [deg] between the frame's up axis and the garment's, ignoring the sign."""
+    d = (np.degrees(frame.angle_rad) - rotation_deg) % 180.0
+    return float(min(d, 180.0 - d))
+
+
+@pytest.mark.parametrize("cls", list(GarmentClass))
+@pytest.mark.parametrize("deg", [75.0, -90.0, 120.0])
+def test_frame_axis_of_a_garment_turned_far_from_upright_is_its_symmetry_axis(
+    cls: GarmentClass, deg: float
+) -> None:
+    # Turned beyond 45 deg, the principal axis nearer to image vertical is the wrong one for
+    # elongated garments (trousers, long sleeves): the axis of mirror symmetry is taken.
+    gm = generate_garment(cls, np.random.default_rng(11), rotation_deg=deg, pattern="plain")
+    assert _axis_error_deg(estimate_frame(gm.mask), deg) < 6.0
+
+
+def test_frame_keeps_image_vertical_for_a_garment_equally_symmetric_both_ways() -> None:
+    # A plain rectangle is as symmetric about both axes: the upright reading wins.
+    mask = np.zeros((112, 112), bool)
+    mask[20:92, 30:82] = True
+    frame = estimate_frame(mask)
+    assert abs(np.degrees(frame.angle_rad)) < 1.0

@@ -315,3 +315,72 @@ def test_place_shape_is_a_similarity_that_keeps_left_left(
         if name.startswith("left_"):
             right = "right_" + name.removeprefix("left_")
             assert parts[name][0] < parts[right][0]
+
+
+@pytest.mark.parametrize("garment_class", CLASSES)
+def test_extended_shapes_are_simple_polygons_with_their_parts_on_them(
+    garment_class: GarmentClass,
+) -> None:
+    rng = np.random.default_rng(21)
+    for _ in range(40):
+        shape = garment_shape(garment_class, rng, variety="extended")
+        outline = shape.outline_m
+        assert not _segments_intersect(outline), garment_class
+        outline_mm = outline * 1000.0
+        for name, p in shape.parts_m.items():
+            d = _signed_distance_px(outline_mm, (p[0] * 1000.0, p[1] * 1000.0))
+            assert d >= -2.0, f"{garment_class.value}: {name} is {-d:.1f} mm outside"
+
+
+def test_extended_shorts_include_wide_short_ones_whose_legs_nearly_touch() -> None:
+    rng = np.random.default_rng(22)
+    shapes = [garment_shape(GarmentClass.SHORTS, rng, variety="extended") for _ in range(60)]
+    wide_short = 0
+    for s in shapes:
+        w, h = s.extent_m
+        inseam = s.parts_m["crotch"][1] - max(
+            s.parts_m["left_leg_end"][1], s.parts_m["right_leg_end"][1]
+        )
+        inner_gap = min(abs(x) for x, y in s.outline_m if y < s.parts_m["crotch"][1] - 0.01)
+        wide_short += w > 1.2 * h and inseam < 0.1 and inner_gap < 0.01
+    assert wide_short >= 5
+
+
+def test_extended_long_sleeves_include_sleeves_lying_along_the_body() -> None:
+    rng = np.random.default_rng(23)
+    along = 0
+    for _ in range(40):
+        s = garment_shape(GarmentClass.LONG_SLEEVE_TOP, rng, variety="extended")
+        end, hem = s.parts_m["right_sleeve_end"], s.parts_m["hem"]
+        chest = s.parts_m["chest"]
+        # The sleeve hangs down beside the body: its end far below the chest, little outward.
+        along += (chest[1] - end[1]) > 0.3 and end[0] < 0.45 and end[1] < hem[1] + 0.3
+    assert along >= 5
+
+
+def test_extended_scenes_turn_up_to_180_deg_and_include_low_contrast_and_new_patterns() -> None:
+    scenes = [
+        generate_garment(
+            GarmentClass.SKIRT, np.random.default_rng(k), image_size=(160, 120), variety="extended"
+        )
+        for k in range(60)
+    ]
+    rotations = np.array([g.rotation_deg for g in scenes])
+    assert rotations.min() < -120 and rotations.max() > 120
+    assert {"gingham", "floral"} <= {g.pattern for g in scenes}
+
+
+def test_standard_variety_draws_the_same_scene_as_the_default() -> None:
+    a = generate_garment(GarmentClass.SHORTS, np.random.default_rng(5), image_size=(160, 120))
+    b = generate_garment(
+        GarmentClass.SHORTS, np.random.default_rng(5), image_size=(160, 120), variety="standard"
+    )
+    assert np.array_equal(a.image_rgb, b.image_rgb)
+    assert abs(a.rotation_deg) <= 30.0
+
+
+def test_generator_rejects_an_unknown_variety() -> None:
+    with pytest.raises(InputError, match="variety"):
+        generate_garment(GarmentClass.SKIRT, np.random.default_rng(0), variety="wild")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="variety"):
+        garment_shape(GarmentClass.SKIRT, np.random.default_rng(0), variety="wild")  # type: ignore[arg-type]
