@@ -156,10 +156,8 @@ def estimate_frame(mask: np.ndarray) -> Frame2D:
         # The symmetry axis is one of the two principal axes: the one the outline is more
         # nearly mirror-symmetric about (a garment turned 90 deg has its up axis horizontal).
         axes = np.stack([e1, e2])
-        costs = _symmetry_costs(pts, dist, origin, axes)
-        vertical = np.abs(axes[:, 1])
-        # Equally symmetric (within 2 %): the more vertical one, as before any turn.
-        costs = costs * (1.0 + _TURN_PRIOR_FRAC * (vertical < vertical.max()))
+        turn = np.degrees(np.arccos(np.clip(np.abs(axes[:, 1]), 0.0, 1.0))) / 90.0
+        costs = _symmetry_costs(pts, dist, origin, axes) * (1.0 + _TURN_PRIOR_FRAC * turn)
         axis = axes[int(np.argmin(costs))]
     if axis[1] > 0:
         axis = -axis
