@@ -46,6 +46,8 @@ import numpy as np
 from skeleton.canonical import assign_parts, canonical_order
 from skeleton.class_inference import (
     infer_coarse_class,
+    neck_dip_from_uv,
+    outline_uv,
     infer_garment_class,
     sleeve_protrusion_of_parts,
     sleeve_reach_of_parts,
@@ -572,7 +574,7 @@ def _class_and_parts(
     if garment_class is None:
         return cls, frame, parts, cls
     if (
-        cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS)
+        _cue_is_specific(cls, mask_low, free_frame, boundary)
         and frame.up @ free_frame.up < 0
         and _family(coarse) != _family(cls)
     ):
@@ -597,6 +599,27 @@ def _class_and_parts(
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
     return cls, frame, parts, shape_cls
+
+
+def _cue_is_specific(
+    cls: GarmentClass, mask_low: np.ndarray, free_frame: Frame2D, boundary: np.ndarray
+) -> bool:
+    """Whether the cue that turned a garment of the given class over belongs to that class
+    alone, so that its shape may be read that way up too: the legs' gap does; a skirt's (the
+    narrower end up) also turns a top over, unless the end that was up shows no neckline at
+    all (a skirt's hem bulges out, a top's neckline dips; real tops dip 0.002-0.2 of the
+    height); a top's (a neckline) also turns shorts over, whose gap can be as wide."""
+    if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+        return True
+    if cls is GarmentClass.SKIRT:
+        uv = outline_uv(mask_low, free_frame, boundary)
+        return neck_dip_from_uv(mask_low, free_frame, uv) < SKIRT_HEM_MAX_DIP
+    return False
+
+
+#: The most [fraction of the height] the end of a skirt lying upside down (its hem) may dip
+#: at the axis for the skirt to be read that way up.
+SKIRT_HEM_MAX_DIP = 0.002
 
 
 def _family(cls: GarmentClass | None) -> str:
