@@ -46,9 +46,9 @@ import numpy as np
 from skeleton.canonical import assign_parts, canonical_order
 from skeleton.class_inference import (
     infer_coarse_class,
+    infer_garment_class,
     neck_dip_from_uv,
     outline_uv,
-    infer_garment_class,
     sleeve_protrusion_of_parts,
     sleeve_reach_of_parts,
     top_class,
