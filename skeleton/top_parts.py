@@ -52,13 +52,17 @@ def sleeve_opening(
     pts: np.ndarray | None = None,
     v_min: float | None = None,
     uv: np.ndarray | None = None,
+    short: bool = False,
 ) -> np.ndarray | None:
     """Centre [px] of a top's sleeve opening on one side (``side`` -1 left, +1 right).
 
     The sleeve is the part of the mask outside the body's column (``side * u > body_half_w``),
     and at ``v >= v_min`` when that is given (a short sleeve's: not a flared hem's corner).
-    The opening is the slab of sleeve pixels farthest along the direction ``side * right -
-    0.6 * up`` (out and down); the slab's mean is returned.
+    The opening is the slab of sleeve pixels farthest along the sleeve's direction; the
+    slab's mean is returned. A long sleeve's direction is ``side * right - 0.6 * up`` (out
+    and down: whatever the angle, its far end is the cuff). A ``short`` sleeve, wider than
+    long, has its opening as its longest straight edge across its axis, sought over the
+    directions from out to steeply down (:func:`_short_sleeve_slab`).
     ``None`` when there is no sleeve region of reasonable size. ``pts`` = :func:`mask_points`
     of ``mask`` and ``uv`` = their garment coordinates, when the caller has them.
     """
@@ -70,6 +74,8 @@ def sleeve_opening(
     p, c = side_region(pts, uv, float(side), float(body_half_w + 0.03), v_lo, math.inf)
     if len(p) < max(20, 0.01 * len(pts)):
         return None
+    if short:
+        return _short_sleeve_slab(p, c, frame, side)
     # The sleeve's direction, lateral and somewhat down: a short sleeve is wider than long
     # (its principal axis runs along the opening) and its centroid lies up at the shoulder,
     # so neither gives the direction; sleeves of flat garments point out and down.
@@ -78,6 +84,38 @@ def sleeve_opening(
     proj = (p - c) @ a
     slab = p[proj >= proj.max() - 0.04 * frame.size]
     return np.asarray(slab.mean(axis=0), dtype=float)
+
+
+def _short_sleeve_slab(p: np.ndarray, c: np.ndarray, frame: Frame2D, side: float) -> np.ndarray:
+    """Centre [px] of a short sleeve's opening, from its pixels ``p`` beside the body (mean
+    ``c``).
+
+    A short sleeve is wider than long (its principal axis runs along the opening) and its
+    centroid lies up at the shoulder, so neither gives its direction. Its opening is a
+    straight edge across its axis, the longest edge of the sleeve: of the directions from out
+    to steeply down, the one whose farthest slab (0.04 size) holds the most pixels lies along
+    the axis (a direction off it reaches only a corner of the opening); ties go to the usual
+    one of flat garments, 31 deg down. (A long sleeve's side edges are longer than its cuff,
+    so this is for short sleeves only.)"""
+    d = p - c
+    best: np.ndarray | None = None
+    best_key = (-1, 0.0)
+    for deg in _SLEEVE_DIRECTIONS_DEG:
+        t = math.radians(deg)
+        a = side * math.cos(t) * frame.right - math.sin(t) * frame.up
+        proj = d @ a
+        in_slab = proj >= proj.max() - 0.04 * frame.size
+        key = (int(np.count_nonzero(in_slab)), -abs(deg - _SLEEVE_DEFAULT_DEG))
+        if key > best_key:
+            best_key, best = key, p[in_slab]
+    assert best is not None
+    return np.asarray(best.mean(axis=0), dtype=float)
+
+
+#: The directions [deg below the garment's horizontal] a sleeve's opening is looked for in,
+#: and the usual one of flat garments (atan 0.6).
+_SLEEVE_DIRECTIONS_DEG = (0.0, 10.0, 20.0, 31.0, 40.0, 50.0, 60.0, 70.0, 80.0)
+_SLEEVE_DEFAULT_DEG = 31.0
 
 
 def _sleeve_ends_on_axis(
@@ -195,7 +233,17 @@ def assign_top_parts(
             p = axis_point(frame, v_arm)
             set_node_xy(g, chest, (float(p[0]), float(p[1])))
         _side_ends_for_branchless_sleeves(g, mask, frame, chest, parts, on_axis, tol=tol, snap=snap)
-        _sleeve_ends_to_openings(g, mask, frame, chest, parts, run, v_min=v_min, pts=pts)
+        _sleeve_ends_to_openings(
+            g,
+            mask,
+            frame,
+            chest,
+            parts,
+            run,
+            v_min=v_min,
+            pts=pts,
+            short=garment_class is GarmentClass.SHORT_SLEEVE_TOP,
+        )
     parts["chest"] = chest
     taken = frozenset((parts["left_sleeve_end"], parts["right_sleeve_end"]))
     chest_xy = node_xy(g, chest)
@@ -246,6 +294,7 @@ def _sleeve_ends_to_openings(
     *,
     v_min: float | None,
     pts: np.ndarray | None,
+    short: bool,
 ) -> None:
     """Move each sleeve end to the centre of its sleeve's opening (:func:`sleeve_opening`)
     when the sleeve shows beside the body; the body's half-width is the median of the
@@ -258,7 +307,15 @@ def _sleeve_ends_to_openings(
     uv_pts = frame.uv(pts)
     for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end")):
         end = sleeve_opening(
-            mask, frame, node_xy(g, chest), side, body_half_w, pts=pts, v_min=v_min, uv=uv_pts
+            mask,
+            frame,
+            node_xy(g, chest),
+            side,
+            body_half_w,
+            pts=pts,
+            v_min=v_min,
+            uv=uv_pts,
+            short=short,
         )
         if end is not None:
             move_end_to(g, parts[name], end)
