@@ -48,6 +48,7 @@ from skeleton.class_inference import (
     infer_coarse_class,
     infer_garment_class,
     neck_dip_from_uv,
+    notch_aspect,
     outline_uv,
     sleeve_protrusion_of_parts,
     sleeve_reach_of_parts,
@@ -608,18 +609,23 @@ def _cue_is_specific(
     alone, so that its shape may be read that way up too: the legs' gap does; a skirt's (the
     narrower end up) also turns a top over, unless the end that was up shows no neckline at
     all (a skirt's hem bulges out, a top's neckline dips; real tops dip 0.002-0.2 of the
-    height); a top's (a neckline) also turns shorts over, whose gap can be as wide."""
+    height); a top's (a neckline) also turns shorts over, unless the notch now on top is a
+    wide scoop (``NECKLINE_MIN_NOTCH_ASPECT``; the gap between legs is mostly a slit)."""
     if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         return True
+    uv = outline_uv(mask_low, free_frame, boundary)
     if cls is GarmentClass.SKIRT:
-        uv = outline_uv(mask_low, free_frame, boundary)
         return neck_dip_from_uv(mask_low, free_frame, uv) < SKIRT_HEM_MAX_DIP
-    return False
+    return notch_aspect(mask_low, free_frame.flipped(), -uv) >= NECKLINE_MIN_NOTCH_ASPECT
 
 
 #: The most [fraction of the height] the end of a skirt lying upside down (its hem) may dip
 #: at the axis for the skirt to be read that way up.
 SKIRT_HEM_MAX_DIP = 0.002
+#: A notch at least this much wider at half depth than deep is a neckline, for a top lying
+#: upside down to be read that way up (generated necklines 0.8-9, mostly above 1.2; the
+#: gap between real shorts' legs 0.35-3.8, mostly below 1).
+NECKLINE_MIN_NOTCH_ASPECT = 1.2
 
 
 def _family(cls: GarmentClass | None) -> str:
