@@ -79,3 +79,32 @@ def test_leg_gap_fraction_is_the_gap_of_the_shape_features(cls: GarmentClass) ->
         frame = estimate_frame(gm.mask)
         for f in (frame, frame.flipped()):
             assert leg_gap_fraction(gm.mask, f) == shape_features(gm.mask, f).gap
+
+
+def test_a_neckline_is_a_wide_scoop_and_the_gap_between_legs_a_slit() -> None:
+    from skeleton.class_inference import CROTCH_MAX_NOTCH_ASPECT, notch_aspect, outline_uv
+
+    # A body with a 60 px wide, 20 px deep neckline, and a pair of shorts upside down (the
+    # legs up) with a 6 px wide, 50 px deep slit between them.
+    tee = _polygon_mask(
+        [(60, 60), (90, 60), (120, 80), (150, 60), (180, 60), (180, 200), (60, 200)]
+    )
+    shorts_up = _polygon_mask(
+        [(60, 40), (117, 40), (120, 90), (123, 40), (180, 40), (180, 160), (60, 160)]
+    )
+    for mask, slit in ((tee, False), (shorts_up, True)):
+        frame = estimate_frame(mask)
+        aspect = notch_aspect(mask, frame, outline_uv(mask, frame, None))
+        assert (aspect < CROTCH_MAX_NOTCH_ASPECT) is slit, aspect
+
+
+@pytest.mark.parametrize("cls", [GarmentClass.SHORTS, GarmentClass.TROUSERS])
+def test_legged_garments_lying_upside_down_are_read_as_legged(cls: GarmentClass) -> None:
+    # Upside down the gap between the legs sits where a neckline would: the slit's shape
+    # says it is no neckline.
+    right = 0
+    for seed in range(2100, 2110):
+        gm = generate_garment(cls, np.random.default_rng(seed), rotation_deg=180.0)
+        sk = extract_skeleton(gm.image_rgb, mask=gm.mask)
+        right += sk.garment_class is cls
+    assert right >= 8
