@@ -30,7 +30,8 @@ from skeleton.class_inference import (
     shape_features_from_uv,
 )
 from skeleton.garment_classes import GarmentClass
-from skeleton.garment_frame import Frame2D
+from skeleton.garment_frame import Frame2D, mask_points
+from skeleton.leg_parts import GapProbe, photo_inseam
 from skeleton.top_parts import top_chest_xy
 
 #: A skirt is turned when its top is this much wider than its bottom (and the other way
@@ -39,8 +40,14 @@ from skeleton.top_parts import top_chest_xy
 SKIRT_FLIP_RATIO = 1.03
 #: Trousers and shorts are turned when the other end shows a leg gap (at least the class
 #: rule's ``SHORTS_MIN_GAP`` of the height: a waistband's notch on real shorts reaches 0.08)
-#: this much longer than this end's.
+#: this much longer than this end's, and this end shows none; or, when both ends show one
+#: (the centroid of long legs lies in their gap, and the gap is measured from its top),
+#: ``LEGS_CLEAR_MARGIN`` longer.
 LEGS_FLIP_MARGIN = 0.03
+LEGS_CLEAR_MARGIN = 0.15
+#: When the masks show the legs' gap at neither end, the photo's view decides: the end whose
+#: gap runs this much higher [size] than the other end's is the legs' end.
+PHOTO_INSEAM_MARGIN = 0.05
 #: A top lies with its neck where the outline dips more at the top of the axis, when the two
 #: ends' dips differ by this share of the height (generated necklines dip 0.02-0.16, hems at
 #: most 0.01) and the dip is a neckline by the class rule: ``TOP_NECKLINE_DIP`` to turn the
@@ -59,10 +66,13 @@ def orient_frame(
     strict_mask: np.ndarray | None = None,
     boundary: np.ndarray | None = None,
     strict_boundary: np.ndarray | None = None,
+    gap_probe: GapProbe | None = None,
 ) -> Frame2D:
     """Flip the up sign when the class cue clearly says the garment lies upside down.
 
     ``boundary`` / ``strict_boundary``: :func:`boundary_points` of the masks, if known.
+    ``gap_probe``: the photo's view of the legs' gap (trousers and shorts; see
+    :func:`skeleton.leg_parts.photo_inseam`), asked when the masks show no gap either way.
     """
     flipped = frame.flipped()
     if cls in (GarmentClass.SKIRT,):
@@ -77,8 +87,11 @@ def orient_frame(
         m, mb = (mask, boundary) if strict_mask is None else (strict_mask, strict_boundary)
         uv = outline_uv(m, frame, mb)
         up_gap, down_gap = leg_gap_from_uv(m, frame, uv), leg_gap_from_uv(m, flipped, -uv)
-        if not (down_gap >= SHORTS_MIN_GAP and down_gap > up_gap + LEGS_FLIP_MARGIN):
-            return frame
+        gap_there = down_gap >= SHORTS_MIN_GAP and down_gap > up_gap + LEGS_FLIP_MARGIN
+        if not (gap_there and (up_gap < SHORTS_MIN_GAP or down_gap > up_gap + LEGS_CLEAR_MARGIN)):
+            if gap_probe is None or max(up_gap, down_gap) >= SHORTS_MIN_GAP:
+                return frame
+            return _legs_end_from_photo(mask, m, frame, gap_probe)
         if strict_mask is None:
             return flipped
         # The strict mask keeps a narrow leg gap open, but shading can notch it too (a fold
@@ -89,6 +102,28 @@ def orient_frame(
         loose_up, loose_down = leg_gap_from_uv(mask, frame, uv), leg_gap_from_uv(mask, flipped, -uv)
         return frame if loose_up > loose_down + LEGS_FLIP_MARGIN else flipped
     # Tops: the neckline dips into the outline, the hem does not.
+    return _top_way_up(g, mask, frame, boundary)
+
+
+def _legs_end_from_photo(
+    mask: np.ndarray, strict: np.ndarray, frame: Frame2D, gap_probe: GapProbe
+) -> Frame2D:
+    """``frame`` or its flip: the way up whose bottom end the photo shows the legs' gap at
+    (by :data:`PHOTO_INSEAM_MARGIN` more than at the other end)."""
+    flipped = frame.flipped()
+    uv_all = frame.uv(mask_points(mask))
+    here = photo_inseam(frame, strict, uv_all, gap_probe)
+    there = photo_inseam(flipped, strict, -uv_all, gap_probe)
+    if there is not None and there > (0.0 if here is None else here) + PHOTO_INSEAM_MARGIN:
+        return flipped
+    return frame
+
+
+def _top_way_up(
+    g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D, boundary: np.ndarray | None
+) -> Frame2D:
+    """``frame`` or its flip, for a top (rule in :func:`orient_frame`)."""
+    flipped = frame.flipped()
     uv = outline_uv(mask, frame, boundary)
     dip_here, dip_there = neck_dip_from_uv(mask, frame, uv), neck_dip_from_uv(mask, flipped, -uv)
     if dip_there >= TOP_NECKLINE_DIP and dip_there > dip_here + TOP_DIP_MARGIN:

@@ -321,6 +321,25 @@ def assign_legged_parts(
     return parts
 
 
+def photo_inseam(
+    frame: Frame2D, strict_mask: np.ndarray, uv_all: np.ndarray, gap_probe: GapProbe
+) -> float | None:
+    """How far [size] the gap between the legs runs up from the hems as the photo shows it
+    (``gap_probe``), with ``frame``'s up as the garment's up; ``None`` when the photo shows no
+    gap at that end. ``uv_all``: the garment coordinates of the working mask's pixels.
+
+    Why: a narrow gap (legs lying together, wide short shorts) is lost by every mask at the
+    working resolution, but the photo at full resolution still shows it, at the legs' end
+    only: which end is up, and whether the garment has legs at all."""
+    runs = axis_runs(strict_mask, frame)
+    left, right = uv_all[:, 0] < 0, uv_all[:, 0] > 0
+    if not runs or not (left.any() and right.any()):
+        return None
+    v_low = max(float(uv_all[left, 1].min()), float(uv_all[right, 1].min()))
+    seen = gap_probe(frame, v_low, runs[0][1], runs[0][0] - 0.15)
+    return None if seen is None else seen[1] - v_low
+
+
 def _crotch_level(
     frame: Frame2D,
     runs: list[tuple[float, float]],

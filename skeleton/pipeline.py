@@ -543,6 +543,9 @@ def _class_and_parts(
     cls = coarse if garment_class is None else garment_class
     free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
+    probe = None
+    if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+        probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
     frame = orient_frame(
         g,
         mask_low,
@@ -551,12 +554,10 @@ def _class_and_parts(
         strict_mask=strict,
         boundary=boundary,
         strict_boundary=strict_boundary,
+        gap_probe=probe,
     )
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
-    probe = None
-    if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
-        probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
     parts = assign_parts(
         g,
         mask_low,
