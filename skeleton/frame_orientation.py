@@ -45,9 +45,9 @@ SKIRT_FLIP_RATIO = 1.03
 #: ``LEGS_CLEAR_MARGIN`` longer.
 LEGS_FLIP_MARGIN = 0.03
 LEGS_CLEAR_MARGIN = 0.15
-#: When the masks show the legs' gap at neither end, the photo's view decides: the end whose
-#: gap runs this much higher [size] than the other end's is the legs' end.
-PHOTO_INSEAM_MARGIN = 0.05
+#: When the masks show the legs' gap at neither end, the photo's view decides: a gap at least
+#: this long [size] at one end only makes that end the legs' end.
+PHOTO_MIN_INSEAM = 0.05
 #: A top lies with its neck where the outline dips more at the top of the axis, when the two
 #: ends' dips differ by this share of the height (generated necklines dip 0.02-0.16, hems at
 #: most 0.01) and the dip is a neckline by the class rule: ``TOP_NECKLINE_DIP`` to turn the
@@ -108,13 +108,15 @@ def orient_frame(
 def _legs_end_from_photo(
     mask: np.ndarray, strict: np.ndarray, frame: Frame2D, gap_probe: GapProbe
 ) -> Frame2D:
-    """``frame`` or its flip: the way up whose bottom end the photo shows the legs' gap at
-    (by :data:`PHOTO_INSEAM_MARGIN` more than at the other end)."""
+    """``frame`` or its flip: turned over when the photo shows the legs' gap (at least
+    :data:`PHOTO_MIN_INSEAM` long) at the top end only. Why "only": on real photos the probe
+    reads a waistband's folds and a fly as a gap, up to 0.9 size; on generated garments it
+    never saw a gap at the waist."""
     flipped = frame.flipped()
     uv_all = frame.uv(mask_points(mask))
     here = photo_inseam(frame, strict, uv_all, gap_probe)
     there = photo_inseam(flipped, strict, -uv_all, gap_probe)
-    if there is not None and there > (0.0 if here is None else here) + PHOTO_INSEAM_MARGIN:
+    if here is None and there is not None and there >= PHOTO_MIN_INSEAM:
         return flipped
     return frame
 
