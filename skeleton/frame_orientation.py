@@ -72,7 +72,8 @@ def orient_frame(
 
     ``boundary`` / ``strict_boundary``: :func:`boundary_points` of the masks, if known.
     ``gap_probe``: the photo's view of the legs' gap (trousers and shorts; see
-    :func:`skeleton.leg_parts.photo_inseam`), asked when the masks show no gap either way.
+    :func:`skeleton.leg_parts.photo_inseam`), asked unless the masks show the gap at the
+    bottom end alone.
     """
     flipped = frame.flipped()
     if cls in (GarmentClass.SKIRT,):
@@ -89,7 +90,7 @@ def orient_frame(
         up_gap, down_gap = leg_gap_from_uv(m, frame, uv), leg_gap_from_uv(m, flipped, -uv)
         gap_there = down_gap >= SHORTS_MIN_GAP and down_gap > up_gap + LEGS_FLIP_MARGIN
         if not (gap_there and (up_gap < SHORTS_MIN_GAP or down_gap > up_gap + LEGS_CLEAR_MARGIN)):
-            if gap_probe is None or max(up_gap, down_gap) >= SHORTS_MIN_GAP:
+            if gap_probe is None or (up_gap >= SHORTS_MIN_GAP and down_gap < SHORTS_MIN_GAP):
                 return frame
             return _legs_end_from_photo(mask, m, frame, gap_probe)
         if strict_mask is None:
