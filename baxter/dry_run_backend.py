@@ -42,6 +42,8 @@ from baxter.backend import (
     TrajectoryStarted,
 )
 from baxter.joint_trajectory import JointTrajectory
+from baxter.model import BaxterModel, default_model
+from baxter.trajectory import FoldPlan
 from skeleton.camera import CameraModel
 from skeleton.errors import FoldtreeError, InputError
 from skeleton.graph import XY
@@ -175,6 +177,19 @@ class DryRunBackend:
         if self.telemetry.active:
             self._report_capture(image)
         return image
+
+    @property
+    def model(self) -> BaxterModel:
+        """The robot model the rehearsal plans with (Baxter's, as the simulation's)."""
+        return default_model()
+
+    def plan_fold(self, request: FoldRequest) -> FoldPlan:
+        """:class:`~baxter.fold_preview.FoldPlanner`: the plan :meth:`execute_fold` would
+        walk now (from the joints where the last fold left the arms)."""
+        from baxter.arm_fallback import plan_fold_either_arm
+
+        q = self._q if self._q is not None else _parked()
+        return plan_fold_either_arm(request, q)
 
     def execute_fold(
         self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event

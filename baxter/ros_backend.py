@@ -267,6 +267,10 @@ class RosBackend:
             should_stop=should_stop,
         )
 
+    def plan_fold(self, request: FoldRequest) -> FoldPlan:
+        """:class:`~baxter.fold_preview.FoldPlanner`: :meth:`plan` from the joints now."""
+        return self.plan(request)
+
     def publish_trajectory(self, arm: Arm, trajectory: JointTrajectory) -> None:
         """Send ``trajectory`` to the arm's controller (replacing what it runs).
 

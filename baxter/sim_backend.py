@@ -330,6 +330,12 @@ class PyBulletBackend:
             progress("done", 1.0)
             return replace(plan.result(completed=True), failure=self._grasp_failure)
 
+    def plan_fold(self, request: FoldRequest) -> FoldPlan:
+        """:class:`~baxter.fold_preview.FoldPlanner`: the plan :meth:`execute_fold` would play
+        now, the robot unmoved."""
+        with self._lock:
+            return self._plan(request)
+
     def _plan(
         self, request: FoldRequest, *, should_stop: Callable[[], bool] | None = None
     ) -> FoldPlan:

@@ -37,6 +37,7 @@ from py_trees.common import Status
 from baxter.backend import LIFT_HEIGHT_RANGE_TEXT, lift_height_in_range
 from behaviours import blackboard_keys as K
 from behaviours.operator_channel import OperatorChannel
+from behaviours.path_preview import PathPreviewer
 from behaviours.perception import apply_move_node
 from behaviours.worker import get_or, register_keys
 from behaviours.workflow_state import ActionSource, ShownAction
@@ -174,6 +175,8 @@ class OperatorWait(py_trees.behaviour.Behaviour):
 
     waiting_for: ClassVar[WaitingFor]
     default_message: ClassVar[str] = ""
+    #: whether the wait shows an action to send, with its trajectory preview
+    previews_action: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -183,9 +186,11 @@ class OperatorWait(py_trees.behaviour.Behaviour):
         clock: Clock,
         timeout: TimeoutPolicy | None = None,
         message: str = "",
+        previewer: PathPreviewer | None = None,
     ) -> None:
         super().__init__(name=name)
         self._channel = channel
+        self._previewer = previewer if self.previews_action else None
         self._clock = clock
         self._policy = timeout or TimeoutPolicy()
         self._message = message or self.default_message
@@ -230,6 +235,7 @@ class OperatorWait(py_trees.behaviour.Behaviour):
         if self._skip_reason:
             self.feedback_message = self._skip_reason
             return Status.SUCCESS
+        self._preview()
         pending: deque[Decision] = get_or(self.blackboard, K.PENDING_DECISIONS, deque())
         notes: list[str] = []
         if self._prompts == 0:
@@ -278,6 +284,22 @@ class OperatorWait(py_trees.behaviour.Behaviour):
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:
             self.feedback_message = "interrupted"
+
+    def shutdown(self) -> None:
+        if self._previewer is not None:
+            self._previewer.close()
+
+    def _preview(self) -> None:
+        """Ask for the preview of the action shown when it changed; publish a ready one."""
+        previewer = self._previewer
+        if previewer is None:
+            return
+        action: ShownAction | None = get_or(self.blackboard, K.CURRENT_ACTION, None)
+        if action is not None:
+            previewer.show(self.garment_index, action)
+        update = previewer.poll()
+        if update is not None and self._channel is not None:
+            self._channel.publish(update)
 
     # -- helpers ------------------------------------------------------------------------------
     @property
@@ -524,6 +546,7 @@ class WaitForProposalDecision(OperatorWait):
 
     waiting_for = WaitingFor.PROPOSAL_DECISION
     default_message = "send the proposed action to the robot, or reset it"
+    previews_action = True
 
     def __init__(self, name: str = "Accept or reset proposal", **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
@@ -567,6 +590,7 @@ class WaitForOperatorAction(OperatorWait):
 
     waiting_for = WaitingFor.OPERATOR_ACTION
     default_message = "define the action (pick, place, height), then send it to the robot"
+    previews_action = True
 
     def __init__(self, name: str = "Operator defines action", **kwargs: Any) -> None:
         super().__init__(name, **kwargs)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import itertools
 import secrets
 import threading
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any, Final
@@ -153,6 +154,72 @@ class ProposalUpdate:
 
 
 @dataclass(frozen=True)
+class PathPreviewUpdate:
+    """The planned gripper path of the action shown, before the operator sends it (the
+    paper's trajectory preview): the planner's own path, in the image [px] and above the
+    table [m], sampled evenly in time.
+
+    ``step``, ``pick_xy``, ``place_xy`` and ``lift_height_m`` name the action it belongs to
+    (a view drops the preview of an action no longer shown); ``phases`` tells the approach
+    from where the arm is from the fold itself. ``reachable`` is False, with
+    ``reason``, when the planner cannot reach the action (the path is then empty).
+    """
+
+    garment_index: int
+    step: int
+    pick_xy: XY
+    place_xy: XY
+    lift_height_m: float
+    arm: str
+    duration_s: float
+    path_xy: tuple[XY, ...]
+    height_m: tuple[float, ...]
+    phases: tuple[str, ...] = ()  # of each sample: approach, descend, grasp, lift, lower, ...
+    reachable: bool = True
+    reason: str = ""
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The document the headset, the console and the episodes get (rounded to what a
+        view can show: 0.1 px, 0.1 mm)."""
+        return {
+            "garment_index": self.garment_index,
+            "step": self.step,
+            "pick_xy": [round(float(c), 2) for c in self.pick_xy],
+            "place_xy": [round(float(c), 2) for c in self.place_xy],
+            "lift_height_m": self.lift_height_m,
+            "arm": self.arm,
+            "duration_s": round(self.duration_s, 3),
+            "path_xy": [[round(float(x), 1), round(float(y), 1)] for x, y in self.path_xy],
+            "height_m": [round(h, 4) for h in self.height_m],
+            "phases": list(self.phases),
+            "reachable": self.reachable,
+            "reason": self.reason,
+        }
+
+    @classmethod
+    def from_json_dict(cls, doc: Mapping[str, Any]) -> PathPreviewUpdate:
+        """The preview of :meth:`to_json_dict` (the headset's side)."""
+
+        def xy(v: Any) -> XY:
+            return (float(v[0]), float(v[1]))
+
+        return cls(
+            garment_index=int(doc["garment_index"]),
+            step=int(doc["step"]),
+            pick_xy=xy(doc["pick_xy"]),
+            place_xy=xy(doc["place_xy"]),
+            lift_height_m=float(doc["lift_height_m"]),
+            arm=str(doc["arm"]),
+            duration_s=float(doc["duration_s"]),
+            path_xy=tuple(xy(p) for p in doc["path_xy"]),
+            height_m=tuple(float(h) for h in doc["height_m"]),
+            phases=tuple(str(p) for p in doc.get("phases", ())),
+            reachable=bool(doc["reachable"]),
+            reason=str(doc["reason"]),
+        )
+
+
+@dataclass(frozen=True)
 class ProgressUpdate:
     garment_index: int
     step: int
@@ -242,6 +309,7 @@ class GroundTruthUpdate:
 OperatorUpdate = (
     SkeletonUpdate
     | ProposalUpdate
+    | PathPreviewUpdate
     | ProgressUpdate
     | CameraImageUpdate
     | TreeStatusUpdate

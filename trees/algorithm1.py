@@ -61,6 +61,7 @@ from behaviours.operator_waits import (
     WaitForProposeRequest,
     WaitForRepresentation,
 )
+from behaviours.path_preview import PathPreviewer
 from behaviours.perception import CaptureAndExtract, CaptureImage, ExtractFn
 from behaviours.proposal import ProposeAction, ProposeFn
 from behaviours.workflow_state import GarmentJob
@@ -148,6 +149,7 @@ def create_root(
         timeouts=timeouts or WaitTimeouts(),
         extract=extract,
         propose=propose,
+        previewer=None if backend is None else PathPreviewer(backend),
     )
     algorithm = py_trees.composites.Sequence(
         name="Algorithm 1",
@@ -193,6 +195,7 @@ class _Parts:
     timeouts: WaitTimeouts
     extract: ExtractFn | None
     propose: ProposeFn | None
+    previewer: PathPreviewer | None = None
 
 
 def _fold_garment(
@@ -246,7 +249,9 @@ def _replicate_action(parts: _Parts) -> py_trees.behaviour.Behaviour:
         children=[
             WaitForProposeRequest(timeout=t.propose_request, channel=channel, clock=clock),
             ProposeAction(channel=channel, propose=parts.propose),
-            WaitForProposalDecision(timeout=t.proposal_decision, channel=channel, clock=clock),
+            WaitForProposalDecision(
+                timeout=t.proposal_decision, channel=channel, clock=clock, previewer=parts.previewer
+            ),
             py_trees.composites.Selector(
                 name="Proposal accepted?",
                 memory=True,
@@ -259,7 +264,10 @@ def _replicate_action(parts: _Parts) -> py_trees.behaviour.Behaviour:
                             _is("Rejected?", K.PROPOSAL_ACCEPTED, False),
                             CountError("Proposal error", kind="proposal"),
                             WaitForOperatorAction(
-                                timeout=t.operator_action, channel=channel, clock=clock
+                                timeout=t.operator_action,
+                                channel=channel,
+                                clock=clock,
+                                previewer=parts.previewer,
                             ),
                         ],
                     ),

@@ -91,6 +91,7 @@ SKELETON_MARKERS_TOPIC: Final = f"{PREFIX}/skeleton/markers"
 SKELETON_GRAPH_TOPIC: Final = f"{PREFIX}/skeleton/graph"
 PROPOSAL_TOPIC: Final = f"{PREFIX}/proposal"
 PROPOSAL_MARKERS_TOPIC: Final = f"{PREFIX}/proposal/markers"
+PATH_PREVIEW_TOPIC: Final = f"{PREFIX}/proposal/path"
 PROGRESS_TOPIC: Final = f"{PREFIX}/progress"
 TREE_STATUS_TOPIC: Final = f"{PREFIX}/tree/status"
 PROMPT_TOPIC: Final = f"{PREFIX}/prompt"
@@ -197,6 +198,14 @@ TOPICS: Final[tuple[TopicSpec, ...]] = (
         "visualization_msgs/MarkerArray",
         Direction.BRIDGE_TO_HEADSET,
         "the action shown: pick, middle node at the lift height, place",
+    ),
+    TopicSpec(
+        PATH_PREVIEW_TOPIC,
+        "std_msgs/String",
+        Direction.BRIDGE_TO_HEADSET,
+        'JSON {"garment_index", "step", "pick_xy", "place_xy", "lift_height_m", "arm", '
+        '"duration_s", "path_xy", "height_m", "phases", "reachable", "reason"}: the planned '
+        "gripper path of the action shown (image px, height above the table m), before SEND",
     ),
     TopicSpec(
         PROGRESS_TOPIC,

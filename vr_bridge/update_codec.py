@@ -12,6 +12,7 @@ from plans.dialogue import (
     CameraImageUpdate,
     GroundTruthUpdate,
     OperatorUpdate,
+    PathPreviewUpdate,
     ProgressUpdate,
     PromptUpdate,
     ProposalUpdate,
@@ -25,6 +26,7 @@ from vr_bridge.cdr import json_string, named_values, named_values_message, stamp
 from vr_bridge.interface_table import (
     CAMERA_TOPIC,
     GROUND_TRUTH_TOPIC,
+    PATH_PREVIEW_TOPIC,
     POINT_FRAME,
     PROGRESS_TOPIC,
     PROMPT_TOPIC,
@@ -121,6 +123,8 @@ def update_to_messages(
         ]
     if isinstance(update, ProposalUpdate):
         return _proposal_messages(update, now)
+    if isinstance(update, PathPreviewUpdate):
+        return [(PATH_PREVIEW_TOPIC, json_string(update.to_json_dict()))]
     if isinstance(update, GroundTruthUpdate):
         doc = {
             "garment_index": update.garment_index,
@@ -201,6 +205,8 @@ def _decode(topic: str, msg: Any) -> OperatorUpdate | None:
         return _proposal_from(msg)
     if topic == GROUND_TRUTH_TOPIC:
         return _ground_truth_from(msg)
+    if topic == PATH_PREVIEW_TOPIC:
+        return PathPreviewUpdate.from_json_dict(_json_doc(topic, msg))
     return None
 
 

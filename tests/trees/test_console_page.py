@@ -14,10 +14,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import py_trees
 import pytest
 
+from baxter.backend import FoldRequest
 from baxter.dry_run_backend import DryRunBackend
+from baxter.fold_preview import gripper_path
 from plans.dialogue import Decision, DecisionKind
 from plans.operators.replay import read_decisions
 from plans.plan import load_plan
@@ -188,6 +191,28 @@ def shown_proposal(driver: Any) -> dict[str, Any]:
     )
 
 
+def assert_planned_path_shown(driver: Any, proposal: dict[str, Any]) -> None:
+    """The side view draws the planner's path of the proposal: the path the page got is the
+    one an independent plan of the same action, from the parked arms, gives."""
+    wait_for(
+        lambda: driver.execute_script("return $('side-view').dataset.path") == "planned",
+        what="the planned path in the side view",
+    )
+    shown = driver.execute_script("return consoleUI.scene.shownPath()")
+    backend = DryRunBackend()
+    cam = backend.camera()
+    request = FoldRequest(
+        p_world_pick=cam.pixel_to_table(tuple(proposal["pick_xy"])),
+        p_world_place=cam.pixel_to_table(tuple(proposal["place_xy"])),
+        lift_height_m=proposal["lift_height_m"],
+    )
+    path = gripper_path(backend.plan_fold(request), backend.model)
+    expected = np.array([cam.world_to_pixel(p) for p in path.p_world_m])
+    np.testing.assert_allclose(np.array(shown["path_xy"]), expected, atol=0.06)
+    heights = path.p_world_m[:, 2] - cam.table_height_m
+    np.testing.assert_allclose(np.array(shown["height_m"]), heights, atol=6e-5)
+
+
 def start(driver: Any, url: str) -> None:
     driver.get(url)
     wait_prompt(driver, 0, "representation")
@@ -245,8 +270,9 @@ def test_moving_a_node_and_accepting_everything_matches_the_scripted_run_one_pag
             wait_prompt(browser, step, "propose_request")
             key(browser, "p")
             wait_prompt(browser, step, "proposal_decision")
-            shown_proposal(browser)
+            proposal = shown_proposal(browser)
             if step == 0:
+                assert_planned_path_shown(browser, proposal)
                 screenshot(browser, "console_proposal.png")
             key(browser, "\n")
 

@@ -31,6 +31,7 @@ from plans.dialogue import (
     Decision,
     GroundTruthUpdate,
     OperatorUpdate,
+    PathPreviewUpdate,
     ProgressUpdate,
     PromptUpdate,
     ProposalUpdate,
@@ -235,6 +236,8 @@ class RunEncoder:
                 (T.PROPOSAL_JSON, stamp, _json(self.proposal_doc(update))),
                 (T.PROPOSAL_MARKERS, stamp, msg.marker_array(stamp, T.CAMERA_FRAME, markers)),
             ]
+        if isinstance(update, PathPreviewUpdate):
+            return [(T.PATH_PREVIEW, stamp, _json(update.to_json_dict()))]
         if isinstance(update, PromptUpdate):
             return [(T.PROMPT, stamp, _json(prompt_doc(update)))]
         if isinstance(update, ProgressUpdate):

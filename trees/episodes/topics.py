@@ -34,6 +34,7 @@ SKELETON_MARKERS = Topic("/skeleton/markers", "visualization_msgs/MarkerArray")
 SKELETON_JSON = Topic("/skeleton/json", "std_msgs/String")
 PROPOSAL_MARKERS = Topic("/proposal/markers", "visualization_msgs/MarkerArray")
 PROPOSAL_JSON = Topic("/proposal/json", "std_msgs/String")
+PATH_PREVIEW = Topic("/proposal/path", "std_msgs/String")
 PROMPT = Topic("/operator/prompt", "std_msgs/String")
 DECISION = Topic("/operator/decision", "std_msgs/String")
 STEP_OUTCOME = Topic("/foldtree/step_outcome", "std_msgs/String")
@@ -59,6 +60,7 @@ ALL_TOPICS: tuple[Topic, ...] = (
     SKELETON_JSON,
     PROPOSAL_MARKERS,
     PROPOSAL_JSON,
+    PATH_PREVIEW,
     PROMPT,
     DECISION,
     STEP_OUTCOME,

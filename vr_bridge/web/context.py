@@ -22,6 +22,7 @@ from plans.dialogue import (
     Decision,
     GroundTruthUpdate,
     OperatorUpdate,
+    PathPreviewUpdate,
     ProgressUpdate,
     PromptUpdate,
     ProposalUpdate,
@@ -61,6 +62,10 @@ def update_event(update: OperatorUpdate) -> tuple[str, dict[str, Any]] | None:
         doc = dataclasses.asdict(update)
         doc["garment"] = doc.pop("garment_index")
         return "proposal", doc
+    if isinstance(update, PathPreviewUpdate):
+        doc = update.to_json_dict()
+        doc["garment"] = doc.pop("garment_index")
+        return "path_preview", doc
     if isinstance(update, PromptUpdate):
         doc = {
             k: (v.value if hasattr(v, "value") else v)

@@ -53,6 +53,7 @@ const Foldtree = (() => {
       this.imageSize = null; // [w, h] px
       this.skeleton = null;
       this.proposal = null;
+      this.path = null; // the planned gripper path of the proposal (trajectory preview)
       this.pendingPick = null; // {x, y, node}
       this.dragNode = null; // {id, x, y}
       this.scale = 1;
@@ -94,6 +95,16 @@ const Foldtree = (() => {
     setProposal(doc) {
       this.proposal = doc;
       this.draw();
+    }
+
+    setPath(doc) {
+      this.path = doc;
+      this.draw();
+    }
+
+    // the preview of the action shown, or null (none yet, or one of an earlier action)
+    shownPath() {
+      return pathOf(this.proposal, this.path);
     }
 
     // canvas CSS pixels <-> image pixels
@@ -179,6 +190,18 @@ const Foldtree = (() => {
       }
       const p = this.proposal;
       if (p) this.drawAction(p.pick_xy, p.place_xy, p.source === "proposal" ? "#00e676" : "#ff9100", px);
+      const path = this.shownPath();
+      if (path && path.reachable && path.path_xy.length >= 2) {
+        // the tool frame's planned path seen from above (the approach from where the arm is)
+        ctx.save();
+        ctx.setLineDash([6 * px, 4 * px]);
+        ctx.strokeStyle = "#e0f7fa";
+        ctx.lineWidth = 2.5 * px;
+        ctx.beginPath();
+        path.path_xy.forEach(([x, y], i) => (i === 0 ? ctx.moveTo(x, y) : ctx.lineTo(x, y)));
+        ctx.stroke();
+        ctx.restore();
+      }
       if (this.pendingPick) {
         ctx.beginPath();
         ctx.arc(this.pendingPick.x, this.pendingPick.y, 13 * px, 0, 2 * Math.PI);
@@ -211,9 +234,23 @@ const Foldtree = (() => {
     }
   }
 
-  // The gripper path seen from the side: pick (table), up to the lift height, over to the
-  // place point, down. Distance along the table [m] from the image distance and the scale.
-  function drawSideView(canvas, proposal, metresPerPx) {
+  // Whether ``path`` (a trajectory preview) belongs to the action ``proposal`` shows.
+  function pathOf(proposal, path) {
+    if (!proposal || !path) return null;
+    const near = (a, b) => Math.abs(a[0] - b[0]) < 0.5 && Math.abs(a[1] - b[1]) < 0.5;
+    const same =
+      path.garment === proposal.garment &&
+      path.step === proposal.step &&
+      near(path.pick_xy, proposal.pick_xy) &&
+      near(path.place_xy, proposal.place_xy) &&
+      Math.abs(path.lift_height_m - proposal.lift_height_m) < 1e-6;
+    return same ? path : null;
+  }
+
+  // The gripper path seen from the side: the planner's path (distance along pick -> place
+  // [m] from the image distance and the camera's scale, height above the table [m]), or,
+  // until the planner has answered, a dashed sketch of pick, lift height and place.
+  function drawSideView(canvas, proposal, metresPerPx, path) {
     const ctx = canvas.getContext("2d");
     const w = canvas.width;
     const h = canvas.height;
@@ -225,31 +262,68 @@ const Foldtree = (() => {
     ctx.moveTo(10, h - 14);
     ctx.lineTo(w - 10, h - 14);
     ctx.stroke();
+    canvas.dataset.path = "none";
     if (!proposal) return;
-    const dPx = Math.hypot(proposal.place_xy[0] - proposal.pick_xy[0], proposal.place_xy[1] - proposal.pick_xy[1]);
-    const dM = dPx * (metresPerPx || 0.001);
+    const mpp = metresPerPx || 0.001;
+    const ux = proposal.place_xy[0] - proposal.pick_xy[0];
+    const uy = proposal.place_xy[1] - proposal.pick_xy[1];
+    const dPx = Math.hypot(ux, uy) || 1;
+    const dM = dPx * mpp;
     const lift = proposal.lift_height_m;
-    const span = Math.max(dM, 2 * lift, 0.05);
-    const sx = (w - 40) / span;
-    const sy = (h - 34) / Math.max(lift, 0.05);
-    const s = Math.min(sx, sy);
+    const shown = pathOf(proposal, path);
+    // points (along [m], up [m]): the planned path, or the sketch
+    let pts;
+    if (shown && shown.reachable) {
+      // the fold from the descent to the pick on (the approach from where the arm waits is
+      // drawn from above only)
+      pts = shown.path_xy
+        .map(([x, y], i) => [
+          (((x - proposal.pick_xy[0]) * ux + (y - proposal.pick_xy[1]) * uy) / dPx) * mpp,
+          shown.height_m[i],
+          (shown.phases || [])[i],
+        ])
+        .filter((p) => p[2] !== "approach");
+    } else {
+      pts = Array.from({ length: 41 }, (_, i) => [(i / 40) * dM, Math.sin((Math.PI * i) / 40) * lift]);
+    }
+    const xs = pts.map((p) => p[0]).concat([0, dM]);
+    const top = Math.max(0.05, ...pts.map((p) => p[1]));
+    const xmin = Math.min(...xs);
+    const span = Math.max(Math.max(...xs) - xmin, 0.05);
+    const s = Math.min((w - 40) / span, (h - 34) / top);
     const x0 = 20;
     const y0 = h - 14;
+    const X = (m) => x0 + (m - xmin) * s;
+    const Y = (m) => y0 - Math.max(0, m) * s;
+    // pick and place on the table
+    ctx.fillStyle = "#333";
+    for (const m of [0, dM]) {
+      ctx.beginPath();
+      ctx.arc(X(m), y0, 4, 0, 2 * Math.PI);
+      ctx.fill();
+    }
     ctx.strokeStyle = proposal.source === "proposal" ? "#00a152" : "#e65100";
     ctx.lineWidth = 3;
+    ctx.setLineDash(shown && shown.reachable ? [] : [5, 4]);
     ctx.beginPath();
-    const steps = 40;
-    for (let i = 0; i <= steps; i++) {
-      const f = i / steps;
-      const x = x0 + f * dM * s;
-      const y = y0 - Math.sin(Math.PI * f) * lift * s;
-      if (i === 0) ctx.moveTo(x, y);
-      else ctx.lineTo(x, y);
-    }
+    pts.forEach(([a, b], i) => (i === 0 ? ctx.moveTo(X(a), Y(b)) : ctx.lineTo(X(a), Y(b))));
     ctx.stroke();
-    ctx.fillStyle = "#333";
+    ctx.setLineDash([]);
     ctx.font = "12px sans-serif";
-    ctx.fillText(`${(dM * 100).toFixed(0)} cm, lift ${(lift * 100).toFixed(0)} cm`, x0, 14);
+    let label;
+    if (shown && shown.reachable) {
+      const peak = Math.max(...pts.map((p) => p[1]));
+      label = `planned (${shown.arm} arm): ${(dM * 100).toFixed(0)} cm, top ${(peak * 100).toFixed(0)} cm, ${shown.duration_s.toFixed(1)} s`;
+      canvas.dataset.path = "planned";
+    } else if (shown) {
+      ctx.fillStyle = "#c62828";
+      label = `not reachable: ${shown.reason}`.slice(0, 60);
+      canvas.dataset.path = "unreachable";
+    } else {
+      label = `sketch: ${(dM * 100).toFixed(0)} cm, lift ${(lift * 100).toFixed(0)} cm (planning\u2026)`;
+      canvas.dataset.path = "sketch";
+    }
+    ctx.fillText(label, x0, 14);
   }
 
   return { randomId, connect, post, SceneView, drawSideView };

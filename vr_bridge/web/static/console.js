@@ -88,7 +88,7 @@ function renderAction() {
     : waitingFor() === "new_plan"
       ? `new plan: ${C.planActions} action(s) added; define the next, or Save Plan`
       : "no action shown";
-  Foldtree.drawSideView($("side-view"), p, C.metresPerPx);
+  Foldtree.drawSideView($("side-view"), p, C.metresPerPx, scene.path);
   updateButtons();
 }
 
@@ -245,6 +245,10 @@ Foldtree.connect(
     skeleton: (doc) => {
       scene.dragNode = null;
       scene.setSkeleton(doc);
+    },
+    path_preview: (doc) => {
+      scene.setPath(doc);
+      renderAction();
     },
     proposal: (doc) => {
       scene.setProposal(doc);
