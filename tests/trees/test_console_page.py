@@ -195,7 +195,10 @@ def assert_planned_path_shown(driver: Any, proposal: dict[str, Any]) -> None:
     """The side view draws the planner's path of the proposal: the path the page got is the
     one an independent plan of the same action, from the parked arms, gives."""
     wait_for(
-        lambda: driver.execute_script("return $('side-view').dataset.path") == "planned",
+        lambda: (
+            driver.execute_script("return document.getElementById('side-view').dataset.path")
+            == "planned"
+        ),
         what="the planned path in the side view",
     )
     shown = driver.execute_script("return consoleUI.scene.shownPath()")

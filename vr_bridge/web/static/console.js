@@ -146,6 +146,12 @@ function setupScene() {
     scene.dragNode = null;
     if (DEFINING.has(waitingFor())) definePoint(xy, p.node);
   });
+  // the browser took the touch over (a system gesture): the drag is abandoned, nothing sent
+  canvas.addEventListener("pointercancel", () => {
+    press = null;
+    scene.dragNode = null;
+    scene.draw();
+  });
 }
 
 // -- buttons and keys ----------------------------------------------------------------------
