@@ -22,7 +22,7 @@ from tests.trees.test_console_page import (
     start,
     wait_prompt,
 )
-from tests.vr_bridge.browser import quit_browser, screenshot, wait_for
+from tests.vr_bridge.browser import new_browser, quit_browser, screenshot, wait_for
 from tests.vr_bridge.firefox import FirefoxPage
 
 pytestmark = pytest.mark.slow
@@ -69,34 +69,6 @@ def test_a_garment_folded_from_firefox_matches_the_scripted_run(tmp_path: Path) 
     assert_same_run(tmp_path / "person", tmp_path / "scripted")
 
 
-def _tablet() -> Any:
-    """Chromium emulating a 1024 x 768 tablet held landscape: touch input, no mouse."""
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    from tests.vr_bridge.browser import CHROMEDRIVER, CHROMIUM, missing_browser
-
-    why = missing_browser()
-    if why:
-        pytest.skip(f"no browser: {why}")
-    import tempfile
-
-    profile = tempfile.mkdtemp(prefix="foldtree-tablet-")
-    options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run",
-                "--disable-background-networking", "--disable-dev-shm-usage",
-                f"--user-data-dir={profile}"):  # fmt: skip
-        options.add_argument(arg)
-    options.add_experimental_option(
-        "mobileEmulation",
-        {"deviceMetrics": {"width": 1024, "height": 768, "pixelRatio": 1.0, "touch": True}},
-    )
-    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
-    driver._foldtree_profile = profile
-    return driver
-
-
 def _tap(driver: Any, element_id: str) -> None:
     from selenium.webdriver.common.actions import interaction
     from selenium.webdriver.common.actions.action_builder import ActionBuilder
@@ -128,7 +100,7 @@ def _touch_drag(driver: Any, node_id: int, dx: int, dy: int) -> None:
 
 
 def test_a_garment_folded_on_a_tablet_by_touch_matches_the_scripted_run(tmp_path: Path) -> None:
-    tablet = _tablet()
+    tablet = new_browser(width=1024, height=768, touch=True)  # a tablet held landscape
     try:
 
         def person(url: str) -> None:

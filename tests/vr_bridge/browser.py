@@ -38,8 +38,9 @@ def missing_browser() -> str:
     return ""
 
 
-def new_browser(*, width: int = 1366, height: int = 768) -> Any:
-    """A headless Chromium (Selenium ``webdriver.Chrome``); the caller quits it."""
+def new_browser(*, width: int = 1366, height: int = 768, touch: bool = False) -> Any:
+    """A headless Chromium (Selenium ``webdriver.Chrome``); the caller quits it. ``touch``:
+    emulate a touch screen of that size (a tablet: coarse pointer, touch events)."""
     why = missing_browser()
     if why:
         pytest.skip(f"no browser: {why}")
@@ -63,6 +64,9 @@ def new_browser(*, width: int = 1366, height: int = 768) -> Any:
         f"--window-size={width},{height}",
     ):
         options.add_argument(arg)
+    if touch:
+        metrics = {"width": width, "height": height, "pixelRatio": 1.0, "touch": True}
+        options.add_experimental_option("mobileEmulation", {"deviceMetrics": metrics})
     driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
     driver.set_page_load_timeout(20)
     driver._foldtree_profile = profile
