@@ -385,6 +385,16 @@ class SimScene:
         for j, q in enumerate(joint_positions):
             p.resetJointState(robot, j, q, 0.0, physicsClientId=cid)
 
+    def disable_collisions(self) -> None:
+        """No body collides with any other: for a copy of a scene that is rendered, never
+        simulated, whose refreshing step (:meth:`sync_soft_body_visuals`) then costs ~0.5 ms
+        instead of ~4 ms of collision detection."""
+        p, cid = self._p, self.client_id
+        for i in range(p.getNumBodies(physicsClientId=cid)):
+            body = p.getBodyUniqueId(i, physicsClientId=cid)
+            for link in range(-1, p.getNumJoints(body, physicsClientId=cid)):
+                p.setCollisionFilterGroupMask(body, link, 0, 0, physicsClientId=cid)
+
     def sync_soft_body_visuals(self) -> None:
         """Make the renderer show soft-body nodes moved by ``resetMeshData``, which it takes
         only from a physics step: one step of 1 us without gravity (the nodes move < 1 um).

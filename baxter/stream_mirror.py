@@ -18,6 +18,7 @@ wait rather than drop frames (an episode's camera rate is part of the dataset).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import socket
 import subprocess
 import sys
@@ -217,10 +218,11 @@ class _SceneCopy:
                 self.scene.client_id,
                 look.mesh,
                 T_world_garment=look.T_world_garment,
-                params=look.params,
+                params=dataclasses.replace(look.params, self_collision=False),
                 rgba=look.rgba,
                 texture_rgb=look.texture_rgb,
             )
+        self.scene.disable_collisions()  # nothing here is simulated
 
     def _pose(self, joint_positions: list[float], nodes: np.ndarray | None) -> None:
         self.scene.pose_robot(joint_positions)
