@@ -24,7 +24,14 @@ from behaviours.operator_waits import (
     WaitForRepresentation,
 )
 from behaviours.workflow_state import ShownAction
-from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate, ProposalUpdate
+from plans.dialogue import (
+    Decision,
+    DecisionKind,
+    OperatorUpdate,
+    PromptUpdate,
+    ProposalUpdate,
+    SkeletonUpdate,
+)
 from skeleton.graph import SkeletonGraph
 from tests.behaviours.graphs import small_skeleton
 
@@ -297,7 +304,9 @@ def test_a_carried_decision_that_answers_at_once_shows_no_prompt() -> None:
     assert not any(isinstance(u, PromptUpdate) for u in rig.shown)
 
 
-def test_a_bug_in_a_wait_fails_the_wait_with_a_message_instead_of_crashing_the_tick() -> None:
+def test_a_bug_in_a_wait_fails_the_wait_with_a_message_instead_of_crashing_the_tick(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
     class Broken(WaitForProposeRequest):
         def handle(self, decision: Decision) -> object:  # type: ignore[override]
             raise RuntimeError("handler bug")
@@ -305,8 +314,12 @@ def test_a_bug_in_a_wait_fails_the_wait_with_a_message_instead_of_crashing_the_t
     rig = _rig(Broken(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
     assert rig.tick() == Status.RUNNING
     rig.send(A.PROPOSE_ACTION)
-    assert rig.tick() == Status.FAILURE
+    with caplog.at_level("ERROR", logger="behaviours.operator_waits"):
+        assert rig.tick() == Status.FAILURE
     assert rig.wait.feedback_message == "failed: unexpected RuntimeError: handler bug"
+    (record,) = caplog.records
+    assert record.getMessage() == "Adjust nodes, request proposal failed"
+    assert record.exc_info is not None  # with the traceback
 
 
 @pytest.mark.parametrize(
@@ -555,3 +568,248 @@ def test_the_new_plan_prompt_says_how_to_work_without_a_skeleton() -> None:
     rig.tick()
     assert rig.prompt.message.startswith("no skeleton (extraction failed): define each action")
     assert rig.prompt.garment_index == 3 and rig.prompt.waiting_for.value == "new_plan"
+
+
+def test_set_lift_needs_both_an_action_shown_and_a_height() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    no_action = rig.send(A.SET_LIFT_HEIGHT, lift_height_m=0.2)  # nothing defined yet
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1] == (
+        no_action,
+        f"set_lift_height seq {no_action.seq} set_lift_height (seq {no_action.seq}) needs an "
+        "action shown and lift_height_m",
+    )
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    no_height = rig.send(A.SET_LIFT_HEIGHT)
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1][0] == no_height and "needs an action shown" in rig.refused[-1][1]
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.lift_height_m == LIFTS_M[0]
+
+
+def test_set_lift_out_of_range_on_a_proposal_is_refused_naming_the_decision(
+    proposal_rig: Rig,
+) -> None:
+    rig = proposal_rig
+    bad = rig.send(A.SET_LIFT_HEIGHT, lift_height_m=0.9)
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1][0] == bad
+    assert (
+        f"set_lift_height (seq {bad.seq}): lift_height_m 0.9 is not in (0, 0.5] m"
+        in (rig.refused[-1][1])
+    )
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.lift_height_m == 0.1  # unchanged
+
+
+def test_move_node_without_a_skeleton_is_refused_saying_so() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=None)
+    assert rig.tick() == Status.RUNNING
+    move = rig.send(A.MOVE_NODE, node_id=0, xy=(1.0, 1.0))
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1] == (
+        move,
+        f"move_node seq {move.seq} there is no skeleton to move a node of",
+    )
+
+
+def test_move_node_shows_the_moved_skeleton_for_the_current_garment() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.MOVE_NODE, node_id=1, xy=(50.0, 95.0))
+    assert rig.tick() == Status.RUNNING
+    (update,) = [u for u in rig.shown if isinstance(u, SkeletonUpdate)]
+    assert update.garment_index == 3
+    assert update.skeleton is rig.get(K.SKELETON)
+    assert update.skeleton.node(1).xy == (50.0, 95.0)
+
+
+def test_operator_action_and_new_plan_verdicts(new_plan_rig: Rig) -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    rig.tick()
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.SEND_ACTION_TO_ROBOT)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.wait.feedback_message == "operator action sent to the robot"
+    plan = new_plan_rig
+    for _ in range(2):
+        plan.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+        plan.send(A.ADD_ACTION_TO_PLAN)
+    plan.send(A.SAVE_PLAN)
+    assert plan.tick() == Status.SUCCESS
+    assert plan.wait.feedback_message == "new plan saved with 2 action(s)"
+
+
+def test_a_reset_while_defining_gives_the_operator_the_full_timeout_anew() -> None:
+    from behaviours.operator_waits import TimeoutPolicy
+
+    now = [0.0]
+    rig = _rig(
+        WaitForOperatorAction(
+            channel=None,
+            clock=lambda: now[0],
+            timeout=TimeoutPolicy(timeout_s=10.0, on_timeout="fail"),
+        ),
+        skeleton=small_skeleton(),
+    )
+    assert rig.tick() == Status.RUNNING
+    now[0] = 9.0
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.RESET_ACTION)
+    assert rig.tick() == Status.RUNNING
+    prompts = [u for u in rig.shown if isinstance(u, PromptUpdate)]
+    assert [p.attempt for p in prompts] == [0, 1]  # asked anew, same prompt id
+    assert prompts[0].prompt_id == prompts[1].prompt_id
+    now[0] = 18.5  # 9.5 s since the reset: within a fresh 10 s
+    assert rig.tick() == Status.RUNNING
+    assert rig.wait.feedback_message == "waiting for operator_action (9.5/10.0 s)"
+    now[0] = 19.0
+    assert rig.tick() == Status.FAILURE
+
+
+def test_propose_during_the_representation_prompt_accepts_it_and_stays_queued() -> None:
+    rig = _rig(WaitForRepresentation(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.PROPOSE_ACTION)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.get(K.REPRESENTATION_ACCEPTED) is True
+    assert rig.wait.feedback_message == "representation accepted"
+    (carried,) = rig.pending
+    assert carried.kind is A.PROPOSE_ACTION and carried.prompt_id is None
+    request = _rig(
+        WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton()
+    )
+    request.pending.append(carried)
+    assert request.tick() == Status.SUCCESS
+    assert request.wait.feedback_message == "proposal requested"
+
+
+def test_an_operators_action_names_its_nodes_step_and_source() -> None:
+    rig = _rig(
+        WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton(), step=1
+    )
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    assert rig.tick() == Status.RUNNING
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction)
+    assert (action.pick_node, action.place_node, action.step) == (1, 2, 1)
+    assert (action.source, action.confidence) == ("operator", 1.0)
+
+
+def test_a_reset_discards_the_operators_action_so_send_is_refused() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.RESET_ACTION)
+    send = rig.send(A.SEND_ACTION_TO_ROBOT)
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.CURRENT_ACTION) is None
+    assert rig.refused[-1] == (
+        send,
+        f"send_action_to_robot seq {send.seq} send_action_to_robot before an action was defined",
+    )
+
+
+def test_a_decision_that_makes_no_sense_is_noted_in_the_feedback_and_logged(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    import logging
+
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    odd = rig.send(A.SAVE_PLAN)
+    with caplog.at_level(logging.WARNING, logger="behaviours.operator_waits"):
+        assert rig.tick() == Status.RUNNING
+    reason = "makes no sense while waiting for propose_request"
+    assert rig.wait.feedback_message == (
+        f"waiting for propose_request; ignored save_plan (seq {odd.seq}): {reason}"
+    )
+    assert [r.getMessage() for r in caplog.records] == [
+        f"Adjust nodes, request proposal: ignored save_plan (seq {odd.seq}): {reason}"
+    ]
+
+
+def test_only_a_reminder_says_it_is_one() -> None:
+    from behaviours.operator_waits import TimeoutPolicy
+
+    now = [0.0]
+    rig = _rig(
+        WaitForProposeRequest(
+            channel=None, clock=lambda: now[0], timeout=TimeoutPolicy(timeout_s=1.0)
+        ),
+        skeleton=small_skeleton(),
+    )
+    assert rig.tick() == Status.RUNNING
+    now[0] = 1.0
+    assert rig.tick() == Status.RUNNING
+    messages = [u.message for u in rig.shown if isinstance(u, PromptUpdate)]
+    assert messages == [
+        "adjust nodes if needed, then press Propose Action",
+        "adjust nodes if needed, then press Propose Action (reminder)",
+    ]
+
+
+def test_a_wait_given_no_message_shows_its_default_and_a_given_one_replaces_it() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    rig.tick()
+    assert rig.prompt.message == "adjust nodes if needed, then press Propose Action"
+    own = _rig(
+        WaitForProposeRequest(channel=None, clock=lambda: 0.0, message="press Propose"),
+        skeleton=small_skeleton(),
+    )
+    own.tick()
+    assert own.prompt.message == "press Propose"
+
+
+def test_a_preempted_wait_says_it_was_interrupted() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.wait.stop(Status.INVALID)
+    assert rig.wait.feedback_message == "interrupted"
+
+
+def test_default_wait_names_are_the_ones_docs_tree_md_and_break_at_use() -> None:
+    names = [
+        cls(channel=None, clock=lambda: 0.0).name
+        for cls in (
+            WaitForRepresentation,
+            WaitForProposeRequest,
+            WaitForProposalDecision,
+            WaitForOperatorAction,
+            WaitForNewPlan,
+        )
+    ]
+    assert names == [
+        "Accept or reject representation",
+        "Adjust nodes, request proposal",
+        "Accept or reset proposal",
+        "Operator defines action",
+        "Operator defines new plan",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("error", "said"), [(None, "extraction failed"), ("no garment found", "no garment found")]
+)
+def test_the_new_plan_prompt_without_a_skeleton_names_why(error: str | None, said: str) -> None:
+    rig = _rig(WaitForNewPlan(channel=None, clock=lambda: 0.0), skeleton=None)
+    if error is None:
+        py_trees.blackboard.Blackboard.unset(K.SKELETON_ERROR)
+    else:
+        py_trees.blackboard.Blackboard.set(K.SKELETON_ERROR, error)
+    rig.tick()
+    assert rig.prompt.message == (
+        f"no skeleton ({said}): define each action by its pick and place points on the camera "
+        "image, add it to the plan, then save the plan"
+    )
+
+
+def test_without_a_link_state_on_the_board_the_operator_counts_as_connected() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    py_trees.blackboard.Blackboard.unset(K.OPERATOR_CONNECTED)
+    assert rig.tick() == Status.RUNNING
+    assert rig.wait.feedback_message == "waiting for propose_request"
+    rig.send(A.PROPOSE_ACTION)
+    assert rig.tick() == Status.SUCCESS
