@@ -254,7 +254,7 @@ class PyBulletBackend:
         self.last_brake: JointTrajectory | None = None
         self.grasped_vertices = 0
         #: what the workcell reports (joint states, trajectories, grippers, frames, truth)
-        self.reporter = SimReporter(self.scene)
+        self.reporter = SimReporter(self.scene, cloth=lambda: self.cloth)
         self._grasp_failure = ""
         self._lock = threading.RLock()
 
@@ -277,6 +277,7 @@ class PyBulletBackend:
 
     def close(self) -> None:
         with self._lock:
+            self.reporter.close()
             self.scene.close()
 
     def joint_state(self) -> dict[str, float]:
@@ -328,6 +329,12 @@ class PyBulletBackend:
                     self._brake(arm, park, t_park, progress)
             progress("done", 1.0)
             return replace(plan.result(completed=True), failure=self._grasp_failure)
+
+    def plan_fold(self, request: FoldRequest) -> FoldPlan:
+        """:class:`~baxter.fold_preview.FoldPlanner`: the plan :meth:`execute_fold` would play
+        now, the robot unmoved."""
+        with self._lock:
+            return self._plan(request)
 
     def _plan(
         self, request: FoldRequest, *, should_stop: Callable[[], bool] | None = None
@@ -546,6 +553,7 @@ class PyBulletBackend:
                 if ahead_s > 0:
                     stop.wait(ahead_s)  # wakes at once when the operator stops
             if stop.is_set():
+                self.reporter.motion_done()
                 return (k - 1) * dt
             q, v, _ = traj.state_at(t)
             self.scene.set_arm_state(arm, q, v)
@@ -561,6 +569,7 @@ class PyBulletBackend:
             if phase != last_phase or k % 12 == 0 or k == n_steps:
                 progress(phase, t / duration)
                 last_phase = phase
+        self.reporter.motion_done()
         return None
 
     def _brake(
