@@ -16,8 +16,16 @@ What goes over the wire:
   joint (``finger_joint``) tells a grasp of nothing: fingers that closed (almost) fully
   before the release held no cloth (:func:`grasp_failure`); a robot that does not publish the
   finger joint reports no grasp failures;
-* camera images from ``sensor_msgs/Image`` on ``image_topic``; their geometry is the
-  :class:`~skeleton.camera.CameraModel` passed in (calibrated offline).
+* camera images from ``sensor_msgs/Image`` on ``image_topic``, or from a
+  :class:`~baxter.camera_source.CameraSource` passed in (a cell's camera: a topic of ``Image``
+  or ``CompressedImage``, photos, a render); their geometry is the
+  :class:`~skeleton.camera.CameraModel` passed in (calibrated offline, ``foldtree calibrate``).
+
+A cell file (:mod:`baxter.cell`, :func:`baxter.cell_backend.ros_backend_for_cell`) adds its
+limits: the robot's own joint names (``joint_names``, ours to theirs, both ways on the wire),
+the arms allowed, the workspace box every planned sample is checked against before anything is
+sent (:mod:`baxter.cell_safety`), and the speed scale (a slower ``model``; the operator stop
+brakes with the full limits of ``brake_model``).
 
 See ``docs/real_robot.md`` for reaching a real Baxter (ROS 1) through baxter_bridge.
 
@@ -34,7 +42,7 @@ import functools
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -43,6 +51,9 @@ import numpy as np
 from baxter.arm_fallback import plan_fold_either_arm
 from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
 from baxter.braking import braking_trajectory
+from baxter.camera_source import CameraSource
+from baxter.cell import WorkspaceBox
+from baxter.cell_safety import check_workspace, restrict_arm
 from baxter.errors import BackendError
 from baxter.joint_trajectory import JointTrajectory
 from baxter.model import ArmModel, BaxterModel, default_model
@@ -89,6 +100,11 @@ class RosBackendConfig:
     node_name : the ROS node name.
     finger_joint : the gripper finger joint in the joint states, ``{side}`` "l" or "r".
     min_grasp_gap_m : a finger closer than this to closed [m] before the release held no cloth.
+    gripper_open_m / gripper_closed_m : the finger positions commanded to open / close [m].
+    joint_names : the robot's name of each of our joints (``left_s0`` -> its name); missing
+        ones are the same.
+    arms : the arms a fold may use.
+    workspace : the box every planned gripper sample must lie in (``None``: no box).
     """
 
     trajectory_topic: str = "/{arm}_arm_controller/joint_trajectory"
@@ -103,6 +119,17 @@ class RosBackendConfig:
     node_name: str = "foldtree_baxter"
     finger_joint: str = "{side}_gripper_l_finger_joint"
     min_grasp_gap_m: float = MIN_GRASP_GAP_M
+    gripper_open_m: float = GRIPPER_OPEN_M
+    gripper_closed_m: float = GRIPPER_CLOSED_M
+    joint_names: Mapping[str, str] = field(default_factory=dict)
+    arms: tuple[Arm, ...] = ("left", "right")
+    workspace: WorkspaceBox | None = None
+
+    def robot_name(self, ours: str) -> str:
+        return self.joint_names.get(ours, ours)
+
+    def ours_by_robot_name(self) -> dict[str, str]:
+        return {theirs: ours for ours, theirs in self.joint_names.items()}
 
     def __post_init__(self) -> None:
         for name in ("trajectory_topic", "gripper_topic"):
@@ -142,12 +169,17 @@ class RosBackend:
     """An :class:`~baxter.backend.ExecutionBackend` that drives the robot over ROS 2.
 
     ``clock`` (monotonic seconds) and ``sleep`` are injectable for tests; by default real time.
+    ``model`` plans the folds (a cell's speed scale slows it down); ``brake_model`` (default:
+    ``model``) times the operator stop's brake. ``camera_source`` (default: none) replaces the
+    ``image_topic`` subscription; the backend closes it.
     """
 
     config: RosBackendConfig = field(default_factory=RosBackendConfig)
     model: BaxterModel = field(default_factory=default_model)
     plan_options: PlanOptions = field(default_factory=PlanOptions)
     clock: Callable[[], float] = time.monotonic
+    brake_model: BaxterModel | None = None
+    camera_source: CameraSource | None = None
 
     def __post_init__(self) -> None:
         from rclpy.qos import qos_profile_sensor_data
@@ -158,6 +190,7 @@ class RosBackend:
         self._lock = threading.Condition()
         self._joint_state = _Latest()
         self._image = _Latest()
+        self._ours = self.config.ours_by_robot_name()
         #: The last trajectories published, in order (the last one is what the robot runs).
         self.published: collections.deque[JointTrajectory] = collections.deque(maxlen=16)
         self._ros = RosNodeThread(self.config.node_name)
@@ -185,12 +218,13 @@ class RosBackend:
                 lambda m: self._store(self._joint_state, m),
                 qos_profile_sensor_data,
             )
-            node.create_subscription(
-                Image,
-                self.config.image_topic,
-                lambda m: self._store(self._image, m),
-                qos_profile_sensor_data,
-            )
+            if self.camera_source is None:
+                node.create_subscription(
+                    Image,
+                    self.config.image_topic,
+                    lambda m: self._store(self._image, m),
+                    qos_profile_sensor_data,
+                )
         except Exception:
             self._ros.close()
             raise
@@ -204,8 +238,11 @@ class RosBackend:
             self._lock.notify_all()
 
     def close(self) -> None:
-        """Stop spinning, destroy the node and shut the private context down (idempotent)."""
+        """Stop spinning, destroy the node and shut the private context down (idempotent); the
+        camera source too."""
         self._ros.close()
+        if self.camera_source is not None:
+            self.camera_source.close()
 
     def __enter__(self) -> RosBackend:
         return self
@@ -225,7 +262,10 @@ class RosBackend:
                     "of this process?"
                 )
             msg = self._joint_state.msg
-        return {str(n): float(p) for n, p in zip(msg.name, msg.position, strict=False)}
+        ours = self._ours
+        return {
+            ours.get(str(n), str(n)): float(p) for n, p in zip(msg.name, msg.position, strict=False)
+        }
 
     def camera(self) -> CameraModel:
         if self.config.camera_model is None:
@@ -236,7 +276,10 @@ class RosBackend:
         return self.config.camera_model
 
     def capture_image(self) -> np.ndarray:
-        """The next image arriving on ``image_topic`` as RGB (H, W, 3) uint8."""
+        """The next image of the camera source, or arriving on ``image_topic``, as RGB
+        (H, W, 3) uint8."""
+        if self.camera_source is not None:
+            return self.camera_source.capture()
         with self._lock:
             seen = self._image.count
             if not self._lock.wait_for(
@@ -257,15 +300,25 @@ class RosBackend:
 
         Without an arm in the request, an arm choice that cannot reach the whole path (e.g. the
         pre-grasp point above a pick near the robot) falls back to the other arm, as in
-        simulation (:func:`baxter.arm_fallback.plan_fold_either_arm`).
+        simulation (:func:`baxter.arm_fallback.plan_fold_either_arm`). With one arm allowed
+        (``config.arms``) the fold is planned for it; with a workspace box, a plan leaving it
+        raises :class:`~baxter.cell_safety.WorkspaceError` and nothing is sent.
         """
-        return plan_fold_either_arm(
-            request,
+        plan = plan_fold_either_arm(
+            restrict_arm(request, self.config.arms),
             self.joint_positions(),
             model=self.model,
             options=self.plan_options,
             should_stop=should_stop,
         )
+        if plan.arm not in self.config.arms:
+            raise BackendError(
+                f"only the {plan.arm} arm can make this fold, and the cell allows "
+                f"{', '.join(self.config.arms)} (robot.arms of the cell file)"
+            )
+        if self.config.workspace is not None:
+            check_workspace(plan, self.model.arm(plan.arm), self.config.workspace)
+        return plan
 
     def publish_trajectory(self, arm: Arm, trajectory: JointTrajectory) -> None:
         """Send ``trajectory`` to the arm's controller (replacing what it runs).
@@ -282,13 +335,17 @@ class RosBackend:
                     "joint_trajectory_controller (or baxter.ros_trajectory_streamer) running?"
                 )
             time.sleep(0.01)
-        pub.publish(trajectory.to_ros_msg())
+        msg = trajectory.to_ros_msg()
+        if self.config.joint_names:
+            msg.joint_names = [self.config.robot_name(n) for n in msg.joint_names]
+        pub.publish(msg)
         self.published.append(trajectory)
 
     def command_gripper(self, arm: Arm, command: str) -> None:
         from std_msgs.msg import Float64MultiArray
 
-        value = GRIPPER_CLOSED_M if command == "close" else GRIPPER_OPEN_M
+        cfg = self.config
+        value = cfg.gripper_closed_m if command == "close" else cfg.gripper_open_m
         self._gripper_pubs[arm].publish(Float64MultiArray(data=[value]))
 
     def _grasp_failure(self, arm: Arm) -> str:
@@ -296,6 +353,8 @@ class RosBackend:
         when the robot does not publish its finger joint)."""
         name = self.config.finger_joint.format(side=arm[0])
         finger_m = self.joint_positions().get(name)
+        if finger_m is not None:
+            finger_m -= self.config.gripper_closed_m
         return grasp_failure(finger_m, min_gap_m=self.config.min_grasp_gap_m, arm=arm)
 
     def execute_fold(
@@ -344,7 +403,7 @@ class RosBackend:
         self, plan: FoldPlan, arm: ArmModel, t_stop: float, progress: ProgressCallback
     ) -> FoldResult:
         q, v, a = plan.trajectory.state_at(t_stop)
-        brake = braking_trajectory(arm, q, v, a)
+        brake = braking_trajectory(self._brake_arm(plan.arm), q, v, a)
         self.publish_trajectory(plan.arm, brake)
         _LOG.info("operator stop at t=%.2f s: braking for %.2f s", t_stop, brake.duration_s)
         progress("brake", t_stop / plan.duration_s)
@@ -365,7 +424,9 @@ class RosBackend:
         state = self.joint_positions()
         q = np.array([state[n] for n in arm.joint_names])
         zero = np.zeros_like(q)
-        self.publish_trajectory(plan.arm, braking_trajectory(arm, q, zero, zero))
+        self.publish_trajectory(
+            plan.arm, braking_trajectory(self._brake_arm(plan.arm), q, zero, zero)
+        )
         _LOG.info("operator stop while settling at t=%.2f s: holding the arm", elapsed_s)
         progress("brake", 1.0)
         return FoldResult(
@@ -376,6 +437,9 @@ class RosBackend:
             max_acceleration_ratio=plan.max_acceleration_ratio,
             gripper_path_deviation_m=plan.gripper_path_deviation_m,
         )
+
+    def _brake_arm(self, arm: Arm) -> ArmModel:
+        return (self.brake_model or self.model).arm(arm)
 
     def _await_arrival(self, arm: ArmModel, q_goal: np.ndarray, stop: threading.Event) -> bool:
         """Feedback check: the joint states reach the final point within the goal tolerance.

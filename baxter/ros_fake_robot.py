@@ -9,7 +9,12 @@ the moment it arrives), and publishes ``sensor_msgs/JointState`` of all 14 arm j
 commanded trajectory that much late, as a real controller lags: the backend then waits for the
 arm to settle after the trajectory's end.
 
-It runs in its own ``rclpy.Context`` with its own executor thread
+It speaks the robot's joint names of ``config.joint_names`` (a cell's), as a real driver with
+other names would. :class:`FakeCamera` is the camera beside it: a node publishing
+``sensor_msgs/Image`` or ``CompressedImage`` frames at a rate, from whatever image it is given
+(tests give it rendered garments).
+
+Both run in their own ``rclpy.Context`` with their own executor thread
 (:class:`~baxter.ros_node.RosNodeThread`), like the backend.
 """
 
@@ -19,6 +24,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -74,6 +80,7 @@ class FakeBaxterRobot:
         self.gripper_commands: list[tuple[str, float]] = []
         self._JointState = JointState
         self._Image = Image
+        self._ours = self.config.ours_by_robot_name()
 
         self._ros = RosNodeThread("fake_baxter")
         node = self._ros.node
@@ -89,6 +96,8 @@ class FakeBaxterRobot:
             raise
 
     def _on_trajectory(self, arm: str, msg: object) -> None:
+        if self._ours:
+            msg.joint_names = [self._ours.get(n, n) for n in msg.joint_names]  # type: ignore[attr-defined]
         rec = ReceivedTrajectory(arm, JointTrajectory.from_ros_msg(msg), self._clock())
         with self._lock:
             self._active[arm] = rec
@@ -116,25 +125,100 @@ class FakeBaxterRobot:
         q = self.joint_positions()
         msg = self._JointState()
         msg.header.stamp = self._ros.node.get_clock().now().to_msg()
-        msg.name = list(q)
+        msg.name = [self.config.robot_name(n) for n in q]
         msg.position = list(q.values())
         self._state_pub.publish(msg)
 
     def publish_image(self, rgb: np.ndarray) -> None:
         """Publish an RGB (H, W, 3) uint8 image as ``rgb8`` on the image topic."""
-        img = np.ascontiguousarray(rgb, dtype=np.uint8)
-        msg = self._Image()
-        msg.height, msg.width = int(img.shape[0]), int(img.shape[1])
-        msg.encoding = "rgb8"
-        msg.step = int(img.shape[1] * 3)
-        msg.data = img.tobytes()
-        self._image_pub.publish(msg)
+        self._image_pub.publish(image_msg(self._Image(), rgb))
 
     def close(self) -> None:
         """Stop the node and shut its private context down (idempotent)."""
         self._ros.close()
 
     def __enter__(self) -> FakeBaxterRobot:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def image_msg(msg: Any, rgb: np.ndarray) -> Any:
+    """``msg`` (a ``sensor_msgs/Image``) filled with the RGB (H, W, 3) uint8 image as rgb8."""
+    img = np.ascontiguousarray(rgb, dtype=np.uint8)
+    msg.height, msg.width = int(img.shape[0]), int(img.shape[1])
+    msg.encoding = "rgb8"
+    msg.step = int(img.shape[1] * 3)
+    msg.data = img.tobytes()
+    return msg
+
+
+class FakeCamera:
+    """A camera node: publishes the latest image it was given (:meth:`show`) on ``topic`` at
+    ``rate_hz``, as ``Image`` (rgb8) or ``CompressedImage`` (JPEG). Nothing before the first
+    :meth:`show`; ``frames`` counts what it published."""
+
+    def __init__(
+        self,
+        topic: str,
+        *,
+        message: str = "Image",
+        rate_hz: float = 15.0,
+        node_name: str = "fake_camera",
+    ) -> None:
+        from sensor_msgs.msg import CompressedImage, Image
+
+        if message not in ("Image", "CompressedImage"):
+            raise InputError(f"message {message!r} is not one of: Image, CompressedImage")
+        if not rate_hz > 0:
+            raise InputError(f"rate_hz must be > 0, got {rate_hz!r}")
+        self._message = message
+        self._types = {"Image": Image, "CompressedImage": CompressedImage}
+        self._lock = threading.Lock()
+        self._image: np.ndarray | None = None
+        self._encoded: bytes = b""
+        self.frames = 0
+        self._ros = RosNodeThread(node_name)
+        try:
+            self._pub = self._ros.node.create_publisher(self._types[message], topic, 10)
+            self._ros.node.create_timer(1.0 / rate_hz, self._publish)
+        except Exception:
+            self._ros.close()
+            raise
+
+    def show(self, rgb: np.ndarray) -> None:
+        """Publish ``rgb`` (H, W, 3) uint8 from the next frame on."""
+        img = np.ascontiguousarray(rgb, dtype=np.uint8)
+        encoded = b""
+        if self._message == "CompressedImage":
+            import cv2
+
+            ok, buf = cv2.imencode(".jpg", img[:, :, ::-1], [cv2.IMWRITE_JPEG_QUALITY, 95])
+            if not ok:
+                raise InputError("cannot JPEG-encode the image")
+            encoded = buf.tobytes()
+        with self._lock:
+            self._image, self._encoded = img, encoded
+
+    def _publish(self) -> None:
+        with self._lock:
+            img, encoded = self._image, self._encoded
+        if img is None:
+            return
+        msg = self._types[self._message]()
+        if self._message == "CompressedImage":
+            msg.format = "jpeg"
+            msg.data = encoded
+        else:
+            image_msg(msg, img)
+        self._pub.publish(msg)
+        self.frames += 1
+
+    def close(self) -> None:
+        self._ros.close()
+
+    def __enter__(self) -> FakeCamera:
         return self
 
     def __exit__(self, *exc: object) -> None:

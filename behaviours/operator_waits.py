@@ -492,6 +492,35 @@ class WaitForRepresentation(OperatorWait):
         return "representation accepted" if accepted else "representation rejected"
 
 
+class WaitForGarmentPlaced(OperatorWait):
+    """U: a person lays the garment on the table and confirms it ("garment placed").
+
+    Why a wait: on a real cell nothing in the tree knows when the garment lies flat and the
+    person's hands are out of the camera's view; the camera captures only after this answer.
+    Decisions other than GARMENT_PLACED are refused (there is no skeleton to edit yet).
+    """
+
+    waiting_for = WaitingFor.GARMENT_PLACED
+    default_message = "lay the garment flat on the table, step back, then confirm"
+
+    def __init__(self, name: str = "Operator confirms garment placed", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+
+    def prompt_message(self) -> str:
+        job = get_or(self.blackboard, K.CURRENT_JOB, None)
+        if job is None:
+            return self._message
+        return f"lay garment {job.item!r} (repeat {job.repeat + 1}) flat on the table, then confirm"
+
+    def handle(self, decision: Decision) -> Handling:
+        if decision.kind is DecisionKind.GARMENT_PLACED:
+            return Handling.DONE
+        return Handling.IGNORED
+
+    def verdict(self) -> str:
+        return "garment placed"
+
+
 class WaitForProposeRequest(OperatorWait):
     """U: adjusts node positions (if needed) and presses "Propose Action"."""
 

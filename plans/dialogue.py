@@ -37,6 +37,7 @@ class DecisionKind(StrEnum):
     ADD_ACTION_TO_PLAN = "add_action_to_plan"  # append the defined action to the plan being built
     SAVE_PLAN = "save_plan"  # the new plan is complete (representation-error branch)
     STOP = "stop"  # stop the robot now (brakes smoothly) and halt the run
+    GARMENT_PLACED = "garment_placed"  # a person laid the garment on the table (a real cell)
 
 
 @dataclass(frozen=True)
@@ -184,6 +185,7 @@ class WaitingFor(StrEnum):
     PROPOSAL_DECISION = "proposal_decision"  # send the shown action to the robot, or reset it
     OPERATOR_ACTION = "operator_action"  # define an action (after a reset), then send it
     NEW_PLAN = "new_plan"  # representation rejected: define actions, add to plan, save plan
+    GARMENT_PLACED = "garment_placed"  # lay the garment on the table, then confirm (a real cell)
     NOTHING = "nothing"  # the robot is busy or the run is over
 
 

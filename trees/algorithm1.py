@@ -11,6 +11,7 @@ The tree, top down (``foldtree tree render`` draws it)::
             ├── For every garment (ForEach GARMENT_JOBS -> CURRENT_JOB)
             │   └── Fold garment (sequence, memory)
             │       ├── Garment is placed in front of robot
+            │       ├── [a real cell: Operator confirms garment placed]   U: (waits)
             │       ├── Capture image, extract skeleton      R: displays skeleton representation
             │       ├── Accept or reject representation      U: (waits)
             │       ├── Representation accepted? (selector)
@@ -55,6 +56,7 @@ from behaviours.operator_channel import OperatorChannel
 from behaviours.operator_inbox import HaltRobot, OperatorInbox
 from behaviours.operator_waits import (
     TimeoutPolicy,
+    WaitForGarmentPlaced,
     WaitForNewPlan,
     WaitForOperatorAction,
     WaitForProposalDecision,
@@ -117,6 +119,8 @@ def create_root(
     extract: ExtractFn | None = None,
     propose: ProposeFn | None = None,
     on_garment_done: GarmentDoneFn | None = None,
+    confirm_placement: bool = False,
+    placement_timeout: TimeoutPolicy | None = None,
 ) -> py_trees.behaviour.Behaviour:
     """The Algorithm 1 tree.
 
@@ -140,6 +144,10 @@ def create_root(
         Override the skeleton pipeline / the proposal matcher (defaults: the real ones).
     on_garment_done
         Called (in the tick, must be quick) with each finished garment's outcome.
+    confirm_placement
+        A person lays the garments (a real cell): after laying, wait for the operator's
+        "garment placed" before capturing, with ``placement_timeout`` (default: no timeout,
+        a person takes the time it takes).
     """
     parts = _Parts(
         channel=channel,
@@ -156,7 +164,12 @@ def create_root(
             InitialiseRun(plan=plan, jobs=jobs),
             py_trees.decorators.ForEach(
                 name="For every garment",
-                child=_fold_garment(parts, stage=stage, on_garment_done=on_garment_done),
+                child=_fold_garment(
+                    parts,
+                    stage=stage,
+                    on_garment_done=on_garment_done,
+                    placement=(placement_timeout or TimeoutPolicy()) if confirm_placement else None,
+                ),
                 source_key=K.GARMENT_JOBS,
                 target_key=K.CURRENT_JOB,
             ),
@@ -196,15 +209,24 @@ class _Parts:
 
 
 def _fold_garment(
-    parts: _Parts, *, stage: GarmentStage | None, on_garment_done: GarmentDoneFn | None
+    parts: _Parts,
+    *,
+    stage: GarmentStage | None,
+    on_garment_done: GarmentDoneFn | None,
+    placement: TimeoutPolicy | None,
 ) -> py_trees.behaviour.Behaviour:
-    """One garment: laid, seen, judged by the operator, folded, recorded."""
+    """One garment: laid (and, by a person, confirmed: ``placement`` is that wait's policy),
+    seen, judged by the operator, folded, recorded."""
     channel, backend, clock = parts.channel, parts.backend, parts.clock
+    placed: list[py_trees.behaviour.Behaviour] = []
+    if placement is not None:
+        placed.append(WaitForGarmentPlaced(timeout=placement, channel=channel, clock=clock))
     return py_trees.composites.Sequence(
         name="Fold garment",
         memory=True,
         children=[
             LayGarment(stage=stage, channel=channel, clock=clock),
+            *placed,
             CaptureAndExtract(backend=backend, channel=channel, clock=clock, extract=parts.extract),
             WaitForRepresentation(
                 timeout=parts.timeouts.representation, channel=channel, clock=clock

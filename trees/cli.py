@@ -25,6 +25,7 @@ _COMMAND_MODULES = (
     "baxter.cli",
     "trees.plan_cli",
     "trees.run_cli",
+    "trees.cell_cli",
     "trees.dataset_cli",
     "vr_bridge.cli",
 )

@@ -75,6 +75,14 @@ def default_items(n: int, *, seed: int = 0) -> list[ItemSpec]:
     return items
 
 
+def laid_items(n: int) -> list[ItemSpec]:
+    """``n`` garments a person lays on a real cell: ``garment1`` ... (their size, colour and
+    pattern are whatever the person brings)."""
+    if n < 1:
+        raise InputError(f"--garments must be >= 1, got {n}")
+    return [ItemSpec(name=f"garment{i + 1}") for i in range(n)]
+
+
 def make_jobs(
     garment_class: GarmentClass,
     items: Sequence[ItemSpec],

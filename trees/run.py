@@ -49,6 +49,7 @@ from trees.decision_recorder import DecisionRecorder, RecordingChannel
 from trees.episodes.run_hook import record_run
 from trees.garment_items import make_jobs
 from trees.operator_wiring import OperatorLink, check_replay, connect_operator
+from trees.placement import with_placement
 from trees.resume import EarlierRun, earlier_run
 from trees.run_files import GarmentWriter, write_garment, write_report_files
 from trees.run_journal import RunJournal, RunRecord
@@ -117,7 +118,7 @@ def run_main_job(
         started = time.monotonic()
         with Interrupts() as interrupts, contextlib.ExitStack() as stack:
             if backend is None or stage is None:
-                workcell = create_workcell(options.backend)
+                workcell = create_workcell(options.backend, cell=options.cell)
                 stack.callback(workcell.close)
             else:
                 workcell = Workcell(backend, stage)
@@ -232,7 +233,11 @@ def _run_tree(
         )
     )
     channel = RecordingChannel(
-        recording.wrap(link.channel),
+        recording.wrap(
+            with_placement(link.channel, options.placement_mode)
+            if workcell.confirm_placement
+            else link.channel
+        ),
         recorder=recorder,
         on_decision=on_decision,
         on_update=on_update,
@@ -257,6 +262,7 @@ def _run_tree(
         clock=clock,
         timeouts=link.wait_timeouts(options.timeouts),
         on_garment_done=garment_done,
+        confirm_placement=workcell.confirm_placement,
     )
     tree = py_trees.trees.BehaviourTree(root)
     stack.callback(tree.shutdown)

@@ -92,7 +92,25 @@ def _register_run(subparsers: Any) -> None:
     )
     run.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     run.add_argument(
-        "--backend", choices=("pybullet", "dry-run"), default="pybullet", help="executor"
+        "--backend",
+        choices=("pybullet", "dry-run", "ros"),
+        default="pybullet",
+        help="executor: the PyBullet simulation (default), the dry run, or a real robot over "
+        "ROS 2 (ros, with --cell)",
+    )
+    run.add_argument(
+        "--cell",
+        type=Path,
+        default=None,
+        help="a real cell's file (cells/example.toml): with --backend ros the robot it names, "
+        "with --backend dry-run a rehearsal behind its camera; a person lays the garments",
+    )
+    run.add_argument(
+        "--garment-placed",
+        choices=("operator", "enter", "auto"),
+        default=None,
+        help="with --cell: who confirms a garment was laid: the operator (headset), Enter on "
+        "this terminal, or auto (at once: a fake camera); default: the cell's staging.confirm",
     )
     run.add_argument(
         "--show-tree",
@@ -175,7 +193,7 @@ def _run(args: argparse.Namespace) -> int:
     from plans.plan import load_plan
     from skeleton.errors import InputError
     from skeleton.garment_classes import parse_garment_class
-    from trees.garment_items import default_items
+    from trees.garment_items import default_items, laid_items
     from trees.run import run_main_job
     from trees.run_options import RunOptions
 
@@ -190,6 +208,13 @@ def _run(args: argparse.Namespace) -> int:
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port must be in 0..65535, got {args.port}")
     plan = load_plan(args.plan)
+    cell = None
+    if args.cell is not None:
+        from baxter.cell import load_cell
+
+        cell = load_cell(args.cell)
+    elif args.garment_placed is not None:
+        raise InputError("--garment-placed needs --cell (garments are laid by a person there)")
     timeouts = None
     if args.wait_timeout is not None or args.on_timeout != "retry_prompt":
         from behaviours.operator_waits import TimeoutPolicy
@@ -205,7 +230,9 @@ def _run(args: argparse.Namespace) -> int:
             garment_class=garment_class,
             plan=plan,
             out_dir=args.out,
-            items=default_items(args.garments, seed=args.seed),
+            items=laid_items(args.garments)
+            if cell is not None
+            else default_items(args.garments, seed=args.seed),
             repeats=args.repeats,
             operator=None
             if args.headset or args.headset_relay or watch.console
@@ -222,6 +249,8 @@ def _run(args: argparse.Namespace) -> int:
             watch=watch,
             recording=recording_options(args),
             replay_anyway=args.replay_anyway,
+            cell=cell,
+            garment_placed=args.garment_placed,
         )
     )
     sys.stdout.write(

@@ -25,10 +25,11 @@ from trees.report import ItemRow
 from trees.run_watch import WatchOptions
 
 if TYPE_CHECKING:
+    from baxter.cell import Cell
     from plans.plan import FoldingPlan
 
-BackendName = Literal["pybullet", "dry-run"]
-BACKENDS: tuple[str, ...] = ("pybullet", "dry-run")
+BackendName = Literal["pybullet", "dry-run", "ros"]
+BACKENDS: tuple[str, ...] = ("pybullet", "dry-run", "ros")
 RunStatus = Literal["completed", "stopped", "interrupted", "failed"]
 
 
@@ -58,6 +59,17 @@ class RunOptions:
     watch: WatchOptions = field(default_factory=WatchOptions)
     recording: RecordingOptions = field(default_factory=RecordingOptions)
     replay_anyway: bool = False
+    #: the real cell (``--cell``): the ROS 2 robot, or the dry run behind its camera
+    cell: Cell | None = None
+    #: who confirms "garment placed" on a cell (``None``: the cell file's ``staging.confirm``)
+    garment_placed: str | None = None
+
+    @property
+    def placement_mode(self) -> str:
+        """How a garment laid on the cell is confirmed: operator, enter or auto."""
+        if self.garment_placed is not None:
+            return self.garment_placed
+        return self.cell.staging.confirm if self.cell is not None else "operator"
 
     @property
     def plan_name(self) -> str:
@@ -80,8 +92,19 @@ class RunOptions:
         Raises
         ------
         InputError
-            The plan has no actions, or is for another class than ``garment_class``.
+            The plan has no actions, or is for another class than ``garment_class``, or
+            ``--backend ros`` has no cell.
         """
+        if self.backend == "ros" and self.cell is None:
+            raise InputError(
+                "--backend ros needs --cell CELL, the cell file naming the robot's topics, "
+                "its limits and the camera (see cells/example.toml)"
+            )
+        if self.cell is not None and self.backend == "pybullet":
+            raise InputError(
+                "--cell describes a real cell: use it with --backend ros (the robot) or "
+                "--backend dry-run (a rehearsal behind its camera)"
+            )
         plan = self.plan
         if not plan.actions:
             raise InputError(

@@ -76,6 +76,7 @@ BUTTON_TOPICS: Final[dict[DecisionKind, str]] = {
     DecisionKind.ADD_ACTION_TO_PLAN: f"{PREFIX}/operator/add_action_to_plan",
     DecisionKind.SAVE_PLAN: f"{PREFIX}/operator/save_plan",
     DecisionKind.STOP: f"{PREFIX}/operator/stop",
+    DecisionKind.GARMENT_PLACED: f"{PREFIX}/operator/garment_placed",
 }
 RECORD_TOPICS: Final[dict[DecisionKind, str]] = {
     DecisionKind.MOVE_NODE: f"{PREFIX}/operator/move_node",
@@ -122,6 +123,8 @@ _BUTTON_MEANING: Final[dict[DecisionKind, str]] = {
     "(Add Action to Plan)",
     DecisionKind.SAVE_PLAN: "the new plan is complete (Save Plan)",
     DecisionKind.STOP: "stop the robot now and halt the run (Stop)",
+    DecisionKind.GARMENT_PLACED: "the garment lies flat on the table, hands out of view (a real "
+    "cell: Garment Placed)",
 }
 
 TOPICS: Final[tuple[TopicSpec, ...]] = (

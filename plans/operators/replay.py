@@ -49,6 +49,7 @@ ANSWERS: dict[WaitingFor, frozenset[DecisionKind]] = {
         {DecisionKind.SEND_ACTION_TO_ROBOT, DecisionKind.RESET_ACTION}
     ),
     WaitingFor.NEW_PLAN: frozenset({DecisionKind.SAVE_PLAN}),
+    WaitingFor.GARMENT_PLACED: frozenset({DecisionKind.GARMENT_PLACED}),
 }
 
 
