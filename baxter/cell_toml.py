@@ -9,10 +9,13 @@ text that reads back to the same double), so a written cell loads to equal value
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
+
+import numpy as np
 
 from skeleton.errors import InputError
 
@@ -30,14 +33,15 @@ def _string(text: str) -> str:
 
 
 def _value(value: object, where: str) -> str:
-    if isinstance(value, bool):
+    if isinstance(value, bool | np.bool_):
         return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            raise InputError(f"{where}: {value!r} cannot be written to a cell file")
-        return repr(value)
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):  # numpy's floats too: written as plain floats
+        number = float(value)
+        if not math.isfinite(number):
+            raise InputError(f"{where}: {number!r} cannot be written to a cell file")
+        return repr(number)
     if isinstance(value, str):
         return _string(value)
     if isinstance(value, list | tuple):

@@ -112,6 +112,12 @@ class FakeBaxterRobot:
                 closing = command < GRIPPER_OPEN_M / 2
                 self._q[finger] = self._closed_finger_m if closing else GRIPPER_OPEN_M
 
+    def set_joints(self, q: dict[str, float]) -> None:
+        """Stand the arm at ``q`` ({our joint name: rad}) from now on (a person moved it)."""
+        with self._lock:
+            self._active.clear()
+            self._q.update(q)
+
     def joint_positions(self) -> dict[str, float]:
         """The simulated joints now (advancing the active trajectories)."""
         now = self._clock()

@@ -57,6 +57,13 @@ def test_dumper_quotes_keys_and_strings_that_need_it() -> None:
     assert tomllib.loads(dumps_toml(doc)) == doc
 
 
+def test_dumper_writes_numpy_numbers_as_plain_toml_numbers() -> None:
+    doc = {"fx": np.float64(1078.25), "n": np.int64(3), "ok": np.bool_(True)}
+    text = dumps_toml(doc)
+    assert "np." not in text
+    assert tomllib.loads(text) == {"fx": 1078.25, "n": 3, "ok": True}
+
+
 def _doc_with(section: str, key: str, value: object) -> dict[str, object]:
     doc = cell_to_dict(Cell())
     target = doc
