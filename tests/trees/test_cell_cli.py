@@ -95,3 +95,35 @@ def test_run_refuses_a_cell_it_cannot_use_before_anything_starts(
     assert main([*args, "--out", str(tmp_path / "run"), *extra]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+def test_the_documented_rehearsal_runs_a_photo_folder_with_the_dry_run_robot(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """docs/real_robot.md step 5: ``--backend dry-run --cell`` with ``camera.source =
+    "folder"``, garments confirmed at once, a scripted operator."""
+    from baxter.backend import GarmentLayout
+    from baxter.dry_run_backend import DryRunBackend
+    from skeleton.garment_classes import GarmentClass
+
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    dry = DryRunBackend()
+    for i in range(2):  # before and after
+        dry.lay_garment(GarmentLayout(garment_class=GarmentClass.SHORT_SLEEVE_TOP, seed=i))
+        cv2.imwrite(str(photos / f"{i:02d}.png"), dry.capture_image()[:, :, ::-1])
+    text = (REPO / "cells" / "example.toml").read_text()
+    text = text.replace('source = "ros"', 'source = "folder"\nfolder = "photos"', 1)
+    (tmp_path / "rehearse.toml").write_text(text)
+    out = tmp_path / "out"
+    args = ["run", "--backend", "dry-run", "--cell", str(tmp_path / "rehearse.toml")]
+    args += [
+        "--class",
+        "short_sleeve_top",
+        "--plan",
+        str(REPO / "plans" / "short_sleeve_top_2step.json"),
+    ]
+    args += ["--garments", "1", "--operator", "oracle", "--garment-placed", "auto"]
+    assert main([*args, "--out", str(out), "--no-record"]) == 0, capsys.readouterr().err
+    report = (out / "report.md").read_text()
+    assert "| garment1 | 1/1 | 2/2 | 2/2 | 0 |" in report
