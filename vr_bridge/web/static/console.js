@@ -23,6 +23,7 @@ const ENABLED = {
   proposal_decision: ["send", "reset"],
   operator_action: ["send", "reset"],
   new_plan: ["add", "save", "reset"],
+  garment_placed: ["placed"],
   nothing: [],
 };
 const DEFINING = new Set(["operator_action", "new_plan"]);
@@ -65,6 +66,7 @@ function hintFor(w) {
   if (w === "proposal_decision") return "Send the proposed action to the robot, or Reset it to define it yourself.";
   if (w === "operator_action") return "Click the pick node (or any point), then the place node; set the lift height; Send to Robot.";
   if (w === "new_plan") return "Define each action by two clicks (pick, place) and Add to Plan; then Save Plan.";
+  if (w === "garment_placed") return "Lay the garment flat on the table, step out of the camera's view, then press Garment placed.";
   return "";
 }
 
@@ -186,7 +188,7 @@ function setupControls() {
     }
     if (ev.target.tagName === "INPUT" && ev.key !== "Enter") return;
     const keys = {
-      a: "accept", r: "reject", p: "propose", Enter: "send", x: "reset", d: "add", v: "save",
+      a: "accept", r: "reject", p: "propose", Enter: "send", x: "reset", d: "add", v: "save", g: "placed",
     };
     const k = ev.key.length === 1 ? ev.key.toLowerCase() : ev.key;
     if (keys[k]) {
