@@ -81,6 +81,9 @@ GRIPPER_CLOSED_M = 0.0
 #: A finger nearer than this to closed [m] has nothing between it and the other: even a thin
 #: shirt is a few tenths of a millimetre per layer, and the fingers squeeze one to two.
 MIN_GRASP_GAP_M = 0.0003
+#: A measured joint state this close to a sample of the running fold [rad, every joint] is on
+#: its path (the brake then starts from that sample).
+ON_PATH_RAD = 0.02
 #: History depth of the command topics (trajectories, gripper), on both ends.
 COMMAND_QUEUE_DEPTH = 10
 
@@ -275,6 +278,10 @@ class RosBackend:
             )
         return self.config.camera_model
 
+    def scale_px_per_m(self) -> float:
+        """The camera's scale on the table [px/m] (the console's side view uses it)."""
+        return 1.0 / self.camera().metres_per_pixel_on_table()
+
     def capture_image(self) -> np.ndarray:
         """The next image of the camera source, or arriving on ``image_topic``, as RGB
         (H, W, 3) uint8."""
@@ -402,15 +409,21 @@ class RosBackend:
     def _brake(
         self, plan: FoldPlan, arm: ArmModel, t_stop: float, progress: ProgressCallback
     ) -> FoldResult:
-        q, v, a = plan.trajectory.state_at(t_stop)
+        t_arm = self._where_on_path(plan, arm, t_stop)
+        q, v, a = plan.trajectory.state_at(t_arm)
         brake = braking_trajectory(self._brake_arm(plan.arm), q, v, a)
         self.publish_trajectory(plan.arm, brake)
-        _LOG.info("operator stop at t=%.2f s: braking for %.2f s", t_stop, brake.duration_s)
-        progress("brake", t_stop / plan.duration_s)
+        _LOG.info(
+            "operator stop at t=%.2f s (the arm at t=%.2f s of the fold): braking for %.2f s",
+            t_stop,
+            t_arm,
+            brake.duration_s,
+        )
+        progress("brake", t_arm / plan.duration_s)
         return FoldResult(
             completed=False,
             arm=plan.arm,
-            duration_s=t_stop + brake.duration_s,
+            duration_s=t_arm + brake.duration_s,
             max_velocity_ratio=plan.max_velocity_ratio,
             max_acceleration_ratio=plan.max_acceleration_ratio,
             gripper_path_deviation_m=plan.gripper_path_deviation_m,
@@ -437,6 +450,31 @@ class RosBackend:
             max_acceleration_ratio=plan.max_acceleration_ratio,
             gripper_path_deviation_m=plan.gripper_path_deviation_m,
         )
+
+    def _where_on_path(self, plan: FoldPlan, arm: ArmModel, t_nominal: float) -> float:
+        """The time of ``plan`` [s] the arm is at according to its latest joint state.
+
+        Why: the backend times a fold from its sending, the controller from its arrival; a
+        large trajectory message on a busy link arrives tenths of a second later, and a brake
+        from the nominal state would start ahead of the arm (a jump). The sample nearest the
+        measured joints within the last second before ``t_nominal`` is where the arm is;
+        ``t_nominal`` when no state is at hand or none of those samples is within
+        :data:`ON_PATH_RAD` of it."""
+        try:
+            state = self.joint_positions(timeout_s=0.0)
+        except BackendError:
+            return t_nominal
+        if not all(n in state for n in arm.joint_names):
+            return t_nominal
+        q_meas = np.array([state[n] for n in arm.joint_names])
+        traj = plan.trajectory
+        times = np.asarray(traj.times_s)
+        window = np.flatnonzero((times >= t_nominal - 1.0) & (times <= t_nominal + 1e-9))
+        if window.size == 0:
+            return t_nominal
+        gaps = np.max(np.abs(np.asarray(traj.positions)[window] - q_meas), axis=1)
+        k = int(np.argmin(gaps))
+        return float(times[window[k]]) if gaps[k] <= ON_PATH_RAD else t_nominal
 
     def _brake_arm(self, arm: Arm) -> ArmModel:
         return (self.brake_model or self.model).arm(arm)

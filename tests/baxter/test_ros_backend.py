@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Iterator
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -375,3 +376,35 @@ def test_grasp_failure_needs_the_finger_position_to_judge() -> None:
     assert grasp_failure(0.0001, min_gap_m=0.0003, arm="right").startswith(
         "nothing grasped: the right gripper closed to 0.10 mm"
     )
+
+
+def test_stop_brakes_from_where_a_lagging_arm_is_not_from_where_it_should_be(
+    config: RosBackendConfig,
+) -> None:
+    """A trajectory that reaches the controller late (a large message on a busy link) runs
+    behind the backend's clock; the brake must start where the arm is, on the fold's path,
+    not a lag ahead of it (a jump)."""
+    lag_s = 0.3
+    with (
+        FakeBaxterRobot(config=config, q_initial=_start_q(), tracking_lag_s=lag_s) as robot,
+        RosBackend(config=replace(config, settle_timeout_s=5.0), plan_options=OPTIONS) as backend,
+    ):
+        plan = backend.plan(FoldRequest(PICK, PLACE, 0.06, arm="left"))
+        t_lift = next(p for p in plan.trajectory.phases if p.label == "lift")
+        t_stop = 0.5 * (t_lift.t_start_s + t_lift.t_end_s)
+        stop = threading.Event()
+
+        def progress(phase: str, fraction: float) -> None:
+            if fraction * plan.duration_s >= t_stop:
+                stop.set()
+
+        result = backend.execute_plan(plan, progress=progress, stop=stop)
+        brake = backend.published[-1]
+        q_arm = robot.joint_positions()
+    assert not result.completed
+    t_arm = result.duration_s - brake.duration_s
+    assert t_stop - lag_s - 0.1 < t_arm < t_stop - lag_s + 0.1
+    q_left = np.array([q_arm[n] for n in MODEL.left.joint_names])
+    # braked from the arm's own state: it comes to rest close to where it was
+    assert np.max(np.abs(brake.positions[0] - plan.trajectory.state_at(t_arm)[0])) < 1e-9
+    assert np.max(np.abs(q_left - brake.positions[0])) < 0.1

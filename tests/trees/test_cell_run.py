@@ -23,7 +23,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 MODEL = default_model()
 
 
-def _run_args(out: Path) -> list[str | Path]:
+def _run_args(out: Path, *, record: bool = False) -> list[str | Path]:
     return [
         "run",
         "--backend",
@@ -40,13 +40,13 @@ def _run_args(out: Path) -> list[str | Path]:
         "oracle",
         "--out",
         out / "run",
-        "--no-record",
+        *([] if record else ["--no-record"]),
     ]
 
 
 def test_run_on_a_cell_completes_a_2_step_plan_within_its_limits(tmp_path: Path) -> None:
     with fake_cell() as cell:
-        proc = foldtree(*_run_args(tmp_path), out=tmp_path)
+        proc = foldtree(*_run_args(tmp_path, record=True), out=tmp_path)
         code = proc.wait(timeout=240)
         received = list(cell.robot.received)
     text = output(tmp_path)
@@ -55,6 +55,7 @@ def test_run_on_a_cell_completes_a_2_step_plan_within_its_limits(tmp_path: Path)
     assert result["status"] == "completed"
     report = (tmp_path / "run" / "report.md").read_text()
     assert "| 2/2 | 0 |" in report  # both folds executed, no execution failure
+    assert (tmp_path / "run" / "episodes" / "episode_0000.mcap").stat().st_size > 0
     decisions = [json.loads(line) for line in (tmp_path / "run" / "decisions.jsonl").open()][1:]
     assert decisions[0]["kind"] == "garment_placed"  # the camera captured after the placement
     folds = [r for r in received if r.trajectory.duration_s > 1.0]
