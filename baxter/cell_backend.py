@@ -45,7 +45,17 @@ def ros_config_for_cell(cell: Cell, *, node_name: str = "foldtree_baxter") -> Ro
         joint_names=dict(r.joint_names),
         arms=r.arms,
         workspace=r.workspace,
+        return_q={arm: safe_start_q(cell, arm) for arm in r.arms},
     )
+
+
+def safe_start_q(cell: Cell, arm: str) -> tuple[float, ...]:
+    """The arm's safe start pose [rad, s0..w2]: the cell's ``[robot.safe_start_q]``, else the
+    park pose (out of the overhead camera's view)."""
+    from baxter.sim_scene import park_q
+
+    given = cell.robot.safe_start_q.get(arm)
+    return given if given is not None else tuple(float(v) for v in park_q(arm))  # type: ignore[arg-type]
 
 
 def ros_backend_for_cell(
@@ -102,10 +112,12 @@ class CellDryRun:
     ) -> FoldResult:
         """Plan ``request`` within the cell's limits (refused as on the robot), then walk it."""
         from baxter.arm_fallback import plan_fold_either_arm
-        from baxter.dry_run_backend import _parked
 
         request = restrict_arm(request, self._cell.robot.arms)
-        plan = plan_fold_either_arm(request, _parked(), model=self._model)
+        q_start = np.concatenate(
+            [safe_start_q(self._cell, "left"), safe_start_q(self._cell, "right")]
+        )
+        plan = plan_fold_either_arm(request, q_start, model=self._model)
         check_workspace(plan, self._model.arm(plan.arm), self._cell.robot.workspace)
         return self._dry.execute_fold(
             FoldRequest(

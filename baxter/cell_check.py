@@ -167,12 +167,12 @@ def _joint_checks(cell: Cell, state: _Listener, node: Any, listen_s: float) -> l
 
 
 def _safe_start_check(cell: Cell, q: dict[str, float]) -> CheckResult:
-    from baxter.sim_scene import park_q
+    from baxter.cell_backend import safe_start_q
 
     r = cell.robot
     worst = (0.0, "")
     for arm in r.arms:
-        start = r.safe_start_q.get(arm) or tuple(park_q(arm))
+        start = safe_start_q(cell, arm)
         for j, target in zip(RETHINK_JOINTS, start, strict=True):
             off = abs(q[f"{arm}_{j}"] - target)
             if off > worst[0]:

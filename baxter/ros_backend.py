@@ -108,6 +108,8 @@ class RosBackendConfig:
         ones are the same.
     arms : the arms a fold may use.
     workspace : the box every planned gripper sample must lie in (``None``: no box).
+    return_q : per arm, the pose [rad, s0..w2] it returns to after each fold (none: it stays
+        where the fold ended, above the table).
     """
 
     trajectory_topic: str = "/{arm}_arm_controller/joint_trajectory"
@@ -127,6 +129,7 @@ class RosBackendConfig:
     joint_names: Mapping[str, str] = field(default_factory=dict)
     arms: tuple[Arm, ...] = ("left", "right")
     workspace: WorkspaceBox | None = None
+    return_q: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
 
     def robot_name(self, ours: str) -> str:
         return self.joint_names.get(ours, ours)
@@ -404,7 +407,38 @@ class RosBackend:
         progress(traj.phase_at(traj.duration_s), 1.0)
         if not self._await_arrival(arm, traj.positions[-1], stop):
             return self._hold(plan, arm, self.clock() - t0, progress)
+        self._return_to_start(plan, stop, progress)
         return replace(plan.result(completed=True), failure=failure)
+
+    def _return_to_start(
+        self, plan: FoldPlan, stop: threading.Event, progress: ProgressCallback
+    ) -> None:
+        """After a fold, the arm's jerk-limited joint move back to its start pose
+        (``config.return_q``), out of the camera's view for the next capture, as the
+        simulated workcell's arm goes back to its park pose. STOP brakes it like a fold."""
+        q_return = self.config.return_q.get(plan.arm)
+        if q_return is None:
+            return
+        from baxter.sim_backend import joint_move_trajectory
+
+        arm = self.model.arm(plan.arm)
+        dt_s = 1.0 / self.plan_options.sample_rate_hz
+        move = joint_move_trajectory(
+            arm, plan.trajectory.positions[-1], np.asarray(q_return, dtype=float), dt_s=dt_s
+        )
+        self.publish_trajectory(plan.arm, move)
+        t0 = self.clock()
+        while (t := self.clock() - t0) < move.duration_s:
+            if stop.is_set():
+                q, v, a = move.state_at(t)
+                self.publish_trajectory(
+                    plan.arm, braking_trajectory(self._brake_arm(plan.arm), q, v, a)
+                )
+                _LOG.info("operator stop while the arm returned to its start: braking")
+                return
+            progress("return", 1.0)
+            stop.wait(0.02)
+        self._await_arrival(arm, move.positions[-1], stop)
 
     def _brake(
         self, plan: FoldPlan, arm: ArmModel, t_stop: float, progress: ProgressCallback

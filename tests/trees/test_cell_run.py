@@ -16,7 +16,14 @@ import pytest
 pytest.importorskip("rclpy")
 
 from baxter.model import default_model
-from tests.trees.cell_rig import LOOPBACK_CELL, PLAN_2STEP, fake_cell, foldtree, output
+from tests.trees.cell_rig import (
+    LOOPBACK_CELL,
+    PLAN_2STEP,
+    fake_cell,
+    foldtree,
+    output,
+    parked_q,
+)
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -49,6 +56,7 @@ def test_run_on_a_cell_completes_a_2_step_plan_within_its_limits(tmp_path: Path)
         proc = foldtree(*_run_args(tmp_path, record=True), out=tmp_path)
         code = proc.wait(timeout=240)
         received = list(cell.robot.received)
+        cell_end = cell.robot.joint_positions()
     text = output(tmp_path)
     assert code == 0, text
     result = json.loads((tmp_path / "run" / "run.json").read_text())
@@ -58,8 +66,17 @@ def test_run_on_a_cell_completes_a_2_step_plan_within_its_limits(tmp_path: Path)
     assert (tmp_path / "run" / "episodes" / "episode_0000.mcap").stat().st_size > 0
     decisions = [json.loads(line) for line in (tmp_path / "run" / "decisions.jsonl").open()][1:]
     assert decisions[0]["kind"] == "garment_placed"  # the camera captured after the placement
-    folds = [r for r in received if r.trajectory.duration_s > 1.0]
-    assert len(folds) == 2
+    # each fold, then the arm's move back to its park pose (out of the camera's view)
+    assert len(received) == 4
+    folds, returns = received[0::2], received[1::2]
+    park = parked_q()
+    for rec in returns:
+        names = rec.trajectory.joint_names
+        np.testing.assert_allclose(
+            np.asarray(rec.trajectory.positions)[-1], [park[n] for n in names], atol=1e-9
+        )
+    q_end = cell_end
+    assert max(abs(q_end[n] - park[n]) for n in park) < 0.02
     box = cell.cell.robot.workspace
     scale = cell.cell.robot.speed_scale
     for rec in folds:
