@@ -330,6 +330,10 @@ class RosBackend:
             check_workspace(plan, self.model.arm(plan.arm), self.config.workspace)
         return plan
 
+    def plan_fold(self, request: FoldRequest) -> FoldPlan:
+        """:class:`~baxter.fold_preview.FoldPlanner`: :meth:`plan` from the joints now."""
+        return self.plan(request)
+
     def publish_trajectory(self, arm: Arm, trajectory: JointTrajectory) -> None:
         """Send ``trajectory`` to the arm's controller (replacing what it runs).
 
