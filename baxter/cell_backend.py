@@ -18,10 +18,10 @@ import numpy as np
 from baxter.backend import FoldRequest, FoldResult, GarmentLayout, ProgressCallback
 from baxter.camera_source import CameraSource, open_camera_source
 from baxter.cell import Cell
-from baxter.cell_safety import check_workspace, restrict_arm, scaled_model
-from baxter.model import default_model
+from baxter.cell_safety import CellLimitError, check_workspace, restrict_arm, scaled_model
+from baxter.model import BaxterModel, default_model
 from baxter.ros_backend import RosBackend, RosBackendConfig
-from baxter.trajectory import PlanOptions
+from baxter.trajectory import FoldPlan, PlanOptions
 from skeleton.camera import CameraModel
 from skeleton.graph import XY
 
@@ -107,18 +107,36 @@ class CellDryRun:
     def capture_image(self) -> np.ndarray:
         return self._source.capture()
 
+    @property
+    def model(self) -> BaxterModel:
+        """The model the rehearsal plans with: Baxter's at the cell's speed scale."""
+        return self._model
+
+    def plan_fold(self, request: FoldRequest) -> FoldPlan:
+        """The fold as the cell's robot would plan it from its safe start pose, within the
+        cell's limits (refused as on the robot: :class:`~baxter.cell_safety.CellLimitError`);
+        also the trajectory preview's plan (:mod:`baxter.fold_preview`)."""
+        from baxter.arm_fallback import plan_fold_either_arm
+
+        cell = self._cell
+        q_start = np.concatenate([safe_start_q(cell, "left"), safe_start_q(cell, "right")])
+        plan = plan_fold_either_arm(
+            restrict_arm(request, cell.robot.arms), q_start, model=self._model
+        )
+        if plan.arm not in cell.robot.arms:
+            raise CellLimitError(
+                f"only the {plan.arm} arm can make this fold, and the cell allows "
+                f"{', '.join(cell.robot.arms)} (robot.arms of the cell file)"
+            )
+        check_workspace(plan, self._model.arm(plan.arm), cell.robot.workspace)
+        return plan
+
     def execute_fold(
         self, request: FoldRequest, *, progress: ProgressCallback, stop: threading.Event
     ) -> FoldResult:
-        """Plan ``request`` within the cell's limits (refused as on the robot), then walk it."""
-        from baxter.arm_fallback import plan_fold_either_arm
-
-        request = restrict_arm(request, self._cell.robot.arms)
-        q_start = np.concatenate(
-            [safe_start_q(self._cell, "left"), safe_start_q(self._cell, "right")]
-        )
-        plan = plan_fold_either_arm(request, q_start, model=self._model)
-        check_workspace(plan, self._model.arm(plan.arm), self._cell.robot.workspace)
+        """Plan ``request`` within the cell's limits (refused as on the robot), then walk it
+        (the dry run plans it again from where its arms are: the same fold)."""
+        plan = self.plan_fold(request)
         return self._dry.execute_fold(
             FoldRequest(
                 request.p_world_pick, request.p_world_place, request.lift_height_m, plan.arm

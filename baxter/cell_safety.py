@@ -16,12 +16,18 @@ import numpy as np
 
 from baxter.backend import FoldRequest
 from baxter.cell import WorkspaceBox
-from baxter.errors import BackendError
+from baxter.errors import BackendError, IKError
 from baxter.model import ArmModel, BaxterModel
 from baxter.trajectory import FoldPlan
 
 
-class WorkspaceError(BackendError):
+class CellLimitError(IKError):
+    """A fold the robot could make but the cell file forbids (an arm it does not allow, a
+    path leaving its workspace box): not reachable in this cell, like a pose the IK cannot
+    reach, so the trajectory preview says so and the fold is an execution failure."""
+
+
+class WorkspaceError(CellLimitError):
     """A planned fold would take the gripper outside the cell's workspace box."""
 
 
@@ -84,7 +90,7 @@ def restrict_arm(request: FoldRequest, arms: tuple[str, ...]) -> FoldRequest:
     cell does not allow is refused."""
     if request.arm is not None:
         if request.arm not in arms:
-            raise BackendError(
+            raise CellLimitError(
                 f"the fold asks for the {request.arm} arm but the cell allows only "
                 f"{', '.join(arms)} (robot.arms of the cell file)"
             )

@@ -53,7 +53,7 @@ from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
 from baxter.braking import braking_trajectory
 from baxter.camera_source import CameraSource
 from baxter.cell import WorkspaceBox
-from baxter.cell_safety import check_workspace, restrict_arm
+from baxter.cell_safety import CellLimitError, check_workspace, restrict_arm
 from baxter.errors import BackendError
 from baxter.joint_trajectory import JointTrajectory
 from baxter.model import ArmModel, BaxterModel, default_model
@@ -322,7 +322,7 @@ class RosBackend:
             should_stop=should_stop,
         )
         if plan.arm not in self.config.arms:
-            raise BackendError(
+            raise CellLimitError(
                 f"only the {plan.arm} arm can make this fold, and the cell allows "
                 f"{', '.join(self.config.arms)} (robot.arms of the cell file)"
             )

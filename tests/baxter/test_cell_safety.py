@@ -13,8 +13,14 @@ import pytest
 from baxter.arm_fallback import plan_fold_either_arm
 from baxter.backend import FoldRequest
 from baxter.cell import WorkspaceBox
-from baxter.cell_safety import WorkspaceError, check_workspace, restrict_arm, scaled_model
-from baxter.errors import BackendError
+from baxter.cell_safety import (
+    CellLimitError,
+    WorkspaceError,
+    check_workspace,
+    restrict_arm,
+    scaled_model,
+)
+from baxter.errors import IKError
 from baxter.model import default_model
 from tests.trees.cell_rig import parked_q
 
@@ -56,7 +62,9 @@ def test_workspace_box_refuses_a_fold_that_leaves_it_naming_where() -> None:
 def test_one_arm_cell_plans_for_it_and_refuses_the_other() -> None:
     assert restrict_arm(REQUEST, ("right",)).arm == "right"
     assert restrict_arm(REQUEST, ("left", "right")).arm is None
-    with pytest.raises(BackendError, match=r"asks for the left arm but the cell allows only right"):
+    with pytest.raises(
+        CellLimitError, match=r"asks for the left arm but the cell allows only right"
+    ):
         restrict_arm(replace(REQUEST, arm="left"), ("right",))
 
 
@@ -85,3 +93,33 @@ def test_ros_backend_sends_nothing_for_a_fold_outside_the_box() -> None:
         finally:
             backend.close()
         assert fake.robot.received == [] and fake.robot.gripper_commands == []
+
+
+class NoCamera:
+    def capture(self) -> np.ndarray:
+        raise AssertionError("not asked for")
+
+    def close(self) -> None:
+        return None
+
+
+def test_the_trajectory_preview_of_a_cell_calls_a_fold_outside_its_box_unreachable() -> None:
+    """The operator sees "not reachable" with the reason before SEND (the preview plans as
+    the cell's robot will), and the rehearsal plans at the cell's speed."""
+    from baxter.cell import Cell
+    from baxter.cell_backend import CellDryRun
+    from baxter.fold_preview import preview_fold
+
+    cell = Cell()
+    low = replace(cell, robot=replace(cell.robot, workspace=WorkspaceBox(z_m=(-0.25, -0.15))))
+    rehearsal = CellDryRun(low, camera_source=NoCamera())
+    try:
+        with pytest.raises(WorkspaceError) as info:
+            preview_fold(rehearsal, REQUEST)
+        assert isinstance(info.value, IKError)  # what the preview reports as unreachable
+        path = preview_fold(CellDryRun(cell, camera_source=NoCamera()), REQUEST)
+        assert path is not None
+        fast = plan_fold_either_arm(REQUEST, _q0(), model=MODEL)
+        assert path.duration_s > 1.7 * fast.duration_s  # at the cell's speed scale 0.5
+    finally:
+        rehearsal.close()
