@@ -84,6 +84,11 @@ MIN_GRASP_GAP_M = 0.0003
 #: A measured joint state this close to a sample of the running fold [rad, every joint] is on
 #: its path (the brake then starts from that sample).
 ON_PATH_RAD = 0.02
+#: Samples this much farther from the measured joints than the nearest are as near [rad]:
+#: the arm holds still there (a gripper dwell), and it is at the latest of them.
+HOLD_RAD = 1e-4
+#: How long a gripper event waits for an arm running late [s] before it goes anyway.
+EVENT_WAIT_S = 1.0
 #: History depth of the command topics (trajectories, gripper), on both ends.
 COMMAND_QUEUE_DEPTH = 10
 
@@ -381,7 +386,9 @@ class RosBackend:
     def execute_plan(
         self, plan: FoldPlan, *, progress: ProgressCallback, stop: threading.Event
     ) -> FoldResult:
-        """Send a planned fold and follow it by time; gripper events at their times."""
+        """Send a planned fold and follow it by time; gripper events at their times, and not
+        before the arm got there (:meth:`_arm_time`: a trajectory that reached the controller
+        late runs late; the gripper waits for the arm, at most :data:`EVENT_WAIT_S`)."""
         traj = plan.trajectory
         arm = self.model.arm(plan.arm)
         self.publish_trajectory(plan.arm, traj)
@@ -398,13 +405,14 @@ class RosBackend:
 
         while True:
             t = self.clock() - t0
-            while events and events[0].time_s <= t:
+            while events and self._event_due(plan, arm, events[0].time_s, t):
                 gripper(events.pop(0).command)
             if stop.is_set():
                 return self._brake(plan, arm, min(t, traj.duration_s), progress)
-            if t >= traj.duration_s:
+            if t >= traj.duration_s and not events:
                 break
-            progress(traj.phase_at(t), t / traj.duration_s)
+            t_shown = min(t, traj.duration_s)
+            progress(traj.phase_at(t_shown), t_shown / traj.duration_s)
             stop.wait(period)
         for event in events:
             gripper(event.command)
@@ -490,29 +498,53 @@ class RosBackend:
         )
 
     def _where_on_path(self, plan: FoldPlan, arm: ArmModel, t_nominal: float) -> float:
+        """The time of ``plan`` [s] the arm is at (:meth:`_arm_time`), ``t_nominal`` when
+        that is not known: where the operator stop's brake starts."""
+        t_arm = self._arm_time(plan, arm, t_nominal)
+        return t_nominal if t_arm is None else t_arm
+
+    def _arm_time(self, plan: FoldPlan, arm: ArmModel, t_nominal: float) -> float | None:
         """The time of ``plan`` [s] the arm is at according to its latest joint state.
 
         Why: the backend times a fold from its sending, the controller from its arrival; a
-        large trajectory message on a busy link arrives tenths of a second later, and a brake
-        from the nominal state would start ahead of the arm (a jump). The sample nearest the
-        measured joints within the last second before ``t_nominal`` is where the arm is;
-        ``t_nominal`` when no state is at hand or none of those samples is within
-        :data:`ON_PATH_RAD` of it."""
+        large trajectory message on a busy link arrives tenths of a second later (0.44 s was
+        measured for a 16 s fold on a loaded machine). A brake from the nominal state would
+        start ahead of the arm (a jump), a gripper closed on the nominal time would close
+        before the arm is down. The sample nearest the measured
+        joints, in the last second up to ``t_nominal``, is where the arm is (while it holds
+        still, the latest of the samples within :data:`HOLD_RAD` of it); ``None`` when no
+        state is at hand or
+        the arm is off the path (a real arm lagging by more than that at speed: then the
+        clock is all there is)."""
         try:
             state = self.joint_positions(timeout_s=0.0)
         except BackendError:
-            return t_nominal
+            return None
         if not all(n in state for n in arm.joint_names):
-            return t_nominal
+            return None
         q_meas = np.array([state[n] for n in arm.joint_names])
         traj = plan.trajectory
         times = np.asarray(traj.times_s)
         window = np.flatnonzero((times >= t_nominal - 1.0) & (times <= t_nominal + 1e-9))
         if window.size == 0:
-            return t_nominal
+            return None
         gaps = np.max(np.abs(np.asarray(traj.positions)[window] - q_meas), axis=1)
-        k = int(np.argmin(gaps))
-        return float(times[window[k]]) if gaps[k] <= ON_PATH_RAD else t_nominal
+        best = float(gaps.min())
+        if best > ON_PATH_RAD:
+            return None
+        near = np.flatnonzero(gaps <= best + HOLD_RAD)  # several only where the arm holds
+        return float(times[window[near[-1]]])
+
+    def _event_due(self, plan: FoldPlan, arm: ArmModel, event_s: float, t: float) -> bool:
+        """Whether a gripper event at ``event_s`` of the fold is due at ``t`` [s since it was
+        sent]: its time has come and the arm got there (or it waited :data:`EVENT_WAIT_S`)."""
+        if t < event_s:
+            return False
+        if t >= event_s + EVENT_WAIT_S:
+            _LOG.warning("the arm is not where the gripper event at %.2f s expects it", event_s)
+            return True
+        t_arm = self._arm_time(plan, arm, min(t, plan.trajectory.duration_s))
+        return t_arm is None or t_arm >= event_s - 1.0 / self.plan_options.sample_rate_hz
 
     def _brake_arm(self, arm: Arm) -> ArmModel:
         return (self.brake_model or self.model).arm(arm)

@@ -78,6 +78,8 @@ class FakeBaxterRobot:
         self._active: dict[str, ReceivedTrajectory] = {}
         self.received: list[ReceivedTrajectory] = []
         self.gripper_commands: list[tuple[str, float]] = []
+        #: when each gripper command arrived [s, on ``clock``]
+        self.gripper_times_s: list[float] = []
         self._JointState = JointState
         self._Image = Image
         self._ours = self.config.ours_by_robot_name()
@@ -107,6 +109,7 @@ class FakeBaxterRobot:
         command = float(msg.data[0])  # type: ignore[attr-defined]
         with self._lock:
             self.gripper_commands.append((arm, command))
+            self.gripper_times_s.append(self._clock())
             if self._closed_finger_m is not None:
                 finger = self.config.finger_joint.format(side=arm[0])
                 closing = command < GRIPPER_OPEN_M / 2

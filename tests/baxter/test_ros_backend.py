@@ -408,3 +408,28 @@ def test_stop_brakes_from_where_a_lagging_arm_is_not_from_where_it_should_be(
     # braked from the arm's own state: it comes to rest close to where it was
     assert np.max(np.abs(brake.positions[0] - plan.trajectory.state_at(t_arm)[0])) < 1e-9
     assert np.max(np.abs(q_left - brake.positions[0])) < 0.1
+
+
+def test_the_gripper_waits_for_a_lagging_arm_to_get_there(config: RosBackendConfig) -> None:
+    """The gripper closes when the arm is down at the pick, not when the backend's clock says
+    it should be: with the arm 0.3 s behind, a close on the clock would grasp 0.3 s early,
+    above the cloth."""
+    lag_s = 0.3
+    with (
+        FakeBaxterRobot(config=config, q_initial=_start_q(), tracking_lag_s=lag_s) as robot,
+        RosBackend(config=replace(config, settle_timeout_s=5.0), plan_options=OPTIONS) as backend,
+    ):
+        plan = backend.plan(FoldRequest(PICK, PLACE, 0.06, arm="left"))
+        result = backend.execute_plan(plan, progress=lambda *_: None, stop=threading.Event())
+        fold = robot.received[0]
+        sent = list(zip(robot.gripper_commands, robot.gripper_times_s, strict=True))
+    assert result.completed
+    events = plan.trajectory.gripper_events
+    assert [e.command for e in events] == ["close", "open"]
+    assert len(sent) == 2
+    for event, (_, received_s) in zip(events, sent, strict=True):
+        t_arm = received_s - fold.received_s - lag_s  # where the arm was on its fold
+        assert t_arm >= event.time_s - 0.05, (
+            f"{event.command} came {event.time_s - t_arm:.2f} s early"
+        )
+        assert t_arm <= event.time_s + 0.25
