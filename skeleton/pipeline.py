@@ -47,6 +47,9 @@ from skeleton.canonical import assign_parts, canonical_order
 from skeleton.class_inference import (
     infer_coarse_class,
     infer_garment_class,
+    neck_dip_from_uv,
+    notch_aspect,
+    outline_uv,
     sleeve_protrusion_of_parts,
     sleeve_reach_of_parts,
     top_class,
@@ -540,6 +543,9 @@ def _class_and_parts(
     cls = coarse if garment_class is None else garment_class
     free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
+    probe = None
+    if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+        probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
     frame = orient_frame(
         g,
         mask_low,
@@ -548,12 +554,10 @@ def _class_and_parts(
         strict_mask=strict,
         boundary=boundary,
         strict_boundary=strict_boundary,
+        gap_probe=probe,
     )
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
-    probe = None
-    if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
-        probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
     parts = assign_parts(
         g,
         mask_low,
@@ -571,6 +575,20 @@ def _class_and_parts(
         )
     if garment_class is None:
         return cls, frame, parts, cls
+    if (
+        _cue_is_specific(cls, mask_low, free_frame, boundary)
+        and frame.up @ free_frame.up < 0
+        and _family(coarse) != _family(cls)
+    ):
+        # The legs' gap turned the garment over: its shape is read that way up too (upside
+        # down, the gap looks like a neckline). Not for the other classes' cues: a skirt's
+        # (the narrower end up) turns a top over as well, and a top's (a neckline) turns
+        # shorts over, whose gap between the legs can be as wide as a neckline.
+        turned = infer_coarse_class(
+            mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
+        )
+        if _family(turned) == _family(cls):
+            coarse = turned
     if coarse is not None:
         return cls, frame, parts, coarse
     if work_cls in TOP_CLASSES:
@@ -583,6 +601,39 @@ def _class_and_parts(
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
     return cls, frame, parts, shape_cls
+
+
+def _cue_is_specific(
+    cls: GarmentClass, mask_low: np.ndarray, free_frame: Frame2D, boundary: np.ndarray
+) -> bool:
+    """Whether the cue that turned a garment of the given class over belongs to that class
+    alone, so that its shape may be read that way up too: the legs' gap does; a skirt's (the
+    narrower end up) also turns a top over, unless the end that was up shows no neckline at
+    all (a skirt's hem bulges out, a top's neckline dips; real tops dip 0.002-0.2 of the
+    height); a top's (a neckline) also turns shorts over, unless the notch now on top is a
+    wide scoop (``NECKLINE_MIN_NOTCH_ASPECT``; the gap between legs is mostly a slit)."""
+    if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+        return True
+    uv = outline_uv(mask_low, free_frame, boundary)
+    if cls is GarmentClass.SKIRT:
+        return neck_dip_from_uv(mask_low, free_frame, uv) < SKIRT_HEM_MAX_DIP
+    return notch_aspect(mask_low, free_frame.flipped(), -uv) >= NECKLINE_MIN_NOTCH_ASPECT
+
+
+#: The most [fraction of the height] the end of a skirt lying upside down (its hem) may dip
+#: at the axis for the skirt to be read that way up.
+SKIRT_HEM_MAX_DIP = 0.002
+#: A notch at least this much wider at half depth than deep is a neckline, for a top lying
+#: upside down to be read that way up (generated necklines 0.8-9, mostly above 1.2; the
+#: gap between real shorts' legs 0.35-3.8, mostly below 1).
+NECKLINE_MIN_NOTCH_ASPECT = 1.2
+
+
+def _family(cls: GarmentClass | None) -> str:
+    """Tops (``None``: a top whose sleeves are not yet measured), legged garments, skirts."""
+    if cls is None or cls in TOP_CLASSES:
+        return "top"
+    return "legged" if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS) else "skirt"
 
 
 __all__ = [
