@@ -211,3 +211,14 @@ def test_a_plan_file_too_large_is_refused_saying_how_large_a_plan_is(tmp_path: P
         f"({MAX_PLAN_FILE_BYTES} bytes; a plan of 64 actions on its reference skeleton takes a "
         "few tens of kB)"
     )
+
+
+def test_a_plan_value_of_an_unknown_class_or_a_non_string_name_is_refused() -> None:
+    from plans.plan import PlanError
+
+    with pytest.raises(
+        PlanError, match=r"^garment_class = 'hat' is not one of: short_sleeve_top, "
+    ):
+        FoldingPlan("hat", shirt(garment_class=None), ())  # type: ignore[arg-type]
+    with pytest.raises(PlanError, match=r"^name = 5 must be a string$"):
+        FoldingPlan(GarmentClass.SHORT_SLEEVE_TOP, shirt(), (), name=5)  # type: ignore[arg-type]

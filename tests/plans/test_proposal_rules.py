@@ -416,10 +416,11 @@ def test_three_shared_parts_fit_an_affine_map_exactly_without_dropping_one() -> 
     assert aligned == pytest.approx(new_uv, abs=1e-9)
 
 
-def test_one_mislabelled_part_of_four_is_dropped_from_a_similarity_fit() -> None:
+@pytest.mark.parametrize("mislabelled", [0, 2])  # the neck, the right sleeve end
+def test_one_mislabelled_part_of_four_is_dropped_from_a_similarity_fit(mislabelled: int) -> None:
     new_uv = _similar(REF_UV)
     wrong = new_uv.copy()
-    wrong[0] += (0.3, -0.2)  # the neck labelled where it is not
+    wrong[mislabelled] += (0.3, -0.2)  # labelled where it is not
     aligned = _align(REF_UV, wrong, [(0, 0), (1, 1), (2, 2), (4, 4)], affine=False)
     assert aligned == pytest.approx(new_uv, abs=1e-9)
 
