@@ -105,7 +105,6 @@ class SimReporter:
             if not self._frame_by_mirror(now, size if k < 1 else None):
                 image = self._scene.render(size_px=size if k < 1 else None)
                 telemetry.emit(CameraFrame(now, image, "stream"))
-        self._mirrored_frames(wait=False)
 
     @property
     def mirror(self) -> StreamMirror | None:
@@ -113,9 +112,8 @@ class SimReporter:
         return self._mirror
 
     def motion_done(self) -> None:
-        """A motion ended (or stopped): its last stream frames are reported before anything
-        that follows it."""
-        self._mirrored_frames(wait=True)
+        """A motion ended (or stopped). Its last frames may still be in the renderer; they
+        are all reported before the next capture (every garment ends with one) or the close."""
 
     def close(self) -> None:
         """End the stream renderer process, if one runs."""
@@ -127,9 +125,14 @@ class SimReporter:
         if self._use_mirror and self._mirror is None and self.telemetry.streaming:
             scene = self._scene
             try:
-                self._mirror = StreamMirror(scene.config, urdf_path=scene.urdf_path)
+                self._mirror = StreamMirror(
+                    scene.config, on_frame=self._mirrored_frame, urdf_path=scene.urdf_path
+                )
             except SimulationError as exc:
                 self._give_up_mirror(exc)
+
+    def _mirrored_frame(self, stamp_s: float, image: np.ndarray) -> None:
+        self.telemetry.emit(CameraFrame(stamp_s, image, "stream"))
 
     def _frame_by_mirror(self, now: float, size: tuple[int, int] | None) -> bool:
         """Ask the renderer process for the frame of this instant; False: render it here."""
@@ -147,16 +150,13 @@ class SimReporter:
             return False
         return True
 
-    def _mirrored_frames(self, *, wait: bool) -> None:
+    def _drain_mirror(self) -> None:
         if self._mirror is None:
             return
         try:
-            frames = self._mirror.collect(wait=wait)
+            self._mirror.drain()
         except SimulationError as exc:
             self._give_up_mirror(exc)
-            return
-        for stamp_s, image in frames:
-            self.telemetry.emit(CameraFrame(stamp_s, image, "stream"))
 
     def _give_up_mirror(self, exc: SimulationError) -> None:
         _log.warning("%s; rendering the stream frames in the simulation from now on", exc)
@@ -184,7 +184,7 @@ class SimReporter:
         """The workflow captured ``image``: the joints, the image and the cloth's ground truth."""
         if not self.telemetry.active:
             return
-        self._mirrored_frames(wait=True)
+        self._drain_mirror()
         self._start_mirror()  # before the first motion, so that it is ready for its frames
         now = self._scene.sim_time_s
         self._joint_state()

@@ -12,17 +12,22 @@ are the same view of the same state, so the images match the in-process render.
 
 Frames come back in the order they were asked for, stamped with the simulated time they
 show. At most :data:`MAX_IN_FLIGHT` are outstanding: a slower renderer makes the simulation
-wait rather than drop frames (an episode's camera rate is part of the dataset).
+wait rather than drop frames (an episode's camera rate is part of the dataset). The simulation
+waits for all of them (:meth:`StreamMirror.drain`) before each capture, so that an episode's
+frames are reported before the capture that ends it.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
+import logging
+import queue
 import socket
 import subprocess
 import sys
+import threading
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import TYPE_CHECKING, Any
@@ -35,8 +40,12 @@ if TYPE_CHECKING:
     from baxter.cloth import Cloth
     from baxter.sim_scene import SceneConfig, SimScene
 
-#: Frames asked for and not yet back before the simulation waits for the oldest.
-MAX_IN_FLIGHT = 4
+_log = logging.getLogger(__name__)
+
+#: Frames asked for and not yet back before the simulation waits for the oldest: enough to
+#: ride out a burst of fast physics steps; few enough that the requests (~4 kB each) never
+#: fill the socket while the renderer waits for the parent to take its frames.
+MAX_IN_FLIGHT = 16
 #: How long the simulation waits for the renderer's start or a frame before giving up [s].
 REPLY_TIMEOUT_S = 60.0
 
@@ -57,10 +66,21 @@ class ClothLook:
         return cls(cloth.mesh, cloth.T_world_garment, cloth.params, cloth.rgba, cloth.texture_rgb)
 
 
-class StreamMirror:
-    """The renderer process of one simulated workcell (see the module docstring)."""
+FrameCallback = Callable[[float, np.ndarray], None]
 
-    def __init__(self, config: SceneConfig, *, urdf_path: str | None = None) -> None:
+
+class StreamMirror:
+    """The renderer process of one simulated workcell (see the module docstring).
+
+    ``on_frame(stamp_s, image)`` is called with each frame, in order, on the mirror's receiving
+    thread. Two threads of ours talk to the process, so that the simulation's thread never
+    makes a system call for a frame: a blocking call lets go of the interpreter lock, and
+    taking it back behind a busy thread (the episode writer) cost up to 5 ms a frame.
+    """
+
+    def __init__(
+        self, config: SceneConfig, *, on_frame: FrameCallback, urdf_path: str | None = None
+    ) -> None:
         # A fresh interpreter (``python -m baxter.stream_mirror``), not multiprocessing's
         # spawn, which re-runs the parent's main script (an unguarded script would run twice),
         # nor fork, which would copy a process holding a physics client and threads.
@@ -77,21 +97,40 @@ class StreamMirror:
         finally:
             theirs.close()
         self._conn = Connection(ours.detach())
-        self._in_flight: deque[float] = deque()
-        self._ready: list[tuple[float, np.ndarray]] = []
+        self._on_frame = on_frame
+        self._outbox: queue.SimpleQueue[tuple[Any, ...] | None] = queue.SimpleQueue()
+        self._state = threading.Condition()
+        self._in_flight: deque[float] = deque()  # stamps of the frames asked for, in order
+        self._failure = ""
         self._cloth_id: int | None = None
-        self._send(("init", config, urdf_path))
+        self._outbox.put(("init", config, urdf_path))
+        self._threads = [
+            threading.Thread(target=self._send_all, name="stream renderer out", daemon=True),
+            threading.Thread(target=self._receive_all, name="stream renderer in", daemon=True),
+        ]
+        for thread in self._threads:
+            thread.start()
 
     @property
     def alive(self) -> bool:
         return self._proc.poll() is None
+
+    @property
+    def pid(self) -> int:
+        return self._proc.pid
+
+    @property
+    def failure(self) -> str:
+        """Why the renderer failed ("" while it works)."""
+        with self._state:
+            return self._failure
 
     def show(self, cloth: Cloth | None, table_rgba: tuple[float, float, float, float]) -> None:
         """Make the copy's garment and table those of the scene (sent only when they change)."""
         cloth_id = None if cloth is None else id(cloth)
         if cloth_id != self._cloth_id:
             self._cloth_id = cloth_id
-            self._send(("look", None if cloth is None else ClothLook.of(cloth), table_rgba))
+            self._outbox.put(("look", None if cloth is None else ClothLook.of(cloth), table_rgba))
 
     def request(
         self,
@@ -100,48 +139,85 @@ class StreamMirror:
         cloth_nodes: np.ndarray | None,
         size_px: tuple[int, int] | None,
     ) -> None:
-        """Ask for the frame of this state; waits only when :data:`MAX_IN_FLIGHT` are out."""
-        while len(self._in_flight) >= MAX_IN_FLIGHT:
-            self._receive_one()
-        nodes = None if cloth_nodes is None else np.ascontiguousarray(cloth_nodes, dtype=float)
-        self._send(("frame", joint_positions, nodes, size_px))
-        self._in_flight.append(stamp_s)
+        """Ask for the frame of this state; waits only when :data:`MAX_IN_FLIGHT` are out.
 
-    def collect(self, *, wait: bool = False) -> list[tuple[float, np.ndarray]]:
-        """The frames back so far as ``(stamp_s, image)``, oldest first; ``wait``: all of
-        those asked for."""
-        while self._in_flight and (wait or self._conn.poll()):
-            self._receive_one()
-        done, self._ready = self._ready, []
-        return done
+        Raises :class:`~baxter.sim_scene.SimulationError` once the renderer has failed."""
+        with self._state:
+            if not self._state.wait_for(
+                lambda: len(self._in_flight) < MAX_IN_FLIGHT or bool(self._failure),
+                REPLY_TIMEOUT_S,
+            ):
+                self._fail(f"sent no frame for {REPLY_TIMEOUT_S:.0f} s")
+            if self._failure:
+                raise SimulationError(f"the stream renderer failed: {self._failure}")
+            self._in_flight.append(stamp_s)
+        nodes = None if cloth_nodes is None else np.ascontiguousarray(cloth_nodes, dtype=float)
+        self._outbox.put(("frame", joint_positions, nodes, size_px))
+
+    def drain(self) -> None:
+        """Wait until every frame asked for has been handed to ``on_frame``."""
+        with self._state:
+            if not self._state.wait_for(
+                lambda: not self._in_flight or bool(self._failure), REPLY_TIMEOUT_S
+            ):
+                self._fail(f"sent no frame for {REPLY_TIMEOUT_S:.0f} s")
+            if self._failure:
+                raise SimulationError(f"the stream renderer failed: {self._failure}")
 
     def close(self) -> None:
-        """Stop the renderer (frames not collected are dropped)."""
-        with contextlib.suppress(OSError, ValueError):
-            self._conn.send(("close",))
+        """Stop the renderer (frames not back yet are dropped)."""
+        self._outbox.put(None)
         try:
             self._proc.wait(5.0)
         except subprocess.TimeoutExpired:
             self._proc.kill()
             self._proc.wait(5.0)
+        for thread in self._threads:
+            thread.join(5.0)
         self._conn.close()
 
-    def _send(self, message: tuple[Any, ...]) -> None:
-        try:
-            self._conn.send(message)
-        except (OSError, ValueError) as exc:
-            raise SimulationError(f"the stream renderer process is gone: {exc}") from exc
+    def _fail(self, reason: str) -> None:
+        with self._state:
+            if not self._failure:
+                self._failure = reason
+                lost = len(self._in_flight)
+                self._in_flight.clear()
+                if lost:
+                    _log.warning("stream renderer: %s; %d frame(s) lost", reason, lost)
+            self._state.notify_all()
 
-    def _receive_one(self) -> None:
-        if not self._conn.poll(REPLY_TIMEOUT_S):
-            raise SimulationError(f"the stream renderer sent no frame for {REPLY_TIMEOUT_S:.0f} s")
-        try:
-            reply = self._conn.recv()
-        except (EOFError, OSError) as exc:
-            raise SimulationError(f"the stream renderer process is gone: {exc}") from exc
-        if reply[0] == "error":
-            raise SimulationError(f"the stream renderer failed: {reply[1]}")
-        self._ready.append((self._in_flight.popleft(), reply[1]))
+    def _send_all(self) -> None:
+        while True:
+            message = self._outbox.get()
+            try:
+                self._conn.send(message if message is not None else ("close",))
+            except (OSError, ValueError) as exc:
+                self._fail(f"the process is gone ({exc})")
+                return
+            if message is None:
+                return
+
+    def _receive_all(self) -> None:
+        while True:
+            try:
+                reply = self._conn.recv()
+            except (EOFError, OSError) as exc:
+                self._fail(f"the process is gone ({type(exc).__name__})")
+                return
+            if reply[0] == "error":
+                self._fail(str(reply[1]))
+                continue
+            with self._state:
+                if not self._in_flight:
+                    continue  # a frame of before a failure
+                stamp_s = self._in_flight[0]
+            try:
+                self._on_frame(stamp_s, reply[1])
+            finally:
+                with self._state:
+                    if self._in_flight:
+                        self._in_flight.popleft()
+                    self._state.notify_all()
 
 
 def _serve(conn: Connection) -> None:

@@ -3,7 +3,13 @@ goes on rendering in-process when the renderer dies."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,19 +29,36 @@ def backend() -> Iterator[PyBulletBackend]:
     b.close()
 
 
+class Mirror(StreamMirror):
+    """A renderer whose frames are kept, in the order they are handed over."""
+
+    def __init__(self, backend: PyBulletBackend) -> None:
+        self.frames: list[tuple[float, np.ndarray]] = []
+        super().__init__(
+            backend.scene.config,
+            on_frame=lambda stamp, image: self.frames.append((stamp, image)),
+            urdf_path=backend.scene.urdf_path,
+        )
+
+    def taken(self) -> list[tuple[float, np.ndarray]]:
+        self.drain()
+        done, self.frames = self.frames, []
+        return done
+
+
 @pytest.fixture
-def mirror(backend: PyBulletBackend) -> Iterator[StreamMirror]:
-    m = StreamMirror(backend.scene.config, urdf_path=backend.scene.urdf_path)
+def mirror(backend: PyBulletBackend) -> Iterator[Mirror]:
+    m = Mirror(backend)
     yield m
     m.close()
 
 
-def _mirrored(mirror: StreamMirror, backend: PyBulletBackend, stamp_s: float) -> np.ndarray:
+def _mirrored(mirror: Mirror, backend: PyBulletBackend, stamp_s: float) -> np.ndarray:
     scene, cloth = backend.scene, backend.cloth
     assert cloth is not None
     mirror.show(cloth, scene.table_rgba)
     mirror.request(stamp_s, scene.robot_joint_positions(), cloth.node_positions(), SIZE)
-    [(stamp, image)] = mirror.collect(wait=True)
+    [(stamp, image)] = mirror.taken()
     assert stamp == stamp_s
     return image
 
@@ -45,7 +68,7 @@ def _diff(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_a_mirrored_frame_shows_the_same_robot_pose_and_cloth_as_the_simulation(
-    backend: PyBulletBackend, mirror: StreamMirror
+    backend: PyBulletBackend, mirror: Mirror
 ) -> None:
     scene, cloth = backend.scene, backend.cloth
     assert cloth is not None
@@ -70,30 +93,54 @@ def test_a_mirrored_frame_shows_the_same_robot_pose_and_cloth_as_the_simulation(
 
 
 def test_frames_come_back_in_the_order_asked_with_their_stamps(
-    backend: PyBulletBackend, mirror: StreamMirror
+    backend: PyBulletBackend, mirror: Mirror
 ) -> None:
     scene, cloth = backend.scene, backend.cloth
     assert cloth is not None
     mirror.show(cloth, scene.table_rgba)
     stamps = [0.1 * k for k in range(2 * MAX_IN_FLIGHT + 1)]
-    got: list[float] = []
     for s in stamps:  # more than MAX_IN_FLIGHT: the later requests wait for earlier frames
         mirror.request(s, scene.robot_joint_positions(), cloth.node_positions(), SIZE)
-        got += [stamp for stamp, _ in mirror.collect()]
-    got += [stamp for stamp, image in mirror.collect(wait=True) if image.shape == (120, 160, 3)]
-    assert got == stamps
+    got = mirror.taken()
+    assert [stamp for stamp, _ in got] == stamps
+    assert all(image.shape == (120, 160, 3) for _, image in got)
 
 
 def test_the_renderer_ends_on_close_and_when_its_parent_s_end_closes(
     backend: PyBulletBackend,
 ) -> None:
-    first = StreamMirror(backend.scene.config, urdf_path=backend.scene.urdf_path)
+    first = Mirror(backend)
     first.close()
     assert not first.alive
-    second = StreamMirror(backend.scene.config, urdf_path=backend.scene.urdf_path)
-    second._conn.close()  # as when the parent dies: the socket's far end sees end of file
-    second._proc.wait(30.0)
-    assert not second.alive
+    # as when the parent dies (kill -9): its end of the socket closes with it
+    script = (
+        "import sys, time\n"
+        "from baxter.sim_scene import SceneConfig\n"
+        "from baxter.stream_mirror import StreamMirror\n"
+        "m = StreamMirror(SceneConfig(), on_frame=lambda s, i: None)\n"
+        "print(m.pid, flush=True)\n"
+        "time.sleep(600)\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        assert parent.stdout is not None
+        child = int(parent.stdout.readline())
+        parent.kill()
+        parent.wait(30.0)
+        deadline = time.monotonic() + 30.0
+        while _running(child):
+            assert time.monotonic() < deadline, "the renderer outlived its parent"
+            time.sleep(0.05)
+    finally:
+        parent.kill()
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"  # a zombie has exited (its parent, init, reaps it)
 
 
 def test_a_run_goes_on_rendering_in_the_simulation_when_the_renderer_dies() -> None:
@@ -111,13 +158,16 @@ def test_a_run_goes_on_rendering_in_the_simulation_when_the_renderer_dies() -> N
         b.capture_image()  # starts the renderer before the first motion
         mirror = b.reporter.mirror
         assert mirror is not None and mirror.alive
-        mirror._proc.kill()
-        mirror._proc.wait(30.0)
+        os.kill(mirror.pid, signal.SIGKILL)
+        deadline = time.monotonic() + 30.0
+        while not mirror.failure:  # the mirror's reading thread sees the process gone
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
         reporter, arm, v = b.reporter, "left", np.zeros(7)
         for _ in range(30):  # a quarter second of steps at 120 Hz: 2-3 frames due
             b.scene.sim_time_s += b.scene.dt_s
             reporter.stepped(arm, v)
-        reporter.motion_done()
+        b.capture_image()  # waits for the frames asked for: the renderer's failure shows
         assert reporter.mirror is None
         assert len(frames) >= 2
         assert all(f.image_rgb.shape == (120, 160, 3) for f in frames)
