@@ -47,6 +47,13 @@ class FoldResult:
     max_velocity_ratio: float  # max |v|/v_max over samples and joints
     max_acceleration_ratio: float  # max |a|/a_max over samples and joints
     gripper_path_deviation_m: float
+    #: silhouette IoU of the folded garment with the ideal geometric fold of this pick and
+    #: place (:mod:`baxter.fold_fidelity`); None where the backend cannot see the cloth (the
+    #: real robot, the dry run) or the fold did not complete. Below
+    #: :data:`baxter.fold_fidelity.MIN_FOLD_IOU` the fold is an execution failure.
+    fidelity_iou: float | None = None
+    #: cloth vertices the gripper held (0: it closed on air); None where unknown
+    grasped_vertices: int | None = None
 
 
 class ExecutionBackend(Protocol):

@@ -3,10 +3,12 @@
 ``foldtree sim fold --garment CLASS [--action PICK:PLACE[:HEIGHT_M]] [--seed N]
 [--pattern P] --out DIR [--json]`` lays a garment of that class on the simulated table, runs
 the skeleton pipeline on the overhead camera image, executes one fold between two skeleton
-nodes (pixel -> table point through the camera model) and writes ``before.png`` and
-``after.png`` to ``DIR``. Without ``--action`` the left sleeve end (tops) or left leg end
-(trousers, shorts) goes onto the chest/crotch node, a skirt's hem onto the garment frame's
-origin.
+nodes (pixel -> table point through the camera model) and writes ``before.png``,
+``after.png`` and ``silhouettes.png`` (before | after | the ideal fold, seen from above) to
+``DIR``; the summary gives the fold's fidelity (IoU with the ideal fold, share of the flap on
+top, residual stretch: :mod:`baxter.fold_fidelity`). Without ``--action`` the left sleeve end
+(tops) or left leg end (trousers, shorts) goes onto the chest/crotch node, a skirt's hem onto
+the garment frame's origin.
 
 Only the standard library is imported at module level (``foldtree --help`` stays instant).
 """
@@ -52,9 +54,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     fold.add_argument(
         "--mesh-edge",
         type=float,
-        default=0.04,
+        default=None,
         metavar="M",
-        help="cloth mesh edge length [m] (coarser is faster)",
+        help="cloth mesh edge length [m] (coarser is faster; default: the simulation's)",
     )
     fold.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
     fold.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -139,7 +141,7 @@ def _cmd_fold(args: argparse.Namespace) -> int:
     from skeleton.errors import InputError
 
     parse_pattern(args.pattern)
-    if not 0.01 <= args.mesh_edge <= 0.2:
+    if args.mesh_edge is not None and not 0.01 <= args.mesh_edge <= 0.2:
         raise InputError(f"--mesh-edge must be in [0.01, 0.2] m, got {args.mesh_edge}")
     out: Path = args.out
     if out.exists() and not out.is_dir():
@@ -159,7 +161,8 @@ def _cmd_fold(args: argparse.Namespace) -> int:
     from skeleton.pipeline import extract_skeleton
 
     wall0 = time.perf_counter()
-    with PyBulletBackend(SimOptions(mesh_edge_m=args.mesh_edge)) as backend:
+    options = SimOptions() if args.mesh_edge is None else SimOptions(mesh_edge_m=args.mesh_edge)
+    with PyBulletBackend(options) as backend:
         backend.reset_garment(garment_class, np.random.default_rng(args.seed), pattern=args.pattern)
         camera = backend.camera()
         before = backend.capture_image()
@@ -193,11 +196,7 @@ def _cmd_fold(args: argparse.Namespace) -> int:
         after = backend.capture_image()
         _write_png_atomic(out / "after.png", after)
         truth_after = backend.ground_truth_parts_world()
-        layering = None
-        if backend.cloth is not None:
-            from baxter.cloth import fold_layering
-
-            layering = fold_layering(backend.cloth.p_world_rest, backend.cloth.positions_world())
+        fidelity = backend.last_fidelity
         stats = backend.stats
         grasped = backend.grasped_vertices
     wall = time.perf_counter() - wall0
@@ -238,10 +237,13 @@ def _cmd_fold(args: argparse.Namespace) -> int:
         moved = np.asarray(truth_after[pick_node.part]) - np.asarray(truth_before[pick_node.part])
         summary["pick_part_moved_m"] = float(np.linalg.norm(moved[:2]))
         summary["pick_part_to_place_m"] = math.dist(truth_after[pick_node.part][:2], p_place[:2])
-    if layering is not None:
-        summary["fold_moved_vertices"] = layering.moved_vertices
-        summary["fold_on_top_fraction"] = layering.on_top_fraction
-        summary["fold_median_height_above_m"] = layering.median_height_above_m
+    if fidelity is not None:
+        summary.update(fidelity.to_json_dict())
+        if fidelity.silhouettes is not None:
+            from baxter.fold_fidelity import silhouette_panels
+
+            _write_png_atomic(out / "silhouettes.png", silhouette_panels(fidelity.silhouettes))
+            summary["silhouettes_png"] = str(out / "silhouettes.png")
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -251,4 +253,12 @@ def _cmd_fold(args: argparse.Namespace) -> int:
             f"|a|/a_max {result.max_acceleration_ratio:.2f}); wall {wall:.1f} s; "
             f"images in {out}"
         )
+        if fidelity is not None:
+            on_top = fidelity.on_top_fraction
+            print(
+                f"fold fidelity: IoU {fidelity.iou:.3f} with the ideal fold, "
+                f"{'n/a' if on_top is None else f'{on_top:.0%}'} of the flap on top, "
+                f"residual stretch {fidelity.residual_stretch:.1%} "
+                f"(95th percentile {fidelity.stretch_p95:.1%}); {out / 'silhouettes.png'}"
+            )
     return 0

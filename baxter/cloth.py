@@ -282,16 +282,34 @@ def triangulate_outline(
 class ClothParams:
     """Material and solver settings of the simulated garment (PyBullet mass-spring model).
 
-    The defaults were tuned for 0.2 kg garments meshed at 3-5 cm and a physics step of 1/120 s:
-    stiffer springs or a lighter cloth need a smaller step (the model explodes otherwise).
+    Why these values (measured in ``benchmarks/fold_fidelity.py`` and ``docs/simulation.md``;
+    they hold for 0.2 kg garments meshed at 3.5 cm with a physics step of 1/240 s):
+
+    * ``elastic_stiffness`` 50 N/m per edge: PyBullet integrates the springs explicitly, so
+      the step bounds it. At 30 N/m a garment hanging from the gripper stretched by a quarter
+      near the grip and kept up to a fifth of it after the fold; 50 N/m halves that, and
+      100 N/m diverged for two of five classes (``tests/baxter/test_cloth.py`` keeps this
+      margin).
+    * ``collision_margin_m`` 6 mm: PyBullet's cloth self-collision picks the contact normal
+      from the side a vertex is on, so a vertex that once crosses the layer below is pushed
+      through it, and a flap lying on a layer sank through it within a second or two at
+      4-5 mm. At 6 mm (layers twice that apart) 95 % of a flap still lay on top 3.5 s after
+      an ideal fold; thicker layers make folding a folded garment stretch the outer layer
+      round the inner one.
+    * ``damping_stiffness`` 0.1 (implicit, damps the neighbours' relative velocities): at
+      0.05 a fold of a folded garment diverged in about one run of ten; at 0.3 and more the
+      cloth settled slowly and stood off the table.
+    * ``friction`` 1.0 (cloth on cloth; 2.0 on the table, :class:`~baxter.sim_scene.SceneConfig`):
+      the layer below must grip the table harder than the flap grips it, or laying the flap
+      down drags the whole garment along.
     """
 
     mass_kg: float = 0.2
-    elastic_stiffness: float = 30.0  # spring stiffness per edge [N/m]
-    damping_stiffness: float = 0.05
+    elastic_stiffness: float = 50.0  # spring stiffness per edge [N/m]
+    damping_stiffness: float = 0.1
     bending_stiffness: float = 0.5
-    friction: float = 0.8  # cloth-table friction coefficient
-    collision_margin_m: float = 0.004
+    friction: float = 1.0  # PyBullet's kDF: cloth-cloth = kDF^2, cloth-table = kDF * table's
+    collision_margin_m: float = 0.006
     self_collision: bool = True
     #: stability guard: the cloth's bounding-box diagonal may grow to at most this multiple of
     #: its rest diagonal (plus 0.2 m) and no vertex may move faster than ``max_speed_mps``.
@@ -335,63 +353,6 @@ def garment_to_world(
 
 
 # -- the soft body ------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class FoldLayering:
-    """How much of a garment a fold moved and how much of that now lies on top of the rest.
-
-    moved_vertices : vertices that moved more than ``moved_m`` horizontally (the flap).
-    overlapping_vertices : flap vertices within ``overlap_m`` (horizontally) of a vertex that
-        stayed put, i.e. lying over or beside the rest of the garment.
-    on_top_fraction : share of the overlapping vertices at least ``above_m`` higher than that
-        stayed vertex (0 when none overlap): 1.0 is a clean fold, 0.0 a flap dragged flat.
-    median_height_above_m : median height difference of the overlapping vertices [m].
-    """
-
-    moved_vertices: int
-    overlapping_vertices: int
-    on_top_fraction: float
-    median_height_above_m: float
-
-
-def fold_layering(
-    p_world_rest: np.ndarray,
-    p_world_now: np.ndarray,
-    *,
-    moved_m: float = 0.05,
-    overlap_m: float = 0.02,
-    above_m: float = 0.001,
-) -> FoldLayering:
-    """Measure a fold from vertex positions before and after (both (N, 3) [m], same order).
-
-    Why: "the fold looks like a fold" must be a number a user (and a test) can check for any
-    garment class: a folded flap lies on the layer below it, a dragged one lies beside it at
-    table height. Strategy: the flap is the set of vertices that moved; each flap vertex is
-    paired with the nearest (horizontally) vertex that did not move, and counts as on top when
-    it is within ``overlap_m`` of it horizontally and ``above_m`` above it.
-    """
-    from scipy.spatial import cKDTree
-
-    rest = np.asarray(p_world_rest, dtype=float)
-    now = np.asarray(p_world_now, dtype=float)
-    if rest.shape != now.shape or rest.ndim != 2 or rest.shape[1] != 3:
-        raise InputError(f"positions must both be (N, 3), got {rest.shape} and {now.shape}")
-    moved = np.linalg.norm(now[:, :2] - rest[:, :2], axis=1) > moved_m
-    still = ~moved
-    if not moved.any() or not still.any():
-        return FoldLayering(int(moved.sum()), 0, 0.0, 0.0)
-    d, i = cKDTree(now[still, :2]).query(now[moved, :2])
-    over = d < overlap_m
-    if not over.any():
-        return FoldLayering(int(moved.sum()), 0, 0.0, 0.0)
-    dz = now[moved, 2][over] - now[still, 2][i[over]]
-    return FoldLayering(
-        moved_vertices=int(moved.sum()),
-        overlapping_vertices=int(over.sum()),
-        on_top_fraction=float(np.mean(dz > above_m)),
-        median_height_above_m=float(np.median(dz)),
-    )
 
 
 class Cloth:
@@ -455,6 +416,7 @@ class Cloth:
             )
         self._node_of_vertex = np.asarray(idx, dtype=np.int64)
         self._rest_diag_m = float(np.linalg.norm(np.ptp(self.p_world_rest, axis=0)))
+        self._edge_m = float(np.median(mesh.edge_lengths_m()))
         self._last_positions = self.p_world_rest.copy()
         self._last_time_s: float | None = None
         self._anchors: list[int] = []
@@ -627,32 +589,32 @@ class Cloth:
         link_index: int,
         radius_m: float = 0.03,
         max_height_m: float = 0.03,
+        jaw_direction_xy: np.ndarray | None = None,
+        jaw_reach_m: float = 0.5,
+        jaw_depth_m: float = 0.02,
     ) -> int:
-        """Anchor the vertices within ``radius_m`` (horizontally) of the closed gripper to its link.
+        """Anchor the cloth a gripper closed at ``p_world_gripper`` holds to ``body_id``'s
+        link; returns how many vertices (0: it closed on air).
 
-        Only vertices within ``max_height_m`` of the tip's height count (the fingers pinch the
-        layers they touch). If none is that close, the single nearest vertex is taken
-        when it lies within ``2 * radius_m``; otherwise nothing is grasped (the gripper closed on
-        air) and 0 is returned.
+        ``radius_m`` is the pinch, ``jaw_*`` the line grasp across the fold direction, see
+        :func:`baxter.cloth_grasp.grasped_vertices`.
         """
+        from baxter.cloth_grasp import grasped_vertices
+
         p = self._p
         if self._anchors:
             self.release()
-        pos = self.positions_world()
-        tip = np.asarray(p_world_gripper, dtype=float)
-        d_xy = np.linalg.norm(pos[:, :2] - tip[:2], axis=1)
-        dz = pos[:, 2] - tip[2]
-        candidates = np.flatnonzero((d_xy <= radius_m) & (np.abs(dz) <= max_height_m))
-        if candidates.size == 0:
-            d = np.linalg.norm(pos - tip, axis=1)
-            nearest = int(np.argmin(d))
-            if d[nearest] > 2 * radius_m:
-                _log.warning(
-                    "gripper closed %.3f m from the nearest cloth vertex: nothing grasped",
-                    d[nearest],
-                )
-                return 0
-            candidates = np.array([nearest])
+        candidates = grasped_vertices(
+            self.positions_world(),
+            self.mesh.triangles,
+            np.asarray(p_world_gripper, dtype=float),
+            pinch_m=radius_m,
+            max_height_m=max_height_m,
+            jaw_direction_xy=jaw_direction_xy,
+            jaw_reach_m=jaw_reach_m,
+            jaw_depth_m=jaw_depth_m,
+            band_m=0.9 * self._edge_m,
+        )
         for v in candidates:
             cid = p.createSoftBodyAnchor(
                 self.body_id,

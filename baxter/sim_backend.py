@@ -28,7 +28,7 @@ import logging
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,6 +41,8 @@ from skeleton.camera import CameraModel
 from skeleton.errors import InputError
 
 if TYPE_CHECKING:
+    from baxter.cloth_grasp import FoldGrasp
+    from baxter.fold_fidelity import FoldFidelity
     from baxter.joint_trajectory import JointTrajectory
     from baxter.model import ArmModel, BaxterModel
     from baxter.trajectory import FoldPlan, PlanOptions
@@ -109,7 +111,11 @@ class SimOptions:
     mesh_edge_m : target triangle edge of the garment mesh [m] (coarser = faster).
     settle_max_s / settle_speed_mps : a new garment is simulated until no vertex moves faster
         than ``settle_speed_mps`` [m/s], for at most ``settle_max_s`` [s] of simulated time.
-    grasp_radius_m : cloth nodes within this horizontal distance of the finger tips are grasped.
+    jaw_reach_m / jaw_depth_m : the gripper holds the cloth within ``jaw_depth_m`` of the line
+        through the pick point across the fold direction, up to ``jaw_reach_m`` from the pick
+        along it, as far as the cloth runs on from the pinch (:mod:`baxter.cloth_grasp`).
+    pinch_radius_m : the cloth within this distance of the pick point is what the gripper
+        pinches first (all its layers); the place height and the fold's ideal use it too.
     check_every_steps : the cloth stability guard runs every this many physics steps.
     park_after_fold : return the arm to its park pose (out of the camera's view) after a fold.
     reach_depth_m / fit_to_reach : Baxter's top-down reach on the table spans only about 0.55 m
@@ -127,10 +133,12 @@ class SimOptions:
 
     scene: SceneConfig = field(default_factory=SceneConfig)
     cloth: ClothParams = field(default_factory=ClothParams)
-    mesh_edge_m: float = 0.04
+    mesh_edge_m: float = 0.035
     settle_max_s: float = 1.5
     settle_speed_mps: float = 0.03
-    grasp_radius_m: float = 0.05
+    jaw_reach_m: float = 0.5
+    jaw_depth_m: float = 0.02
+    pinch_radius_m: float = 0.035
     check_every_steps: int = 4
     park_after_fold: bool = True
     reach_depth_m: float = 0.48
@@ -146,8 +154,9 @@ class SimOptions:
             raise InputError(f"mesh_edge_m must be in [0.01, 0.2] m, got {self.mesh_edge_m}")
         if self.settle_max_s < 0 or self.settle_speed_mps <= 0:
             raise InputError("settle_max_s must be >= 0 and settle_speed_mps > 0")
-        if self.grasp_radius_m <= 0:
-            raise InputError(f"grasp_radius_m must be > 0, got {self.grasp_radius_m}")
+        for name in ("jaw_reach_m", "jaw_depth_m", "pinch_radius_m"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"SimOptions.{name} must be > 0, got {getattr(self, name)}")
         if self.check_every_steps < 1:
             raise InputError(f"check_every_steps must be >= 1, got {self.check_every_steps}")
 
@@ -237,6 +246,10 @@ class PyBulletBackend:
         #: the braking motion of the last stop (for inspection), None before any stop
         self.last_brake: JointTrajectory | None = None
         self.grasped_vertices = 0
+        #: the last completed fold's figures against its ideal fold, None before any
+        self.last_fidelity: FoldFidelity | None = None
+        self._fold_direction_xy: np.ndarray | None = None
+        self._fold_grasp: FoldGrasp | None = None
         self._lock = threading.RLock()
 
     # -- ExecutionBackend -----------------------------------------------------------------------
@@ -282,15 +295,22 @@ class PyBulletBackend:
                 self.cloth.release()
             plan = self._plan(request)
             self.last_plan = plan
+            self.last_fidelity = None
             arm = plan.arm
             self.grasped_vertices = 0
+            p_world_before = None if self.cloth is None else self.cloth.positions_world()
+            self._fold_direction_xy = np.subtract(request.p_world_place, request.p_world_pick)[:2]
+            self._fold_grasp = None
             t_stop = self._play(arm, plan.trajectory, progress=progress, stop=stop)
             if t_stop is not None:
                 braked = self._brake(arm, plan.trajectory, t_stop, progress)
                 if self.cloth is not None:
                     self.cloth.release()
                 self.scene.set_gripper(arm, closed=False)
-                return plan.result(completed=False, duration_s=t_stop + braked)
+                return replace(
+                    plan.result(completed=False, duration_s=t_stop + braked),
+                    grasped_vertices=self.grasped_vertices,
+                )
             if self.options.park_after_fold:
                 park = joint_move_trajectory(
                     self.model.arm(arm), self.scene.arm_q(arm), park_q(arm), dt_s=self.scene.dt_s
@@ -298,8 +318,39 @@ class PyBulletBackend:
                 t_park = self._play(arm, park, progress=lambda ph, f: progress(ph, 1.0), stop=stop)
                 if t_park is not None:  # the fold itself is complete; only the parking stops
                     self._brake(arm, park, t_park, progress)
+            if self.cloth is not None and p_world_before is not None:
+                self.last_fidelity = self._measure_fold(request, p_world_before)
             progress("done", 1.0)
-            return plan.result(completed=True)
+            return replace(
+                plan.result(completed=True),
+                fidelity_iou=None if self.last_fidelity is None else self.last_fidelity.iou,
+                grasped_vertices=self.grasped_vertices,
+            )
+
+    def _measure_fold(self, request: FoldRequest, p_world_before: np.ndarray) -> FoldFidelity:
+        """The fold's figures against its ideal (:func:`baxter.fold_fidelity.measure_fold`)."""
+        from baxter.fold_fidelity import measure_fold
+
+        cloth = self.cloth
+        if cloth is None:  # pragma: no cover - checked by the caller
+            raise InputError("no garment on the table")
+        fidelity = measure_fold(
+            cloth.mesh.vertices_m,
+            cloth.mesh.triangles,
+            p_world_before,
+            cloth.positions_world(),
+            np.asarray(request.p_world_pick),
+            np.asarray(request.p_world_place),
+            reach_m=self.options.pinch_radius_m,
+        )
+        _log.info(
+            "fold fidelity: IoU %.3f, on top %s, residual stretch %.3f (%d vertices grasped)",
+            fidelity.iou,
+            "n/a" if fidelity.on_top_fraction is None else f"{fidelity.on_top_fraction:.2f}",
+            fidelity.residual_stretch,
+            self.grasped_vertices,
+        )
+        return fidelity
 
     def _plan(self, request: FoldRequest) -> FoldPlan:
         """Plan the fold from the current joints; an arm choice that cannot reach the whole
@@ -307,8 +358,40 @@ class PyBulletBackend:
         from baxter.arm_fallback import plan_fold_either_arm
 
         return plan_fold_either_arm(
-            request, self.joint_state(), model=self.model, options=self.plan_options
+            self._placed_on_top(request),
+            self.joint_state(),
+            model=self.model,
+            options=self.plan_options,
         )
+
+    def _placed_on_top(self, request: FoldRequest) -> FoldRequest:
+        """``request`` with the place point raised so the held cloth is put down on the cloth
+        already lying there rather than pushed into it.
+
+        Why: the pick and place points come from the camera at table height. The gripper
+        closes at the pick with the cloth up to ``z_pick_top`` above its tip and turns it
+        over (:class:`~baxter.cloth_grasp.FoldGrasp`), so at the place the held cloth hangs
+        that far *below* the tip. Lowered to the table, it would be dragged into the layers
+        lying there, which the self-collision then shoves aside (the whole garment slid, the
+        flap lay inside the layer below). So the tip stops where the lowest held layer lies
+        one layer spacing (twice the collision margin) above the cloth at the place point.
+        """
+        if self.cloth is None:
+            return request
+        pos = self.cloth.positions_world()
+        reach = self.options.pinch_radius_m
+
+        def top_z(p_world: tuple[float, float, float]) -> float | None:
+            near = np.linalg.norm(pos[:, :2] - np.asarray(p_world[:2]), axis=1) <= reach
+            return float(pos[near, 2].max()) if near.any() else None
+
+        z_pick, z_place = top_z(request.p_world_pick), top_z(request.p_world_place)
+        if z_pick is None or z_place is None:
+            return request
+        held_below_tip = max(0.0, z_pick - request.p_world_pick[2])
+        spacing = 2.0 * self.options.cloth.collision_margin_m
+        x, y, z = request.p_world_place
+        return replace(request, p_world_place=(x, y, max(z, z_place + spacing + held_below_tip)))
 
     def park(self, *, stop: threading.Event | None = None) -> None:
         """Move both arms to their park poses (out of the camera's view) in simulated time."""
@@ -482,6 +565,9 @@ class PyBulletBackend:
                 return (k - 1) * dt
             q, v, _ = traj.state_at(t)
             self.scene.set_arm_state(arm, q, v)
+            if self.cloth is not None and self.cloth.is_grasped and self._fold_grasp is not None:
+                tip = self.scene.gripper_position(arm)
+                self.scene.move_grasp_proxy(tip, self._fold_grasp.turn_quaternion(tip))
             while next_event < len(events) and events[next_event].time_s <= t + 1e-9:
                 self._gripper(arm, close=events[next_event].command == "close")
                 next_event += 1
@@ -510,20 +596,35 @@ class PyBulletBackend:
         return brake.duration_s
 
     def _gripper(self, arm: Arm, *, close: bool) -> None:
+        """Close (grasp the cloth at the finger tips) or open (let it go) ``arm``'s gripper.
+
+        The held cloth is anchored to the scene's grasp proxy, not to the gripper link, and
+        turned over about the jaw line while it is carried (:mod:`baxter.cloth_grasp`).
+        """
+        from baxter.cloth_grasp import FoldGrasp
+
         self.scene.set_gripper(arm, closed=close)
         if self.cloth is None:
             return
-        if close:
-            tip = self.scene.gripper_position(arm)
-            self.grasped_vertices = self.cloth.grasp(
-                tip,
-                body_id=self.scene.robot_id,
-                link_index=self.scene.gripper_link(arm),
-                radius_m=self.options.grasp_radius_m,
-            )
-            _log.info("grasped %d cloth vertices at %s", self.grasped_vertices, np.round(tip, 3))
-        else:
+        if not close:
             self.cloth.release()
+            self._fold_grasp = None
+            return
+        tip = self.scene.gripper_position(arm)
+        self.scene.move_grasp_proxy(tip)
+        direction = self._fold_direction_xy
+        if direction is not None and float(np.linalg.norm(direction)) > 1e-6:
+            self._fold_grasp = FoldGrasp(tip[:2], direction)
+        self.grasped_vertices = self.cloth.grasp(
+            tip,
+            body_id=self.scene.grasp_proxy_id,
+            link_index=-1,
+            radius_m=self.options.pinch_radius_m,
+            jaw_direction_xy=direction,
+            jaw_reach_m=self.options.jaw_reach_m,
+            jaw_depth_m=self.options.jaw_depth_m,
+        )
+        _log.info("grasped %d cloth vertices at %s", self.grasped_vertices, np.round(tip, 3))
 
     def __enter__(self) -> PyBulletBackend:
         return self

@@ -19,6 +19,7 @@ Frames: ``world`` = Baxter's base frame (x forward, y left, z up) [m].
 from __future__ import annotations
 
 import contextlib
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,7 +65,10 @@ class SceneConfig:
     are laid around x = 0.51 m; the camera looks down at
     ``camera_target_m``, a little further out so that the robot's torso stays outside the
     image, and its view of the table (x in [0.09, 1.02] m, |y| <= 0.62 m) ends inside the
-    table top, so the image background is table only.
+    table top, so the image background is table only. The physics step is 1/240 s because
+    the cloth's springs are integrated explicitly (:class:`~baxter.cloth.ClothParams`); the
+    table's friction (2.0, times the cloth's) is above the cloth's on itself so a flap slides
+    over the layer below without dragging it.
     """
 
     table_height_m: float = -0.2
@@ -75,14 +79,17 @@ class SceneConfig:
     camera_height_m: float = 1.05
     camera_fov_y_deg: float = 48.0
     image_size_px: tuple[int, int] = (640, 480)
-    physics_dt_s: float = 1.0 / 120.0
+    physics_dt_s: float = 1.0 / 240.0
     solver_iterations: int = 10
     table_rgba: tuple[float, float, float, float] = (0.80, 0.76, 0.70, 1.0)
+    table_friction: float = 2.0
     floor_rgba: tuple[float, float, float, float] = (0.35, 0.35, 0.37, 1.0)
 
     def __post_init__(self) -> None:
         if not 1e-4 <= self.physics_dt_s <= 0.05:
             raise InputError(f"physics_dt_s must be in [1e-4, 0.05] s, got {self.physics_dt_s}")
+        if not (math.isfinite(self.table_friction) and self.table_friction >= 0):
+            raise InputError(f"table_friction must be >= 0, got {self.table_friction}")
         if self.solver_iterations < 1:
             raise InputError(f"solver_iterations must be >= 1, got {self.solver_iterations}")
         if self.camera_height_m <= 0.2:
@@ -194,7 +201,7 @@ class SimScene:
         )
         self.table_id = p.createMultiBody(0, col, vis, basePosition=centre, physicsClientId=cid)
         self.table_rgba = cfg.table_rgba
-        p.changeDynamics(self.table_id, -1, lateralFriction=0.8, physicsClientId=cid)
+        p.changeDynamics(self.table_id, -1, lateralFriction=cfg.table_friction, physicsClientId=cid)
         # Floor (visual only, 0.9 m below the base frame) so the image background is not white.
         floor_half = [3.0, 3.0, 0.005]
         floor_vis = p.createVisualShape(
@@ -224,6 +231,13 @@ class SimScene:
             self._link_index[info[12].decode()] = j
             p.setCollisionFilterGroupMask(self.robot_id, j, 0, 0, physicsClientId=cid)
         p.setCollisionFilterGroupMask(self.robot_id, -1, 0, 0, physicsClientId=cid)
+        # The grasp proxy: an invisible point body the grasped cloth is anchored to, moved to
+        # the finger tips at every step. Why not the gripper link itself: the planner leaves
+        # the gripper's yaw free, and cloth anchored to the link turned with it, twisting a
+        # held hem by tens of degrees; a pinch holds the cloth at a point it can pivot about.
+        self.grasp_proxy_id = p.createMultiBody(
+            0, -1, -1, basePosition=[0.0, 0.0, -1.0], physicsClientId=cid
+        )
         self._arms: dict[str, _ArmHandles] = {}
         for arm in ("left", "right"):
             joints = [self._require_joint(f"{arm}_{s}") for s in _ARM_SUFFIXES]
@@ -314,6 +328,17 @@ class SimScene:
             physicsClientId=self.client_id,
         )
         return np.asarray(state[4], dtype=float)
+
+    def move_grasp_proxy(
+        self, p_world: np.ndarray, quat_xyzw: tuple[float, float, float, float] = (0, 0, 0, 1)
+    ) -> None:
+        """Put the grasp proxy (see :meth:`_build`) at ``p_world`` [m], turned by ``quat_xyzw``."""
+        self._p.resetBasePositionAndOrientation(
+            self.grasp_proxy_id,
+            [float(v) for v in p_world],
+            [float(v) for v in quat_xyzw],
+            physicsClientId=self.client_id,
+        )
 
     # -- simulation -----------------------------------------------------------------------------
 

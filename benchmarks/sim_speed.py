@@ -6,8 +6,8 @@ Measured in this process, each beside a baseline:
   scene (Baxter, table) without a cloth for the same simulated time.
 * ``fold``: one pick-lift-place fold (left sleeve end onto the chest, then parking the arm),
   against playing the same request with no garment on the table (robot kinematics only).
-* mesh resolution: the fold at mesh edges 5, 4 (default) and 3 cm, as ratios to the default,
-  with the fold's quality (share of the moved sleeve lying on top of the body).
+* mesh resolution: the fold at mesh edges 5, 4, 3.5 (default) and 3 cm, as ratios to the
+  default, with the fold's quality (its IoU with the ideal fold, :mod:`baxter.fold_fidelity`).
 * ``workflow``: one garment with a 2-step plan (both sleeves onto the chest) end to end - laying
   and settling, camera images, skeleton extraction, planning, two folds - in wall seconds; the
   workflow issue's goal is one minute on 2 cores.
@@ -54,10 +54,8 @@ def settle(edge_m: float) -> tuple[float, float]:
 
 
 def fold(edge_m: float) -> tuple[float, float, int, float]:
-    """(rtf of one fold with cloth, rtf of the same fold without, cloth vertex count, share of
-    the folded sleeve lying on top of the body: :func:`baxter.cloth.fold_layering`)."""
-    from baxter.cloth import fold_layering
-
+    """(rtf of one fold with cloth, rtf of the same fold without, cloth vertex count, the
+    fold's IoU with its ideal fold: :mod:`baxter.fold_fidelity`)."""
     with PyBulletBackend(SimOptions(mesh_edge_m=edge_m)) as be:
         be.reset_garment("short_sleeve_top", np.random.default_rng(0))
         assert be.cloth is not None
@@ -66,7 +64,8 @@ def fold(edge_m: float) -> tuple[float, float, int, float]:
         be.stats.sim_time_s = be.stats.wall_time_s = 0.0
         be.execute_fold(request)
         cloth_rtf = be.stats.realtime_factor
-        on_top = fold_layering(be.cloth.p_world_rest, be.cloth.positions_world()).on_top_fraction
+        fidelity = be.last_fidelity
+        on_top = fidelity.iou if fidelity is not None else float("nan")
         be.cloth.remove()
         be.cloth = None
         be.stats.sim_time_s = be.stats.wall_time_s = 0.0
@@ -115,12 +114,14 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="repetitions (medians are printed)")
     args = ap.parse_args(argv)
 
-    print("PyBullet cloth simulation speed (simulated s per wall s; physics dt 1/120 s)")
-    s = [settle(0.04) for _ in range(args.repeat)]
+    default_edge = SimOptions().mesh_edge_m
+    dt = SimOptions().scene.physics_dt_s
+    print(f"PyBullet cloth simulation speed (simulated s per wall s; physics dt 1/{1 / dt:.0f} s)")
+    s = [settle(default_edge) for _ in range(args.repeat)]
     c, e = np.median([x[0] for x in s]), np.median([x[1] for x in s])
     print(f"  settle  cloth {c:6.2f}   empty scene {e:7.1f}   cloth/empty {c / e:6.3f}")
     results = {}
-    for edge in (0.05, 0.04, 0.03):
+    for edge in sorted({0.05, 0.04, default_edge, 0.03}, reverse=True):
         runs = [fold(edge) for _ in range(args.repeat)]
         results[edge] = (
             float(np.median([r[0] for r in runs])),
@@ -128,12 +129,12 @@ def main(argv: list[str]) -> int:
             runs[0][2],
             float(np.median([r[3] for r in runs])),
         )
-    base = results[0.04][0]
+    base = results[default_edge][0]
     for edge, (c, e, n, on_top) in results.items():
         print(
-            f"  fold    edge {edge * 100:.0f} cm ({n:3d} vertices)  cloth {c:6.2f}   "
-            f"no cloth {e:7.1f}   cloth/no-cloth {c / e:6.3f}   vs 4 cm mesh {c / base:5.2f}   "
-            f"sleeve on top {on_top:4.2f}"
+            f"  fold    edge {edge * 100:.1f} cm ({n:3d} vertices)  cloth {c:6.2f}   "
+            f"no cloth {e:7.1f}   cloth/no-cloth {c / e:6.3f}   vs default mesh {c / base:5.2f}   "
+            f"fold IoU {on_top:4.2f}"
         )
     print("  workflow: one short-sleeve top, 2-step plan (goal: < 60 s wall on 2 cores)")
     for stage, seconds in workflow().items():

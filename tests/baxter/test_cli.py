@@ -54,8 +54,11 @@ def test_sim_fold_writes_images_and_a_json_summary(tmp_path: Path) -> None:
     assert summary["sim_time_s"] >= summary["duration_s"]
     assert summary["grasped_vertices"] >= 1 and summary["pick_part_moved_m"] > 0.1
     assert summary["pick_part_to_place_m"] < 0.06
-    # The sleeve lies folded on the body (baxter.cloth.fold_layering), not dragged beside it.
-    assert summary["fold_moved_vertices"] >= 3 and summary["fold_on_top_fraction"] >= 0.5
+    # The sleeve lies folded on the body like the ideal fold (baxter.fold_fidelity), not
+    # dragged beside it; the summary's picture shows before, after and the ideal.
+    assert summary["fold_carried_vertices"] >= 3 and summary["fold_on_top_fraction"] >= 0.5
+    assert summary["fold_iou"] >= 0.8
+    assert cv2.imread(summary["silhouettes_png"]) is not None
     before = cv2.imread(str(out / "before.png"))
     after = cv2.imread(str(out / "after.png"))
     assert before is not None and after is not None

@@ -19,6 +19,7 @@ from baxter.cloth import (
     polygon_area_m2,
     triangulate_outline,
 )
+from baxter.sim_backend import PyBulletBackend, SimOptions
 from baxter.sim_scene import SceneConfig, SimScene
 from skeleton.errors import InputError
 from skeleton.garment_classes import PARTS, GarmentClass
@@ -302,42 +303,129 @@ def test_unknown_pattern_lists_the_valid_ones() -> None:
         parse_pattern("tartan")
 
 
-def _strip(n: int = 10) -> np.ndarray:
-    """A flat 1 m x 0.1 m strip of vertices at z = 0, 10 cm apart along x (2 rows)."""
-    x = np.repeat(np.arange(n) * 0.1, 2)
-    y = np.tile([0.0, 0.1], n)
-    return np.column_stack([x, y, np.zeros_like(x)])
+# -- grasp ------------------------------------------------------------------------------------
 
 
-def test_fold_layering_counts_a_flap_folded_over_as_on_top() -> None:
-    from baxter.cloth import fold_layering
-
-    rest = _strip()
-    now = rest.copy()
-    flap = rest[:, 0] > 0.55  # the outer 4 columns fold back over the inner ones
-    now[flap, 0] = 1.1 - rest[flap, 0]
-    now[flap, 2] = 0.01
-    layering = fold_layering(rest, now)
-    assert layering.moved_vertices == int(flap.sum())
-    assert layering.overlapping_vertices == layering.moved_vertices
-    assert layering.on_top_fraction == 1.0
-    assert layering.median_height_above_m == pytest.approx(0.01)
+def _grid_u(cell_m: float = 0.03) -> tuple[np.ndarray, np.ndarray]:
+    """Two 0.12 m wide legs 0.3 m long joined by a 0.4 x 0.15 m top (an upside-down U)."""
+    outline = np.array(
+        [[0.0, 0.0], [0.12, 0.0], [0.12, 0.3], [0.28, 0.3], [0.28, 0.0], [0.4, 0.0],
+         [0.4, 0.45], [0.0, 0.45]]
+    )  # fmt: skip
+    mesh = triangulate_outline(outline, edge_m=cell_m)
+    return np.column_stack([mesh.vertices_m, np.zeros(mesh.n_vertices)]), mesh.triangles
 
 
-def test_fold_layering_scores_a_flap_dragged_flat_as_zero() -> None:
-    from baxter.cloth import fold_layering
+def test_jaws_hold_the_cloth_along_the_line_across_the_fold_up_to_a_gap() -> None:
+    from baxter.cloth_grasp import grasped_vertices
 
-    rest = _strip()
-    now = rest.copy()
-    flap = rest[:, 0] > 0.55
-    now[flap, 0] = 1.1 - rest[flap, 0] + 0.005  # beside the body, at table height
-    layering = fold_layering(rest, now)
-    assert layering.overlapping_vertices > 0 and layering.on_top_fraction == 0.0
-    assert fold_layering(rest, rest).moved_vertices == 0
+    pos, tri = _grid_u()
+    tip = np.array([0.06, 0.15, 0.0])  # the middle of the left leg
+    # Folding sideways (along x): the jaw line runs along y, up the leg and into the top.
+    held = grasped_vertices(
+        pos, tri, tip, pinch_m=0.035, jaw_direction_xy=np.array([1.0, 0.0]), band_m=0.027
+    )
+    assert np.all(np.abs(pos[held, 0] - 0.06) <= 0.02 + 1e-9)
+    assert pos[held, 1].min() < 0.05 and pos[held, 1].max() > 0.4
+    # Folding lengthwise (along y): the line runs along x and stops at the gap between the
+    # legs, so nothing of the right leg is held.
+    held = grasped_vertices(
+        pos, tri, tip, pinch_m=0.035, jaw_direction_xy=np.array([0.0, 1.0]), band_m=0.027
+    )
+    assert np.all(np.abs(pos[held, 1] - 0.15) <= 0.02 + 1e-9)
+    assert pos[held, 0].max() <= 0.12 + 1e-9 and held.size >= 3
+    # Without a fold direction the gripper holds what it pinches.
+    pinched = grasped_vertices(pos, tri, tip, pinch_m=0.035)
+    assert np.all(np.linalg.norm(pos[pinched, :2] - tip[:2], axis=1) <= 0.035)
 
 
-def test_fold_layering_rejects_mismatched_positions() -> None:
-    from baxter.cloth import fold_layering
+def test_jaws_hold_every_layer_they_touch_and_nothing_out_of_reach_above() -> None:
+    from baxter.cloth_grasp import grasped_vertices
 
-    with pytest.raises(InputError, match=r"\(N, 3\)"):
-        fold_layering(_strip(), _strip()[:5])
+    pos, tri = _grid_u()
+    stacked = pos.copy()
+    stacked[:, 2] = np.where(pos[:, 0] > 0.2, 0.016, 0.0)  # right half one layer up
+    stacked[pos[:, 0] > 0.2, 0] = 0.4 - pos[pos[:, 0] > 0.2, 0]  # folded onto the left half
+    tip = np.array([0.06, 0.15, 0.0])
+    held = grasped_vertices(stacked, tri, tip, pinch_m=0.035, jaw_direction_xy=[0.0, 1.0])
+    assert {0.0, 0.016} <= set(np.round(stacked[held, 2], 3))
+    high = stacked.copy()
+    high[pos[:, 0] > 0.2, 2] = 0.05  # a layer 5 cm up is out of the fingers' reach
+    held = grasped_vertices(high, tri, tip, pinch_m=0.035, jaw_direction_xy=[0.0, 1.0])
+    assert set(np.round(high[held, 2], 3)) == {0.0}
+
+
+def test_held_cloth_turns_over_with_the_fold() -> None:
+    import math
+
+    from baxter.cloth_grasp import FoldGrasp
+
+    grasp = FoldGrasp(np.array([0.3, 0.0]), np.array([0.4, 0.0]))  # pick (0.3, 0) -> (0.7, 0)
+    assert grasp.turn_rad(np.array([0.3, 0.0, 0.1])) == pytest.approx(0.0)
+    assert grasp.turn_rad(np.array([0.5, 0.05, 0.2])) == pytest.approx(math.pi / 2)
+    assert grasp.turn_rad(np.array([0.7, 0.0, 0.0])) == pytest.approx(math.pi)
+    assert grasp.turn_rad(np.array([0.9, 0.0, 0.0])) == pytest.approx(math.pi)  # clipped
+    # Half way the cloth held on the crease side of the pinch (+x) points down.
+    x, y, z, w = grasp.turn_quaternion(np.array([0.5, 0.0, 0.2]))
+    R = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    assert R @ np.array([1.0, 0.0, 0.0]) == pytest.approx([0.0, 0.0, -1.0], abs=1e-12)
+    assert R @ np.array([0.0, 1.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0], abs=1e-12)
+
+
+def test_a_fold_needs_a_direction() -> None:
+    from baxter.cloth_grasp import FoldGrasp
+
+    with pytest.raises(InputError, match="non-zero"):
+        FoldGrasp(np.zeros(2), np.zeros(2))
+
+
+# -- stability of the mesh and time step --------------------------------------------------------
+
+
+def _yank_and_drop(backend: PyBulletBackend, garment: str) -> None:
+    """Hang the garment from one vertex, yank it 0.3 m up in 0.3 s, let go, let it settle."""
+    backend.reset_garment(garment, np.random.default_rng(0), size_scale=1.1)
+    cloth = backend.cloth
+    assert cloth is not None
+    tip = cloth.positions_world()[0]
+    backend.scene.move_grasp_proxy(tip)
+    cloth.grasp(tip, body_id=backend.scene.grasp_proxy_id, link_index=-1)
+    dt = backend.scene.dt_s
+    for k in range(round(0.6 / dt)):
+        backend.scene.move_grasp_proxy(tip + np.array([0.0, 0.0, 0.3 * min(1.0, k * dt / 0.3)]))
+        backend.scene.step(1)
+        if k % 4 == 0:
+            cloth.check_stable(backend.scene.sim_time_s)
+    cloth.release()
+    backend.settle(max_s=1.0)
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("garment", ["long_sleeve_top", "shorts"])
+def test_the_default_mesh_and_step_survive_a_garment_yanked_up_by_one_vertex(
+    garment: str,
+) -> None:
+    # The two classes with the most (so the lightest) vertices at 1.1 times their size. The
+    # step has a margin of 1.5 to 2: at 1/160 s every class passes this, at 1/120 s every
+    # class diverges (measured at 50 N/m and 3.5 cm; the next test keeps the upper bound).
+    with PyBulletBackend() as backend:
+        _yank_and_drop(backend, garment)
+        assert backend.cloth is not None
+        pos = backend.cloth.positions_world()
+        assert np.ptp(pos[:, 2]) < 0.1  # lying on the table again
+
+
+@pytest.mark.sim
+def test_twice_the_default_step_diverges_and_the_guard_says_so() -> None:
+    options = SimOptions(scene=SceneConfig(physics_dt_s=2 * SceneConfig().physics_dt_s))
+    with (
+        PyBulletBackend(options) as backend,
+        pytest.raises(ClothSimulationError, match=r"diverged.*reduce the time step"),
+    ):
+        _yank_and_drop(backend, "long_sleeve_top")

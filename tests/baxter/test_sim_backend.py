@@ -221,7 +221,7 @@ def test_a_settled_garment_never_falls_asleep() -> None:
         backend.reset_garment("short_sleeve_top", np.random.default_rng(0))
         cloth = backend.cloth
         assert cloth is not None
-        backend.scene.step(360)  # 3 s at rest
+        backend.scene.step(round(3.0 / backend.scene.dt_s))  # 3 s at rest
         before = cloth.positions_world().copy()
         backend.scene.step(8)
         assert not np.array_equal(before, cloth.positions_world())
@@ -259,3 +259,59 @@ def test_a_white_garment_with_a_black_print_gets_a_surface_that_shows_both() -> 
     table = table_colour_for(white, TABLE_COLOURS[0], pattern_rgb=black)
     contrast = min(float(np.linalg.norm(_lab(table) - _lab(c))) for c in (white, black))
     assert contrast >= 40.0
+
+
+# -- fold fidelity per fold family ------------------------------------------------------------
+
+#: (garment class, the folds in order: pick part, place part, lift [m]). The figures are those
+#: of the last fold, made on the garment as the earlier folds left it.
+FOLD_FAMILIES = {
+    "sleeve onto chest": ("short_sleeve_top", (("left_sleeve_end", "chest", 0.10),)),
+    "hem onto neck": ("short_sleeve_top", (("hem", "neck", 0.15),)),
+    "leg onto leg": ("trousers", (("left_leg_end", "right_leg_end", 0.12),)),
+    "legs onto waist": (
+        "trousers",
+        (("left_leg_end", "right_leg_end", 0.12), ("right_leg_end", "waist", 0.15)),
+    ),
+    "skirt hem onto waist": ("skirt", (("hem", "waist", 0.12),)),
+}
+
+
+def _lay_like_the_main_job(backend: PyBulletBackend, garment: str, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    yaw = np.radians(rng.uniform(-15, 15))
+    cx, cy = backend.options.scene.garment_centre_m
+    dx, dy = rng.uniform(-0.03, 0.03, size=2)
+    backend.reset_garment(
+        garment,
+        rng,
+        yaw_rad=float(yaw),
+        centre_m=(cx + dx, cy + dy),
+        size_scale=float(rng.uniform(0.9, 1.1)),
+    )
+
+
+@pytest.fixture(scope="module")
+def default_backend() -> Iterator[PyBulletBackend]:
+    be = PyBulletBackend()
+    yield be
+    be.close()
+
+
+@pytest.mark.parametrize(("family", "seed"), FOLD_MARGINS)
+def test_each_fold_family_folds_like_the_ideal_fold(
+    default_backend: PyBulletBackend, family: str, seed: int
+) -> None:
+    garment, folds = FOLD_FAMILIES[family]
+    _lay_like_the_main_job(default_backend, garment, seed)
+    for pick, place, lift_m in folds:
+        truth = default_backend.ground_truth_parts_world()
+        result = default_backend.execute_fold(FoldRequest(truth[pick], truth[place], lift_m))
+        assert result.completed
+    fidelity = default_backend.last_fidelity
+    assert fidelity is not None and result.fidelity_iou == fidelity.iou
+    assert result.grasped_vertices is not None and result.grasped_vertices >= 3
+    # Issue 18's thresholds for the worst fold of a kind (see FOLD_MARGINS for the margins).
+    assert fidelity.iou >= 0.8
+    assert fidelity.on_top_fraction is not None and fidelity.on_top_fraction >= 0.8
+    assert fidelity.stretch_p95 <= 0.05

@@ -1,0 +1,138 @@
+"""How the simulated gripper holds a garment: which cloth it grips and how that cloth turns.
+
+Why a model of its own: PyBullet grasps cloth by anchoring mesh vertices to a body, and the
+anchored vertices then move rigidly with it. A real pinch holds the cloth along the fingers'
+jaw line and lets it pivot about that line; rigid anchoring of a patch instead carried it
+translated (so the cloth held before the pinch landed that far beyond the place point) and,
+anchored to the gripper link, turned it with the gripper's free yaw (a held hem twisted by
+tens of degrees). So the cloth is anchored to a point body (the *grasp proxy*) that follows
+the finger tips, and that body turns the held cloth over about the jaw line as the fold
+progresses (:class:`FoldGrasp`).
+
+Which cloth (:func:`grasped_vertices`): the jaws close along the line through the pick point
+across the fold direction, i.e. parallel to the fold's crease, and hold the cloth within a jaw
+depth of it, through all the layers they touch. Of all rigid motions of held cloth only that
+of a line parallel to the crease puts it where the ideal fold (a reflection across the
+crease, :mod:`baxter.fold_fidelity`) does; holding the whole line, as far as the cloth runs on
+from the pinch, is how a person folds a hem or a trouser leg with the hand spread along it.
+
+Frames: ``world`` = Baxter's base frame, z up [m].
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from skeleton.errors import InputError
+
+_log = logging.getLogger(__name__)
+
+
+def grasped_vertices(
+    p_world: np.ndarray,
+    triangles: np.ndarray,
+    p_world_tip: np.ndarray,
+    *,
+    pinch_m: float,
+    max_height_m: float = 0.03,
+    jaw_direction_xy: np.ndarray | None = None,
+    jaw_reach_m: float = 0.5,
+    jaw_depth_m: float = 0.02,
+    band_m: float = 0.035,
+) -> np.ndarray:
+    """Indices of the vertices a gripper closed at ``p_world_tip`` holds.
+
+    Only vertices within ``max_height_m`` of the tip's height count: the fingers pinch all
+    the layers they touch, so a folded garment is grasped through its layers. The *pinch* is
+    the cloth within ``pinch_m`` (horizontally) of the tip, else the single nearest vertex if
+    it lies within ``2 * pinch_m``, else nothing (the gripper closed on air).
+
+    Without ``jaw_direction_xy`` the pinch is all that is held. With it (the fold direction,
+    pick -> place) the jaws hold the cloth within ``jaw_depth_m`` of the line through the tip
+    across that direction and within ``jaw_reach_m`` of the tip along it, as far as the cloth
+    runs on continuously from the pinch: the mesh's connected pieces in a band of ``band_m``
+    about the line (wide enough to join the vertices along it) that contain pinched vertices.
+    A gap in the garment (between two legs, between a sleeve and the body) ends the hold.
+
+    Parameters
+    ----------
+    p_world : (N, 3) vertex positions [m]; triangles : (M, 3) vertex indices.
+    """
+    tip = np.asarray(p_world_tip, dtype=float)
+    rel = p_world[:, :2] - tip[:2]
+    layers = np.abs(p_world[:, 2] - tip[2]) <= max_height_m
+    pinch = np.flatnonzero(layers & (np.linalg.norm(rel, axis=1) <= pinch_m))
+    if pinch.size == 0:
+        d = np.linalg.norm(p_world - tip, axis=1)
+        nearest = int(np.argmin(d))
+        if d[nearest] > 2 * pinch_m:
+            _log.warning(
+                "gripper closed %.3f m from the nearest cloth vertex: nothing grasped", d[nearest]
+            )
+            return np.empty(0, dtype=np.int64)
+        pinch = np.array([nearest])
+    if jaw_direction_xy is None:
+        return pinch
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = np.asarray(jaw_direction_xy, dtype=float)[:2]
+    n = n / max(float(np.linalg.norm(n)), 1e-12)
+    across = np.abs(rel @ n)
+    along = np.abs(rel @ np.array([-n[1], n[0]]))
+    band = layers & (across <= band_m) & (along <= jaw_reach_m)
+    tri = np.asarray(triangles)
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    e = e[band[e[:, 0]] & band[e[:, 1]]]
+    count = p_world.shape[0]
+    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(count, count))
+    _, label = connected_components(graph, directed=False)
+    held = np.flatnonzero(band & np.isin(label, label[pinch]) & (across <= jaw_depth_m))
+    return np.union1d(held, pinch[across[pinch] <= jaw_depth_m]) if held.size else pinch
+
+
+@dataclass(frozen=True)
+class FoldGrasp:
+    """The held cloth's turn during one fold from ``pick_xy`` along ``direction_xy``.
+
+    pick_xy : (2,) where the gripper closed [m]; direction_xy : (2,) pick -> place, whose
+        length is the pick-place distance [m].
+    """
+
+    pick_xy: np.ndarray
+    direction_xy: np.ndarray
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.direction_xy, dtype=float).reshape(-1)[:2]
+        if not (np.all(np.isfinite(d)) and float(np.linalg.norm(d)) > 1e-6):
+            raise InputError(f"the fold direction {d} must be finite and non-zero")
+        object.__setattr__(self, "direction_xy", d)
+        object.__setattr__(self, "pick_xy", np.asarray(self.pick_xy, dtype=float)[:2])
+
+    def turn_rad(self, p_world_tip: np.ndarray) -> float:
+        """How far the held cloth has turned over [rad] with the tip at ``p_world_tip``.
+
+        In the ideal fold the flap turns about the crease; seen from above, a point of it
+        that started ``L`` before the crease is ``-L cos(theta)`` from it after a turn
+        ``theta``. So the tip ``x`` past the crease (along pick -> place) gives
+        ``theta = acos(-x / L)``: 0 at the pick, pi/2 above the crease, pi at the place.
+        """
+        length = float(np.linalg.norm(self.direction_xy))
+        n = self.direction_xy / length
+        x = float((np.asarray(p_world_tip, dtype=float)[:2] - self.pick_xy) @ n) - 0.5 * length
+        return math.acos(min(1.0, max(-1.0, -x / (0.5 * length))))
+
+    def turn_quaternion(self, p_world_tip: np.ndarray) -> tuple[float, float, float, float]:
+        """``(x, y, z, w)`` turning the held cloth by :meth:`turn_rad` about the jaw line.
+
+        The axis is ``z x n`` (``n`` = pick -> place): a turn by pi/2 points ``n`` down, so
+        the cloth held on the crease side of the pinch goes down first, as the flap does.
+        """
+        n = self.direction_xy / float(np.linalg.norm(self.direction_xy))
+        half = 0.5 * self.turn_rad(p_world_tip)
+        s = math.sin(half)
+        return (-n[1] * s, n[0] * s, 0.0, math.cos(half))
