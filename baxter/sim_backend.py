@@ -28,15 +28,26 @@ import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
+from baxter.backend import (
+    LAY_CENTRE_JITTER_M,
+    LAY_YAW_JITTER_DEG,
+    Arm,
+    FoldRequest,
+    FoldResult,
+    GarmentLayout,
+    ProgressCallback,
+    Telemetry,
+)
 from baxter.cloth import Cloth, ClothParams, garment_to_world, triangulate_outline
 from baxter.cloth_texture import fabric_texture, parse_pattern, second_colour
 from baxter.sim_scene import SceneConfig, SimScene, park_q
+from baxter.sim_telemetry import SimReporter
 from skeleton.camera import CameraModel
 from skeleton.errors import InputError
 
@@ -70,6 +81,11 @@ TABLE_COLOURS: tuple[tuple[float, float, float, float], ...] = (
     (0.42, 0.44, 0.47, 1.0),
     (0.20, 0.42, 0.30, 1.0),
 )
+
+#: A grasped cloth node farther than this from the gripper when it opens has left the
+#: fingers on the way [m]: twice the default grasp radius, well beyond how far the pinched
+#: nodes trail the tip while the arm moves.
+DROP_DISTANCE_M = 0.10
 
 #: Smallest CIE76 colour difference (Lab) between garment and table before the table changes.
 MIN_TABLE_CONTRAST_LAB = 30.0
@@ -114,7 +130,7 @@ class SimOptions:
     jaw_reach_m / jaw_depth_m : the gripper holds the cloth within ``jaw_depth_m`` of the line
         through the pick point across the fold direction, up to ``jaw_reach_m`` from the pick
         along it, as far as the cloth runs on from the pinch (:mod:`baxter.cloth_grasp`).
-    pinch_radius_m : the cloth within this distance of the pick point is what the gripper
+    grasp_radius_m : the cloth within this distance of the pick point is what the gripper
         pinches first (all its layers); the place height and the fold's ideal use it too.
     check_every_steps : the cloth stability guard runs every this many physics steps.
     park_after_fold : return the arm to its park pose (out of the camera's view) after a fold.
@@ -138,7 +154,7 @@ class SimOptions:
     settle_speed_mps: float = 0.03
     jaw_reach_m: float = 0.5
     jaw_depth_m: float = 0.02
-    pinch_radius_m: float = 0.035
+    grasp_radius_m: float = 0.035
     check_every_steps: int = 4
     park_after_fold: bool = True
     reach_depth_m: float = 0.48
@@ -154,7 +170,7 @@ class SimOptions:
             raise InputError(f"mesh_edge_m must be in [0.01, 0.2] m, got {self.mesh_edge_m}")
         if self.settle_max_s < 0 or self.settle_speed_mps <= 0:
             raise InputError("settle_max_s must be >= 0 and settle_speed_mps > 0")
-        for name in ("jaw_reach_m", "jaw_depth_m", "pinch_radius_m"):
+        for name in ("jaw_reach_m", "jaw_depth_m", "grasp_radius_m"):
             if not getattr(self, name) > 0:
                 raise InputError(f"SimOptions.{name} must be > 0, got {getattr(self, name)}")
         if self.check_every_steps < 1:
@@ -250,6 +266,9 @@ class PyBulletBackend:
         self.last_fidelity: FoldFidelity | None = None
         self._fold_direction_xy: np.ndarray | None = None
         self._fold_grasp: FoldGrasp | None = None
+        #: what the workcell reports (joint states, trajectories, grippers, frames, truth)
+        self.reporter = SimReporter(self.scene)
+        self._grasp_failure = ""
         self._lock = threading.RLock()
 
     # -- ExecutionBackend -----------------------------------------------------------------------
@@ -260,7 +279,14 @@ class PyBulletBackend:
     def capture_image(self) -> np.ndarray:
         """The overhead camera's current RGB image (H, W, 3) uint8."""
         with self._lock:
-            return self.scene.render()
+            image = self.scene.render()
+            self.reporter.captured(image, self.cloth)
+            return image
+
+    @property
+    def telemetry(self) -> Telemetry:
+        """:class:`~baxter.backend.TelemetrySource`: stamped on the simulation's clock."""
+        return self.reporter.telemetry
 
     def close(self) -> None:
         with self._lock:
@@ -293,7 +319,7 @@ class PyBulletBackend:
         with self._lock:
             if self.cloth is not None and self.cloth.is_grasped:
                 self.cloth.release()
-            plan = self._plan(request)
+            plan = self._plan(request, should_stop=stop.is_set)
             self.last_plan = plan
             self.last_fidelity = None
             arm = plan.arm
@@ -301,12 +327,14 @@ class PyBulletBackend:
             p_world_before = None if self.cloth is None else self.cloth.positions_world()
             self._fold_direction_xy = np.subtract(request.p_world_place, request.p_world_pick)[:2]
             self._fold_grasp = None
+            self._grasp_failure = ""
             t_stop = self._play(arm, plan.trajectory, progress=progress, stop=stop)
             if t_stop is not None:
                 braked = self._brake(arm, plan.trajectory, t_stop, progress)
                 if self.cloth is not None:
                     self.cloth.release()
                 self.scene.set_gripper(arm, closed=False)
+                self._report_gripper(arm, close=False)
                 return replace(
                     plan.result(completed=False, duration_s=t_stop + braked),
                     grasped_vertices=self.grasped_vertices,
@@ -325,6 +353,7 @@ class PyBulletBackend:
                 plan.result(completed=True),
                 fidelity_iou=None if self.last_fidelity is None else self.last_fidelity.iou,
                 grasped_vertices=self.grasped_vertices,
+                failure=self._grasp_failure,
             )
 
     def _measure_fold(self, request: FoldRequest, p_world_before: np.ndarray) -> FoldFidelity:
@@ -341,7 +370,7 @@ class PyBulletBackend:
             cloth.positions_world(),
             np.asarray(request.p_world_pick),
             np.asarray(request.p_world_place),
-            reach_m=self.options.pinch_radius_m,
+            reach_m=self.options.grasp_radius_m,
         )
         _log.info(
             "fold fidelity: IoU %.3f, on top %s, residual stretch %.3f (%d vertices grasped)",
@@ -352,7 +381,9 @@ class PyBulletBackend:
         )
         return fidelity
 
-    def _plan(self, request: FoldRequest) -> FoldPlan:
+    def _plan(
+        self, request: FoldRequest, *, should_stop: Callable[[], bool] | None = None
+    ) -> FoldPlan:
         """Plan the fold from the current joints; an arm choice that cannot reach the whole
         path falls back to the other arm (:func:`baxter.arm_fallback.plan_fold_either_arm`)."""
         from baxter.arm_fallback import plan_fold_either_arm
@@ -362,6 +393,7 @@ class PyBulletBackend:
             self.joint_state(),
             model=self.model,
             options=self.plan_options,
+            should_stop=should_stop,
         )
 
     def _placed_on_top(self, request: FoldRequest) -> FoldRequest:
@@ -379,7 +411,7 @@ class PyBulletBackend:
         if self.cloth is None:
             return request
         pos = self.cloth.positions_world()
-        reach = self.options.pinch_radius_m
+        reach = self.options.grasp_radius_m
 
         def top_z(p_world: tuple[float, float, float]) -> float | None:
             near = np.linalg.norm(pos[:, :2] - np.asarray(p_world[:2]), axis=1) <= reach
@@ -463,6 +495,7 @@ class PyBulletBackend:
             for arm in ("left", "right"):
                 self.scene.set_arm_state(arm, park_q(arm))
                 self.scene.set_gripper(arm, closed=False)
+            self.reporter.opened_all()
             second = None if pattern_name == "plain" else second_colour(np.asarray(rgba[:3]))
             table = table_colour_for(
                 rgba,
@@ -492,6 +525,37 @@ class PyBulletBackend:
             self.shape = shape
             self.settle()
         return shape
+
+    def lay_garment(self, garment: GarmentLayout) -> dict[str, tuple[float, float]]:
+        """:class:`~baxter.backend.GarmentStage`: lay ``garment`` (:meth:`reset_garment`) and
+        return where its parts are in the camera image [px].
+
+        The pose comes from ``garment.seed``: the turn (unless ``rotation_deg`` is given)
+        within +-:data:`~baxter.backend.LAY_YAW_JITTER_DEG`, then the centre within
+        +-:data:`~baxter.backend.LAY_CENTRE_JITTER_M` of the scene's garment centre; the same
+        generator then draws the shape.
+        """
+        rng = np.random.default_rng(garment.seed)
+        jitter = LAY_YAW_JITTER_DEG
+        yaw_deg = garment.rotation_deg
+        if yaw_deg is None:
+            yaw_deg = rng.uniform(-jitter, jitter)
+        cx, cy = self.options.scene.garment_centre_m
+        dx, dy = rng.uniform(-LAY_CENTRE_JITTER_M, LAY_CENTRE_JITTER_M, size=2)
+        rgba = None
+        if garment.colour_rgb is not None:
+            r, g, b = (c / 255.0 for c in garment.colour_rgb)
+            rgba = (r, g, b, 1.0)
+        self.reset_garment(
+            garment.garment_class.value,
+            rng,
+            yaw_rad=math.radians(float(yaw_deg)),
+            centre_m=(float(cx + dx), float(cy + dy)),
+            size_scale=garment.size_scale,
+            rgba=rgba,
+            pattern=garment.pattern or "plain",
+        )
+        return self.ground_truth_parts_px()
 
     def settle(self, *, max_s: float | None = None) -> float:
         """Step until the cloth is at rest (see :class:`SimOptions`); returns the simulated time."""
@@ -555,6 +619,7 @@ class PyBulletBackend:
         pace = self.options.max_realtime_factor
         wall_start = time.monotonic()
         last_phase = ""
+        self.reporter.trajectory(arm, traj)
         for k in range(1, n_steps + 1):
             t = min(k * dt, duration)
             if pace is not None:
@@ -570,8 +635,10 @@ class PyBulletBackend:
                 self.scene.move_grasp_proxy(tip, self._fold_grasp.turn_quaternion(tip))
             while next_event < len(events) and events[next_event].time_s <= t + 1e-9:
                 self._gripper(arm, close=events[next_event].command == "close")
+                self._report_gripper(arm, close=events[next_event].command == "close")
                 next_event += 1
             self._step(1)
+            self.reporter.stepped(arm, v)
             if self.cloth is not None and k % check == 0:
                 self.cloth.check_stable(self.scene.sim_time_s)
             phase = traj.phase_at(t)
@@ -596,35 +663,62 @@ class PyBulletBackend:
         return brake.duration_s
 
     def _gripper(self, arm: Arm, *, close: bool) -> None:
-        """Close (grasp the cloth at the finger tips) or open (let it go) ``arm``'s gripper.
+        """Close (grasp the cloth at the finger tips) or open (let it go) ``arm``'s gripper;
+        notes in ``_grasp_failure`` a grasp of nothing, or a cloth no longer at the gripper
+        when it opens (what the fold's :class:`~baxter.backend.FoldResult` reports).
 
         The held cloth is anchored to the scene's grasp proxy, not to the gripper link, and
         turned over about the jaw line while it is carried (:mod:`baxter.cloth_grasp`).
         """
-        from baxter.cloth_grasp import FoldGrasp
-
         self.scene.set_gripper(arm, closed=close)
         if self.cloth is None:
             return
-        if not close:
-            self.cloth.release()
-            self._fold_grasp = None
-            return
         tip = self.scene.gripper_position(arm)
+        if close:
+            self._close_on_cloth(tip)
+            return
+        held = self.cloth.anchored_vertices
+        if held.size and not self._grasp_failure:
+            gap = float(np.min(np.linalg.norm(self.cloth.positions_world()[held] - tip, axis=1)))
+            if gap > DROP_DISTANCE_M:
+                self._grasp_failure = (
+                    f"dropped the cloth: the grasped cloth was {gap:.3f} m from the gripper "
+                    "when it opened"
+                )
+        self.cloth.release()
+        self._fold_grasp = None
+
+    def _close_on_cloth(self, tip: np.ndarray) -> None:
+        """Anchor the cloth the closing fingers at ``tip`` hold to the grasp proxy."""
+        from baxter.cloth_grasp import FoldGrasp
+
+        cloth = self.cloth
+        if cloth is None:  # pragma: no cover - checked by the caller
+            return
         self.scene.move_grasp_proxy(tip)
         direction = self._fold_direction_xy
         if direction is not None and float(np.linalg.norm(direction)) > 1e-6:
             self._fold_grasp = FoldGrasp(tip[:2], direction)
-        self.grasped_vertices = self.cloth.grasp(
+        self.grasped_vertices = cloth.grasp(
             tip,
             body_id=self.scene.grasp_proxy_id,
             link_index=-1,
-            radius_m=self.options.pinch_radius_m,
+            radius_m=self.options.grasp_radius_m,
             jaw_direction_xy=direction,
             jaw_reach_m=self.options.jaw_reach_m,
             jaw_depth_m=self.options.jaw_depth_m,
         )
         _log.info("grasped %d cloth vertices at %s", self.grasped_vertices, np.round(tip, 3))
+        if self.grasped_vertices == 0:
+            nearest = float(np.min(np.linalg.norm(cloth.positions_world() - tip, axis=1)))
+            self._grasp_failure = (
+                f"nothing grasped: the gripper closed {nearest:.3f} m from the nearest cloth vertex"
+            )
+
+    def _report_gripper(self, arm: Arm, *, close: bool) -> None:
+        grasped = self.grasped_vertices if close and self.cloth is not None else None
+        tip = self.scene.gripper_position(arm)
+        self.reporter.gripper(arm, closed=close, grasped_vertices=grasped, p_world_tip=tip)
 
     def __enter__(self) -> PyBulletBackend:
         return self

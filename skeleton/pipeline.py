@@ -14,8 +14,10 @@ with the number of pixels peeled (see :mod:`skeleton.thinning`):
 3. pixel graph, spur pruning relative to the garment's size, contraction of junctions that are
    a few pixels apart (:mod:`skeleton.pixel_graph`);
 4. branch ends extended to the outline (:mod:`skeleton.extension`);
-5. garment frame, class (given or inferred) and the semantic parts, adding end nodes at neck,
-   hem and waist where the skeleton has none, then canonical ordering (:mod:`skeleton.canonical`);
+5. garment frame (:mod:`skeleton.garment_frame`, turned by :mod:`skeleton.frame_orientation`),
+   class (given or inferred: :mod:`skeleton.class_inference`) and the semantic parts, adding end
+   nodes at neck, hem and waist where the skeleton has none, then canonical ordering
+   (:mod:`skeleton.canonical`);
 6. coordinates mapped back to full resolution [px] (x right, y down).
 
 Every stage after the first works on the small working mask only. ``benchmarks/skeleton.py``
@@ -34,32 +36,29 @@ import math
 import os
 import time
 from collections.abc import Callable, Hashable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
 import networkx as nx
 import numpy as np
 
-from skeleton.canonical import (
-    Frame2D,
-    assign_parts,
-    boundary_points,
-    canonical_order,
-    estimate_frame,
+from skeleton.canonical import assign_parts, canonical_order
+from skeleton.class_inference import (
     infer_coarse_class,
-    mask_points,
-    orient_frame,
+    infer_garment_class,
     sleeve_protrusion_of_parts,
     sleeve_reach_of_parts,
     top_class,
 )
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
-from skeleton.garment_classes import PARTS, GarmentClass
+from skeleton.frame_orientation import orient_frame
+from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass
+from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
-from skeleton.mask_ops import cc_stats8, fill_holes, settle_coverage
+from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
 from skeleton.pixel_graph import (
     add_along_nodes,
     contract_short_edges,
@@ -172,25 +171,6 @@ def load_image(path: str | os.PathLike[str]) -> np.ndarray:
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
-def _cc_stats8(u8: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-    """``cv2.connectedComponentsWithStats(u8, connectivity=8)`` with the BBDT (Grana)
-    labelling: the same labels, stats and centroids (compared on generated garments and the
-    photos), about half the time of the default algorithm on our working-size masks."""
-    n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
-        u8, 8, cv2.CV_32S, cv2.CCL_BBDT
-    )
-    return int(n), labels, stats, centroids
-
-
-def _largest_blob(mask: np.ndarray) -> np.ndarray:
-    m = mask.astype(np.uint8)
-    n, labels, stats, _ = _cc_stats8(m)
-    if n <= 2:
-        return mask.astype(bool)
-    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return np.asarray(labels == best)
-
-
 @dataclass(frozen=True)
 class WorkingMask:
     """The garment at the working resolution (longest side of its box ``max_side_px``).
@@ -253,10 +233,10 @@ def _reduce(
     best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     box = max(int(stats[best, cv2.CC_STAT_WIDTH]), int(stats[best, cv2.CC_STAT_HEIGHT]))
     if box < 0.8 * max(low.shape):
-        blob = _largest_blob(src)
+        blob = largest_component(src)
         coverage, scale, offset = reduce(blob)
         low = (coverage >= 128).astype(np.uint8)
-        return coverage, _largest_blob(low), scale, offset, int(np.count_nonzero(blob))
+        return coverage, largest_component(low), scale, offset, int(np.count_nonzero(blob))
     return coverage, labels == best, scale, offset, None
 
 
@@ -294,7 +274,9 @@ def _working_mask(
             area = full_px
         else:
             area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
-    mask_low = _fill_holes(kept)
+    # A hole makes a ring in the skeleton: the background not connected to the outside
+    # becomes garment.
+    mask_low = fill_holes(kept).view(np.bool_)
     n_low = int(np.count_nonzero(mask_low))
     if n_low < MIN_MASK_PX_LOWRES:
         raise SegmentationError(
@@ -314,12 +296,6 @@ def _working_mask(
         offset_xy=offset,
         area_px=int(area),
     )
-
-
-def _fill_holes(mask: np.ndarray) -> np.ndarray:
-    """Fill holes (a hole makes a ring in the skeleton): the background not connected to the
-    outside becomes garment (:func:`skeleton.mask_ops.fill_holes`)."""
-    return fill_holes(mask).view(np.bool_)
 
 
 def _outline(
@@ -369,7 +345,7 @@ def _skeleton_graph(
             )
         )
     # All edge paths mapped, measured and converted to tuples at once (one numpy call each
-    # instead of several per edge: the paths are short and the calls' overhead dominated).
+    # instead of several per edge: the paths are short, so the calls' overhead dominates).
     ends = []
     oriented = []
     for a, b, _k, d in edge_list(g):
@@ -407,14 +383,31 @@ def _skeleton_graph(
     return result
 
 
-def build_graph(mask_low: np.ndarray, options: SkeletonOptions) -> tuple[nx.MultiGraph, Frame2D]:
-    """Stages 2-4 on a working-resolution mask: the pruned, extended skeleton graph."""
+def _no_lap(_stage: str) -> None:
+    """A :data:`Lap` that times nothing."""
+
+
+#: ``lap(stage)``: called at the end of each piece of work with the name of the stage (of
+#: :data:`STAGES`) that the work since the previous call belongs to.
+Lap = Callable[[str], None]
+
+
+def build_graph(
+    mask_low: np.ndarray, options: SkeletonOptions, *, lap: Lap = _no_lap
+) -> tuple[nx.MultiGraph, Frame2D]:
+    """Stages 2-4 on a working-resolution mask: the pruned, extended skeleton graph and the
+    class-agnostic garment frame (the ``thin``, ``graph``, ``frame`` and ``extend`` stages
+    of :func:`extract_skeleton_timed`, which reports them through ``lap``)."""
     skel = thin_lee(mask_low)
+    lap("thin")
     g = skeleton_to_graph(skel)
     keep_largest_component(g)
+    lap("graph")
     frame = estimate_frame(mask_low)
+    lap("frame")
     prune_spurs(g, min_branch_px=options.min_branch_frac * frame.size)
     contract_short_edges(g, max_edge_px=options.merge_junction_frac * frame.size)
+    lap("graph")
     if options.extend_ends:
         extend_ends_to_outline(
             g,
@@ -422,6 +415,7 @@ def build_graph(mask_low: np.ndarray, options: SkeletonOptions) -> tuple[nx.Mult
             direction_px=options.direction_frac * frame.size,
             retract_px=options.retract_frac * frame.size,
         )
+    lap("extend")
     return g, frame
 
 
@@ -441,7 +435,7 @@ def extract_skeleton(
     mask : (H, W) array, optional
         The caller's garment mask (non-zero = garment); segmentation is skipped.
     garment_class : GarmentClass, optional
-        When omitted the class is inferred (rule in :mod:`skeleton.canonical`).
+        When omitted the class is inferred (rule in :mod:`skeleton.class_inference`).
     options : SkeletonOptions, optional
 
     Returns
@@ -489,48 +483,62 @@ def extract_skeleton_timed(
     times: dict[str, float] = {}
     t0 = clock()
 
-    def lap(name: str) -> None:
+    def lap(stage: str) -> None:
         nonlocal t0
         t1 = clock()
-        times[name] = (t1 - t0) * 1000.0
+        times[stage] = times.get(stage, 0.0) + (t1 - t0) * 1000.0
         t0 = t1
 
     opts = options or SkeletonOptions()
     img = np.asarray(image_rgb)
-    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] < 8 or img.shape[1] < 8:
-        raise InputError(f"expected an (H, W, 3) RGB image of at least 8x8 px, got {img.shape}")
+    from skeleton.segmentation import MIN_IMAGE_SIDE_PX as side
+
+    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] < side or img.shape[1] < side:
+        raise InputError(
+            f"expected an (H, W, 3) RGB image of at least {side}x{side} px, got {img.shape}"
+        )
     h, w = img.shape[:2]
     wm = _working_mask(img, mask, opts)
-    mask_low, strict = wm.mask, wm.strict
     lap("mask")
-    skel = thin_lee(mask_low)
-    lap("thin")
-    g = skeleton_to_graph(skel)
-    keep_largest_component(g)
-    lap("graph")
-    frame = estimate_frame(mask_low)
-    lap("frame")
-    prune_spurs(g, min_branch_px=opts.min_branch_frac * frame.size)
-    contract_short_edges(g, max_edge_px=opts.merge_junction_frac * frame.size)
-    times["graph"] += (clock() - t0) * 1000.0
-    t0 = clock()
-    if opts.extend_ends:
-        extend_ends_to_outline(
-            g,
-            mask_low,
-            direction_px=opts.direction_frac * frame.size,
-            retract_px=opts.retract_frac * frame.size,
-        )
-    lap("extend")
+    g, frame = build_graph(wm.mask, opts, lap=lap)
+    cls, frame, parts, shape_cls = _class_and_parts(
+        g, wm, frame, img, garment_class=garment_class, photo_probe=mask is None
+    )
+    if opts.along_spacing_frac is not None:
+        add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
+    order = canonical_order(g, parts, frame, cls)
+    lap("parts")
+    result = replace(
+        _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts), shape_class=shape_cls
+    )
+    lap("output")
+    return result, times
 
+
+def _class_and_parts(
+    g: nx.MultiGraph,
+    wm: WorkingMask,
+    frame: Frame2D,
+    img: np.ndarray,
+    *,
+    garment_class: GarmentClass | None,
+    photo_probe: bool,
+) -> tuple[GarmentClass, Frame2D, dict[str, Hashable], GarmentClass]:
+    """Stage 5 up to the canonical order: the class (given, or inferred), the frame turned
+    by the class cue, the parts assigned (edits ``g``), and the class the shape suggests
+    (the inferred one, also when a class is given: a plan checks it).
+
+    Legs and skirts are told from the shape; a top's sleeve length from its assigned parts,
+    so the parts of a top are assigned once (as a top), then the class is settled.
+    ``photo_probe``: the crotch of legged garments may be read from the photo (the pipeline
+    segmented it, so the masks may have lost the leg gap's narrow top)."""
+    mask_low, strict = wm.mask, wm.strict
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
-    # Class: legs and skirts from the shape; a top's sleeve length from its assigned parts,
-    # so the parts of a top are assigned once (as a top), then the class is settled.
-    cls = garment_class
-    if cls is None:
-        cls = infer_coarse_class(
-            mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
-        )
+    coarse = infer_coarse_class(
+        mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
+    )
+    cls = coarse if garment_class is None else garment_class
+    free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
     frame = orient_frame(
         g,
@@ -544,7 +552,7 @@ def extract_skeleton_timed(
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
     probe = None
-    if mask is None and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
+    if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
     parts = assign_parts(
         g,
@@ -561,14 +569,20 @@ def extract_skeleton_timed(
             sleeve_reach_of_parts(g, parts, frame),
             protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
         )
-    if opts.along_spacing_frac is not None:
-        add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
-    order = canonical_order(g, parts, frame, cls)
-    lap("parts")
-
-    result = _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts)
-    lap("output")
-    return result, times
+    if garment_class is None:
+        return cls, frame, parts, cls
+    if coarse is not None:
+        return cls, frame, parts, coarse
+    if work_cls in TOP_CLASSES:
+        shape_cls = top_class(
+            sleeve_reach_of_parts(g, parts, frame),
+            protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
+        )
+    else:
+        # A top's shape under another class: its sleeves need a top's part assignment
+        # (on a copy; only a garment that is no top pays for it).
+        shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
+    return cls, frame, parts, shape_cls
 
 
 __all__ = [

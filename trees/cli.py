@@ -18,20 +18,19 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from trees.exit_codes import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED
+
 _COMMAND_MODULES = (
     "skeleton.cli",
     "baxter.cli",
     "trees.plan_cli",
     "trees.run_cli",
+    "trees.dataset_cli",
     "vr_bridge.cli",
 )
 
 #: Commands that extract skeletons (and so need the compiled kernels).
 _SKELETON_COMMANDS = frozenset({"skeleton", "sim", "run", "experiment", "propose", "plan"})
-
-EXIT_OK = 0
-EXIT_FAILURE = 1
-EXIT_BAD_INPUT = 2
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,6 +62,16 @@ def _kernels_cached() -> bool:
     return any(next(r.rglob("*.nbi"), None) is not None for r in roots if r.is_dir())
 
 
+def _kernel_cache_dir() -> str:
+    """Where numba caches the kernels: NUMBA_CACHE_DIR when set (skeleton sets it to a
+    per-user directory when the package folder is read-only), else next to the sources."""
+    import skeleton
+
+    return os.environ.get("NUMBA_CACHE_DIR") or str(
+        Path(skeleton.__file__).resolve().parent / "__pycache__"
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -74,7 +83,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # a hang and trips the deadlines of whatever waits for the skeleton.
         print(
             "foldtree: first run of this checkout: compiling the skeleton's kernels once "
-            "(under a minute; cached in skeleton/__pycache__)",
+            f"(under a minute; cached in {_kernel_cache_dir()})",
             file=sys.stderr,
         )
         from skeleton.warmup import compile_kernels
@@ -92,7 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print(f"foldtree {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (``foldtree skeleton *.png --json | head``): not an error of
         # ours. Point stdout at devnull so the interpreter's final flush does not raise again.

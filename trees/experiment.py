@@ -18,8 +18,12 @@ from typing import TextIO
 
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
+from trees.episodes.options import RecordingOptions
+from trees.garment_items import ItemSpec
 from trees.report import ItemRow, render_markdown, write_report
-from trees.run import ItemSpec, RunOptions, create_backend, run_main_job
+from trees.run import run_main_job
+from trees.run_options import RunOptions
+from trees.workcell import create_workcell
 
 PLANS_DIR = Path(__file__).resolve().parents[1] / "plans"
 
@@ -97,6 +101,7 @@ def run_table1(
     plans_dir: Path = PLANS_DIR,
     configurations: Sequence[Configuration] = TABLE1,
     err: TextIO | None = None,
+    recording: RecordingOptions | None = None,
 ) -> Table1Result:
     """Run every configuration (one shared backend); the Markdown table is also written to
     ``out_dir/report.md`` and ``report.csv`` (also when a STOP or failure ended it early)."""
@@ -111,7 +116,7 @@ def run_table1(
         plans[cfg.name] = load_plan(path)
     started = time.monotonic()
     rows: list[ItemRow] = []
-    backend, stage = create_backend(backend_name, seed=seed)
+    workcell = create_workcell(backend_name)
     next_index = 0
     status, message = "completed", ""
     total = sum(len(c.items) * repeats for c in configurations)
@@ -134,10 +139,11 @@ def run_table1(
                     backend=backend_name,
                     title=cfg.name,
                     first_index=next_index,
+                    recording=recording or RecordingOptions(),
                 ),
                 err=stream,
-                backend=backend,
-                stage=stage,
+                backend=workcell.backend,
+                stage=workcell.stage,
             )
             next_index += len(cfg.items) * repeats
             rows += summary.rows
@@ -146,7 +152,7 @@ def run_table1(
                 stream.write(f"{cfg.name}: {summary.status}: {summary.message}\n")
                 break
     finally:
-        backend.close()
+        workcell.close()
     wall = time.monotonic() - started
     title = (
         f"Table I in simulation ({backend_name}, operator {operator}, {repeats} repetitions, "

@@ -11,11 +11,27 @@ import argparse
 import json
 import re
 import sys
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from plans.proposal import Proposal
+    from skeleton.graph import SkeletonGraph
 
 _ACTION_RE = re.compile(r"^\s*(\d+)\s*:\s*(\d+)\s*(?::\s*([^:\s]+)\s*)?$")
 
-DEFAULT_HEIGHT_M = 0.10  # mirrors plans.plan.DEFAULT_LIFT_HEIGHT_M (kept stdlib-only here)
+
+class _DefaultLiftHeight:
+    """``plans.plan.DEFAULT_LIFT_HEIGHT_M`` for the help text, imported only when the help is
+    shown (this module imports only the standard library, so ``foldtree --help`` stays
+    instant)."""
+
+    def __str__(self) -> str:
+        from plans.plan import DEFAULT_LIFT_HEIGHT_M
+
+        return f"{DEFAULT_LIFT_HEIGHT_M:.2f}"
 
 
 def register(subparsers: Any) -> None:
@@ -38,17 +54,24 @@ def register(subparsers: Any) -> None:
         "--class", dest="garment_class", required=True, metavar="CLASS", help="garment class"
     )
     new.add_argument("--image", required=True, metavar="REF_IMAGE", help="reference image")
-    new.add_argument(
+    action = new.add_argument(
         "--action",
         action="append",
         required=True,
         metavar="PICK:PLACE[:HEIGHT_M]",
-        help=f"one fold: pick and place node ids, lift height [m] (default {DEFAULT_HEIGHT_M})",
+        help="one fold: pick and place node ids, lift height [m] (default %(lift_default)s)",
     )
+    action.lift_default = _DefaultLiftHeight()
     new.add_argument(
         "--out", required=True, metavar="PLAN.json", help="plan file to write (atomically)"
     )
     new.add_argument("--name", default=None, help="plan name (default: the output file's stem)")
+    new.add_argument(
+        "--force-class",
+        action="store_true",
+        help="record the plan for --class even when the reference image looks like another "
+        "class (the skeleton's class inference)",
+    )
     new.set_defaults(handler=_handle_plan_new)
 
     propose = subparsers.add_parser(
@@ -64,11 +87,22 @@ def register(subparsers: Any) -> None:
     )
     propose.add_argument("images", nargs="+", metavar="IMAGE", help="garment images")
     propose.add_argument("--json", action="store_true", help="JSON Lines output")
+    propose.add_argument(
+        "--overlay",
+        metavar="DIR",
+        default=None,
+        help=(
+            "write DIR/<image stem>.proposal.png per image: the skeleton and the proposed "
+            "pick -> place arrows (step, lift height, confidence; orange = check it)"
+        ),
+    )
     propose.set_defaults(handler=_handle_propose)
 
 
 def parse_action_spec(spec: str) -> tuple[int, int, float]:
-    """Parse ``PICK:PLACE[:HEIGHT_M]``; raises :class:`InputError` naming the bad value."""
+    """Parse ``PICK:PLACE[:HEIGHT_M]`` (default height ``plans.plan.DEFAULT_LIFT_HEIGHT_M``);
+    raises :class:`InputError` naming the bad value."""
+    from plans.plan import DEFAULT_LIFT_HEIGHT_M
     from skeleton.errors import InputError
 
     m = _ACTION_RE.match(spec)
@@ -77,7 +111,7 @@ def parse_action_spec(spec: str) -> tuple[int, int, float]:
             f"--action {spec!r} is not PICK:PLACE[:HEIGHT_M] (node ids as printed by "
             "`foldtree skeleton IMAGE --json`, e.g. 1:3 or 1:3:0.12)"
         )
-    height = DEFAULT_HEIGHT_M
+    height = DEFAULT_LIFT_HEIGHT_M
     if m.group(3) is not None:
         try:
             height = float(m.group(3))
@@ -88,10 +122,29 @@ def parse_action_spec(spec: str) -> tuple[int, int, float]:
     return int(m.group(1)), int(m.group(2)), height
 
 
-def _handle_plan_new(args: argparse.Namespace) -> int:
-    from pathlib import Path
+def _check_class(path: str, image: Any, garment_class: Any) -> None:
+    """Refuse a reference image whose garment the skeleton's class inference takes for another
+    class: a plan for trousers recorded on a shirt replicates nothing sensible. An image whose
+    class cannot be inferred is not refused (the extraction with the class given worked)."""
+    from plans.plan import PlanError
+    from skeleton.errors import FoldtreeError
+    from skeleton.pipeline import extract_skeleton
 
+    try:
+        inferred = extract_skeleton(image).garment_class
+    except FoldtreeError:
+        return
+    if inferred is not None and inferred != garment_class:
+        raise PlanError(
+            f"{path}: the garment looks like a {inferred.value}, not a {garment_class.value} "
+            f"(the skeleton's class inference); give --class {inferred.value}, or "
+            "--force-class to record the plan as given"
+        )
+
+
+def _handle_plan_new(args: argparse.Namespace) -> int:
     from plans.plan import FoldAction, FoldingPlan, PlanError, save_plan
+    from skeleton.errors import FoldtreeError
     from skeleton.garment_classes import parse_garment_class
     from skeleton.pipeline import extract_skeleton, load_image
 
@@ -104,7 +157,12 @@ def _handle_plan_new(args: argparse.Namespace) -> int:
         except PlanError as exc:
             raise PlanError(f"--action {args.action[k]!r}: {exc}") from None
     image = load_image(args.image)
-    skeleton = extract_skeleton(image, garment_class=garment_class)
+    try:
+        skeleton = extract_skeleton(image, garment_class=garment_class)
+    except FoldtreeError as exc:
+        raise type(exc)(f"{args.image}: {exc}") from None
+    if not args.force_class:
+        _check_class(args.image, image, garment_class)
     n = len(skeleton.nodes)
     for spec, (pick, place, _) in zip(args.action, specs, strict=True):
         for what, node_id in (("pick", pick), ("place", place)):
@@ -124,7 +182,7 @@ def _handle_plan_new(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise PlanError(f"--out {args.out!r}: the directory {str(out.parent)!r} does not exist")
     if out.is_dir():
-        # regression: a directory given as --out ended in a traceback from os.replace
+        # os.replace onto a directory would raise; say what to give instead
         raise PlanError(f"--out {args.out!r} is a directory; give a file name such as PLAN.json")
     try:
         save_plan(plan, out)
@@ -146,6 +204,8 @@ def _handle_propose(args: argparse.Namespace) -> int:
     from skeleton.pipeline import extract_skeleton, load_image
 
     plan = load_plan(args.plan)
+    if args.overlay is not None and not Path(args.overlay).is_dir():
+        raise InputError(f"--overlay {args.overlay!r}: not an existing directory (create it first)")
     code = 0
     for path in args.images:
         try:
@@ -156,7 +216,10 @@ def _handle_propose(args: argparse.Namespace) -> int:
             continue
         try:
             skeleton = extract_skeleton(image, garment_class=plan.garment_class)
-            doc: dict[str, Any] = {"path": path, **propose(plan, skeleton).to_json_dict()}
+            proposal = propose(plan, skeleton)
+            doc: dict[str, Any] = {"path": path, **proposal.to_json_dict()}
+            if args.overlay is not None:
+                _write_proposal_overlay(Path(args.overlay), path, image, skeleton, proposal)
         except InputError as exc:
             _report_bad_image(path, exc)
             code = 2
@@ -165,9 +228,43 @@ def _handle_propose(args: argparse.Namespace) -> int:
             # No usable skeleton (e.g. no garment found) is a representation failure, which is
             # a result for this image, not bad input.
             doc = {"path": path, "representation": "mismatch", "actions": [], "reason": str(exc)}
+            if args.overlay is not None:
+                _write_proposal_overlay(Path(args.overlay), path, image, None, None, str(exc))
         sys.stdout.write((json.dumps(doc) if args.json else _describe(doc)) + "\n")
         sys.stdout.flush()
     return code
+
+
+def _write_proposal_overlay(
+    out_dir: Path,
+    path: str,
+    image: np.ndarray,
+    skeleton: SkeletonGraph | None,
+    proposal: Proposal | None,
+    reason: str = "",
+) -> None:
+    """``out_dir/<stem>.proposal.png``: the skeleton, and per action an arrow from pick to
+    place labelled with its step (1-based, as an operator counts), lift height and
+    confidence; actions below :data:`plans.proposal.REVIEW_BELOW_CONFIDENCE` in orange. A
+    mismatch shows the skeleton (if any) and the reason."""
+    from plans.proposal import REVIEW_BELOW_CONFIDENCE
+    from skeleton.overlay import Arrow, draw_arrows, draw_overlay, write_png
+
+    arrows = [
+        Arrow(
+            a.pick_xy,
+            a.place_xy,
+            f"{a.step + 1}: lift {a.lift_height_m:.2f} m, conf {a.confidence:.2f}",
+            flagged=a.confidence < REVIEW_BELOW_CONFIDENCE,
+        )
+        for a in (proposal.actions if proposal is not None else ())
+    ]
+    if proposal is not None and proposal.representation == "matched":
+        title = f"matched, confidence {proposal.confidence:.2f}"
+    else:
+        title = f"mismatch: {proposal.reason if proposal is not None else reason}"[:90]
+    base = image if skeleton is None else draw_overlay(image, skeleton)
+    write_png(out_dir / f"{Path(path).stem}.proposal.png", draw_arrows(base, arrows, title=title))
 
 
 def _report_bad_image(path: str, exc: Exception) -> None:

@@ -4,37 +4,50 @@ Why: a recorded run (``foldtree run --record``, or any channel wrapped in
 :class:`trees.decision_recorder.RecordingChannel`) is a reproducible experiment; replaying it
 drives the tree through exactly the same branches without a human.
 
-File format: JSON Lines, one ``Decision.to_json_dict()`` per line (blank lines allowed). On each
+File format: JSON Lines, one ``Decision.to_json_dict()`` per line (blank lines allowed), after
+an optional first line ``{"run_settings": {...}}`` naming the run the decisions came from
+(:data:`RUN_SETTINGS_KEY`; ``foldtree run`` checks it before replaying). On each
 new prompt the replay submits the next decisions up to and including the first one that answers
 that prompt (e.g. MOVE_NODE, MOVE_NODE, ACCEPT_REPRESENTATION), so decisions reach the tree in
-the order they were recorded. Sequence numbers are re-stamped, so a file stitched from several
+the order they were recorded; a prompt again (its next ``attempt``) gets the decisions that
+followed in the recording. Sequence numbers are re-stamped, so a file stitched from several
 sessions replays fine.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
 from plans.dialogue import Decision, DecisionKind, OperatorUpdate, PromptUpdate, WaitingFor
+from plans.json_text import parse_json
 from plans.operators.base import OperatorModel
 from skeleton.errors import InputError, SchemaError
 
 _log = logging.getLogger(__name__)
 
+#: The key of a decision file's first line that records the settings of its run.
+RUN_SETTINGS_KEY = "run_settings"
+
 #: The decisions that end each prompt (STOP ends any).
 ANSWERS: dict[WaitingFor, frozenset[DecisionKind]] = {
     WaitingFor.REPRESENTATION: frozenset(
-        {DecisionKind.ACCEPT_REPRESENTATION, DecisionKind.REJECT_REPRESENTATION}
+        {
+            DecisionKind.ACCEPT_REPRESENTATION,
+            DecisionKind.REJECT_REPRESENTATION,
+            DecisionKind.PROPOSE_ACTION,  # accepts the representation (and asks for a proposal)
+        }
     ),
     WaitingFor.PROPOSE_REQUEST: frozenset({DecisionKind.PROPOSE_ACTION}),
     WaitingFor.PROPOSAL_DECISION: frozenset(
         {DecisionKind.SEND_ACTION_TO_ROBOT, DecisionKind.RESET_ACTION}
     ),
-    WaitingFor.OPERATOR_ACTION: frozenset({DecisionKind.SEND_ACTION_TO_ROBOT}),
+    # a reset while defining makes the tree prompt again: the decisions after it answer that
+    WaitingFor.OPERATOR_ACTION: frozenset(
+        {DecisionKind.SEND_ACTION_TO_ROBOT, DecisionKind.RESET_ACTION}
+    ),
     WaitingFor.NEW_PLAN: frozenset({DecisionKind.SAVE_PLAN}),
 }
 
@@ -50,12 +63,11 @@ def read_decisions(path: str | Path) -> list[Decision]:
     for lineno, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
-        try:
-            doc = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise SchemaError(f"{p}:{lineno}: not valid JSON ({exc.msg}): {line[:80]!r}") from None
+        doc = parse_json(line, source=f"{p}:{lineno}")
         if not isinstance(doc, dict):
             raise SchemaError(f"{p}:{lineno}: expected a JSON object per line, got {line[:80]!r}")
+        if lineno == 1 and RUN_SETTINGS_KEY in doc:
+            continue
         try:
             decisions.append(Decision.from_json_dict(doc))
         except InputError as exc:
@@ -73,7 +85,7 @@ class ReplayOperator(OperatorModel):
         self._decisions = list(decisions)
         self._cursor = 0
         self._source = source or "<memory>"
-        self._answered: set[tuple[int, int, WaitingFor]] = set()
+        self._answered: set[tuple[int, int, WaitingFor, int]] = set()
 
     @staticmethod
     def from_file(path: str | Path) -> ReplayOperator:
@@ -86,7 +98,7 @@ class ReplayOperator(OperatorModel):
     def on_update(self, update: OperatorUpdate) -> None:
         if not isinstance(update, PromptUpdate) or update.waiting_for is WaitingFor.NOTHING:
             return
-        key = (update.garment_index, update.step, update.waiting_for)
+        key = (update.garment_index, update.step, update.waiting_for, update.attempt)
         if key in self._answered:
             return
         self._answered.add(key)

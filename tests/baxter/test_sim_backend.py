@@ -277,6 +277,10 @@ FOLD_FAMILIES = {
 }
 
 
+#: one seed per family (the benchmark, ``benchmarks/fold_fidelity.py``, covers ten)
+FOLD_MARGINS = [(family, 0) for family in FOLD_FAMILIES]
+
+
 def _lay_like_the_main_job(backend: PyBulletBackend, garment: str, seed: int) -> None:
     rng = np.random.default_rng(seed)
     yaw = np.radians(rng.uniform(-15, 15))

@@ -131,6 +131,43 @@ def test_propose_prints_one_json_line_per_image_on_the_right_parts(
             assert action_is_correct(plan, proposed, garment.parts_xy, size_px)
 
 
+def test_propose_overlay_draws_each_garments_pick_to_place_arrows(
+    shirt_plan: Path, shirt_images: Images, tmp_path: Path
+) -> None:
+    from skeleton.overlay import Arrow, draw_arrows
+
+    paths = shirt_images.new
+    r = _run("propose", "--plan", str(shirt_plan), *paths, "--json", "--overlay", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    for line, path in zip(r.stdout.splitlines(), paths, strict=True):
+        doc = json.loads(line)
+        drawn = cv2.imread(str(tmp_path / f"{Path(path).stem}.proposal.png"))
+        assert drawn is not None
+        image = cv2.imread(path)
+        assert drawn.shape == image.shape
+        # The arrows' colour (green, or orange for a low confidence) lies along each arrow.
+        rgb = cv2.cvtColor(drawn, cv2.COLOR_BGR2RGB).astype(int)
+        arrow_colour = (np.abs(rgb - (40, 255, 60)).sum(axis=2) < 60) | (
+            np.abs(rgb - (255, 140, 0)).sum(axis=2) < 60
+        )
+        for a in doc["actions"]:
+            (px, py), (qx, qy) = a["pick"]["xy"], a["place"]["xy"]
+            mid = (round((px + qx) / 2), round((py + qy) / 2))
+            near = arrow_colour[mid[1] - 3 : mid[1] + 4, mid[0] - 3 : mid[0] + 4]
+            assert near.any(), (path, a)
+    # The labels: a drawing with them differs from one without, at the arrows' starts.
+    blank = np.zeros((120, 200, 3), np.uint8)
+    plain = draw_arrows(blank, [Arrow((20.0, 20.0), (150.0, 90.0), "")])
+    labelled = draw_arrows(blank, [Arrow((20.0, 20.0), (150.0, 90.0), "1: lift 0.10 m")])
+    assert (labelled != plain).any()
+
+
+def test_propose_overlay_needs_an_existing_directory(shirt_plan: Path, tmp_path: Path) -> None:
+    r = _run("propose", "--plan", str(shirt_plan), "x.png", "--overlay", str(tmp_path / "no"))
+    assert r.returncode == 2
+    assert "--overlay" in r.stderr and "not an existing directory" in r.stderr
+
+
 def test_propose_keeps_going_past_a_bad_image_and_exits_2(
     shirt_plan: Path, shirt_images: Images, tmp_path: Path
 ) -> None:
@@ -217,10 +254,72 @@ def test_propose_with_missing_plan_file_exits_2(
 def test_plan_new_with_a_directory_as_out_exits_2_naming_it(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # regression: os.replace onto a directory ended in a traceback (exit 1)
+    # a directory as --out is bad input (exit 2), not a traceback from os.replace
     g = generate_garment(GarmentClass.SHORT_SLEEVE_TOP, np.random.default_rng(3))
     image = tmp_path / "ref.png"
     cv2.imwrite(str(image), g.image_rgb[..., ::-1])
     argv = ["plan", "new", "--class", "short_sleeve_top", "--image", str(image)]
     assert foldtree_main([*argv, "--action", "1:3", "--out", str(tmp_path)]) == 2
     assert "is a directory" in capsys.readouterr().err
+
+
+def test_plan_new_on_a_too_small_image_names_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    tiny = tmp_path / "tiny.png"
+    cv2.imwrite(str(tiny), np.full((10, 12, 3), 200, np.uint8))
+    argv = ["plan", "new", "--class", "short_sleeve_top", "--image", str(tiny)]
+    assert foldtree_main([*argv, "--action", "1:3", "--out", str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err
+    assert f"{tiny}: " in err and "at least 16x16 px" in err
+
+
+def test_plan_new_refuses_a_class_the_reference_image_does_not_show_unless_forced(
+    shirt_images: Images, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = shirt_images.dir / "trousers_on_a_shirt.json"
+    argv = ["plan", "new", "--class", "trousers", "--image", shirt_images.ref]
+    argv += ["--action", "1:3", "--out", str(out)]
+    assert foldtree_main(argv) == 2
+    err = capsys.readouterr().err
+    assert "looks like a short_sleeve_top, not a trousers" in err and "--force-class" in err
+    assert not out.exists()
+    assert foldtree_main([*argv, "--force-class"]) == 0
+    assert load_plan(out).garment_class is GarmentClass.TROUSERS
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ('{"schema": ' + "1" * 5000 + "}", "not valid JSON (Exceeds the limit (4300 digits)"),
+        ("[" * 100_000 + "]" * 100_000, "not valid JSON (nested too deeply)"),
+    ],
+    ids=["5000_digit_integer", "nested_100k_deep"],
+)
+def test_malformed_plan_json_of_any_size_or_depth_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, fragment: str
+) -> None:
+    plan = tmp_path / "bad.json"
+    plan.write_text(text)
+    assert foldtree_main(["propose", "--plan", str(plan), "x.png"]) == 2
+    err = capsys.readouterr().err
+    assert f"{plan}: {fragment}" in err
+
+
+def test_plans_have_size_limits(
+    shirt_plan: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from plans.plan import MAX_PLAN_ACTIONS, MAX_PLAN_FILE_BYTES
+
+    doc = json.loads(shirt_plan.read_text())
+    doc["actions"] = doc["actions"][:1] * (MAX_PLAN_ACTIONS + 1)
+    many = tmp_path / "many.json"
+    many.write_text(json.dumps(doc))
+    assert foldtree_main(["propose", "--plan", str(many), "x.png"]) == 2
+    assert f"65 actions; a plan has at most {MAX_PLAN_ACTIONS}" in capsys.readouterr().err
+    doc["actions"] = doc["actions"][:1] * 100_000  # 13 MB
+    huge = tmp_path / "huge.json"
+    huge.write_text(json.dumps(doc))
+    assert huge.stat().st_size > MAX_PLAN_FILE_BYTES
+    assert foldtree_main(["propose", "--plan", str(huge), "x.png"]) == 2
+    assert "is larger than a plan file may be" in capsys.readouterr().err

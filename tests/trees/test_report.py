@@ -40,16 +40,36 @@ def test_rows_count_like_table_1_and_sit_beside_the_papers_numbers(tmp_path: Pat
     assert csv_path.read_text().splitlines()[1].startswith("trousers,trousers_2step,2,pois,3,2,3,6")
 
 
+def test_execution_failures_have_their_own_column_and_never_count_as_executed() -> None:
+    from behaviours.workflow_state import ExecutedAction, ShownAction
+
+    shown = ShownAction(0, 3, 4, (10.0, 20.0), (30.0, 40.0), 0.12)
+    folds = (
+        ExecutedAction(shown, completed=True, arm="left"),
+        ExecutedAction(shown, completed=True, arm="left", failure="nothing grasped: 0.2 m"),
+        ExecutedAction(shown, completed=False, failure="could not be planned: IKError"),
+        ExecutedAction(shown, completed=False, error="stopped by the operator"),
+    )
+    job = GarmentJob(index=0, item="pois", repeat=0, garment_class=GarmentClass.TROUSERS)
+    outcome = GarmentOutcome(job, 2, True, 0, folds, 1.0)
+    (row,) = item_rows([outcome], plan="trousers_2step", plan_steps=2)
+    assert (row.executed_ok, row.executed_total, row.execution_failures) == (1, 4, 2)
+    md = render_markdown([row], title="t")
+    assert "| Folds executed | Execution failures |" in md
+    assert "| 1/4 | 2 |" in md
+    assert "| 1/4 | 2 |" in md.split("**total**")[1]  # and in the total
+
+
 def test_an_operator_plan_that_does_not_fit_the_plan_format_does_not_abort_the_run(
     tmp_path: Path,
 ) -> None:
-    # regression: an off-node point more than one garment size from every node (a rejected,
-    # badly framed skeleton) made plan_from_actions raise in the writer, ending the experiment
+    # an off-node point more than one garment size from every node (a rejected, badly framed
+    # skeleton) does not fit the plan format; the writer must record that and go on
     import json
 
     from behaviours.workflow_state import ShownAction
     from tests.plans.plan_testdata import shirt
-    from trees.run import write_garment
+    from trees.run_files import write_garment
 
     skeleton = shirt(size_px=40.0)  # a skeleton far too small for the garment
     far = ShownAction(
@@ -103,7 +123,10 @@ def test_a_garment_outcome_reads_back_from_its_result_json() -> None:
         plan_steps=2,
         representation_accepted=True,
         proposal_errors=1,
-        executed=(ExecutedAction(shown, True, "left", 4.5, 6.25, ""),),
+        executed=(
+            ExecutedAction(shown, True, "left", 4.5, 6.25, ""),
+            ExecutedAction(shown, True, "left", 4.5, 6.25, "x", failure="nothing grasped: x"),
+        ),
         duration_s=12.5,
         new_plan=(replace(shown, source="new_plan"),),
         stopped=True,
@@ -112,6 +135,6 @@ def test_a_garment_outcome_reads_back_from_its_result_json() -> None:
     back = GarmentOutcome.from_json_dict(doc)
     assert back == outcome
     assert back.to_json_dict() == outcome.to_json_dict()
-    assert GarmentJob.from_json_dict(GarmentJob(0, "a", 0, GarmentClass.SKIRT).to_json_dict()) == (
-        GarmentJob(0, "a", 0, GarmentClass.SKIRT)
-    )
+    assert GarmentJob.from_json_dict(
+        GarmentJob(index=0, item="a", repeat=0, garment_class=GarmentClass.SKIRT).to_json_dict()
+    ) == (GarmentJob(index=0, item="a", repeat=0, garment_class=GarmentClass.SKIRT))
