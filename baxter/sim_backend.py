@@ -348,6 +348,7 @@ class PyBulletBackend:
                     self._brake(arm, park, t_park, progress)
             if self.cloth is not None and p_world_before is not None:
                 self.last_fidelity = self._measure_fold(request, p_world_before)
+                self._note_poor_fold(self.last_fidelity)
             progress("done", 1.0)
             return replace(
                 plan.result(completed=True),
@@ -380,6 +381,17 @@ class PyBulletBackend:
             self.grasped_vertices,
         )
         return fidelity
+
+    def _note_poor_fold(self, fidelity: FoldFidelity) -> None:
+        """A fold far from its ideal (IoU below :data:`~baxter.fold_fidelity.MIN_FOLD_IOU`) is
+        an execution failure, unless the grasp already failed (that is the cause)."""
+        from baxter.fold_fidelity import MIN_FOLD_IOU
+
+        if fidelity.iou < MIN_FOLD_IOU and not self._grasp_failure:
+            self._grasp_failure = (
+                f"folded far from the ideal fold: silhouette IoU {fidelity.iou:.2f} "
+                f"< {MIN_FOLD_IOU}"
+            )
 
     def _plan(
         self, request: FoldRequest, *, should_stop: Callable[[], bool] | None = None

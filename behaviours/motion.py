@@ -150,6 +150,7 @@ class ExecuteFold(WorkerBehaviour):
                 wall_time_s=time.monotonic() - self._started,
                 error=fold.failure,
                 failure=fold.failure,
+                fold_iou=fold.fidelity_iou,
             )
         )
         if fold.failure:

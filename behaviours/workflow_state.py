@@ -154,7 +154,10 @@ class ExecutedAction:
 
     ``completed``: the motion ran to its end. ``failure``: why the fold is an *execution
     failure* ("" when it is not): it could not be planned, grasped nothing or dropped the
-    cloth. ``error``: what went wrong, for the record (a failure, or the operator's stop).
+    cloth, or folded it far from the ideal fold. ``error``: what went wrong, for the record (a
+    failure, or the operator's stop). ``fold_iou``: the fold's silhouette IoU with its ideal
+    geometric fold (:mod:`baxter.fold_fidelity`; ``None`` where the backend cannot see the
+    cloth).
     Only a completed fold without a failure counts as executed (:attr:`executed`); a fold the
     operator stopped is neither executed nor a failure.
     """
@@ -166,6 +169,7 @@ class ExecutedAction:
     wall_time_s: float = 0.0
     error: str = ""
     failure: str = ""
+    fold_iou: float | None = None
 
     @property
     def executed(self) -> bool:
@@ -181,6 +185,7 @@ class ExecutedAction:
             "trajectory_duration_s": self.duration_s,
             "wall_time_s": self.wall_time_s,
             "error": self.error,
+            "fold_iou": self.fold_iou,
         }
 
     @classmethod
@@ -194,6 +199,7 @@ class ExecutedAction:
             wall_time_s=float(doc.get("wall_time_s", 0.0)),
             error=str(doc.get("error", "")),
             failure=str(doc.get("execution_failure", "")),
+            fold_iou=None if doc.get("fold_iou") is None else float(doc["fold_iou"]),
         )
 
 

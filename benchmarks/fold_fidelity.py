@@ -170,6 +170,8 @@ def run_episode(
             continue
         row["wall_s"] = time.perf_counter() - t0
         row["grasped_vertices"] = result.grasped_vertices
+        if result.failure:
+            row["failure"] = result.failure
         fid = backend.last_fidelity
         if fid is not None:
             row.update(fid.to_json_dict())
@@ -221,7 +223,9 @@ def _parse_seeds(text: str) -> list[int]:
 
 def report(rows: list[dict[str, Any]]) -> str:
     """A table per fold kind: IoU median and worst, on-top share median and worst, the worst
-    stretch (95th percentile of the edges; the single worst edge beside it), failed folds."""
+    stretch (95th percentile of the edges; the single worst edge beside it), failed folds
+    (not run, diverged, an execution failure of the backend: nothing grasped, cloth dropped,
+    far from the ideal fold)."""
     kinds: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         kinds.setdefault(r["kind"], []).append(r)
@@ -237,7 +241,7 @@ def report(rows: list[dict[str, Any]]) -> str:
         tops = [r["fold_on_top_fraction"] for r in done if r["fold_on_top_fraction"] is not None]
         p95 = [r["fold_stretch_p95"] for r in done]
         worst_edge = [r["fold_residual_stretch"] for r in done]
-        failed = len(rs) - len(done)
+        failed = sum("fold_iou" not in r or bool(r.get("failure")) for r in rs)
         ok = (
             failed == 0
             and bool(ious)

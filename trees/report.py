@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from behaviours.workflow_state import GarmentOutcome
+from baxter.fold_fidelity import MIN_FOLD_IOU
+from behaviours.workflow_state import ExecutedAction, GarmentOutcome
 
 #: Table I of the paper: (class, plan steps, item) -> (representation, proposal) accuracy.
 PAPER_TABLE1: dict[tuple[str, int, str], tuple[str, str]] = {
@@ -50,6 +51,8 @@ class ItemRow:
     executed_ok: int
     executed_total: int
     execution_failures: int = 0
+    #: of the execution failures, folds whose result lay far from the ideal fold
+    poor_folds: int = 0
 
     @property
     def proposals_total(self) -> int:
@@ -87,9 +90,14 @@ def item_rows(outcomes: Iterable[GarmentOutcome], *, plan: str, plan_steps: int)
                 executed_ok=sum(e.executed for e in executed),
                 executed_total=len(executed),
                 execution_failures=sum(bool(e.failure) for e in executed),
+                poor_folds=sum(_is_poor(e) for e in executed),
             )
         )
     return rows
+
+
+def _is_poor(e: ExecutedAction) -> bool:
+    return e.fold_iou is not None and e.fold_iou < MIN_FOLD_IOU
 
 
 def _total(rows: Sequence[ItemRow]) -> tuple[str, str]:
@@ -113,7 +121,7 @@ def render_markdown(
     """The table as Markdown (with the paper's numbers beside ours when asked), followed by
     ``notes`` (one paragraph each, e.g. which garment a STOP interrupted)."""
     head = ["Class", "Folding plan", "Item", "Representation accuracy", "Proposal accuracy"]
-    head += ["Folds executed", "Execution failures"]
+    head += ["Folds executed", "Execution failures", "Far from the ideal fold"]
     if with_paper:
         head += ["Paper: representation", "Paper: proposal"]
     lines = [f"# {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -128,6 +136,7 @@ def render_markdown(
             r.proposal,
             f"{r.executed_ok}/{r.executed_total}",
             str(r.execution_failures),
+            str(r.poor_folds),
         ]
         previous = group
         if with_paper:
@@ -145,6 +154,7 @@ def render_markdown(
         f"{prop} ({_pct(prop)})",
         f"{executed[0]}/{executed[1]}",
         str(failures),
+        str(sum(r.poor_folds for r in rows)),
     ]
     if with_paper:
         papers = [r.paper() for r in rows]
@@ -169,8 +179,9 @@ def render_markdown(
         "rejected representation makes all of that repetition's proposals wrong, as in the "
         "paper). Folds executed: folds the robot carried out to the end, cloth in the gripper, "
         "out of the folds it was sent. Execution failures: folds that could not be planned, "
-        "grasped nothing or dropped the cloth; they are never counted as executed (and, as in "
-        "the paper, not in the accuracies).",
+        "grasped nothing, dropped the cloth or folded it far from the ideal geometric fold "
+        f"(silhouette IoU below {MIN_FOLD_IOU}, the last column); they are never counted as "
+        "executed (and, as in the paper, not in the accuracies).",
         "",
     ]
     for note in notes:
@@ -194,6 +205,7 @@ def render_csv(rows: Sequence[ItemRow]) -> str:
             "folds_completed",
             "folds_executed",
             "execution_failures",
+            "poor_folds",
             "paper_representation",
             "paper_proposal",
         ]
@@ -213,6 +225,7 @@ def render_csv(rows: Sequence[ItemRow]) -> str:
                 r.executed_ok,
                 r.executed_total,
                 r.execution_failures,
+                r.poor_folds,
                 *paper,
             ]
         )

@@ -138,3 +138,21 @@ def test_a_garment_outcome_reads_back_from_its_result_json() -> None:
     assert GarmentJob.from_json_dict(
         GarmentJob(index=0, item="a", repeat=0, garment_class=GarmentClass.SKIRT).to_json_dict()
     ) == (GarmentJob(index=0, item="a", repeat=0, garment_class=GarmentClass.SKIRT))
+
+
+def test_a_fold_far_from_its_ideal_is_a_failure_counted_in_its_own_column() -> None:
+    from behaviours.workflow_state import ExecutedAction, ShownAction
+
+    shown = ShownAction(0, 3, 4, (10.0, 20.0), (30.0, 40.0), 0.12)
+    poor = ExecutedAction(
+        shown, completed=True, arm="left", failure="folded far from the ideal fold", fold_iou=0.6
+    )
+    good = ExecutedAction(shown, completed=True, arm="left", fold_iou=0.93)
+    assert ExecutedAction.from_json_dict(poor.to_json_dict()) == poor  # result.json round trip
+    assert poor.to_json_dict()["fold_iou"] == 0.6
+    job = GarmentJob(index=0, item="pois", repeat=0, garment_class=GarmentClass.TROUSERS)
+    (row,) = item_rows([GarmentOutcome(job, 2, True, 0, (good, poor), 1.0)], plan="p", plan_steps=2)
+    assert (row.executed_ok, row.execution_failures, row.poor_folds) == (1, 1, 1)
+    md = render_markdown([row], title="t")
+    assert "| Execution failures | Far from the ideal fold |" in md
+    assert "| 1/2 | 1 | 1 |" in md
