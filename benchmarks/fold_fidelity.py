@@ -16,7 +16,8 @@ share >= 0.8 and residual stretch (95th percentile of the mesh edges) <= 5 % for
 no divergence or other failure.
 
 Run: ``.venv/bin/python benchmarks/fold_fidelity.py --seeds 10-19 [--out results.jsonl]
-[--images DIR] [--only SUBSTRING]``; ``--report results.jsonl`` prints the table of a file.
+[--images DIR] [--only SUBSTRING] [--set NAME=VALUE ...]``; ``--report results.jsonl``
+prints the table of a file.
 """
 
 from __future__ import annotations
@@ -265,13 +266,41 @@ def report(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def options_from(settings: list[str]) -> SimOptions:
+    """:class:`SimOptions` with ``NAME=VALUE`` overrides: ``mesh_edge_m=0.03``,
+    ``cloth.collision_margin_m=0.006``, ``scene.physics_dt_s=0.00833`` (numbers only)."""
+    from dataclasses import replace
+
+    options = SimOptions()
+    for setting in settings:
+        name, _, value = setting.partition("=")
+        group, _, field = name.rpartition(".")
+        if group in ("cloth", "scene"):
+            sub = replace(getattr(options, group), **{field: float(value)})
+            options = replace(options, **{group: sub})
+        else:
+            options = replace(options, **{name: float(value)})
+    return options
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default="10-19", help="seeds, e.g. 0-4 or 10-19 or 1,3")
-    ap.add_argument("--only", default="", help="run only episodes whose name contains this")
+    ap.add_argument(
+        "--only",
+        default="",
+        help="run only episodes whose name contains one of these (comma-separated)",
+    )
     ap.add_argument("--out", type=Path, help="append one JSON line per fold to this file")
     ap.add_argument(
         "--images", type=Path, help="write a before/after/ideal picture of every fold here"
+    )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a SimOptions setting, e.g. scene.physics_dt_s=0.00833 (repeatable)",
     )
     ap.add_argument("--report", type=Path, help="print the table of a results file and exit")
     args = ap.parse_args(argv)
@@ -279,10 +308,10 @@ def main(argv: list[str]) -> int:
         rows = [json.loads(line) for line in args.report.read_text().splitlines() if line]
         print(report(rows))
         return 0
-    chosen = [e for e in episodes() if args.only in e.name]
+    chosen = [e for e in episodes() if any(o in e.name for o in args.only.split(","))]
     rows = []
     t0 = time.perf_counter()
-    with PyBulletBackend(SimOptions()) as backend:
+    with PyBulletBackend(options_from(args.set)) as backend:
         for seed in _parse_seeds(args.seeds):
             for episode in chosen:
                 for row in run_episode(backend, episode, seed, images=args.images):

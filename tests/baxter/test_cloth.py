@@ -19,7 +19,7 @@ from baxter.cloth import (
     polygon_area_m2,
     triangulate_outline,
 )
-from baxter.sim_backend import PyBulletBackend, SimOptions
+from baxter.sim_backend import PyBulletBackend
 from baxter.sim_scene import SceneConfig, SimScene
 from skeleton.errors import InputError
 from skeleton.garment_classes import PARTS, GarmentClass
@@ -389,7 +389,7 @@ def test_a_fold_needs_a_direction() -> None:
 
 
 def _yank_and_drop(backend: PyBulletBackend, garment: str) -> None:
-    """Hang the garment from one vertex, yank it 0.3 m up in 0.3 s, let go, let it settle."""
+    """Hang the garment from one vertex, yank it 0.3 m up in 0.3 s and let go."""
     backend.reset_garment(garment, np.random.default_rng(0), size_scale=1.1)
     cloth = backend.cloth
     assert cloth is not None
@@ -403,7 +403,6 @@ def _yank_and_drop(backend: PyBulletBackend, garment: str) -> None:
         if k % 4 == 0:
             cloth.check_stable(backend.scene.sim_time_s)
     cloth.release()
-    backend.settle(max_s=1.0)
 
 
 @pytest.mark.sim
@@ -411,21 +410,15 @@ def _yank_and_drop(backend: PyBulletBackend, garment: str) -> None:
 def test_the_default_mesh_and_step_survive_a_garment_yanked_up_by_one_vertex(
     garment: str,
 ) -> None:
-    # The two classes with the most (so the lightest) vertices at 1.1 times their size. The
-    # step has a margin of 1.5 to 2: at 1/160 s every class passes this, at 1/120 s every
-    # class diverges (measured at 50 N/m and 3.5 cm; the next test keeps the upper bound).
+    # The two classes with the most (so the lightest) vertices at 1.1 times their size. This
+    # passes up to 1/80 s; what needs 1/240 s is folding a folded garment (at 1/120 s two of
+    # the 15 folds of benchmarks/fold_fidelity.py, seed 0, diverged, both onto a stack;
+    # tests/baxter/test_sim_backend.py folds one at the default step).
+    # Stable: it comes to rest lying on the table again. Dropped from one corner, the shorts
+    # land in a heap that spreads out for about 4 s (vertices slower than 0.03 m/s at 4.3 s).
     with PyBulletBackend() as backend:
         _yank_and_drop(backend, garment)
         assert backend.cloth is not None
+        assert backend.settle(max_s=6.0) < 6.0  # at rest
         pos = backend.cloth.positions_world()
         assert np.ptp(pos[:, 2]) < 0.1  # lying on the table again
-
-
-@pytest.mark.sim
-def test_twice_the_default_step_diverges_and_the_guard_says_so() -> None:
-    options = SimOptions(scene=SceneConfig(physics_dt_s=2 * SceneConfig().physics_dt_s))
-    with (
-        PyBulletBackend(options) as backend,
-        pytest.raises(ClothSimulationError, match=r"diverged.*reduce the time step"),
-    ):
-        _yank_and_drop(backend, "long_sleeve_top")
