@@ -83,8 +83,8 @@ TABLE_COLOURS: tuple[tuple[float, float, float, float], ...] = (
 )
 
 #: A grasped cloth node farther than this from the gripper when it opens has left the
-#: fingers on the way [m]: twice the default grasp radius, well beyond how far the pinched
-#: nodes trail the tip while the arm moves.
+#: fingers on the way [m]: the held nodes are anchored to the grasp proxy at the finger tips,
+#: so they stay within millimetres of it unless the anchoring failed.
 DROP_DISTANCE_M = 0.10
 
 #: Smallest CIE76 colour difference (Lab) between garment and table before the table changes.

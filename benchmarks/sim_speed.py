@@ -65,13 +65,13 @@ def fold(edge_m: float) -> tuple[float, float, int, float]:
         be.execute_fold(request)
         cloth_rtf = be.stats.realtime_factor
         fidelity = be.last_fidelity
-        on_top = fidelity.iou if fidelity is not None else float("nan")
+        iou = fidelity.iou if fidelity is not None else float("nan")
         be.cloth.remove()
         be.cloth = None
         be.stats.sim_time_s = be.stats.wall_time_s = 0.0
         be.execute_fold(request)
         empty_rtf = be.stats.realtime_factor
-    return cloth_rtf, empty_rtf, n_vertices, on_top
+    return cloth_rtf, empty_rtf, n_vertices, iou
 
 
 def workflow() -> dict[str, float]:
@@ -130,11 +130,11 @@ def main(argv: list[str]) -> int:
             float(np.median([r[3] for r in runs])),
         )
     base = results[default_edge][0]
-    for edge, (c, e, n, on_top) in results.items():
+    for edge, (c, e, n, iou) in results.items():
         print(
             f"  fold    edge {edge * 100:.1f} cm ({n:3d} vertices)  cloth {c:6.2f}   "
             f"no cloth {e:7.1f}   cloth/no-cloth {c / e:6.3f}   vs default mesh {c / base:5.2f}   "
-            f"fold IoU {on_top:4.2f}"
+            f"fold IoU {iou:4.2f}"
         )
     print("  workflow: one short-sleeve top, 2-step plan (goal: < 60 s wall on 2 cores)")
     for stage, seconds in workflow().items():

@@ -40,7 +40,7 @@ def test_a_fold_that_closes_the_gripper_beside_the_garment_grasped_nothing(
 ) -> None:
     parts = _parts(backend)
     x, y, z = parts["left_sleeve_end"]
-    # 15 cm further out than the sleeve's end, beyond the 2 x 5 cm the gripper reaches for cloth
+    # 15 cm further out than the sleeve's end, beyond the 2 x 3.5 cm the gripper reaches for cloth
     beside = (x, y + 0.15 if y > 0 else y - 0.15, z)
     result = backend.execute_fold(FoldRequest(beside, parts["chest"], 0.15))
     assert result.completed  # the arm went all the way ...
