@@ -288,8 +288,7 @@ class ClothParams:
     * ``elastic_stiffness`` 50 N/m per edge: PyBullet integrates the springs explicitly, so
       the step bounds it. At 30 N/m a garment hanging from the gripper stretched by a quarter
       near the grip and kept up to a fifth of it after the fold; 50 N/m halves that, and
-      100 N/m diverged for two of five classes (``tests/baxter/test_cloth.py`` keeps this
-      margin).
+      100 N/m diverged for two of five classes.
     * ``collision_margin_m`` 6 mm: PyBullet's cloth self-collision picks the contact normal
       from the side a vertex is on, so a vertex that once crosses the layer below is pushed
       through it, and a flap lying on a layer sank through it within a second or two at
