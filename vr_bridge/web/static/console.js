@@ -88,7 +88,7 @@ function renderAction() {
     : waitingFor() === "new_plan"
       ? `new plan: ${C.planActions} action(s) added; define the next, or Save Plan`
       : "no action shown";
-  Foldtree.drawSideView($("side-view"), p, C.metresPerPx);
+  Foldtree.drawSideView($("side-view"), p, C.metresPerPx, scene.path);
   updateButtons();
 }
 
@@ -145,6 +145,12 @@ function setupScene() {
     }
     scene.dragNode = null;
     if (DEFINING.has(waitingFor())) definePoint(xy, p.node);
+  });
+  // the browser took the touch over (a system gesture): the drag is abandoned, nothing sent
+  canvas.addEventListener("pointercancel", () => {
+    press = null;
+    scene.dragNode = null;
+    scene.draw();
   });
 }
 
@@ -245,6 +251,10 @@ Foldtree.connect(
     skeleton: (doc) => {
       scene.dragNode = null;
       scene.setSkeleton(doc);
+    },
+    path_preview: (doc) => {
+      scene.setPath(doc);
+      renderAction();
     },
     proposal: (doc) => {
       scene.setProposal(doc);
