@@ -16,8 +16,16 @@ What goes over the wire:
   joint (``finger_joint``) tells a grasp of nothing: fingers that closed (almost) fully
   before the release held no cloth (:func:`grasp_failure`); a robot that does not publish the
   finger joint reports no grasp failures;
-* camera images from ``sensor_msgs/Image`` on ``image_topic``; their geometry is the
-  :class:`~skeleton.camera.CameraModel` passed in (calibrated offline).
+* camera images from ``sensor_msgs/Image`` on ``image_topic``, or from a
+  :class:`~baxter.camera_source.CameraSource` passed in (a cell's camera: a topic of ``Image``
+  or ``CompressedImage``, photos, a render); their geometry is the
+  :class:`~skeleton.camera.CameraModel` passed in (calibrated offline, ``foldtree calibrate``).
+
+A cell file (:mod:`baxter.cell`, :func:`baxter.cell_backend.ros_backend_for_cell`) adds its
+limits: the robot's own joint names (``joint_names``, ours to theirs, both ways on the wire),
+the arms allowed, the workspace box every planned sample is checked against before anything is
+sent (:mod:`baxter.cell_safety`), and the speed scale (a slower ``model``; the operator stop
+brakes with the full limits of ``brake_model``).
 
 See ``docs/real_robot.md`` for reaching a real Baxter (ROS 1) through baxter_bridge.
 
@@ -34,7 +42,7 @@ import functools
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -43,6 +51,9 @@ import numpy as np
 from baxter.arm_fallback import plan_fold_either_arm
 from baxter.backend import Arm, FoldRequest, FoldResult, ProgressCallback
 from baxter.braking import braking_trajectory
+from baxter.camera_source import CameraSource
+from baxter.cell import WorkspaceBox
+from baxter.cell_safety import CellLimitError, check_workspace, restrict_arm
 from baxter.errors import BackendError
 from baxter.joint_trajectory import JointTrajectory
 from baxter.model import ArmModel, BaxterModel, default_model
@@ -70,6 +81,14 @@ GRIPPER_CLOSED_M = 0.0
 #: A finger nearer than this to closed [m] has nothing between it and the other: even a thin
 #: shirt is a few tenths of a millimetre per layer, and the fingers squeeze one to two.
 MIN_GRASP_GAP_M = 0.0003
+#: A measured joint state this close to a sample of the running fold [rad, every joint] is on
+#: its path (the brake then starts from that sample).
+ON_PATH_RAD = 0.02
+#: Samples this much farther from the measured joints than the nearest are as near [rad]:
+#: the arm holds still there (a gripper dwell), and it is at the latest of them.
+HOLD_RAD = 1e-4
+#: How long a gripper event waits for an arm running late [s] before it goes anyway.
+EVENT_WAIT_S = 1.0
 #: History depth of the command topics (trajectories, gripper), on both ends.
 COMMAND_QUEUE_DEPTH = 10
 
@@ -89,6 +108,13 @@ class RosBackendConfig:
     node_name : the ROS node name.
     finger_joint : the gripper finger joint in the joint states, ``{side}`` "l" or "r".
     min_grasp_gap_m : a finger closer than this to closed [m] before the release held no cloth.
+    gripper_open_m / gripper_closed_m : the finger positions commanded to open / close [m].
+    joint_names : the robot's name of each of our joints (``left_s0`` -> its name); missing
+        ones are the same.
+    arms : the arms a fold may use.
+    workspace : the box every planned gripper sample must lie in (``None``: no box).
+    return_q : per arm, the pose [rad, s0..w2] it returns to after each fold (none: it stays
+        where the fold ended, above the table).
     """
 
     trajectory_topic: str = "/{arm}_arm_controller/joint_trajectory"
@@ -103,6 +129,18 @@ class RosBackendConfig:
     node_name: str = "foldtree_baxter"
     finger_joint: str = "{side}_gripper_l_finger_joint"
     min_grasp_gap_m: float = MIN_GRASP_GAP_M
+    gripper_open_m: float = GRIPPER_OPEN_M
+    gripper_closed_m: float = GRIPPER_CLOSED_M
+    joint_names: Mapping[str, str] = field(default_factory=dict)
+    arms: tuple[Arm, ...] = ("left", "right")
+    workspace: WorkspaceBox | None = None
+    return_q: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
+
+    def robot_name(self, ours: str) -> str:
+        return self.joint_names.get(ours, ours)
+
+    def ours_by_robot_name(self) -> dict[str, str]:
+        return {theirs: ours for ours, theirs in self.joint_names.items()}
 
     def __post_init__(self) -> None:
         for name in ("trajectory_topic", "gripper_topic"):
@@ -142,12 +180,17 @@ class RosBackend:
     """An :class:`~baxter.backend.ExecutionBackend` that drives the robot over ROS 2.
 
     ``clock`` (monotonic seconds) and ``sleep`` are injectable for tests; by default real time.
+    ``model`` plans the folds (a cell's speed scale slows it down); ``brake_model`` (default:
+    ``model``) times the operator stop's brake. ``camera_source`` (default: none) replaces the
+    ``image_topic`` subscription; the backend closes it.
     """
 
     config: RosBackendConfig = field(default_factory=RosBackendConfig)
     model: BaxterModel = field(default_factory=default_model)
     plan_options: PlanOptions = field(default_factory=PlanOptions)
     clock: Callable[[], float] = time.monotonic
+    brake_model: BaxterModel | None = None
+    camera_source: CameraSource | None = None
 
     def __post_init__(self) -> None:
         from rclpy.qos import qos_profile_sensor_data
@@ -158,6 +201,7 @@ class RosBackend:
         self._lock = threading.Condition()
         self._joint_state = _Latest()
         self._image = _Latest()
+        self._ours = self.config.ours_by_robot_name()
         #: The last trajectories published, in order (the last one is what the robot runs).
         self.published: collections.deque[JointTrajectory] = collections.deque(maxlen=16)
         self._ros = RosNodeThread(self.config.node_name)
@@ -185,12 +229,13 @@ class RosBackend:
                 lambda m: self._store(self._joint_state, m),
                 qos_profile_sensor_data,
             )
-            node.create_subscription(
-                Image,
-                self.config.image_topic,
-                lambda m: self._store(self._image, m),
-                qos_profile_sensor_data,
-            )
+            if self.camera_source is None:
+                node.create_subscription(
+                    Image,
+                    self.config.image_topic,
+                    lambda m: self._store(self._image, m),
+                    qos_profile_sensor_data,
+                )
         except Exception:
             self._ros.close()
             raise
@@ -204,8 +249,11 @@ class RosBackend:
             self._lock.notify_all()
 
     def close(self) -> None:
-        """Stop spinning, destroy the node and shut the private context down (idempotent)."""
+        """Stop spinning, destroy the node and shut the private context down (idempotent); the
+        camera source too."""
         self._ros.close()
+        if self.camera_source is not None:
+            self.camera_source.close()
 
     def __enter__(self) -> RosBackend:
         return self
@@ -225,7 +273,10 @@ class RosBackend:
                     "of this process?"
                 )
             msg = self._joint_state.msg
-        return {str(n): float(p) for n, p in zip(msg.name, msg.position, strict=False)}
+        ours = self._ours
+        return {
+            ours.get(str(n), str(n)): float(p) for n, p in zip(msg.name, msg.position, strict=False)
+        }
 
     def camera(self) -> CameraModel:
         if self.config.camera_model is None:
@@ -235,8 +286,15 @@ class RosBackend:
             )
         return self.config.camera_model
 
+    def scale_px_per_m(self) -> float:
+        """The camera's scale on the table [px/m] (the console's side view uses it)."""
+        return 1.0 / self.camera().metres_per_pixel_on_table()
+
     def capture_image(self) -> np.ndarray:
-        """The next image arriving on ``image_topic`` as RGB (H, W, 3) uint8."""
+        """The next image of the camera source, or arriving on ``image_topic``, as RGB
+        (H, W, 3) uint8."""
+        if self.camera_source is not None:
+            return self.camera_source.capture()
         with self._lock:
             seen = self._image.count
             if not self._lock.wait_for(
@@ -257,15 +315,25 @@ class RosBackend:
 
         Without an arm in the request, an arm choice that cannot reach the whole path (e.g. the
         pre-grasp point above a pick near the robot) falls back to the other arm, as in
-        simulation (:func:`baxter.arm_fallback.plan_fold_either_arm`).
+        simulation (:func:`baxter.arm_fallback.plan_fold_either_arm`). With one arm allowed
+        (``config.arms``) the fold is planned for it; with a workspace box, a plan leaving it
+        raises :class:`~baxter.cell_safety.WorkspaceError` and nothing is sent.
         """
-        return plan_fold_either_arm(
-            request,
+        plan = plan_fold_either_arm(
+            restrict_arm(request, self.config.arms),
             self.joint_positions(),
             model=self.model,
             options=self.plan_options,
             should_stop=should_stop,
         )
+        if plan.arm not in self.config.arms:
+            raise CellLimitError(
+                f"only the {plan.arm} arm can make this fold, and the cell allows "
+                f"{', '.join(self.config.arms)} (robot.arms of the cell file)"
+            )
+        if self.config.workspace is not None:
+            check_workspace(plan, self.model.arm(plan.arm), self.config.workspace)
+        return plan
 
     def plan_fold(self, request: FoldRequest) -> FoldPlan:
         """:class:`~baxter.fold_preview.FoldPlanner`: :meth:`plan` from the joints now."""
@@ -286,13 +354,17 @@ class RosBackend:
                     "joint_trajectory_controller (or baxter.ros_trajectory_streamer) running?"
                 )
             time.sleep(0.01)
-        pub.publish(trajectory.to_ros_msg())
+        msg = trajectory.to_ros_msg()
+        if self.config.joint_names:
+            msg.joint_names = [self.config.robot_name(n) for n in msg.joint_names]
+        pub.publish(msg)
         self.published.append(trajectory)
 
     def command_gripper(self, arm: Arm, command: str) -> None:
         from std_msgs.msg import Float64MultiArray
 
-        value = GRIPPER_CLOSED_M if command == "close" else GRIPPER_OPEN_M
+        cfg = self.config
+        value = cfg.gripper_closed_m if command == "close" else cfg.gripper_open_m
         self._gripper_pubs[arm].publish(Float64MultiArray(data=[value]))
 
     def _grasp_failure(self, arm: Arm) -> str:
@@ -300,6 +372,8 @@ class RosBackend:
         when the robot does not publish its finger joint)."""
         name = self.config.finger_joint.format(side=arm[0])
         finger_m = self.joint_positions().get(name)
+        if finger_m is not None:
+            finger_m -= self.config.gripper_closed_m
         return grasp_failure(finger_m, min_gap_m=self.config.min_grasp_gap_m, arm=arm)
 
     def execute_fold(
@@ -312,7 +386,9 @@ class RosBackend:
     def execute_plan(
         self, plan: FoldPlan, *, progress: ProgressCallback, stop: threading.Event
     ) -> FoldResult:
-        """Send a planned fold and follow it by time; gripper events at their times."""
+        """Send a planned fold and follow it by time; gripper events at their times, and not
+        before the arm got there (:meth:`_arm_time`: a trajectory that reached the controller
+        late runs late; the gripper waits for the arm, at most :data:`EVENT_WAIT_S`)."""
         traj = plan.trajectory
         arm = self.model.arm(plan.arm)
         self.publish_trajectory(plan.arm, traj)
@@ -329,33 +405,71 @@ class RosBackend:
 
         while True:
             t = self.clock() - t0
-            while events and events[0].time_s <= t:
+            while events and self._event_due(plan, arm, events[0].time_s, t):
                 gripper(events.pop(0).command)
             if stop.is_set():
                 return self._brake(plan, arm, min(t, traj.duration_s), progress)
-            if t >= traj.duration_s:
+            if t >= traj.duration_s and not events:
                 break
-            progress(traj.phase_at(t), t / traj.duration_s)
+            t_shown = min(t, traj.duration_s)
+            progress(traj.phase_at(t_shown), t_shown / traj.duration_s)
             stop.wait(period)
         for event in events:
             gripper(event.command)
         progress(traj.phase_at(traj.duration_s), 1.0)
         if not self._await_arrival(arm, traj.positions[-1], stop):
             return self._hold(plan, arm, self.clock() - t0, progress)
+        self._return_to_start(plan, stop, progress)
         return replace(plan.result(completed=True), failure=failure)
+
+    def _return_to_start(
+        self, plan: FoldPlan, stop: threading.Event, progress: ProgressCallback
+    ) -> None:
+        """After a fold, the arm's jerk-limited joint move back to its start pose
+        (``config.return_q``), out of the camera's view for the next capture, as the
+        simulated workcell's arm goes back to its park pose. STOP brakes it like a fold."""
+        q_return = self.config.return_q.get(plan.arm)
+        if q_return is None:
+            return
+        from baxter.sim_backend import joint_move_trajectory
+
+        arm = self.model.arm(plan.arm)
+        dt_s = 1.0 / self.plan_options.sample_rate_hz
+        move = joint_move_trajectory(
+            arm, plan.trajectory.positions[-1], np.asarray(q_return, dtype=float), dt_s=dt_s
+        )
+        self.publish_trajectory(plan.arm, move)
+        t0 = self.clock()
+        while (t := self.clock() - t0) < move.duration_s:
+            if stop.is_set():
+                q, v, a = move.state_at(t)
+                self.publish_trajectory(
+                    plan.arm, braking_trajectory(self._brake_arm(plan.arm), q, v, a)
+                )
+                _LOG.info("operator stop while the arm returned to its start: braking")
+                return
+            progress("return", 1.0)
+            stop.wait(0.02)
+        self._await_arrival(arm, move.positions[-1], stop)
 
     def _brake(
         self, plan: FoldPlan, arm: ArmModel, t_stop: float, progress: ProgressCallback
     ) -> FoldResult:
-        q, v, a = plan.trajectory.state_at(t_stop)
-        brake = braking_trajectory(arm, q, v, a)
+        t_arm = self._where_on_path(plan, arm, t_stop)
+        q, v, a = plan.trajectory.state_at(t_arm)
+        brake = braking_trajectory(self._brake_arm(plan.arm), q, v, a)
         self.publish_trajectory(plan.arm, brake)
-        _LOG.info("operator stop at t=%.2f s: braking for %.2f s", t_stop, brake.duration_s)
-        progress("brake", t_stop / plan.duration_s)
+        _LOG.info(
+            "operator stop at t=%.2f s (the arm at t=%.2f s of the fold): braking for %.2f s",
+            t_stop,
+            t_arm,
+            brake.duration_s,
+        )
+        progress("brake", t_arm / plan.duration_s)
         return FoldResult(
             completed=False,
             arm=plan.arm,
-            duration_s=t_stop + brake.duration_s,
+            duration_s=t_arm + brake.duration_s,
             max_velocity_ratio=plan.max_velocity_ratio,
             max_acceleration_ratio=plan.max_acceleration_ratio,
             gripper_path_deviation_m=plan.gripper_path_deviation_m,
@@ -369,7 +483,9 @@ class RosBackend:
         state = self.joint_positions()
         q = np.array([state[n] for n in arm.joint_names])
         zero = np.zeros_like(q)
-        self.publish_trajectory(plan.arm, braking_trajectory(arm, q, zero, zero))
+        self.publish_trajectory(
+            plan.arm, braking_trajectory(self._brake_arm(plan.arm), q, zero, zero)
+        )
         _LOG.info("operator stop while settling at t=%.2f s: holding the arm", elapsed_s)
         progress("brake", 1.0)
         return FoldResult(
@@ -380,6 +496,58 @@ class RosBackend:
             max_acceleration_ratio=plan.max_acceleration_ratio,
             gripper_path_deviation_m=plan.gripper_path_deviation_m,
         )
+
+    def _where_on_path(self, plan: FoldPlan, arm: ArmModel, t_nominal: float) -> float:
+        """The time of ``plan`` [s] the arm is at (:meth:`_arm_time`), ``t_nominal`` when
+        that is not known: where the operator stop's brake starts."""
+        t_arm = self._arm_time(plan, arm, t_nominal)
+        return t_nominal if t_arm is None else t_arm
+
+    def _arm_time(self, plan: FoldPlan, arm: ArmModel, t_nominal: float) -> float | None:
+        """The time of ``plan`` [s] the arm is at according to its latest joint state.
+
+        Why: the backend times a fold from its sending, the controller from its arrival; a
+        large trajectory message on a busy link arrives tenths of a second later (0.44 s was
+        measured for a 16 s fold on a loaded machine). A brake from the nominal state would
+        start ahead of the arm (a jump), a gripper closed on the nominal time would close
+        before the arm is down. The sample nearest the measured
+        joints, in the last second up to ``t_nominal``, is where the arm is (while it holds
+        still, the latest of the samples within :data:`HOLD_RAD` of it); ``None`` when no
+        state is at hand or
+        the arm is off the path (a real arm lagging by more than that at speed: then the
+        clock is all there is)."""
+        try:
+            state = self.joint_positions(timeout_s=0.0)
+        except BackendError:
+            return None
+        if not all(n in state for n in arm.joint_names):
+            return None
+        q_meas = np.array([state[n] for n in arm.joint_names])
+        traj = plan.trajectory
+        times = np.asarray(traj.times_s)
+        window = np.flatnonzero((times >= t_nominal - 1.0) & (times <= t_nominal + 1e-9))
+        if window.size == 0:
+            return None
+        gaps = np.max(np.abs(np.asarray(traj.positions)[window] - q_meas), axis=1)
+        best = float(gaps.min())
+        if best > ON_PATH_RAD:
+            return None
+        near = np.flatnonzero(gaps <= best + HOLD_RAD)  # several only where the arm holds
+        return float(times[window[near[-1]]])
+
+    def _event_due(self, plan: FoldPlan, arm: ArmModel, event_s: float, t: float) -> bool:
+        """Whether a gripper event at ``event_s`` of the fold is due at ``t`` [s since it was
+        sent]: its time has come and the arm got there (or it waited :data:`EVENT_WAIT_S`)."""
+        if t < event_s:
+            return False
+        if t >= event_s + EVENT_WAIT_S:
+            _LOG.warning("the arm is not where the gripper event at %.2f s expects it", event_s)
+            return True
+        t_arm = self._arm_time(plan, arm, min(t, plan.trajectory.duration_s))
+        return t_arm is None or t_arm >= event_s - 1.0 / self.plan_options.sample_rate_hz
+
+    def _brake_arm(self, arm: Arm) -> ArmModel:
+        return (self.brake_model or self.model).arm(arm)
 
     def _await_arrival(self, arm: ArmModel, q_goal: np.ndarray, stop: threading.Event) -> bool:
         """Feedback check: the joint states reach the final point within the goal tolerance.
