@@ -172,11 +172,14 @@ def test_a_pybullet_run_records_sim_time_ground_truth_and_the_executed_motion(
     assert kinds == ["fold", "move"]  # the fold, then the arm parks
     infos = json_docs(messages, "/joint_trajectory/info")
     moving_s = sum(i["duration_s"] for i in infos)
-    # a joint state per physics step (120 Hz) while the arm moves
+    # a joint state per physics step while the arm moves
+    from baxter.sim_scene import SceneConfig
+
     n_moving = len(messages["/joint_states"]) - 3
-    assert abs(n_moving - 120.0 * moving_s) <= 3
+    assert abs(n_moving - moving_s / SceneConfig().physics_dt_s) <= 3
     checked, worst = max_deviation_from_trajectories(messages)
-    assert checked >= n_moving - 2 and worst < 1e-9
+    # stamps are whole nanoseconds and a 1/240 s step is not: ~1e-9 rad of rounding
+    assert checked >= n_moving - 2 and worst < 1e-8
     (grasp,) = json_docs(messages, "/grasp/results")
     assert grasp["grasped_vertices"] > 0
     clouds = messages["/ground_truth/cloth"]
