@@ -4,12 +4,15 @@ Why: :func:`skeleton.garment_frame.estimate_frame` points up towards image -y, w
 for a garment rotated less than 90 deg and wrong for one lying upside down. The parts of a
 class have an order along the axis that says which end is up, when it is clear:
 
-* tops: the sleeves' junction lies above the centroid;
+* tops: the neckline dips into the outline at the top of the axis, the hem does not (else:
+  the sleeves' junction lies above the centroid);
 * trousers and shorts: the legs split below the waist, i.e. the crotch junction lies above the
   bottom of the leg gap (the gap is measured on the strict mask, checked on the loose one);
 * skirts: the waist is narrower than the hem.
 
-A weak cue leaves the frame as it is.
+A garment may lie at any angle, so each cue is compared both ways up with a small margin;
+only a cue that is the same both ways (a pencil skirt, legs whose gap shows at neither end)
+leaves the frame pointing to image -y.
 """
 
 from __future__ import annotations
@@ -17,10 +20,41 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 
-from skeleton.class_inference import leg_gap_from_uv, outline_uv, shape_features_from_uv
+from skeleton.class_inference import (
+    SHORTS_MIN_GAP,
+    TOP_MIN_NECK_DIP,
+    TOP_NECKLINE_DIP,
+    leg_gap_from_uv,
+    neck_dip_from_uv,
+    outline_uv,
+    shape_features_from_uv,
+)
 from skeleton.garment_classes import GarmentClass
-from skeleton.garment_frame import Frame2D
+from skeleton.garment_frame import Frame2D, mask_points
+from skeleton.leg_parts import GapProbe, photo_inseam
 from skeleton.top_parts import top_chest_xy
+
+#: A skirt is turned when its top is this much wider than its bottom (and the other way
+#: round narrower): nearly symmetric, as a garment may lie at any angle; a pencil skirt,
+#: equally wide at both ends, keeps the image's up.
+SKIRT_FLIP_RATIO = 1.03
+#: Trousers and shorts are turned when the other end shows a leg gap (at least the class
+#: rule's ``SHORTS_MIN_GAP`` of the height: a waistband's notch on real shorts reaches 0.08)
+#: this much longer than this end's, and this end shows none; or, when both ends show one
+#: (the centroid of long legs lies in their gap, and the gap is measured from its top),
+#: ``LEGS_CLEAR_MARGIN`` longer.
+LEGS_FLIP_MARGIN = 0.03
+LEGS_CLEAR_MARGIN = 0.15
+#: When the masks show the legs' gap at neither end, the photo's view decides: a gap at least
+#: this long [size] at one end only makes that end the legs' end.
+PHOTO_MIN_INSEAM = 0.05
+#: A top lies with its neck where the outline dips more at the top of the axis, when the two
+#: ends' dips differ by this share of the height (generated necklines dip 0.02-0.16, hems at
+#: most 0.01) and the dip is a neckline by the class rule: ``TOP_NECKLINE_DIP`` to turn the
+#: garment over (a real shirt's curved hem dips up to 0.05), ``TOP_MIN_NECK_DIP`` to keep it ...
+TOP_DIP_MARGIN = 0.015
+#: ... else it is turned when the sleeves' junction lies this far [size] below the centroid.
+TOP_CHEST_LOW = 0.15
 
 
 def orient_frame(
@@ -32,10 +66,14 @@ def orient_frame(
     strict_mask: np.ndarray | None = None,
     boundary: np.ndarray | None = None,
     strict_boundary: np.ndarray | None = None,
+    gap_probe: GapProbe | None = None,
 ) -> Frame2D:
     """Flip the up sign when the class cue clearly says the garment lies upside down.
 
     ``boundary`` / ``strict_boundary``: :func:`boundary_points` of the masks, if known.
+    ``gap_probe``: the photo's view of the legs' gap (trousers and shorts; see
+    :func:`skeleton.leg_parts.photo_inseam`), asked unless the masks show the gap at the
+    bottom end alone.
     """
     flipped = frame.flipped()
     if cls in (GarmentClass.SKIRT,):
@@ -43,15 +81,18 @@ def orient_frame(
         f_up = shape_features_from_uv(mask, frame, uv)
         f_down = shape_features_from_uv(mask, flipped, -uv)
         # A skirt's waist (top) is narrower than its hem: width_ratio < 1 when upright.
-        if f_up.width_ratio > 1.15 and f_down.width_ratio < 1.0 / 1.15:
+        if f_up.width_ratio > SKIRT_FLIP_RATIO and f_down.width_ratio < 1.0 / SKIRT_FLIP_RATIO:
             return flipped
         return frame
     if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         m, mb = (mask, boundary) if strict_mask is None else (strict_mask, strict_boundary)
         uv = outline_uv(m, frame, mb)
         up_gap, down_gap = leg_gap_from_uv(m, frame, uv), leg_gap_from_uv(m, flipped, -uv)
-        if not down_gap > up_gap + 0.15:
-            return frame
+        gap_there = down_gap >= SHORTS_MIN_GAP and down_gap > up_gap + LEGS_FLIP_MARGIN
+        if not (gap_there and (up_gap < SHORTS_MIN_GAP or down_gap > up_gap + LEGS_CLEAR_MARGIN)):
+            if gap_probe is None or (up_gap >= SHORTS_MIN_GAP and down_gap < SHORTS_MIN_GAP):
+                return frame
+            return _legs_end_from_photo(mask, m, frame, gap_probe)
         if strict_mask is None:
             return flipped
         # The strict mask keeps a narrow leg gap open, but shading can notch it too (a fold
@@ -60,9 +101,41 @@ def orient_frame(
         # legs' gap the other way round.
         uv = outline_uv(mask, frame, boundary)
         loose_up, loose_down = leg_gap_from_uv(mask, frame, uv), leg_gap_from_uv(mask, flipped, -uv)
-        return frame if loose_up > loose_down + 0.15 else flipped
-    # Tops: the sleeves' junction lies above the centroid.
+        return frame if loose_up > loose_down + LEGS_FLIP_MARGIN else flipped
+    # Tops: the neckline dips into the outline, the hem does not.
+    return _top_way_up(g, mask, frame, boundary)
+
+
+def _legs_end_from_photo(
+    mask: np.ndarray, strict: np.ndarray, frame: Frame2D, gap_probe: GapProbe
+) -> Frame2D:
+    """``frame`` or its flip: turned over when the photo shows the legs' gap (at least
+    :data:`PHOTO_MIN_INSEAM` long) at the top end only. Why "only": on real photos the probe
+    reads a waistband's folds and a fly as a gap, up to 0.9 size; on generated garments it
+    never saw a gap at the waist."""
+    flipped = frame.flipped()
+    uv_all = frame.uv(mask_points(mask))
+    here = photo_inseam(frame, strict, uv_all, gap_probe)
+    there = photo_inseam(flipped, strict, -uv_all, gap_probe)
+    if here is None and there is not None and there >= PHOTO_MIN_INSEAM:
+        return flipped
+    return frame
+
+
+def _top_way_up(
+    g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D, boundary: np.ndarray | None
+) -> Frame2D:
+    """``frame`` or its flip, for a top (rule in :func:`orient_frame`)."""
+    flipped = frame.flipped()
+    uv = outline_uv(mask, frame, boundary)
+    dip_here, dip_there = neck_dip_from_uv(mask, frame, uv), neck_dip_from_uv(mask, flipped, -uv)
+    if dip_there >= TOP_NECKLINE_DIP and dip_there > dip_here + TOP_DIP_MARGIN:
+        return flipped
+    if dip_here >= TOP_MIN_NECK_DIP and dip_here > dip_there + TOP_DIP_MARGIN:
+        return frame
+    # No neckline either way (a V-neck the mask filled): the sleeves' junction lies above
+    # the centroid.
     chest_xy = top_chest_xy(g, frame)
-    if chest_xy is not None and frame.uv(chest_xy)[1] < -0.15:
+    if chest_xy is not None and frame.uv(chest_xy)[1] < -TOP_CHEST_LOW:
         return flipped
     return frame
