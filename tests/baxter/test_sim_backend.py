@@ -177,7 +177,8 @@ def test_stop_while_carrying_the_garment_brakes_and_lets_it_drop(
     def progress(phase: str, fraction: float) -> None:
         if phase == "lift":
             lift_calls.append(fraction)
-            if len(lift_calls) == 4:
+            # (fractions are of the whole fold) a third into the lift, whatever the step
+            if fraction >= lift_calls[0] + 0.08:
                 stop.set()
 
     result = backend.execute_fold(
@@ -221,7 +222,7 @@ def test_a_settled_garment_never_falls_asleep() -> None:
         backend.reset_garment("short_sleeve_top", np.random.default_rng(0))
         cloth = backend.cloth
         assert cloth is not None
-        backend.scene.step(360)  # 3 s at rest
+        backend.scene.step(round(3.0 / backend.scene.dt_s))  # 3 s at rest
         before = cloth.positions_world().copy()
         backend.scene.step(8)
         assert not np.array_equal(before, cloth.positions_world())
@@ -259,3 +260,74 @@ def test_a_white_garment_with_a_black_print_gets_a_surface_that_shows_both() -> 
     table = table_colour_for(white, TABLE_COLOURS[0], pattern_rgb=black)
     contrast = min(float(np.linalg.norm(_lab(table) - _lab(c))) for c in (white, black))
     assert contrast >= 40.0
+
+
+# -- fold fidelity per fold family ------------------------------------------------------------
+
+#: (garment class, the folds in order: pick part, place part, lift [m]). The figures are those
+#: of the last fold, made on the garment as the earlier folds left it.
+FOLD_FAMILIES = {
+    "sleeve onto chest": ("short_sleeve_top", (("left_sleeve_end", "chest", 0.10),)),
+    "hem onto neck": ("short_sleeve_top", (("hem", "neck", 0.15),)),
+    "leg onto leg": ("trousers", (("left_leg_end", "right_leg_end", 0.12),)),
+    "legs onto waist": (
+        "trousers",
+        (("left_leg_end", "right_leg_end", 0.12), ("right_leg_end", "waist", 0.15)),
+    ),
+    "skirt hem onto waist": ("skirt", (("hem", "waist", 0.12),)),
+}
+
+
+#: Issue 18's bounds for the worst fold of a kind (IoU, on-top share, stretch p95), which
+#: seed 0 must meet, except where the simulation falls short of them (docs/simulation.md,
+#: seeds 100-109): a fold onto a stack (the layers' thickness) and the skirt's flap, whose
+#: hem corners sink into the layer below and which stays stretched by up to 9 %. The
+#: figures of one seed depend on what the process simulated before (0.047 and 0.089 for
+#: the skirt's stretch alone and in the full suite). Their bounds are what they reach with a margin,
+#: so that a change making them worse fails here.
+BOUNDS = {family: (0.8, 0.8, 0.05) for family in FOLD_FAMILIES} | {
+    "legs onto waist": (0.7, 0.8, 0.12),
+    "skirt hem onto waist": (0.8, 0.5, 0.12),
+}
+
+
+def _lay_like_the_main_job(backend: PyBulletBackend, garment: str, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    yaw = np.radians(rng.uniform(-15, 15))
+    cx, cy = backend.options.scene.garment_centre_m
+    dx, dy = rng.uniform(-0.03, 0.03, size=2)
+    backend.reset_garment(
+        garment,
+        rng,
+        yaw_rad=float(yaw),
+        centre_m=(cx + dx, cy + dy),
+        size_scale=float(rng.uniform(0.9, 1.1)),
+    )
+
+
+@pytest.fixture(scope="module")
+def default_backend() -> Iterator[PyBulletBackend]:
+    be = PyBulletBackend()
+    yield be
+    be.close()
+
+
+@pytest.mark.parametrize("family", FOLD_FAMILIES)
+def test_each_fold_family_folds_like_the_ideal_fold(
+    default_backend: PyBulletBackend, family: str
+) -> None:
+    garment, folds = FOLD_FAMILIES[family]
+    _lay_like_the_main_job(default_backend, garment, 0)
+    for pick, place, lift_m in folds:
+        truth = default_backend.ground_truth_parts_world()
+        result = default_backend.execute_fold(FoldRequest(truth[pick], truth[place], lift_m))
+        assert result.completed
+    fidelity = default_backend.last_fidelity
+    assert fidelity is not None and result.fidelity_iou == fidelity.iou
+    assert result.grasped_vertices is not None and result.grasped_vertices >= 3
+    # (benchmarks/fold_fidelity.py runs every fold of the example plans over ten seeds)
+    min_iou, min_on_top, max_stretch = BOUNDS[family]
+    assert fidelity.iou >= min_iou
+    assert (result.failure == "") == (fidelity.iou >= 0.8)  # far from the ideal: a failure
+    assert fidelity.on_top_fraction is not None and fidelity.on_top_fraction >= min_on_top
+    assert fidelity.stretch_p95 <= max_stretch
