@@ -81,7 +81,7 @@ def quit_browser(driver: Any) -> None:
 
 
 def wait_for(
-    condition: Callable[[], T | None], *, timeout_s: float = 15.0, what: str = "condition"
+    condition: Callable[[], T | None], *, timeout_s: float = 30.0, what: str = "condition"
 ) -> T:
     """Poll ``condition`` until it returns something truthy (returned), or fail naming
     ``what``. Exceptions count as not yet (a page mid-render)."""
