@@ -267,6 +267,10 @@ function addRecord(r) {
     return;
   }
   if (r.n !== undefined && r.n < V.records.length) return; // already in the log
+  if (r.n !== undefined && r.n > V.records.length) {
+    load(); // records were missed (sent between the log's snapshot and this stream): re-read
+    return;
+  }
   V.records.push(r);
   if (V.follow) scheduleRender();
 }
@@ -281,7 +285,16 @@ function scheduleRender() {
   });
 }
 
-async function load() {
+// The whole log, then the records streamed meanwhile. Read again whenever the event stream
+// (re)connects: records sent before it was up are in no stream, only in the log.
+let loading = null;
+function load() {
+  if (!loading) loading = loadOnce().finally(() => (loading = null));
+  return loading;
+}
+
+async function loadOnce() {
+  V.loaded = false; // records arriving meanwhile wait in V.pending
   const res = await fetch("/api/log");
   const doc = await res.json();
   V.live = doc.live;
@@ -430,6 +443,7 @@ Foldtree.connect(
   },
   (up) => {
     if (!up && V.live) $("mode").textContent = "disconnected";
+    if (up) load();
   },
 );
 load();
