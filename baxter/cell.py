@@ -28,7 +28,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from baxter.cell_toml import dumps_toml, write_text_atomic
+from baxter.atomic_file import write_atomic
+from baxter.cell_toml import dumps_toml
 from skeleton.camera import CameraModel
 from skeleton.errors import InputError
 
@@ -691,7 +692,7 @@ def write_cell(cell: Cell, path: str | Path, *, note: str = "") -> Path:
     header = "foldtree cell file (cells/example.toml explains every field)"
     text = dumps_toml(cell_to_dict(cell), header=f"{header}\n{note}" if note else header)
     try:
-        write_text_atomic(p, text)
+        write_atomic(p, text)
     except OSError as exc:
         raise CellError(f"cannot write the cell file {p}: {exc.strerror or exc}") from None
     return p
