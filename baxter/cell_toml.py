@@ -1,4 +1,5 @@
-"""Writing a cell file back: a TOML dumper for the cell's own shape, and an atomic write.
+"""Writing a cell file back: a TOML dumper for the cell's own shape (``baxter.cell`` writes it
+with :func:`baxter.atomic_file.write_atomic`).
 
 Why our own dumper: the standard library reads TOML (``tomllib``) but does not write it, and a
 cell file holds only tables of strings, booleans, numbers and (nested) lists of them: forty
