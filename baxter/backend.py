@@ -23,6 +23,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from baxter.rate_schedule import RateSchedule
 from skeleton.camera import CameraModel
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
@@ -223,6 +224,12 @@ ARM_JOINT_ORDER: tuple[str, ...] = tuple(
 )
 
 
+#: The rate of the joint states a backend reports during a motion [Hz]: Baxter's control rate
+#: (its ``/robot/joint_states`` and our trajectories' samples, ``PlanOptions.sample_rate_hz``).
+#: The simulation steps faster (240 Hz) for the cloth's sake; its joints are reported at this.
+JOINT_STATE_RATE_HZ = 100.0
+
+
 class Telemetry:
     """Where a backend reports what its robot does, stamped on the backend's clock.
 
@@ -234,14 +241,21 @@ class Telemetry:
     queues). With no observer, a backend skips the work of reporting (:attr:`active`).
     """
 
-    def __init__(self, clock: Callable[[], float], *, simulated: bool) -> None:
+    def __init__(
+        self,
+        clock: Callable[[], float],
+        *,
+        simulated: bool,
+        joint_state_rate_hz: float = JOINT_STATE_RATE_HZ,
+    ) -> None:
         self._clock = clock
         self.simulated = simulated
         self._observers: list[TelemetryObserver] = []
         self._lock = threading.Lock()
-        self._camera_period_s: float | None = None
+        self._camera = RateSchedule(what="camera")
         self.camera_scale = 1.0
-        self._next_frame_s = -math.inf
+        self.joint_state_rate_hz = float(joint_state_rate_hz)
+        self._joint_states = RateSchedule(joint_state_rate_hz, what="joint state")
 
     def now_s(self) -> float:
         return float(self._clock())
@@ -269,29 +283,24 @@ class Telemetry:
         """Ask for :class:`CameraFrame` ``stream`` frames at ``rate_hz`` [Hz, on the clock]
         during motions (``None``: none), ``scale`` times the camera's size (a simulation renders
         them; a smaller image costs less)."""
-        if rate_hz is not None and not (math.isfinite(rate_hz) and rate_hz > 0):
-            raise InputError(f"camera rate must be > 0 Hz, got {rate_hz!r}")
         if not 0 < scale <= 1:
             raise InputError(f"camera scale must be in (0, 1], got {scale!r}")
-        self._camera_period_s = None if rate_hz is None else 1.0 / rate_hz
+        self._camera.set_rate(rate_hz)
         self.camera_scale = float(scale)
-        self._next_frame_s = -math.inf
 
     @property
     def streaming(self) -> bool:
         """Whether someone listens and stream frames are asked for."""
-        return self._camera_period_s is not None and bool(self._observers)
+        return self._camera.period_s is not None and bool(self._observers)
 
     def camera_frame_due(self, stamp_s: float) -> bool:
         """Whether a stream frame is due at ``stamp_s`` (then the next one is one period on)."""
-        period = self._camera_period_s
-        if period is None or not self._observers or stamp_s < self._next_frame_s:
-            return False
-        # the schedule keeps the rate (a late frame does not push the ones after it) unless it
-        # fell a whole period behind (between motions), when it starts again from now
-        behind = stamp_s - self._next_frame_s > period
-        self._next_frame_s = stamp_s + period if behind else self._next_frame_s + period
-        return True
+        return bool(self._observers) and self._camera.due(stamp_s)
+
+    def joint_state_due(self, stamp_s: float) -> bool:
+        """Whether a :class:`JointStateSample` of a motion is due at ``stamp_s``: at the
+        control rate (:data:`JOINT_STATE_RATE_HZ`), however often the backend steps."""
+        return bool(self._observers) and self._joint_states.due(stamp_s)
 
 
 class TelemetrySource(Protocol):

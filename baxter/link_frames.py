@@ -76,27 +76,25 @@ def quaternion_from_matrix(R: np.ndarray) -> Quaternion:
     return (float(x), float(y), float(z), float(w))
 
 
-def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rodrigues' rotation matrix about the unit ``axis`` by ``angle`` [rad]."""
-    x, y, z = axis
-    c, s = math.cos(angle), math.sin(angle)
-    C = 1 - c
-    return np.array(
-        [
-            [c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-            [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-            [z * x * C - y * s, z * y * C + x * s, c + z * z * C],
-        ]
+def _q_mul(a: Quaternion, b: Quaternion) -> Quaternion:
+    """The Hamilton product ``a b`` of two quaternions (x, y, z, w): ``b`` then ``a``."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
     )
 
 
+def _xyz(v: np.ndarray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
 def _to_transform(joint: UrdfJoint, T: np.ndarray) -> LinkTransform:
-    t = T[:3, 3]
     return LinkTransform(
-        joint.parent,
-        joint.child,
-        (float(t[0]), float(t[1]), float(t[2])),
-        quaternion_from_matrix(T[:3, :3]),
+        joint.parent, joint.child, _xyz(T[:3, 3]), quaternion_from_matrix(T[:3, :3])
     )
 
 
@@ -135,6 +133,15 @@ class LinkFrames:
             )
         self.joints = tuple(joints)
         self.moving = tuple(j for j in joints if j.type in ("revolute", "continuous", "prismatic"))
+        self._origins = [
+            (
+                _xyz(j.T_parent_origin[:3, 3]),
+                quaternion_from_matrix(j.T_parent_origin[:3, :3]),
+                j.T_parent_origin[:3, :3].tolist(),
+                _xyz(j.axis),
+            )
+            for j in self.moving
+        ]
         self.root_link = root.find("link").get("name", "")  # type: ignore[union-attr]
 
     @property
@@ -147,16 +154,26 @@ class LinkFrames:
 
     def moving_transforms(self, positions: Mapping[str, float]) -> list[LinkTransform]:
         """The moving joints' transforms at ``positions`` [rad or m] by joint name (a missing
-        joint is at 0)."""
+        joint is at 0).
+
+        Composed as quaternions from each joint's origin, computed once: a recording asks for
+        this at the ``/tf`` rate for the whole run, and 4x4 matrix products cost 20x more.
+        """
         out: list[LinkTransform] = []
-        for j in self.moving:
+        for j, (t0, q0, R0, (ax, ay, az)) in zip(self.moving, self._origins, strict=True):
             value = float(positions.get(j.name, 0.0))
-            motion = np.eye(4)
             if j.type == "prismatic":
-                motion[:3, 3] = j.axis * value
+                t = (
+                    t0[0] + value * (R0[0][0] * ax + R0[0][1] * ay + R0[0][2] * az),
+                    t0[1] + value * (R0[1][0] * ax + R0[1][1] * ay + R0[1][2] * az),
+                    t0[2] + value * (R0[2][0] * ax + R0[2][1] * ay + R0[2][2] * az),
+                )
+                out.append(LinkTransform(j.parent, j.child, t, q0))
             else:
-                motion[:3, :3] = _axis_angle(j.axis, value)
-            out.append(_to_transform(j, j.T_parent_origin @ motion))
+                s, c = math.sin(0.5 * value), math.cos(0.5 * value)
+                out.append(
+                    LinkTransform(j.parent, j.child, t0, _q_mul(q0, (ax * s, ay * s, az * s, c)))
+                )
         return out
 
     def finger_positions(self, closure_left: float, closure_right: float) -> dict[str, float]:

@@ -66,6 +66,8 @@ class SimReporter:
         self._closed = {"left": 0.0, "right": 0.0}
         self._use_mirror = mirror_frames
         self._mirror: StreamMirror | None = None
+        # the last step of a motion whose joint state was not due (reported when it ends)
+        self._unreported: tuple[Arm, np.ndarray] | None = None
 
     def _joint_state(self, arm: Arm | None = None, v: np.ndarray | None = None) -> None:
         scene = self._scene
@@ -92,12 +94,16 @@ class SimReporter:
 
     def stepped(self, arm: Arm, v: np.ndarray) -> None:
         """One physics step of a motion of ``arm`` (joint velocities ``v`` [rad/s]) is done:
-        the joint state, and a stream frame when one is due."""
+        the joint state at the control rate, and a stream frame when one is due."""
         telemetry = self.telemetry
         if not telemetry.active:
             return
-        self._joint_state(arm, v)
         now = self._scene.sim_time_s
+        if telemetry.joint_state_due(now):
+            self._joint_state(arm, v)
+            self._unreported = None
+        else:
+            self._unreported = (arm, v)
         if telemetry.camera_frame_due(now):
             cam = self._scene.camera
             k = telemetry.camera_scale
@@ -112,8 +118,13 @@ class SimReporter:
         return self._mirror
 
     def motion_done(self) -> None:
-        """A motion ended (or stopped). Its last frames may still be in the renderer; they
-        are all reported before the next capture (every garment ends with one) or the close."""
+        """A motion ended (or stopped): its last joint state, whether or not one was due, so
+        that the recording ends where the arm is. Its last frames may still be in the
+        renderer; they are all reported before the next capture (every garment ends with one)
+        or the close."""
+        if self._unreported is not None and self.telemetry.active:
+            self._joint_state(*self._unreported)
+        self._unreported = None
 
     def close(self) -> None:
         """End the stream renderer process, if one runs."""

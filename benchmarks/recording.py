@@ -1,8 +1,8 @@
 """What recording the episodes costs: a run's wall time with recording against without.
 
 Goal (issue 14): with recording within 10 % of without. The same PyBullet run (one
-garment, the 2-step plan, the oracle operator) is timed with and without recording,
-alternating, in one process, so the ratio compares like with like; the bytes per episode are
+garment, the 2-step plan, the oracle operator) is timed with and without recording, in
+alternating order, in one process, so the ratio compares like with like; the bytes per episode are
 printed too. Besides the wall time, the CPU time of this process and of its children (the
 stream renderer, :mod:`baxter.stream_mirror`) is printed: on a loaded machine the wall time
 says more about the other programs than about recording, and the CPU times show where the
@@ -76,8 +76,14 @@ def main() -> None:
     ratios: list[tuple[float, float]] = []
     sizes: list[int] = []
     for i in range(args.pairs):
-        w_off, _, c_off, _ = one(args.backend, record=False, seed=i)
-        w_on, s, c_on, c_child = one(args.backend, record=True, seed=i)
+        # the order alternates, so that a machine getting busier or quieter during the
+        # benchmark does not always favour the same side
+        if i % 2 == 0:
+            w_off, _, c_off, _ = one(args.backend, record=False, seed=i)
+            w_on, s, c_on, c_child = one(args.backend, record=True, seed=i)
+        else:
+            w_on, s, c_on, c_child = one(args.backend, record=True, seed=i)
+            w_off, _, c_off, _ = one(args.backend, record=False, seed=i)
         ratios.append((w_on / w_off, c_on / c_off))
         sizes += s
         print(

@@ -8,6 +8,7 @@ import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from baxter.link_frames import default_link_frames
@@ -17,6 +18,7 @@ from tests.trees.episode_checks import (
     json_docs,
     max_deviation_from_trajectories,
     stamp_s,
+    trajectories,
 )
 from trees.cli import main
 
@@ -172,14 +174,22 @@ def test_a_pybullet_run_records_sim_time_ground_truth_and_the_executed_motion(
     assert kinds == ["fold", "move"]  # the fold, then the arm parks
     infos = json_docs(messages, "/joint_trajectory/info")
     moving_s = sum(i["duration_s"] for i in infos)
-    # a joint state per physics step while the arm moves
-    from baxter.sim_scene import SceneConfig
+    # joint states at the control rate while the arm moves (the physics steps at 240 Hz),
+    # each motion's last one whether due or not; 3 more at the captures
+    from baxter.backend import JOINT_STATE_RATE_HZ
 
     n_moving = len(messages["/joint_states"]) - 3
-    assert abs(n_moving - moving_s / SceneConfig().physics_dt_s) <= 3
+    assert abs(n_moving - moving_s * JOINT_STATE_RATE_HZ) <= len(infos) + 3
     checked, worst = max_deviation_from_trajectories(messages)
     # stamps are whole nanoseconds and a 1/240 s step is not: ~1e-9 rad of rounding
     assert checked >= n_moving - 2 and worst < 1e-8
+    # the recording ends each motion where the arm ended it, not up to 10 ms before
+    from baxter.sim_scene import SceneConfig
+
+    stamps = np.array([stamp_s(d.message) for d in messages["/joint_states"]])
+    for start, traj in trajectories(messages):
+        end = start + traj.duration_s
+        assert np.min(np.abs(stamps - end)) <= SceneConfig().physics_dt_s + 1e-6
     (grasp,) = json_docs(messages, "/grasp/results")
     assert grasp["grasped_vertices"] > 0
     clouds = messages["/ground_truth/cloth"]

@@ -72,6 +72,8 @@ class RunEncoder:
         self._fingers = tuple(fingers)
         self._n_other = len(others)
         self._joint_state_msg = msg.JointStateTemplate(self.joint_names)
+        self._extra_by_closure: dict[tuple[float, float], np.ndarray] = {}
+        self._extra_velocities = np.zeros(self._n_other + len(fingers))
         self._tf_msg: msg.TfTemplate | None = None  # its frames are known at the first /tf
         self._tf_period_ns = to_ns(1.0 / options.tf_rate_hz)
         self._next_tf_ns = -(2**62)
@@ -133,10 +135,9 @@ class RunEncoder:
         return []
 
     def _joint_state(self, sample: JointStateSample, stamp: int) -> list[Message]:
-        fingers = self._frames.finger_positions(*sample.gripper_closed)
-        extra = np.array([0.0] * self._n_other + [fingers[n] for n in self._fingers])
+        extra = self._extra_positions(sample.gripper_closed)
         positions = np.concatenate([sample.positions_rad, extra])
-        velocities = np.concatenate([sample.velocities_rad_s, np.zeros(extra.size)])
+        velocities = np.concatenate([sample.velocities_rad_s, self._extra_velocities])
         out: list[Message] = [
             (T.JOINT_STATES, stamp, self._joint_state_msg.encode(stamp, positions, velocities))
         ]
@@ -150,6 +151,19 @@ class RunEncoder:
             )
             out.append((T.TF, stamp, self._tf(stamp, moving)))
         return out
+
+    def _extra_positions(self, gripper_closed: tuple[float, float]) -> np.ndarray:
+        """The head's and the fingers' positions [rad, m] for the grippers' closures: a
+        gripper holds its closure for hundreds of samples, so each is computed once (a real
+        gripper's measured closure varies: the cache is kept small)."""
+        extra = self._extra_by_closure.get(gripper_closed)
+        if extra is None:
+            fingers = self._frames.finger_positions(*gripper_closed)
+            extra = np.array([0.0] * self._n_other + [fingers[n] for n in self._fingers])
+            if len(self._extra_by_closure) >= 16:
+                self._extra_by_closure.clear()
+            self._extra_by_closure[gripper_closed] = extra
+        return extra
 
     def _tf(self, stamp: int, moving: Sequence[LinkTransform]) -> bytes:
         frames = [(m.parent, m.child) for m in moving]
