@@ -21,6 +21,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Mapping
 from dataclasses import replace
 
 import cv2
@@ -156,14 +157,33 @@ class DryRunBackend:
         reach_m = workcell_reach_depth_m()
         if length_m > reach_m:
             scene = render(garment.size_scale * reach_m / length_m)
-        off_cloth = cv2.distanceTransform((~scene.mask).astype(np.uint8), cv2.DIST_L2, 5)
+        return self.show_garment(scene.image_rgb, scene.mask, scene.parts_xy)
+
+    def show_garment(
+        self, image_rgb: np.ndarray, mask: np.ndarray, parts_px: Mapping[str, XY]
+    ) -> dict[str, XY]:
+        """Lay a garment whose camera image (H, W, 3) uint8, garment ``mask`` (H, W) bool and
+        part positions [px] are known (a rendered garment, or a labelled photo); returns the
+        parts. The image must have the camera's size."""
+        image = np.asarray(image_rgb)
+        if image.shape != (self._camera.height, self._camera.width, 3) or image.dtype != np.uint8:
+            raise InputError(
+                f"dry run: a garment image must be ({self._camera.height}, "
+                f"{self._camera.width}, 3) uint8, the camera's size; "
+                f"got {image.shape} {image.dtype}"
+            )
+        if np.shape(mask) != image.shape[:2]:
+            raise InputError(f"dry run: the garment mask {np.shape(mask)} is not the image's size")
+        off_cloth = cv2.distanceTransform(
+            (~np.asarray(mask, bool)).astype(np.uint8), cv2.DIST_L2, 5
+        )
         with self._lock:
-            self._image = scene.image_rgb.copy()
-            self._overlay = scene.image_rgb.copy()
-            self._parts_px = dict(scene.parts_xy)
+            self._image = image.copy()
+            self._overlay = image.copy()
+            self._parts_px = dict(parts_px)
             self._off_cloth_px = off_cloth
         self._q = _parked()  # the arms wait in their park poses, as in the simulation
-        return dict(scene.parts_xy)
+        return dict(parts_px)
 
     # -- ExecutionBackend ---------------------------------------------------------------------
     def camera(self) -> CameraModel:

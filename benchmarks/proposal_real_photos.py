@@ -15,7 +15,8 @@ the tuning half only; the held-out half is the honest figure. Both are printed, 
 inferred from the photo (no class given) and the confidence's AUROC for right against wrong
 proposals.
 
-Part positions from the labels, and the split: :mod:`skeleton.photo_labels`.
+Part positions from the labels, and the split: :mod:`skeleton.photo_labels`; the plans and the
+reference rule: :mod:`plans.photo_plans` (shared with `foldtree experiment table1 --photos`).
 
 Run: ``.venv/bin/python benchmarks/proposal_real_photos.py [-v] [--photos DIR]``.
 """
@@ -35,14 +36,20 @@ sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != os.path.dirna
 
 import numpy as np  # noqa: E402
 
-from plans.plan import FoldAction, FoldingPlan  # noqa: E402
+from plans.photo_plans import (  # noqa: E402
+    CLASSES,
+    TOLERANCE_FRAC_OF_DIAGONAL,
+    nearest_node,
+    reference_plan,
+    tolerance_px,
+)
+from plans.plan import FoldingPlan  # noqa: E402
 from plans.proposal import MatchOptions, Proposal, propose, propose_by_adjacency  # noqa: E402
 from skeleton.errors import FoldtreeError  # noqa: E402
 from skeleton.garment_classes import TOP_CLASSES, GarmentClass  # noqa: E402
 from skeleton.graph import SkeletonGraph  # noqa: E402
 from skeleton.photo_labels import (  # noqa: E402
     HALVES,
-    XY,
     LabelledPhoto,
     read_labelled_photos,
     truth_parts,
@@ -51,49 +58,6 @@ from skeleton.pipeline import extract_skeleton, load_image  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 PHOTOS = REPO.parent / "shared" / "data" / "real_garments"
-TOLERANCE_FRAC_OF_DIAGONAL = 0.12
-
-TOP_STEPS = (("left_sleeve_end", "chest"), ("right_sleeve_end", "chest"), ("hem", "neck"))
-LEG_STEPS = (("left_leg_end", "right_leg_end"), ("right_leg_end", "waist"))
-#: Photo folder -> (class the skeleton is extracted as, the plan's steps as part pairs).
-#: Dresses are no class of ours; they are folded as a top, hem onto neck.
-CLASSES: dict[str, tuple[GarmentClass, tuple[tuple[str, str], ...]]] = {
-    "tshirt": (GarmentClass.SHORT_SLEEVE_TOP, TOP_STEPS),
-    "longsleeve": (GarmentClass.LONG_SLEEVE_TOP, TOP_STEPS),
-    "pants": (GarmentClass.TROUSERS, LEG_STEPS),
-    "shorts": (GarmentClass.SHORTS, LEG_STEPS),
-    "skirt": (GarmentClass.SKIRT, (("hem", "waist"),)),
-    "dress": (GarmentClass.SHORT_SLEEVE_TOP, (("hem", "neck"),)),
-}
-
-
-def tolerance_px(photo: LabelledPhoto) -> float:
-    return TOLERANCE_FRAC_OF_DIAGONAL * photo.diagonal_px
-
-
-def _nearest_node(skeleton: SkeletonGraph, xy: XY) -> tuple[int, float]:
-    d = [math.dist(nd.xy, xy) for nd in skeleton.nodes]
-    k = int(np.argmin(d))
-    return skeleton.nodes[k].id, d[k]
-
-
-def plan_on_reference(photo: LabelledPhoto, skeleton: SkeletonGraph) -> FoldingPlan | None:
-    """The class's plan with the nodes a user would click (nearest to each labelled part), or
-    None when some part the plan needs has no node within the tolerance or no label."""
-    cls, steps = CLASSES[photo.folder]
-    truth = truth_parts(photo)
-    actions = []
-    for pick, place in steps:
-        if pick not in truth or place not in truth:
-            return None
-        (i, di), (j, dj) = (
-            _nearest_node(skeleton, truth[pick]),
-            _nearest_node(skeleton, truth[place]),
-        )
-        if max(di, dj) > tolerance_px(photo) or i == j:
-            return None
-        actions.append(FoldAction(i, j))
-    return FoldingPlan.create(cls, skeleton, actions, name=f"{photo.folder}_reference")
 
 
 @dataclass
@@ -130,7 +94,7 @@ def _right(
 
 
 def _can_serve(skeleton: SkeletonGraph, photo: LabelledPhoto, part: str) -> bool:
-    return _nearest_node(skeleton, truth_parts(photo)[part])[1] <= tolerance_px(photo)
+    return nearest_node(skeleton, truth_parts(photo)[part])[1] <= tolerance_px(photo)
 
 
 def auroc(right: list[float], wrong: list[float]) -> float:
@@ -146,19 +110,6 @@ def _extract(image: np.ndarray, cls: GarmentClass | None) -> SkeletonGraph | Non
         return extract_skeleton(image, garment_class=cls)
     except FoldtreeError:
         return None
-
-
-def _reference(
-    photos: list[LabelledPhoto], skeletons: dict[str, SkeletonGraph | None]
-) -> tuple[LabelledPhoto, FoldingPlan] | None:
-    """The first tuning photo (split order) whose skeleton can carry the class's plan."""
-    for p in photos:
-        sk = skeletons[p.file]
-        if p.half == "tuning" and sk is not None:
-            plan = plan_on_reference(p, sk)
-            if plan is not None:
-                return p, plan
-    return None
 
 
 @dataclass
@@ -180,7 +131,7 @@ def _evaluate(
     plans = {}
     for folder, (cls, steps) in CLASSES.items():
         mine = [p for p in photos if p.folder == folder]
-        ref = _reference(mine, skeletons)
+        ref = reference_plan(mine, lambda p: skeletons[p.file])
         if ref is None:
             print(f"{folder}: no tuning photo can carry the plan", file=sys.stderr)
             continue

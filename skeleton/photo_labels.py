@@ -57,6 +57,8 @@ class LabelledPhoto:
     half: str
     diagonal_px: float
     points: dict[str, XY]
+    #: the garment's box (x0, y0, x1, y1) [px]
+    box_px: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     @property
     def garment_class(self) -> GarmentClass:
@@ -90,8 +92,9 @@ def read_labelled_photos(root: str | Path) -> list[LabelledPhoto]:
     for folder in sorted(by_folder):
         for k, f in enumerate(sorted(by_folder[folder], key=split_key)):
             b = boxes[f]
-            diag = math.hypot(float(b["x1"]) - float(b["x0"]), float(b["y1"]) - float(b["y0"]))
-            photos.append(LabelledPhoto(f, folder, HALVES[k % 2], diag, dict(points[f])))
+            box = (float(b["x0"]), float(b["y0"]), float(b["x1"]), float(b["y1"]))
+            diag = math.hypot(box[2] - box[0], box[3] - box[1])
+            photos.append(LabelledPhoto(f, folder, HALVES[k % 2], diag, dict(points[f]), box))
     return photos
 
 

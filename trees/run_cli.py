@@ -158,9 +158,20 @@ def _register_experiment(subparsers: Any) -> None:
     t1.add_argument("--out", required=True, type=Path, help="output folder")
     t1.add_argument("--repeats", type=int, default=3, help="repetitions per item (default 3)")
     t1.add_argument("--operator", default="oracle", help="operator spec (default oracle)")
-    t1.add_argument("--backend", choices=("pybullet", "dry-run"), default="pybullet")
+    t1.add_argument(
+        "--backend", choices=("pybullet", "dry-run"), default=None, help="default pybullet"
+    )
     t1.add_argument("--seed", type=int, default=0)
     t1.add_argument("--plans-dir", type=Path, default=None, help="folder of the plan files")
+    t1.add_argument(
+        "--photos",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="run on the labelled photos of DIR instead (manifest.csv, keypoints.csv, "
+        "boxes.csv, a folder per class): the dry-run robot, a plan defined on one reference "
+        "photo per class, the oracle judging by the labels; each photo once",
+    )
     add_recording_arguments(t1)
     t1.set_defaults(handler=_table1)
 
@@ -320,15 +331,41 @@ def _table1(args: argparse.Namespace) -> int:
 
     if args.repeats < 1:
         raise InputError(f"--repeats must be >= 1, got {args.repeats}")
-
+    if args.photos is not None:
+        return _table1_photos(args)
     result = run_table1(
         args.out,
         repeats=args.repeats,
         operator=args.operator,
-        backend_name=args.backend,
+        backend_name=args.backend or "pybullet",
         seed=args.seed,
         plans_dir=args.plans_dir or PLANS_DIR,
         recording=recording_options(args),
+    )
+    sys.stdout.write(result.table + "\n")
+    sys.stdout.write(
+        f"wall time {result.wall_time_s / 60:.1f} min; report: {args.out / 'report.md'}\n"
+    )
+    if result.status != "completed":
+        sys.stdout.write(f"{result.status}: {result.message}\n")
+    return EXIT_BY_STATUS[result.status]
+
+
+def _table1_photos(args: argparse.Namespace) -> int:
+    from skeleton.errors import InputError
+    from trees.photo_experiment import run_table1_photos
+
+    if args.backend not in (None, "dry-run"):
+        raise InputError(
+            f"--photos runs on the dry-run robot (a photo cannot be folded), not --backend "
+            f"{args.backend}; leave --backend out"
+        )
+    if args.plans_dir is not None:
+        raise InputError("--photos defines its plans on the photos; leave --plans-dir out")
+    if not args.photos.is_dir():
+        raise InputError(f"--photos {str(args.photos)!r} is not a folder of labelled photos")
+    result = run_table1_photos(
+        args.photos, args.out, operator=args.operator, recording=recording_options(args)
     )
     sys.stdout.write(result.table + "\n")
     sys.stdout.write(

@@ -95,6 +95,7 @@ def make_operator(
     *,
     rng_seed: int = 0,
     plan: FoldingPlan | str | Path | None = None,
+    node_tolerance: float | None = None,
 ) -> OperatorModel:
     """An operator model for ``spec`` (see the module docstring).
 
@@ -106,6 +107,9 @@ def make_operator(
         Seed of the noisy operator's random generator.
     plan
         The exemplary plan (needed by ``oracle`` and ``noisy``, ignored by ``replay``).
+    node_tolerance
+        The oracle's (and the noisy operator's) judging tolerance, a fraction of the
+        garment's size (None: :class:`~plans.operators.oracle.OracleOperator`'s default).
 
     Raises
     ------
@@ -116,19 +120,20 @@ def make_operator(
         raise InputError(f"operator spec {spec!r} is empty; valid: {SPEC_HELP}")
     name, _, rest = spec.strip().partition(":")
     name = name.strip().lower()
+    tolerance = {} if node_tolerance is None else {"node_tolerance": node_tolerance}
     if name == "oracle":
         if rest:
             raise InputError(f"operator spec {spec!r}: 'oracle' takes no options")
         from plans.operators.oracle import OracleOperator
 
-        return OracleOperator(_resolve_plan(spec, plan))
+        return OracleOperator(_resolve_plan(spec, plan), **tolerance)
     if name == "noisy":
         from plans.operators.noisy import NoisyOperator
         from plans.operators.oracle import OracleOperator
 
         profile = parse_noise_profile(spec, rest)
         return NoisyOperator(
-            OracleOperator(_resolve_plan(spec, plan)),
+            OracleOperator(_resolve_plan(spec, plan), **tolerance),
             profile=profile,
             rng=np.random.default_rng(rng_seed),
         )

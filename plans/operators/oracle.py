@@ -43,6 +43,12 @@ _log = logging.getLogger(__name__)
 PromptKey = tuple[int, int, WaitingFor, int]
 
 
+def _inside(xy: XY, image_size: tuple[int, int]) -> XY:
+    """``xy`` [px] moved to the nearest point of the image (width, height) when outside."""
+    w, h = image_size
+    return (min(max(float(xy[0]), 0.0), w - 1.0), min(max(float(xy[1]), 0.0), h - 1.0))
+
+
 def _template(kind: DecisionKind, **fields: Any) -> Decision:
     """A decision without its sequence number (the sending model stamps it)."""
     return Decision(kind=kind, seq=0, **fields)
@@ -56,8 +62,8 @@ class OracleOperator(OperatorModel):
     plan
         The exemplary folding plan being replicated (what the user wants done).
     node_tolerance
-        A skeleton node counts as "at" a part when it lies within this fraction of the
-        garment's size (``frame.size_px``) of the part's true position.
+        A skeleton node (or a proposed point) counts as "at" a part when it lies within this
+        fraction of the garment's size (``frame.size_px``) of the part's true position.
     """
 
     def __init__(self, plan: FoldingPlan, *, node_tolerance: float = 0.1) -> None:
@@ -182,6 +188,21 @@ class OracleOperator(OperatorModel):
         if not 0 <= shown.step < len(self._plan.actions):
             return False
         action = self._plan.actions[shown.step]
+        from plans.proposal_check import reference_part_of_node
+
+        unseen = {
+            reference_part_of_node(self._plan, n) for n in (action.pick_node, action.place_node)
+        } - set(truth)
+        if unseen:
+            # a part with no ground truth (hidden on a photo) cannot be judged: as above, and
+            # as the representation check skips it
+            _log.info(
+                "oracle: garment %d has no ground truth for %s; accepting step %d",
+                shown.garment_index,
+                sorted(unseen),
+                shown.step,
+            )
+            return True
         # The shown points include the plan's offsets; the check removes them again.
         proposed = ProposedAction(
             step=shown.step,
@@ -196,7 +217,12 @@ class OracleOperator(OperatorModel):
         )
         return bool(
             action_is_correct(
-                self._plan, proposed, truth, skeleton.frame.size_px, frame=skeleton.frame
+                self._plan,
+                proposed,
+                truth,
+                skeleton.frame.size_px,
+                frame=skeleton.frame,
+                tolerance_frac=self._tolerance,
             )
         )
 
@@ -233,10 +259,13 @@ class OracleOperator(OperatorModel):
         reference = self._plan.reference
         part = reference_part_of_node(self._plan, node)
         if part not in truth:
-            # No ground truth for the part: carry the reference position over by garment frame.
+            # No ground truth for the part: carry the reference position over by garment frame
+            # (a hidden part of a photo); a user clicks inside the image, so the point stays in.
             ref_uv = reference.frame.to_garment(reference.node(node).xy)
             uv = (ref_uv[0] + offset_uv[0], ref_uv[1] + offset_uv[1])
-            return skeleton.frame.to_image(uv) if skeleton is not None else reference.node(node).xy
+            if skeleton is None:
+                return reference.node(node).xy
+            return _inside(skeleton.frame.to_image(uv), skeleton.image_size)
         x, y = truth[part]
         if skeleton is None:
             return (float(x), float(y))
