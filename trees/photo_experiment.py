@@ -239,7 +239,8 @@ def _run_photo(
     h, w = image.shape[:2]
     backend = DryRunBackend(camera=photo_camera(w, h, photo.box_px))
     model = None
-    if not operator.strip().lower().startswith("replay"):
+    if operator.strip().lower().partition(":")[0] in ("oracle", "noisy"):
+        # the scripted judges get the labels' tolerance; any other operator is built by the run
         model = make_operator(
             operator,
             rng_seed=index,
