@@ -244,11 +244,18 @@ def main(argv: list[str]) -> int:
         "--class-check", choices=("class", "family", "off"), default="family", help="propose's"
     )
     ap.add_argument("--no-cross", action="store_true", help="skip the other classes' plans")
+    ap.add_argument(
+        "--tuning-only",
+        action="store_true",
+        help="the tuning half only (what to look at while changing the code)",
+    )
     args = ap.parse_args(argv)
     if not (args.photos / "keypoints.csv").is_file():
         print(f"no labelled photos: {args.photos / 'keypoints.csv'} not found", file=sys.stderr)
         return 2
     photos = read_labelled_photos(args.photos)
+    if args.tuning_only:
+        photos = [p for p in photos if p.half == "tuning"]
     skeletons: dict[str, SkeletonGraph | None] = {}
     inferred: dict[str, GarmentClass | None] = {}
     seconds: dict[str, float] = {}

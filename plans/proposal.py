@@ -27,7 +27,8 @@ Matching, in words:
 
 Confidence of a node match is ``(1 - cost / max_cost)`` times an ambiguity factor in
 ``[0.5, 1]`` that falls when another node is almost as good; an action's confidence is the
-smaller of its pick and place confidences.
+smaller of its pick and place confidences, and of how well the garment looks like its class
+(:func:`shape_confidence`, from the outline model's residual, when the skeleton carries it).
 """
 
 from __future__ import annotations
@@ -58,6 +59,23 @@ Method = Literal["adjacency", "matching", "none"]
 #: separates right from wrong far less well (AUROC about 0.6), so no threshold makes a
 #: proposal safe to accept unseen.
 REVIEW_BELOW_CONFIDENCE = 0.7
+
+
+#: An outline-model residual (:attr:`skeleton.graph.SkeletonGraph.outline_residual`) at which
+#: the shape's confidence reaches 0 (it falls linearly from 1 at a perfect fit). Measured on
+#: the tuning photos and the extended generator's seed root 1000: right proposals' garments
+#: fit with residuals 0.008-0.07, wrong ones' from 0.019; the smaller of the match's
+#: confidence and this one separates them better (AUROC 0.56 -> 0.78 and 0.77 -> 0.85) than
+#: either alone or their product (docs/skeleton.md, "Outline models").
+OUTLINE_RESIDUAL_AT_ZERO_CONFIDENCE = 0.05
+
+
+def shape_confidence(skeleton: SkeletonGraph) -> float:
+    """How well the garment looks like its class, in ``[0, 1]`` (1 when not measured)."""
+    r = skeleton.outline_residual
+    if r is None:
+        return 1.0
+    return float(min(1.0, max(0.0, 1.0 - r / OUTLINE_RESIDUAL_AT_ZERO_CONFIDENCE)))
 
 
 class ProposalError(FoldtreeError):
@@ -467,7 +485,10 @@ def _build_actions(
     skeleton: SkeletonGraph,
     node_map: Mapping[int, int],
     node_confidence: Mapping[int, float],
+    *,
+    shape: float = 1.0,
 ) -> tuple[ProposedAction, ...]:
+    """The plan's actions on the matched nodes; each no surer than ``shape``."""
     out = []
     for step, a in enumerate(plan.actions):
         pick, place = node_map[a.pick_node], node_map[a.place_node]
@@ -482,7 +503,7 @@ def _build_actions(
                 place_node=place,
                 place_xy=(q_xy[0] + d_place[0], q_xy[1] + d_place[1]),
                 lift_height_m=a.lift_height_m,
-                confidence=min(node_confidence[a.pick_node], node_confidence[a.place_node]),
+                confidence=min(node_confidence[a.pick_node], node_confidence[a.place_node], shape),
                 pick_offset_px=d_pick,
                 place_offset_px=d_place,
                 arm=a.arm,
@@ -521,7 +542,7 @@ def propose(
         identity = {i: i for i in range(len(reference.nodes))}
         return Proposal(
             "matched",
-            _build_actions(plan, skeleton, identity, node_conf),
+            _build_actions(plan, skeleton, identity, node_conf, shape=shape_confidence(skeleton)),
             node_map=identity,
             reason="same adjacency matrix and part labels as the reference skeleton",
             method="adjacency",
@@ -550,7 +571,9 @@ def propose(
     )
     return Proposal(
         "matched",
-        _build_actions(plan, skeleton, match.node_map, match.confidence),
+        _build_actions(
+            plan, skeleton, match.node_map, match.confidence, shape=shape_confidence(skeleton)
+        ),
         node_map=match.node_map,
         reason=reason,
         method="matching",

@@ -62,6 +62,7 @@ from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mas
 from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
+from skeleton.outline_model import OutlineFit, fit_outline
 from skeleton.pixel_graph import (
     add_along_nodes,
     contract_short_edges,
@@ -125,6 +126,7 @@ class SkeletonOptions:
     along_spacing_frac: float | None = None
     outline_tolerance_px: float = 0.75
     segment_side_px: int | None = None
+    outline_fit: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_side_px, int) or not 16 <= self.max_side_px <= 1024:
@@ -145,6 +147,8 @@ class SkeletonOptions:
             raise InputError(
                 f"segment_side_px must be None or an int in 32..1024, got {self.segment_side_px!r}"
             )
+        if not isinstance(self.outline_fit, bool):
+            raise InputError(f"outline_fit must be a bool, got {self.outline_fit!r}")
         if self.along_spacing_frac is not None and not (
             isinstance(self.along_spacing_frac, int | float)
             and 0.02 <= self.along_spacing_frac <= 1
@@ -504,15 +508,19 @@ def extract_skeleton_timed(
     wm = _working_mask(img, mask, opts)
     lap("mask")
     g, frame = build_graph(wm.mask, opts, lap=lap)
+    fit = fit_outline(wm.coverage, frame) if opts.outline_fit else None
     cls, frame, parts, shape_cls = _class_and_parts(
-        g, wm, frame, img, garment_class=garment_class, photo_probe=mask is None
+        g, wm, frame, img, garment_class=garment_class, photo_probe=mask is None, fit=fit
     )
+    residual = None if fit is None else fit.class_residual(cls)
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)
     lap("parts")
     result = replace(
-        _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts), shape_class=shape_cls
+        _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts),
+        shape_class=shape_cls,
+        outline_residual=residual,
     )
     lap("output")
     return result, times
@@ -526,6 +534,7 @@ def _class_and_parts(
     *,
     garment_class: GarmentClass | None,
     photo_probe: bool,
+    fit: OutlineFit | None = None,
 ) -> tuple[GarmentClass, Frame2D, dict[str, Hashable], GarmentClass]:
     """Stage 5 up to the canonical order: the class (given, or inferred), the frame turned
     by the class cue, the parts assigned (edits ``g``), and the class the shape suggests
@@ -540,7 +549,8 @@ def _class_and_parts(
     coarse = infer_coarse_class(
         mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
     )
-    cls = coarse if garment_class is None else garment_class
+    reading = coarse if fit is None else fit.settle_class(coarse)
+    cls = reading if garment_class is None else garment_class
     free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
     probe = None
@@ -556,6 +566,10 @@ def _class_and_parts(
         strict_boundary=strict_boundary,
         gap_probe=probe,
     )
+    if fit is not None:
+        cue_down = bool(frame.up @ free_frame.up < 0)
+        down = fit.settle_upside_down(work_cls, cue_upside_down=cue_down)
+        frame = free_frame.flipped() if down else free_frame
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
     parts = assign_parts(
@@ -575,6 +589,10 @@ def _class_and_parts(
         )
     if garment_class is None:
         return cls, frame, parts, cls
+    if fit is not None:
+        if fit.accepts(cls, coarse):
+            return cls, frame, parts, cls
+        return cls, frame, parts, fit.best_top_class() if reading is None else reading
     if (
         _cue_is_specific(cls, mask_low, free_frame, boundary)
         and frame.up @ free_frame.up < 0

@@ -1,0 +1,321 @@
+"""Per-class parametric outline models fitted to the garment's outline, both ways up.
+
+Why: the class and orientation rules (:mod:`skeleton.class_inference`,
+:mod:`skeleton.frame_orientation`) read one cue each (a leg gap, a neckline's dip, which end
+is wider); when a cue is hidden (legs lying together, a shallow neckline) the rule guesses,
+and it cannot say how well the garment looks like its class. A polygonal garment model per
+class (Miller et al. 2011, "Parametrized shape models for clothing"; Stria et al. 2014)
+compares the *whole* outline with what a garment of that class can look like: the class and
+the way up whose model fits best are read together, and the fit's residual says how well the
+garment looks like the class a plan is for.
+
+The models are the polygons of :func:`skeleton.garment_shapes.garment_shape` (each class a
+handful of key vertices from a dozen proportions: body and sleeve lengths and angles, leg
+length, gap between the legs, flare, ...), of both its varieties. Fitting a parameter vector
+by local optimisation would cost hundreds of polygon rasterisations per image; instead the
+parameter space is sampled once (:data:`SAMPLES_PER_CLASS` draws per class and variety, from
+a seed of its own), and the fit is the best sample: an exhaustive search over a fixed design,
+which vectorises into one matrix product.
+
+Strategy: every outline is expressed in the garment frame (origin at the area centroid, unit =
+sqrt(area), v up: the frame of :mod:`skeleton.garment_frame`, so position, size and the
+rotation about the axis drop out), rasterised as soft occupancy on a :data:`GRID` x
+:data:`GRID` grid over ``|u|, |v| <= EXTENT`` (drawn at 4x and area-averaged). The garment's
+working mask is warped into the same grid for a few turns of the frame (:data:`TURNS_DEG`;
+the axis from the mask's symmetry may be a few degrees off) and both ways up (a half turn of
+the grid). The residual of a model sample is ``1 - Dice`` of the two occupancies,
+``|o - t|^2 / (sum o + sum t)``, whose numerator is ``|o|^2 + |t|^2 - 2 o.t``: all samples
+and views in one ``(views x samples)`` product. A class's residual is its best sample's.
+
+Measured: docs/skeleton.md, "Outline models".
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from skeleton.errors import SegmentationError
+from skeleton.garment_classes import TOP_CLASSES, GarmentClass
+from skeleton.garment_frame import Frame2D
+from skeleton.garment_shapes import VARIETIES, garment_shape
+
+#: Cells per side of the occupancy grid.
+GRID = 24
+#: The grid spans ``-EXTENT..EXTENT`` garment sizes in u and v (long sleeves and trousers
+#: reach about 1.4 from the centroid; what lies beyond is clipped alike in model and mask).
+EXTENT = 1.6
+#: Supersampling of the grid when drawing or warping (then area-averaged).
+_SUPER = 4
+#: Model samples per class and variety.
+SAMPLES_PER_CLASS = 160
+#: Seed root of the samples (no benchmark or test draws garments from it).
+_SAMPLE_SEED = 77_001_313
+#: Turns of the frame tried [deg] around its up axis.
+TURNS_DEG = (-8.0, 0.0, 8.0)
+CLASSES: tuple[GarmentClass, ...] = tuple(GarmentClass)
+#: A given class whose model fits at most this much worse (relative) than the best class's
+#: passes the class check (:meth:`OutlineFit.accepts`).
+CLASS_CHECK_TOLERANCE = 0.2
+#: The cue rule's legs or top stand when their model fits at most this much worse (relative)
+#: than the best (:meth:`OutlineFit.settle_class`). Measured on the extended generator's seed
+#: root 1000, the standard one's and the tuning photos: 0 (the fit alone) 165/193, 189/200,
+#: 23/36 classes right; 0.5: 168, 196, 26; 1: 166, 196, 26; the rule alone 125, 198, 25.
+RULE_TOLERANCE = 0.5
+#: The fit overrules a class cue's way up when its other way fits this much worse
+#: (:meth:`OutlineFit.orientation_margin`).
+ORIENTATION_OVERRIDE_MARGIN = 0.7
+#: Principal components of the samples' grid vectors the distances are computed on.
+COMPONENTS = 48
+
+
+@dataclass(frozen=True)
+class OutlineFit:
+    """The per-class fit of an outline, both ways up.
+
+    ``residual[c, s]``: the best model sample's ``1 - Dice`` for class ``CLASSES[c]`` with
+    the frame as given (``s = 0``) or turned over (``s = 1``); 0 = a perfect fit, 1 = no
+    overlap. ``turn_deg[c, s]``: the turn of the frame at which that sample fitted best.
+    """
+
+    residual: np.ndarray  # (len(CLASSES), 2) float
+    turn_deg: np.ndarray  # (len(CLASSES), 2) float
+
+    def class_residual(self, cls: GarmentClass) -> float:
+        """The residual of ``cls``, the better way up."""
+        return float(self.residual[CLASSES.index(cls)].min())
+
+    def best_class(self) -> GarmentClass:
+        return CLASSES[int(np.argmin(self.residual.min(axis=1)))]
+
+    def within(self, cls: GarmentClass, tolerance: float) -> bool:
+        """Whether ``cls``'s model fits at most ``tolerance`` (relative) worse than the best."""
+        return self.class_residual(cls) <= float(self.residual.min()) * (1.0 + tolerance)
+
+    def settle_class(self, rule: GarmentClass | None) -> GarmentClass | None:
+        """The garment's class from this fit and the cue rule's reading ``rule``
+        (:func:`skeleton.class_inference.infer_coarse_class`: trousers, shorts, skirt, or
+        ``None`` for a top whose sleeves are not measured yet); ``None`` = a top, its sleeves'
+        length left to the rule (:func:`skeleton.class_inference.top_class`).
+
+        The rule's legs or top stand when their model fits within
+        :data:`RULE_TOLERANCE` of the best. Why: the grid does not see what is narrower
+        than a cell (a leg gap of a few centimetres, a neckline), which the rule measures on
+        the masks; the fit sees the whole outline, which the rule reads through one cue. A
+        rule's skirt ("no gap, no neckline, no shoulders") is what a hidden cue looks like,
+        so it is not preferred."""
+        if rule is not None and rule is not GarmentClass.SKIRT:
+            if self.within(rule, RULE_TOLERANCE):
+                return rule
+        elif rule is None and any(self.within(c, RULE_TOLERANCE) for c in TOP_CLASSES):
+            return None
+        return self.best_class()
+
+    def accepts(self, given: GarmentClass, rule: GarmentClass | None) -> bool:
+        """Whether the outline may be a ``given`` (the class check): its model fits within
+        :data:`CLASS_CHECK_TOLERANCE` of the best, or within :data:`RULE_TOLERANCE` when the
+        cue rule's reading ``rule`` (as in :meth:`settle_class`) is of ``given``'s family.
+
+        Why a tolerance: some shapes are two classes' at the grid's scale (trousers with
+        their legs together and a long pencil skirt, short shorts with a hidden gap and a
+        skirt), and the best fit is then a coin toss between them."""
+        if self.within(given, CLASS_CHECK_TOLERANCE):
+            return True
+        same = given in TOP_CLASSES if rule is None else _family(rule) == _family(given)
+        return same and self.within(given, RULE_TOLERANCE)
+
+    def best_top_class(self) -> GarmentClass:
+        """The better fitting of the two tops."""
+        tops = (GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP)
+        return min(tops, key=self.class_residual)
+
+    def upside_down(self, cls: GarmentClass) -> bool:
+        """Whether ``cls``'s model fits better with the frame turned over."""
+        r = self.residual[CLASSES.index(cls)]
+        return bool(r[1] < r[0])
+
+    def orientation_margin(self, cls: GarmentClass) -> float:
+        """How much worse ``cls``'s model fits the worse way up, relative to that way's
+        residual (0: both ways alike, 1: one way fits perfectly)."""
+        r = self.residual[CLASSES.index(cls)]
+        return float(abs(r[1] - r[0]) / max(float(r.max()), 1e-9))
+
+    def settle_upside_down(self, cls: GarmentClass, *, cue_upside_down: bool) -> bool:
+        """Whether the garment lies upside down, from a class cue and this fit: the cue
+        stands unless the fit says otherwise by :data:`ORIENTATION_OVERRIDE_MARGIN`.
+
+        Why not the fit alone: laundry is mostly laid out upright, and a cue (a neckline, the
+        legs' gap read from the photo) is sharper than the grid; on the tuning photos (all
+        upright) the fit alone turned 5 of 35 over (dresses, which no model describes, and
+        ragged trouser masks), each with a margin below 0.7, while on generated garments
+        lying at any angle the fit corrects the cue where the cue is hidden (a shallow
+        neckline, legs together)."""
+        fit_says = self.upside_down(cls)
+        if fit_says == cue_upside_down:
+            return fit_says
+        return (
+            fit_says
+            if self.orientation_margin(cls) >= ORIENTATION_OVERRIDE_MARGIN
+            else (cue_upside_down)
+        )
+
+    def margin(self, cls: GarmentClass, others: tuple[GarmentClass, ...]) -> float:
+        """Best residual among ``others`` minus ``cls``'s (> 0: ``cls`` fits best)."""
+        rest = [self.class_residual(c) for c in others if c is not cls]
+        return min(rest) - self.class_residual(cls) if rest else math.inf
+
+
+@dataclass(frozen=True)
+class _Models:
+    """The sampled models, projected on the leading principal components of their grid
+    vectors: ``mean`` (GRID*GRID,), ``basis`` (GRID*GRID, k), the samples' coordinates
+    ``coords`` (k, n) and squared norms ``coords_sq`` (n,), what each sample has outside the
+    basis ``perp_sq`` (n,), its total occupancy ``total`` (n,) and class index ``cls`` (n,).
+
+    Why a basis: the distance of a view to every sample is a (views x n) product over the
+    grid's cells; over ``k`` components instead of GRID*GRID cells it reads a tenth of the
+    memory (the samples' vectors do not fit a core's cache, their coordinates do)."""
+
+    mean: np.ndarray
+    basis: np.ndarray
+    coords: np.ndarray
+    coords_sq: np.ndarray
+    perp_sq: np.ndarray
+    total: np.ndarray
+    cls: np.ndarray
+
+
+def _polygon_occupancy(uv: np.ndarray) -> np.ndarray:
+    """Soft occupancy (GRID, GRID) float32 of a polygon in garment coordinates (row 0 = top)."""
+    hi = GRID * _SUPER
+    scale = hi / (2.0 * EXTENT)
+    # Pixel centres of the fine grid sit at (k + 0.5) / scale - EXTENT; fillPoly's integer
+    # vertex k covers pixel k, so subtract the half pixel; 8 fractional bits.
+    cols = (uv[:, 0] + EXTENT) * scale - 0.5
+    rows = (EXTENT - uv[:, 1]) * scale - 0.5
+    pts = np.round(np.column_stack([cols, rows]) * 256.0).astype(np.int32)
+    fine = np.zeros((hi, hi), dtype=np.uint8)
+    cv2.fillPoly(fine, [pts], 255, lineType=cv2.LINE_AA, shift=8)
+    coarse = cv2.resize(fine, (GRID, GRID), interpolation=cv2.INTER_AREA)
+    out: np.ndarray = coarse.astype(np.float32) / 255.0
+    return out
+
+
+def _normalised(outline: np.ndarray) -> np.ndarray:
+    """A polygon (y up) in its own garment frame: centred on its area centroid, unit
+    sqrt(area)."""
+    x, y = outline[:, 0], outline[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = cross.sum() / 2.0
+    c = np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
+    result: np.ndarray = (outline - c) / math.sqrt(abs(area))
+    return result
+
+
+@functools.cache
+def _models() -> _Models:
+    """The model samples, drawn once per process (about 0.3 s)."""
+    occ, cls = [], []
+    for ci, c in enumerate(CLASSES):
+        for vi, variety in enumerate(VARIETIES):
+            for k in range(SAMPLES_PER_CLASS):
+                rng = np.random.default_rng([_SAMPLE_SEED, ci, vi, k])
+                shape = garment_shape(c, rng, variety=variety)  # type: ignore[arg-type]
+                occ.append(_polygon_occupancy(_normalised(shape.outline_m)).ravel())
+                cls.append(ci)
+    m = np.asarray(occ, dtype=np.float64)
+    mean = m.mean(axis=0)
+    centred = m - mean
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    basis = vt[:COMPONENTS].T
+    coords = centred @ basis
+    perp_sq = np.einsum("ij,ij->i", centred, centred) - np.einsum("ij,ij->i", coords, coords)
+    return _Models(
+        mean=mean.astype(np.float32),
+        basis=np.ascontiguousarray(basis, dtype=np.float32),
+        coords=np.ascontiguousarray(coords.T, dtype=np.float32),
+        coords_sq=np.einsum("ij,ij->i", coords, coords).astype(np.float32),
+        perp_sq=np.maximum(perp_sq, 0.0).astype(np.float32),
+        total=m.sum(axis=1).astype(np.float32),
+        cls=np.asarray(cls, dtype=np.int64),
+    )
+
+
+def mask_views(mask: np.ndarray, frame: Frame2D) -> np.ndarray:
+    """The mask (bool, or uint8 coverage with 255 = covered) warped into the grid,
+    (2 * len(TURNS_DEG), GRID*GRID) float32: each turn of :data:`TURNS_DEG` with the frame
+    as given, then the same turned over (a half turn)."""
+    hi = GRID * _SUPER
+    step = 2.0 * EXTENT / hi  # garment units per fine cell
+    if mask.dtype == np.bool_:
+        src = mask.view(np.uint8) * np.uint8(255)
+    else:
+        src = np.ascontiguousarray(mask, dtype=np.uint8)
+    views = []
+    for turn in TURNS_DEG:
+        a = math.radians(turn)
+        c, s = math.cos(a), math.sin(a)
+        up = np.array([c * frame.up[0] - s * frame.up[1], s * frame.up[0] + c * frame.up[1]])
+        right = np.array([-up[1], up[0]])
+        a0 = -EXTENT + 0.5 * step
+        b0 = EXTENT - 0.5 * step
+        k = frame.size * step
+        # Fine cell (col j, row i) -> image (x, y): origin + size * (u right + v up), with
+        # u = a0 + j step, v = b0 - i step.
+        corner = frame.origin + frame.size * (a0 * right + b0 * up)
+        m = np.array(
+            [
+                [k * right[0], -k * up[0], corner[0]],
+                [k * right[1], -k * up[1], corner[1]],
+            ]
+        )
+        fine = cv2.warpAffine(
+            src, m, (hi, hi), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderValue=0
+        )
+        coarse = cv2.resize(fine, (GRID, GRID), interpolation=cv2.INTER_AREA)
+        views.append(coarse.astype(np.float32) / 255.0)
+    turned = [v[::-1, ::-1] for v in views]
+    return np.stack([v.ravel() for v in views + turned])
+
+
+def fit_outline(mask: np.ndarray, frame: Frame2D) -> OutlineFit:
+    """Fit every class's model to the garment ``mask`` (bool, working resolution) in
+    ``frame``, both ways up (see the module docstring).
+
+    Raises
+    ------
+    SegmentationError
+        The mask is empty.
+    """
+    if not np.any(mask):
+        raise SegmentationError("the mask is empty: no outline to fit")
+    models = _models()
+    views = mask_views(mask, frame)
+    centred = views - models.mean
+    z = centred @ models.basis  # (n_views, k)
+    z_sq = np.einsum("ij,ij->i", z, z)
+    view_perp = np.maximum(np.einsum("ij,ij->i", centred, centred) - z_sq, 0.0)
+    # |o - t|^2 = |z_o - z_t|^2 + |o_perp - t_perp|^2; the cross term of the two parts
+    # outside the basis is dropped (they are small and mostly unrelated).
+    d_sq = (z_sq + view_perp)[:, None] + (models.coords_sq + models.perp_sq)[None, :]
+    d_sq -= 2.0 * (z @ models.coords)
+    vsum = views.sum(axis=1)
+    resid = d_sq / np.maximum(vsum[:, None] + models.total[None, :], 1e-6)
+    n_turns = len(TURNS_DEG)
+    # The samples are stored class by class, in equal blocks.
+    per_class = resid.reshape(2, n_turns, len(CLASSES), -1).min(axis=3)  # (side, turn, class)
+    j = per_class.argmin(axis=1)  # (side, class)
+    residual = np.take_along_axis(per_class, j[:, None, :], axis=1)[:, 0, :].T.astype(float)
+    turn = np.asarray(TURNS_DEG)[j].T
+    return OutlineFit(residual=residual, turn_deg=turn)
+
+
+def _family(cls: GarmentClass) -> str:
+    if cls in TOP_CLASSES:
+        return "top"
+    return "legs" if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS) else "skirt"
