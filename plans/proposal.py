@@ -54,10 +54,11 @@ Method = Literal["adjacency", "matching", "none"]
 
 
 #: An action whose confidence is below this should be shown to the operator for a closer
-#: look (``foldtree propose --overlay`` draws it orange). Measured (docs/plans.md): on the
-#: generated garments every wrong proposal was below it; on the real photos confidence
-#: separates right from wrong far less well (AUROC about 0.6), so no threshold makes a
-#: proposal safe to accept unseen.
+#: look (``foldtree propose --overlay`` draws it orange). Measured (docs/plans.md,
+#: docs/skeleton.md "Outline models"): on the generated garments every wrong proposal was
+#: below it; on the real photos the confidence, capped by the outline fit, separates right
+#: from wrong with an AUROC of 0.78 (0.57 without the cap): better, not yet safe to accept
+#: unseen.
 REVIEW_BELOW_CONFIDENCE = 0.7
 
 

@@ -123,7 +123,7 @@ class SkeletonGraph:
     shape_class: GarmentClass | None = field(default=None, compare=False)
     #: How badly the outline model of ``garment_class`` fits the garment's outline
     #: (:mod:`skeleton.outline_model`: ``1 - Dice`` of the best model sample, 0 = a perfect
-    #: fit); ``None`` = not measured (the cue rules were used, or read from JSON).
+    #: fit); ``None`` = not measured (a skeleton read from JSON).
     outline_residual: float | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:

@@ -126,7 +126,7 @@ class SkeletonOptions:
     along_spacing_frac: float | None = None
     outline_tolerance_px: float = 0.75
     segment_side_px: int | None = None
-    outline_fit: bool = True
+    outline_fit: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_side_px, int) or not 16 <= self.max_side_px <= 1024:
@@ -508,11 +508,17 @@ def extract_skeleton_timed(
     wm = _working_mask(img, mask, opts)
     lap("mask")
     g, frame = build_graph(wm.mask, opts, lap=lap)
-    fit = fit_outline(wm.coverage, frame) if opts.outline_fit else None
+    fit = fit_outline(wm.coverage, frame)
     cls, frame, parts, shape_cls = _class_and_parts(
-        g, wm, frame, img, garment_class=garment_class, photo_probe=mask is None, fit=fit
+        g,
+        wm,
+        frame,
+        img,
+        garment_class=garment_class,
+        photo_probe=mask is None,
+        fit=fit if opts.outline_fit else None,
     )
-    residual = None if fit is None else fit.class_residual(cls)
+    residual = fit.class_residual(cls)
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)

@@ -116,17 +116,35 @@ def test_a_cue_stands_unless_the_fit_is_clearly_the_other_way_up() -> None:
     assert fit.settle_upside_down(GarmentClass.SHORTS, cue_upside_down=False)
 
 
-def test_the_skeleton_carries_the_residual_only_with_the_outline_fit() -> None:
+@pytest.mark.parametrize("outline_fit", [False, True])
+def test_the_skeleton_carries_the_residual_of_its_class(outline_fit: bool) -> None:
     gm = generate_garment(GarmentClass.SHORTS, np.random.default_rng(5))
-    on = extract_skeleton(gm.image_rgb, garment_class=GarmentClass.SHORTS)
-    off = extract_skeleton(
-        gm.image_rgb,
-        garment_class=GarmentClass.SHORTS,
-        options=SkeletonOptions(outline_fit=False),
-    )
-    assert on.outline_residual is not None and 0.0 <= on.outline_residual < 0.05
-    assert off.outline_residual is None
-    assert _family(on.shape_class or GarmentClass.SKIRT) == "legs"
+    options = SkeletonOptions(outline_fit=outline_fit)
+    sk = extract_skeleton(gm.image_rgb, garment_class=GarmentClass.SHORTS, options=options)
+    assert sk.outline_residual is not None and 0.0 <= sk.outline_residual < 0.05
+    assert _family(sk.shape_class or GarmentClass.SKIRT) == "legs"
+
+
+def test_with_the_outline_fit_the_way_up_of_a_shallow_neck_top_comes_from_the_fit() -> None:
+    # A top lying upside down whose cue is weak: with the fit it reads the right way up at
+    # least as often as without (measured: extended generator, flips 21 -> 12 of 200).
+    right = {False: 0, True: 0}
+    for seed in range(4):
+        gm = generate_garment(
+            GarmentClass.SHORT_SLEEVE_TOP,
+            np.random.default_rng(seed),
+            rotation_deg=180.0,
+            variety="extended",
+        )
+        for on in (False, True):
+            sk = extract_skeleton(
+                gm.image_rgb,
+                mask=gm.mask,
+                garment_class=GarmentClass.SHORT_SLEEVE_TOP,
+                options=SkeletonOptions(outline_fit=on),
+            )
+            right[on] += abs(abs(sk.frame.angle_rad) - np.pi) < np.pi / 2
+    assert right[True] >= right[False] and right[True] >= 3
 
 
 def test_outline_fit_must_be_a_bool() -> None:
