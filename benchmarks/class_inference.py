@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 
 from skeleton.errors import FoldtreeError  # noqa: E402
 from skeleton.garment_classes import GarmentClass  # noqa: E402
-from skeleton.pipeline import extract_skeleton, load_image  # noqa: E402
+from skeleton.pipeline import SkeletonOptions, extract_skeleton, load_image  # noqa: E402
 from skeleton.synthetic import generate_garment  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -41,9 +41,13 @@ CLASS_OF = {
 }
 
 
+#: The skeleton options of every extraction (``--outline-fit`` sets ``outline_fit``).
+OPTIONS = SkeletonOptions()
+
+
 def _inferred(image: np.ndarray) -> str:
     try:
-        return extract_skeleton(image).garment_class.value
+        return extract_skeleton(image, options=OPTIONS).garment_class.value
     except FoldtreeError as e:
         return type(e).__name__
 
@@ -70,7 +74,10 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, nargs="*", default=[6000, 8000])
     ap.add_argument("--per-class", type=int, default=20)
     ap.add_argument("-v", "--verbose", action="store_true")
+    ap.add_argument("--outline-fit", action="store_true", help="class from the outline models")
     args = ap.parse_args()
+    global OPTIONS
+    OPTIONS = SkeletonOptions(outline_fit=args.outline_fit)
     if (args.photos / "manifest.csv").is_file():
         with open(args.photos / "manifest.csv", newline="") as f:
             rows = [r for r in csv.DictReader(f) if r["class"] in CLASS_OF]

@@ -44,14 +44,27 @@ def main(argv: list[str]) -> int:
         help="the generator's shapes and scenes (extended: wide shorts, flared and pleated "
         "skirts, sleeves along the body, +-180 deg, low contrast, gingham and florals)",
     )
+    ap.add_argument(
+        "--outline-fit",
+        action="store_true",
+        help="settle class, way up and class check with the outline models "
+        "(SkeletonOptions(outline_fit=True))",
+    )
     args = ap.parse_args(argv)
     paths = [Path(p) for p in args.plans] or sorted(PLANS_DIR.glob("*.json"))
     plans = [load_plan(p) for p in paths]
     t0 = time.perf_counter()
     scores = evaluate_plans(
-        plans, garments_per_class=args.garments, seed=args.seed, variety=args.variety
+        plans,
+        garments_per_class=args.garments,
+        seed=args.seed,
+        variety=args.variety,
+        outline_fit=args.outline_fit,
     )
-    print(f"variety {args.variety}, seed root {args.seed}, {args.garments} garments per class")
+    print(
+        f"variety {args.variety}, seed root {args.seed}, {args.garments} garments per class, "
+        f"outline_fit={args.outline_fit}"
+    )
     wall = time.perf_counter() - t0
 
     head = (

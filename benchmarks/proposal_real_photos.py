@@ -47,7 +47,7 @@ from skeleton.photo_labels import (  # noqa: E402
     read_labelled_photos,
     truth_parts,
 )
-from skeleton.pipeline import extract_skeleton, load_image  # noqa: E402
+from skeleton.pipeline import SkeletonOptions, extract_skeleton, load_image  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 PHOTOS = REPO.parent / "shared" / "data" / "real_garments"
@@ -141,9 +141,13 @@ def auroc(right: list[float], wrong: list[float]) -> float:
     return float(((r > w).sum() + 0.5 * (r == w).sum()) / (r.size * w.size))
 
 
+#: The skeleton options of every extraction (``--outline-fit`` sets ``outline_fit``).
+OPTIONS = SkeletonOptions()
+
+
 def _extract(image: np.ndarray, cls: GarmentClass | None) -> SkeletonGraph | None:
     try:
-        return extract_skeleton(image, garment_class=cls)
+        return extract_skeleton(image, garment_class=cls, options=OPTIONS)
     except FoldtreeError:
         return None
 
@@ -249,7 +253,14 @@ def main(argv: list[str]) -> int:
         action="store_true",
         help="the tuning half only (what to look at while changing the code)",
     )
+    ap.add_argument(
+        "--outline-fit",
+        action="store_true",
+        help="settle class, way up and class check with the outline models",
+    )
     args = ap.parse_args(argv)
+    global OPTIONS
+    OPTIONS = SkeletonOptions(outline_fit=args.outline_fit)
     if not (args.photos / "keypoints.csv").is_file():
         print(f"no labelled photos: {args.photos / 'keypoints.csv'} not found", file=sys.stderr)
         return 2

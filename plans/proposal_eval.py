@@ -91,10 +91,12 @@ def evaluate_plans(
     seed: int = HELDOUT_SEED,
     methods: dict[str, Proposer] | None = None,
     variety: Variety = "standard",
+    outline_fit: bool = False,
 ) -> list[PlanScore]:
     """Propose every plan on ``garments_per_class`` held-out garments of its class (drawn
-    from the generator's ``variety`` of shapes and scenes)."""
-    from skeleton.pipeline import extract_skeleton
+    from the generator's ``variety`` of shapes and scenes); ``outline_fit``: the skeletons'
+    :class:`skeleton.pipeline.SkeletonOptions` option of that name."""
+    from skeleton.pipeline import SkeletonOptions, extract_skeleton
     from skeleton.synthetic import generate_garment
 
     chosen = methods or METHODS
@@ -108,7 +110,9 @@ def evaluate_plans(
             size_px = float(np.sqrt(np.count_nonzero(garment.mask)))
             try:
                 skeleton: SkeletonGraph | None = extract_skeleton(
-                    garment.image_rgb, garment_class=cls
+                    garment.image_rgb,
+                    garment_class=cls,
+                    options=SkeletonOptions(outline_fit=outline_fit),
                 )
             except FoldtreeError as exc:
                 _log.info("%s #%d: no skeleton: %s", cls.value, k, exc)
