@@ -14,7 +14,8 @@ handful of key vertices from a dozen proportions: body and sleeve lengths and an
 length, gap between the legs, flare, ...), of both its varieties. Fitting a parameter vector
 by local optimisation would cost hundreds of polygon rasterisations per image; instead the
 parameter space is sampled once (:data:`SAMPLES_PER_CLASS` draws per class and variety, from
-a seed of its own), and the fit is the best sample: an exhaustive search over a fixed design,
+a seed of its own; cached on disk, :func:`load_or_build_models`), and the fit is the best
+sample: an exhaustive search over a fixed design,
 which vectorises into one matrix product.
 
 Strategy: every outline is expressed in the garment frame (origin at the area centroid, unit =
@@ -32,17 +33,26 @@ Measured: docs/skeleton.md, "Outline models".
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import hashlib
+import logging
 import math
+import os
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
 
+from skeleton import garment_shapes
 from skeleton.errors import SegmentationError
 from skeleton.garment_classes import TOP_CLASSES, GarmentClass
 from skeleton.garment_frame import Frame2D
 from skeleton.garment_shapes import VARIETIES, garment_shape
+
+_log = logging.getLogger(__name__)
 
 #: Cells per side of the occupancy grid.
 GRID = 24
@@ -217,9 +227,56 @@ def _normalised(outline: np.ndarray) -> np.ndarray:
     return result
 
 
+def _cache_file(cache_dir: Path) -> Path:
+    """The models' file in ``cache_dir``, named by a hash of what they are made from (this
+    module's and the shapes' sources, numpy's version): a change to either makes a new file."""
+    digest = hashlib.sha256(np.__version__.encode())
+    for src in (__file__, garment_shapes.__file__):
+        digest.update(Path(src).read_bytes())
+    return cache_dir / f"outline_models-{digest.hexdigest()[:16]}.npz"
+
+
+def default_cache_dir() -> Path:
+    """Where the models are cached: numba's cache directory (``NUMBA_CACHE_DIR``, which
+    :mod:`skeleton.kernel_cache` sets when the sources' folder is read-only), else the
+    package's ``__pycache__``."""
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    return Path(env) if env else Path(__file__).resolve().parent / "__pycache__"
+
+
 @functools.cache
 def _models() -> _Models:
-    """The model samples, drawn once per process (about 0.3 s)."""
+    """The model samples, loaded from the cache (:func:`load_or_build_models`) once per
+    process."""
+    return load_or_build_models(default_cache_dir())
+
+
+def load_or_build_models(cache_dir: Path) -> _Models:
+    """The models from ``cache_dir``, or built (1-2.5 s: drawing 1,600 polygons) and written
+    there atomically; an unreadable or unwritable cache only costs the build.
+
+    Why a cache: every process that extracts a skeleton needs the models, and a command
+    line run or a behaviour tree's first skeleton should not wait seconds for them."""
+    path = _cache_file(cache_dir)
+    try:
+        with np.load(path) as data:
+            return _Models(**{f.name: data[f.name] for f in dataclasses.fields(_Models)})
+    except (OSError, KeyError, ValueError):
+        pass
+    models = _build_models()
+    try:
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=cache_dir, suffix=".npz.tmp")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **dataclasses.asdict(models))
+        os.replace(tmp, path)
+    except OSError as exc:
+        _log.debug("outline models not cached in %s: %s", cache_dir, exc)
+    return models
+
+
+def _build_models() -> _Models:
+    """Draw the model samples and project them (see :class:`_Models`)."""
     occ, cls = [], []
     for ci, c in enumerate(CLASSES):
         for vi, variety in enumerate(VARIETIES):

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -15,6 +18,7 @@ from skeleton.outline_model import (
     TURNS_DEG,
     OutlineFit,
     fit_outline,
+    load_or_build_models,
     mask_views,
 )
 from skeleton.pipeline import SkeletonOptions, extract_skeleton
@@ -150,3 +154,15 @@ def test_with_the_outline_fit_the_way_up_of_a_shallow_neck_top_comes_from_the_fi
 def test_outline_fit_must_be_a_bool() -> None:
     with pytest.raises(InputError, match="outline_fit"):
         SkeletonOptions(outline_fit="yes")  # type: ignore[arg-type]
+
+
+def test_the_models_are_cached_and_a_broken_cache_is_rebuilt(tmp_path: Path) -> None:
+    built = load_or_build_models(tmp_path)
+    (cached,) = tmp_path.glob("outline_models-*.npz")
+    loaded = load_or_build_models(tmp_path)
+    for f in dataclasses.fields(built):
+        np.testing.assert_array_equal(getattr(loaded, f.name), getattr(built, f.name))
+    cached.write_bytes(b"not an npz")
+    rebuilt = load_or_build_models(tmp_path)
+    np.testing.assert_array_equal(rebuilt.coords, built.coords)
+    assert list(tmp_path.glob("*.tmp")) == []
