@@ -43,6 +43,7 @@ def grasped_vertices(
     jaw_reach_m: float = 0.5,
     jaw_depth_m: float = 0.02,
     band_m: float = 0.035,
+    through_layers: bool = True,
 ) -> np.ndarray:
     """Indices of the vertices a gripper closed at ``p_world_tip`` holds.
 
@@ -57,6 +58,9 @@ def grasped_vertices(
     runs on continuously from the pinch: the mesh's connected pieces in a band of ``band_m``
     about the line (wide enough to join the vertices along it) that contain pinched vertices.
     A gap in the garment (between two legs, between a sleeve and the body) ends the hold.
+    With ``through_layers`` the jaws also hold every layer lying between them over the stretch
+    of the line that held cloth spans, joined to the pinch or not (a folded garment's layers:
+    :func:`_with_layers_between_jaws`).
 
     Parameters
     ----------
@@ -92,7 +96,29 @@ def grasped_vertices(
     graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(count, count))
     _, label = connected_components(graph, directed=False)
     held = np.flatnonzero(band & np.isin(label, label[pinch]) & (across <= jaw_depth_m))
-    return np.union1d(held, pinch[across[pinch] <= jaw_depth_m]) if held.size else pinch
+    held = np.union1d(held, pinch[across[pinch] <= jaw_depth_m]) if held.size else pinch
+    if not through_layers:
+        return held
+    return _with_layers_between_jaws(held, rel, n, layers, jaw_depth_m)
+
+
+def _with_layers_between_jaws(
+    held: np.ndarray, rel_xy: np.ndarray, n: np.ndarray, layers: np.ndarray, jaw_depth_m: float
+) -> np.ndarray:
+    """``held`` plus every vertex of the layers the closed jaws span in x-y.
+
+    Why: on a folded garment the layers lie on each other but are joined only far away (two
+    legs at the waist, a hem folded up at its crease), so the line grasp, which follows the
+    mesh from the pinch, holds only the layer the pinch caught when the layer above or below
+    lies a few centimetres off it (a leg folded onto the other leg lands 1-4 cm short or
+    wide). Closed fingers hold whatever lies between them: every vertex within the jaw depth
+    of the jaw line, over the stretch of the line the held cloth spans, in every layer.
+    """
+    along = rel_xy @ np.array([-n[1], n[0]])
+    across = np.abs(rel_xy @ n)
+    lo, hi = float(along[held].min()), float(along[held].max())
+    between = layers & (across <= jaw_depth_m) & (along >= lo) & (along <= hi)
+    return np.union1d(held, np.flatnonzero(between))
 
 
 @dataclass(frozen=True)

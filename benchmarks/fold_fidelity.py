@@ -61,11 +61,14 @@ class Step:
     place_offset_uv: tuple[float, float] = (0.0, 0.0)
 
     def kind(self, garment_class: GarmentClass, earlier: int) -> str:
-        side = ""
-        if self.pick_offset_uv[0]:
-            side = " (left half)" if self.pick_offset_uv[0] < 0 else " (right half)"
+        """E.g. ``short_sleeve_top: hem(+0.00,+0.36) -> neck(+0.00,-0.02) [after 3 folds]``."""
+
+        def at(part: str, uv: tuple[float, float]) -> str:
+            return part if not any(uv) else f"{part}({uv[0]:+.2f},{uv[1]:+.2f})"
+
         after = f" [after {earlier} fold{'s' if earlier > 1 else ''}]" if earlier else ""
-        return f"{garment_class.value}: {self.pick} -> {self.place}{side}{after}"
+        pick, place = at(self.pick, self.pick_offset_uv), at(self.place, self.place_offset_uv)
+        return f"{garment_class.value}: {pick} -> {place}{after}"
 
 
 @dataclass(frozen=True)

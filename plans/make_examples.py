@@ -11,9 +11,11 @@ sleeve top 2 and 4 steps, long sleeve top 3 steps, trousers 2 steps) and the obv
 the other two classes:
 
 - short sleeve top, 2 steps: left sleeve onto the chest, right sleeve onto the chest;
-- short sleeve top, 4 steps: both sleeves in, then the hem onto the neck in two halves (left
-  half of the hem onto the left of the neck, then the right half), using garment-frame offsets
-  so each half is grasped off-centre;
+- short sleeve top, 4 steps: both sleeves in, then the body in thirds, as a shop folds a
+  T-shirt: the hem up by a third of the length (onto a point a third below the neck), then the
+  doubled lower band, picked just inside its folded edge, onto the neck. (Folding the hem in
+  two halves, left then right, is not a fold a person makes with one hand: the hem is one
+  edge, and a hand spread along it, as the simulated gripper holds it, lifts all of it.)
 - long sleeve top, 3 steps: both sleeves onto the chest, then the hem onto the neck;
 - trousers, 2 steps: the left leg onto the right one, then the leg ends onto the waist;
 - shorts, 2 steps: as trousers; skirt, 1 step: the hem onto the waist.
@@ -42,6 +44,8 @@ HERE = Path(__file__).resolve().parent
 #: (file stem, class, actions as (pick part, place part, lift [m], pick offset, place offset)).
 _Step = tuple[str, str, float, tuple[float, float], tuple[float, float]]
 _NONE = (0.0, 0.0)
+#: A third of a top's hem-to-neck length in garment sizes (the reference tops measure 1.0).
+_THIRD = 0.34
 EXAMPLES: tuple[tuple[str, GarmentClass, tuple[_Step, ...]], ...] = (
     (
         "short_sleeve_top_2step",
@@ -57,8 +61,8 @@ EXAMPLES: tuple[tuple[str, GarmentClass, tuple[_Step, ...]], ...] = (
         (
             ("left_sleeve_end", "chest", 0.10, _NONE, _NONE),
             ("right_sleeve_end", "chest", 0.10, _NONE, _NONE),
-            ("hem", "neck", 0.15, (-0.12, 0.0), (-0.12, 0.0)),
-            ("hem", "neck", 0.15, (0.12, 0.0), (0.12, 0.0)),
+            ("hem", "neck", 0.15, _NONE, (0.0, -_THIRD)),
+            ("hem", "neck", 0.15, (0.0, _THIRD + 0.06), (0.0, -0.06)),
         ),
     ),
     (

@@ -355,6 +355,30 @@ def test_jaws_hold_every_layer_they_touch_and_nothing_out_of_reach_above() -> No
     assert set(np.round(high[held, 2], 3)) == {0.0}
 
 
+def test_jaws_hold_a_layer_below_or_above_that_the_pinch_missed() -> None:
+    from baxter.cloth_grasp import grasped_vertices
+
+    pos, tri = _grid_u()
+    stacked = pos.copy()
+    right = pos[:, 0] > 0.2
+    # The right half folded onto the left one 5 cm wide of it (a leg folded onto the other leg
+    # lands 1-4 cm off it): the right leg lies over x = 0.05..0.17, one layer up.
+    stacked[right, 0] = 0.45 - pos[right, 0]
+    stacked[right, 2] = 0.016
+    tip = np.array([0.01, 0.15, 0.0])  # on the lower leg's edge, 4 cm from the upper leg
+    folding_up = np.array([0.0, 1.0])  # the jaw line runs across the legs (along x)
+    assert not right[grasped_vertices(stacked, tri, tip, pinch_m=0.035)].any()
+    held = grasped_vertices(stacked, tri, tip, pinch_m=0.035, jaw_direction_xy=folding_up)
+    upper = held[right[held]]
+    assert upper.size >= 2 and np.all(np.abs(stacked[upper, 1] - 0.15) <= 0.02 + 1e-9)
+    # ... over the stretch the lower layer's hold spans, and no farther (x <= 0.12)
+    assert stacked[upper, 0].min() <= 0.07 and stacked[upper, 0].max() <= 0.12 + 1e-9
+    one_layer = grasped_vertices(
+        stacked, tri, tip, pinch_m=0.035, jaw_direction_xy=folding_up, through_layers=False
+    )
+    assert not right[one_layer].any()
+
+
 def test_held_cloth_turns_over_with_the_fold() -> None:
     import math
 
