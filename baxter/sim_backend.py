@@ -262,6 +262,9 @@ class PyBulletBackend:
         #: the braking motion of the last stop (for inspection), None before any stop
         self.last_brake: JointTrajectory | None = None
         self.grasped_vertices = 0
+        #: (K, 3) where the cloth vertices the gripper closed on last lay when it closed [m]
+        #: (empty before any grasp): how many layers it held shows in their heights
+        self.p_world_grasped = np.empty((0, 3))
         #: the last completed fold's figures against its ideal fold, None before any
         self.last_fidelity: FoldFidelity | None = None
         self._fold_direction_xy: np.ndarray | None = None
@@ -325,6 +328,7 @@ class PyBulletBackend:
             self.last_fidelity = None
             arm = plan.arm
             self.grasped_vertices = 0
+            self.p_world_grasped = np.empty((0, 3))
             p_world_before = None if self.cloth is None else self.cloth.positions_world()
             self._fold_direction_xy = np.subtract(request.p_world_place, request.p_world_pick)[:2]
             self._fold_grasp = None
@@ -729,6 +733,7 @@ class PyBulletBackend:
             jaw_reach_m=self.options.jaw_reach_m,
             jaw_depth_m=self.options.jaw_depth_m,
         )
+        self.p_world_grasped = cloth.positions_world()[cloth.anchored_vertices]
         _log.info("grasped %d cloth vertices at %s", self.grasped_vertices, np.round(tip, 3))
         if self.grasped_vertices == 0:
             nearest = float(np.min(np.linalg.norm(cloth.positions_world() - tip, axis=1)))

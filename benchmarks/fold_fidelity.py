@@ -174,6 +174,8 @@ def run_episode(
             continue
         row["wall_s"] = time.perf_counter() - t0
         row["grasped_vertices"] = result.grasped_vertices
+        z = backend.p_world_grasped[:, 2]
+        row["grasp_z_span_m"] = float(np.ptp(z)) if z.size else None  # >= ~1 cm: two layers
         if result.failure:
             row["failure"] = result.failure
         fid = backend.last_fidelity

@@ -17,7 +17,10 @@ the other two classes:
   two halves, left then right, is not a fold a person makes with one hand: the hem is one
   edge, and a hand spread along it, as the simulated gripper holds it, lifts all of it.)
 - long sleeve top, 3 steps: both sleeves onto the chest, then the hem onto the neck;
-- trousers, 2 steps: the left leg onto the right one, then the leg ends onto the waist;
+- trousers, 2 steps: the left leg onto the right one, then the leg ends onto the waist, lifted
+  0.25 m: about half the fold's length, so the legs swing over in a half circle as a person
+  lifts them, rather than being pushed along the stack (at 0.15 m the simulated fold dragged
+  the stack and scored 0.04-0.10 lower IoU on seeds 0-3);
 - shorts, 2 steps: as trousers; skirt, 1 step: the hem onto the waist.
 
 Run: ``.venv/bin/python plans/make_examples.py [OUT_DIR]`` (default: this folder).
@@ -79,7 +82,7 @@ EXAMPLES: tuple[tuple[str, GarmentClass, tuple[_Step, ...]], ...] = (
         GarmentClass.TROUSERS,
         (
             ("left_leg_end", "right_leg_end", 0.12, _NONE, _NONE),
-            ("right_leg_end", "waist", 0.15, _NONE, _NONE),
+            ("right_leg_end", "waist", 0.25, _NONE, _NONE),
         ),
     ),
     (

@@ -272,7 +272,7 @@ FOLD_FAMILIES = {
     "leg onto leg": ("trousers", (("left_leg_end", "right_leg_end", 0.12),)),
     "legs onto waist": (
         "trousers",
-        (("left_leg_end", "right_leg_end", 0.12), ("right_leg_end", "waist", 0.15)),
+        (("left_leg_end", "right_leg_end", 0.12), ("right_leg_end", "waist", 0.25)),
     ),
     "skirt hem onto waist": ("skirt", (("hem", "waist", 0.12),)),
 }
@@ -286,7 +286,8 @@ FOLD_FAMILIES = {
 #: the skirt's stretch alone and in the full suite). Their bounds are what they reach with a margin,
 #: so that a change making them worse fails here.
 BOUNDS = {family: (0.8, 0.8, 0.05) for family in FOLD_FAMILIES} | {
-    "legs onto waist": (0.7, 0.8, 0.12),
+    # the trousers plan's lift (0.25 m): IoU 0.82-0.88, stretch 0.044-0.072 on seeds 0-3
+    "legs onto waist": (0.75, 0.8, 0.09),
     "skirt hem onto waist": (0.8, 0.5, 0.12),
 }
 
@@ -331,3 +332,8 @@ def test_each_fold_family_folds_like_the_ideal_fold(
     assert (result.failure == "") == (fidelity.iou >= 0.8)  # far from the ideal: a failure
     assert fidelity.on_top_fraction is not None and fidelity.on_top_fraction >= min_on_top
     assert fidelity.stretch_p95 <= max_stretch
+    if family == "legs onto waist":
+        # The leg folded onto the other lies one layer (2 x 6 mm collision margin) above it
+        # and is held with it: at least 8 mm between the lowest and highest held vertex.
+        z_held = default_backend.p_world_grasped[:, 2]
+        assert float(np.ptp(z_held)) >= 0.008
