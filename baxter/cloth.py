@@ -603,7 +603,7 @@ class Cloth:
         body_id: int,
         link_index: int,
         radius_m: float = 0.03,
-        max_height_m: float = 0.03,
+        max_height_m: float | None = None,
         jaw_direction_xy: np.ndarray | None = None,
         jaw_reach_m: float = 0.5,
         jaw_depth_m: float = 0.02,
@@ -614,7 +614,7 @@ class Cloth:
         ``radius_m`` is the pinch, ``jaw_*`` the line grasp across the fold direction, see
         :func:`baxter.cloth_grasp.grasped_vertices`.
         """
-        from baxter.cloth_grasp import grasped_vertices
+        from baxter.cloth_grasp import JAW_HEIGHT_M, grasped_vertices
 
         p = self._p
         if self._anchors:
@@ -624,7 +624,7 @@ class Cloth:
             self.mesh.triangles,
             np.asarray(p_world_gripper, dtype=float),
             pinch_m=radius_m,
-            max_height_m=max_height_m,
+            max_height_m=JAW_HEIGHT_M if max_height_m is None else max_height_m,
             jaw_direction_xy=jaw_direction_xy,
             jaw_reach_m=jaw_reach_m,
             jaw_depth_m=jaw_depth_m,

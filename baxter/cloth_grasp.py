@@ -31,6 +31,13 @@ from skeleton.errors import InputError
 
 _log = logging.getLogger(__name__)
 
+#: How far above (or below) the finger tips closed cloth is still held [m]. A garment folded
+#: once is not two flat layers 12 mm apart everywhere: the end of a trouser leg laid on the
+#: other leg rested 35-45 mm above the table on seed 1 of the benchmark (its end turned under
+#: itself), and a reach of 3 cm then held only the lower leg. The fingers closing at the table
+#: hold what lies between them up to about their length; 8 cm up is beyond it.
+JAW_HEIGHT_M = 0.06
+
 
 def grasped_vertices(
     p_world: np.ndarray,
@@ -38,7 +45,7 @@ def grasped_vertices(
     p_world_tip: np.ndarray,
     *,
     pinch_m: float,
-    max_height_m: float = 0.03,
+    max_height_m: float = JAW_HEIGHT_M,
     jaw_direction_xy: np.ndarray | None = None,
     jaw_reach_m: float = 0.5,
     jaw_depth_m: float = 0.02,

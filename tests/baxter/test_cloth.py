@@ -350,7 +350,7 @@ def test_jaws_hold_every_layer_they_touch_and_nothing_out_of_reach_above() -> No
     held = grasped_vertices(stacked, tri, tip, pinch_m=0.035, jaw_direction_xy=[0.0, 1.0])
     assert {0.0, 0.016} <= set(np.round(stacked[held, 2], 3))
     high = stacked.copy()
-    high[pos[:, 0] > 0.2, 2] = 0.05  # a layer 5 cm up is out of the fingers' reach
+    high[pos[:, 0] > 0.2, 2] = 0.08  # a layer 8 cm up is out of the fingers' reach
     held = grasped_vertices(high, tri, tip, pinch_m=0.035, jaw_direction_xy=[0.0, 1.0])
     assert set(np.round(high[held, 2], 3)) == {0.0}
 

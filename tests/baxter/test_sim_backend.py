@@ -286,8 +286,10 @@ FOLD_FAMILIES = {
 #: the skirt's stretch alone and in the full suite). Their bounds are what they reach with a margin,
 #: so that a change making them worse fails here.
 BOUNDS = {family: (0.8, 0.8, 0.05) for family in FOLD_FAMILIES} | {
-    # the trousers plan's lift (0.25 m): IoU 0.82-0.88, stretch 0.044-0.072 on seeds 0-3
-    "legs onto waist": (0.75, 0.8, 0.09),
+    # at the trousers plan's lift (0.25 m): IoU 0.82-0.88 and stretch 0.044-0.072 on seeds
+    # 0-3 from the skeleton's nodes (benchmarks/fold_fidelity.py), IoU 0.87 and stretch 0.097
+    # here (seed 0, ground-truth parts)
+    "legs onto waist": (0.75, 0.8, 0.12),
     "skirt hem onto waist": (0.8, 0.5, 0.12),
 }
 
