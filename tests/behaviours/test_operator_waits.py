@@ -3,6 +3,8 @@ only ever answers the prompt it names."""
 
 from __future__ import annotations
 
+import threading
+import time
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
@@ -16,7 +18,9 @@ from py_trees.common import Status
 from behaviours import blackboard_keys as K
 from behaviours.operator_channel import InProcessChannel
 from behaviours.operator_waits import (
+    Handling,
     OperatorWait,
+    WaitForGarmentPlaced,
     WaitForNewPlan,
     WaitForOperatorAction,
     WaitForProposalDecision,
@@ -31,6 +35,7 @@ from plans.dialogue import (
     PromptUpdate,
     ProposalUpdate,
     SkeletonUpdate,
+    WaitingFor,
 )
 from skeleton.graph import SkeletonGraph
 from tests.behaviours.graphs import small_skeleton
@@ -779,6 +784,7 @@ def test_default_wait_names_are_the_ones_docs_tree_md_and_break_at_use() -> None
             WaitForProposalDecision,
             WaitForOperatorAction,
             WaitForNewPlan,
+            WaitForGarmentPlaced,
         )
     ]
     assert names == [
@@ -787,6 +793,7 @@ def test_default_wait_names_are_the_ones_docs_tree_md_and_break_at_use() -> None
         "Accept or reset proposal",
         "Operator defines action",
         "Operator defines new plan",
+        "Operator confirms garment placed",
     ]
 
 
@@ -813,3 +820,101 @@ def test_without_a_link_state_on_the_board_the_operator_counts_as_connected() ->
     assert rig.wait.feedback_message == "waiting for propose_request"
     rig.send(A.PROPOSE_ACTION)
     assert rig.tick() == Status.SUCCESS
+
+
+def test_the_garment_placed_prompt_names_the_garment_and_only_placed_answers_it() -> None:
+    rig = _rig(WaitForGarmentPlaced(channel=None, clock=lambda: 0.0), skeleton=None)
+    py_trees.blackboard.Blackboard.set(
+        K.CURRENT_JOB, SimpleNamespace(index=3, item="tee", repeat=1)
+    )
+    assert rig.tick() == Status.RUNNING
+    assert rig.prompt.message == "lay garment 'tee' (repeat 2) flat on the table, then confirm"
+    assert rig.prompt.waiting_for is WaitingFor.GARMENT_PLACED
+    accept = rig.send(A.ACCEPT_REPRESENTATION)  # no skeleton to judge yet
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1] == (
+        accept,
+        f"accept_representation seq {accept.seq} makes no sense while waiting for garment_placed",
+    )
+    rig.send(A.GARMENT_PLACED)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.wait.feedback_message == "garment placed"
+
+
+def test_without_a_job_the_garment_placed_prompt_is_its_message() -> None:
+    given = _rig(
+        WaitForGarmentPlaced(channel=None, clock=lambda: 0.0, message="lay it down"), skeleton=None
+    )
+    py_trees.blackboard.Blackboard.unset(K.CURRENT_JOB)
+    given.tick()
+    assert given.prompt.message == "lay it down"
+    default = _rig(WaitForGarmentPlaced(channel=None, clock=lambda: 0.0), skeleton=None)
+    py_trees.blackboard.Blackboard.unset(K.CURRENT_JOB)
+    default.tick()
+    assert default.prompt.message == "lay the garment flat on the table, step back, then confirm"
+
+
+def test_a_wait_that_names_no_verdict_says_it_was_answered() -> None:
+    class Bare(OperatorWait):
+        waiting_for = WaitingFor.PROPOSE_REQUEST
+
+        def handle(self, decision: Decision) -> Handling:
+            return Handling.DONE
+
+    rig = _rig(Bare("bare", channel=None, clock=lambda: 0.0), skeleton=None)
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.PROPOSE_ACTION)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.wait.feedback_message == "answered"
+
+
+def test_shutting_a_wait_down_stops_its_preview_worker() -> None:
+    from baxter.dry_run_backend import DryRunBackend
+    from behaviours.path_preview import PathPreviewer
+
+    plain = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    plain.tick()
+    plain.wait.shutdown()  # nothing to stop: must not raise
+    before = set(threading.enumerate())
+    rig = _rig(
+        WaitForProposalDecision(
+            channel=None, clock=lambda: 0.0, previewer=PathPreviewer(DryRunBackend())
+        ),
+        skeleton=small_skeleton(),
+    )
+    py_trees.blackboard.Blackboard.set(K.CURRENT_ACTION, _shown_action())
+    assert rig.tick() == Status.RUNNING  # asks for the preview: its worker starts
+    workers = [t for t in set(threading.enumerate()) - before if t.name.startswith("path preview")]
+    assert workers
+    rig.wait.shutdown()
+    deadline = time.monotonic() + 30.0
+    while any(t.is_alive() for t in workers):
+        assert time.monotonic() < deadline, "the preview worker outlived its wait"
+        time.sleep(0.01)
+
+
+def test_new_plan_move_node_moves_the_skeleton_the_actions_are_defined_on(
+    new_plan_rig: Rig,
+) -> None:
+    rig = new_plan_rig
+    rig.send(A.MOVE_NODE, node_id=1, xy=(50.0, 95.0))
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    assert rig.tick() == Status.RUNNING
+    skeleton = rig.get(K.SKELETON)
+    assert isinstance(skeleton, SkeletonGraph) and skeleton.node(1).xy == (50.0, 95.0)
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.pick_xy == (50.0, 95.0)
+
+
+def test_new_plan_refusals_tell_the_operator_exactly_what_is_missing(new_plan_rig: Rig) -> None:
+    rig = new_plan_rig
+    add = rig.send(A.ADD_ACTION_TO_PLAN)
+    save = rig.send(A.SAVE_PLAN)
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused == [
+        (add, f"add_action_to_plan seq {add.seq} add_action_to_plan before an action was defined"),
+        (
+            save,
+            f"save_plan seq {save.seq} save_plan with no actions in the plan; add at least one",
+        ),
+    ]
