@@ -240,6 +240,19 @@ def test_a_point_off_the_image_is_refused_before_any_action_is_built() -> None:
     assert rig.get(K.CURRENT_ACTION) is None
     reasons = [r for _, r in rig.refused]
     assert len(reasons) == 2 and all("outside the 200x150 image" in r for r in reasons)
+    assert "place_xy (500000.0, 10.0) is outside" in reasons[0]  # names the point at fault
+    assert "pick_xy (-1.0, 10.0) is outside" in reasons[1]
+
+
+def test_a_definition_with_neither_a_node_nor_a_point_is_refused_saying_what_to_give() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    define = rig.send(A.DEFINE_ACTION, pick_node=1)
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.CURRENT_ACTION) is None
+    assert rig.refused[-1][1].endswith(
+        f"define_action (seq {define.seq}) gives neither place_node nor place_xy"
+    )
 
 
 def test_a_lift_height_out_of_range_is_refused() -> None:
@@ -539,6 +552,21 @@ def test_representation_verdicts() -> None:
     assert none.tick() == Status.SUCCESS and none.get(K.REPRESENTATION_ACCEPTED) is False
     assert none.wait.feedback_message == "rejected: no skeleton (extraction failed)"
     assert not any(isinstance(u, PromptUpdate) for u in none.shown)
+
+
+@pytest.mark.parametrize(
+    ("error", "said"), [(None, "extraction failed"), ("no garment found", "no garment found")]
+)
+def test_a_representation_with_no_skeleton_is_rejected_naming_why(
+    error: str | None, said: str
+) -> None:
+    rig = _rig(WaitForRepresentation(channel=None, clock=lambda: 0.0), skeleton=None)
+    if error is None:
+        py_trees.blackboard.Blackboard.unset(K.SKELETON_ERROR)
+    else:
+        py_trees.blackboard.Blackboard.set(K.SKELETON_ERROR, error)
+    assert rig.tick() == Status.SUCCESS and rig.get(K.REPRESENTATION_ACCEPTED) is False
+    assert rig.wait.feedback_message == f"rejected: no skeleton ({said})"
 
 
 @pytest.mark.parametrize(
@@ -918,3 +946,82 @@ def test_new_plan_refusals_tell_the_operator_exactly_what_is_missing(new_plan_ri
             f"save_plan seq {save.seq} save_plan with no actions in the plan; add at least one",
         ),
     ]
+
+
+def test_a_point_with_no_image_to_place_it_on_is_refused_saying_so() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=None)
+    py_trees.blackboard.Blackboard.unset(K.CAMERA_IMAGE)
+    assert rig.tick() == Status.RUNNING
+    define = rig.send(A.DEFINE_ACTION, pick_xy=(10.0, 10.0), place_xy=(20.0, 20.0))
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.CURRENT_ACTION) is None
+    assert rig.refused[-1] == (
+        define,
+        f"define_action seq {define.seq} define_action (seq {define.seq}): there is no image to "
+        "place pick_xy on yet",
+    )
+
+
+def test_each_reminder_gives_the_operator_the_full_timeout_anew() -> None:
+    rig, now = _timed({"on_timeout": "retry_prompt", "max_prompts": 3})
+    now[0] = 11.0
+    assert rig.tick() == Status.RUNNING  # the first reminder
+    now[0] = 11.99
+    assert rig.tick() == Status.RUNNING
+    assert rig.wait.feedback_message == "waiting for representation (1.0/1.0 s)"
+    assert [u.attempt for u in rig.shown if isinstance(u, PromptUpdate)] == [0, 1]
+    now[0] = 12.0
+    assert rig.tick() == Status.RUNNING
+    assert [u.attempt for u in rig.shown if isinstance(u, PromptUpdate)] == [0, 1, 2]
+
+
+def test_a_re_prompting_wait_never_takes_a_default_decision_it_was_given() -> None:
+    rig, now = _timed(
+        {"on_timeout": "retry_prompt", "default_decision": DecisionKind.ACCEPT_REPRESENTATION}
+    )
+    now[0] = 11.0
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.REPRESENTATION_ACCEPTED) is None
+    assert rig.wait.feedback_message == (
+        "no answer for representation within 1.0 s: prompted again (2)"
+    )
+
+
+@pytest.mark.parametrize(
+    "make",
+    [WaitForRepresentation, WaitForOperatorAction, WaitForNewPlan],
+    ids=["representation", "operator-action", "new-plan"],
+)
+def test_every_wait_that_edits_the_skeleton_moves_the_node_asked_for(
+    make: type[OperatorWait],
+) -> None:
+    rig = _rig(make(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.MOVE_NODE, node_id=2, xy=(120.0, 80.0))
+    assert rig.tick() == Status.RUNNING
+    skeleton = rig.get(K.SKELETON)
+    assert isinstance(skeleton, SkeletonGraph) and skeleton.node(2).xy == (120.0, 80.0)
+    assert rig.refused == []
+
+
+def test_the_operator_changes_the_lift_of_the_action_they_defined() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.SET_LIFT_HEIGHT, lift_height_m=0.3)
+    assert rig.tick() == Status.RUNNING
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.lift_height_m == 0.3
+    assert rig.refused == []
+
+
+def test_a_shown_action_is_published_for_the_current_garment_and_none_clears_it() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    assert rig.tick() == Status.RUNNING
+    (update,) = [u for u in rig.shown if isinstance(u, ProposalUpdate)]
+    assert update.garment_index == 3
+    shown = len(rig.shown)
+    rig.wait.show_action(None)
+    assert rig.get(K.CURRENT_ACTION) is None and len(rig.shown) == shown  # nothing to show

@@ -588,3 +588,66 @@ def test_a_client_that_stops_reading_is_disconnected_after_the_stall_timeout() -
     finally:
         stalled.close()
         srv.close()
+
+
+def test_a_malformed_secret_on_the_auth_topic_closes_naming_the_topic_and_the_fault() -> None:
+    with BridgeServer(ServerConfig(port=0, secret="s3cret")) as srv:
+        c = RawClient(srv.port)
+        try:
+            c.register(hi.AUTH_TOPIC)
+            c.send(p.encode_frame(hi.AUTH_TOPIC, b"\x00\x01\x00\x00\x01", null_terminate=True))
+            text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
+            assert text.startswith(f"protocol error: {hi.AUTH_TOPIC}: ")
+            assert "is not a valid String CDR message" in text
+            c.wait_closed()
+            assert srv.client_count() == 0
+        finally:
+            c.close()
+
+
+def test_a_client_that_reads_again_gets_every_topic_left_pending_and_every_frame_is_counted() -> (
+    None
+):
+    """What waited while the headset's buffer was full goes out when it drains, without a new
+    publish to push it (keepalives are far off here), and the statistics account for every
+    published frame: sent, or replaced by a newer one before it could be."""
+    srv = BridgeServer(
+        ServerConfig(
+            port=0,
+            write_buffer_bytes=64 * 1024,
+            keepalive_interval_s=60.0,
+            idle_timeout_s=60.0,
+            stall_timeout_s=60.0,
+        )
+    ).start()
+    slow = RawClient(srv.port)  # reads nothing until the bridge has to hold frames back
+    try:
+        for topic in (hi.CAMERA_TOPIC, hi.PROMPT_TOPIC):
+            slow.subscribe(topic)
+        registered(srv, "subscriptions", hi.PROMPT_TOPIC)
+        published = 0
+        deadline = time.monotonic() + 30.0
+        while not srv.stats().frames_coalesced.get(hi.CAMERA_TOPIC):  # its buffer is full
+            assert time.monotonic() < deadline, "the client's buffer never filled"
+            srv.publish(hi.CAMERA_TOPIC, bytes(300_000))
+            published += 1
+            with contextlib.suppress(AssertionError):
+                wait_until(lambda: bool(srv.stats().frames_coalesced), timeout_s=0.02)
+        srv.publish(hi.CAMERA_TOPIC, bytes(299_996) + struct.pack("<I", 7))
+        srv.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="after the backlog")))
+        published += 1
+        prompt = slow.wait_for(lambda f: f.destination == hi.PROMPT_TOPIC, timeout_s=10.0)
+        assert hi.deserialize(prompt.payload, String).data == "after the backlog"
+        cameras = [f for f in slow.frames if f.destination == hi.CAMERA_TOPIC]
+        assert cameras == [] or struct.unpack("<I", cameras[-1].payload[-4:])[0] == 7
+
+        def accounted() -> bool:
+            stats = srv.stats()
+            sent = stats.frames_sent.get(hi.CAMERA_TOPIC, 0)
+            return sent + stats.frames_coalesced.get(hi.CAMERA_TOPIC, 0) == published
+
+        wait_until(accounted)
+        assert srv.stats().frames_sent.get(hi.PROMPT_TOPIC) == 1
+    finally:
+        slow.close()
+        srv.close()
