@@ -15,7 +15,7 @@ from std_srvs.srv import Trigger
 
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
-from vr_bridge.server import BridgeServer, ServerConfig, ServiceTimeoutError
+from vr_bridge.server import BridgeError, BridgeServer, ServerConfig, ServiceTimeoutError
 
 WAIT_S = 3.0
 
@@ -416,7 +416,6 @@ def test_bridge_call_to_a_silent_headset_times_out_and_tells_the_headset(
 
 
 def test_call_with_no_headset_implementing_the_service_fails_at_once(server: BridgeServer) -> None:
-    from vr_bridge.server import BridgeError
 
     with pytest.raises(BridgeError, match="no connected headset implements"):
         server.call_unity_service(hi.PING_SERVICE, b"").result(WAIT_S)
@@ -446,7 +445,7 @@ def test_secret_required_before_data_and_wrong_secret_closes() -> None:
     try:
         wrong = RawClient(srv.port)
         wrong.sys(p.AUTH, {"secret": "guess"})
-        assert "wrong shared secret" in p.parse_syscommand_params(wrong.wait_dest(p.ERROR))["text"]
+        assert p.parse_syscommand_params(wrong.wait_dest(p.ERROR))["text"] == "wrong shared secret"
         wrong.wait_closed()
         early = RawClient(srv.port)
         early.register(stop_topic())
@@ -563,7 +562,6 @@ def test_bad_server_configuration_is_rejected_naming_the_option(
 
 
 def test_second_server_on_a_taken_port_fails_with_a_clear_error(server: BridgeServer) -> None:
-    from vr_bridge.server import BridgeError
 
     with pytest.raises(BridgeError, match=rf"cannot listen on 127\.0\.0\.1:{server.port}"):
         BridgeServer(ServerConfig(port=server.port)).start()
@@ -651,3 +649,53 @@ def test_a_client_that_reads_again_gets_every_topic_left_pending_and_every_frame
     finally:
         slow.close()
         srv.close()
+
+
+def test_a_secret_sent_to_a_bridge_that_needs_none_is_answered_and_the_headset_stays(
+    server: BridgeServer, connect: Callable[[], RawClient], received: list[tuple[int, str, bytes]]
+) -> None:
+    c = connect()
+    c.sys(p.AUTH, {"secret": "s3cret"})
+    assert p.parse_syscommand_params(c.wait_dest(p.LOG))["text"] == "this bridge needs no secret"
+    c.register(stop_topic())
+    c.pub(stop_topic(), UInt64(data=3))
+    wait_until(lambda: len(received) == 1)
+    assert server.client_count() == 1 and server.stats().closed_for_errors == 0
+
+
+def test_a_headset_beyond_the_limit_is_refused_when_it_authenticates() -> None:
+    """With a secret, connecting is free (slots for the unauthenticated) but only
+    ``max_clients`` headsets may be attached: the one over the limit is told and closed."""
+    with BridgeServer(ServerConfig(port=0, secret="s3cret", max_clients=1)) as srv:
+        first, second = RawClient(srv.port), RawClient(srv.port)
+        try:
+            first.sys(p.AUTH, {"secret": "s3cret"})
+            assert p.parse_syscommand_params(first.wait_dest(p.LOG))["text"] == "authenticated"
+            second.sys(p.AUTH, {"secret": "s3cret"})
+            assert p.parse_syscommand_params(second.wait_dest(p.ERROR))["text"] == (
+                "too many headsets (limit 1); try later"
+            )
+            second.wait_closed()
+            assert srv.client_count() == 1
+        finally:
+            first.close()
+            second.close()
+
+
+def test_calling_the_headset_before_start_or_after_close_fails_its_future_at_once() -> None:
+    srv = BridgeServer(ServerConfig(port=0))
+    for when in ("before start", "after close"):
+        if when == "after close":
+            srv.start().close()
+        fut = srv.call_unity_service(hi.PING_SERVICE, b"")
+        with pytest.raises(BridgeError, match=r"^the bridge server is not running$"):
+            fut.result(timeout=0)
+
+
+def test_calling_a_service_the_headset_does_not_implement_is_a_programming_error(
+    server: BridgeServer,
+) -> None:
+    from skeleton.errors import InputError
+
+    with pytest.raises(InputError, match="is not a headset-implemented service"):
+        server.call_unity_service(hi.RESEND_STATE_SERVICE, b"")
