@@ -1025,3 +1025,23 @@ def test_a_shown_action_is_published_for_the_current_garment_and_none_clears_it(
     shown = len(rig.shown)
     rig.wait.show_action(None)
     assert rig.get(K.CURRENT_ACTION) is None and len(rig.shown) == shown  # nothing to show
+
+
+def test_the_answer_s_feedback_lists_every_decision_dropped_before_it_and_counts_the_used() -> None:
+    rig = _rig(
+        WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton(), step=1
+    )
+    assert rig.tick() == Status.RUNNING
+    assert (rig.prompt.step, rig.prompt.garment_index) == (1, 3)
+    first = rig.send(A.SAVE_PLAN)
+    second = rig.send(A.GARMENT_PLACED)
+    rig.send(A.MOVE_NODE, node_id=1, xy=(50.0, 95.0))
+    rig.send(A.MOVE_NODE, node_id=2, xy=(110.0, 95.0))
+    rig.send(A.PROPOSE_ACTION)
+    assert rig.tick() == Status.SUCCESS
+    why = "makes no sense while waiting for propose_request"
+    assert rig.wait.feedback_message == (
+        f"proposal requested; ignored save_plan (seq {first.seq}): {why}; "
+        f"ignored garment_placed (seq {second.seq}): {why}"
+    )
+    assert rig.wait.decisions_handled == 3  # two moves and the request; not the dropped
