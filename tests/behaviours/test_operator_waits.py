@@ -1045,3 +1045,40 @@ def test_the_answer_s_feedback_lists_every_decision_dropped_before_it_and_counts
         f"ignored garment_placed (seq {second.seq}): {why}"
     )
     assert rig.wait.decisions_handled == 3  # two moves and the request; not the dropped
+
+
+def test_a_wait_showing_an_action_publishes_its_preview_once_for_the_current_garment() -> None:
+    from baxter.dry_run_backend import DryRunBackend
+    from behaviours.path_preview import PathPreviewer
+    from plans.dialogue import PathPreviewUpdate
+
+    previewer = PathPreviewer(DryRunBackend())
+    rig = _rig(
+        WaitForProposalDecision(channel=None, clock=lambda: 0.0, previewer=previewer),
+        skeleton=small_skeleton(),
+        step=1,
+    )
+    action = _shown_action()
+    py_trees.blackboard.Blackboard.set(K.CURRENT_ACTION, action)
+    deadline = time.monotonic() + 60.0
+    while not any(isinstance(u, PathPreviewUpdate) for u in rig.shown):
+        assert time.monotonic() < deadline, "no preview published within 60 s"
+        assert rig.tick() == Status.RUNNING
+        time.sleep(0.01)  # the preview is planned in a worker, as between real ticks
+    for _ in range(3):
+        assert rig.tick() == Status.RUNNING  # nothing new to preview: nothing more published
+    previews = [u for u in rig.shown if isinstance(u, PathPreviewUpdate)]
+    assert all(u is not None for u in rig.shown)
+    assert len(previews) == 1
+    (preview,) = previews
+    assert (preview.garment_index, preview.step) == (3, action.step)
+    assert (preview.pick_xy, preview.place_xy) == (action.pick_xy, action.place_xy)
+    rig.wait.shutdown()
+
+
+def test_a_wait_without_an_operator_channel_is_refused_at_setup_naming_it() -> None:
+    from skeleton.errors import FoldtreeError
+
+    wait = WaitForProposeRequest(channel=None, clock=lambda: 0.0)
+    with pytest.raises(FoldtreeError, match="'Adjust nodes, request proposal' needs an operator"):
+        wait.setup()
