@@ -8,9 +8,10 @@ For each seed, a real ``foldtree run --operator noisy --backend dry-run`` subpro
 4-step plan, which also exercises resets while defining actions) is sampled every
 ``--every`` seconds: its resident memory (``/proc/PID/status``: VmRSS, and VmHWM, the peak)
 beside the garments it has finished (``run.json``, which the run journals after every
-garment). Reported per seed: exit code and status, wall time, garments per minute, peak
+garment). Reported per seed: exit code and status, wall time, garments finished per minute, peak
 memory, memory after the first 10 % and at the end of the garments, and the growth per 100
-garments (least squares over the samples after the first 10 %, past the start-up).
+garments (least squares over the samples after the first 10 %, past the start-up), and the
+disk the run's ``--out`` takes at the end (episodes, garment records, logs).
 
 Linux only (``/proc``). Run:
 
@@ -44,6 +45,7 @@ class Soak:
     message: str = ""
     wall_s: float = 0.0
     peak_mb: float = 0.0
+    disk_mb: float = 0.0
     #: (garments finished, resident memory [MB]) samples
     samples: list[tuple[int, float]] = field(default_factory=list)
 
@@ -77,6 +79,11 @@ def _status_mb(pid: int) -> tuple[float, float] | None:
     return kb["VmRSS"] / 1024.0, kb.get("VmHWM", kb["VmRSS"]) / 1024.0
 
 
+def _disk_mb(out: Path) -> float:
+    """What the files under ``out`` take [MB]."""
+    return sum(f.stat().st_size for f in out.rglob("*") if f.is_file()) / 1e6
+
+
 def _finished(out: Path) -> int:
     try:
         return int(json.loads((out / "run.json").read_text())["garments_finished"])
@@ -105,6 +112,7 @@ def soak(
     run = json.loads((out / "run.json").read_text())
     result.status, result.message = run["status"], run["message"]
     result.samples.append((int(run["garments_finished"]), result.samples[-1][1]))
+    result.disk_mb = _disk_mb(out)
     return result
 
 
@@ -125,7 +133,7 @@ def main(argv: list[str]) -> int:
     )
     head = (
         f"{'seed':>4} {'exit':>4} {'status':<10} {'wall [s]':>9} {'garm/min':>8} "
-        f"{'peak [MB]':>9} {'@10% [MB]':>9} {'end [MB]':>9} {'MB/100 garm':>11}"
+        f"{'peak [MB]':>9} {'@10% [MB]':>9} {'end [MB]':>9} {'MB/100 garm':>11} {'disk [MB]':>9}"
     )
     print(head)
     results = []
@@ -134,8 +142,8 @@ def main(argv: list[str]) -> int:
         results.append(r)
         print(
             f"{r.seed:>4} {r.code!s:>4} {r.status:<10} {r.wall_s:>9.0f} "
-            f"{60.0 * r.garments / r.wall_s:>8.1f} {r.peak_mb:>9.0f} {r.rss_at(0.1):>9.0f} "
-            f"{r.rss_at(1.0):>9.0f} {r.growth_mb_per_100():>11.2f}",
+            f"{60.0 * r.samples[-1][0] / r.wall_s:>8.1f} {r.peak_mb:>9.0f} {r.rss_at(0.1):>9.0f} "
+            f"{r.rss_at(1.0):>9.0f} {r.growth_mb_per_100():>11.2f} {r.disk_mb:>9.0f}",
             flush=True,
         )
         if r.status != "completed":
