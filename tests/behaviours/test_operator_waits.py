@@ -1082,3 +1082,42 @@ def test_a_wait_without_an_operator_channel_is_refused_at_setup_naming_it() -> N
     wait = WaitForProposeRequest(channel=None, clock=lambda: 0.0)
     with pytest.raises(FoldtreeError, match="'Adjust nodes, request proposal' needs an operator"):
         wait.setup()
+
+
+def test_a_wait_prompts_on_the_channel_it_was_given() -> None:
+    """The other tests give the rig's recording channel after construction; this one, the
+    channel a tree gives the wait when it builds it."""
+    shown: list[OperatorUpdate] = []
+    wait = WaitForProposeRequest(channel=InProcessChannel(on_update=shown.append), clock=lambda: 0)
+    wait.setup()
+    wait.tick_once()
+    assert wait.status == Status.RUNNING
+    (prompt,) = shown
+    assert isinstance(prompt, PromptUpdate) and prompt.waiting_for is WaitingFor.PROPOSE_REQUEST
+
+
+def test_a_wait_that_shows_no_action_never_previews_one() -> None:
+    from baxter.dry_run_backend import DryRunBackend
+    from behaviours.path_preview import PathPreviewer
+
+    previewer = PathPreviewer(DryRunBackend())
+    rig = _rig(
+        WaitForProposeRequest(channel=None, clock=lambda: 0.0, previewer=previewer),
+        skeleton=small_skeleton(),
+    )
+    py_trees.blackboard.Blackboard.set(K.CURRENT_ACTION, _shown_action())
+    assert rig.tick() == Status.RUNNING
+    assert not previewer.planning and previewer.previews_planned == 0
+    previewer.close()
+
+
+def test_the_waiting_feedback_lists_every_decision_dropped_this_tick() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    first, second = rig.send(A.SAVE_PLAN), rig.send(A.GARMENT_PLACED)
+    assert rig.tick() == Status.RUNNING
+    why = "makes no sense while waiting for propose_request"
+    assert rig.wait.feedback_message == (
+        f"waiting for propose_request; ignored save_plan (seq {first.seq}): {why}; "
+        f"ignored garment_placed (seq {second.seq}): {why}"
+    )
