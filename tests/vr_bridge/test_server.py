@@ -699,3 +699,23 @@ def test_calling_a_service_the_headset_does_not_implement_is_a_programming_error
 
     with pytest.raises(InputError, match="is not a headset-implemented service"):
         server.call_unity_service(hi.RESEND_STATE_SERVICE, b"")
+
+
+def test_registrations_name_what_each_connection_registered_and_are_empty_when_not_serving(
+    server: BridgeServer, connect: Callable[[], RawClient]
+) -> None:
+    c = connect()
+    c.register(stop_topic())
+    c.subscribe(hi.PROMPT_TOPIC)
+    registered(server, "subscriptions", hi.PROMPT_TOPIC)
+    (mine,) = server.registrations()
+    assert mine == {
+        "publishes": [stop_topic()],
+        "subscriptions": [hi.PROMPT_TOPIC],
+        "ros_services": [],
+        "unity_services": [],
+    }
+    idle = BridgeServer(ServerConfig(port=0))
+    assert idle.registrations() == []  # not started
+    idle.start().close()
+    assert idle.registrations() == []  # closed
