@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import logging
+import re
 import socket
 import struct
 import time
@@ -719,3 +721,84 @@ def test_registrations_name_what_each_connection_registered_and_are_empty_when_n
     assert idle.registrations() == []  # not started
     idle.start().close()
     assert idle.registrations() == []  # closed
+
+
+def test_send_to_reaches_only_the_connection_named_once_it_is_authenticated() -> None:
+    ready: list[int] = []
+    with BridgeServer(ServerConfig(port=0, secret="s3cret"), on_client_ready=ready.append) as srv:
+        srv.send_to(1, hi.PROGRESS_TOPIC, b"")  # nobody is connected yet: nothing happens
+        a, b, waiting = RawClient(srv.port), RawClient(srv.port), RawClient(srv.port)
+        try:
+            for c in (a, b, waiting):
+                c.subscribe(hi.PROGRESS_TOPIC)
+            for c in (a, b):
+                c.sys(p.AUTH, {"secret": "s3cret"})
+                c.wait_dest(p.LOG)
+            registered(srv, "subscriptions", hi.PROGRESS_TOPIC, n=3)
+            wait_until(lambda: len(ready) == 2)
+            for cid in (*ready, 3):  # 3: the connection that never authenticated
+                srv.send_to(cid, hi.PROGRESS_TOPIC, hi.serialize(String(data=f"to {cid}")))
+            for c, cid in zip((a, b), ready, strict=True):
+                f = c.wait_dest(hi.PROGRESS_TOPIC)
+                assert hi.deserialize(f.payload, String).data == f"to {cid}"
+            wait_until(lambda: srv.stats().frames_sent.get(hi.PROGRESS_TOPIC) == 2)
+            with pytest.raises(AssertionError, match="no matching frame"):
+                waiting.wait_for(lambda f: f.destination == hi.PROGRESS_TOPIC, timeout_s=0.3)
+        finally:
+            for c in (a, b, waiting):
+                c.close()
+
+
+def test_nothing_is_sent_or_raised_before_the_bridge_starts_or_after_it_closed() -> None:
+    srv = BridgeServer(ServerConfig(port=0))
+    for when in ("before start", "after close"):
+        if when == "after close":
+            srv.start().close()
+        srv.send_to(1, hi.PROGRESS_TOPIC, b"")
+        srv.tell(1, p.ERROR, "nobody listens")
+        srv.publish(hi.PROGRESS_TOPIC, b"")
+
+
+def test_refusals_are_logged_as_warnings_up_to_a_bound_then_quietly(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.DEBUG, logger="vr_bridge.server")
+    with BridgeServer(ServerConfig(port=0)) as srv:
+        c = RawClient(srv.port)
+        try:
+            c.pub(stop_topic(), UInt64(data=1))  # not registered: refused
+            text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
+            assert text.endswith("publishable topics: none registered")
+            c.register(stop_topic())
+            for _ in range(9):
+                c.pub(hi.AUTH_TOPIC, String(data="x"))
+            for _ in range(9):
+                text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
+            assert text.endswith(f"publishable topics: [{stop_topic()!r}]")
+        finally:
+            c.close()
+    refusals = [r for r in caplog.records if "refused" in r.getMessage()]
+    assert [r.levelno for r in refusals] == [logging.WARNING] * 8 + [logging.DEBUG] * 2
+    assert re.fullmatch(
+        rf"client 1 \(127\.0\.0\.1:\d+\): refused: {re.escape(text)}", refusals[-1].getMessage()
+    )
+
+
+def test_an_error_told_to_a_headset_is_logged_and_other_notices_are_not(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.INFO, logger="vr_bridge.server")
+    ready: list[int] = []
+    with BridgeServer(ServerConfig(port=0), on_client_ready=ready.append) as srv:
+        c = RawClient(srv.port)
+        try:
+            wait_until(lambda: len(ready) == 1)
+            srv.tell(ready[0], p.LOG, "just so you know")
+            srv.tell(ready[0], p.ERROR, "that was refused")
+            assert p.parse_syscommand_params(c.wait_dest(p.LOG))["text"] == "just so you know"
+            assert p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"] == "that was refused"
+        finally:
+            c.close()
+    told = [r.getMessage() for r in caplog.records if r.getMessage().startswith("client ")]
+    assert f"client {ready[0]}: that was refused" in told
+    assert not any("just so you know" in m for m in told)
