@@ -684,11 +684,14 @@ def test_a_headset_beyond_the_limit_is_refused_when_it_authenticates() -> None:
             second.close()
 
 
-def test_calling_the_headset_before_start_or_after_close_fails_its_future_at_once() -> None:
+def test_before_start_or_after_close_nothing_is_sent_and_a_headset_call_fails_at_once() -> None:
     srv = BridgeServer(ServerConfig(port=0))
     for when in ("before start", "after close"):
         if when == "after close":
             srv.start().close()
+        srv.send_to(1, hi.PROGRESS_TOPIC, b"")  # none of these raises: there is nobody to tell
+        srv.tell(1, p.ERROR, "nobody listens")
+        srv.publish(hi.PROGRESS_TOPIC, b"")
         fut = srv.call_unity_service(hi.PING_SERVICE, b"")
         with pytest.raises(BridgeError, match=r"^the bridge server is not running$"):
             fut.result(timeout=0)
@@ -747,16 +750,6 @@ def test_send_to_reaches_only_the_connection_named_once_it_is_authenticated() ->
         finally:
             for c in (a, b, waiting):
                 c.close()
-
-
-def test_nothing_is_sent_or_raised_before_the_bridge_starts_or_after_it_closed() -> None:
-    srv = BridgeServer(ServerConfig(port=0))
-    for when in ("before start", "after close"):
-        if when == "after close":
-            srv.start().close()
-        srv.send_to(1, hi.PROGRESS_TOPIC, b"")
-        srv.tell(1, p.ERROR, "nobody listens")
-        srv.publish(hi.PROGRESS_TOPIC, b"")
 
 
 def test_refusals_are_logged_as_warnings_up_to_a_bound_then_quietly(
