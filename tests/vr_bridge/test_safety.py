@@ -216,7 +216,10 @@ def test_a_client_trickling_bytes_is_closed_for_its_receive_rate() -> None:
                 c.send(bytes([byte]))
                 c._recv(0.05)
             text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
-            assert "took more than 0.3 s to arrive" in text
+            assert text == (
+                "a frame took more than 0.3 s to arrive (too slow: the bridge closes "
+                "connections that trickle)"
+            )
         finally:
             c.close()
 

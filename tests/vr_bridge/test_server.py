@@ -511,6 +511,8 @@ def test_client_without_keepalives_is_dropped_after_the_idle_timeout() -> None:
     try:
         c.wait_dest(p.HANDSHAKE)
         assert c.wait_for(lambda f: f.is_keepalive or f.destination == p.ERROR).is_keepalive
+        reason = p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+        assert reason == "nothing received for 0.3 s (no keepalive)"
         c.wait_closed(timeout_s=2.0)
         wait_until(lambda: srv.client_count() == 0)
     finally:
@@ -795,3 +797,86 @@ def test_an_error_told_to_a_headset_is_logged_and_other_notices_are_not(
     told = [r.getMessage() for r in caplog.records if r.getMessage().startswith("client ")]
     assert f"client {ready[0]}: that was refused" in told
     assert not any("just so you know" in m for m in told)
+
+
+def test_with_a_secret_nothing_published_reaches_a_subscriber_before_it_authenticates() -> None:
+    with BridgeServer(ServerConfig(port=0, secret="s3cret")) as srv:
+        ok, outsider = RawClient(srv.port), RawClient(srv.port)
+        try:
+            for c in (ok, outsider):
+                c.subscribe(hi.PROGRESS_TOPIC)
+            ok.sys(p.AUTH, {"secret": "s3cret"})
+            ok.wait_dest(p.LOG)
+            registered(srv, "subscriptions", hi.PROGRESS_TOPIC, n=2)
+            srv.publish(hi.PROGRESS_TOPIC, hi.serialize(String(data="for headsets only")))
+            ok.wait_dest(hi.PROGRESS_TOPIC)  # published after both subscribed
+            wait_until(lambda: srv.stats().frames_sent.get(hi.PROGRESS_TOPIC) == 1)
+            assert not any(f.destination == hi.PROGRESS_TOPIC for f in outsider.frames)
+            with pytest.raises(AssertionError, match="no matching frame"):
+                outsider.wait_for(lambda f: f.destination == hi.PROGRESS_TOPIC, timeout_s=0.3)
+        finally:
+            ok.close()
+            outsider.close()
+
+
+def _keepalives(c: RawClient, n: int) -> float:
+    """Wait for ``n`` keepalives from the bridge; the time they took [s]."""
+    started = time.monotonic()
+    for _ in range(n):
+        c.wait_for(lambda f: f.is_keepalive)
+    return time.monotonic() - started
+
+
+def test_deadlines_close_only_what_they_are_for() -> None:
+    """The bridge's housekeeping runs every few milliseconds here (keepalives every 50 ms):
+    an authenticated headset outlives the authentication deadline, a half-sent frame lives
+    until its own deadline, and a newcomer gets its full time to authenticate."""
+    cfg = ServerConfig(
+        port=0,
+        secret="s3cret",
+        auth_timeout_s=0.6,
+        keepalive_interval_s=0.05,
+        idle_timeout_s=30.0,
+        frame_timeout_s=30.0,
+    )
+    with BridgeServer(cfg) as srv:
+        headset = RawClient(srv.port)
+        try:
+            headset.sys(p.AUTH, {"secret": "s3cret"})
+            headset.wait_dest(p.LOG)
+            headset.send(struct.pack("<I", 2) + b"/a")  # the start of a frame
+            newcomer = RawClient(srv.port)
+            connected = time.monotonic()
+            _keepalives(newcomer, 3)  # it was not closed at once
+            assert _keepalives(headset, 20) >= 0.6  # past the authentication deadline
+            reason = p.parse_syscommand_params(newcomer.wait_dest(p.ERROR))["text"]
+            assert reason == "not authenticated within 0.6 s"
+            assert time.monotonic() - connected >= 0.6
+            assert not headset.closed and srv.client_count() == 1
+        finally:
+            headset.close()
+            newcomer.close()
+
+
+def test_a_headset_that_hangs_up_is_closed_as_a_normal_end_not_an_error(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.INFO, logger="vr_bridge.server")
+    with BridgeServer(ServerConfig(port=0)) as srv:
+        c = RawClient(srv.port)
+        try:
+            c.subscribe(hi.PROGRESS_TOPIC)
+            registered(srv, "subscriptions", hi.PROGRESS_TOPIC)
+            c.sock.shutdown(socket.SHUT_WR)
+            c.wait_closed()
+            wait_until(lambda: srv.client_count() == 0)
+            assert srv.stats().closed_for_errors == 0
+            assert not any(f.destination == p.ERROR for f in c.frames)
+        finally:
+            c.close()
+    closing = [r.getMessage() for r in caplog.records if r.getMessage().startswith("closing")]
+    assert len(closing) == 1 and closing[0].endswith(": peer closed the connection")
+    assert any(
+        r.getMessage().endswith(f"{p.SUBSCRIBE} {hi.PROGRESS_TOPIC} (std_msgs/String) OK")
+        for r in caplog.records
+    )
