@@ -131,6 +131,17 @@ def registered(server: BridgeServer, kind: str, name: str, n: int = 1) -> None:
     wait_until(lambda: sum(name in r[kind] for r in server.registrations()) >= n)
 
 
+@contextlib.contextmanager
+def one_client(config: ServerConfig | None = None) -> Iterator[tuple[BridgeServer, RawClient]]:
+    """A bridge with one raw client connected, both closed afterwards."""
+    with BridgeServer(config or ServerConfig(port=0)) as srv:
+        c = RawClient(srv.port)
+        try:
+            yield srv, c
+        finally:
+            c.close()
+
+
 def stop_topic() -> str:
     from plans.dialogue import DecisionKind
 
@@ -593,18 +604,14 @@ def test_a_client_that_stops_reading_is_disconnected_after_the_stall_timeout() -
 
 
 def test_a_malformed_secret_on_the_auth_topic_closes_naming_the_topic_and_the_fault() -> None:
-    with BridgeServer(ServerConfig(port=0, secret="s3cret")) as srv:
-        c = RawClient(srv.port)
-        try:
-            c.register(hi.AUTH_TOPIC)
-            c.send(p.encode_frame(hi.AUTH_TOPIC, b"\x00\x01\x00\x00\x01", null_terminate=True))
-            text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
-            assert text.startswith(f"protocol error: {hi.AUTH_TOPIC}: ")
-            assert "is not a valid String CDR message" in text
-            c.wait_closed()
-            assert srv.client_count() == 0
-        finally:
-            c.close()
+    with one_client(ServerConfig(port=0, secret="s3cret")) as (srv, c):
+        c.register(hi.AUTH_TOPIC)
+        c.send(p.encode_frame(hi.AUTH_TOPIC, b"\x00\x01\x00\x00\x01", null_terminate=True))
+        text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
+        assert text.startswith(f"protocol error: {hi.AUTH_TOPIC}: ")
+        assert "is not a valid String CDR message" in text
+        c.wait_closed()
+        assert srv.client_count() == 0
 
 
 def test_a_client_that_reads_again_gets_every_topic_left_pending_and_every_frame_is_counted() -> (
@@ -758,20 +765,16 @@ def test_refusals_are_logged_as_warnings_up_to_a_bound_then_quietly(
     caplog: pytest.LogCaptureFixture,
 ) -> None:
     caplog.set_level(logging.DEBUG, logger="vr_bridge.server")
-    with BridgeServer(ServerConfig(port=0)) as srv:
-        c = RawClient(srv.port)
-        try:
-            c.pub(stop_topic(), UInt64(data=1))  # not registered: refused
+    with one_client() as (_, c):
+        c.pub(stop_topic(), UInt64(data=1))  # not registered: refused
+        text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
+        assert text.endswith("publishable topics: none registered")
+        c.register(stop_topic())
+        for _ in range(9):
+            c.pub(hi.AUTH_TOPIC, String(data="x"))
+        for _ in range(9):
             text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
-            assert text.endswith("publishable topics: none registered")
-            c.register(stop_topic())
-            for _ in range(9):
-                c.pub(hi.AUTH_TOPIC, String(data="x"))
-            for _ in range(9):
-                text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
-            assert text.endswith(f"publishable topics: [{stop_topic()!r}]")
-        finally:
-            c.close()
+        assert text.endswith(f"publishable topics: [{stop_topic()!r}]")
     refusals = [r for r in caplog.records if "refused" in r.getMessage()]
     assert [r.levelno for r in refusals] == [logging.WARNING] * 8 + [logging.DEBUG] * 2
     assert re.fullmatch(
@@ -862,18 +865,14 @@ def test_a_headset_that_hangs_up_is_closed_as_a_normal_end_not_an_error(
     caplog: pytest.LogCaptureFixture,
 ) -> None:
     caplog.set_level(logging.INFO, logger="vr_bridge.server")
-    with BridgeServer(ServerConfig(port=0)) as srv:
-        c = RawClient(srv.port)
-        try:
-            c.subscribe(hi.PROGRESS_TOPIC)
-            registered(srv, "subscriptions", hi.PROGRESS_TOPIC)
-            c.sock.shutdown(socket.SHUT_WR)
-            c.wait_closed()
-            wait_until(lambda: srv.client_count() == 0)
-            assert srv.stats().closed_for_errors == 0
-            assert not any(f.destination == p.ERROR for f in c.frames)
-        finally:
-            c.close()
+    with one_client() as (srv, c):
+        c.subscribe(hi.PROGRESS_TOPIC)
+        registered(srv, "subscriptions", hi.PROGRESS_TOPIC)
+        c.sock.shutdown(socket.SHUT_WR)
+        c.wait_closed()
+        wait_until(lambda: srv.client_count() == 0)
+        assert srv.stats().closed_for_errors == 0
+        assert not any(f.destination == p.ERROR for f in c.frames)
     closing = [r.getMessage() for r in caplog.records if r.getMessage().startswith("closing")]
     assert len(closing) == 1 and closing[0].endswith(": peer closed the connection")
     assert any(
