@@ -235,6 +235,9 @@ def test_published_state_reaches_two_clients_and_is_latched_for_late_subscribers
     late = connect()
     late.subscribe(hi.PROMPT_TOPIC)
     assert hi.deserialize(late.wait_dest(hi.PROMPT_TOPIC).payload, String).data == '{"x":1}'
+    wait_until(lambda: server.stats().frames_sent.get(hi.PROMPT_TOPIC) == 3)  # the replay too
+    server.publish(hi.PROMPT_TOPIC, hi.serialize(String(data='{"x":2}')))
+    assert hi.deserialize(late.wait_dest(hi.PROMPT_TOPIC).payload, String).data == '{"x":2}'
 
 
 def test_oversize_frame_closes_only_that_connection(
@@ -879,3 +882,28 @@ def test_a_headset_that_hangs_up_is_closed_as_a_normal_end_not_an_error(
         r.getMessage().endswith(f"{p.SUBSCRIBE} {hi.PROGRESS_TOPIC} (std_msgs/String) OK")
         for r in caplog.records
     )
+
+
+def test_a_client_that_keeps_sending_keepalives_is_never_dropped_as_idle() -> None:
+    cfg = ServerConfig(port=0, idle_timeout_s=0.3, handshake_timeout_s=0.3)
+    with one_client(cfg) as (srv, c):
+        started = time.monotonic()
+        while time.monotonic() - started < 1.0:  # more than three idle and handshake timeouts
+            c.send(p.KEEPALIVE)
+            c._recv(0.05)
+            assert not c.closed, f"closed: {[f.destination for f in c.frames]}"
+        assert srv.client_count() == 1
+        assert not any(f.destination == p.ERROR for f in c.frames)
+
+
+def test_commands_before_authentication_close_naming_the_command_or_the_bad_secret() -> None:
+    with one_client(ServerConfig(port=0, secret="s3cret")) as (_, c):
+        c.sys(p.REQUEST, {"srv_id": 1})
+        assert p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"] == (
+            f"{p.REQUEST} before authentication"
+        )
+    with one_client(ServerConfig(port=0, secret="s3cret")) as (_, c):
+        c.sys(p.AUTH, {"secret": 3})
+        assert p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"] == (
+            f"protocol error: {p.AUTH}: parameter 'secret' must be a string, got 3"
+        )
