@@ -907,3 +907,29 @@ def test_commands_before_authentication_close_naming_the_command_or_the_bad_secr
         assert p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"] == (
             f"protocol error: {p.AUTH}: parameter 'secret' must be a string, got 3"
         )
+
+
+def test_a_headset_whose_connection_is_reset_frees_its_slot(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """A Wi-Fi drop resets the connection rather than closing it: the slot must come back, or
+    with ``max_clients=1`` the headset could never attach again."""
+    caplog.set_level(logging.INFO, logger="vr_bridge.server")
+    with BridgeServer(ServerConfig(port=0, max_clients=1)) as srv:
+        lost = RawClient(srv.port)
+        lost.subscribe(hi.PROGRESS_TOPIC)
+        registered(srv, "subscriptions", hi.PROGRESS_TOPIC)
+        lost.sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        lost.close()  # with a zero linger: a reset, not an end of stream
+        wait_until(lambda: srv.client_count() == 0)
+        assert srv.stats().closed_for_errors == 0
+        again = RawClient(srv.port)
+        try:
+            again.subscribe(hi.PROGRESS_TOPIC)
+            registered(srv, "subscriptions", hi.PROGRESS_TOPIC)
+            srv.publish(hi.PROGRESS_TOPIC, hi.serialize(String(data="back")))
+            assert hi.deserialize(again.wait_dest(hi.PROGRESS_TOPIC).payload, String).data == "back"
+        finally:
+            again.close()
+    lost_logs = [r.getMessage() for r in caplog.records if "connection lost: " in r.getMessage()]
+    assert len(lost_logs) == 1 and lost_logs[0].startswith("closing connection 1 ")
