@@ -933,3 +933,22 @@ def test_a_headset_whose_connection_is_reset_frees_its_slot(
             again.close()
     lost_logs = [r.getMessage() for r in caplog.records if "connection lost: " in r.getMessage()]
     assert len(lost_logs) == 1 and lost_logs[0].startswith("closing connection 1 ")
+
+
+@pytest.mark.parametrize(("secret", "warned"), [(None, True), ("s3cret", False)])
+def test_a_bridge_on_another_address_without_a_secret_warns_that_anyone_can_press_buttons(
+    caplog: pytest.LogCaptureFixture, secret: str | None, warned: bool
+) -> None:
+    """127.0.0.2 is still this machine (all of 127/8 is loopback on Linux) but not one of the
+    names the bridge knows as loopback, so it stands for any other address here."""
+    caplog.set_level(logging.WARNING, logger="vr_bridge.server")
+    with BridgeServer(ServerConfig(host="127.0.0.1", port=0)):
+        pass
+    assert not caplog.records  # loopback: no warning
+    with BridgeServer(ServerConfig(host="127.0.0.2", port=0, secret=secret)):
+        pass
+    expected = (
+        "the headset bridge listens on 127.0.0.2 without a shared secret: anyone on the "
+        "network can press the operator's buttons (set --secret)"
+    )
+    assert [r.getMessage() for r in caplog.records] == ([expected] if warned else [])
