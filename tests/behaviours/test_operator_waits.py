@@ -3,6 +3,8 @@ only ever answers the prompt it names."""
 
 from __future__ import annotations
 
+import threading
+import time
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
@@ -16,7 +18,9 @@ from py_trees.common import Status
 from behaviours import blackboard_keys as K
 from behaviours.operator_channel import InProcessChannel
 from behaviours.operator_waits import (
+    Handling,
     OperatorWait,
+    WaitForGarmentPlaced,
     WaitForNewPlan,
     WaitForOperatorAction,
     WaitForProposalDecision,
@@ -31,6 +35,7 @@ from plans.dialogue import (
     PromptUpdate,
     ProposalUpdate,
     SkeletonUpdate,
+    WaitingFor,
 )
 from skeleton.graph import SkeletonGraph
 from tests.behaviours.graphs import small_skeleton
@@ -235,6 +240,19 @@ def test_a_point_off_the_image_is_refused_before_any_action_is_built() -> None:
     assert rig.get(K.CURRENT_ACTION) is None
     reasons = [r for _, r in rig.refused]
     assert len(reasons) == 2 and all("outside the 200x150 image" in r for r in reasons)
+    assert "place_xy (500000.0, 10.0) is outside" in reasons[0]  # names the point at fault
+    assert "pick_xy (-1.0, 10.0) is outside" in reasons[1]
+
+
+def test_a_definition_with_neither_a_node_nor_a_point_is_refused_saying_what_to_give() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    define = rig.send(A.DEFINE_ACTION, pick_node=1)
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.CURRENT_ACTION) is None
+    assert rig.refused[-1][1].endswith(
+        f"define_action (seq {define.seq}) gives neither place_node nor place_xy"
+    )
 
 
 def test_a_lift_height_out_of_range_is_refused() -> None:
@@ -537,6 +555,21 @@ def test_representation_verdicts() -> None:
 
 
 @pytest.mark.parametrize(
+    ("error", "said"), [(None, "extraction failed"), ("no garment found", "no garment found")]
+)
+def test_a_representation_with_no_skeleton_is_rejected_naming_why(
+    error: str | None, said: str
+) -> None:
+    rig = _rig(WaitForRepresentation(channel=None, clock=lambda: 0.0), skeleton=None)
+    if error is None:
+        py_trees.blackboard.Blackboard.unset(K.SKELETON_ERROR)
+    else:
+        py_trees.blackboard.Blackboard.set(K.SKELETON_ERROR, error)
+    assert rig.tick() == Status.SUCCESS and rig.get(K.REPRESENTATION_ACCEPTED) is False
+    assert rig.wait.feedback_message == f"rejected: no skeleton ({said})"
+
+
+@pytest.mark.parametrize(
     ("kind", "accepted", "verdict"),
     [
         (A.SEND_ACTION_TO_ROBOT, True, "proposal accepted"),
@@ -779,6 +812,7 @@ def test_default_wait_names_are_the_ones_docs_tree_md_and_break_at_use() -> None
             WaitForProposalDecision,
             WaitForOperatorAction,
             WaitForNewPlan,
+            WaitForGarmentPlaced,
         )
     ]
     assert names == [
@@ -787,6 +821,7 @@ def test_default_wait_names_are_the_ones_docs_tree_md_and_break_at_use() -> None
         "Accept or reset proposal",
         "Operator defines action",
         "Operator defines new plan",
+        "Operator confirms garment placed",
     ]
 
 
@@ -813,3 +848,276 @@ def test_without_a_link_state_on_the_board_the_operator_counts_as_connected() ->
     assert rig.wait.feedback_message == "waiting for propose_request"
     rig.send(A.PROPOSE_ACTION)
     assert rig.tick() == Status.SUCCESS
+
+
+def test_the_garment_placed_prompt_names_the_garment_and_only_placed_answers_it() -> None:
+    rig = _rig(WaitForGarmentPlaced(channel=None, clock=lambda: 0.0), skeleton=None)
+    py_trees.blackboard.Blackboard.set(
+        K.CURRENT_JOB, SimpleNamespace(index=3, item="tee", repeat=1)
+    )
+    assert rig.tick() == Status.RUNNING
+    assert rig.prompt.message == "lay garment 'tee' (repeat 2) flat on the table, then confirm"
+    assert rig.prompt.waiting_for is WaitingFor.GARMENT_PLACED
+    accept = rig.send(A.ACCEPT_REPRESENTATION)  # no skeleton to judge yet
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused[-1] == (
+        accept,
+        f"accept_representation seq {accept.seq} makes no sense while waiting for garment_placed",
+    )
+    rig.send(A.GARMENT_PLACED)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.wait.feedback_message == "garment placed"
+
+
+def test_without_a_job_the_garment_placed_prompt_is_its_message() -> None:
+    given = _rig(
+        WaitForGarmentPlaced(channel=None, clock=lambda: 0.0, message="lay it down"), skeleton=None
+    )
+    py_trees.blackboard.Blackboard.unset(K.CURRENT_JOB)
+    given.tick()
+    assert given.prompt.message == "lay it down"
+    default = _rig(WaitForGarmentPlaced(channel=None, clock=lambda: 0.0), skeleton=None)
+    py_trees.blackboard.Blackboard.unset(K.CURRENT_JOB)
+    default.tick()
+    assert default.prompt.message == "lay the garment flat on the table, step back, then confirm"
+
+
+def test_a_wait_that_names_no_verdict_says_it_was_answered() -> None:
+    class Bare(OperatorWait):
+        waiting_for = WaitingFor.PROPOSE_REQUEST
+
+        def handle(self, decision: Decision) -> Handling:
+            return Handling.DONE
+
+    rig = _rig(Bare("bare", channel=None, clock=lambda: 0.0), skeleton=None)
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.PROPOSE_ACTION)
+    assert rig.tick() == Status.SUCCESS
+    assert rig.wait.feedback_message == "answered"
+
+
+def test_shutting_a_wait_down_stops_its_preview_worker() -> None:
+    from baxter.dry_run_backend import DryRunBackend
+    from behaviours.path_preview import PathPreviewer
+
+    plain = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    plain.tick()
+    plain.wait.shutdown()  # nothing to stop: must not raise
+    before = set(threading.enumerate())
+    rig = _rig(
+        WaitForProposalDecision(
+            channel=None, clock=lambda: 0.0, previewer=PathPreviewer(DryRunBackend())
+        ),
+        skeleton=small_skeleton(),
+    )
+    py_trees.blackboard.Blackboard.set(K.CURRENT_ACTION, _shown_action())
+    assert rig.tick() == Status.RUNNING  # asks for the preview: its worker starts
+    workers = [t for t in set(threading.enumerate()) - before if t.name.startswith("path preview")]
+    assert workers
+    rig.wait.shutdown()
+    deadline = time.monotonic() + 30.0
+    while any(t.is_alive() for t in workers):
+        assert time.monotonic() < deadline, "the preview worker outlived its wait"
+        time.sleep(0.01)
+
+
+def test_new_plan_move_node_moves_the_skeleton_the_actions_are_defined_on(
+    new_plan_rig: Rig,
+) -> None:
+    rig = new_plan_rig
+    rig.send(A.MOVE_NODE, node_id=1, xy=(50.0, 95.0))
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    assert rig.tick() == Status.RUNNING
+    skeleton = rig.get(K.SKELETON)
+    assert isinstance(skeleton, SkeletonGraph) and skeleton.node(1).xy == (50.0, 95.0)
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.pick_xy == (50.0, 95.0)
+
+
+def test_new_plan_refusals_tell_the_operator_exactly_what_is_missing(new_plan_rig: Rig) -> None:
+    rig = new_plan_rig
+    add = rig.send(A.ADD_ACTION_TO_PLAN)
+    save = rig.send(A.SAVE_PLAN)
+    assert rig.tick() == Status.RUNNING
+    assert rig.refused == [
+        (add, f"add_action_to_plan seq {add.seq} add_action_to_plan before an action was defined"),
+        (
+            save,
+            f"save_plan seq {save.seq} save_plan with no actions in the plan; add at least one",
+        ),
+    ]
+
+
+def test_a_point_with_no_image_to_place_it_on_is_refused_saying_so() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=None)
+    py_trees.blackboard.Blackboard.unset(K.CAMERA_IMAGE)
+    assert rig.tick() == Status.RUNNING
+    define = rig.send(A.DEFINE_ACTION, pick_xy=(10.0, 10.0), place_xy=(20.0, 20.0))
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.CURRENT_ACTION) is None
+    assert rig.refused[-1] == (
+        define,
+        f"define_action seq {define.seq} define_action (seq {define.seq}): there is no image to "
+        "place pick_xy on yet",
+    )
+
+
+def test_each_reminder_gives_the_operator_the_full_timeout_anew() -> None:
+    rig, now = _timed({"on_timeout": "retry_prompt", "max_prompts": 3})
+    now[0] = 11.0
+    assert rig.tick() == Status.RUNNING  # the first reminder
+    now[0] = 11.99
+    assert rig.tick() == Status.RUNNING
+    assert rig.wait.feedback_message == "waiting for representation (1.0/1.0 s)"
+    assert [u.attempt for u in rig.shown if isinstance(u, PromptUpdate)] == [0, 1]
+    now[0] = 12.0
+    assert rig.tick() == Status.RUNNING
+    assert [u.attempt for u in rig.shown if isinstance(u, PromptUpdate)] == [0, 1, 2]
+
+
+def test_a_re_prompting_wait_never_takes_a_default_decision_it_was_given() -> None:
+    rig, now = _timed(
+        {"on_timeout": "retry_prompt", "default_decision": DecisionKind.ACCEPT_REPRESENTATION}
+    )
+    now[0] = 11.0
+    assert rig.tick() == Status.RUNNING
+    assert rig.get(K.REPRESENTATION_ACCEPTED) is None
+    assert rig.wait.feedback_message == (
+        "no answer for representation within 1.0 s: prompted again (2)"
+    )
+
+
+@pytest.mark.parametrize(
+    "make",
+    [WaitForRepresentation, WaitForOperatorAction, WaitForNewPlan],
+    ids=["representation", "operator-action", "new-plan"],
+)
+def test_every_wait_that_edits_the_skeleton_moves_the_node_asked_for(
+    make: type[OperatorWait],
+) -> None:
+    rig = _rig(make(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.MOVE_NODE, node_id=2, xy=(120.0, 80.0))
+    assert rig.tick() == Status.RUNNING
+    skeleton = rig.get(K.SKELETON)
+    assert isinstance(skeleton, SkeletonGraph) and skeleton.node(2).xy == (120.0, 80.0)
+    assert rig.refused == []
+
+
+def test_the_operator_changes_the_lift_of_the_action_they_defined() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    rig.send(A.SET_LIFT_HEIGHT, lift_height_m=0.3)
+    assert rig.tick() == Status.RUNNING
+    action = rig.get(K.CURRENT_ACTION)
+    assert isinstance(action, ShownAction) and action.lift_height_m == 0.3
+    assert rig.refused == []
+
+
+def test_a_shown_action_is_published_for_the_current_garment_and_none_clears_it() -> None:
+    rig = _rig(WaitForOperatorAction(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    rig.send(A.DEFINE_ACTION, pick_node=1, place_node=2)
+    assert rig.tick() == Status.RUNNING
+    (update,) = [u for u in rig.shown if isinstance(u, ProposalUpdate)]
+    assert update.garment_index == 3
+    shown = len(rig.shown)
+    rig.wait.show_action(None)
+    assert rig.get(K.CURRENT_ACTION) is None and len(rig.shown) == shown  # nothing to show
+
+
+def test_the_answer_s_feedback_lists_every_decision_dropped_before_it_and_counts_the_used() -> None:
+    rig = _rig(
+        WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton(), step=1
+    )
+    assert rig.tick() == Status.RUNNING
+    assert (rig.prompt.step, rig.prompt.garment_index) == (1, 3)
+    first = rig.send(A.SAVE_PLAN)
+    second = rig.send(A.GARMENT_PLACED)
+    rig.send(A.MOVE_NODE, node_id=1, xy=(50.0, 95.0))
+    rig.send(A.MOVE_NODE, node_id=2, xy=(110.0, 95.0))
+    rig.send(A.PROPOSE_ACTION)
+    assert rig.tick() == Status.SUCCESS
+    why = "makes no sense while waiting for propose_request"
+    assert rig.wait.feedback_message == (
+        f"proposal requested; ignored save_plan (seq {first.seq}): {why}; "
+        f"ignored garment_placed (seq {second.seq}): {why}"
+    )
+    assert rig.wait.decisions_handled == 3  # two moves and the request; not the dropped
+
+
+def test_a_wait_showing_an_action_publishes_its_preview_once_for_the_current_garment() -> None:
+    from baxter.dry_run_backend import DryRunBackend
+    from behaviours.path_preview import PathPreviewer
+    from plans.dialogue import PathPreviewUpdate
+
+    previewer = PathPreviewer(DryRunBackend())
+    rig = _rig(
+        WaitForProposalDecision(channel=None, clock=lambda: 0.0, previewer=previewer),
+        skeleton=small_skeleton(),
+        step=1,
+    )
+    action = _shown_action()
+    py_trees.blackboard.Blackboard.set(K.CURRENT_ACTION, action)
+    deadline = time.monotonic() + 60.0
+    while not any(isinstance(u, PathPreviewUpdate) for u in rig.shown):
+        assert time.monotonic() < deadline, "no preview published within 60 s"
+        assert rig.tick() == Status.RUNNING
+        time.sleep(0.01)  # the preview is planned in a worker, as between real ticks
+    for _ in range(3):
+        assert rig.tick() == Status.RUNNING  # nothing new to preview: nothing more published
+    previews = [u for u in rig.shown if isinstance(u, PathPreviewUpdate)]
+    assert all(u is not None for u in rig.shown)
+    assert len(previews) == 1
+    (preview,) = previews
+    assert (preview.garment_index, preview.step) == (3, action.step)
+    assert (preview.pick_xy, preview.place_xy) == (action.pick_xy, action.place_xy)
+    rig.wait.shutdown()
+
+
+def test_a_wait_without_an_operator_channel_is_refused_at_setup_naming_it() -> None:
+    from skeleton.errors import FoldtreeError
+
+    wait = WaitForProposeRequest(channel=None, clock=lambda: 0.0)
+    with pytest.raises(FoldtreeError, match="'Adjust nodes, request proposal' needs an operator"):
+        wait.setup()
+
+
+def test_a_wait_prompts_on_the_channel_it_was_given() -> None:
+    """The other tests give the rig's recording channel after construction; this one, the
+    channel a tree gives the wait when it builds it."""
+    shown: list[OperatorUpdate] = []
+    wait = WaitForProposeRequest(channel=InProcessChannel(on_update=shown.append), clock=lambda: 0)
+    wait.setup()
+    wait.tick_once()
+    assert wait.status == Status.RUNNING
+    (prompt,) = shown
+    assert isinstance(prompt, PromptUpdate) and prompt.waiting_for is WaitingFor.PROPOSE_REQUEST
+
+
+def test_a_wait_that_shows_no_action_never_previews_one() -> None:
+    from baxter.dry_run_backend import DryRunBackend
+    from behaviours.path_preview import PathPreviewer
+
+    previewer = PathPreviewer(DryRunBackend())
+    rig = _rig(
+        WaitForProposeRequest(channel=None, clock=lambda: 0.0, previewer=previewer),
+        skeleton=small_skeleton(),
+    )
+    py_trees.blackboard.Blackboard.set(K.CURRENT_ACTION, _shown_action())
+    assert rig.tick() == Status.RUNNING
+    assert not previewer.planning and previewer.previews_planned == 0
+    previewer.close()
+
+
+def test_the_waiting_feedback_lists_every_decision_dropped_this_tick() -> None:
+    rig = _rig(WaitForProposeRequest(channel=None, clock=lambda: 0.0), skeleton=small_skeleton())
+    assert rig.tick() == Status.RUNNING
+    first, second = rig.send(A.SAVE_PLAN), rig.send(A.GARMENT_PLACED)
+    assert rig.tick() == Status.RUNNING
+    why = "makes no sense while waiting for propose_request"
+    assert rig.wait.feedback_message == (
+        f"waiting for propose_request; ignored save_plan (seq {first.seq}): {why}; "
+        f"ignored garment_placed (seq {second.seq}): {why}"
+    )

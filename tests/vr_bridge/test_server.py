@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import logging
+import re
 import socket
 import struct
 import time
@@ -15,7 +17,7 @@ from std_srvs.srv import Trigger
 
 from vr_bridge import headset_interface as hi
 from vr_bridge import protocol as p
-from vr_bridge.server import BridgeServer, ServerConfig, ServiceTimeoutError
+from vr_bridge.server import BridgeError, BridgeServer, ServerConfig, ServiceTimeoutError
 
 WAIT_S = 3.0
 
@@ -129,6 +131,17 @@ def registered(server: BridgeServer, kind: str, name: str, n: int = 1) -> None:
     wait_until(lambda: sum(name in r[kind] for r in server.registrations()) >= n)
 
 
+@contextlib.contextmanager
+def one_client(config: ServerConfig | None = None) -> Iterator[tuple[BridgeServer, RawClient]]:
+    """A bridge with one raw client connected, both closed afterwards."""
+    with BridgeServer(config or ServerConfig(port=0)) as srv:
+        c = RawClient(srv.port)
+        try:
+            yield srv, c
+        finally:
+            c.close()
+
+
 def stop_topic() -> str:
     from plans.dialogue import DecisionKind
 
@@ -222,6 +235,9 @@ def test_published_state_reaches_two_clients_and_is_latched_for_late_subscribers
     late = connect()
     late.subscribe(hi.PROMPT_TOPIC)
     assert hi.deserialize(late.wait_dest(hi.PROMPT_TOPIC).payload, String).data == '{"x":1}'
+    wait_until(lambda: server.stats().frames_sent.get(hi.PROMPT_TOPIC) == 3)  # the replay too
+    server.publish(hi.PROMPT_TOPIC, hi.serialize(String(data='{"x":2}')))
+    assert hi.deserialize(late.wait_dest(hi.PROMPT_TOPIC).payload, String).data == '{"x":2}'
 
 
 def test_oversize_frame_closes_only_that_connection(
@@ -416,7 +432,6 @@ def test_bridge_call_to_a_silent_headset_times_out_and_tells_the_headset(
 
 
 def test_call_with_no_headset_implementing_the_service_fails_at_once(server: BridgeServer) -> None:
-    from vr_bridge.server import BridgeError
 
     with pytest.raises(BridgeError, match="no connected headset implements"):
         server.call_unity_service(hi.PING_SERVICE, b"").result(WAIT_S)
@@ -446,7 +461,7 @@ def test_secret_required_before_data_and_wrong_secret_closes() -> None:
     try:
         wrong = RawClient(srv.port)
         wrong.sys(p.AUTH, {"secret": "guess"})
-        assert "wrong shared secret" in p.parse_syscommand_params(wrong.wait_dest(p.ERROR))["text"]
+        assert p.parse_syscommand_params(wrong.wait_dest(p.ERROR))["text"] == "wrong shared secret"
         wrong.wait_closed()
         early = RawClient(srv.port)
         early.register(stop_topic())
@@ -510,6 +525,8 @@ def test_client_without_keepalives_is_dropped_after_the_idle_timeout() -> None:
     try:
         c.wait_dest(p.HANDSHAKE)
         assert c.wait_for(lambda f: f.is_keepalive or f.destination == p.ERROR).is_keepalive
+        reason = p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"]
+        assert reason == "nothing received for 0.3 s (no keepalive)"
         c.wait_closed(timeout_s=2.0)
         wait_until(lambda: srv.client_count() == 0)
     finally:
@@ -563,7 +580,6 @@ def test_bad_server_configuration_is_rejected_naming_the_option(
 
 
 def test_second_server_on_a_taken_port_fails_with_a_clear_error(server: BridgeServer) -> None:
-    from vr_bridge.server import BridgeError
 
     with pytest.raises(BridgeError, match=rf"cannot listen on 127\.0\.0\.1:{server.port}"):
         BridgeServer(ServerConfig(port=server.port)).start()
@@ -588,3 +604,351 @@ def test_a_client_that_stops_reading_is_disconnected_after_the_stall_timeout() -
     finally:
         stalled.close()
         srv.close()
+
+
+def test_a_malformed_secret_on_the_auth_topic_closes_naming_the_topic_and_the_fault() -> None:
+    with one_client(ServerConfig(port=0, secret="s3cret")) as (srv, c):
+        c.register(hi.AUTH_TOPIC)
+        c.send(p.encode_frame(hi.AUTH_TOPIC, b"\x00\x01\x00\x00\x01", null_terminate=True))
+        text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
+        assert text.startswith(f"protocol error: {hi.AUTH_TOPIC}: ")
+        assert "is not a valid String CDR message" in text
+        c.wait_closed()
+        assert srv.client_count() == 0
+
+
+def test_a_client_that_reads_again_gets_every_topic_left_pending_and_every_frame_is_counted() -> (
+    None
+):
+    """What waited while the headset's buffer was full goes out when it drains, without a new
+    publish to push it (keepalives are far off here), and the statistics account for every
+    published frame: sent, or replaced by a newer one before it could be."""
+    srv = BridgeServer(
+        ServerConfig(
+            port=0,
+            write_buffer_bytes=64 * 1024,
+            keepalive_interval_s=60.0,
+            idle_timeout_s=60.0,
+            stall_timeout_s=60.0,
+        )
+    ).start()
+    slow = RawClient(srv.port)  # reads nothing until the bridge has to hold frames back
+    try:
+        for topic in (hi.CAMERA_TOPIC, hi.PROMPT_TOPIC):
+            slow.subscribe(topic)
+        registered(srv, "subscriptions", hi.PROMPT_TOPIC)
+        published = 0
+        deadline = time.monotonic() + 30.0
+        while not srv.stats().frames_coalesced.get(hi.CAMERA_TOPIC):  # its buffer is full
+            assert time.monotonic() < deadline, "the client's buffer never filled"
+            srv.publish(hi.CAMERA_TOPIC, bytes(300_000))
+            published += 1
+            with contextlib.suppress(AssertionError):
+                wait_until(lambda: bool(srv.stats().frames_coalesced), timeout_s=0.02)
+        srv.publish(hi.CAMERA_TOPIC, bytes(299_996) + struct.pack("<I", 7))
+        srv.publish(hi.PROMPT_TOPIC, hi.serialize(String(data="after the backlog")))
+        published += 1
+        prompt = slow.wait_for(lambda f: f.destination == hi.PROMPT_TOPIC, timeout_s=10.0)
+        assert hi.deserialize(prompt.payload, String).data == "after the backlog"
+        cameras = [f for f in slow.frames if f.destination == hi.CAMERA_TOPIC]
+        assert cameras == [] or struct.unpack("<I", cameras[-1].payload[-4:])[0] == 7
+
+        def accounted() -> bool:
+            stats = srv.stats()
+            sent = stats.frames_sent.get(hi.CAMERA_TOPIC, 0)
+            return sent + stats.frames_coalesced.get(hi.CAMERA_TOPIC, 0) == published
+
+        wait_until(accounted)
+        assert srv.stats().frames_sent.get(hi.PROMPT_TOPIC) == 1
+    finally:
+        slow.close()
+        srv.close()
+
+
+def test_a_secret_sent_to_a_bridge_that_needs_none_is_answered_and_the_headset_stays(
+    server: BridgeServer, connect: Callable[[], RawClient], received: list[tuple[int, str, bytes]]
+) -> None:
+    c = connect()
+    c.sys(p.AUTH, {"secret": "s3cret"})
+    assert p.parse_syscommand_params(c.wait_dest(p.LOG))["text"] == "this bridge needs no secret"
+    c.register(stop_topic())
+    c.pub(stop_topic(), UInt64(data=3))
+    wait_until(lambda: len(received) == 1)
+    assert server.client_count() == 1 and server.stats().closed_for_errors == 0
+
+
+def test_a_headset_beyond_the_limit_is_refused_when_it_authenticates() -> None:
+    """With a secret, connecting is free (slots for the unauthenticated) but only
+    ``max_clients`` headsets may be attached: the one over the limit is told and closed."""
+    with BridgeServer(ServerConfig(port=0, secret="s3cret", max_clients=1)) as srv:
+        first, second = RawClient(srv.port), RawClient(srv.port)
+        try:
+            first.sys(p.AUTH, {"secret": "s3cret"})
+            assert p.parse_syscommand_params(first.wait_dest(p.LOG))["text"] == "authenticated"
+            second.sys(p.AUTH, {"secret": "s3cret"})
+            assert p.parse_syscommand_params(second.wait_dest(p.ERROR))["text"] == (
+                "too many headsets (limit 1); try later"
+            )
+            second.wait_closed()
+            assert srv.client_count() == 1
+        finally:
+            first.close()
+            second.close()
+
+
+def test_before_start_or_after_close_nothing_is_sent_and_a_headset_call_fails_at_once() -> None:
+    srv = BridgeServer(ServerConfig(port=0))
+    for when in ("before start", "after close"):
+        if when == "after close":
+            srv.start().close()
+        srv.send_to(1, hi.PROGRESS_TOPIC, b"")  # none of these raises: there is nobody to tell
+        srv.tell(1, p.ERROR, "nobody listens")
+        srv.publish(hi.PROGRESS_TOPIC, b"")
+        fut = srv.call_unity_service(hi.PING_SERVICE, b"")
+        with pytest.raises(BridgeError, match=r"^the bridge server is not running$"):
+            fut.result(timeout=0)
+
+
+def test_calling_a_service_the_headset_does_not_implement_is_a_programming_error(
+    server: BridgeServer,
+) -> None:
+    from skeleton.errors import InputError
+
+    with pytest.raises(InputError, match="is not a headset-implemented service"):
+        server.call_unity_service(hi.RESEND_STATE_SERVICE, b"")
+
+
+def test_registrations_name_what_each_connection_registered_and_are_empty_when_not_serving(
+    server: BridgeServer, connect: Callable[[], RawClient]
+) -> None:
+    c = connect()
+    c.register(stop_topic())
+    c.subscribe(hi.PROMPT_TOPIC)
+    registered(server, "subscriptions", hi.PROMPT_TOPIC)
+    (mine,) = server.registrations()
+    assert mine == {
+        "publishes": [stop_topic()],
+        "subscriptions": [hi.PROMPT_TOPIC],
+        "ros_services": [],
+        "unity_services": [],
+    }
+    idle = BridgeServer(ServerConfig(port=0))
+    assert idle.registrations() == []  # not started
+    idle.start().close()
+    assert idle.registrations() == []  # closed
+
+
+def test_send_to_reaches_only_the_connection_named_once_it_is_authenticated() -> None:
+    ready: list[int] = []
+    with BridgeServer(ServerConfig(port=0, secret="s3cret"), on_client_ready=ready.append) as srv:
+        srv.send_to(1, hi.PROGRESS_TOPIC, b"")  # nobody is connected yet: nothing happens
+        a, b, waiting = RawClient(srv.port), RawClient(srv.port), RawClient(srv.port)
+        try:
+            for c in (a, b, waiting):
+                c.subscribe(hi.PROGRESS_TOPIC)
+            for c in (a, b):
+                c.sys(p.AUTH, {"secret": "s3cret"})
+                c.wait_dest(p.LOG)
+            registered(srv, "subscriptions", hi.PROGRESS_TOPIC, n=3)
+            wait_until(lambda: len(ready) == 2)
+            for cid in (*ready, 3):  # 3: the connection that never authenticated
+                srv.send_to(cid, hi.PROGRESS_TOPIC, hi.serialize(String(data=f"to {cid}")))
+            for c, cid in zip((a, b), ready, strict=True):
+                f = c.wait_dest(hi.PROGRESS_TOPIC)
+                assert hi.deserialize(f.payload, String).data == f"to {cid}"
+            wait_until(lambda: srv.stats().frames_sent.get(hi.PROGRESS_TOPIC) == 2)
+            with pytest.raises(AssertionError, match="no matching frame"):
+                waiting.wait_for(lambda f: f.destination == hi.PROGRESS_TOPIC, timeout_s=0.3)
+        finally:
+            for c in (a, b, waiting):
+                c.close()
+
+
+def test_refusals_are_logged_as_warnings_up_to_a_bound_then_quietly(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.DEBUG, logger="vr_bridge.server")
+    with one_client() as (_, c):
+        c.pub(stop_topic(), UInt64(data=1))  # not registered: refused
+        text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
+        assert text.endswith("publishable topics: none registered")
+        c.register(stop_topic())
+        for _ in range(9):
+            c.pub(hi.AUTH_TOPIC, String(data="x"))
+        for _ in range(9):
+            text = str(p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"])
+        assert text.endswith(f"publishable topics: [{stop_topic()!r}]")
+    refusals = [r for r in caplog.records if "refused" in r.getMessage()]
+    assert [r.levelno for r in refusals] == [logging.WARNING] * 8 + [logging.DEBUG] * 2
+    assert re.fullmatch(
+        rf"client 1 \(127\.0\.0\.1:\d+\): refused: {re.escape(text)}", refusals[-1].getMessage()
+    )
+
+
+def test_an_error_told_to_a_headset_is_logged_and_other_notices_are_not(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.INFO, logger="vr_bridge.server")
+    ready: list[int] = []
+    with BridgeServer(ServerConfig(port=0), on_client_ready=ready.append) as srv:
+        c = RawClient(srv.port)
+        try:
+            wait_until(lambda: len(ready) == 1)
+            srv.tell(ready[0], p.LOG, "just so you know")
+            srv.tell(ready[0], p.ERROR, "that was refused")
+            assert p.parse_syscommand_params(c.wait_dest(p.LOG))["text"] == "just so you know"
+            assert p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"] == "that was refused"
+        finally:
+            c.close()
+    told = [r.getMessage() for r in caplog.records if r.getMessage().startswith("client ")]
+    assert f"client {ready[0]}: that was refused" in told
+    assert not any("just so you know" in m for m in told)
+
+
+def test_with_a_secret_nothing_published_reaches_a_subscriber_before_it_authenticates() -> None:
+    with BridgeServer(ServerConfig(port=0, secret="s3cret")) as srv:
+        ok, outsider = RawClient(srv.port), RawClient(srv.port)
+        try:
+            for c in (ok, outsider):
+                c.subscribe(hi.PROGRESS_TOPIC)
+            ok.sys(p.AUTH, {"secret": "s3cret"})
+            ok.wait_dest(p.LOG)
+            registered(srv, "subscriptions", hi.PROGRESS_TOPIC, n=2)
+            srv.publish(hi.PROGRESS_TOPIC, hi.serialize(String(data="for headsets only")))
+            ok.wait_dest(hi.PROGRESS_TOPIC)  # published after both subscribed
+            wait_until(lambda: srv.stats().frames_sent.get(hi.PROGRESS_TOPIC) == 1)
+            assert not any(f.destination == hi.PROGRESS_TOPIC for f in outsider.frames)
+            with pytest.raises(AssertionError, match="no matching frame"):
+                outsider.wait_for(lambda f: f.destination == hi.PROGRESS_TOPIC, timeout_s=0.3)
+        finally:
+            ok.close()
+            outsider.close()
+
+
+def _keepalives(c: RawClient, n: int) -> float:
+    """Wait for ``n`` keepalives from the bridge; the time they took [s]."""
+    started = time.monotonic()
+    for _ in range(n):
+        c.wait_for(lambda f: f.is_keepalive)
+    return time.monotonic() - started
+
+
+def test_deadlines_close_only_what_they_are_for() -> None:
+    """The bridge's housekeeping runs every few milliseconds here (keepalives every 50 ms):
+    an authenticated headset outlives the authentication deadline, a half-sent frame lives
+    until its own deadline, and a newcomer gets its full time to authenticate."""
+    cfg = ServerConfig(
+        port=0,
+        secret="s3cret",
+        auth_timeout_s=0.6,
+        keepalive_interval_s=0.05,
+        idle_timeout_s=30.0,
+        frame_timeout_s=30.0,
+    )
+    with BridgeServer(cfg) as srv:
+        headset = RawClient(srv.port)
+        try:
+            headset.sys(p.AUTH, {"secret": "s3cret"})
+            headset.wait_dest(p.LOG)
+            headset.send(struct.pack("<I", 2) + b"/a")  # the start of a frame
+            newcomer = RawClient(srv.port)
+            connected = time.monotonic()
+            _keepalives(newcomer, 3)  # it was not closed at once
+            assert _keepalives(headset, 20) >= 0.6  # past the authentication deadline
+            reason = p.parse_syscommand_params(newcomer.wait_dest(p.ERROR))["text"]
+            assert reason == "not authenticated within 0.6 s"
+            assert time.monotonic() - connected >= 0.6
+            assert not headset.closed and srv.client_count() == 1
+        finally:
+            headset.close()
+            newcomer.close()
+
+
+def test_a_headset_that_hangs_up_is_closed_as_a_normal_end_not_an_error(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    caplog.set_level(logging.INFO, logger="vr_bridge.server")
+    with one_client() as (srv, c):
+        c.subscribe(hi.PROGRESS_TOPIC)
+        registered(srv, "subscriptions", hi.PROGRESS_TOPIC)
+        c.sock.shutdown(socket.SHUT_WR)
+        c.wait_closed()
+        wait_until(lambda: srv.client_count() == 0)
+        assert srv.stats().closed_for_errors == 0
+        assert not any(f.destination == p.ERROR for f in c.frames)
+    closing = [r.getMessage() for r in caplog.records if r.getMessage().startswith("closing")]
+    assert len(closing) == 1 and closing[0].endswith(": peer closed the connection")
+    assert any(
+        r.getMessage().endswith(f"{p.SUBSCRIBE} {hi.PROGRESS_TOPIC} (std_msgs/String) OK")
+        for r in caplog.records
+    )
+
+
+def test_a_client_that_keeps_sending_keepalives_is_never_dropped_as_idle() -> None:
+    cfg = ServerConfig(port=0, idle_timeout_s=0.3, handshake_timeout_s=0.3)
+    with one_client(cfg) as (srv, c):
+        started = time.monotonic()
+        while time.monotonic() - started < 1.0:  # more than three idle and handshake timeouts
+            c.send(p.KEEPALIVE)
+            c._recv(0.05)
+            assert not c.closed, f"closed: {[f.destination for f in c.frames]}"
+        assert srv.client_count() == 1
+        assert not any(f.destination == p.ERROR for f in c.frames)
+
+
+def test_commands_before_authentication_close_naming_the_command_or_the_bad_secret() -> None:
+    with one_client(ServerConfig(port=0, secret="s3cret")) as (_, c):
+        c.sys(p.REQUEST, {"srv_id": 1})
+        assert p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"] == (
+            f"{p.REQUEST} before authentication"
+        )
+    with one_client(ServerConfig(port=0, secret="s3cret")) as (_, c):
+        c.sys(p.AUTH, {"secret": 3})
+        assert p.parse_syscommand_params(c.wait_dest(p.ERROR))["text"] == (
+            f"protocol error: {p.AUTH}: parameter 'secret' must be a string, got 3"
+        )
+
+
+def test_a_headset_whose_connection_is_reset_frees_its_slot(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """A Wi-Fi drop resets the connection rather than closing it: the slot must come back, or
+    with ``max_clients=1`` the headset could never attach again."""
+    caplog.set_level(logging.INFO, logger="vr_bridge.server")
+    with BridgeServer(ServerConfig(port=0, max_clients=1)) as srv:
+        lost = RawClient(srv.port)
+        lost.subscribe(hi.PROGRESS_TOPIC)
+        registered(srv, "subscriptions", hi.PROGRESS_TOPIC)
+        lost.sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        lost.close()  # with a zero linger: a reset, not an end of stream
+        wait_until(lambda: srv.client_count() == 0)
+        assert srv.stats().closed_for_errors == 0
+        again = RawClient(srv.port)
+        try:
+            again.subscribe(hi.PROGRESS_TOPIC)
+            registered(srv, "subscriptions", hi.PROGRESS_TOPIC)
+            srv.publish(hi.PROGRESS_TOPIC, hi.serialize(String(data="back")))
+            assert hi.deserialize(again.wait_dest(hi.PROGRESS_TOPIC).payload, String).data == "back"
+        finally:
+            again.close()
+    lost_logs = [r.getMessage() for r in caplog.records if "connection lost: " in r.getMessage()]
+    assert len(lost_logs) == 1 and lost_logs[0].startswith("closing connection 1 ")
+
+
+@pytest.mark.parametrize(("secret", "warned"), [(None, True), ("s3cret", False)])
+def test_a_bridge_on_another_address_without_a_secret_warns_that_anyone_can_press_buttons(
+    caplog: pytest.LogCaptureFixture, secret: str | None, warned: bool
+) -> None:
+    """127.0.0.2 is still this machine (all of 127/8 is loopback on Linux) but not one of the
+    names the bridge knows as loopback, so it stands for any other address here."""
+    caplog.set_level(logging.WARNING, logger="vr_bridge.server")
+    with BridgeServer(ServerConfig(host="127.0.0.1", port=0)):
+        pass
+    assert not caplog.records  # loopback: no warning
+    with BridgeServer(ServerConfig(host="127.0.0.2", port=0, secret=secret)):
+        pass
+    expected = (
+        "the headset bridge listens on 127.0.0.2 without a shared secret: anyone on the "
+        "network can press the operator's buttons (set --secret)"
+    )
+    assert [r.getMessage() for r in caplog.records] == ([expected] if warned else [])
