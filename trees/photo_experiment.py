@@ -39,7 +39,7 @@ from skeleton.photo_labels import HALVES, LabelledPhoto, read_labelled_photos, t
 from skeleton.pipeline import extract_skeleton, load_image
 from trees.episodes.options import RecordingOptions
 from trees.garment_items import ItemSpec
-from trees.report import ItemRow, render_markdown, write_report
+from trees.report import ItemRow, render_markdown, write_atomic, write_report
 from trees.run import RunSummary, run_main_job
 from trees.run_options import RunOptions
 
@@ -111,15 +111,16 @@ class PhotoTable1Result:
     message: str = ""
 
 
-def _skeleton_of(root: Path) -> Callable[[LabelledPhoto], SkeletonGraph | None]:
-    def skeleton_of(photo: LabelledPhoto) -> SkeletonGraph | None:
-        cls, _ = CLASSES[photo.folder]
-        try:
-            return extract_skeleton(load_image(root / photo.file), garment_class=cls)
-        except FoldtreeError:
-            return None
+def _extract(photo: LabelledPhoto, image_rgb: np.ndarray) -> SkeletonGraph | None:
+    """The photo's skeleton as its class (None: extraction failed), as the run extracts it."""
+    try:
+        return extract_skeleton(image_rgb, garment_class=CLASSES[photo.folder][0])
+    except FoldtreeError:
+        return None
 
-    return skeleton_of
+
+def _skeleton_of(root: Path) -> Callable[[LabelledPhoto], SkeletonGraph | None]:
+    return lambda photo: _extract(photo, load_image(root / photo.file))
 
 
 def _class_row(folder: str, half: str, rows: list[ItemRow]) -> ItemRow:
@@ -178,10 +179,9 @@ def run_table1_photos(
         )
         folder_rows: dict[str, list[ItemRow]] = {half: [] for half in HALVES}
         for photo in others:
-            skeleton = skeleton_of(photo)  # the run extracts it again, the same way
-            summary = _run_photo(
-                photos_dir, out_dir, photo, skeleton, plan, index, operator, recording
-            )
+            image = load_image(photos_dir / photo.file)
+            skeleton = _extract(photo, image)  # the run extracts it again, the same way
+            summary = _run_photo(out_dir, photo, image, skeleton, plan, index, operator, recording)
             index += 1
             folder_rows[photo.half] += summary.rows
             if summary.status != "completed":
@@ -211,8 +211,6 @@ def run_table1_photos(
 
 
 def _write_references(out_dir: Path, references: dict[str, str]) -> None:
-    from trees.report import write_atomic
-
     write_atomic(out_dir / "references.txt", "".join(f"{k} {v}\n" for k, v in references.items()))
 
 
@@ -226,16 +224,15 @@ def _oracle_tolerance(photo: LabelledPhoto, skeleton: SkeletonGraph | None) -> f
 
 
 def _run_photo(
-    photos_dir: Path,
     out_dir: Path,
     photo: LabelledPhoto,
+    image: np.ndarray,
     skeleton: SkeletonGraph | None,
     plan: FoldingPlan,
     index: int,
     operator: str,
     recording: RecordingOptions | None,
 ) -> RunSummary:
-    image = load_image(photos_dir / photo.file)
     h, w = image.shape[:2]
     backend = DryRunBackend(camera=photo_camera(w, h, photo.box_px))
     model = None

@@ -342,13 +342,16 @@ def _table1(args: argparse.Namespace) -> int:
         plans_dir=args.plans_dir or PLANS_DIR,
         recording=recording_options(args),
     )
-    sys.stdout.write(result.table + "\n")
-    sys.stdout.write(
-        f"wall time {result.wall_time_s / 60:.1f} min; report: {args.out / 'report.md'}\n"
-    )
-    if result.status != "completed":
-        sys.stdout.write(f"{result.status}: {result.message}\n")
-    return EXIT_BY_STATUS[result.status]
+    return _print_table1(result.table, result.wall_time_s, result.status, result.message, args.out)
+
+
+def _print_table1(table: str, wall_time_s: float, status: str, message: str, out: Path) -> int:
+    """A Table I experiment's table, wall time and end on stdout; its exit code."""
+    sys.stdout.write(table + "\n")
+    sys.stdout.write(f"wall time {wall_time_s / 60:.1f} min; report: {out / 'report.md'}\n")
+    if status != "completed":
+        sys.stdout.write(f"{status}: {message}\n")
+    return EXIT_BY_STATUS[status]
 
 
 def _table1_photos(args: argparse.Namespace) -> int:
@@ -367,13 +370,7 @@ def _table1_photos(args: argparse.Namespace) -> int:
     result = run_table1_photos(
         args.photos, args.out, operator=args.operator, recording=recording_options(args)
     )
-    sys.stdout.write(result.table + "\n")
-    sys.stdout.write(
-        f"wall time {result.wall_time_s / 60:.1f} min; report: {args.out / 'report.md'}\n"
-    )
-    if result.status != "completed":
-        sys.stdout.write(f"{result.status}: {result.message}\n")
-    return EXIT_BY_STATUS[result.status]
+    return _print_table1(result.table, result.wall_time_s, result.status, result.message, args.out)
 
 
 def _render(args: argparse.Namespace) -> int:
