@@ -254,7 +254,6 @@ class Telemetry:
         self._lock = threading.Lock()
         self._camera = RateSchedule(what="camera")
         self.camera_scale = 1.0
-        self.joint_state_rate_hz = float(joint_state_rate_hz)
         self._joint_states = RateSchedule(joint_state_rate_hz, what="joint state")
 
     def now_s(self) -> float:

@@ -183,13 +183,11 @@ class OracleOperator(OperatorModel):
         if truth is None or skeleton is None:
             return True  # nothing to judge against: trust the robot, as a hurried user would
         from plans.proposal import ProposedAction
-        from plans.proposal_check import action_is_correct
+        from plans.proposal_check import action_is_correct, reference_part_of_node
 
         if not 0 <= shown.step < len(self._plan.actions):
             return False
         action = self._plan.actions[shown.step]
-        from plans.proposal_check import reference_part_of_node
-
         unseen = {
             reference_part_of_node(self._plan, n) for n in (action.pick_node, action.place_node)
         } - set(truth)
