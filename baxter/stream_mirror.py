@@ -22,7 +22,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import queue
-import socket
 import subprocess
 import sys
 import threading
@@ -34,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from baxter.child_process import ignore_terminal_signals, spawn_module
 from baxter.sim_scene import SimulationError
 
 if TYPE_CHECKING:
@@ -81,22 +81,10 @@ class StreamMirror:
     def __init__(
         self, config: SceneConfig, *, on_frame: FrameCallback, urdf_path: str | None = None
     ) -> None:
-        # A fresh interpreter (``python -m baxter.stream_mirror``), not multiprocessing's
-        # spawn, which re-runs the parent's main script (an unguarded script would run twice),
-        # nor fork, which would copy a process holding a physics client and threads.
-        ours, theirs = socket.socketpair()
         try:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-m", "baxter.stream_mirror", str(theirs.fileno())],
-                pass_fds=[theirs.fileno()],
-                stdin=subprocess.DEVNULL,
-            )
+            self._proc, self._conn = spawn_module("baxter.stream_mirror")
         except OSError as exc:
-            ours.close()
             raise SimulationError(f"could not start the stream renderer: {exc}") from exc
-        finally:
-            theirs.close()
-        self._conn = Connection(ours.detach())
         self._on_frame = on_frame
         self._outbox: queue.SimpleQueue[tuple[Any, ...] | None] = queue.SimpleQueue()
         self._state = threading.Condition()
@@ -308,4 +296,5 @@ class _SceneCopy:
 
 
 if __name__ == "__main__":
+    ignore_terminal_signals()
     _serve(Connection(int(sys.argv[1])))

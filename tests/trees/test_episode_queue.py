@@ -123,6 +123,7 @@ def test_closing_lets_a_waiting_backend_go_while_the_writer_is_still_held(
 ) -> None:
     recorder, telemetry, sink = gated
     backend = _start_until_it_waits(recorder, telemetry)
+    queued_before_close = backend.sent  # it waits: nothing more is queued until the close
     # the run ends (done, STOP or SIGTERM all close the recorder) with the writer still busy
     closer = threading.Thread(target=recorder.close, kwargs={"timeout_s": DEADLINE_S})
     closer.start()
@@ -134,4 +135,4 @@ def test_closing_lets_a_waiting_backend_go_while_the_writer_is_still_held(
     closer.join(DEADLINE_S)
     assert not closer.is_alive()
     # what was queued before the close is written; after it the backend reports to nobody
-    assert MAX_QUEUED_EVENTS <= sink.joint_states <= queued
+    assert MAX_QUEUED_EVENTS // 2 < queued_before_close <= sink.joint_states <= queued

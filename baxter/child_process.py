@@ -1,0 +1,44 @@
+"""A helper process: a fresh interpreter running one of our modules, talked to over a socket.
+
+Why a fresh interpreter (``python -m MODULE FD``) rather than :mod:`multiprocessing`: its
+spawn re-runs the parent's main script (an unguarded script would run twice), and fork would
+copy a process holding a physics client and threads. The stream renderer
+(:mod:`baxter.stream_mirror`) and the episode writer (``trees.episodes.writer_process``) run
+this way; each module's ``__main__`` takes the socket's file descriptor as its argument.
+"""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+from multiprocessing.connection import Connection
+
+
+def spawn_module(module: str) -> tuple[subprocess.Popen[bytes], Connection]:
+    """Start ``python -m module FD``; returns the process and our end of its socket (pickled
+    messages, :class:`multiprocessing.connection.Connection`). Raises :class:`OSError` when
+    the process cannot be started."""
+    ours, theirs = socket.socketpair()
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", module, str(theirs.fileno())],
+            pass_fds=[theirs.fileno()],
+            stdin=subprocess.DEVNULL,
+        )
+    except OSError:
+        ours.close()
+        raise
+    finally:
+        theirs.close()
+    return proc, Connection(ours.detach())
+
+
+def ignore_terminal_signals() -> None:
+    """In a helper process: ignore SIGINT and SIGTERM. A terminal's Ctrl-C reaches the whole
+    process group, and the run turns it (and SIGTERM) into a STOP that still needs its
+    helpers; a helper's life is bound to its socket instead (it ends when the run's end
+    closes)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
