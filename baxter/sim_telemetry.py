@@ -161,6 +161,16 @@ class SimReporter:
             return False
         return True
 
+    def _show_mirror(self, cloth: Cloth | None) -> None:
+        """Send the renderer the garment now: building its copy takes ~0.2 s, which would
+        otherwise hold up the first motion's frames (and the motion, at MAX_IN_FLIGHT)."""
+        if self._mirror is None:
+            return
+        try:
+            self._mirror.show(cloth, self._scene.table_rgba)
+        except SimulationError as exc:
+            self._give_up_mirror(exc)
+
     def _drain_mirror(self) -> None:
         if self._mirror is None:
             return
@@ -197,6 +207,7 @@ class SimReporter:
             return
         self._drain_mirror()
         self._start_mirror()  # before the first motion, so that it is ready for its frames
+        self._show_mirror(cloth)
         now = self._scene.sim_time_s
         self._joint_state()
         self.telemetry.emit(CameraFrame(now, image, "capture"))

@@ -19,12 +19,11 @@ frames are reported before the capture that ends it.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
-import queue
 import subprocess
 import sys
-import threading
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -43,9 +42,10 @@ if TYPE_CHECKING:
 _log = logging.getLogger(__name__)
 
 #: Frames asked for and not yet back before the simulation waits for the oldest: enough to
-#: ride out a burst of fast physics steps; few enough that the requests (~4 kB each) never
-#: fill the socket while the renderer waits for the parent to take its frames.
-MAX_IN_FLIGHT = 16
+#: ride out a burst of fast physics steps (a frame is due every 0.1 s of simulated time, and
+#: takes the renderer ~7 ms); few enough that the requests (4-6 kB each, with the cloth's
+#: nodes) never fill the socket (~200 kB) while the renderer waits for us to take its frames.
+MAX_IN_FLIGHT = 8
 #: How long the simulation waits for the renderer's start or a frame before giving up [s].
 REPLY_TIMEOUT_S = 60.0
 
@@ -72,10 +72,14 @@ FrameCallback = Callable[[float, np.ndarray], None]
 class StreamMirror:
     """The renderer process of one simulated workcell (see the module docstring).
 
-    ``on_frame(stamp_s, image)`` is called with each frame, in order, on the mirror's receiving
-    thread. Two threads of ours talk to the process, so that the simulation's thread never
-    makes a system call for a frame: a blocking call lets go of the interpreter lock, and
-    taking it back behind a busy thread (the episode writer) cost up to 5 ms a frame.
+    ``on_frame(stamp_s, image)`` is called with each frame, in order, on the simulation's
+    thread: every request first takes the frames that are back (a poll, no wait), and
+    :meth:`drain` waits for the rest. No thread of ours talks to the process: a helper thread
+    woken per frame takes the interpreter lock from the simulation, which must then wait for
+    it after its next physics step; without one, the simulation's own system calls (a send,
+    a poll) get the lock straight back. The requests in flight (:data:`MAX_IN_FLIGHT`, ~4 kB
+    each) always fit in the socket, so a request never blocks on a renderer that waits for us
+    to take its frames.
     """
 
     def __init__(
@@ -86,18 +90,10 @@ class StreamMirror:
         except OSError as exc:
             raise SimulationError(f"could not start the stream renderer: {exc}") from exc
         self._on_frame = on_frame
-        self._outbox: queue.SimpleQueue[tuple[Any, ...] | None] = queue.SimpleQueue()
-        self._state = threading.Condition()
         self._in_flight: deque[float] = deque()  # stamps of the frames asked for, in order
         self._failure = ""
         self._cloth_id: int | None = None
-        self._outbox.put(("init", config, urdf_path))
-        self._threads = [
-            threading.Thread(target=self._send_all, name="stream renderer out", daemon=True),
-            threading.Thread(target=self._receive_all, name="stream renderer in", daemon=True),
-        ]
-        for thread in self._threads:
-            thread.start()
+        self._send(("init", config, urdf_path))
 
     @property
     def alive(self) -> bool:
@@ -109,16 +105,16 @@ class StreamMirror:
 
     @property
     def failure(self) -> str:
-        """Why the renderer failed ("" while it works)."""
-        with self._state:
-            return self._failure
+        """Why the renderer failed ("" while it works, as far as the last exchange saw)."""
+        return self._failure
 
     def show(self, cloth: Cloth | None, table_rgba: tuple[float, float, float, float]) -> None:
         """Make the copy's garment and table those of the scene (sent only when they change)."""
         cloth_id = None if cloth is None else id(cloth)
         if cloth_id != self._cloth_id:
+            self.drain()  # a look (a mesh and a texture) may not fit beside frames not taken
             self._cloth_id = cloth_id
-            self._outbox.put(("look", None if cloth is None else ClothLook.of(cloth), table_rgba))
+            self._send(("look", None if cloth is None else ClothLook.of(cloth), table_rgba))
 
     def request(
         self,
@@ -130,82 +126,68 @@ class StreamMirror:
         """Ask for the frame of this state; waits only when :data:`MAX_IN_FLIGHT` are out.
 
         Raises :class:`~baxter.sim_scene.SimulationError` once the renderer has failed."""
-        with self._state:
-            if not self._state.wait_for(
-                lambda: len(self._in_flight) < MAX_IN_FLIGHT or bool(self._failure),
-                REPLY_TIMEOUT_S,
-            ):
-                self._fail(f"sent no frame for {REPLY_TIMEOUT_S:.0f} s")
-            if self._failure:
-                raise SimulationError(f"the stream renderer failed: {self._failure}")
-            self._in_flight.append(stamp_s)
+        self._take(wait_for=len(self._in_flight) - MAX_IN_FLIGHT + 1)
         nodes = None if cloth_nodes is None else np.ascontiguousarray(cloth_nodes, dtype=float)
-        self._outbox.put(("frame", joint_positions, nodes, size_px))
+        self._send(("frame", joint_positions, nodes, size_px))
+        self._in_flight.append(stamp_s)
 
     def drain(self) -> None:
         """Wait until every frame asked for has been handed to ``on_frame``."""
-        with self._state:
-            if not self._state.wait_for(
-                lambda: not self._in_flight or bool(self._failure), REPLY_TIMEOUT_S
-            ):
-                self._fail(f"sent no frame for {REPLY_TIMEOUT_S:.0f} s")
-            if self._failure:
-                raise SimulationError(f"the stream renderer failed: {self._failure}")
+        self._take(wait_for=len(self._in_flight))
 
     def close(self) -> None:
         """Stop the renderer (frames not back yet are dropped)."""
-        self._outbox.put(None)
+        if not self._failure:
+            with contextlib.suppress(OSError, ValueError):
+                self._conn.send(("close",))
         try:
             self._proc.wait(5.0)
         except subprocess.TimeoutExpired:
             self._proc.kill()
             self._proc.wait(5.0)
-        for thread in self._threads:
-            thread.join(5.0)
         self._conn.close()
 
-    def _fail(self, reason: str) -> None:
-        with self._state:
-            if not self._failure:
-                self._failure = reason
-                lost = len(self._in_flight)
-                self._in_flight.clear()
-                if lost:
-                    _log.warning("stream renderer: %s; %d frame(s) lost", reason, lost)
-            self._state.notify_all()
+    def _send(self, message: tuple[Any, ...]) -> None:
+        self._raise_if_failed()
+        try:
+            self._conn.send(message)
+        except (OSError, ValueError) as exc:
+            self._fail(f"the process is gone ({exc})")
+            self._raise_if_failed()
 
-    def _send_all(self) -> None:
-        while True:
-            message = self._outbox.get()
+    def _take(self, *, wait_for: int) -> None:
+        """Hand over the frames that are back, waiting until ``wait_for`` have come."""
+        self._raise_if_failed()
+        taken = 0
+        while self._in_flight:
             try:
-                self._conn.send(message if message is not None else ("close",))
-            except (OSError, ValueError) as exc:
-                self._fail(f"the process is gone ({exc})")
-                return
-            if message is None:
-                return
-
-    def _receive_all(self) -> None:
-        while True:
-            try:
+                if taken >= wait_for and not self._conn.poll(0):
+                    return
+                if not self._conn.poll(REPLY_TIMEOUT_S):
+                    self._fail(f"sent no frame for {REPLY_TIMEOUT_S:.0f} s")
+                    break
                 reply = self._conn.recv()
             except (EOFError, OSError) as exc:
                 self._fail(f"the process is gone ({type(exc).__name__})")
-                return
+                break
             if reply[0] == "error":
                 self._fail(str(reply[1]))
-                continue
-            with self._state:
-                if not self._in_flight:
-                    continue  # a frame of before a failure
-                stamp_s = self._in_flight[0]
-            try:
-                self._on_frame(stamp_s, reply[1])
-            finally:
-                with self._state:
-                    if self._in_flight:
-                        self._in_flight.popleft()
-                    self._state.notify_all()
+                break
+            self._on_frame(self._in_flight.popleft(), reply[1])
+            taken += 1
+        self._raise_if_failed()
+
+    def _raise_if_failed(self) -> None:
+        if self._failure:
+            raise SimulationError(f"the stream renderer failed: {self._failure}")
+
+    def _fail(self, reason: str) -> None:
+        if not self._failure:
+            self._failure = reason
+            lost = len(self._in_flight)
+            self._in_flight.clear()
+            if lost:
+                _log.warning("stream renderer: %s; %d frame(s) lost", reason, lost)
 
 
 def _serve(conn: Connection) -> None:

@@ -160,7 +160,7 @@ def test_a_run_goes_on_rendering_in_the_simulation_when_the_renderer_dies() -> N
         assert mirror is not None and mirror.alive
         os.kill(mirror.pid, signal.SIGKILL)
         deadline = time.monotonic() + 30.0
-        while not mirror.failure:  # the mirror's reading thread sees the process gone
+        while mirror.alive:
             assert time.monotonic() < deadline
             time.sleep(0.05)
         reporter, arm, v = b.reporter, "left", np.zeros(7)
