@@ -73,13 +73,16 @@ class StreamMirror:
     """The renderer process of one simulated workcell (see the module docstring).
 
     ``on_frame(stamp_s, image)`` is called with each frame, in order, on the simulation's
-    thread: every request first takes the frames that are back (a poll, no wait), and
-    :meth:`drain` waits for the rest. No thread of ours talks to the process: a helper thread
-    woken per frame takes the interpreter lock from the simulation, which must then wait for
-    it after its next physics step; without one, the simulation's own system calls (a send,
-    a poll) get the lock straight back. The requests in flight (:data:`MAX_IN_FLIGHT`, ~4 kB
-    each) always fit in the socket, so a request never blocks on a renderer that waits for us
-    to take its frames.
+    thread: a request that finds :data:`MAX_IN_FLIGHT` frames out takes every frame that is
+    back (waiting for one at least), and :meth:`drain` waits for the rest. So frames are
+    handed over in bursts, up to ``MAX_IN_FLIGHT`` frames late (a live view sees them up to a
+    second of simulated time late; a recording is stamped with the time each frame shows).
+
+    No thread of ours talks to the process: a helper thread woken per frame takes the
+    interpreter lock from the simulation, which must then wait for it after its next physics
+    step; and the simulation's own system calls are few (a send per frame, a receive per
+    burst). The requests in flight (4-6 kB each) always fit in the socket, so a request never
+    blocks on a renderer that waits for us to take its frames.
     """
 
     def __init__(
@@ -126,7 +129,8 @@ class StreamMirror:
         """Ask for the frame of this state; waits only when :data:`MAX_IN_FLIGHT` are out.
 
         Raises :class:`~baxter.sim_scene.SimulationError` once the renderer has failed."""
-        self._take(wait_for=len(self._in_flight) - MAX_IN_FLIGHT + 1)
+        if len(self._in_flight) >= MAX_IN_FLIGHT:
+            self._take(wait_for=1)
         nodes = None if cloth_nodes is None else np.ascontiguousarray(cloth_nodes, dtype=float)
         self._send(("frame", joint_positions, nodes, size_px))
         self._in_flight.append(stamp_s)
