@@ -13,6 +13,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 from multiprocessing.connection import Connection
 
 
@@ -42,3 +43,18 @@ def ignore_terminal_signals() -> None:
     closes)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def reap_in_background(proc: subprocess.Popen[bytes], *, grace_s: float = 10.0) -> None:
+    """Wait for ``proc`` to exit on a daemon thread (killing it after ``grace_s``), so that a
+    caller whose helper has done its work (told to close, its last reply received) does not
+    wait for an interpreter's teardown (~0.1 s) on the run's path."""
+
+    def reap() -> None:
+        try:
+            proc.wait(grace_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+    threading.Thread(target=reap, name=f"reap {proc.pid}", daemon=True).start()

@@ -22,7 +22,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import logging
-import subprocess
 import sys
 from collections import deque
 from collections.abc import Callable
@@ -32,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from baxter.child_process import ignore_terminal_signals, spawn_module
+from baxter.child_process import ignore_terminal_signals, reap_in_background, spawn_module
 from baxter.sim_scene import SimulationError
 
 if TYPE_CHECKING:
@@ -140,16 +139,13 @@ class StreamMirror:
         self._take(wait_for=len(self._in_flight))
 
     def close(self) -> None:
-        """Stop the renderer (frames not back yet are dropped)."""
+        """Stop the renderer (frames not back yet are dropped); it exits on its own, its exit
+        is waited for in the background (:func:`~baxter.child_process.reap_in_background`)."""
         if not self._failure:
             with contextlib.suppress(OSError, ValueError):
                 self._conn.send(("close",))
-        try:
-            self._proc.wait(5.0)
-        except subprocess.TimeoutExpired:
-            self._proc.kill()
-            self._proc.wait(5.0)
         self._conn.close()
+        reap_in_background(self._proc)
 
     def _send(self, message: tuple[Any, ...]) -> None:
         self._raise_if_failed()

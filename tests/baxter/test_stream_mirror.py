@@ -110,8 +110,11 @@ def test_the_renderer_ends_on_close_and_when_its_parent_s_end_closes(
     backend: PyBulletBackend,
 ) -> None:
     first = Mirror(backend)
-    first.close()
-    assert not first.alive
+    first.close()  # returns at once; the renderer exits on its own
+    deadline = time.monotonic() + 30.0
+    while first.alive:
+        assert time.monotonic() < deadline, "the renderer did not end on close"
+        time.sleep(0.05)
     # as when the parent dies (kill -9): its end of the socket closes with it
     script = (
         "import sys, time\n"

@@ -27,14 +27,13 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import subprocess
 import sys
 import threading
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 from typing import Any
 
-from baxter.child_process import ignore_terminal_signals, spawn_module
+from baxter.child_process import ignore_terminal_signals, reap_in_background, spawn_module
 from trees.episodes.episode_writer import (
     EpisodeWriter,
     EpisodeWritten,
@@ -111,16 +110,12 @@ class WriterProcess:
         with contextlib.suppress(OSError, ValueError):
             self._conn.send(("close",))
         self._receiver.join(timeout_s)
-        finished = not self._receiver.is_alive()
-        try:
-            self._proc.wait(timeout_s if finished else 0.1)
-        except subprocess.TimeoutExpired:
-            finished = False
+        finished = not self._receiver.is_alive()  # its last reply came: every file is closed
         if not finished:
             self._proc.kill()
-            self._proc.wait(5.0)
-        self._receiver.join(5.0)
+            self._receiver.join(5.0)
         self._conn.close()
+        reap_in_background(self._proc)
         return finished
 
     def _receive_all(self) -> None:
