@@ -9,12 +9,17 @@ this way; each module's ``__main__`` takes the socket's file descriptor as its a
 
 from __future__ import annotations
 
+import contextlib
+import os
 import signal
 import socket
 import subprocess
 import sys
 import threading
 from multiprocessing.connection import Connection
+
+#: How much lower than the run's a helper's priority is (``nice`` steps).
+HELPER_NICENESS = 5
 
 
 def spawn_module(module: str) -> tuple[subprocess.Popen[bytes], Connection]:
@@ -36,13 +41,21 @@ def spawn_module(module: str) -> tuple[subprocess.Popen[bytes], Connection]:
     return proc, Connection(ours.detach())
 
 
-def ignore_terminal_signals() -> None:
-    """In a helper process: ignore SIGINT and SIGTERM. A terminal's Ctrl-C reaches the whole
-    process group, and the run turns it (and SIGTERM) into a STOP that still needs its
-    helpers; a helper's life is bound to its socket instead (it ends when the run's end
-    closes)."""
+def become_helper() -> None:
+    """Called first in a helper process: ignore SIGINT and SIGTERM, and run at a lower
+    priority than the run (:data:`HELPER_NICENESS`).
+
+    The signals: a terminal's Ctrl-C reaches the whole process group, and the run turns it
+    (and SIGTERM) into a STOP that still needs its helpers; a helper's life is bound to its
+    socket instead (it ends when the run's end closes). The priority: a helper woken by the
+    run's message (a frame to render, events to write) would otherwise preempt the run's
+    simulation thread on the core it was woken from; at a lower priority it waits for (or
+    moves to) a free core, and on an idle machine it has the other core to itself anyway.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    with contextlib.suppress(OSError):
+        os.nice(HELPER_NICENESS)
 
 
 def reap_in_background(proc: subprocess.Popen[bytes], *, grace_s: float = 10.0) -> None:

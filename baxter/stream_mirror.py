@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from baxter.child_process import ignore_terminal_signals, reap_in_background, spawn_module
+from baxter.child_process import become_helper, reap_in_background, spawn_module
 from baxter.sim_scene import SimulationError
 
 if TYPE_CHECKING:
@@ -278,5 +278,5 @@ class _SceneCopy:
 
 
 if __name__ == "__main__":
-    ignore_terminal_signals()
+    become_helper()
     _serve(Connection(int(sys.argv[1])))

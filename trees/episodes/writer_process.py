@@ -17,10 +17,10 @@ The protocol over the socket, in order:
   finished episode, ``("faults", [(kind, traceback), ...], errors)`` when an event could not
   be recorded, and ``("closed", errors)`` last.
 
-The writer ignores SIGINT and SIGTERM (:func:`~baxter.child_process.ignore_terminal_signals`):
-the run turns a Ctrl-C into a STOP that still needs the writer to end the open episode. When
-the run's end of the socket closes (the run died, ``kill -9``), it stops at once and the
-episode in progress stays ``.mcap.partial``.
+The writer runs at a lower priority than the run and ignores SIGINT and SIGTERM
+(:func:`~baxter.child_process.become_helper`): the run turns a Ctrl-C into a STOP that still
+needs the writer to end the open episode. When the run's end of the socket closes (the run
+died, ``kill -9``), it stops at once and the episode in progress stays ``.mcap.partial``.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from collections.abc import Callable
 from multiprocessing.connection import Connection
 from typing import Any
 
-from baxter.child_process import ignore_terminal_signals, reap_in_background, spawn_module
+from baxter.child_process import become_helper, reap_in_background, spawn_module
 from trees.episodes.episode_writer import (
     EpisodeWriter,
     EpisodeWritten,
@@ -184,7 +184,7 @@ def _serve(conn: Connection) -> None:
 
 
 def main(argv: list[str]) -> None:
-    ignore_terminal_signals()
+    become_helper()
     logging.basicConfig(level=logging.WARNING, format="episode writer: %(message)s")
     conn = Connection(int(argv[1]))
     try:
