@@ -72,6 +72,7 @@ from skeleton.pixel_graph import (
     prune_spurs,
     skeleton_to_graph,
 )
+from skeleton.png_decode import decode_png_rgb
 from skeleton.polyline import polyline_lengths
 from skeleton.thinning import (
     crop_and_downscale,
@@ -171,8 +172,13 @@ def load_image(path: str | os.PathLike[str]) -> np.ndarray:
         raise InputError(f"{path}: no such file")
     if not p.is_file():
         raise InputError(f"{path}: is not a file")
-    data = np.fromfile(str(p), dtype=np.uint8)
-    img = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    data = p.read_bytes()
+    # Plain PNGs (the common case) decode in half the time of OpenCV's decoder, to the
+    # same pixels (:mod:`skeleton.png_decode`); OpenCV takes everything else.
+    rgb = decode_png_rgb(data)
+    if rgb is not None:
+        return rgb
+    img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR) if data else None
     if img is None:
         raise InputError(f"{path}: not an image (cannot decode it as PNG/JPEG/...)")
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
