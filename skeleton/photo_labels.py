@@ -105,6 +105,31 @@ def _foot_on_line(p: XY, a: XY, b: XY) -> XY:
     return (float(q[0]), float(q[1]))
 
 
+def _mean(points: list[XY]) -> XY:
+    return (sum(x for x, _ in points) / len(points), sum(y for _, y in points) / len(points))
+
+
+def _way_up(p: dict[str, XY], top: str, bottom: str, *, legged: bool) -> np.ndarray | None:
+    """The garment's up direction in the image (from its bottom towards its top label), or
+    ``None`` when the labels do not show it.
+
+    Trousers and shorts whose crotch is hidden (legs lying together) still show which way
+    they lie: the crotch lies on the axis between the waist and the two leg ends, so the leg
+    ends' middle stands in for it (as the waist corners' middle stands in for a hidden waist
+    centre); their sides are then named as with the crotch."""
+    if top in p and bottom in p:
+        return np.subtract(p[top], p[bottom])
+    if not legged:
+        return None
+    waist = [p[k] for k in ("left_waist", "right_waist") if k in p]
+    legs = [p[k] for k in ("left_leg_end", "right_leg_end") if k in p]
+    upper = p[top] if top in p else (_mean(waist) if len(waist) == 2 else None)
+    lower = p[bottom] if bottom in p else (_mean(legs) if len(legs) == 2 else None)
+    if upper is None or lower is None:
+        return None
+    return np.subtract(upper, lower)
+
+
 def truth_parts(photo: LabelledPhoto) -> dict[str, XY]:
     """The labelled positions [px] of our part names (rule in the module docstring); a part
     whose labels are missing (hidden) is left out."""
@@ -120,9 +145,9 @@ def truth_parts(photo: LabelledPhoto) -> dict[str, XY]:
         top, bottom, sides = "waist_center", "crotch", ("left_leg_end", "right_leg_end")
         names = {top: "waist", bottom: "crotch"}
     out = {part: p[label] for label, part in names.items() if label in p}
-    if top not in p or bottom not in p:
+    up = _way_up(p, top, bottom, legged=cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS))
+    if up is None:
         return out
-    up = np.subtract(p[top], p[bottom])
     # The garment's right of "up" is (-up_y, up_x) with y down; pointing to image-left means
     # the garment lies upside down (seen from the garment, the viewer's sides swap).
     upside_down = -float(up[1]) < 0

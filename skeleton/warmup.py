@@ -27,12 +27,17 @@ def compile_kernels() -> float:
     Kernels only rare inputs reach (e.g. the wide closing of a fragmented print) still compile
     on first use, in a second or so each.
     """
+    import cv2
+
     from skeleton.errors import FoldtreeError
     from skeleton.garment_classes import GarmentClass
     from skeleton.pipeline import extract_skeleton
+    from skeleton.png_decode import decode_png_rgb
     from skeleton.synthetic import generate_garment
 
     started = time.perf_counter()
+    _ok, tiny_png = cv2.imencode(".png", np.zeros((2, 2, 3), np.uint8))
+    decode_png_rgb(tiny_png.tobytes())  # the image loader's kernel
     rng = np.random.default_rng(0)
     for cls in GarmentClass:
         gm = generate_garment(cls, rng)

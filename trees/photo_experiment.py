@@ -152,6 +152,7 @@ def run_table1_photos(
     """Every labelled photo of ``photos_dir`` but each class's reference, one dry run each
     (see the module docstring); the report goes to ``out_dir/report.md`` and ``report.csv``."""
     stream = err if err is not None else sys.stderr
+    _check_operator(operator)
     photos = read_labelled_photos(photos_dir)
     if not photos:
         raise InputError(
@@ -180,8 +181,7 @@ def run_table1_photos(
         folder_rows: dict[str, list[ItemRow]] = {half: [] for half in HALVES}
         for photo in others:
             image = load_image(photos_dir / photo.file)
-            skeleton = _extract(photo, image)  # the run extracts it again, the same way
-            summary = _run_photo(out_dir, photo, image, skeleton, plan, index, operator, recording)
+            summary = _run_photo(out_dir, photo, image, plan, index, operator, recording)
             index += 1
             folder_rows[photo.half] += summary.rows
             if summary.status != "completed":
@@ -210,24 +210,27 @@ def run_table1_photos(
     return PhotoTable1Result(tuple(rows), references, table, wall, status, message)
 
 
+def _check_operator(operator: str) -> None:
+    """Refuse an operator that cannot judge photo after photo: a replay file holds one run's
+    decisions, and here every photo is a run of its own (its own camera, garment and
+    skeleton), so the same decisions would be replayed onto each of them."""
+    if operator.strip().lower().partition(":")[0] == "replay":
+        raise InputError(
+            f"--operator {operator}: --photos runs every photo as a run of its own, and a "
+            "replay file holds the decisions of one run; judge the photos with --operator "
+            "oracle (the default: by the labels), noisy[:OPTIONS] or console, or replay a "
+            "recorded run with 'foldtree run --operator replay:FILE'"
+        )
+
+
 def _write_references(out_dir: Path, references: dict[str, str]) -> None:
     write_atomic(out_dir / "references.txt", "".join(f"{k} {v}\n" for k, v in references.items()))
-
-
-def _oracle_tolerance(photo: LabelledPhoto, skeleton: SkeletonGraph | None) -> float | None:
-    """The oracle's tolerance (a fraction of the garment's size, ``frame.size_px``) that is
-    :data:`~plans.photo_plans.TOLERANCE_FRAC_OF_DIAGONAL` of the photo's box diagonal: the
-    labels' rule, the one the real-photo benchmark judges by."""
-    if skeleton is None or not skeleton.frame.size_px > 0:
-        return None
-    return TOLERANCE_FRAC_OF_DIAGONAL * photo.diagonal_px / skeleton.frame.size_px
 
 
 def _run_photo(
     out_dir: Path,
     photo: LabelledPhoto,
     image: np.ndarray,
-    skeleton: SkeletonGraph | None,
     plan: FoldingPlan,
     index: int,
     operator: str,
@@ -237,12 +240,14 @@ def _run_photo(
     backend = DryRunBackend(camera=photo_camera(w, h, photo.box_px))
     model = None
     if operator.strip().lower().partition(":")[0] in ("oracle", "noisy"):
-        # the scripted judges get the labels' tolerance; any other operator is built by the run
+        # The scripted judges get the labels' tolerance, in pixels: the benchmark's share of
+        # the box diagonal (the run's skeleton need not be known for it); any other operator
+        # is built by the run.
         model = make_operator(
             operator,
             rng_seed=index,
             plan=plan,
-            node_tolerance=_oracle_tolerance(photo, skeleton),
+            node_tolerance_px=TOLERANCE_FRAC_OF_DIAGONAL * photo.diagonal_px,
         )
     stem = Path(photo.file).stem
     try:

@@ -96,6 +96,7 @@ def make_operator(
     rng_seed: int = 0,
     plan: FoldingPlan | str | Path | None = None,
     node_tolerance: float | None = None,
+    node_tolerance_px: float | None = None,
 ) -> OperatorModel:
     """An operator model for ``spec`` (see the module docstring).
 
@@ -110,6 +111,8 @@ def make_operator(
     node_tolerance
         The oracle's (and the noisy operator's) judging tolerance, a fraction of the
         garment's size (None: :class:`~plans.operators.oracle.OracleOperator`'s default).
+    node_tolerance_px
+        That tolerance in pixels instead (``node_tolerance_px`` of the oracle).
 
     Raises
     ------
@@ -120,7 +123,11 @@ def make_operator(
         raise InputError(f"operator spec {spec!r} is empty; valid: {SPEC_HELP}")
     name, _, rest = spec.strip().partition(":")
     name = name.strip().lower()
-    tolerance = {} if node_tolerance is None else {"node_tolerance": node_tolerance}
+    tolerance: dict[str, float] = {}
+    if node_tolerance is not None:
+        tolerance["node_tolerance"] = node_tolerance
+    if node_tolerance_px is not None:
+        tolerance["node_tolerance_px"] = node_tolerance_px
     if name == "oracle":
         if rest:
             raise InputError(f"operator spec {spec!r}: 'oracle' takes no options")

@@ -64,14 +64,26 @@ class OracleOperator(OperatorModel):
     node_tolerance
         A skeleton node (or a proposed point) counts as "at" a part when it lies within this
         fraction of the garment's size (``frame.size_px``) of the part's true position.
+    node_tolerance_px
+        Instead, that distance in pixels (labels that come with their own tolerance, such as
+        a labelled photo's share of its box diagonal, need no skeleton to state it).
     """
 
-    def __init__(self, plan: FoldingPlan, *, node_tolerance: float = 0.1) -> None:
+    def __init__(
+        self,
+        plan: FoldingPlan,
+        *,
+        node_tolerance: float = 0.1,
+        node_tolerance_px: float | None = None,
+    ) -> None:
         super().__init__()
         if not node_tolerance > 0:
             raise InputError(f"node_tolerance must be > 0, got {node_tolerance!r}")
+        if node_tolerance_px is not None and not node_tolerance_px > 0:
+            raise InputError(f"node_tolerance_px must be > 0, got {node_tolerance_px!r}")
         self._plan = plan
         self._tolerance = node_tolerance
+        self._tolerance_px = node_tolerance_px
         self._truth: dict[int, dict[str, XY]] = {}
         self._skeletons: dict[int, SkeletonGraph] = {}
         self._shown: dict[tuple[int, int], ProposalUpdate] = {}
@@ -157,7 +169,7 @@ class OracleOperator(OperatorModel):
         if truth is None:
             _log.warning("oracle: no ground truth for garment %d; accepting", garment_index)
             return True
-        radius = self._tolerance * skeleton.frame.size_px
+        radius = self._tolerance_of(skeleton) * skeleton.frame.size_px
         for part in self.required_parts():
             if part not in truth:
                 continue
@@ -220,7 +232,7 @@ class OracleOperator(OperatorModel):
                 truth,
                 skeleton.frame.size_px,
                 frame=skeleton.frame,
-                tolerance_frac=self._tolerance,
+                tolerance_frac=self._tolerance_of(skeleton),
             )
         )
 
@@ -280,9 +292,15 @@ class OracleOperator(OperatorModel):
         if skeleton is None or not skeleton.nodes:
             return None, xy
         node_id, dist = self._nearest_node(skeleton, xy)
-        if dist <= 0.5 * self._tolerance * skeleton.frame.size_px:
+        if dist <= 0.5 * self._tolerance_of(skeleton) * skeleton.frame.size_px:
             return node_id, None
         return None, xy
+
+    def _tolerance_of(self, skeleton: SkeletonGraph) -> float:
+        """The judging tolerance as a fraction of this skeleton's garment size."""
+        if self._tolerance_px is None or not skeleton.frame.size_px > 0:
+            return self._tolerance
+        return self._tolerance_px / skeleton.frame.size_px
 
     @staticmethod
     def _nearest_node(skeleton: SkeletonGraph, xy: XY) -> tuple[int, float]:

@@ -11,6 +11,7 @@ from plans.dialogue import GroundTruthUpdate, ProposalUpdate, SkeletonUpdate
 from plans.operators.factory import make_operator
 from plans.operators.oracle import OracleOperator
 from plans.plan import FoldingPlan, load_plan
+from skeleton.errors import InputError
 
 PLANS = Path(__file__).resolve().parents[2] / "plans"
 
@@ -26,7 +27,7 @@ def _truth(plan: FoldingPlan) -> dict[str, tuple[float, float]]:
 
 
 def _oracle(
-    plan: FoldingPlan, truth: dict[str, tuple[float, float]], **kw: float
+    plan: FoldingPlan, truth: dict[str, tuple[float, float]], **kw: float | None
 ) -> OracleOperator:
     oracle = OracleOperator(plan, **kw)
     oracle.observe(GroundTruthUpdate(0, plan.garment_class.value, truth))
@@ -62,6 +63,24 @@ def test_the_tolerance_given_is_the_one_proposals_are_judged_by(plan: FoldingPla
     lenient.observe(GroundTruthUpdate(0, plan.garment_class.value, _truth(plan)))
     lenient.observe(SkeletonUpdate(0, plan.reference))
     assert lenient.proposal_is_right(shown)
+
+
+def test_a_tolerance_in_pixels_judges_proposals_and_representations(plan: FoldingPlan) -> None:
+    # the same pick 0.15 garment sizes off: wrong within 0.10 sizes' pixels, right within 0.20
+    size = plan.reference.frame.size_px
+    shown = _shown(plan, 0, shift_px=0.15 * size)
+    assert not _oracle(plan, _truth(plan), node_tolerance_px=0.1 * size).proposal_is_right(shown)
+    lenient_oracle = make_operator("oracle", plan=plan, node_tolerance_px=0.2 * size)
+    assert isinstance(lenient_oracle, OracleOperator)
+    lenient_oracle.observe(GroundTruthUpdate(0, plan.garment_class.value, _truth(plan)))
+    lenient_oracle.observe(SkeletonUpdate(0, plan.reference))
+    assert lenient_oracle.proposal_is_right(shown)
+    # the skeleton's nodes judged against truth shifted by 0.15 sizes: usable within 0.2
+    moved = {k: (x + 0.15 * size, y) for k, (x, y) in _truth(plan).items()}
+    assert _oracle(plan, moved, node_tolerance_px=0.2 * size).representation_is_usable(0)
+    assert not _oracle(plan, moved, node_tolerance_px=0.1 * size).representation_is_usable(0)
+    with pytest.raises(InputError, match="node_tolerance_px"):
+        OracleOperator(plan, node_tolerance_px=0.0)
 
 
 def test_a_step_whose_part_has_no_ground_truth_is_not_judged_wrong(plan: FoldingPlan) -> None:

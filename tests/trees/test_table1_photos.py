@@ -124,6 +124,8 @@ def test_a_photo_camera_lays_the_garment_box_at_the_workcell_garment_centre() ->
     [
         (["--backend", "pybullet"], "dry-run robot"),
         (["--plans-dir", "plans"], "leave --plans-dir out"),
+        # one recorded run's decisions cannot judge every photo's run
+        (["--operator", "replay:decisions.jsonl"], "a replay file holds the decisions of one"),
     ],
 )
 def test_photos_refuse_options_that_do_not_apply(
