@@ -12,11 +12,17 @@ Then the median ms of each stage (``skeleton.pipeline.extract_skeleton_timed``),
 segmentation and once with the generator's mask given (the caller-mask path), so that the
 segmentation's share is visible.
 
+Then the command line's default path, what users meet first: ``foldtree skeleton --json``
+(class inferred) driven in this process over ``--cli-n`` generated 640x480 PNG files (every
+class), after a warm-up, so that the figure is the steady state without the start-up (imports,
+numba's cache): CPU ms per image, file decoding and JSON output included, beside the plain
+reference on the same files (OpenCV's decoder + the reference above).
+
 ``--sheets`` also writes contact sheets of overlays (parts named) to ``benchmarks/out/``:
 ``skeleton_generated.png`` (the benchmark's garments) and ``skeleton_photos.png`` (the real
 photos of ``../shared/data/real_garments``, class given, when present), for people to look at.
 
-Run: ``.venv/bin/python benchmarks/skeleton.py [--n 20] [--repeat 3] [--sheets]``
+Run: ``.venv/bin/python benchmarks/skeleton.py [--n 20] [--repeat 3] [--cli-n 60] [--sheets]``
 """
 
 from __future__ import annotations
@@ -107,6 +113,42 @@ def lee_at_working_resolution(n: int, repeat: int) -> tuple[float, float]:
     return ref, ours
 
 
+def command_line_ms(n: int) -> tuple[float, float]:
+    """CPU ms per image of ``foldtree skeleton --json`` over ``n`` generated PNG files (one
+    pass, after a warm-up pass over a few of them) and of the plain reference on the same
+    files (OpenCV's decoder, then :func:`reference`)."""
+    import contextlib
+    import io
+    import tempfile
+    from pathlib import Path
+
+    from trees.cli import main as foldtree
+
+    classes = list(GarmentClass)
+    rng = np.random.default_rng(0)
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = []
+        for i in range(n):
+            gm = generate_garment(classes[i % len(classes)], rng)
+            paths.append(str(Path(tmp) / f"garment_{i:03d}.png"))
+            cv2.imwrite(paths[-1], cv2.cvtColor(gm.image_rgb, cv2.COLOR_RGB2BGR))
+
+        def run(files: list[str]) -> None:
+            with contextlib.redirect_stdout(io.StringIO()):
+                if foldtree(["skeleton", "--json", *files]) != 0:
+                    raise RuntimeError("foldtree skeleton failed on a generated image")
+
+        run(paths[:5])
+        t0 = time.process_time()
+        run(paths)
+        ours = (time.process_time() - t0) * 1000 / n
+        t0 = time.process_time()
+        for path in paths:
+            reference(cv2.cvtColor(cv2.imread(path), cv2.COLOR_BGR2RGB))
+        ref = (time.process_time() - t0) * 1000 / n
+    return ours, ref
+
+
 def write_sheets() -> None:
     """Contact sheets of overlays of generated garments and of the real photos."""
     import csv
@@ -145,6 +187,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n", type=int, default=20, help="images per resolution")
     ap.add_argument("--repeat", type=int, default=3, help="runs per image (the fastest counts)")
+    ap.add_argument(
+        "--cli-n", type=int, default=60, help="PNG files for the command line's path (0: skip)"
+    )
     ap.add_argument("--sheets", action="store_true", help="write overlay contact sheets")
     args = ap.parse_args()
     cv2.setNumThreads(1)
@@ -168,6 +213,13 @@ def main() -> None:
         ):
             med, total = stage_medians(images, masks, args.repeat)
             stage_rows.append((f"{size[0]}x{size[1]} {label}", med, total))
+    if args.cli_n > 0:
+        cli_ms, cli_ref = command_line_ms(args.cli_n)
+        print(
+            f"foldtree skeleton --json (class inferred), {args.cli_n} PNG files 640x480: "
+            f"{cli_ms:.2f} ms CPU per image; plain reference (OpenCV decoding + the above) "
+            f"{cli_ref:.1f} ms ({cli_ref / cli_ms:.1f}x)"
+        )
     if args.sheets:
         write_sheets()
     lee_ref, lee_ours = lee_at_working_resolution(args.n, args.repeat)

@@ -80,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     from skeleton.pipeline import SkeletonOptions, extract_skeleton, load_image
 
     cls = parse_garment_class(args.garment_class) if args.garment_class else None
-    options = SkeletonOptions(along_spacing_frac=args.along_spacing)
+    # The outline model's residual is no field of the output: its fit is left out.
+    options = SkeletonOptions(along_spacing_frac=args.along_spacing, outline_residual=False)
     if args.overlay and len(args.images) > 1 and not Path(args.overlay).is_dir():
         raise InputError(
             f"--overlay {args.overlay}: with several images OUT must be an existing directory"

@@ -116,6 +116,14 @@ class SkeletonOptions:
         pixel count and it is the slowest stage, but at ``max_side_px`` the garment's box
         keeps too few pixels across a sleeve on real photos (t-shirt structure 9/12 photos
         at 128 px, 11/12 at 256 px); the box, cropped from it, is reduced to ``max_side_px``.
+    outline_fit : bool
+        Settle the class and the way up by the parametric outline model as well
+        (:mod:`skeleton.outline_model`).
+    outline_residual : bool
+        Report the outline model's residual for the class
+        (:attr:`~skeleton.graph.SkeletonGraph.outline_residual`, which a proposal's
+        confidence reads). A caller that does not use it (the command line's JSON has no such
+        field) saves the fit, ~0.5 ms per image, when ``outline_fit`` is off too.
     """
 
     max_side_px: int = 112
@@ -128,6 +136,7 @@ class SkeletonOptions:
     outline_tolerance_px: float = 0.75
     segment_side_px: int | None = None
     outline_fit: bool = False
+    outline_residual: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_side_px, int) or not 16 <= self.max_side_px <= 1024:
@@ -148,8 +157,9 @@ class SkeletonOptions:
             raise InputError(
                 f"segment_side_px must be None or an int in 32..1024, got {self.segment_side_px!r}"
             )
-        if not isinstance(self.outline_fit, bool):
-            raise InputError(f"outline_fit must be a bool, got {self.outline_fit!r}")
+        for flag in ("outline_fit", "outline_residual"):
+            if not isinstance(getattr(self, flag), bool):
+                raise InputError(f"{flag} must be a bool, got {getattr(self, flag)!r}")
         if self.along_spacing_frac is not None and not (
             isinstance(self.along_spacing_frac, int | float)
             and 0.02 <= self.along_spacing_frac <= 1
@@ -514,7 +524,7 @@ def extract_skeleton_timed(
     wm = _working_mask(img, mask, opts)
     lap("mask")
     g, frame = build_graph(wm.mask, opts, lap=lap)
-    fit = fit_outline(wm.coverage, frame)
+    fit = fit_outline(wm.coverage, frame) if opts.outline_fit or opts.outline_residual else None
     cls, frame, parts, shape_cls = _class_and_parts(
         g,
         wm,
@@ -524,7 +534,7 @@ def extract_skeleton_timed(
         photo_probe=mask is None,
         fit=fit if opts.outline_fit else None,
     )
-    residual = fit.class_residual(cls)
+    residual = fit.class_residual(cls) if fit is not None and opts.outline_residual else None
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)

@@ -109,3 +109,34 @@ def test_overlay_with_several_images_needs_a_directory(
         "short_sleeve_top.overlay.png",
         "trousers.overlay.png",
     ]
+
+
+def _opencv_record(path: Path) -> dict[str, object]:
+    """The contract's record of one image, by the slow path: OpenCV's decoder (not the
+    command line's own PNG decoder) and the pipeline, through a JSON round trip."""
+    from skeleton.pipeline import extract_skeleton
+
+    rgb = cv2.cvtColor(cv2.imread(str(path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    doc = extract_skeleton(rgb).to_json_dict(include_paths=False)
+    keys = ("image", "nodes", "edges", "mask_area_px", "garment_class", "frame")
+    record: dict[str, object] = {"path": str(path), **{k: doc[k] for k in keys}}
+    loaded: dict[str, object] = json.loads(json.dumps(record))
+    return loaded
+
+
+def test_the_default_path_gives_the_records_of_opencvs_pixels(tmp_path: Path) -> None:
+    """The command line's default path (class inferred) over PNGs of every class, written
+    with different row filters, and a JPEG: the same JSON as OpenCV's pixels give."""
+    rng = np.random.default_rng(7)
+    paths = []
+    for i, cls in enumerate(GarmentClass):
+        bgr = cv2.cvtColor(generate_garment(cls, rng).image_rgb, cv2.COLOR_RGB2BGR)
+        png_filter = (cv2.IMWRITE_PNG_FILTER_SUB, cv2.IMWRITE_PNG_ALL_FILTERS)[i % 2]
+        paths.append(tmp_path / f"{cls.value}.png")
+        assert cv2.imwrite(str(paths[-1]), bgr, [cv2.IMWRITE_PNG_FILTER, png_filter])
+    paths.append(tmp_path / "trousers.jpg")
+    assert cv2.imwrite(str(paths[-1]), cv2.imread(str(paths[2])))
+    r = _run(*paths, "--json")
+    assert r.returncode == 0, r.stderr
+    got = [json.loads(line) for line in r.stdout.splitlines()]
+    assert got == [_opencv_record(p) for p in paths]
