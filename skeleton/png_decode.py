@@ -17,6 +17,8 @@ the format says, gets ``None`` and goes to OpenCV, which decodes it or says why 
 from __future__ import annotations
 
 import struct
+import threading
+from typing import cast
 
 import numba
 import numpy as np
@@ -30,47 +32,69 @@ _INERT_CHUNKS = frozenset({b"tEXt", b"zTXt", b"iTXt", b"pHYs", b"tIME"})
 _BYTES_PER_PIXEL = {2: 3, 6: 4}
 
 
-def decode_png_rgb(data: bytes | np.ndarray) -> np.ndarray | None:
+def decode_png_rgb(data: bytes) -> np.ndarray | None:
     """The ``(H, W, 3)`` uint8 RGB pixels of a plain PNG file's bytes, or ``None`` when the
     file is not one this decoder takes (see the module's docstring): the caller then decodes
     it another way."""
-    buf = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
+    buf = memoryview(data)
     parsed = _parse(buf)
     if parsed is None:
         return None
     w, h, bpp, compressed = parsed
     expected = h * (1 + w * bpp)
     try:
-        raw = deflate_decode(compressed, out=expected)
+        # One byte of room more than the rows need: a longer stream shows as a full buffer.
+        raw = deflate_decode(_bytes_like(compressed), out=_scratch(expected + 1))
     except DeflateError:  # a corrupt stream: OpenCV's decoder reports it
         return None
     if len(raw) != expected:
         return None
     out = np.empty((h, w, 3), dtype=np.uint8)
-    if not _unfilter_rgb(np.frombuffer(raw, dtype=np.uint8), bpp, out.reshape(h, w * 3)):
+    rows = np.frombuffer(raw, dtype=np.uint8)
+    if not _unfilter_rgb(rows, bpp, out.reshape(h, w * 3)):
         return None
     return out
 
 
-def _parse(buf: bytes) -> tuple[int, int, int, bytes] | None:
+_local = threading.local()
+
+
+def _bytes_like(view: bytes | memoryview) -> bytes:
+    """``view`` as the type imagecodecs' stubs name: its functions read any contiguous
+    buffer (typed memoryviews in Cython), so a slice of the file is passed without a copy."""
+    return cast(bytes, view)
+
+
+def _scratch(n_bytes: int) -> memoryview:
+    """This thread's inflate buffer, at least ``n_bytes`` long: reused from image to image,
+    because a fresh megabyte per image is returned to the system and faulted in again (page
+    faults cost more than the copy on the virtual machines here)."""
+    buf: bytearray | None = getattr(_local, "inflate", None)
+    if buf is None or len(buf) < n_bytes:
+        buf = bytearray(n_bytes)
+        _local.inflate = buf
+    return memoryview(buf)[:n_bytes]
+
+
+def _parse(buf: memoryview) -> tuple[int, int, int, bytes | memoryview] | None:
     """``(width, height, bytes per pixel, the zlib stream)`` of a plain PNG file, or ``None``.
 
     Every chunk's CRC is checked, as libpng does, so that a damaged file is not decoded here
     into something OpenCV would refuse."""
-    if not buf.startswith(PNG_SIGNATURE):
+    if buf[: len(PNG_SIGNATURE)] != PNG_SIGNATURE:
         return None
     pos, end = len(PNG_SIGNATURE), len(buf)
     header: tuple[int, ...] | None = None
-    idat: list[bytes] = []
+    idat: list[memoryview] = []
     while pos + 12 <= end:
         (length,) = struct.unpack_from(">I", buf, pos)
-        kind = buf[pos + 4 : pos + 8]
+        kind = bytes(buf[pos + 4 : pos + 8])
         stop = pos + 8 + length
         if stop + 4 > end:
             return None
         body = buf[pos + 8 : stop]
         (crc,) = struct.unpack_from(">I", buf, stop)
-        if deflate_crc32(body, deflate_crc32(kind)) != crc:
+        if deflate_crc32(_bytes_like(buf[pos + 4 : stop])) != crc:  # over the chunk's type and data
             return None
         if header is None:
             if kind != b"IHDR" or length != 13:
@@ -92,7 +116,7 @@ def _parse(buf: bytes) -> tuple[int, int, int, bytes] | None:
         return None
     if not (0 < w < 2**31 and 0 < h < 2**31) or not idat:
         return None
-    return w, h, bpp, b"".join(idat)
+    return w, h, bpp, idat[0] if len(idat) == 1 else b"".join(idat)
 
 
 @numba.njit(cache=True, nogil=True)
