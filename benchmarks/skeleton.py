@@ -16,7 +16,8 @@ Then the command line's default path, what users meet first: ``foldtree skeleton
 (class inferred) driven in this process over ``--cli-n`` generated 640x480 PNG files (every
 class), after a warm-up, so that the figure is the steady state without the start-up (imports,
 numba's cache): CPU ms per image, file decoding and JSON output included, beside the plain
-reference on the same files (OpenCV's decoder + the reference above).
+reference on the same files (OpenCV's decoder + the reference above), each the fastest of two
+passes.
 
 ``--sheets`` also writes contact sheets of overlays (parts named) to ``benchmarks/out/``:
 ``skeleton_generated.png`` (the benchmark's garments) and ``skeleton_photos.png`` (the real
@@ -113,10 +114,10 @@ def lee_at_working_resolution(n: int, repeat: int) -> tuple[float, float]:
     return ref, ours
 
 
-def command_line_ms(n: int) -> tuple[float, float]:
-    """CPU ms per image of ``foldtree skeleton --json`` over ``n`` generated PNG files (one
-    pass, after a warm-up pass over a few of them) and of the plain reference on the same
-    files (OpenCV's decoder, then :func:`reference`)."""
+def command_line_ms(n: int, repeat: int) -> tuple[float, float]:
+    """CPU ms per image of ``foldtree skeleton --json`` over ``n`` generated PNG files (the
+    fastest of ``repeat`` passes, after a warm-up over a few of them) and of the plain
+    reference on the same files (OpenCV's decoder, then :func:`reference`)."""
     import contextlib
     import io
     import tempfile
@@ -138,15 +139,23 @@ def command_line_ms(n: int) -> tuple[float, float]:
                 if foldtree(["skeleton", "--json", *files]) != 0:
                     raise RuntimeError("foldtree skeleton failed on a generated image")
 
+        def plain(files: list[str]) -> None:
+            for path in files:
+                reference(cv2.cvtColor(cv2.imread(path), cv2.COLOR_BGR2RGB))
+
         run(paths[:5])
+        return fastest_pass_ms(run, paths, repeat), fastest_pass_ms(plain, paths, repeat)
+
+
+def fastest_pass_ms(fn, files: list[str], repeat: int) -> float:  # type: ignore[no-untyped-def]
+    """CPU ms per file of the fastest of ``repeat`` passes of ``fn`` over ``files`` (the
+    machine is shared: the fastest pass is the one least disturbed)."""
+    best = np.inf
+    for _ in range(repeat):
         t0 = time.process_time()
-        run(paths)
-        ours = (time.process_time() - t0) * 1000 / n
-        t0 = time.process_time()
-        for path in paths:
-            reference(cv2.cvtColor(cv2.imread(path), cv2.COLOR_BGR2RGB))
-        ref = (time.process_time() - t0) * 1000 / n
-    return ours, ref
+        fn(files)
+        best = min(best, (time.process_time() - t0) * 1000 / len(files))
+    return float(best)
 
 
 def write_sheets() -> None:
@@ -214,7 +223,7 @@ def main() -> None:
             med, total = stage_medians(images, masks, args.repeat)
             stage_rows.append((f"{size[0]}x{size[1]} {label}", med, total))
     if args.cli_n > 0:
-        cli_ms, cli_ref = command_line_ms(args.cli_n)
+        cli_ms, cli_ref = command_line_ms(args.cli_n, min(args.repeat, 2))
         print(
             f"foldtree skeleton --json (class inferred), {args.cli_n} PNG files 640x480: "
             f"{cli_ms:.2f} ms CPU per image; plain reference (OpenCV decoding + the above) "
