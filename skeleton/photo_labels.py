@@ -12,6 +12,9 @@ Parts the labels do not name directly: ``chest`` = the point between the armpits
 middle; with one armpit hidden, that armpit's foot on the neck-hem line). Left and right are
 the garment frame's (the viewer's when the garment points up; :class:`skeleton.graph.
 GarmentFrame`), so the labels' image-left and image-right swap for a garment lying upside down.
+The way up is the line from the bottom label to the top one (hem to neck, crotch to waist);
+trousers and shorts whose crotch is hidden take the middle of their two leg ends for it (and
+the waist corners' middle for a hidden waist centre), so that their legs are still judged.
 
 The split: per photo folder, files sorted by the SHA-256 of their name, alternately
 ``"tuning"`` and ``"held-out"``. Tune on the tuning half only; the held-out half is the honest

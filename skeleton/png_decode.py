@@ -4,7 +4,8 @@ Why: on the command line's path (``foldtree skeleton`` over PNG files) OpenCV's 
 (libpng and zlib) took 5-6 ms of CPU per 640x480 image, a third of the whole per-image cost
 and more than the segmentation. The work is the inflate (zlib's is ~4 ms on a noisy photo)
 and the row filters. Here libdeflate (through ``imagecodecs``) inflates in ~2.6 ms and one
-compiled pass undoes the filters and drops an alpha channel; 2.8-3 ms in all.
+compiled pass undoes the filters and drops an alpha channel: 6.1 -> 3.3-3.8 ms measured in one
+loop on this (loaded) machine, half of it page faults saved (see :func:`_scratch`).
 
 PNG is lossless, so the pixels are the file's, exactly what OpenCV returns (``IMREAD_COLOR``
 ignores alpha without compositing; the tests compare the two on every filter type). Only the
@@ -30,6 +31,10 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _INERT_CHUNKS = frozenset({b"tEXt", b"zTXt", b"iTXt", b"pHYs", b"tIME"})
 #: Bytes per pixel of the colour types decoded here: truecolour, truecolour with alpha.
 _BYTES_PER_PIXEL = {2: 3, 6: 4}
+#: Larger images (their filtered rows) are left to OpenCV, whose limits apply to them.
+MAX_ROWS_BYTES = 1 << 28
+#: The largest inflate buffer a thread keeps for the next image (a 4000x3000 RGBA photo's).
+_KEEP_SCRATCH_BYTES = 48_100_000
 
 
 def decode_png_rgb(data: bytes) -> np.ndarray | None:
@@ -42,6 +47,8 @@ def decode_png_rgb(data: bytes) -> np.ndarray | None:
         return None
     w, h, bpp, compressed = parsed
     expected = h * (1 + w * bpp)
+    if expected > MAX_ROWS_BYTES:
+        return None
     try:
         # One byte of room more than the rows need: a longer stream shows as a full buffer.
         raw = deflate_decode(_bytes_like(compressed), out=_scratch(expected + 1))
@@ -72,7 +79,8 @@ def _scratch(n_bytes: int) -> memoryview:
     buf: bytearray | None = getattr(_local, "inflate", None)
     if buf is None or len(buf) < n_bytes:
         buf = bytearray(n_bytes)
-        _local.inflate = buf
+        if n_bytes <= _KEEP_SCRATCH_BYTES:
+            _local.inflate = buf
     return memoryview(buf)[:n_bytes]
 
 

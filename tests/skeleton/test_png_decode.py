@@ -149,3 +149,11 @@ def test_a_damaged_stream_is_left_to_opencv(tmp_path: Path) -> None:
     data[41 + n // 2] ^= 0x55
     data[41 + n : 45 + n] = struct.pack(">I", zlib.crc32(bytes(data[37 : 41 + n])))
     assert decode_png_rgb(bytes(data)) is None
+
+
+def test_an_image_beyond_the_size_limit_is_left_to_opencv() -> None:
+    # a header claiming 2^15 x 2^15 RGB pixels (3 GiB of rows): not decoded here
+    header = struct.pack(">IIBBBBB", 1 << 15, 1 << 15, 8, 2, 0, 0, 0)
+    stream = zlib.compress(b"\x00" * 64)
+    data = PNG_SIGNATURE + _chunk(b"IHDR", header) + _chunk(b"IDAT", stream) + _chunk(b"IEND", b"")
+    assert decode_png_rgb(data) is None
