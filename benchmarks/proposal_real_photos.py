@@ -196,7 +196,10 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--photos", type=Path, default=PHOTOS, help="folder with the labels")
     ap.add_argument("-v", "--verbose", action="store_true", help="print every wrong proposal")
     ap.add_argument(
-        "--class-check", choices=("class", "family", "off"), default="family", help="propose's"
+        "--class-check",
+        choices=("class", "family", "off"),
+        default=MatchOptions().class_check,
+        help="propose's",
     )
     ap.add_argument("--no-cross", action="store_true", help="skip the other classes' plans")
     ap.add_argument(

@@ -110,7 +110,7 @@ class MatchOptions:
     #: shared; ``"similarity"`` allows one uniform scale only.
     alignment: Literal["affine", "similarity"] = "affine"
     #: The class check of :func:`propose` (:data:`ClassCheck`).
-    class_check: ClassCheck = "family"
+    class_check: ClassCheck = "class"
 
     def __post_init__(self) -> None:
         for name in (

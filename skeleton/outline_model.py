@@ -79,6 +79,11 @@ RULE_TOLERANCE = 0.5
 #: The fit overrules a class cue's way up when its other way fits this much worse
 #: (:meth:`OutlineFit.orientation_margin`).
 ORIENTATION_OVERRIDE_MARGIN = 0.7
+#: The fit overrules the cue rule's family (:meth:`OutlineFit.overruling_class`) when the best
+#: model of that family fits more than this many times worse than the best model of another
+#: family: twice as bad, so that only an outline the rule's family clearly cannot describe
+#: (sleeves folded onto a skirt-like body aside) is re-read.
+FAMILY_OVERRULE_RATIO = 2.0
 #: Principal components of the samples' grid vectors the distances are computed on.
 COMPONENTS = 48
 
@@ -137,6 +142,27 @@ class OutlineFit:
             return True
         same = given in TOP_CLASSES if rule is None else _family(rule) == _family(given)
         return same and self.within(given, RULE_TOLERANCE)
+
+    def overruling_class(self, rule: GarmentClass | None) -> GarmentClass | None:
+        """The best fitting class when it is of another family than the cue rule's reading
+        ``rule`` (``None``: a top) and ``rule``'s family fits more than
+        :data:`FAMILY_OVERRULE_RATIO` times worse; else ``None`` (the rule stands).
+
+        Why a ratio and not :data:`RULE_TOLERANCE`: with the rule deciding by default, the
+        fit only corrects it where the outline clearly is of another family (a skirt whose
+        waist dips read as a neckline, shorts lying sideways read as a top); where both
+        families fit alike (trousers with their legs together and a long skirt, a dress and
+        a skirt at this grid's scale) the rule's cue is sharper than the grid."""
+        family = "top" if rule is None else _family(rule)
+        best = self.best_class()
+        if _family(best) == family:
+            return None
+        own = min(self.class_residual(c) for c in CLASSES if _family(c) == family)
+        return best if own > FAMILY_OVERRULE_RATIO * self.class_residual(best) else None
+
+    def prefers(self, cls: GarmentClass, other: GarmentClass) -> bool:
+        """Whether ``cls``'s model fits better than ``other``'s."""
+        return self.class_residual(cls) < self.class_residual(other)
 
     def best_top_class(self) -> GarmentClass:
         """The better fitting of the two tops."""

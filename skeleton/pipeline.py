@@ -516,7 +516,8 @@ def extract_skeleton_timed(
         img,
         garment_class=garment_class,
         photo_probe=mask is None,
-        fit=fit if opts.outline_fit else None,
+        fit=fit,
+        settle_by_fit=opts.outline_fit,
     )
     residual = fit.class_residual(cls)
     if opts.along_spacing_frac is not None:
@@ -540,7 +541,8 @@ def _class_and_parts(
     *,
     garment_class: GarmentClass | None,
     photo_probe: bool,
-    fit: OutlineFit | None = None,
+    fit: OutlineFit,
+    settle_by_fit: bool = False,
 ) -> tuple[GarmentClass, Frame2D, dict[str, Hashable], GarmentClass]:
     """Stage 5 up to the canonical order: the class (given, or inferred), the frame turned
     by the class cue, the parts assigned (edits ``g``), and the class the shape suggests
@@ -549,13 +551,21 @@ def _class_and_parts(
     Legs and skirts are told from the shape; a top's sleeve length from its assigned parts,
     so the parts of a top are assigned once (as a top), then the class is settled.
     ``photo_probe``: the crotch of legged garments may be read from the photo (the pipeline
-    segmented it, so the masks may have lost the leg gap's narrow top)."""
+    segmented it, so the masks may have lost the leg gap's narrow top). ``settle_by_fit``:
+    the outline fit settles class, way up and the class check
+    (:class:`SkeletonOptions` ``outline_fit``); else the cue rules do, and the fit only
+    overrules a family it clearly does not describe (:meth:`OutlineFit.overruling_class`)
+    and confirms a class of the plan's family the rule reads (:func:`_shape_class_checked`)."""
     mask_low, strict = wm.mask, wm.strict
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
     coarse = infer_coarse_class(
         mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
     )
-    reading = coarse if fit is None else fit.settle_class(coarse)
+    if settle_by_fit:
+        reading = fit.settle_class(coarse)
+    else:
+        over = fit.overruling_class(coarse)
+        reading = coarse if over is None else (None if over in TOP_CLASSES else over)
     cls = reading if garment_class is None else garment_class
     free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
@@ -572,7 +582,7 @@ def _class_and_parts(
         strict_boundary=strict_boundary,
         gap_probe=probe,
     )
-    if fit is not None:
+    if settle_by_fit:
         cue_down = bool(frame.up @ free_frame.up < 0)
         down = fit.settle_upside_down(work_cls, cue_upside_down=cue_down)
         frame = free_frame.flipped() if down else free_frame
@@ -595,7 +605,7 @@ def _class_and_parts(
         )
     if garment_class is None:
         return cls, frame, parts, cls
-    if fit is not None:
+    if settle_by_fit:
         if fit.accepts(cls, coarse):
             return cls, frame, parts, cls
         return cls, frame, parts, fit.best_top_class() if reading is None else reading
@@ -614,8 +624,26 @@ def _class_and_parts(
         if _family(turned) == _family(cls):
             coarse = turned
     if coarse is not None:
-        return cls, frame, parts, coarse
-    if work_cls in TOP_CLASSES:
+        return cls, frame, parts, _shape_class_checked(coarse, cls, fit)
+    if work_cls is GarmentClass.SHORT_SLEEVE_TOP:
+        # The sleeves read as the class inference reads them, with a long sleeve's parts:
+        # a short sleeve's opening (its longest straight edge) lies near the shoulder on
+        # any sleeve, and a long-sleeved top under a t-shirt plan then reads short-sleeved.
+        h = g.copy()
+        long_parts = assign_parts(
+            h,
+            mask_low,
+            frame,
+            GarmentClass.LONG_SLEEVE_TOP,
+            strict_mask=strict,
+            coverage=wm.coverage,
+            pts=pts,
+        )
+        shape_cls = top_class(
+            sleeve_reach_of_parts(h, long_parts, frame),
+            protrusion=sleeve_protrusion_of_parts(h, long_parts, mask_low, frame),
+        )
+    elif work_cls in TOP_CLASSES:
         shape_cls = top_class(
             sleeve_reach_of_parts(g, parts, frame),
             protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
@@ -624,7 +652,26 @@ def _class_and_parts(
         # A top's shape under another class: its sleeves need a top's part assignment
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
-    return cls, frame, parts, shape_cls
+    return cls, frame, parts, _shape_class_checked(shape_cls, cls, fit)
+
+
+def _shape_class_checked(seen: GarmentClass, given: GarmentClass, fit: OutlineFit) -> GarmentClass:
+    """The class the shape suggests (for the plans' class check), from the cue rule's
+    reading ``seen`` of a garment extracted as ``given``: the fit's class when it overrules
+    the rule's family (:meth:`OutlineFit.overruling_class`); within ``given``'s family the
+    rule's other class only when the fit prefers it too, else ``given``.
+
+    Why both within a family: a plan's class check of the very class (trousers against
+    shorts, long against short sleeves) rejects a right garment whenever one reading misses
+    a cue (shorts whose hems the rule reads as long legs, a sleeve folded short); the rule
+    and the fit read different things (the legs' gap and sleeves' reach; the whole
+    outline), so two agreeing readings are rarely both wrong."""
+    over = fit.overruling_class(seen)
+    if over is not None:
+        return over
+    if seen is not given and _family(seen) == _family(given) and not fit.prefers(seen, given):
+        return given
+    return seen
 
 
 def _cue_is_specific(

@@ -284,14 +284,17 @@ def test_a_garment_of_another_class_under_a_plan_is_a_mismatch_with_a_reason(
     assert propose(plan, own).representation == "matched"
 
 
-def test_the_class_check_tells_only_families_apart_by_default() -> None:
-    # Short- and long-sleeved tops have the same parts, and the shape rule confuses them
-    # more often than it confuses a top with trousers (docs/plans.md, class check).
+def test_the_class_check_requires_the_very_class_by_default() -> None:
+    # The pipeline's shape class names a sibling class of the plan's only when the cue rule
+    # and the outline fit both read it (docs/skeleton.md, "The class check from rule and
+    # fit"); "family" tells only tops, legged garments and skirts apart.
     plan = _shirt_plan()
     long_one = replace(shirt(), shape_class=GarmentClass.LONG_SLEEVE_TOP)
-    assert propose(plan, long_one).representation == "matched"
-    strict = MatchOptions(class_check="class")
-    assert propose(plan, long_one, options=strict).representation == "mismatch"
+    mismatch = propose(plan, long_one)
+    assert mismatch.representation == "mismatch"
+    assert "'long_sleeve_top'" in mismatch.reason
+    family = MatchOptions(class_check="family")
+    assert propose(plan, long_one, options=family).representation == "matched"
     legs = replace(shirt(), shape_class=GarmentClass.SHORTS)
     assert propose(plan, legs).representation == "mismatch"
     assert propose(plan, legs, options=MatchOptions(class_check="off")).representation == (

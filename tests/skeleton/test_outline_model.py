@@ -108,6 +108,20 @@ def test_a_class_check_accepts_the_rules_family_within_the_rule_tolerance() -> N
     assert not fit.accepts(GarmentClass.SHORT_SLEEVE_TOP, None)
 
 
+def test_the_fit_overrules_a_family_only_when_that_family_fits_twice_as_badly() -> None:
+    residual = np.full((len(CLASSES), 2), 0.2)
+    residual[CLASSES.index(GarmentClass.SKIRT), 0] = 0.010
+    residual[CLASSES.index(GarmentClass.SHORT_SLEEVE_TOP), 0] = 0.019  # 1.9 times worse
+    fit = OutlineFit(residual=residual, turn_deg=np.zeros_like(residual))
+    assert fit.overruling_class(None) is None  # the rule's top stands
+    assert fit.overruling_class(GarmentClass.SKIRT) is None  # the rule's family is the best
+    assert fit.overruling_class(GarmentClass.TROUSERS) is GarmentClass.SKIRT
+    residual[CLASSES.index(GarmentClass.SHORT_SLEEVE_TOP), 0] = 0.021
+    fit = OutlineFit(residual=residual, turn_deg=np.zeros_like(residual))
+    assert fit.overruling_class(None) is GarmentClass.SKIRT
+    assert fit.prefers(GarmentClass.SKIRT, GarmentClass.SHORT_SLEEVE_TOP)
+
+
 def test_a_cue_stands_unless_the_fit_is_clearly_the_other_way_up() -> None:
     residual = np.full((len(CLASSES), 2), 0.2)
     i = CLASSES.index(GarmentClass.SHORTS)

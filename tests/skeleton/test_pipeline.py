@@ -160,3 +160,24 @@ def test_segmented_images_give_every_part_within_ten_percent(
             np.hypot(*(xy - np.asarray(p)).T).min() <= 0.1 * size for p in gm.parts_xy.values()
         )
     assert hits >= min_hits
+
+
+@pytest.mark.parametrize(
+    ("true", "given"),
+    [
+        (GarmentClass.LONG_SLEEVE_TOP, GarmentClass.SHORT_SLEEVE_TOP),
+        (GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP),
+        (GarmentClass.TROUSERS, GarmentClass.SHORTS),
+        (GarmentClass.SHORTS, GarmentClass.TROUSERS),
+    ],
+)
+def test_the_shape_class_names_a_sibling_class_extracted_as_the_other(
+    true: GarmentClass, given: GarmentClass
+) -> None:
+    # The plans' class check requires the very class: a long-sleeved top under a t-shirt
+    # plan must read long-sleeved (its sleeves read with a long sleeve's parts), shorts under
+    # a trousers plan shorts (the rule and the outline fit agree).
+    for seed in range(3):
+        gm = generate_garment(true, np.random.default_rng(seed))
+        assert extract_skeleton(gm.image_rgb, garment_class=given).shape_class is true
+        assert extract_skeleton(gm.image_rgb, garment_class=true).shape_class is true
