@@ -26,7 +26,8 @@ sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != os.path.dirna
 import numpy as np  # noqa: E402
 
 from plans.plan import load_plan  # noqa: E402
-from plans.proposal_eval import HELDOUT_SEED, evaluate_plans, totals  # noqa: E402
+from plans.proposal import REVIEW_BELOW_CONFIDENCE  # noqa: E402
+from plans.proposal_eval import HELDOUT_SEED, auroc, evaluate_plans, totals  # noqa: E402
 from skeleton.garment_shapes import VARIETIES  # noqa: E402
 
 PLANS_DIR = Path(__file__).resolve().parents[1] / "plans"
@@ -106,7 +107,8 @@ def main(argv: list[str]) -> int:
     if conf_bad:
         print(f"confidence of wrong actions: median {np.median(conf_bad):.2f} (n={len(conf_bad)})")
     if conf_ok and conf_bad:
-        for threshold in (0.5, 0.6, 0.7):
+        print(f"confidence AUROC (right vs wrong matched actions): {auroc(conf_ok, conf_bad):.3f}")
+        for threshold in (0.5, 0.6, REVIEW_BELOW_CONFIDENCE):
             flagged_bad = sum(c < threshold for c in conf_bad)
             flagged_ok = sum(c < threshold for c in conf_ok)
             print(

@@ -44,7 +44,14 @@ from plans.photo_plans import (  # noqa: E402
     tolerance_px,
 )
 from plans.plan import FoldingPlan  # noqa: E402
-from plans.proposal import MatchOptions, Proposal, propose, propose_by_adjacency  # noqa: E402
+from plans.proposal import (  # noqa: E402
+    REVIEW_BELOW_CONFIDENCE,
+    MatchOptions,
+    Proposal,
+    propose,
+    propose_by_adjacency,
+)
+from plans.proposal_eval import auroc  # noqa: E402
 from skeleton.errors import FoldtreeError  # noqa: E402
 from skeleton.garment_classes import TOP_CLASSES, GarmentClass  # noqa: E402
 from skeleton.graph import SkeletonGraph  # noqa: E402
@@ -97,14 +104,6 @@ def _can_serve(skeleton: SkeletonGraph, photo: LabelledPhoto, part: str) -> bool
     return nearest_node(skeleton, truth_parts(photo)[part])[1] <= tolerance_px(photo)
 
 
-def auroc(right: list[float], wrong: list[float]) -> float:
-    """P(confidence of a right proposal > that of a wrong one), ties counting half."""
-    if not right or not wrong:
-        return float("nan")
-    r, w = np.asarray(right)[:, None], np.asarray(wrong)[None, :]
-    return float(((r > w).sum() + 0.5 * (r == w).sum()) / (r.size * w.size))
-
-
 #: The skeleton options of every extraction (``--outline-fit`` sets ``outline_fit``).
 OPTIONS = SkeletonOptions()
 
@@ -120,8 +119,9 @@ def _extract(image: np.ndarray, cls: GarmentClass | None) -> SkeletonGraph | Non
 class Results:
     tally: dict[tuple[str, str], Tally]
     references: dict[str, str] = field(default_factory=dict)
-    conf_right: list[float] = field(default_factory=list)
-    conf_wrong: list[float] = field(default_factory=list)
+    #: (half, confidence) of every right / wrong matched action.
+    conf_right: list[tuple[str, float]] = field(default_factory=list)
+    conf_wrong: list[tuple[str, float]] = field(default_factory=list)
 
 
 def _evaluate(
@@ -163,7 +163,8 @@ def _evaluate(
             )
             for a in ours.actions:
                 if a.step in ok:
-                    (res.conf_right if ok[a.step] else res.conf_wrong).append(a.confidence)
+                    into = res.conf_right if ok[a.step] else res.conf_wrong
+                    into.append((ph.half, a.confidence))
             if verbose and not all(ok.values()):
                 verdict = "".join("+" if ok[k] else "-" for k in sorted(ok))
                 print(f"  {ph.half:8} {ph.file}: {ours.representation} {verdict} {ours.reason}")
@@ -243,8 +244,8 @@ def main(argv: list[str]) -> int:
 def _print_report(
     tally: dict[tuple[str, str], Tally],
     references: dict[str, str],
-    conf_right: list[float],
-    conf_wrong: list[float],
+    conf_right: list[tuple[str, float]],
+    conf_wrong: list[tuple[str, float]],
     seconds: dict[str, float],
 ) -> None:
     print(f"tolerance: {TOLERANCE_FRAC_OF_DIAGONAL:.0%} of the box diagonal; reference photos:")
@@ -273,10 +274,16 @@ def _print_report(
             f"class {100 * s.class_ok / max(s.photos, 1):.0f}%"
         )
         print("-" * len(head))
-    print(
-        f"confidence AUROC (right vs wrong matched actions, both halves): "
-        f"{auroc(conf_right, conf_wrong):.3f} ({len(conf_right)} right, {len(conf_wrong)} wrong)"
-    )
+    for half in (*HALVES, "both halves"):
+        right = [c for h, c in conf_right if half in (h, "both halves")]
+        wrong = [c for h, c in conf_wrong if half in (h, "both halves")]
+        print(
+            f"confidence AUROC, {half} (right vs wrong matched actions): "
+            f"{auroc(right, wrong):.3f} ({len(right)} right, {len(wrong)} wrong); below "
+            f"{REVIEW_BELOW_CONFIDENCE} (flagged to the operator): "
+            f"{sum(c < REVIEW_BELOW_CONFIDENCE for c in wrong)}/{len(wrong)} wrong, "
+            f"{sum(c < REVIEW_BELOW_CONFIDENCE for c in right)}/{len(right)} right"
+        )
     ms = sorted(1e3 * s for s in seconds.values())
     print(f"skeleton extraction wall time per photo: median {ms[len(ms) // 2]:.1f} ms")
     print("'class' = the class inferred from the photo (no class given); a dress counts as a top")

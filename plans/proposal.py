@@ -26,9 +26,10 @@ Matching, in words:
    credible new node, at reduced confidence.
 
 Confidence of a node match is ``(1 - cost / max_cost)`` times an ambiguity factor in
-``[0.5, 1]`` that falls when another node is almost as good; an action's confidence is the
-smaller of its pick and place confidences, and of how well the garment looks like its class
-(:func:`shape_confidence`, from the outline model's residual, when the skeleton carries it).
+``[0.5, 1]`` that falls when another node is almost as good. An action's confidence is the
+smaller of its pick's and place's, each of which is, when the skeleton carries the outline
+model's reading of that part (:attr:`skeleton.graph.SkeletonGraph.outline_parts_xy`), how
+well the two readings agree (:func:`part_agreement`), else the node match's confidence.
 """
 
 from __future__ import annotations
@@ -54,29 +55,33 @@ Method = Literal["adjacency", "matching", "none"]
 
 
 #: An action whose confidence is below this should be shown to the operator for a closer
-#: look (``foldtree propose --overlay`` draws it orange). Measured (docs/plans.md,
-#: docs/skeleton.md "Outline models"): on the generated garments every wrong proposal was
-#: below it; on the real photos the confidence, capped by the outline fit, separates right
-#: from wrong with an AUROC of 0.78 (0.57 without the cap): better, not yet safe to accept
-#: unseen.
+#: look (``foldtree propose --overlay`` draws it orange): its node and the outline model's
+#: reading of the part lie more than 0.09 garment sizes apart, about the tolerance within
+#: which a pick counts as on its part (10 % of the size). Measured: docs/skeleton.md, "Two
+#: readings of each part".
 REVIEW_BELOW_CONFIDENCE = 0.7
 
 
-#: An outline-model residual (:attr:`skeleton.graph.SkeletonGraph.outline_residual`) at which
-#: the shape's confidence reaches 0 (it falls linearly from 1 at a perfect fit). Measured on
-#: the tuning photos and the extended generator's seed root 1000: right proposals' garments
-#: fit with residuals 0.008-0.07, wrong ones' from 0.019; the smaller of the match's
-#: confidence and this one separates them better (AUROC 0.56 -> 0.78 and 0.77 -> 0.85) than
-#: either alone or their product (docs/skeleton.md, "Outline models").
-OUTLINE_RESIDUAL_AT_ZERO_CONFIDENCE = 0.05
+#: The distance [garment sizes] between a node and the outline model's reading of its part
+#: at which the part's confidence reaches 0 (:func:`part_agreement`, linear from 1 at 0).
+PART_DISAGREEMENT_AT_ZERO_CONFIDENCE = 0.3
 
 
-def shape_confidence(skeleton: SkeletonGraph) -> float:
-    """How well the garment looks like its class, in ``[0, 1]`` (1 when not measured)."""
-    r = skeleton.outline_residual
-    if r is None:
-        return 1.0
-    return float(min(1.0, max(0.0, 1.0 - r / OUTLINE_RESIDUAL_AT_ZERO_CONFIDENCE)))
+def part_agreement(skeleton: SkeletonGraph, node_id: int, part: str | None) -> float | None:
+    """How well node ``node_id`` of ``skeleton`` and the outline model's reading of ``part``
+    agree, in ``[0, 1]``; ``None`` when the skeleton carries no such reading.
+
+    Why: the skeleton's nodes are named by rules that read a few cues (a branch's end, the
+    armpits); the outline model places the part from the whole outline (the best of the
+    class's model samples, :mod:`skeleton.outline_model`). Where the two disagree, one of
+    them is wrong: on the extended generator's seed root 1000 and the photos' tuning half
+    the disagreement alone separates right from wrong actions with an AUROC of 0.93 and 0.85,
+    the node match's confidence 0.84 and 0.74 (docs/skeleton.md)."""
+    if part is None or part not in skeleton.outline_parts_xy:
+        return None
+    d = math.dist(skeleton.node(node_id).xy, skeleton.outline_parts_xy[part])
+    d_size = d / skeleton.frame.size_px
+    return float(min(1.0, max(0.0, 1.0 - d_size / PART_DISAGREEMENT_AT_ZERO_CONFIDENCE)))
 
 
 class ProposalError(FoldtreeError):
@@ -481,18 +486,31 @@ def _same_representation(reference: SkeletonGraph, skeleton: SkeletonGraph) -> b
     )
 
 
+def _endpoint_confidence(
+    plan: FoldingPlan, skeleton: SkeletonGraph, ref_node: int, node: int, match: float
+) -> float:
+    """A pick's or place's confidence: the agreement of its node with the outline model's
+    reading of the part the reference node means (:func:`part_agreement`), else ``match``."""
+    agreement = part_agreement(skeleton, node, plan.reference.node(ref_node).part)
+    return match if agreement is None else agreement
+
+
 def _build_actions(
     plan: FoldingPlan,
     skeleton: SkeletonGraph,
     node_map: Mapping[int, int],
     node_confidence: Mapping[int, float],
-    *,
-    shape: float = 1.0,
 ) -> tuple[ProposedAction, ...]:
-    """The plan's actions on the matched nodes; each no surer than ``shape``."""
+    """The plan's actions on the matched nodes."""
     out = []
     for step, a in enumerate(plan.actions):
         pick, place = node_map[a.pick_node], node_map[a.place_node]
+        confidence = min(
+            _endpoint_confidence(plan, skeleton, a.pick_node, pick, node_confidence[a.pick_node]),
+            _endpoint_confidence(
+                plan, skeleton, a.place_node, place, node_confidence[a.place_node]
+            ),
+        )
         d_pick = skeleton.frame.offset_to_image(a.pick_offset_uv)
         d_place = skeleton.frame.offset_to_image(a.place_offset_uv)
         p_xy, q_xy = skeleton.nodes[pick].xy, skeleton.nodes[place].xy
@@ -504,7 +522,7 @@ def _build_actions(
                 place_node=place,
                 place_xy=(q_xy[0] + d_place[0], q_xy[1] + d_place[1]),
                 lift_height_m=a.lift_height_m,
-                confidence=min(node_confidence[a.pick_node], node_confidence[a.place_node], shape),
+                confidence=confidence,
                 pick_offset_px=d_pick,
                 place_offset_px=d_place,
                 arm=a.arm,
@@ -543,7 +561,7 @@ def propose(
         identity = {i: i for i in range(len(reference.nodes))}
         return Proposal(
             "matched",
-            _build_actions(plan, skeleton, identity, node_conf, shape=shape_confidence(skeleton)),
+            _build_actions(plan, skeleton, identity, node_conf),
             node_map=identity,
             reason="same adjacency matrix and part labels as the reference skeleton",
             method="adjacency",
@@ -572,9 +590,7 @@ def propose(
     )
     return Proposal(
         "matched",
-        _build_actions(
-            plan, skeleton, match.node_map, match.confidence, shape=shape_confidence(skeleton)
-        ),
+        _build_actions(plan, skeleton, match.node_map, match.confidence),
         node_map=match.node_map,
         reason=reason,
         method="matching",

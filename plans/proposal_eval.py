@@ -149,6 +149,16 @@ def evaluate_plans(
     return scores
 
 
+def auroc(right: Sequence[float], wrong: Sequence[float]) -> float:
+    """P(confidence of a right action > that of a wrong one), ties counting half; NaN when
+    either list is empty. Why this figure: it says whether a confidence threshold can flag
+    the wrong actions to the operator, whatever the threshold."""
+    if not right or not wrong:
+        return float("nan")
+    r, w = np.asarray(right, dtype=float)[:, None], np.asarray(wrong, dtype=float)[None, :]
+    return float(((r > w).sum() + 0.5 * (r == w).sum()) / (r.size * w.size))
+
+
 def totals(
     scores: Sequence[PlanScore], method: str, *, achievable_only: bool = False
 ) -> tuple[int, int]:

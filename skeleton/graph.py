@@ -125,6 +125,9 @@ class SkeletonGraph:
     #: (:mod:`skeleton.outline_model`: ``1 - Dice`` of the best model sample, 0 = a perfect
     #: fit); ``None`` = not measured (a skeleton read from JSON).
     outline_residual: float | None = field(default=None, compare=False)
+    #: Where that best-fitting model sample puts each part of ``garment_class`` [px]: a
+    #: reading of the parts from the whole outline, beside the nodes' (empty = not measured).
+    outline_parts_xy: Mapping[str, XY] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for i, node in enumerate(self.nodes):

@@ -48,9 +48,10 @@ import numpy as np
 
 from skeleton import garment_shapes
 from skeleton.errors import SegmentationError
-from skeleton.garment_classes import TOP_CLASSES, GarmentClass
+from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass
 from skeleton.garment_frame import Frame2D
 from skeleton.garment_shapes import VARIETIES, garment_shape
+from skeleton.graph import XY
 
 _log = logging.getLogger(__name__)
 
@@ -68,6 +69,8 @@ _SAMPLE_SEED = 77_001_313
 #: Turns of the frame tried [deg] around its up axis.
 TURNS_DEG = (-8.0, 0.0, 8.0)
 CLASSES: tuple[GarmentClass, ...] = tuple(GarmentClass)
+#: The most parts a class has (:data:`skeleton.garment_classes.PARTS`).
+MAX_PARTS = max(len(p) for p in PARTS.values())
 #: A given class whose model fits at most this much worse (relative) than the best class's
 #: passes the class check (:meth:`OutlineFit.accepts`).
 CLASS_CHECK_TOLERANCE = 0.2
@@ -99,6 +102,25 @@ class OutlineFit:
 
     residual: np.ndarray  # (len(CLASSES), 2) float
     turn_deg: np.ndarray  # (len(CLASSES), 2) float
+    #: ``parts_xy[c, s, k]``: where that best sample puts part ``PARTS[CLASSES[c]][k]``, in
+    #: the fitted mask's pixels (NaN past the class's parts); ``None``: not computed.
+    parts_xy: np.ndarray | None = None  # (len(CLASSES), 2, MAX_PARTS, 2) float
+
+    def model_parts_xy(self, cls: GarmentClass, *, upside_down: bool) -> dict[str, XY]:
+        """Where the best sample of ``cls`` fitted with the frame as given (or turned over)
+        puts each of the class's parts [px of the fitted mask]; empty when not computed.
+
+        Why: a second reading of the parts, from the whole outline, beside the skeleton's
+        (whose nodes the rules name): a proposal that picks far from where the model puts
+        the part is one to doubt (:func:`plans.proposal.propose`)."""
+        if self.parts_xy is None:
+            return {}
+        xy = self.parts_xy[CLASSES.index(cls), int(upside_down)]
+        return {
+            name: (float(xy[k, 0]), float(xy[k, 1]))
+            for k, name in enumerate(PARTS[cls])
+            if np.all(np.isfinite(xy[k]))
+        }
 
     def class_residual(self, cls: GarmentClass) -> float:
         """The residual of ``cls``, the better way up."""
@@ -214,7 +236,9 @@ class _Models:
 
     Why a basis: the distance of a view to every sample is a (views x n) product over the
     grid's cells; over ``k`` components instead of GRID*GRID cells it reads a tenth of the
-    memory (the samples' vectors do not fit a core's cache, their coordinates do)."""
+    memory (the samples' vectors do not fit a core's cache, their coordinates do).
+    ``parts_uv`` (n, MAX_PARTS, 2): each sample's parts in its garment frame (NaN past its
+    class's parts)."""
 
     mean: np.ndarray
     basis: np.ndarray
@@ -223,6 +247,7 @@ class _Models:
     perp_sq: np.ndarray
     total: np.ndarray
     cls: np.ndarray
+    parts_uv: np.ndarray
 
 
 def _polygon_occupancy(uv: np.ndarray) -> np.ndarray:
@@ -241,16 +266,14 @@ def _polygon_occupancy(uv: np.ndarray) -> np.ndarray:
     return out
 
 
-def _normalised(outline: np.ndarray) -> np.ndarray:
-    """A polygon (y up) in its own garment frame: centred on its area centroid, unit
-    sqrt(area)."""
+def _garment_frame_of(outline: np.ndarray) -> tuple[np.ndarray, float]:
+    """A polygon's (y up) area centroid and sqrt(area): its garment frame's origin and unit."""
     x, y = outline[:, 0], outline[:, 1]
     xn, yn = np.roll(x, -1), np.roll(y, -1)
     cross = x * yn - xn * y
     area = cross.sum() / 2.0
     c = np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
-    result: np.ndarray = (outline - c) / math.sqrt(abs(area))
-    return result
+    return c, math.sqrt(abs(area))
 
 
 def _cache_file(cache_dir: Path) -> Path:
@@ -303,14 +326,19 @@ def load_or_build_models(cache_dir: Path) -> _Models:
 
 def _build_models() -> _Models:
     """Draw the model samples and project them (see :class:`_Models`)."""
-    occ, cls = [], []
+    occ, cls, parts = [], [], []
     for ci, c in enumerate(CLASSES):
         for vi, variety in enumerate(VARIETIES):
             for k in range(SAMPLES_PER_CLASS):
                 rng = np.random.default_rng([_SAMPLE_SEED, ci, vi, k])
                 shape = garment_shape(c, rng, variety=variety)  # type: ignore[arg-type]
-                occ.append(_polygon_occupancy(_normalised(shape.outline_m)).ravel())
+                origin, unit = _garment_frame_of(shape.outline_m)
+                occ.append(_polygon_occupancy((shape.outline_m - origin) / unit).ravel())
                 cls.append(ci)
+                uv = np.full((MAX_PARTS, 2), np.nan)
+                for j, name in enumerate(PARTS[c]):
+                    uv[j] = (np.asarray(shape.parts_m[name]) - origin) / unit
+                parts.append(uv)
     m = np.asarray(occ, dtype=np.float64)
     mean = m.mean(axis=0)
     centred = m - mean
@@ -326,6 +354,7 @@ def _build_models() -> _Models:
         perp_sq=np.maximum(perp_sq, 0.0).astype(np.float32),
         total=m.sum(axis=1).astype(np.float32),
         cls=np.asarray(cls, dtype=np.int64),
+        parts_uv=np.asarray(parts, dtype=np.float32),
     )
 
 
@@ -341,10 +370,7 @@ def mask_views(mask: np.ndarray, frame: Frame2D) -> np.ndarray:
         src = np.ascontiguousarray(mask, dtype=np.uint8)
     views = []
     for turn in TURNS_DEG:
-        a = math.radians(turn)
-        c, s = math.cos(a), math.sin(a)
-        up = np.array([c * frame.up[0] - s * frame.up[1], s * frame.up[0] + c * frame.up[1]])
-        right = np.array([-up[1], up[0]])
+        right, up = _turned_axes(frame, turn)
         a0 = -EXTENT + 0.5 * step
         b0 = EXTENT - 0.5 * step
         k = frame.size * step
@@ -364,6 +390,30 @@ def mask_views(mask: np.ndarray, frame: Frame2D) -> np.ndarray:
         views.append(coarse.astype(np.float32) / 255.0)
     turned = [v[::-1, ::-1] for v in views]
     return np.stack([v.ravel() for v in views + turned])
+
+
+def _turned_axes(frame: Frame2D, turn_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """The image directions (right, up) of ``frame``'s axes turned by ``turn_deg``."""
+    a = math.radians(turn_deg)
+    c, s = math.cos(a), math.sin(a)
+    up = np.array([c * frame.up[0] - s * frame.up[1], s * frame.up[0] + c * frame.up[1]])
+    return np.array([-up[1], up[0]]), up
+
+
+def _parts_in_image(
+    models: _Models, sample: np.ndarray, turn_deg: np.ndarray, frame: Frame2D
+) -> np.ndarray:
+    """(len(CLASSES), 2, MAX_PARTS, 2): the parts of each class's and side's best sample
+    (``sample``, ``turn_deg``: (side, class)) in the fitted mask's pixels. A view turned over
+    is the grid's half turn, so a sample's (u, v) there is (-u, -v) in the frame as given."""
+    out = np.full((len(CLASSES), 2, MAX_PARTS, 2), np.nan)
+    for side in range(2):
+        sign = -1.0 if side else 1.0
+        for c in range(len(CLASSES)):
+            right, up = _turned_axes(frame, float(turn_deg[side, c]))
+            uv = sign * models.parts_uv[sample[side, c]].astype(float)
+            out[c, side] = frame.origin + frame.size * (uv[:, :1] * right + uv[:, 1:] * up)
+    return out
 
 
 def fit_outline(mask: np.ndarray, frame: Frame2D) -> OutlineFit:
@@ -391,11 +441,16 @@ def fit_outline(mask: np.ndarray, frame: Frame2D) -> OutlineFit:
     resid = d_sq / np.maximum(vsum[:, None] + models.total[None, :], 1e-6)
     n_turns = len(TURNS_DEG)
     # The samples are stored class by class, in equal blocks.
-    per_class = resid.reshape(2, n_turns, len(CLASSES), -1).min(axis=3)  # (side, turn, class)
+    blocks = resid.reshape(2, n_turns, len(CLASSES), -1)
+    best_in_block = blocks.argmin(axis=3)  # (side, turn, class)
+    per_class = np.take_along_axis(blocks, best_in_block[..., None], axis=3)[..., 0]
     j = per_class.argmin(axis=1)  # (side, class)
     residual = np.take_along_axis(per_class, j[:, None, :], axis=1)[:, 0, :].T.astype(float)
-    turn = np.asarray(TURNS_DEG)[j].T
-    return OutlineFit(residual=residual, turn_deg=turn)
+    turn = np.asarray(TURNS_DEG)[j]  # (side, class)
+    local = np.take_along_axis(best_in_block, j[:, None, :], axis=1)[:, 0, :]
+    sample = local + blocks.shape[3] * np.arange(len(CLASSES))[None, :]
+    parts = _parts_in_image(models, sample, turn, frame)
+    return OutlineFit(residual=residual, turn_deg=turn.T, parts_xy=parts)
 
 
 def _family(cls: GarmentClass) -> str:

@@ -59,7 +59,7 @@ from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
 from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
-from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
+from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
 from skeleton.outline_model import OutlineFit, fit_outline
@@ -507,12 +507,12 @@ def extract_skeleton_timed(
     h, w = img.shape[:2]
     wm = _working_mask(img, mask, opts)
     lap("mask")
-    g, frame = build_graph(wm.mask, opts, lap=lap)
-    fit = fit_outline(wm.coverage, frame)
+    g, free_frame = build_graph(wm.mask, opts, lap=lap)
+    fit = fit_outline(wm.coverage, free_frame)
     cls, frame, parts, shape_cls = _class_and_parts(
         g,
         wm,
-        frame,
+        free_frame,
         img,
         garment_class=garment_class,
         photo_probe=mask is None,
@@ -520,6 +520,7 @@ def extract_skeleton_timed(
         settle_by_fit=opts.outline_fit,
     )
     residual = fit.class_residual(cls)
+    model_parts = fit.model_parts_xy(cls, upside_down=bool(frame.up @ free_frame.up < 0))
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)
@@ -528,9 +529,18 @@ def extract_skeleton_timed(
         _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts),
         shape_class=shape_cls,
         outline_residual=residual,
+        outline_parts_xy=_fullres_points(model_parts, wm),
     )
     lap("output")
     return result, times
+
+
+def _fullres_points(points: dict[str, XY], wm: WorkingMask) -> dict[str, XY]:
+    """Named working-resolution points in the full image [px]."""
+    if not points:
+        return {}
+    full = lowres_to_fullres(np.array(list(points.values())), wm.scale, wm.offset_xy)
+    return {name: (float(x), float(y)) for name, (x, y) in zip(points, full, strict=True)}
 
 
 def _class_and_parts(

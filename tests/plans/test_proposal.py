@@ -14,14 +14,13 @@ from hypothesis import strategies as st
 
 from plans.plan import FoldAction, FoldingPlan, load_plan
 from plans.proposal import (
-    OUTLINE_RESIDUAL_AT_ZERO_CONFIDENCE,
+    PART_DISAGREEMENT_AT_ZERO_CONFIDENCE,
     MatchOptions,
     ProposalError,
     match_nodes,
     propose,
     propose_action,
     propose_by_adjacency,
-    shape_confidence,
 )
 from plans.proposal_check import action_is_correct, reference_part_of_node
 from plans.proposal_eval import PlanScore, evaluate_plans, totals
@@ -232,19 +231,25 @@ def test_an_actions_confidence_is_that_of_its_least_certain_node() -> None:
     assert p.confidence == pytest.approx(min(a.confidence for a in p.actions))
 
 
-@pytest.mark.parametrize("residual", [0.0, 0.01, 0.03, 0.06])
-def test_an_action_is_no_surer_than_the_garment_looks_like_its_class(residual: float) -> None:
-    sure = propose(_shirt_plan(), shirt())
-    fitted = replace(shirt(), outline_residual=residual)
-    p = propose(_shirt_plan(), fitted)
-    assert p.representation == "matched"
-    shape = max(0.0, 1.0 - residual / OUTLINE_RESIDUAL_AT_ZERO_CONFIDENCE)
-    assert shape_confidence(fitted) == pytest.approx(shape)
-    for a, b in zip(p.actions, sure.actions, strict=True):
-        assert a.confidence == pytest.approx(min(b.confidence, shape))
+@pytest.mark.parametrize("off_size", [0.0, 0.05, 0.15, 0.4])
+def test_an_action_is_as_sure_as_its_nodes_and_the_outline_models_parts_agree(
+    off_size: float,
+) -> None:
+    plan, sk = _shirt_plan(), shirt()
+    at_nodes = {n.part: n.xy for n in sk.nodes if n.part is not None}
+    agreed = propose(plan, replace(sk, outline_parts_xy=at_nodes))
+    assert all(a.confidence == pytest.approx(1.0) for a in agreed.actions)
+    part = plan.reference.node(plan.actions[0].pick_node).part
+    assert part is not None
+    x, y = at_nodes[part]
+    moved = {**at_nodes, part: (x + off_size * sk.frame.size_px, y)}
+    p = propose(plan, replace(sk, outline_parts_xy=moved))
+    expected = max(0.0, 1.0 - off_size / PART_DISAGREEMENT_AT_ZERO_CONFIDENCE)
+    assert p.actions[0].confidence == pytest.approx(expected)
+    for a, b in zip(p.actions, agreed.actions, strict=True):
         assert (a.pick_xy, a.place_xy) == (b.pick_xy, b.place_xy)
     # The paper's plain rule has no confidence to lower.
-    assert all(a.confidence == 1.0 for a in propose_by_adjacency(_shirt_plan(), fitted).actions)
+    assert all(a.confidence == 1.0 for a in propose_by_adjacency(plan, replace(sk)).actions)
 
 
 def test_wrong_class_is_a_representation_mismatch() -> None:
