@@ -116,6 +116,13 @@ class MatchOptions:
     alignment: Literal["affine", "similarity"] = "affine"
     #: The class check of :func:`propose` (:data:`ClassCheck`).
     class_check: ClassCheck = "class"
+    #: A needed node farther than this [garment sizes] from the outline model's reading of
+    #: its part moves to the node nearest that reading, when one lies within
+    #: ``reseat_within_size`` of it (:func:`_reseated`); 0 = never. Just inside the 10 %
+    #: tolerance of a right pick; measured on the extended generator's seed root 1000:
+    #: 394 -> 402 of 560 actions right (0.1 and 0.05: 398), the tuning photos unchanged.
+    reseat_beyond_size: float = 0.08
+    reseat_within_size: float = 0.08
 
     def __post_init__(self) -> None:
         for name in (
@@ -127,6 +134,8 @@ class MatchOptions:
             "max_distance_uv",
             "max_cost",
             "margin_scale",
+            "reseat_beyond_size",
+            "reseat_within_size",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -486,6 +495,37 @@ def _same_representation(reference: SkeletonGraph, skeleton: SkeletonGraph) -> b
     )
 
 
+def _reseated(
+    plan: FoldingPlan, skeleton: SkeletonGraph, node_map: Mapping[int, int], opts: MatchOptions
+) -> dict[int, int]:
+    """``node_map`` with each needed node that lies farther than ``reseat_beyond_size`` from
+    the outline model's reading of its part moved to the skeleton node nearest that reading,
+    when one lies within ``reseat_within_size`` of it and no other needed node uses it.
+
+    Why: the two readings of a part disagree where one is wrong; a node right at the
+    model's reading, where the matched one is off, makes the rules' naming the likelier
+    mistake (a hem corner named a sleeve end, a crotch at the prior)."""
+    out = dict(node_map)
+    if opts.reseat_beyond_size <= 0 or not skeleton.outline_parts_xy:
+        return out
+    xy = np.array([n.xy for n in skeleton.nodes], dtype=float)
+    for ref in plan.used_nodes():
+        part = plan.reference.node(ref).part
+        reading = skeleton.outline_parts_xy.get(part) if part is not None else None
+        if reading is None or ref not in out:
+            continue
+        d = np.hypot(xy[:, 0] - reading[0], xy[:, 1] - reading[1]) / skeleton.frame.size_px
+        best = int(np.argmin(d))
+        used = {out[r] for r in plan.used_nodes() if r in out and r != ref}
+        if (
+            d[out[ref]] > opts.reseat_beyond_size
+            and d[best] <= opts.reseat_within_size
+            and best not in used
+        ):
+            out[ref] = best
+    return out
+
+
 def _endpoint_confidence(
     plan: FoldingPlan, skeleton: SkeletonGraph, ref_node: int, node: int, match: float
 ) -> float:
@@ -558,7 +598,7 @@ def propose(
             i: float(1.0 - 0.5 * min(1.0, dist[i, i] / opts.max_distance_uv))
             for i in range(len(reference.nodes))
         }
-        identity = {i: i for i in range(len(reference.nodes))}
+        identity = _reseated(plan, skeleton, {i: i for i in range(len(reference.nodes))}, opts)
         return Proposal(
             "matched",
             _build_actions(plan, skeleton, identity, node_conf),
@@ -588,10 +628,11 @@ def propose(
         f"with {len(skeleton.nodes)} nodes by garment-frame position and graph structure"
         + ("; some needed nodes share a new node" if shared else "")
     )
+    node_map = _reseated(plan, skeleton, match.node_map, opts)
     return Proposal(
         "matched",
-        _build_actions(plan, skeleton, match.node_map, match.confidence),
-        node_map=match.node_map,
+        _build_actions(plan, skeleton, node_map, match.confidence),
+        node_map=node_map,
         reason=reason,
         method="matching",
         node_confidence=match.confidence,

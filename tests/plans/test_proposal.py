@@ -252,6 +252,26 @@ def test_an_action_is_as_sure_as_its_nodes_and_the_outline_models_parts_agree(
     assert all(a.confidence == 1.0 for a in propose_by_adjacency(plan, replace(sk)).actions)
 
 
+def test_a_node_far_from_the_outline_models_part_moves_to_the_node_at_that_part() -> None:
+    plan, sk = _shirt_plan(), shirt()
+    at_nodes = {n.part: n.xy for n in sk.nodes if n.part is not None}
+    ref = plan.actions[0].pick_node
+    part = plan.reference.node(ref).part
+    assert part is not None
+    used = set(propose(plan, sk).node_map[r] for r in plan.used_nodes())
+    far = max(
+        (n for n in sk.nodes if n.id not in used),
+        key=lambda n: math.dist(n.xy, at_nodes[part]),
+    )
+    assert math.dist(far.xy, at_nodes[part]) > 0.08 * sk.frame.size_px
+    read_there = replace(sk, outline_parts_xy={**at_nodes, part: far.xy})
+    moved = propose(plan, read_there)
+    assert moved.node_map[ref] == far.id and moved.actions[0].pick_node == far.id
+    assert moved.actions[0].confidence == pytest.approx(1.0)
+    never = MatchOptions(reseat_beyond_size=0.0)
+    assert propose(plan, read_there, options=never).node_map[ref] != far.id
+
+
 def test_wrong_class_is_a_representation_mismatch() -> None:
     p = propose(_shirt_plan(), trousers())
     assert p.representation == "mismatch"
