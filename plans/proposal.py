@@ -499,8 +499,9 @@ def _reseated(
     plan: FoldingPlan, skeleton: SkeletonGraph, node_map: Mapping[int, int], opts: MatchOptions
 ) -> dict[int, int]:
     """``node_map`` with each needed node that lies farther than ``reseat_beyond_size`` from
-    the outline model's reading of its part moved to the skeleton node nearest that reading,
-    when one lies within ``reseat_within_size`` of it and no other needed node uses it.
+    the outline model's reading of its part (or has no partner) moved to the skeleton node
+    nearest that reading, when one lies within ``reseat_within_size`` of it and no other
+    needed node uses it.
 
     Why: the two readings of a part disagree where one is wrong; a node right at the
     model's reading, where the matched one is off, makes the rules' naming the likelier
@@ -512,16 +513,13 @@ def _reseated(
     for ref in plan.used_nodes():
         part = plan.reference.node(ref).part
         reading = skeleton.outline_parts_xy.get(part) if part is not None else None
-        if reading is None or ref not in out:
+        if reading is None:
             continue
         d = np.hypot(xy[:, 0] - reading[0], xy[:, 1] - reading[1]) / skeleton.frame.size_px
         best = int(np.argmin(d))
         used = {out[r] for r in plan.used_nodes() if r in out and r != ref}
-        if (
-            d[out[ref]] > opts.reseat_beyond_size
-            and d[best] <= opts.reseat_within_size
-            and best not in used
-        ):
+        off = d[out[ref]] > opts.reseat_beyond_size if ref in out else True
+        if off and d[best] <= opts.reseat_within_size and best not in used:
             out[ref] = best
     return out
 
@@ -546,9 +544,11 @@ def _build_actions(
     for step, a in enumerate(plan.actions):
         pick, place = node_map[a.pick_node], node_map[a.place_node]
         confidence = min(
-            _endpoint_confidence(plan, skeleton, a.pick_node, pick, node_confidence[a.pick_node]),
             _endpoint_confidence(
-                plan, skeleton, a.place_node, place, node_confidence[a.place_node]
+                plan, skeleton, a.pick_node, pick, node_confidence.get(a.pick_node, 0.0)
+            ),
+            _endpoint_confidence(
+                plan, skeleton, a.place_node, place, node_confidence.get(a.place_node, 0.0)
             ),
         )
         d_pick = skeleton.frame.offset_to_image(a.pick_offset_uv)
@@ -609,7 +609,8 @@ def propose(
         )
 
     match = match_nodes(reference, skeleton, options=opts, needed=needed)
-    missing = [i for i in needed if i not in match.node_map]
+    node_map = _reseated(plan, skeleton, match.node_map, opts)
+    missing = [i for i in needed if i not in node_map]
     if missing:
         described = ", ".join(
             f"{i} ({reference.nodes[i].part or reference.nodes[i].kind})" for i in missing
@@ -622,13 +623,12 @@ def propose(
             method="matching",
             node_confidence=match.confidence,
         )
-    shared = len(set(match.node_map[i] for i in needed)) < len(needed)
+    shared = len(set(node_map[i] for i in needed)) < len(needed)
     reason = (
         f"matched {len(match.node_map)}/{len(reference.nodes)} reference nodes to a skeleton "
         f"with {len(skeleton.nodes)} nodes by garment-frame position and graph structure"
         + ("; some needed nodes share a new node" if shared else "")
     )
-    node_map = _reseated(plan, skeleton, match.node_map, opts)
     return Proposal(
         "matched",
         _build_actions(plan, skeleton, node_map, match.confidence),
