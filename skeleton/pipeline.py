@@ -62,7 +62,7 @@ from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mas
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
-from skeleton.outline_model import OutlineFit, fit_outline
+from skeleton.outline_model import CLASS_CHECK_TOLERANCE, OutlineFit, fit_outline
 from skeleton.pixel_graph import (
     add_along_nodes,
     contract_short_edges,
@@ -668,8 +668,9 @@ def _class_and_parts(
 def _shape_class_checked(seen: GarmentClass, given: GarmentClass, fit: OutlineFit) -> GarmentClass:
     """The class the shape suggests (for the plans' class check), from the cue rule's
     reading ``seen`` of a garment extracted as ``given``: the fit's class when it overrules
-    the rule's family (:meth:`OutlineFit.overruling_class`); within ``given``'s family the
-    rule's other class only when the fit prefers it too, else ``given``.
+    the rule's family (:meth:`OutlineFit.overruling_class`), unless ``given`` fits within
+    :data:`skeleton.outline_model.CLASS_CHECK_TOLERANCE` of it; within ``given``'s family
+    the rule's other class only when the fit prefers it too, else ``given``.
 
     Why both within a family: a plan's class check of the very class (trousers against
     shorts, long against short sleeves) rejects a right garment whenever one reading misses
@@ -678,7 +679,10 @@ def _shape_class_checked(seen: GarmentClass, given: GarmentClass, fit: OutlineFi
     outline), so two agreeing readings are rarely both wrong."""
     over = fit.overruling_class(seen)
     if over is not None:
-        return over
+        # The rule's reading is discredited; the fit alone cannot tell classes whose
+        # outlines agree at its scale (short shorts and a skirt), so the given class stands
+        # when it fits within the class check's tolerance of the best.
+        return given if fit.within(given, CLASS_CHECK_TOLERANCE) else over
     if seen is not given and _family(seen) == _family(given) and not fit.prefers(seen, given):
         return given
     return seen
