@@ -565,7 +565,9 @@ def _class_and_parts(
     the outline fit settles class, way up and the class check
     (:class:`SkeletonOptions` ``outline_fit``); else the cue rules do, and the fit only
     overrules a family it clearly does not describe (:meth:`OutlineFit.overruling_class`)
-    and confirms a class of the plan's family the rule reads (:func:`_shape_class_checked`)."""
+    and confirms a class of the plan's family the rule reads (:func:`_shape_class_checked`).
+    Either way the fit overrules the class cue's way up when it clearly fits the other way
+    (:meth:`OutlineFit.settle_upside_down`)."""
     mask_low, strict = wm.mask, wm.strict
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
     coarse = infer_coarse_class(
@@ -592,10 +594,11 @@ def _class_and_parts(
         strict_boundary=strict_boundary,
         gap_probe=probe,
     )
-    if settle_by_fit:
-        cue_down = bool(frame.up @ free_frame.up < 0)
-        down = fit.settle_upside_down(work_cls, cue_upside_down=cue_down)
-        frame = free_frame.flipped() if down else free_frame
+    # The class cue's way up stands unless the whole outline clearly fits the other way
+    # (ORIENTATION_OVERRIDE_MARGIN: laundry mostly lies upright; at any angle a cue can hide).
+    cue_down = bool(frame.up @ free_frame.up < 0)
+    down = fit.settle_upside_down(work_cls, cue_upside_down=cue_down)
+    frame = free_frame.flipped() if down else free_frame
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
     parts = assign_parts(
