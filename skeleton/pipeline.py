@@ -59,10 +59,10 @@ from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
 from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
-from skeleton.graph import GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
+from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
-from skeleton.outline_model import OutlineFit, fit_outline
+from skeleton.outline_model import CLASS_CHECK_TOLERANCE, OutlineFit, fit_outline
 from skeleton.pixel_graph import (
     add_along_nodes,
     contract_short_edges,
@@ -119,11 +119,6 @@ class SkeletonOptions:
     outline_fit : bool
         Settle the class and the way up by the parametric outline model as well
         (:mod:`skeleton.outline_model`).
-    outline_residual : bool
-        Report the outline model's residual for the class
-        (:attr:`~skeleton.graph.SkeletonGraph.outline_residual`, which a proposal's
-        confidence reads). A caller that does not use it (the command line's JSON has no such
-        field) saves the fit, ~0.5 ms per image, when ``outline_fit`` is off too.
     """
 
     max_side_px: int = 112
@@ -136,7 +131,6 @@ class SkeletonOptions:
     outline_tolerance_px: float = 0.75
     segment_side_px: int | None = None
     outline_fit: bool = False
-    outline_residual: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_side_px, int) or not 16 <= self.max_side_px <= 1024:
@@ -157,9 +151,8 @@ class SkeletonOptions:
             raise InputError(
                 f"segment_side_px must be None or an int in 32..1024, got {self.segment_side_px!r}"
             )
-        for flag in ("outline_fit", "outline_residual"):
-            if not isinstance(getattr(self, flag), bool):
-                raise InputError(f"{flag} must be a bool, got {getattr(self, flag)!r}")
+        if not isinstance(self.outline_fit, bool):
+            raise InputError(f"outline_fit must be a bool, got {self.outline_fit!r}")
         if self.along_spacing_frac is not None and not (
             isinstance(self.along_spacing_frac, int | float)
             and 0.02 <= self.along_spacing_frac <= 1
@@ -523,18 +516,20 @@ def extract_skeleton_timed(
     h, w = img.shape[:2]
     wm = _working_mask(img, mask, opts)
     lap("mask")
-    g, frame = build_graph(wm.mask, opts, lap=lap)
-    fit = fit_outline(wm.coverage, frame) if opts.outline_fit or opts.outline_residual else None
+    g, free_frame = build_graph(wm.mask, opts, lap=lap)
+    fit = fit_outline(wm.coverage, free_frame)
     cls, frame, parts, shape_cls = _class_and_parts(
         g,
         wm,
-        frame,
+        free_frame,
         img,
         garment_class=garment_class,
         photo_probe=mask is None,
-        fit=fit if opts.outline_fit else None,
+        fit=fit,
+        settle_by_fit=opts.outline_fit,
     )
-    residual = fit.class_residual(cls) if fit is not None and opts.outline_residual else None
+    residual = fit.class_residual(cls)
+    model_parts = fit.model_parts_xy(cls, upside_down=bool(frame.up @ free_frame.up < 0))
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)
@@ -543,9 +538,18 @@ def extract_skeleton_timed(
         _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts),
         shape_class=shape_cls,
         outline_residual=residual,
+        outline_parts_xy=_fullres_points(model_parts, wm),
     )
     lap("output")
     return result, times
+
+
+def _fullres_points(points: dict[str, XY], wm: WorkingMask) -> dict[str, XY]:
+    """Named working-resolution points in the full image [px]."""
+    if not points:
+        return {}
+    full = lowres_to_fullres(np.array(list(points.values())), wm.scale, wm.offset_xy)
+    return {name: (float(x), float(y)) for name, (x, y) in zip(points, full, strict=True)}
 
 
 def _class_and_parts(
@@ -556,7 +560,8 @@ def _class_and_parts(
     *,
     garment_class: GarmentClass | None,
     photo_probe: bool,
-    fit: OutlineFit | None = None,
+    fit: OutlineFit,
+    settle_by_fit: bool = False,
 ) -> tuple[GarmentClass, Frame2D, dict[str, Hashable], GarmentClass]:
     """Stage 5 up to the canonical order: the class (given, or inferred), the frame turned
     by the class cue, the parts assigned (edits ``g``), and the class the shape suggests
@@ -565,13 +570,23 @@ def _class_and_parts(
     Legs and skirts are told from the shape; a top's sleeve length from its assigned parts,
     so the parts of a top are assigned once (as a top), then the class is settled.
     ``photo_probe``: the crotch of legged garments may be read from the photo (the pipeline
-    segmented it, so the masks may have lost the leg gap's narrow top)."""
+    segmented it, so the masks may have lost the leg gap's narrow top). ``settle_by_fit``:
+    the outline fit settles class, way up and the class check
+    (:class:`SkeletonOptions` ``outline_fit``); else the cue rules do, and the fit only
+    overrules a family it clearly does not describe (:meth:`OutlineFit.overruling_class`)
+    and confirms a class of the plan's family the rule reads (:func:`_shape_class_checked`).
+    Either way the fit overrules the class cue's way up when it clearly fits the other way
+    (:meth:`OutlineFit.settle_upside_down`)."""
     mask_low, strict = wm.mask, wm.strict
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
     coarse = infer_coarse_class(
         mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
     )
-    reading = coarse if fit is None else fit.settle_class(coarse)
+    if settle_by_fit:
+        reading = fit.settle_class(coarse)
+    else:
+        over = fit.overruling_class(coarse)
+        reading = coarse if over is None else (None if over in TOP_CLASSES else over)
     cls = reading if garment_class is None else garment_class
     free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
@@ -588,10 +603,11 @@ def _class_and_parts(
         strict_boundary=strict_boundary,
         gap_probe=probe,
     )
-    if fit is not None:
-        cue_down = bool(frame.up @ free_frame.up < 0)
-        down = fit.settle_upside_down(work_cls, cue_upside_down=cue_down)
-        frame = free_frame.flipped() if down else free_frame
+    # The class cue's way up stands unless the whole outline clearly fits the other way
+    # (ORIENTATION_OVERRIDE_MARGIN: laundry mostly lies upright; at any angle a cue can hide).
+    cue_down = bool(frame.up @ free_frame.up < 0)
+    down = fit.settle_upside_down(work_cls, cue_upside_down=cue_down)
+    frame = free_frame.flipped() if down else free_frame
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
     parts = assign_parts(
@@ -611,7 +627,7 @@ def _class_and_parts(
         )
     if garment_class is None:
         return cls, frame, parts, cls
-    if fit is not None:
+    if settle_by_fit:
         if fit.accepts(cls, coarse):
             return cls, frame, parts, cls
         return cls, frame, parts, fit.best_top_class() if reading is None else reading
@@ -630,8 +646,26 @@ def _class_and_parts(
         if _family(turned) == _family(cls):
             coarse = turned
     if coarse is not None:
-        return cls, frame, parts, coarse
-    if work_cls in TOP_CLASSES:
+        return cls, frame, parts, _shape_class_checked(coarse, cls, fit)
+    if work_cls is GarmentClass.SHORT_SLEEVE_TOP:
+        # The sleeves read as the class inference reads them, with a long sleeve's parts:
+        # a short sleeve's opening (its longest straight edge) lies near the shoulder on
+        # any sleeve, and a long-sleeved top under a t-shirt plan then reads short-sleeved.
+        h = g.copy()
+        long_parts = assign_parts(
+            h,
+            mask_low,
+            frame,
+            GarmentClass.LONG_SLEEVE_TOP,
+            strict_mask=strict,
+            coverage=wm.coverage,
+            pts=pts,
+        )
+        shape_cls = top_class(
+            sleeve_reach_of_parts(h, long_parts, frame),
+            protrusion=sleeve_protrusion_of_parts(h, long_parts, mask_low, frame),
+        )
+    elif work_cls in TOP_CLASSES:
         shape_cls = top_class(
             sleeve_reach_of_parts(g, parts, frame),
             protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
@@ -640,7 +674,30 @@ def _class_and_parts(
         # A top's shape under another class: its sleeves need a top's part assignment
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
-    return cls, frame, parts, shape_cls
+    return cls, frame, parts, _shape_class_checked(shape_cls, cls, fit)
+
+
+def _shape_class_checked(seen: GarmentClass, given: GarmentClass, fit: OutlineFit) -> GarmentClass:
+    """The class the shape suggests (for the plans' class check), from the cue rule's
+    reading ``seen`` of a garment extracted as ``given``: the fit's class when it overrules
+    the rule's family (:meth:`OutlineFit.overruling_class`), unless ``given`` fits within
+    :data:`skeleton.outline_model.CLASS_CHECK_TOLERANCE` of it; within ``given``'s family
+    the rule's other class only when the fit prefers it too, else ``given``.
+
+    Why both within a family: a plan's class check of the very class (trousers against
+    shorts, long against short sleeves) rejects a right garment whenever one reading misses
+    a cue (shorts whose hems the rule reads as long legs, a sleeve folded short); the rule
+    and the fit read different things (the legs' gap and sleeves' reach; the whole
+    outline), so two agreeing readings are rarely both wrong."""
+    over = fit.overruling_class(seen)
+    if over is not None:
+        # The rule's reading is discredited; the fit alone cannot tell classes whose
+        # outlines agree at its scale (short shorts and a skirt), so the given class stands
+        # when it fits within the class check's tolerance of the best.
+        return given if fit.within(given, CLASS_CHECK_TOLERANCE) else over
+    if seen is not given and _family(seen) == _family(given) and not fit.prefers(seen, given):
+        return given
+    return seen
 
 
 def _cue_is_specific(
