@@ -10,9 +10,13 @@ dragged, rotated or crumpled the garment, for any class and any plan step, with 
 per-garment reference.
 
 What is carried: the cloth on the pick side of the crease that hangs together with what the
-gripper holds, i.e. the connected pieces (over the mesh's edges, on the pick side) that have a
-vertex within the gripper's reach of the pick point, whatever their height: folding a
-garment that is already folded grasps all its layers. A piece that is on the pick side but
+gripper holds, i.e. the connected pieces (over the mesh's edges, on the pick side) that
+contain a held vertex. When the grasp reports the vertices it held (the simulation does),
+those are the held ones: a gripper spread along its jaw line through every layer of a stack
+carries the whole doubled leg, and an ideal seeded only at the pick point would carry the
+piece of the top layer there and leave the rest where it lay. Otherwise the held ones are
+the vertices within the gripper's reach of the pick point, whatever their height (folding a
+garment that is already folded grasps all its layers). A piece that is on the pick side but
 joined to the rest only across the crease (the other leg of a diagonal fold) stays.
 
 The three figures (:class:`FoldFidelity`):
@@ -138,12 +142,14 @@ def carried_vertices(
     line: FoldLine,
     *,
     reach_m: float,
+    held: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N,) bool: the vertices the ideal fold lifts over the crease.
 
     Strategy: keep the mesh edges whose both ends lie on the pick side, label the connected
-    pieces they form (scipy's connected components), and take every piece with a vertex
-    within ``reach_m`` (horizontally) of the pick point.
+    pieces they form (scipy's connected components), and take every piece with a held vertex:
+    one of ``held`` (indices of the vertices the grasp held) on the pick side, or, without
+    any, one within ``reach_m`` (horizontally) of the pick point.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -156,7 +162,12 @@ def carried_vertices(
     e = e[keep]
     graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
     _, label = connected_components(graph, directed=False)
-    near = pick_side & (np.linalg.norm(pos[:, :2] - line.pick_xy, axis=1) <= reach_m)
+    near = np.zeros(n, dtype=bool)
+    if held is not None:
+        near[np.asarray(held, dtype=np.int64)] = True
+        near &= pick_side
+    if not near.any():
+        near = pick_side & (np.linalg.norm(pos[:, :2] - line.pick_xy, axis=1) <= reach_m)
     if not near.any():
         d = np.where(pick_side, np.linalg.norm(pos[:, :2] - line.pick_xy, axis=1), np.inf)
         if not np.isfinite(d.min()):
@@ -290,6 +301,7 @@ def measure_fold(
     p_world_place: np.ndarray,
     *,
     reach_m: float,
+    held: np.ndarray | None = None,
     crease_m: float = 0.04,
     above_m: float = 0.001,
 ) -> FoldFidelity:
@@ -302,6 +314,8 @@ def measure_fold(
     p_world_before, p_world_after : (N, 3) vertex positions before and after the fold [m].
     p_world_pick, p_world_place : the fold's pick and place points [m] (x, y used).
     reach_m : how far from the pick point the gripper holds the cloth [m].
+    held : indices of the vertices the grasp held, when it reports them (the ideal's carried
+        part grows from them, :func:`carried_vertices`).
     crease_m : carried vertices this close to the crease [m] do not count for
         ``on_top_fraction`` (the cloth bends over there, level with the layer below).
     above_m : how much higher than the layer below a vertex must lie to be on top [m].
@@ -312,7 +326,7 @@ def measure_fold(
     before = _check_positions("p_world_before", p_world_before, n)
     after = _check_positions("p_world_after", p_world_after, n)
     line = FoldLine(np.asarray(p_world_pick), np.asarray(p_world_place))
-    carried = carried_vertices(tri, before, line, reach_m=reach_m)
+    carried = carried_vertices(tri, before, line, reach_m=reach_m, held=held)
     sil = fold_silhouettes(tri, before, after, line, carried)
     strain = edge_strain(rest_xy, after, tri)
 

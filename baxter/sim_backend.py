@@ -265,6 +265,8 @@ class PyBulletBackend:
         #: (K, 3) where the cloth vertices the gripper closed on last lay when it closed [m]
         #: (empty before any grasp): how many layers it held shows in their heights
         self.p_world_grasped = np.empty((0, 3))
+        #: indices of those vertices: the fold's ideal carries what the grasp held
+        self._held_vertices = np.empty(0, dtype=np.int64)
         #: the last completed fold's figures against its ideal fold, None before any
         self.last_fidelity: FoldFidelity | None = None
         self._fold_direction_xy: np.ndarray | None = None
@@ -329,6 +331,7 @@ class PyBulletBackend:
             arm = plan.arm
             self.grasped_vertices = 0
             self.p_world_grasped = np.empty((0, 3))
+            self._held_vertices = np.empty(0, dtype=np.int64)
             p_world_before = None if self.cloth is None else self.cloth.positions_world()
             self._fold_direction_xy = np.subtract(request.p_world_place, request.p_world_pick)[:2]
             self._fold_grasp = None
@@ -377,6 +380,7 @@ class PyBulletBackend:
             np.asarray(request.p_world_pick),
             np.asarray(request.p_world_place),
             reach_m=self.options.grasp_radius_m,
+            held=self._held_vertices,
         )
         _log.info(
             "fold fidelity: IoU %.3f, on top %s, residual stretch %.3f (%d vertices grasped)",
@@ -734,6 +738,7 @@ class PyBulletBackend:
             jaw_depth_m=self.options.jaw_depth_m,
         )
         self.p_world_grasped = cloth.positions_world()[cloth.anchored_vertices]
+        self._held_vertices = cloth.anchored_vertices.copy()
         _log.info("grasped %d cloth vertices at %s", self.grasped_vertices, np.round(tip, 3))
         if self.grasped_vertices == 0:
             nearest = float(np.min(np.linalg.norm(cloth.positions_world() - tip, axis=1)))

@@ -149,6 +149,27 @@ def test_every_layer_under_the_grasp_is_carried() -> None:
     assert carried[bottom_end].all() and carried[top_end].all()
 
 
+def test_the_ideal_carries_what_the_grasp_held() -> None:
+    # A strip 10 cm wide folded in half, its top layer laid 12 cm to the side (a leg folded
+    # onto the other leg lands off it): beyond the gripper's reach of the pick point, so an
+    # ideal grown from the pick point carries only the bottom layer's end; a grasp along the
+    # jaw line through both layers holds both ends, and the ideal then carries both.
+    xy, tri = _rectangle(0.4, 0.1)
+    first = FoldLine(np.array([0.4, 0.05]), np.array([0.0, 0.05]))
+    top = xy[:, 0] > 0.2 + 1e-9
+    stack = _folded(xy, first, top, 0.008)
+    stack[top, 1] += 0.12
+    line = FoldLine(np.array([0.0, 0.05]), np.array([0.2, 0.05]))
+    bottom_end = ~top & (xy[:, 0] < 0.1 - 1e-9)
+    top_end = top & (xy[:, 0] > 0.3 + 1e-9)
+    from_pick = carried_vertices(tri, stack, line, reach_m=0.05)
+    assert from_pick[bottom_end].all() and not from_pick[top_end].any()
+    jaw_line = np.flatnonzero(stack[:, 0] < 0.01)  # both layers' ends, along the jaw line
+    held = carried_vertices(tri, stack, line, reach_m=0.05, held=jaw_line)
+    assert held[bottom_end].all() and held[top_end].all()
+    assert not held[stack[:, 0] > 0.1 + 1e-9].any()  # nothing beyond the crease
+
+
 def test_residual_stretch_is_the_largest_edge_elongation() -> None:
     xy, tri = _rectangle(0.4, 0.2)
     stretched = _flat(xy * np.array([1.1, 1.0]))
