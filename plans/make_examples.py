@@ -20,7 +20,14 @@ the other two classes:
 - trousers, 2 steps: the left leg onto the right one, then the leg ends onto the waist, lifted
   0.25 m: about half the fold's length, so the legs swing over in a half circle as a person
   lifts them, rather than being pushed along the stack (at 0.15 m the simulated fold dragged
-  the stack and scored 0.04-0.10 lower IoU on seeds 0-3);
+  the stack and scored 0.04-0.10 lower IoU on seeds 0-3). The leg ends go onto the waist
+  straight above them (the waist node moved across by the leg end's offset from it in the
+  reference, :data:`_ABOVE_RIGHT_LEG`), not onto the waist's middle: after the first fold the
+  legs lie on the right leg, whose top end is half a waist to the right of the waist node, and
+  folding the stack up to the node is a slanted fold (8-15 degrees) that turns the doubled
+  legs by twice that, which is not how a person folds them (and which the simulated stack did
+  not follow: IoU median 0.84 against 0.88 straight up, trousers tuning seeds 0-3; shorts
+  0.81 against 0.86);
 - shorts, 2 steps: as trousers; skirt, 1 step: the hem onto the waist.
 
 Run: ``.venv/bin/python plans/make_examples.py [OUT_DIR]`` (default: this folder).
@@ -49,6 +56,9 @@ _Step = tuple[str, str, float, tuple[float, float], tuple[float, float]]
 _NONE = (0.0, 0.0)
 #: A third of a top's hem-to-neck length in garment sizes (the reference tops measure 1.0).
 _THIRD = 0.34
+#: Garment-frame u of the right leg's end minus the waist node's in the reference skeletons
+#: (trousers: 52 px of 215, shorts: 90 px of 314): the waist straight above the right leg.
+_ABOVE_RIGHT_LEG = {GarmentClass.TROUSERS: (0.24, 0.0), GarmentClass.SHORTS: (0.29, 0.0)}
 EXAMPLES: tuple[tuple[str, GarmentClass, tuple[_Step, ...]], ...] = (
     (
         "short_sleeve_top_2step",
@@ -82,7 +92,7 @@ EXAMPLES: tuple[tuple[str, GarmentClass, tuple[_Step, ...]], ...] = (
         GarmentClass.TROUSERS,
         (
             ("left_leg_end", "right_leg_end", 0.12, _NONE, _NONE),
-            ("right_leg_end", "waist", 0.25, _NONE, _NONE),
+            ("right_leg_end", "waist", 0.25, _NONE, _ABOVE_RIGHT_LEG[GarmentClass.TROUSERS]),
         ),
     ),
     (
@@ -90,7 +100,7 @@ EXAMPLES: tuple[tuple[str, GarmentClass, tuple[_Step, ...]], ...] = (
         GarmentClass.SHORTS,
         (
             ("left_leg_end", "right_leg_end", 0.10, _NONE, _NONE),
-            ("right_leg_end", "waist", 0.12, _NONE, _NONE),
+            ("right_leg_end", "waist", 0.12, _NONE, _ABOVE_RIGHT_LEG[GarmentClass.SHORTS]),
         ),
     ),
     (

@@ -33,6 +33,9 @@ def test_a_fold_on_the_cloth_is_no_failure(backend: PyBulletBackend) -> None:
     result = backend.execute_fold(FoldRequest(parts["left_sleeve_end"], parts["chest"], 0.15))
     assert result.completed and result.failure == ""
     assert backend.grasped_vertices > 0
+    # the ideal fold carries what the grasp held (all of it lay on the pick side), and more
+    assert backend.last_fidelity is not None
+    assert backend.last_fidelity.carried_vertices > backend.grasped_vertices
 
 
 def test_a_fold_that_closes_the_gripper_beside_the_garment_grasped_nothing(
