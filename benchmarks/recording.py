@@ -19,6 +19,7 @@ import resource
 import statistics
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -38,6 +39,15 @@ PLAN = Path(__file__).resolve().parents[1] / "plans" / "short_sleeve_top_2step.j
 def _children_cpu_s() -> float:
     usage = resource.getrusage(resource.RUSAGE_CHILDREN)
     return usage.ru_utime + usage.ru_stime
+
+
+def _wait_for_helpers_reaped() -> None:
+    """The run's helper processes (renderer, writer) exit after it returns and are reaped in
+    the background (``baxter.child_process.reap_in_background``); only then does their CPU
+    count among the children's."""
+    for thread in threading.enumerate():
+        if thread.name.startswith("reap "):
+            thread.join(30.0)
 
 
 def one(backend: str, *, record: bool, seed: int) -> tuple[float, list[int], float, float]:
@@ -60,6 +70,7 @@ def one(backend: str, *, record: bool, seed: int) -> tuple[float, list[int], flo
             err=io.StringIO(),
         )
         wall = time.monotonic() - started
+        _wait_for_helpers_reaped()
         cpu, children = time.process_time() - cpu, _children_cpu_s() - children
         if summary.status != "completed":
             raise SystemExit(f"run {summary.status}: {summary.message}")
