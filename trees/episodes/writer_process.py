@@ -1,11 +1,11 @@
 """The episode writer in a process of its own, beside the run.
 
 Why: encoding a run's messages (CDR, JPEG, the MCAP records, zstd) is Python work, about
-0.4 s of CPU per simulated garment, and in the run's process it holds the interpreter lock
-that the simulation's thread must take back after every physics step (PyBullet lets go of
-it while it steps). Each handover behind a busy writer thread can stall the physics for a
-switch interval (5 ms); in its own process the writer runs on the machine's other core and
-the run only pickles the queued events and sends them.
+0.4 s of CPU per simulated garment, and in the run's process it competes for the interpreter
+lock with the simulation's thread: each handover to a busy writer thread can stall the
+physics for a switch interval (5 ms; with one busy Python thread beside it, 300 physics steps
+took twice as long). In its own process the writer runs on the machine's other core and the
+run only pickles the queued events and sends them.
 
 A fresh interpreter (:func:`baxter.child_process.spawn_module`), as for the stream renderer.
 The protocol over the socket, in order:
