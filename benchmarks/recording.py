@@ -2,11 +2,15 @@
 
 Goal (issue 14): with recording within 10 % of without. The same PyBullet run (one
 garment, the 2-step plan, the oracle operator) is timed with and without recording, in
-alternating order, in one process, so the ratio compares like with like; the bytes per episode are
-printed too. Besides the wall time, the CPU time of this process and of its children (the
-stream renderer, :mod:`baxter.stream_mirror`) is printed: on a loaded machine the wall time
-says more about the other programs than about recording, and the CPU times show where the
-work went (the renderer's runs on the other core of an idle machine).
+alternating order, each in a fresh process that first warms up on a dry run, so that the
+two runs fold the same cloth: PyBullet's cloth does not fold the same way twice in one
+process (a fold leaves state inside PyBullet that changes the next one's contacts; the same
+garment took 14-17.5 s of physics from run to run when the runs shared a process), while in
+fresh processes with the same history the folded cloth is the same, bit for bit, with and
+without recording. The bytes per episode are printed too. Besides the wall time, the CPU time
+of the run's process and of its children (the stream renderer, :mod:`baxter.stream_mirror`,
+and the episode writer) is printed: on a loaded machine the wall time says more about the
+other programs than about recording, and the CPU times show where the work went.
 
     .venv/bin/python benchmarks/recording.py [--pairs N] [--backend pybullet|dry-run]
 """
@@ -15,8 +19,10 @@ from __future__ import annotations
 
 import argparse
 import io
+import json
 import resource
 import statistics
+import subprocess
 import sys
 import tempfile
 import threading
@@ -78,29 +84,52 @@ def one(backend: str, *, record: bool, seed: int) -> tuple[float, list[int], flo
         return wall, sizes, cpu, children
 
 
+def _in_fresh_process(backend: str, *, record: bool, seed: int) -> dict[str, object]:
+    """:func:`one` in a fresh interpreter (``--one``), after the same dry-run warm-up."""
+    argv = [sys.executable, __file__, "--one", "--backend", backend, "--seed", str(seed)]
+    done = subprocess.run(
+        [*argv, "--record" if record else "--no-record"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return dict(json.loads(done.stdout.strip().splitlines()[-1]))
+
+
+def _one_here(args: argparse.Namespace) -> None:
+    one("dry-run", record=True, seed=99)  # imports, kernels: the same in every process
+    wall, sizes, cpu, children = one(args.backend, record=args.record, seed=args.seed)
+    print(json.dumps({"wall": wall, "sizes": sizes, "cpu": cpu, "children": children}))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, default=2)
     parser.add_argument("--backend", default="pybullet", choices=("pybullet", "dry-run"))
+    parser.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--record", action=argparse.BooleanOptionalAction, default=True)
+    parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    one(args.backend, record=True, seed=99)  # warm-up: imports, kernels, first render
+    if args.one:
+        _one_here(args)
+        return
     ratios: list[tuple[float, float]] = []
     sizes: list[int] = []
     for i in range(args.pairs):
         # the order alternates, so that a machine getting busier or quieter during the
         # benchmark does not always favour the same side
-        if i % 2 == 0:
-            w_off, _, c_off, _ = one(args.backend, record=False, seed=i)
-            w_on, s, c_on, c_child = one(args.backend, record=True, seed=i)
-        else:
-            w_on, s, c_on, c_child = one(args.backend, record=True, seed=i)
-            w_off, _, c_off, _ = one(args.backend, record=False, seed=i)
+        order = (False, True) if i % 2 == 0 else (True, False)
+        got = {rec: _in_fresh_process(args.backend, record=rec, seed=i) for rec in order}
+        off, on = got[False], got[True]
+        w_off, w_on = float(off["wall"]), float(on["wall"])  # type: ignore[arg-type]
+        c_off, c_on = float(off["cpu"]), float(on["cpu"])  # type: ignore[arg-type]
         ratios.append((w_on / w_off, c_on / c_off))
-        sizes += s
+        sizes += list(on["sizes"])  # type: ignore[call-overload]
         print(
             f"pair {i}: wall without {w_off:.2f} s, with {w_on:.2f} s (ratio {w_on / w_off:.3f}); "
             f"CPU without {c_off:.2f} s, with {c_on:.2f} s (ratio {c_on / c_off:.3f}) "
-            f"+ {c_child:.2f} s in the stream renderer"
+            f"+ {float(on['children']):.2f} s in the helper processes",  # type: ignore[arg-type]
+            flush=True,
         )
     wall_ratio = statistics.median(r[0] for r in ratios)
     cpu_ratio = statistics.median(r[1] for r in ratios)
