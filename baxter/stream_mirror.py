@@ -160,10 +160,11 @@ class StreamMirror:
         self._raise_if_failed()
         taken = 0
         while self._in_flight:
+            enough = taken >= wait_for  # then only the frames already back are taken
             try:
-                if taken >= wait_for and not self._conn.poll(0):
-                    return
-                if not self._conn.poll(REPLY_TIMEOUT_S):
+                if not self._conn.poll(0.0 if enough else REPLY_TIMEOUT_S):
+                    if enough:
+                        return
                     self._fail(f"sent no frame for {REPLY_TIMEOUT_S:.0f} s")
                     break
                 reply = self._conn.recv()
