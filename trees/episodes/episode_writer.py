@@ -36,6 +36,14 @@ Sink = Callable[[Topic, int, bytes], None]
 Event = tuple[str, float, Any]
 
 EPISODES_DIR = "episodes"
+#: Faults reported with their tracebacks; the rest are only counted.
+MAX_FAULTS_REPORTED = 3
+
+
+def log_fault(kind: str, trace: str) -> None:
+    """Log an event the writer could not record (wherever the writer runs, the run's log
+    says so: a writer in a process of its own sends its faults to the run)."""
+    _log.error("episode recorder: could not record a %s event:\n%s", kind, trace)
 
 
 def episode_path(out_dir: Path, garment_index: int) -> Path:
@@ -82,12 +90,14 @@ class EpisodeWriter:
         *,
         sink: Sink | None = None,
         on_written: Callable[[EpisodeWritten], None] = lambda _w: None,
+        on_fault: Callable[[str, str], None] = log_fault,
     ) -> None:
         self._setup = setup
         self._jobs = {j.index: j for j in setup.jobs}
         self._encoder = setup.encoder
         self._sink = sink
         self._on_written = on_written
+        self._on_fault = on_fault
         self._file: EpisodeFile | None = None
         self._file_job: GarmentJob | None = None
         self._last_ns = 0
@@ -95,20 +105,17 @@ class EpisodeWriter:
         self._shown: ProposalUpdate | None = None
         self._reset_steps: set[int] = set()
         self.errors = 0
-        #: the first few faults, as ``(kind, traceback)``: a writer in another process has
-        #: no log of its own the user reads, so its owner logs them
-        self.faults: list[tuple[str, str]] = []
 
     def write(self, events: Sequence[Event]) -> None:
-        """Handle ``events``; a fault in one is counted (and the first few kept), never raised:
-        a recording fault must not end the run."""
+        """Handle ``events``; a fault in one is counted (the first few handed to ``on_fault``
+        with their tracebacks), never raised: a recording fault must not end the run."""
         for kind, stamp_s, payload in events:
             try:
                 self._handle(kind, to_ns(stamp_s), payload)
             except Exception as exc:
                 self.errors += 1
-                if len(self.faults) < 3:
-                    self.faults.append((kind, "".join(traceback.format_exception(exc))))
+                if self.errors <= MAX_FAULTS_REPORTED:
+                    self._on_fault(kind, "".join(traceback.format_exception(exc)))
 
     def _handle(self, kind: str, stamp: int, payload: Any) -> None:
         enc = self._encoder
@@ -223,4 +230,5 @@ __all__ = [
     "Sink",
     "WriterSetup",
     "episode_path",
+    "log_fault",
 ]

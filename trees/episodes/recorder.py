@@ -110,7 +110,6 @@ class EpisodeRecorder:
         )
         self._process: WriterProcess | None = None
         self._local: EpisodeWriter | None = None
-        self._faults_logged = 0  # of the local writer's
         if own_process:
             self._process = self._start_process(setup)
         if self._process is None:
@@ -247,9 +246,6 @@ class EpisodeRecorder:
     def _ship(self, batch: list[Event]) -> None:
         if self._local is not None:
             self._local.write(batch)
-            for kind, trace in self._local.faults[self._faults_logged :]:
-                _log.error("episode recorder: could not record a %s event:\n%s", kind, trace)
-            self._faults_logged = len(self._local.faults)
         elif (
             self._process is not None and not self._gone.is_set() and not self._process.send(batch)
         ):

@@ -40,6 +40,7 @@ from trees.episodes.episode_writer import (
     Event,
     Sink,
     WriterSetup,
+    log_fault,
 )
 from trees.episodes.topics import Topic
 
@@ -140,7 +141,7 @@ class WriterProcess:
             self._on_written(reply[1])
         elif kind == "faults":
             for what, trace in reply[1]:
-                _log.error("episode recorder: could not record a %s event:\n%s", what, trace)
+                log_fault(what, trace)
             self._writer_errors = reply[2]
         elif kind == "closed":
             self._writer_errors = reply[1]
@@ -164,8 +165,14 @@ def _serve(conn: Connection) -> None:
         return
     outgoing: list[tuple[Topic, int, bytes]] = []
     sink: Sink | None = (lambda t, ns, b: outgoing.append((t, ns, b))) if forward else None
-    writer = EpisodeWriter(setup, sink=sink, on_written=lambda w: conn.send(("written", w)))
-    faults_sent = errors_sent = 0
+    faults: list[tuple[str, str]] = []  # to be sent with the batch's replies
+    writer = EpisodeWriter(
+        setup,
+        sink=sink,
+        on_written=lambda w: conn.send(("written", w)),
+        on_fault=lambda kind, trace: faults.append((kind, trace)),
+    )
+    errors_sent = 0
     while True:
         try:
             message = conn.recv()
@@ -179,8 +186,8 @@ def _serve(conn: Connection) -> None:
             conn.send(("sink", outgoing))
             outgoing = []
         if writer.errors != errors_sent:
-            conn.send(("faults", writer.faults[faults_sent:], writer.errors))
-            faults_sent, errors_sent = len(writer.faults), writer.errors
+            conn.send(("faults", faults, writer.errors))
+            faults, errors_sent = [], writer.errors
 
 
 def main(argv: list[str]) -> None:
