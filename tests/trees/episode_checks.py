@@ -1,9 +1,12 @@
-"""Shared checks of recorded episodes: read with the ``mcap_ros2`` decoder, as Foxglove does."""
+"""Shared checks of recorded episodes: read with the ``mcap_ros2`` decoder, as Foxglove does;
+and the deadline-bound wait the recorder tests share."""
 
 from __future__ import annotations
 
 import json
+import time
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +15,18 @@ import numpy as np
 from baxter.joint_trajectory import JointTrajectory
 from trees.episodes.reader import Decoded, decoded_messages
 from trees.episodes.topics import ALL_TOPICS, ros_type
+
+#: How long a recorder test waits for a state before it fails [s].
+DEADLINE_S = 60.0
+
+
+def wait_until(condition: Callable[[], bool], what: str) -> None:
+    """Poll ``condition`` until it holds; fail naming ``what`` after :data:`DEADLINE_S`."""
+    deadline = time.monotonic() + DEADLINE_S
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"not within {DEADLINE_S:.0f} s: {what}")
+        time.sleep(0.005)
 
 
 def by_topic(path: Path) -> dict[str, list[Decoded]]:

@@ -10,8 +10,7 @@ so "the queue is full" is a state the test waits for, not a race it hopes to win
 from __future__ import annotations
 
 import threading
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -22,20 +21,11 @@ from baxter.dry_run_backend import workcell_camera
 from baxter.link_frames import default_link_frames
 from behaviours.workflow_state import GarmentJob
 from skeleton.garment_classes import GarmentClass
+from tests.trees.episode_checks import DEADLINE_S, wait_until
 from trees.episodes.encoders import RunEncoder
 from trees.episodes.options import RecordingOptions
 from trees.episodes.recorder import MAX_QUEUED_EVENTS, EpisodeRecorder
 from trees.episodes.topics import JOINT_STATES, Topic
-
-DEADLINE_S = 60.0
-
-
-def _wait_until(condition: Callable[[], bool], what: str) -> None:
-    deadline = time.monotonic() + DEADLINE_S
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"not within {DEADLINE_S:.0f} s: {what}")
-        time.sleep(0.005)
 
 
 class GatedSink:
@@ -96,7 +86,7 @@ def _start_until_it_waits(recorder: EpisodeRecorder, telemetry: Telemetry) -> Ba
     send every event into the queue and end instead)."""
     backend = Backend(telemetry, 3 * MAX_QUEUED_EVENTS)
     backend.start()
-    _wait_until(
+    wait_until(
         lambda: recorder.backends_waiting == 1 or not backend.is_alive(), "the backend waits"
     )
     assert backend.is_alive(), "the backend queued every event while the writer was held"

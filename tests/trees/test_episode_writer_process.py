@@ -12,8 +12,6 @@ import logging
 import os
 import signal
 import threading
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -26,24 +24,15 @@ from baxter.link_frames import default_link_frames
 from behaviours.workflow_state import GarmentJob
 from plans.dialogue import ProgressUpdate
 from skeleton.garment_classes import GarmentClass
-from tests.trees.episode_checks import by_topic, check_types, json_docs
+from tests.trees.episode_checks import DEADLINE_S, by_topic, check_types, json_docs, wait_until
 from trees.episodes.encoders import RunEncoder
 from trees.episodes.options import RecordingOptions
 from trees.episodes.recorder import MAX_QUEUED_EVENTS, EpisodeRecorder, episode_path
 
-DEADLINE_S = 60.0
 JOBS = [
     GarmentJob(index=i, item=f"g{i}", repeat=0, garment_class=GarmentClass.SHORT_SLEEVE_TOP)
     for i in range(2)
 ]
-
-
-def _wait_until(condition: Callable[[], bool], what: str) -> None:
-    deadline = time.monotonic() + DEADLINE_S
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"not within {DEADLINE_S:.0f} s: {what}")
-        time.sleep(0.01)
 
 
 class Run:
@@ -127,7 +116,7 @@ def test_a_writer_process_that_dies_lets_the_run_go_on(
     assert pid is not None
     os.kill(pid, signal.SIGKILL)
     with caplog.at_level(logging.ERROR, logger="trees.episodes.recorder"):
-        _wait_until(lambda: "not recorded" in caplog.text, "the recorder notices")
+        wait_until(lambda: "not recorded" in caplog.text, "the recorder notices")
         # more than a queue's worth: a backend never waits for a writer that is gone
         run.garment(1, samples=3 * MAX_QUEUED_EVENTS)
         run.recorder.close(timeout_s=DEADLINE_S)
@@ -141,7 +130,7 @@ def test_ctrl_c_to_the_process_group_does_not_end_the_writer(tmp_path: Path) -> 
     run.garment(0, samples=50)
     run.garment(1, samples=50)
     # garment 0's episode is written: the writer is past its start, in its loop
-    _wait_until(lambda: len(run.recorder.written) == 1, "the first episode")
+    wait_until(lambda: len(run.recorder.written) == 1, "the first episode")
     pid = run.recorder.writer_pid
     assert pid is not None
     os.kill(pid, signal.SIGINT)  # what a terminal's Ctrl-C sends to every process of the run
