@@ -43,7 +43,7 @@ def spawn_module(module: str) -> tuple[subprocess.Popen[bytes], Connection]:
 
 def become_helper() -> None:
     """Called first in a helper process: ignore SIGINT and SIGTERM, and run at a lower
-    priority than the run (:data:`HELPER_NICENESS`).
+    priority than the run (:data:`HELPER_NICENESS`), as batch work (``SCHED_BATCH``).
 
     The signals: a terminal's Ctrl-C reaches the whole process group, and the run turns it
     (and SIGTERM) into a STOP that still needs its helpers; a helper's life is bound to its
@@ -51,11 +51,17 @@ def become_helper() -> None:
     run's message (a frame to render, events to write) would otherwise preempt the run's
     simulation thread on the core it was woken from; at a lower priority it waits for (or
     moves to) a free core, and on an idle machine it has the other core to itself anyway.
+    ``SCHED_BATCH`` is Linux's word for that: a task that never preempts another on waking
+    (it keeps its fair share of the CPU, so a loaded machine slows it but never starves it).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     with contextlib.suppress(OSError):
         os.nice(HELPER_NICENESS)
+    batch = getattr(os, "SCHED_BATCH", None)  # Linux only
+    if batch is not None:
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, batch, os.sched_param(0))
 
 
 def reap_in_background(proc: subprocess.Popen[bytes], *, grace_s: float = 10.0) -> None:

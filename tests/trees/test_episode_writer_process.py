@@ -141,3 +141,18 @@ def test_ctrl_c_to_the_process_group_does_not_end_the_writer(tmp_path: Path) -> 
     messages = by_topic(episode_path(tmp_path, 1))
     assert len(messages["/joint_states"]) == 1 + 100  # the last state, then both batches
     assert json_docs(messages, "/foldtree/episode")[-1]["stopped"]
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_BATCH"), reason="SCHED_BATCH is Linux's")
+def test_the_writer_process_runs_as_lower_priority_batch_work(tmp_path: Path) -> None:
+    """A writer woken by the run's batch of events must not preempt the simulation's thread:
+    it runs 5 nice steps below the run, as ``SCHED_BATCH`` (never preempts on waking)."""
+    run = Run(tmp_path, own_process=True)
+    try:
+        run.garment(0, samples=10)
+        pid = run.recorder.writer_pid
+        assert pid is not None and pid != os.getpid()
+        wait_until(lambda: os.sched_getscheduler(pid) == os.SCHED_BATCH, "the writer's start")
+        assert os.getpriority(os.PRIO_PROCESS, pid) == min(19, os.nice(0) + 5)
+    finally:
+        run.recorder.close(timeout_s=DEADLINE_S)
