@@ -20,6 +20,11 @@ from multiprocessing.connection import Connection
 
 #: How much lower than the run's a helper's priority is (``nice`` steps).
 HELPER_NICENESS = 5
+#: Send buffer of each end of a helper's socket [bytes]: a message that fits (the renderer's
+#: reply of a few frames, ~230 kB; a shipped batch of events) is read in one system call,
+#: rather than in a ping-pong of wake-ups between the two processes while its sender
+#: refills the default ~200 kB. Linux doubles the request and caps it at net.core.wmem_max.
+SOCKET_BUFFER_BYTES = 1 << 20
 
 
 def spawn_module(module: str) -> tuple[subprocess.Popen[bytes], Connection]:
@@ -27,6 +32,9 @@ def spawn_module(module: str) -> tuple[subprocess.Popen[bytes], Connection]:
     messages, :class:`multiprocessing.connection.Connection`). Raises :class:`OSError` when
     the process cannot be started."""
     ours, theirs = socket.socketpair()
+    for end in (ours, theirs):
+        with contextlib.suppress(OSError):  # a request the kernel caps (net.core.wmem_max)
+            end.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SOCKET_BUFFER_BYTES)
     try:
         proc = subprocess.Popen(
             [sys.executable, "-m", module, str(theirs.fileno())],

@@ -11,7 +11,11 @@ each frame it is sent the robot's joint positions and the cloth's node positions
 are the same view of the same state, so the images match the in-process render.
 
 Frames come back in the order they were asked for, stamped with the simulated time they
-show. At most :data:`MAX_IN_FLIGHT` are outstanding: a slower renderer makes the simulation
+show. They are asked for, and sent back, :data:`FRAMES_PER_MESSAGE` at a time: every message
+is a system call on the simulation's thread, which hands the interpreter lock to whichever
+thread of the run wants it (the tree's tick, the episode shipper) and waits to get it back;
+at one message per frame those waits came to ~0.45 s of a 17 s garment. At most
+:data:`MAX_IN_FLIGHT` are outstanding: a slower renderer makes the simulation
 wait rather than drop frames (an episode's camera rate is part of the dataset). The simulation
 waits for all of them (:meth:`StreamMirror.drain`) before each capture, so that an episode's
 frames are reported before the capture that ends it.
@@ -45,6 +49,10 @@ _log = logging.getLogger(__name__)
 #: takes the renderer ~7 ms); few enough that the requests (4-6 kB each, with the cloth's
 #: nodes) never fill the socket (~200 kB) while the renderer waits for us to take its frames.
 MAX_IN_FLIGHT = 8
+#: Frames per request message and per reply (see the module docstring); a divisor of
+#: :data:`MAX_IN_FLIGHT`. Frames reach a live view up to ``MAX_IN_FLIGHT +
+#: FRAMES_PER_MESSAGE - 1`` frames late; recorded stamps are those of the state shown.
+FRAMES_PER_MESSAGE = 4
 #: How long the simulation waits for the renderer's start or a frame before giving up [s].
 REPLY_TIMEOUT_S = 60.0
 
@@ -68,20 +76,31 @@ class ClothLook:
 FrameCallback = Callable[[float, np.ndarray], None]
 
 
+@dataclass(frozen=True)
+class _FrameRequest:
+    """One frame asked for, not yet sent: the state it shows, stamped."""
+
+    stamp_s: float
+    joint_positions: list[float]
+    nodes: np.ndarray | None
+    size_px: tuple[int, int] | None
+
+
 class StreamMirror:
     """The renderer process of one simulated workcell (see the module docstring).
 
     ``on_frame(stamp_s, image)`` is called with each frame, in order, on the simulation's
-    thread: a request that finds :data:`MAX_IN_FLIGHT` frames out takes every frame that is
-    back (waiting for one at least), and :meth:`drain` waits for the rest. So frames are
-    handed over in bursts, up to ``MAX_IN_FLIGHT`` frames late (a live view sees them up to a
-    second of simulated time late; a recording is stamped with the time each frame shows).
+    thread: requests are sent :data:`FRAMES_PER_MESSAGE` at a time; sending finds
+    :data:`MAX_IN_FLIGHT` frames out takes every message of frames that is back (waiting for
+    one at least), and :meth:`drain` sends what is held and waits for the rest. So frames are
+    handed over in bursts, up to ~a second of simulated time late to a live view (a recording
+    is stamped with the time each frame shows).
 
     No thread of ours talks to the process: a helper thread woken per frame takes the
     interpreter lock from the simulation, which must then wait for it after its next physics
-    step; and the simulation's own system calls are few (a send per frame, a receive per
-    burst). The requests in flight (4-6 kB each) always fit in the socket, so a request never
-    blocks on a renderer that waits for us to take its frames.
+    step; and the simulation's own system calls are few (a send and a receive per
+    :data:`FRAMES_PER_MESSAGE` frames). The requests in flight (4-6 kB a frame) always fit in
+    the socket, so a request never blocks on a renderer that waits for us to take its frames.
     """
 
     def __init__(
@@ -92,7 +111,8 @@ class StreamMirror:
         except OSError as exc:
             raise SimulationError(f"could not start the stream renderer: {exc}") from exc
         self._on_frame = on_frame
-        self._in_flight: deque[float] = deque()  # stamps of the frames asked for, in order
+        self._unsent: list[_FrameRequest] = []  # held until a message's worth is due
+        self._in_flight: deque[list[float]] = deque()  # per message sent: its frames' stamps
         self._failure = ""
         self._cloth_id: int | None = None
         self._send(("init", config, urdf_path))
@@ -125,18 +145,36 @@ class StreamMirror:
         cloth_nodes: np.ndarray | None,
         size_px: tuple[int, int] | None,
     ) -> None:
-        """Ask for the frame of this state; waits only when :data:`MAX_IN_FLIGHT` are out.
+        """Ask for the frame of this state (sent with the next :data:`FRAMES_PER_MESSAGE`);
+        waits only when :data:`MAX_IN_FLIGHT` are out.
 
         Raises :class:`~baxter.sim_scene.SimulationError` once the renderer has failed."""
-        if len(self._in_flight) >= MAX_IN_FLIGHT:
-            self._take(wait_for=1)
+        self._raise_if_failed()
         nodes = None if cloth_nodes is None else np.ascontiguousarray(cloth_nodes, dtype=float)
-        self._send(("frame", joint_positions, nodes, size_px))
-        self._in_flight.append(stamp_s)
+        self._unsent.append(_FrameRequest(stamp_s, joint_positions, nodes, size_px))
+        if len(self._unsent) >= FRAMES_PER_MESSAGE:
+            self._send_frames()
+
+    @property
+    def frames_out(self) -> int:
+        """Frames asked for and not yet handed to ``on_frame`` (sent or not)."""
+        return len(self._unsent) + sum(len(stamps) for stamps in self._in_flight)
 
     def drain(self) -> None:
         """Wait until every frame asked for has been handed to ``on_frame``."""
+        self._send_frames()
         self._take(wait_for=len(self._in_flight))
+
+    def _send_frames(self) -> None:
+        """Send the held requests as one message (first making room, see MAX_IN_FLIGHT)."""
+        if not self._unsent:
+            return
+        in_flight = sum(len(stamps) for stamps in self._in_flight)
+        if in_flight + len(self._unsent) > MAX_IN_FLIGHT:
+            self._take(wait_for=1)
+        requests, self._unsent = self._unsent, []
+        self._send(("frames", [(r.joint_positions, r.nodes, r.size_px) for r in requests]))
+        self._in_flight.append([r.stamp_s for r in requests])
 
     def close(self) -> None:
         """Stop the renderer (frames not back yet are dropped); it exits on its own, its exit
@@ -156,7 +194,8 @@ class StreamMirror:
             self._raise_if_failed()
 
     def _take(self, *, wait_for: int) -> None:
-        """Hand over the frames that are back, waiting until ``wait_for`` have come."""
+        """Hand over the frames that are back, waiting until ``wait_for`` messages of them
+        have come."""
         self._raise_if_failed()
         taken = 0
         while self._in_flight:
@@ -174,7 +213,8 @@ class StreamMirror:
             if reply[0] == "error":
                 self._fail(str(reply[1]))
                 break
-            self._on_frame(self._in_flight.popleft(), reply[1])
+            for stamp_s, image in zip(self._in_flight.popleft(), reply[1], strict=True):
+                self._on_frame(stamp_s, image)
             taken += 1
         self._raise_if_failed()
 
@@ -185,8 +225,9 @@ class StreamMirror:
     def _fail(self, reason: str) -> None:
         if not self._failure:
             self._failure = reason
-            lost = len(self._in_flight)
+            lost = self.frames_out
             self._in_flight.clear()
+            self._unsent.clear()
             if lost:
                 _log.warning("stream renderer: %s; %d frame(s) lost", reason, lost)
 
@@ -220,7 +261,7 @@ def _serve(conn: Connection) -> None:
                 conn.send(("error", f"{type(exc).__name__}: {exc}"))
                 continue
             if reply is not None:
-                conn.send(("frame", reply))
+                conn.send(("frames", reply))
     finally:
         scene.close()
 
@@ -233,7 +274,7 @@ def _fail_all(conn: Connection, reason: str) -> None:
             return
         if message[0] == "close":
             return
-        if message[0] == "frame":
+        if message[0] == "frames":
             conn.send(("error", reason))
 
 
@@ -244,13 +285,15 @@ class _SceneCopy:
         self.scene = scene
         self.cloth: Cloth | None = None
 
-    def handle(self, message: tuple[Any, ...]) -> np.ndarray | None:
+    def handle(self, message: tuple[Any, ...]) -> list[np.ndarray] | None:
         if message[0] == "look":
             self._look(message[1], message[2])
             return None
-        _, joint_positions, nodes, size_px = message
-        self._pose(joint_positions, nodes)
-        return self.scene.render(size_px=size_px)
+        images = []
+        for joint_positions, nodes, size_px in message[1]:
+            self._pose(joint_positions, nodes)
+            images.append(self.scene.render(size_px=size_px))
+        return images
 
     def _look(self, look: ClothLook | None, table_rgba: tuple[float, float, float, float]) -> None:
         from baxter.cloth import Cloth

@@ -16,7 +16,7 @@ import pytest
 
 from baxter.backend import CameraFrame, TelemetryEvent
 from baxter.sim_backend import PyBulletBackend
-from baxter.stream_mirror import MAX_IN_FLIGHT, StreamMirror
+from baxter.stream_mirror import FRAMES_PER_MESSAGE, MAX_IN_FLIGHT, StreamMirror
 
 SIZE = (160, 120)
 
@@ -167,12 +167,14 @@ def test_a_run_goes_on_rendering_in_the_simulation_when_the_renderer_dies() -> N
             assert time.monotonic() < deadline
             time.sleep(0.05)
         reporter, arm, v = b.reporter, "left", np.zeros(7)
-        for _ in range(30):  # a quarter second of steps at 120 Hz: 2-3 frames due
+        # a second of steps at 240 Hz: 10 frames due; the first message of them finds the
+        # renderer gone (its frames are lost), the later ones are rendered here
+        for _ in range(240):
             b.scene.sim_time_s += b.scene.dt_s
             reporter.stepped(arm, v)
-        b.capture_image()  # waits for the frames asked for: the renderer's failure shows
         assert reporter.mirror is None
-        assert len(frames) >= 2
+        assert len(frames) >= 10 - FRAMES_PER_MESSAGE - 1
+        b.capture_image()
         assert all(f.image_rgb.shape == (120, 160, 3) for f in frames)
     finally:
         b.close()
