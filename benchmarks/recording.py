@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import random
 import resource
 import statistics
 import subprocess
@@ -133,12 +134,24 @@ def main() -> None:
         )
     wall_ratio = statistics.median(r[0] for r in ratios)
     cpu_ratio = statistics.median(r[1] for r in ratios)
+    low, high = _median_interval([r[0] for r in ratios])
     size_mb = statistics.median(sizes) / 1e6
     print(
         f"{args.backend}: recording/no-recording median ratio over {args.pairs} pairs: wall "
-        f"{wall_ratio:.3f} (goal <= 1.10), this process's CPU {cpu_ratio:.3f}; episode size "
-        f"median {size_mb:.2f} MB ({min(sizes)}-{max(sizes)} bytes)"
+        f"{wall_ratio:.3f} (goal <= 1.10; 90 % bootstrap interval {low:.3f}-{high:.3f}), this "
+        f"process's CPU {cpu_ratio:.3f}; episode size median {size_mb:.2f} MB "
+        f"({min(sizes)}-{max(sizes)} bytes)"
     )
+
+
+def _median_interval(values: list[float], *, resamples: int = 2000) -> tuple[float, float]:
+    """A 90 % bootstrap interval of the median of ``values``: a pair varies by +-15-30 % on
+    these machines (their speed moves), so the median of a few pairs is itself uncertain."""
+    rng = random.Random(0)
+    medians = sorted(
+        statistics.median(rng.choices(values, k=len(values))) for _ in range(resamples)
+    )
+    return medians[int(0.05 * resamples)], medians[int(0.95 * resamples) - 1]
 
 
 if __name__ == "__main__":
