@@ -10,6 +10,7 @@ this way; each module's ``__main__`` takes the socket's file descriptor as its a
 from __future__ import annotations
 
 import contextlib
+import importlib
 import os
 import signal
 import socket
@@ -30,7 +31,11 @@ SOCKET_BUFFER_BYTES = 1 << 20
 def spawn_module(module: str) -> tuple[subprocess.Popen[bytes], Connection]:
     """Start ``python -m module FD``; returns the process and our end of its socket (pickled
     messages, :class:`multiprocessing.connection.Connection`). Raises :class:`OSError` when
-    the process cannot be started."""
+    the process cannot be started.
+
+    The helper's standard output goes nowhere: it talks over its socket and logs to standard
+    error, and anything it printed would land in the middle of the run's own output, which
+    may be machine-read (``--json``)."""
     ours, theirs = socket.socketpair()
     for end in (ours, theirs):
         with contextlib.suppress(OSError):  # a request the kernel caps (net.core.wmem_max)
@@ -40,6 +45,7 @@ def spawn_module(module: str) -> tuple[subprocess.Popen[bytes], Connection]:
             [sys.executable, "-m", module, str(theirs.fileno())],
             pass_fds=[theirs.fileno()],
             stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
         )
     except OSError:
         ours.close()
@@ -85,3 +91,18 @@ def reap_in_background(proc: subprocess.Popen[bytes], *, grace_s: float = 10.0) 
             proc.wait()
 
     threading.Thread(target=reap, name=f"reap {proc.pid}", daemon=True).start()
+
+
+def import_quietly(module: str) -> None:
+    """Import ``module`` with standard error silenced at the file descriptor: PyBullet's C
+    module prints its build banner there on import, and from a helper the run's terminal
+    would show it a second time, mid-run. An import error is still raised (and shown)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+        importlib.import_module(module)
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)

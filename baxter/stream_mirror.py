@@ -35,7 +35,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from baxter.child_process import become_helper, reap_in_background, spawn_module
+from baxter.child_process import (
+    become_helper,
+    import_quietly,
+    reap_in_background,
+    spawn_module,
+)
 from baxter.sim_scene import SimulationError
 
 if TYPE_CHECKING:
@@ -323,4 +328,5 @@ class _SceneCopy:
 
 if __name__ == "__main__":
     become_helper()
+    import_quietly("pybullet")
     _serve(Connection(int(sys.argv[1])))

@@ -178,3 +178,23 @@ def test_a_run_goes_on_rendering_in_the_simulation_when_the_renderer_dies() -> N
         assert all(f.image_rgb.shape == (120, 160, 3) for f in frames)
     finally:
         b.close()
+
+
+def test_the_renderer_does_not_print_pybullet_s_banner_into_the_run_s_output(
+    backend: PyBulletBackend, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """PyBullet's C module prints its build banner on import (to standard error); from the
+    renderer the run's terminal would show it again, mid-run. This process imported PyBullet
+    long ago, so a banner now can only be the renderer's."""
+    capfd.readouterr()
+    mirror = Mirror(backend)
+    try:
+        _mirrored(mirror, backend, 0.5)  # the renderer has imported PyBullet and rendered
+    finally:
+        mirror.close()
+    deadline = time.monotonic() + 30.0
+    while mirror.alive:  # its exit flushes what it printed (a pipe or file is block-buffered)
+        assert time.monotonic() < deadline, "the renderer did not end on close"
+        time.sleep(0.05)
+    out, err = capfd.readouterr()
+    assert "pybullet build time" not in out + err
