@@ -157,3 +157,37 @@ def test_an_image_beyond_the_size_limit_is_left_to_opencv() -> None:
     stream = zlib.compress(b"\x00" * 64)
     data = PNG_SIGNATURE + _chunk(b"IHDR", header) + _chunk(b"IDAT", stream) + _chunk(b"IEND", b"")
     assert decode_png_rgb(data) is None
+
+
+def _split_idat(data: bytes, sizes: list[int]) -> bytes:
+    """The PNG with its (single) IDAT chunk's data re-split into chunks of ``sizes`` bytes
+    (the rest in a last chunk), each with its own CRC."""
+    (n,) = struct.unpack(">I", data[33:37])
+    assert data[37:41] == b"IDAT"
+    stream, rest = data[41 : 41 + n], data[45 + n :]
+    chunks, pos = [], 0
+    for size in sizes:
+        chunks.append(_chunk(b"IDAT", stream[pos : pos + size]))
+        pos += size
+    chunks.append(_chunk(b"IDAT", stream[pos:]))
+    return data[:33] + b"".join(chunks) + rest
+
+
+def test_data_split_over_many_chunks_decodes_to_opencvs_pixels() -> None:
+    # libpng writes 8 KiB chunks: a 640x480 photo has ~60; here some are empty or a byte long
+    data = _png(_image(np.random.default_rng(6), 48, 64, 3), FILTERS["sub"])
+    split = _split_idat(data, [1, 0, 100, 7, 0, 1000])
+    assert split.count(b"IDAT") == 7
+    got = decode_png_rgb(split)
+    assert got is not None and np.array_equal(got, _opencv_rgb(data))
+    assert np.array_equal(got, _opencv_rgb(split))
+
+
+def test_a_bad_crc_of_any_data_chunk_is_left_to_opencv() -> None:
+    data = _png(_image(np.random.default_rng(7), 48, 64, 3), FILTERS["sub"])
+    split = bytearray(_split_idat(data, [50]))
+    second = 33 + 12 + 50  # the second IDAT chunk starts after the first (50 bytes of data)
+    assert split[second + 4 : second + 8] == b"IDAT"
+    (n,) = struct.unpack(">I", split[second : second + 4])
+    split[second + 8 + n] ^= 0x01  # its CRC's first byte
+    assert decode_png_rgb(bytes(split)) is None
