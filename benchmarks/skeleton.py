@@ -16,8 +16,9 @@ Then the command line's default path, what users meet first: ``foldtree skeleton
 (class inferred) driven in this process over ``--cli-n`` generated 640x480 PNG files (every
 class), after a warm-up, so that the figure is the steady state without the start-up (imports,
 numba's cache): CPU ms per image, file decoding and JSON output included, beside the plain
-reference on the same files (OpenCV's decoder + the reference above), each the fastest of two
-passes.
+reference on the same files (OpenCV's decoder + the reference above): the median and the
+spread of ``max(--repeat, 3)`` passes (two of the slow reference), with the load average when
+the passes ran (the machines are shared: compare within a run).
 
 ``--sheets`` also writes contact sheets of overlays (parts named) to ``benchmarks/out/``:
 ``skeleton_generated.png`` (the benchmark's garments) and ``skeleton_photos.png`` (the real
@@ -114,10 +115,10 @@ def lee_at_working_resolution(n: int, repeat: int) -> tuple[float, float]:
     return ref, ours
 
 
-def command_line_ms(n: int, repeat: int) -> tuple[float, float]:
-    """CPU ms per image of ``foldtree skeleton --json`` over ``n`` generated PNG files (the
-    fastest of ``repeat`` passes, after a warm-up over a few of them) and of the plain
-    reference on the same files (OpenCV's decoder, then :func:`reference`)."""
+def command_line_ms(n: int, repeat: int) -> tuple[list[float], list[float]]:
+    """CPU ms per image of ``foldtree skeleton --json`` over ``n`` generated PNG files, one
+    figure per pass (``repeat`` passes, after a warm-up over a few of the files), and of the
+    plain reference on the same files (OpenCV's decoder, then :func:`reference`; 2 passes)."""
     import contextlib
     import io
     import tempfile
@@ -144,18 +145,22 @@ def command_line_ms(n: int, repeat: int) -> tuple[float, float]:
                 reference(cv2.cvtColor(cv2.imread(path), cv2.COLOR_BGR2RGB))
 
         run(paths[:5])
-        return fastest_pass_ms(run, paths, repeat), fastest_pass_ms(plain, paths, repeat)
+        return pass_ms(run, paths, repeat), pass_ms(plain, paths, 2)
 
 
-def fastest_pass_ms(fn, files: list[str], repeat: int) -> float:  # type: ignore[no-untyped-def]
-    """CPU ms per file of the fastest of ``repeat`` passes of ``fn`` over ``files`` (the
-    machine is shared: the fastest pass is the one least disturbed)."""
-    best = np.inf
+def pass_ms(fn, files: list[str], repeat: int) -> list[float]:  # type: ignore[no-untyped-def]
+    """CPU ms per file of each of ``repeat`` passes of ``fn`` over ``files``."""
+    out = []
     for _ in range(repeat):
         t0 = time.process_time()
         fn(files)
-        best = min(best, (time.process_time() - t0) * 1000 / len(files))
-    return float(best)
+        out.append((time.process_time() - t0) * 1000 / len(files))
+    return out
+
+
+def _spread(ms: list[float]) -> str:
+    """The passes' figures, fastest first."""
+    return ", ".join(f"{t:.2f}" for t in sorted(ms))
 
 
 def write_sheets() -> None:
@@ -223,11 +228,14 @@ def main() -> None:
             med, total = stage_medians(images, masks, args.repeat)
             stage_rows.append((f"{size[0]}x{size[1]} {label}", med, total))
     if args.cli_n > 0:
-        cli_ms, cli_ref = command_line_ms(args.cli_n, min(args.repeat, 2))
+        cli_ms, cli_ref = command_line_ms(args.cli_n, max(args.repeat, 3))
+        cli_med, ref_med = statistics.median(cli_ms), statistics.median(cli_ref)
         print(
             f"foldtree skeleton --json (class inferred), {args.cli_n} PNG files 640x480: "
-            f"{cli_ms:.2f} ms CPU per image; plain reference (OpenCV decoding + the above) "
-            f"{cli_ref:.1f} ms ({cli_ref / cli_ms:.1f}x)"
+            f"median {cli_med:.2f} ms CPU per image (passes {_spread(cli_ms)}); plain "
+            f"reference (OpenCV decoding + the above) {ref_med:.1f} ms (passes "
+            f"{_spread(cli_ref)}; {ref_med / cli_med:.1f}x); load average "
+            f"{os.getloadavg()[0]:.1f}"
         )
     if args.sheets:
         write_sheets()
@@ -236,6 +244,7 @@ def main() -> None:
         f"Lee thinning at the working resolution: scikit-image {lee_ref:.3f} ms, compiled "
         f"{lee_ours:.3f} ms ({lee_ref / lee_ours:.1f}x)"
     )
+    print(f"load average (1, 5, 15 min): {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print()
     print("median ms per stage (each stage's fastest run per image; total = fastest run)")
     for label, med, total in stage_rows:

@@ -4,8 +4,9 @@ Why: on the command line's path (``foldtree skeleton`` over PNG files) OpenCV's 
 (libpng and zlib) took 5-6 ms of CPU per 640x480 image, a third of the whole per-image cost
 and more than the segmentation. The work is the inflate (zlib's is ~4 ms on a noisy photo)
 and the row filters. Here libdeflate (through ``imagecodecs``) inflates in ~2.6 ms and one
-compiled pass undoes the filters and drops an alpha channel: 6.1 -> 3.3-3.8 ms measured in one
-loop on this (loaded) machine, half of it page faults saved (see :func:`_scratch`).
+compiled pass undoes the filters and drops an alpha channel: 6.1 -> 3.0-3.5 ms measured in one
+loop on this (loaded) machine, most of what is left the inflate; much of the gain was page
+faults saved (see :func:`_scratch`).
 
 PNG is lossless, so the pixels are the file's, exactly what OpenCV returns (``IMREAD_COLOR``
 ignores alpha without compositing; the tests compare the two on every filter type). Only the
