@@ -105,7 +105,9 @@ def _one_here(args: argparse.Namespace) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--pairs", type=int, default=2)
+    parser.add_argument(
+        "--pairs", type=int, default=6, help="alternating pairs (a pair alone varies by +-15-30 %%)"
+    )
     parser.add_argument("--backend", default="pybullet", choices=("pybullet", "dry-run"))
     parser.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--record", action=argparse.BooleanOptionalAction, default=True)
