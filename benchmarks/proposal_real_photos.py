@@ -172,7 +172,12 @@ def _evaluate(
 
 
 def _cross_class(
-    root: Path, photos: list[LabelledPhoto], plans: dict[str, FoldingPlan], options: MatchOptions
+    root: Path,
+    photos: list[LabelledPhoto],
+    plans: dict[str, FoldingPlan],
+    options: MatchOptions,
+    *,
+    verbose: bool = False,
 ) -> tuple[int, int]:
     """Every photo of our five classes under every other class's plan: (matched, tried);
     the class check should make every one a mismatch."""
@@ -186,9 +191,10 @@ def _cross_class(
                 continue
             tried += 1
             sk = _extract(image, plan.garment_class)
-            matched += sk is not None and propose(plan, sk, options=options).representation == (
-                "matched"
-            )
+            if sk is not None and propose(plan, sk, options=options).representation == "matched":
+                matched += 1
+                if verbose:
+                    print(f"  {ph.file} matched under the {folder} plan")
     return matched, tried
 
 
@@ -236,7 +242,7 @@ def main(argv: list[str]) -> int:
     res, plans = _evaluate(photos, skeletons, inferred, options, args.verbose)
     _print_report(res.tally, res.references, res.conf_right, res.conf_wrong, seconds)
     if not args.no_cross:
-        matched, tried = _cross_class(args.photos, photos, plans, options)
+        matched, tried = _cross_class(args.photos, photos, plans, options, verbose=args.verbose)
         print(f"other classes' plans (class check {args.class_check!r}): {matched}/{tried} matched")
     return 0
 

@@ -63,6 +63,11 @@ from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, Skelet
 from skeleton.leg_gap import make_gap_probe
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
 from skeleton.outline_model import CLASS_CHECK_TOLERANCE, OutlineFit, fit_outline
+from skeleton.photo_gap_check import (
+    is_legs_or_skirt_dispute,
+    photo_confirms,
+    photo_gap_share,
+)
 from skeleton.pixel_graph import (
     add_along_nodes,
     contract_short_edges,
@@ -646,7 +651,15 @@ def _class_and_parts(
         if _family(turned) == _family(cls):
             coarse = turned
     if coarse is not None:
-        return cls, frame, parts, _shape_class_checked(coarse, cls, fit)
+        shape_cls = _shape_class_checked(coarse, cls, fit)
+        if photo_probe and is_legs_or_skirt_dispute(shape_cls, cls, fit):
+            probe = probe or make_gap_probe(
+                img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy
+            )
+            share = photo_gap_share(mask_low, strict, frame, probe)
+            if photo_confirms(cls, share):
+                shape_cls = cls
+        return cls, frame, parts, shape_cls
     if work_cls is GarmentClass.SHORT_SLEEVE_TOP:
         # The sleeves read as the class inference reads them, with a long sleeve's parts:
         # a short sleeve's opening (its longest straight edge) lies near the shoulder on

@@ -1,0 +1,76 @@
+"""A finer look where the class check is ambiguous: does the photo show a leg gap?
+
+Why: legs and skirts are the pair both coarse readings confuse. The cue rule reads the leg
+gap on the working masks, which lose a narrow gap (wide short shorts, legs lying together:
+read as a skirt), and calls anything 1.5 times as tall as wide trousers (a long pencil skirt);
+the outline fit's 24 x 24 grid cannot see a gap narrower than a cell, so short shorts and a
+skirt, or trousers with their legs together and a long skirt, fit alike. When the two
+readings disagree, the photo at full resolution still shows a gap between legs that the
+masks lost (:func:`skeleton.leg_parts.photo_inseam`, the probe of :mod:`skeleton.leg_gap`),
+and a skirt has none. Only that disagreement pays for the look (one band remapped, ~1 ms).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skeleton.garment_classes import TOP_CLASSES, GarmentClass
+from skeleton.garment_frame import Frame2D, mask_points
+from skeleton.leg_parts import GapProbe, photo_inseam
+from skeleton.outline_model import OutlineFit
+
+LEGGED = (GarmentClass.TROUSERS, GarmentClass.SHORTS)
+#: The photo shows a leg gap when it runs at least this share of the garment's height up
+#: from one end.
+PHOTO_MIN_GAP_SHARE = 0.05
+#: Shorts' legs below the crotch take less than this share of their height (generated
+#: 0.1-0.56 of the length; real shorts' inseams are shorter than their rise); a longer
+#: "gap" under a shorts plan is trousers' or a skirt's folds.
+SHORTS_MAX_GAP_SHARE = 0.6
+
+
+def is_legs_or_skirt_dispute(seen: GarmentClass, given: GarmentClass, fit: OutlineFit) -> bool:
+    """Whether the cue rule's reading ``seen`` and the given class are a legged garment and a
+    skirt and the outline fit does not side with ``seen`` (it fits ``given`` at least as
+    well, and its best class is no top): the readings disagree, and the photo is to decide.
+
+    Which pairs: a skirt read as *trousers* (the rule's aspect cue, which measures no gap)
+    and trousers or shorts read as a skirt (no gap on the masks). Not a skirt read as
+    shorts: the rule saw a gap on the masks there, and a photo that shows none may only
+    have declined to say (a garment whose colours read as the floor's). Not when a top
+    fits best: a top whose sleeves the rule reads as legs is no skirt for want of a gap."""
+    if fit.best_class() in TOP_CLASSES or fit.prefers(seen, given):
+        return False
+    if given is GarmentClass.SKIRT:
+        return seen is GarmentClass.TROUSERS
+    return given in LEGGED and seen is GarmentClass.SKIRT
+
+
+def photo_gap_share(
+    mask: np.ndarray, strict_mask: np.ndarray, frame: Frame2D, probe: GapProbe
+) -> float:
+    """The longer of the leg gaps the photo shows at the two ends of the garment's axis
+    (:func:`skeleton.leg_parts.photo_inseam`), as a share of the garment's height along the
+    axis (0 when neither end shows one). Both ends: which end is up is what the class was
+    meant to settle; a share: what tells shorts from trousers is how much of the height the
+    legs below the crotch take."""
+    uv_all = frame.uv(mask_points(mask))
+    ends = (
+        photo_inseam(frame, strict_mask, uv_all, probe),
+        photo_inseam(frame.flipped(), strict_mask, -uv_all, probe),
+    )
+    height = float(np.ptp(uv_all[:, 1])) if len(uv_all) else 0.0
+    inseam = max((e for e in ends if e is not None), default=0.0)
+    return inseam / height if height > 0 else 0.0
+
+
+def photo_confirms(given: GarmentClass, gap_share: float) -> bool:
+    """Whether the photo's leg gap (``gap_share`` of the height, from
+    :func:`photo_gap_share`) fits ``given``: none for a skirt (below
+    :data:`PHOTO_MIN_GAP_SHARE`), one for trousers, one shorter than
+    :data:`SHORTS_MAX_GAP_SHARE` for shorts."""
+    if given is GarmentClass.SKIRT:
+        return gap_share < PHOTO_MIN_GAP_SHARE
+    if given is GarmentClass.SHORTS:
+        return PHOTO_MIN_GAP_SHARE <= gap_share < SHORTS_MAX_GAP_SHARE
+    return gap_share >= PHOTO_MIN_GAP_SHARE
