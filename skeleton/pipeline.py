@@ -592,6 +592,8 @@ def _class_and_parts(
     else:
         over = fit.overruling_class(coarse)
         reading = coarse if over is None else (None if over in TOP_CLASSES else over)
+        if garment_class is None and photo_probe and reading is not None and over is None:
+            reading = _legs_or_skirt_from_photo(reading, fit, wm, frame, img)
     cls = reading if garment_class is None else garment_class
     free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
@@ -688,6 +690,26 @@ def _class_and_parts(
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
     return cls, frame, parts, _shape_class_checked(shape_cls, cls, fit)
+
+
+def _legs_or_skirt_from_photo(
+    reading: GarmentClass, fit: OutlineFit, wm: WorkingMask, frame: Frame2D, img: np.ndarray
+) -> GarmentClass:
+    """The class inferred (no class given) when the cue rule reads a skirt or trousers and
+    the fit sides with the other kind (:func:`is_legs_or_skirt_dispute`): the other kind
+    when the photo's leg gap confirms it (:func:`photo_confirms`), else the rule's reading.
+    The other kind of a skirt is the better fitting of trousers and shorts."""
+    if reading is GarmentClass.SKIRT:
+        other = min((GarmentClass.TROUSERS, GarmentClass.SHORTS), key=fit.class_residual)
+    elif reading is GarmentClass.TROUSERS:
+        other = GarmentClass.SKIRT
+    else:
+        return reading
+    if not is_legs_or_skirt_dispute(reading, other, fit):
+        return reading
+    probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
+    share = photo_gap_share(wm.mask, wm.strict, frame, probe)
+    return other if photo_confirms(other, share) else reading
 
 
 def _shape_class_checked(seen: GarmentClass, given: GarmentClass, fit: OutlineFit) -> GarmentClass:

@@ -56,3 +56,9 @@ def test_generated_wide_shorts_whose_gap_the_masks_lose_pass_their_class_check()
     g = generate_garment(SHORTS, rng, variety="extended")
     skeleton = extract_skeleton(g.image_rgb, garment_class=SHORTS)
     assert skeleton.shape_class is SHORTS
+
+
+def test_with_no_class_given_the_photo_gap_settles_the_class_too() -> None:
+    rng = np.random.default_rng([1000, list(GarmentClass).index(SHORTS), 19])
+    g = generate_garment(SHORTS, rng, variety="extended")
+    assert extract_skeleton(g.image_rgb).garment_class is SHORTS
