@@ -7,7 +7,8 @@ the outline fit's 24 x 24 grid cannot see a gap narrower than a cell, so short s
 skirt, or trousers with their legs together and a long skirt, fit alike. When the two
 readings disagree, the photo at full resolution still shows a gap between legs that the
 masks lost (:func:`skeleton.leg_parts.photo_inseam`, the probe of :mod:`skeleton.leg_gap`),
-and a skirt has none. Only that disagreement pays for the look (one band remapped, ~1 ms).
+and a skirt has none. Only that disagreement pays for the look (one band of the photo
+remapped and traced, at both ends).
 """
 
 from __future__ import annotations
