@@ -309,6 +309,9 @@ class ClothParams:
     bending_stiffness: float = 0.5
     friction: float = 1.0  # PyBullet's kDF: cloth-cloth = kDF^2, cloth-table = kDF * table's
     collision_margin_m: float = 0.006
+    #: PyBullet's self-collision repulsion spring [N/m] (``repulsionStiffness``; 0.5 is its
+    #: default).
+    repulsion_stiffness: float = 0.5
     self_collision: bool = True
     #: stability guard: the cloth's bounding-box diagonal may grow to at most this multiple of
     #: its rest diagonal (plus 0.2 m) and no vertex may move faster than ``max_speed_mps``.
@@ -320,6 +323,7 @@ class ClothParams:
             "mass_kg",
             "elastic_stiffness",
             "damping_stiffness",
+            "repulsion_stiffness",
             "max_extent_ratio",
             "max_speed_mps",
         ):
@@ -457,6 +461,7 @@ class Cloth:
                 frictionCoeff=prm.friction,
                 collisionMargin=prm.collision_margin_m,
                 useFaceContact=1,
+                repulsionStiffness=prm.repulsion_stiffness,
                 physicsClientId=self._cid,
             )
         finally:

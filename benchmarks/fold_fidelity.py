@@ -15,9 +15,15 @@ Acceptance (issue 18), per fold kind over the seeds: median IoU >= 0.9, worst >=
 share >= 0.8 and residual stretch (95th percentile of the mesh edges) <= 5 % for every fold,
 no divergence or other failure.
 
+Process history: a fold's result depends on what the process simulated before it (the same
+skirt fold, seed 2, scored IoU 0.94, on top 0.51, stretch 0.01 after seeds 0 and 1 in the same
+process, and 0.91, 0.69, 0.10 as the first fold of a process, reproduced exactly). With
+``--fresh`` every episode of every seed runs in a process of its own, so a fold's result
+depends only on its episode and settings, and two settings compare fold for fold.
+
 Run: ``.venv/bin/python benchmarks/fold_fidelity.py --seeds 10-19 [--out results.jsonl]
-[--images DIR] [--only SUBSTRING] [--set NAME=VALUE ...]``; ``--report results.jsonl``
-prints the table of a file.
+[--images DIR] [--only SUBSTRING] [--set NAME=VALUE ...] [--fresh]``; ``--report
+results.jsonl`` prints the table of a file.
 """
 
 from __future__ import annotations
@@ -288,6 +294,50 @@ def options_from(settings: list[str]) -> SimOptions:
     return options
 
 
+def _fresh_rows(seed: int, episode: Episode, args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The rows of one episode run in a new interpreter (``--fresh``, module docstring)."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="fold_fidelity_") as tmp:
+        out = Path(tmp) / "rows.jsonl"
+        cmd = [sys.executable, __file__, "--seeds", str(seed), "--episode", episode.name]
+        cmd += ["--out", str(out)] + [f"--set={s}" for s in args.set]
+        if args.images is not None:
+            cmd += ["--images", str(args.images)]
+        done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if done.returncode != 0:
+            tail = done.stderr.strip().splitlines()[-1:] or ["no message"]
+            raise FoldtreeError(f"episode {episode.name!r}, seed {seed}: {tail[0]}")
+        return [json.loads(line) for line in out.read_text().splitlines() if line]
+
+
+def _rows(args: argparse.Namespace, chosen: list[Episode]) -> tuple[list[dict[str, Any]], str]:
+    """Every fold's row, in this process or one process per episode (``--fresh``); the
+    physics' real-time factor when it ran here."""
+    rows: list[dict[str, Any]] = []
+
+    def keep(row: dict[str, Any]) -> None:
+        rows.append(row)
+        if args.out is not None:
+            with args.out.open("a") as f:
+                f.write(json.dumps(row) + "\n")
+        print(json.dumps(row), file=sys.stderr, flush=True)
+
+    if args.fresh:
+        for seed in _parse_seeds(args.seeds):
+            for episode in chosen:
+                for row in _fresh_rows(seed, episode, args):
+                    keep(row)
+        return rows, "physics in one process per episode"
+    with PyBulletBackend(options_from(args.set)) as backend:
+        for seed in _parse_seeds(args.seeds):
+            for episode in chosen:
+                for row in run_episode(backend, episode, seed, images=args.images):
+                    keep(row)
+        return rows, f"physics {backend.stats.realtime_factor:.2f}x real time"
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default="10-19", help="seeds, e.g. 0-4 or 10-19 or 1,3")
@@ -295,6 +345,12 @@ def main(argv: list[str]) -> int:
         "--only",
         default="",
         help="run only episodes whose name contains one of these (comma-separated)",
+    )
+    ap.add_argument("--episode", help="run only the episode of exactly this name")
+    ap.add_argument(
+        "--fresh",
+        action="store_true",
+        help="run every episode of every seed in a new process (module docstring)",
     )
     ap.add_argument("--out", type=Path, help="append one JSON line per fold to this file")
     ap.add_argument(
@@ -313,21 +369,18 @@ def main(argv: list[str]) -> int:
         rows = [json.loads(line) for line in args.report.read_text().splitlines() if line]
         print(report(rows))
         return 0
-    chosen = [e for e in episodes() if any(o in e.name for o in args.only.split(","))]
-    rows = []
+    if args.episode is not None:
+        chosen = [e for e in episodes() if e.name == args.episode]
+        if not chosen:
+            names = ", ".join(repr(e.name) for e in episodes())
+            print(f"no episode {args.episode!r}; the episodes: {names}", file=sys.stderr)
+            return 2
+    else:
+        chosen = [e for e in episodes() if any(o in e.name for o in args.only.split(","))]
     t0 = time.perf_counter()
-    with PyBulletBackend(options_from(args.set)) as backend:
-        for seed in _parse_seeds(args.seeds):
-            for episode in chosen:
-                for row in run_episode(backend, episode, seed, images=args.images):
-                    rows.append(row)
-                    if args.out is not None:
-                        with args.out.open("a") as f:
-                            f.write(json.dumps(row) + "\n")
-                    print(json.dumps(row), file=sys.stderr, flush=True)
-        rtf = backend.stats.realtime_factor
+    rows, physics = _rows(args, chosen)
     print(report(rows))
-    print(f"wall {time.perf_counter() - t0:.0f} s; physics {rtf:.2f}x real time")
+    print(f"wall {time.perf_counter() - t0:.0f} s; {physics}")
     return 0
 
 

@@ -97,6 +97,8 @@ def test_mesh_rejects_triangles_that_reference_missing_vertices() -> None:
 def test_cloth_params_are_validated() -> None:
     with pytest.raises(InputError, match="mass_kg"):
         ClothParams(mass_kg=0.0)
+    with pytest.raises(InputError, match="repulsion_stiffness"):
+        ClothParams(repulsion_stiffness=float("nan"))
 
 
 def test_garment_frame_points_up_away_from_the_robot() -> None:
