@@ -301,6 +301,12 @@ class ClothParams:
     * ``friction`` 1.0 (cloth on cloth; 2.0 on the table, :class:`~baxter.sim_scene.SceneConfig`):
       the layer below must grip the table harder than the flap grips it, or laying the flap
       down drags the whole garment along.
+    * ``repulsion_stiffness`` 0.5 N/m (PyBullet's default): after the contact solve, Bullet
+      pushes a vertex inside a face's margin out with the spring ``k d`` (``d`` its depth in
+      the margin; ``btSoftBody::applyRepulsionForce``). At 0.5 N/m that is a few mN, less than
+      a vertex's weight (about 11 mN), so it cannot hold a flap up by itself; 5 N/m was tried
+      on the skirt's flap sinking into the layer below and changed it within the scatter of
+      the process history (``docs/simulation.md``), so the default stays.
     """
 
     mass_kg: float = 0.2

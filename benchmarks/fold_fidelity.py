@@ -17,8 +17,9 @@ no divergence or other failure.
 
 Process history: a fold's result depends on what the process simulated before it (the same
 skirt fold, seed 2, scored IoU 0.94, on top 0.51, stretch 0.01 after seeds 0 and 1 in the same
-process, and 0.91, 0.69, 0.10 as the first fold of a process, reproduced exactly). With
-``--fresh`` every episode of every seed runs in a process of its own, so a fold's result
+process, and 0.91, 0.69, 0.10 as the first fold of a process, reproduced exactly: Bullet
+shuffles its self-collision impulses with a process-wide generator, ``docs/simulation.md``).
+With ``--fresh`` every episode of every seed runs in a process of its own, so a fold's result
 depends only on its episode and settings, and two settings compare fold for fold.
 
 Run: ``.venv/bin/python benchmarks/fold_fidelity.py --seeds 10-19 [--out results.jsonl]
