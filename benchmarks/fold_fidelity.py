@@ -23,8 +23,8 @@ With ``--fresh`` every episode of every seed runs in a process of its own, so a 
 depends only on its episode and settings, and two settings compare fold for fold.
 
 Run: ``.venv/bin/python benchmarks/fold_fidelity.py --seeds 10-19 [--out results.jsonl]
-[--images DIR] [--only SUBSTRING] [--set NAME=VALUE ...] [--fresh]``; ``--report
-results.jsonl`` prints the table of a file.
+[--images DIR] [--only SUBSTRING] [--set NAME=VALUE ...] [--fresh] [--watch SECONDS]``;
+``--report results.jsonl`` prints the table of a file.
 """
 
 from __future__ import annotations
@@ -138,10 +138,56 @@ def _pick_place_px(skeleton: Any, step: Step) -> tuple[tuple[float, float], tupl
     return out[0], out[1]
 
 
+def _watcher(backend: PyBulletBackend, request: FoldRequest, every_s: float) -> Any:
+    """A progress callback that logs the fold's figures (IoU, on top, stretch p95) against its
+    ideal every ``every_s`` of simulated time, from the grasp on: when a flap goes into the
+    layer below (while carried, at the release, or lying still afterwards)."""
+    from baxter.fold_fidelity import measure_fold
+
+    cloth = backend.cloth
+    before = None if cloth is None else cloth.positions_world()
+    state = {"next_s": 0.0, "held": np.empty(0, dtype=np.int64)}
+
+    def watch(phase: str, fraction: float) -> None:
+        if cloth is None or before is None or backend.scene.sim_time_s < state["next_s"]:
+            return
+        state["next_s"] = backend.scene.sim_time_s + every_s
+        if cloth.anchored_vertices.size:
+            state["held"] = cloth.anchored_vertices.copy()
+        if not state["held"].size:
+            return
+        fid = measure_fold(
+            cloth.mesh.vertices_m,
+            cloth.mesh.triangles,
+            before,
+            cloth.positions_world(),
+            np.asarray(request.p_world_pick),
+            np.asarray(request.p_world_place),
+            reach_m=backend.options.grasp_radius_m,
+            held=state["held"],
+        )
+        top = "-" if fid.on_top_fraction is None else f"{fid.on_top_fraction:.2f}"
+        print(
+            f"t {backend.scene.sim_time_s:6.2f} s {phase:8s} {fraction:4.2f}: IoU {fid.iou:.2f}, "
+            f"on top {top}, stretch p95 {fid.stretch_p95:.3f}, held {cloth.is_grasped}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return watch
+
+
 def run_episode(
-    backend: PyBulletBackend, episode: Episode, seed: int, *, images: Path | None = None
+    backend: PyBulletBackend,
+    episode: Episode,
+    seed: int,
+    *,
+    images: Path | None = None,
+    watch_s: float | None = None,
 ) -> list[dict[str, Any]]:
-    """Lay the garment, extract its skeleton and run the episode's folds; one row per fold."""
+    """Lay the garment, extract its skeleton and run the episode's folds; one row per fold.
+    With ``watch_s`` each fold's figures are also logged every ``watch_s`` simulated seconds
+    (:func:`_watcher`)."""
     from skeleton.pipeline import extract_skeleton
 
     lay_like_the_main_job(backend, episode.garment_class, seed)
@@ -165,13 +211,13 @@ def run_episode(
         try:
             pick_px, place_px = _pick_place_px(skeleton, step)
             before = backend.capture_image() if images is not None else None
-            result = backend.execute_fold(
-                FoldRequest(
-                    camera.pixel_to_table(pick_px),
-                    camera.pixel_to_table(place_px),
-                    step.lift_height_m,
-                )
+            request = FoldRequest(
+                camera.pixel_to_table(pick_px), camera.pixel_to_table(place_px), step.lift_height_m
             )
+            if watch_s is None:
+                result = backend.execute_fold(request)
+            else:
+                result = backend.execute_fold(request, progress=_watcher(backend, request, watch_s))
         except ClothSimulationError as exc:
             row["diverged"] = True
             failed = row["error"] = f"{type(exc).__name__}: {exc}"
@@ -306,7 +352,12 @@ def _fresh_rows(seed: int, episode: Episode, args: argparse.Namespace) -> list[d
         cmd += ["--out", str(out)] + [f"--set={s}" for s in args.set]
         if args.images is not None:
             cmd += ["--images", str(args.images)]
+        if args.watch is not None:
+            cmd += ["--watch", str(args.watch)]
         done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if args.watch is not None:
+            watched = [line for line in done.stderr.splitlines() if line.startswith("t ")]
+            print("\n".join(watched), file=sys.stderr, flush=True)
         if done.returncode != 0:
             tail = done.stderr.strip().splitlines()[-1:] or ["no message"]
             raise FoldtreeError(f"episode {episode.name!r}, seed {seed}: {tail[0]}")
@@ -334,7 +385,9 @@ def _rows(args: argparse.Namespace, chosen: list[Episode]) -> tuple[list[dict[st
     with PyBulletBackend(options_from(args.set)) as backend:
         for seed in _parse_seeds(args.seeds):
             for episode in chosen:
-                for row in run_episode(backend, episode, seed, images=args.images):
+                for row in run_episode(
+                    backend, episode, seed, images=args.images, watch_s=args.watch
+                ):
                     keep(row)
         return rows, f"physics {backend.stats.realtime_factor:.2f}x real time"
 
@@ -352,6 +405,12 @@ def main(argv: list[str]) -> int:
         "--fresh",
         action="store_true",
         help="run every episode of every seed in a new process (module docstring)",
+    )
+    ap.add_argument(
+        "--watch",
+        type=float,
+        metavar="SECONDS",
+        help="log each fold's IoU, on-top share and stretch every SECONDS of simulated time",
     )
     ap.add_argument("--out", type=Path, help="append one JSON line per fold to this file")
     ap.add_argument(
