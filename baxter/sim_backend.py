@@ -355,7 +355,7 @@ class PyBulletBackend:
                 if t_park is not None:  # the fold itself is complete; only the parking stops
                     self._brake(arm, park, t_park, progress)
             if self.cloth is not None and p_world_before is not None:
-                self.last_fidelity = self._measure_fold(request, p_world_before)
+                self.last_fidelity = self.fidelity_now(request, p_world_before)
                 self._note_poor_fold(self.last_fidelity)
             progress("done", 1.0)
             return replace(
@@ -365,8 +365,11 @@ class PyBulletBackend:
                 failure=self._grasp_failure,
             )
 
-    def _measure_fold(self, request: FoldRequest, p_world_before: np.ndarray) -> FoldFidelity:
-        """The fold's figures against its ideal (:func:`baxter.fold_fidelity.measure_fold`)."""
+    def fidelity_now(self, request: FoldRequest, p_world_before: np.ndarray) -> FoldFidelity:
+        """The fold's figures against its ideal (:func:`baxter.fold_fidelity.measure_fold`) for
+        the cloth as it lies now and the cloth the fold's grasp held: what :meth:`execute_fold`
+        reports after parking, and what a progress callback can watch during the fold (a flap
+        that goes into the layer below may do so while carried or lying still afterwards)."""
         from baxter.fold_fidelity import measure_fold
 
         cloth = self.cloth

@@ -142,30 +142,17 @@ def _watcher(backend: PyBulletBackend, request: FoldRequest, every_s: float) -> 
     """A progress callback that logs the fold's figures (IoU, on top, stretch p95) against its
     ideal every ``every_s`` of simulated time, from the grasp on: when a flap goes into the
     layer below (while carried, at the release, or lying still afterwards)."""
-    from baxter.fold_fidelity import measure_fold
-
     cloth = backend.cloth
     before = None if cloth is None else cloth.positions_world()
-    state = {"next_s": 0.0, "held": np.empty(0, dtype=np.int64)}
+    next_s = [0.0]
 
     def watch(phase: str, fraction: float) -> None:
-        if cloth is None or before is None or backend.scene.sim_time_s < state["next_s"]:
+        if cloth is None or before is None or backend.scene.sim_time_s < next_s[0]:
             return
-        state["next_s"] = backend.scene.sim_time_s + every_s
-        if cloth.anchored_vertices.size:
-            state["held"] = cloth.anchored_vertices.copy()
-        if not state["held"].size:
+        next_s[0] = backend.scene.sim_time_s + every_s
+        if backend.grasped_vertices == 0:
             return
-        fid = measure_fold(
-            cloth.mesh.vertices_m,
-            cloth.mesh.triangles,
-            before,
-            cloth.positions_world(),
-            np.asarray(request.p_world_pick),
-            np.asarray(request.p_world_place),
-            reach_m=backend.options.grasp_radius_m,
-            held=state["held"],
-        )
+        fid = backend.fidelity_now(request, before)
         top = "-" if fid.on_top_fraction is None else f"{fid.on_top_fraction:.2f}"
         print(
             f"t {backend.scene.sim_time_s:6.2f} s {phase:8s} {fraction:4.2f}: IoU {fid.iou:.2f}, "
