@@ -297,10 +297,19 @@ class ClothParams:
       round the inner one.
     * ``damping_stiffness`` 0.1 (implicit, damps the neighbours' relative velocities): at
       0.05 a fold of a folded garment diverged in about one run of ten; at 0.3 and more the
-      cloth settled slowly and stood off the table.
+      cloth settled slowly and stood off the table. 0.2 slows a skirt's flap sinking into the
+      layer below after the release (fresh seeds 500-509: on top 0.71 instead of 0.42 at
+      worst, stretch p95 at most 0.045), but on trousers tuning seed 1 the leg onto leg lay only
+      half on top and the fold onto the stack failed (``docs/simulation.md``).
     * ``friction`` 1.0 (cloth on cloth; 2.0 on the table, :class:`~baxter.sim_scene.SceneConfig`):
       the layer below must grip the table harder than the flap grips it, or laying the flap
       down drags the whole garment along.
+    * ``repulsion_stiffness`` 0.5 N/m (PyBullet's default): after the contact solve, Bullet
+      pushes a vertex inside a face's margin out with the spring ``k d`` (``d`` its depth in
+      the margin; ``btSoftBody::applyRepulsionForce``). At 0.5 N/m that is a few mN, less than
+      a vertex's weight (about 11 mN), so it cannot hold a flap up by itself; 5 N/m was tried
+      on the skirt's flap sinking into the layer below and changed it within the scatter of
+      the process history (``docs/simulation.md``), so the default stays.
     """
 
     mass_kg: float = 0.2
@@ -309,6 +318,9 @@ class ClothParams:
     bending_stiffness: float = 0.5
     friction: float = 1.0  # PyBullet's kDF: cloth-cloth = kDF^2, cloth-table = kDF * table's
     collision_margin_m: float = 0.006
+    #: PyBullet's self-collision repulsion spring [N/m] (``repulsionStiffness``; 0.5 is its
+    #: default).
+    repulsion_stiffness: float = 0.5
     self_collision: bool = True
     #: stability guard: the cloth's bounding-box diagonal may grow to at most this multiple of
     #: its rest diagonal (plus 0.2 m) and no vertex may move faster than ``max_speed_mps``.
@@ -320,6 +332,7 @@ class ClothParams:
             "mass_kg",
             "elastic_stiffness",
             "damping_stiffness",
+            "repulsion_stiffness",
             "max_extent_ratio",
             "max_speed_mps",
         ):
@@ -457,6 +470,7 @@ class Cloth:
                 frictionCoeff=prm.friction,
                 collisionMargin=prm.collision_margin_m,
                 useFaceContact=1,
+                repulsionStiffness=prm.repulsion_stiffness,
                 physicsClientId=self._cid,
             )
         finally:

@@ -15,9 +15,16 @@ Acceptance (issue 18), per fold kind over the seeds: median IoU >= 0.9, worst >=
 share >= 0.8 and residual stretch (95th percentile of the mesh edges) <= 5 % for every fold,
 no divergence or other failure.
 
+Process history: a fold's result depends on what the process simulated before it (the same
+skirt fold, seed 2, scored IoU 0.94, on top 0.51, stretch 0.01 after seeds 0 and 1 in the same
+process, and 0.91, 0.69, 0.10 as the first fold of a process, reproduced exactly: Bullet
+shuffles its self-collision impulses with a process-wide generator, ``docs/simulation.md``).
+With ``--fresh`` every episode of every seed runs in a process of its own, so a fold's result
+depends only on its episode and settings, and two settings compare fold for fold.
+
 Run: ``.venv/bin/python benchmarks/fold_fidelity.py --seeds 10-19 [--out results.jsonl]
-[--images DIR] [--only SUBSTRING] [--set NAME=VALUE ...]``; ``--report results.jsonl``
-prints the table of a file.
+[--images DIR] [--only SUBSTRING] [--set NAME=VALUE ...] [--fresh] [--watch SECONDS]``;
+``--report results.jsonl`` prints the table of a file.
 """
 
 from __future__ import annotations
@@ -131,10 +138,43 @@ def _pick_place_px(skeleton: Any, step: Step) -> tuple[tuple[float, float], tupl
     return out[0], out[1]
 
 
+def _watcher(backend: PyBulletBackend, request: FoldRequest, every_s: float) -> Any:
+    """A progress callback that logs the fold's figures (IoU, on top, stretch p95) against its
+    ideal every ``every_s`` of simulated time, from the grasp on: when a flap goes into the
+    layer below (while carried, at the release, or lying still afterwards)."""
+    cloth = backend.cloth
+    before = None if cloth is None else cloth.positions_world()
+    next_s = [0.0]
+
+    def watch(phase: str, fraction: float) -> None:
+        if cloth is None or before is None or backend.scene.sim_time_s < next_s[0]:
+            return
+        next_s[0] = backend.scene.sim_time_s + every_s
+        if backend.grasped_vertices == 0:
+            return
+        fid = backend.fidelity_now(request, before)
+        top = "-" if fid.on_top_fraction is None else f"{fid.on_top_fraction:.2f}"
+        print(
+            f"t {backend.scene.sim_time_s:6.2f} s {phase:8s} {fraction:4.2f}: IoU {fid.iou:.2f}, "
+            f"on top {top}, stretch p95 {fid.stretch_p95:.3f}, held {cloth.is_grasped}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return watch
+
+
 def run_episode(
-    backend: PyBulletBackend, episode: Episode, seed: int, *, images: Path | None = None
+    backend: PyBulletBackend,
+    episode: Episode,
+    seed: int,
+    *,
+    images: Path | None = None,
+    watch_s: float | None = None,
 ) -> list[dict[str, Any]]:
-    """Lay the garment, extract its skeleton and run the episode's folds; one row per fold."""
+    """Lay the garment, extract its skeleton and run the episode's folds; one row per fold.
+    With ``watch_s`` each fold's figures are also logged every ``watch_s`` simulated seconds
+    (:func:`_watcher`)."""
     from skeleton.pipeline import extract_skeleton
 
     lay_like_the_main_job(backend, episode.garment_class, seed)
@@ -158,13 +198,13 @@ def run_episode(
         try:
             pick_px, place_px = _pick_place_px(skeleton, step)
             before = backend.capture_image() if images is not None else None
-            result = backend.execute_fold(
-                FoldRequest(
-                    camera.pixel_to_table(pick_px),
-                    camera.pixel_to_table(place_px),
-                    step.lift_height_m,
-                )
+            request = FoldRequest(
+                camera.pixel_to_table(pick_px), camera.pixel_to_table(place_px), step.lift_height_m
             )
+            if watch_s is None:
+                result = backend.execute_fold(request)
+            else:
+                result = backend.execute_fold(request, progress=_watcher(backend, request, watch_s))
         except ClothSimulationError as exc:
             row["diverged"] = True
             failed = row["error"] = f"{type(exc).__name__}: {exc}"
@@ -288,6 +328,57 @@ def options_from(settings: list[str]) -> SimOptions:
     return options
 
 
+def _fresh_rows(seed: int, episode: Episode, args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The rows of one episode run in a new interpreter (``--fresh``, module docstring)."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="fold_fidelity_") as tmp:
+        out = Path(tmp) / "rows.jsonl"
+        cmd = [sys.executable, __file__, "--seeds", str(seed), "--episode", episode.name]
+        cmd += ["--out", str(out)] + [f"--set={s}" for s in args.set]
+        if args.images is not None:
+            cmd += ["--images", str(args.images)]
+        if args.watch is not None:
+            cmd += ["--watch", str(args.watch)]
+        done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if args.watch is not None:
+            watched = [line for line in done.stderr.splitlines() if line.startswith("t ")]
+            print("\n".join(watched), file=sys.stderr, flush=True)
+        if done.returncode != 0:
+            tail = done.stderr.strip().splitlines()[-1:] or ["no message"]
+            raise FoldtreeError(f"episode {episode.name!r}, seed {seed}: {tail[0]}")
+        return [json.loads(line) for line in out.read_text().splitlines() if line]
+
+
+def _rows(args: argparse.Namespace, chosen: list[Episode]) -> tuple[list[dict[str, Any]], str]:
+    """Every fold's row, in this process or one process per episode (``--fresh``); the
+    physics' real-time factor when it ran here."""
+    rows: list[dict[str, Any]] = []
+
+    def keep(row: dict[str, Any]) -> None:
+        rows.append(row)
+        if args.out is not None:
+            with args.out.open("a") as f:
+                f.write(json.dumps(row) + "\n")
+        print(json.dumps(row), file=sys.stderr, flush=True)
+
+    if args.fresh:
+        for seed in _parse_seeds(args.seeds):
+            for episode in chosen:
+                for row in _fresh_rows(seed, episode, args):
+                    keep(row)
+        return rows, "physics in one process per episode"
+    with PyBulletBackend(options_from(args.set)) as backend:
+        for seed in _parse_seeds(args.seeds):
+            for episode in chosen:
+                for row in run_episode(
+                    backend, episode, seed, images=args.images, watch_s=args.watch
+                ):
+                    keep(row)
+        return rows, f"physics {backend.stats.realtime_factor:.2f}x real time"
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default="10-19", help="seeds, e.g. 0-4 or 10-19 or 1,3")
@@ -295,6 +386,18 @@ def main(argv: list[str]) -> int:
         "--only",
         default="",
         help="run only episodes whose name contains one of these (comma-separated)",
+    )
+    ap.add_argument("--episode", help="run only the episode of exactly this name")
+    ap.add_argument(
+        "--fresh",
+        action="store_true",
+        help="run every episode of every seed in a new process (module docstring)",
+    )
+    ap.add_argument(
+        "--watch",
+        type=float,
+        metavar="SECONDS",
+        help="log each fold's IoU, on-top share and stretch every SECONDS of simulated time",
     )
     ap.add_argument("--out", type=Path, help="append one JSON line per fold to this file")
     ap.add_argument(
@@ -313,21 +416,18 @@ def main(argv: list[str]) -> int:
         rows = [json.loads(line) for line in args.report.read_text().splitlines() if line]
         print(report(rows))
         return 0
-    chosen = [e for e in episodes() if any(o in e.name for o in args.only.split(","))]
-    rows = []
+    if args.episode is not None:
+        chosen = [e for e in episodes() if e.name == args.episode]
+        if not chosen:
+            names = ", ".join(repr(e.name) for e in episodes())
+            print(f"no episode {args.episode!r}; the episodes: {names}", file=sys.stderr)
+            return 2
+    else:
+        chosen = [e for e in episodes() if any(o in e.name for o in args.only.split(","))]
     t0 = time.perf_counter()
-    with PyBulletBackend(options_from(args.set)) as backend:
-        for seed in _parse_seeds(args.seeds):
-            for episode in chosen:
-                for row in run_episode(backend, episode, seed, images=args.images):
-                    rows.append(row)
-                    if args.out is not None:
-                        with args.out.open("a") as f:
-                            f.write(json.dumps(row) + "\n")
-                    print(json.dumps(row), file=sys.stderr, flush=True)
-        rtf = backend.stats.realtime_factor
+    rows, physics = _rows(args, chosen)
     print(report(rows))
-    print(f"wall {time.perf_counter() - t0:.0f} s; physics {rtf:.2f}x real time")
+    print(f"wall {time.perf_counter() - t0:.0f} s; {physics}")
     return 0
 
 
