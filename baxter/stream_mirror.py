@@ -174,8 +174,7 @@ class StreamMirror:
         """Send the held requests as one message (first making room, see MAX_IN_FLIGHT)."""
         if not self._unsent:
             return
-        in_flight = sum(len(stamps) for stamps in self._in_flight)
-        if in_flight + len(self._unsent) > MAX_IN_FLIGHT:
+        if self.frames_out > MAX_IN_FLIGHT:
             self._take(wait_for=1)
         requests, self._unsent = self._unsent, []
         self._send(("frames", [(r.joint_positions, r.nodes, r.size_px) for r in requests]))

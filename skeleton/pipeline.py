@@ -61,6 +61,7 @@ from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
+from skeleton.leg_parts import GapProbe
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
 from skeleton.outline_model import CLASS_CHECK_TOLERANCE, OutlineFit, fit_outline
 from skeleton.photo_gap_check import (
@@ -599,7 +600,7 @@ def _class_and_parts(
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
     probe = None
     if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
-        probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
+        probe = _gap_probe(img, wm)
     frame = orient_frame(
         g,
         mask_low,
@@ -655,10 +656,7 @@ def _class_and_parts(
     if coarse is not None:
         shape_cls = _shape_class_checked(coarse, cls, fit)
         if photo_probe and is_legs_or_skirt_dispute(shape_cls, cls, fit):
-            probe = probe or make_gap_probe(
-                img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy
-            )
-            share = photo_gap_share(mask_low, strict, frame, probe)
+            share = photo_gap_share(mask_low, strict, frame, _gap_probe(img, wm))
             if photo_confirms(cls, share):
                 shape_cls = cls
         return cls, frame, parts, shape_cls
@@ -692,6 +690,12 @@ def _class_and_parts(
     return cls, frame, parts, _shape_class_checked(shape_cls, cls, fit)
 
 
+def _gap_probe(img: np.ndarray, wm: WorkingMask) -> GapProbe:
+    """The photo's leg-gap probe at the working mask's scale (a closure: making one costs
+    nothing, each call traces the photo)."""
+    return make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
+
+
 def _legs_or_skirt_from_photo(
     reading: GarmentClass, fit: OutlineFit, wm: WorkingMask, frame: Frame2D, img: np.ndarray
 ) -> GarmentClass:
@@ -707,8 +711,7 @@ def _legs_or_skirt_from_photo(
         return reading
     if not is_legs_or_skirt_dispute(reading, other, fit):
         return reading
-    probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
-    share = photo_gap_share(wm.mask, wm.strict, frame, probe)
+    share = photo_gap_share(wm.mask, wm.strict, frame, _gap_probe(img, wm))
     return other if photo_confirms(other, share) else reading
 
 
