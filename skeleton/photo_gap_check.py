@@ -65,6 +65,22 @@ def photo_gap_share(
     return inseam / height if height > 0 else 0.0
 
 
+def legs_by_gap_share(seen: GarmentClass, gap_share: float) -> GarmentClass:
+    """The legged class the photo's leg gap (``gap_share``, :func:`photo_gap_share`) says for
+    a garment read as ``seen``: shorts whose gap runs at least
+    :data:`SHORTS_MAX_GAP_SHARE` of the height are trousers; anything else stays ``seen``.
+
+    Why: the masks' gap and the outline fit both lose the legs' length where the legs lie
+    together or flare (trousers then look like wide shorts: as wide as long, the gap closed
+    on the masks a third of the way down); how much of the height the legs below the crotch
+    take is what tells the two apart, and the photo at full resolution still shows it
+    (generated trousers 0.61-0.77 where read as shorts, shorts 0.07-0.49 in all but 3 of
+    117)."""
+    if seen is GarmentClass.SHORTS and gap_share >= SHORTS_MAX_GAP_SHARE:
+        return GarmentClass.TROUSERS
+    return seen
+
+
 def photo_confirms(given: GarmentClass, gap_share: float) -> bool:
     """Whether the photo's leg gap (``gap_share`` of the height, from
     :func:`photo_gap_share`) fits ``given``: none for a skirt (below

@@ -66,6 +66,7 @@ from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_c
 from skeleton.outline_model import CLASS_CHECK_TOLERANCE, OutlineFit, fit_outline
 from skeleton.photo_gap_check import (
     is_legs_or_skirt_dispute,
+    legs_by_gap_share,
     photo_confirms,
     photo_gap_share,
 )
@@ -659,6 +660,9 @@ def _class_and_parts(
             share = photo_gap_share(mask_low, strict, frame, _gap_probe(img, wm))
             if photo_confirms(cls, share):
                 shape_cls = cls
+        elif photo_probe and shape_cls is GarmentClass.SHORTS:
+            share = photo_gap_share(mask_low, strict, frame, _gap_probe(img, wm))
+            shape_cls = legs_by_gap_share(shape_cls, share)
         return cls, frame, parts, shape_cls
     if work_cls is GarmentClass.SHORT_SLEEVE_TOP:
         # The sleeves read as the class inference reads them, with a long sleeve's parts:
@@ -701,8 +705,12 @@ def _legs_or_skirt_from_photo(
 ) -> GarmentClass:
     """The class inferred (no class given) when the cue rule reads a skirt or trousers and
     the fit sides with the other kind (:func:`is_legs_or_skirt_dispute`): the other kind
-    when the photo's leg gap confirms it (:func:`photo_confirms`), else the rule's reading.
+    when the photo's leg gap confirms it (:func:`photo_confirms`), else the rule's reading;
+    shorts whose photo shows long legs are trousers (:func:`legs_by_gap_share`).
     The other kind of a skirt is the better fitting of trousers and shorts."""
+    if reading is GarmentClass.SHORTS:
+        share = photo_gap_share(wm.mask, wm.strict, frame, _gap_probe(img, wm))
+        return legs_by_gap_share(reading, share)
     if reading is GarmentClass.SKIRT:
         other = min((GarmentClass.TROUSERS, GarmentClass.SHORTS), key=fit.class_residual)
     elif reading is GarmentClass.TROUSERS:

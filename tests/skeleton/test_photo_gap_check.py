@@ -9,6 +9,7 @@ from skeleton.outline_model import CLASSES, OutlineFit
 from skeleton.photo_gap_check import (
     SHORTS_MAX_GAP_SHARE,
     is_legs_or_skirt_dispute,
+    legs_by_gap_share,
     photo_confirms,
 )
 from skeleton.pipeline import extract_skeleton
@@ -62,3 +63,18 @@ def test_with_no_class_given_the_photo_gap_settles_the_class_too() -> None:
     rng = np.random.default_rng([1000, list(GarmentClass).index(SHORTS), 19])
     g = generate_garment(SHORTS, rng, variety="extended")
     assert extract_skeleton(g.image_rgb).garment_class is SHORTS
+
+
+def test_shorts_whose_photo_shows_long_legs_are_trousers() -> None:
+    assert legs_by_gap_share(SHORTS, SHORTS_MAX_GAP_SHARE + 0.01) is TROUSERS
+    assert legs_by_gap_share(SHORTS, 0.3) is SHORTS
+    assert legs_by_gap_share(SKIRT, 0.9) is SKIRT  # only a legged reading's length is read
+    assert legs_by_gap_share(TROUSERS, 0.1) is TROUSERS
+
+
+def test_flared_trousers_read_as_shorts_by_masks_and_fit_are_inferred_trousers() -> None:
+    # Extended generator, tuning seed root 1000, trousers #5: as wide as long with the gap
+    # closed on the masks (rule and fit read shorts); the photo's gap runs 0.7 of the height.
+    rng = np.random.default_rng([1000, list(GarmentClass).index(TROUSERS), 5])
+    garment = generate_garment(TROUSERS, rng, variety="extended")
+    assert extract_skeleton(garment.image_rgb).garment_class is TROUSERS
