@@ -82,6 +82,12 @@ RULE_TOLERANCE = 0.5
 #: The fit overrules a class cue's way up when its other way fits this much worse
 #: (:meth:`OutlineFit.orientation_margin`).
 ORIENTATION_OVERRIDE_MARGIN = 0.7
+#: The same for trousers and shorts, whose cue (the legs' gap, on the masks or the photo)
+#: falls silent where the legs lie together and then keeps the image's up: the fit's way up
+#: stands from this margin on. Tuning roots 1000-3000 and 20000-22000 of the extended
+#: generator (legged garments whose cue and fit disagree): 0.2-0.25 turned 12 right and 1
+#: wrong, 0.3 10 right and none wrong, 0.5 5, 0.7 none.
+LEGGED_ORIENTATION_OVERRIDE_MARGIN = 0.3
 #: The fit overrules the cue rule's family (:meth:`OutlineFit.overruling_class`) when the best
 #: model of that family fits more than this many times worse than the best model of another
 #: family: twice as bad, so that only an outline the rule's family clearly cannot describe
@@ -204,7 +210,8 @@ class OutlineFit:
 
     def settle_upside_down(self, cls: GarmentClass, *, cue_upside_down: bool) -> bool:
         """Whether the garment lies upside down, from a class cue and this fit: the cue
-        stands unless the fit says otherwise by :data:`ORIENTATION_OVERRIDE_MARGIN`.
+        stands unless the fit says otherwise by :data:`ORIENTATION_OVERRIDE_MARGIN`
+        (:data:`LEGGED_ORIENTATION_OVERRIDE_MARGIN` for trousers and shorts).
 
         Why not the fit alone: laundry is mostly laid out upright, and a cue (a neckline, the
         legs' gap read from the photo) is sharper than the grid; on the tuning photos (all
@@ -215,11 +222,9 @@ class OutlineFit:
         fit_says = self.upside_down(cls)
         if fit_says == cue_upside_down:
             return fit_says
-        return (
-            fit_says
-            if self.orientation_margin(cls) >= ORIENTATION_OVERRIDE_MARGIN
-            else (cue_upside_down)
-        )
+        legged = cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS)
+        margin = LEGGED_ORIENTATION_OVERRIDE_MARGIN if legged else ORIENTATION_OVERRIDE_MARGIN
+        return fit_says if self.orientation_margin(cls) >= margin else cue_upside_down
 
     def margin(self, cls: GarmentClass, others: tuple[GarmentClass, ...]) -> float:
         """Best residual among ``others`` minus ``cls``'s (> 0: ``cls`` fits best)."""

@@ -134,6 +134,16 @@ def test_a_cue_stands_unless_the_fit_is_clearly_the_other_way_up() -> None:
     assert fit.settle_upside_down(GarmentClass.SHORTS, cue_upside_down=False)
 
 
+def test_a_legged_cue_gives_way_at_a_smaller_margin_than_a_tops() -> None:
+    # Margin 0.4: between LEGGED_ORIENTATION_OVERRIDE_MARGIN and ORIENTATION_OVERRIDE_MARGIN.
+    residual = np.full((len(CLASSES), 2), 0.2)
+    residual[CLASSES.index(GarmentClass.TROUSERS)] = (0.020, 0.012)
+    residual[CLASSES.index(GarmentClass.LONG_SLEEVE_TOP)] = (0.020, 0.012)
+    fit = OutlineFit(residual=residual, turn_deg=np.zeros_like(residual))
+    assert fit.settle_upside_down(GarmentClass.TROUSERS, cue_upside_down=False)
+    assert not fit.settle_upside_down(GarmentClass.LONG_SLEEVE_TOP, cue_upside_down=False)
+
+
 @pytest.mark.parametrize("outline_fit", [False, True])
 def test_the_skeleton_carries_the_residual_of_its_class(outline_fit: bool) -> None:
     gm = generate_garment(GarmentClass.SHORTS, np.random.default_rng(5))
