@@ -54,6 +54,7 @@ from skeleton.class_inference import (
     sleeve_reach_of_parts,
     top_class,
 )
+from skeleton.class_model import model_reading
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
@@ -442,6 +443,17 @@ def build_graph(
     return g, frame
 
 
+def outline_fit_of_image(
+    image_rgb: np.ndarray, *, mask: np.ndarray | None = None, options: SkeletonOptions | None = None
+) -> OutlineFit:
+    """The outline fit :func:`extract_skeleton` reads the image's class and way up with (the
+    working mask in its class-agnostic frame). Why public: the learned read-out of the fit
+    (:mod:`skeleton.class_model`) is trained on exactly what the pipeline sees."""
+    opts = options or SkeletonOptions()
+    wm = _working_mask(np.asarray(image_rgb), mask, opts)
+    return fit_outline(wm.coverage, estimate_frame(wm.mask))
+
+
 def extract_skeleton(
     image_rgb: np.ndarray,
     *,
@@ -596,6 +608,8 @@ def _class_and_parts(
         reading = coarse if over is None else (None if over in TOP_CLASSES else over)
         if garment_class is None and photo_probe and reading is not None and over is None:
             reading = _legs_or_skirt_from_photo(reading, fit, wm, frame, img)
+        if garment_class is None:
+            reading = model_reading(fit, reading)
     cls = reading if garment_class is None else garment_class
     free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
@@ -788,4 +802,5 @@ __all__ = [
     "extract_skeleton",
     "extract_skeleton_timed",
     "load_image",
+    "outline_fit_of_image",
 ]

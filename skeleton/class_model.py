@@ -1,0 +1,66 @@
+"""A small learned read-out of the outline fit: which family the garment is, and how sure.
+
+Why: the outline fit (:mod:`skeleton.outline_model`) gives every class a residual both ways
+up; the rules read it through a few hand-set ratios (:data:`FAMILY_OVERRULE_RATIO`, the class
+check's tolerance). Where the cue rule misreads a family (a t-shirt whose sleeves lie along
+its body read as a skirt, wide shorts read as a top, a long pencil skirt read as trousers),
+the ten residuals together often still say which class it is, in a pattern no single ratio
+captures. A multinomial logistic regression on them, trained on the generator's ground truth
+(``benchmarks/train_class_model.py``, extended generator seed roots 20000-20009, none of which
+any benchmark or tuning set uses), reads that pattern; it overrules the rule's family only
+when it is sure (:data:`OVERRULE_PROBABILITY`), so that the rule's sharper cues stand
+elsewhere (real photos differ from rendered garments; on the tuning photos the model alone
+got 24-26 of 36 classes, the rule 28).
+
+Features (all scale-free): for each class, ``log(r_c / r_min + 1e-3)`` with ``r_c`` the class's
+residual the better way up and ``r_min`` the best class's; and ``log(r_c_worse / r_c)``, how
+much worse the class fits the other way up.
+
+Measured: docs/skeleton.md, "Legs, skirts and the class (issue 13, session 9)".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skeleton.class_model_weights import FEATURE_MEAN, FEATURE_SCALE, WEIGHTS
+from skeleton.garment_classes import TOP_CLASSES, GarmentClass
+from skeleton.outline_model import CLASSES, OutlineFit
+
+#: The model's family (tops summed) must be at least this probable to overrule the rule's.
+#: Tuning roots 1000-3000 of the extended generator (591 garments, no class given), rule
+#: alone 505 right: 0.7 gave 524, 0.8 522, 0.9 509; the tuning photos 28/36 at each.
+OVERRULE_PROBABILITY = 0.8
+
+
+def fit_features(residual: np.ndarray) -> np.ndarray:
+    """The model's features (``2 * len(CLASSES)``,) from an :class:`OutlineFit`'s
+    ``residual`` (``len(CLASSES)`` x 2)."""
+    r = np.maximum(np.asarray(residual, dtype=float), 1e-9)
+    best_way, worse_way = r.min(axis=1), r.max(axis=1)
+    return np.concatenate([np.log(best_way / best_way.min() + 1e-3), np.log(worse_way / best_way)])
+
+
+def class_probabilities(fit: OutlineFit) -> dict[GarmentClass, float]:
+    """Each class's probability by the learned model."""
+    z = (fit_features(fit.residual) - np.asarray(FEATURE_MEAN)) / np.asarray(FEATURE_SCALE)
+    w = np.asarray(WEIGHTS)  # (features + 1, classes): the last row is the bias
+    logits = z @ w[:-1] + w[-1]
+    p = np.exp(logits - logits.max())
+    p /= p.sum()
+    return {cls: float(p[k]) for k, cls in enumerate(CLASSES)}
+
+
+def model_reading(fit: OutlineFit, rule: GarmentClass | None) -> GarmentClass | None:
+    """The class reading ``rule`` (trousers, shorts, skirt, or ``None`` for a top whose
+    sleeves are measured later) unless the model is sure of another: a class of the legs
+    and skirts with at least :data:`OVERRULE_PROBABILITY`, or the tops together
+    (``None``: the sleeves then decide which top)."""
+    p = class_probabilities(fit)
+    top = sum(p[c] for c in TOP_CLASSES)
+    best = max((c for c in CLASSES if c not in TOP_CLASSES), key=p.__getitem__)
+    if top >= OVERRULE_PROBABILITY:
+        return None
+    if p[best] >= OVERRULE_PROBABILITY:
+        return best
+    return rule

@@ -1,0 +1,54 @@
+"""The learned read-out of the outline fit (skeleton.class_model)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skeleton.class_model import (
+    OVERRULE_PROBABILITY,
+    class_probabilities,
+    fit_features,
+    model_reading,
+)
+from skeleton.class_model_weights import FEATURE_MEAN, WEIGHTS
+from skeleton.garment_classes import GarmentClass
+from skeleton.outline_model import CLASSES, OutlineFit
+from skeleton.pipeline import extract_skeleton, outline_fit_of_image
+from skeleton.synthetic import generate_garment
+
+
+def _fit(residual: np.ndarray) -> OutlineFit:
+    return OutlineFit(residual=residual, turn_deg=np.zeros_like(residual))
+
+
+def test_the_features_do_not_depend_on_the_residuals_scale() -> None:
+    rng = np.random.default_rng(3)
+    residual = rng.uniform(0.005, 0.2, size=(len(CLASSES), 2))
+    assert np.allclose(fit_features(residual), fit_features(7.0 * residual))
+    assert fit_features(residual).shape == (len(FEATURE_MEAN),)
+    assert len(WEIGHTS) == len(FEATURE_MEAN) + 1 and len(WEIGHTS[0]) == len(CLASSES)
+
+
+def test_probabilities_sum_to_one() -> None:
+    residual = np.full((len(CLASSES), 2), 0.1)
+    p = class_probabilities(_fit(residual))
+    assert set(p) == set(CLASSES) and abs(sum(p.values()) - 1.0) < 1e-9
+
+
+def test_the_rule_stands_unless_the_model_is_sure() -> None:
+    # Every class fits alike: the model cannot be sure, the rule's reading stands.
+    flat = _fit(np.full((len(CLASSES), 2), 0.05))
+    assert max(class_probabilities(flat).values()) < OVERRULE_PROBABILITY
+    assert model_reading(flat, GarmentClass.SKIRT) is GarmentClass.SKIRT
+    assert model_reading(flat, None) is None
+
+
+def test_an_upside_down_tshirt_the_rule_reads_as_a_skirt_is_a_top() -> None:
+    # Extended generator, tuning seed root 1000, t-shirt #8: lying upside down, its wide end
+    # (shoulders and sleeves) at the bottom, no neckline on top: the rule's skirt.
+    cls = GarmentClass.SHORT_SLEEVE_TOP
+    rng = np.random.default_rng([1000, list(GarmentClass).index(cls), 8])
+    garment = generate_garment(cls, rng, variety="extended")
+    fit = outline_fit_of_image(garment.image_rgb)
+    assert model_reading(fit, GarmentClass.SKIRT) is None
+    assert extract_skeleton(garment.image_rgb).garment_class is cls
