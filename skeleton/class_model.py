@@ -64,3 +64,28 @@ def model_reading(fit: OutlineFit, rule: GarmentClass | None) -> GarmentClass | 
     if p[best] >= OVERRULE_PROBABILITY:
         return best
     return rule
+
+
+def _family(cls: GarmentClass) -> str:
+    if cls in TOP_CLASSES:
+        return "top"
+    return "legged" if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS) else "skirt"
+
+
+def model_shape_class(fit: OutlineFit, *, given: GarmentClass, seen: GarmentClass) -> GarmentClass:
+    """The class the shape suggests for the plans' class check: the rules' ``seen``, unless
+    the model is at least :data:`OVERRULE_PROBABILITY` sure (summed over the family) of
+    another family than ``given``'s; then that family's likeliest class.
+
+    Why only to reject: on the tuning roots the model's own-class acceptances add nothing
+    the rules do not already accept (320/355 garments either way), while its sure
+    rejections halve the other classes' garments a legs or skirt plan accepts (102 -> 61 of
+    1418), with none of the own class's lost."""
+    p = class_probabilities(fit)
+    by_family: dict[str, float] = {}
+    for cls, prob in p.items():
+        by_family[_family(cls)] = by_family.get(_family(cls), 0.0) + prob
+    sure = max(by_family, key=by_family.__getitem__)
+    if sure == _family(given) or by_family[sure] < OVERRULE_PROBABILITY:
+        return seen
+    return max((c for c in CLASSES if _family(c) == sure), key=p.__getitem__)

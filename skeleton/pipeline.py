@@ -54,7 +54,7 @@ from skeleton.class_inference import (
     sleeve_reach_of_parts,
     top_class,
 )
-from skeleton.class_model import model_reading
+from skeleton.class_model import model_reading, model_shape_class
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
@@ -547,6 +547,8 @@ def extract_skeleton_timed(
         fit=fit,
         settle_by_fit=opts.outline_fit,
     )
+    if garment_class in _LEGS_AND_SKIRT and not opts.outline_fit:
+        shape_cls = model_shape_class(fit, given=garment_class, seen=shape_cls)
     residual = fit.class_residual(cls)
     model_parts = fit.model_parts_xy(cls, upside_down=bool(frame.up @ free_frame.up < 0))
     if opts.along_spacing_frac is not None:
@@ -784,6 +786,10 @@ SKIRT_HEM_MAX_DIP = 0.002
 #: upside down to be read that way up (generated necklines 0.8-9, mostly above 1.2; the
 #: gap between real shorts' legs 0.35-3.8, mostly below 1).
 NECKLINE_MIN_NOTCH_ASPECT = 1.2
+
+
+#: The plans' classes whose class check also asks the learned model (skeleton.class_model).
+_LEGS_AND_SKIRT = (GarmentClass.TROUSERS, GarmentClass.SHORTS, GarmentClass.SKIRT)
 
 
 def _family(cls: GarmentClass | None) -> str:

@@ -9,12 +9,15 @@ from skeleton.class_model import (
     class_probabilities,
     fit_features,
     model_reading,
+    model_shape_class,
 )
 from skeleton.class_model_weights import FEATURE_MEAN, WEIGHTS
 from skeleton.garment_classes import GarmentClass
 from skeleton.outline_model import CLASSES, OutlineFit
 from skeleton.pipeline import extract_skeleton, outline_fit_of_image
 from skeleton.synthetic import generate_garment
+
+SKIRT = GarmentClass.SKIRT
 
 
 def _fit(residual: np.ndarray) -> OutlineFit:
@@ -52,3 +55,17 @@ def test_an_upside_down_tshirt_the_rule_reads_as_a_skirt_is_a_top() -> None:
     fit = outline_fit_of_image(garment.image_rgb)
     assert model_reading(fit, GarmentClass.SKIRT) is None
     assert extract_skeleton(garment.image_rgb).garment_class is cls
+
+
+def test_a_sure_model_rejects_another_family_under_a_plan_but_never_its_own() -> None:
+    flat = _fit(np.full((len(CLASSES), 2), 0.05))
+    assert model_shape_class(flat, given=SKIRT, seen=SKIRT) is SKIRT  # not sure: the rules'
+    # The upside-down t-shirt of the test above, under a skirt plan: the rules read a skirt.
+    cls = GarmentClass.SHORT_SLEEVE_TOP
+    rng = np.random.default_rng([1000, list(GarmentClass).index(cls), 8])
+    image = generate_garment(cls, rng, variety="extended").image_rgb
+    fit = outline_fit_of_image(image)
+    assert model_shape_class(fit, given=SKIRT, seen=SKIRT) is cls
+    assert extract_skeleton(image, garment_class=SKIRT).shape_class is cls
+    # Under a plan of its own family, the model's sureness changes nothing.
+    assert model_shape_class(fit, given=cls, seen=cls) is cls
