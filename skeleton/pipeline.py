@@ -82,6 +82,7 @@ from skeleton.pixel_graph import (
 )
 from skeleton.png_decode import decode_png_rgb
 from skeleton.polyline import polyline_lengths
+from skeleton.skirt_parts import skirt_axis
 from skeleton.thinning import (
     crop_and_downscale,
     crop_and_downscale_coverage,
@@ -537,6 +538,8 @@ def extract_skeleton_timed(
     lap("mask")
     g, free_frame = build_graph(wm.mask, opts, lap=lap)
     fit = fit_outline(wm.coverage, free_frame)
+    if garment_class is GarmentClass.SKIRT and not opts.outline_fit:
+        free_frame, fit = skirt_axis(wm.coverage, free_frame, fit)
     cls, frame, parts, shape_cls = _class_and_parts(
         g,
         wm,

@@ -13,8 +13,19 @@ import networkx as nx
 import numpy as np
 
 from skeleton.extension import ensure_end_node
+from skeleton.garment_classes import GarmentClass
 from skeleton.garment_frame import Frame2D
+from skeleton.outline_model import CLASSES, OutlineFit, fit_outline
 from skeleton.part_nodes import end_tolerances
+
+#: A skirt's axis is turned a quarter when the skirt model fits the turned frame this many
+#: times better. Why: the class-agnostic frame is the outline's axis of best mirror symmetry,
+#: and a skirt about as wide as long (a pencil or a wide A-line, pleats along the hem) is
+#: nearly symmetric about both of its axes; the whole outline still says which edges are the
+#: waist and the hem (pleats, a flare) where the symmetry does not. Tuning roots 1000-3000
+#: and 20000-20004 of the extended generator (314 skirts, 27 lying across the frame's axis):
+#: 1.2 turned 18 right and 5 wrong, 1.3 17 and 2, 1.5 10 and 1.
+SKIRT_AXIS_TURN_RATIO = 1.3
 
 
 def assign_skirt_parts(g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D) -> dict[str, Hashable]:
@@ -27,3 +38,16 @@ def assign_skirt_parts(g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D) -> di
         g, mask, frame.origin, -frame.up, tol_px=tol, snap_px=snap, exclude=frozenset({waist})
     )
     return {"waist": waist, "hem": hem}
+
+
+def skirt_axis(coverage: np.ndarray, frame: Frame2D, fit: OutlineFit) -> tuple[Frame2D, OutlineFit]:
+    """``frame`` and its ``fit``, or the frame turned a quarter (and its fit) when the skirt
+    model fits that one :data:`SKIRT_AXIS_TURN_RATIO` times better (one more fit, for skirts
+    only). ``coverage``: the working mask the fit was made on."""
+    turned = Frame2D(origin=frame.origin, up=frame.right, size=frame.size)
+    turned_fit = fit_outline(coverage, turned)
+    k = CLASSES.index(GarmentClass.SKIRT)
+    here, there = float(fit.residual[k].min()), float(turned_fit.residual[k].min())
+    if there * SKIRT_AXIS_TURN_RATIO < here:
+        return turned, turned_fit
+    return frame, fit
