@@ -7,7 +7,9 @@ and generated garments (``generate_garment`` with seeds ``BASE + i``, ``--per-cl
 class; use two seed ranges, one of them not looked at while setting thresholds). Prints the
 number right per set and the confusions (true -> inferred).
 
-Run: ``.venv/bin/python benchmarks/class_inference.py [-v] [--photos DIR] [--seeds 6000 8000]``.
+Run: ``.venv/bin/python benchmarks/class_inference.py [-v] [--photos DIR] [--seeds 6000 8000]
+[--check-roots ROOT ...]``; ``--check-roots`` also measures the trousers, shorts and skirt
+plans' class check on the extended generator (own class accepted, other classes rejected).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != os.path.dirna
 
 import numpy as np  # noqa: E402
 
+from plans.proposal_eval import heldout_garment_rng  # noqa: E402
 from skeleton.errors import FoldtreeError  # noqa: E402
 from skeleton.garment_classes import GarmentClass  # noqa: E402
 from skeleton.pipeline import SkeletonOptions, extract_skeleton, load_image  # noqa: E402
@@ -68,6 +71,41 @@ def _report(name: str, pairs: list[tuple[str, str, str]], verbose: bool) -> None
                 print(f"    {what}: {t} -> {g}")
 
 
+#: The plans' classes whose class check ``--check-roots`` measures.
+CHECKED = (GarmentClass.TROUSERS, GarmentClass.SHORTS, GarmentClass.SKIRT)
+
+
+def _class_check(roots: list[int], per_class: int) -> None:
+    """Extended generator garments of every class extracted as each class of
+    :data:`CHECKED`: how often the shape class (what a plan's class check compares) is the
+    given class, for the garment's own class and for the others (which a plan should
+    reject)."""
+    own: dict[str, list[bool]] = collections.defaultdict(list)
+    other: dict[str, list[bool]] = collections.defaultdict(list)
+    for root in roots:
+        for cls in GarmentClass:
+            for k in range(per_class):
+                rng = heldout_garment_rng(cls, k, seed=root)
+                image = generate_garment(cls, rng, variety="extended").image_rgb
+                for given in CHECKED:
+                    try:
+                        sk = extract_skeleton(image, garment_class=given, options=OPTIONS)
+                    except FoldtreeError:
+                        continue
+                    (own if cls is given else other)[given.value].append(sk.shape_class is given)
+    print(f"class check, extended roots {roots}, {per_class} per class (shape class = given):")
+    for given in CHECKED:
+        o, x = own[given.value], other[given.value]
+        print(
+            f"  under {given.value:<9} own class {sum(o)}/{len(o)} accepted, "
+            f"other classes {sum(x)}/{len(x)} accepted"
+        )
+    print(
+        f"  all: own {sum(map(sum, own.values()))}/{sum(map(len, own.values()))}, "
+        f"other {sum(map(sum, other.values()))}/{sum(map(len, other.values()))}"
+    )
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--photos", type=Path, default=PHOTOS)
@@ -75,6 +113,14 @@ def main() -> int:
     ap.add_argument("--per-class", type=int, default=20)
     ap.add_argument("-v", "--verbose", action="store_true")
     ap.add_argument("--outline-fit", action="store_true", help="class from the outline models")
+    ap.add_argument(
+        "--check-roots",
+        type=int,
+        nargs="*",
+        default=[],
+        help="also measure the legs and skirt plans' class check on these extended roots",
+    )
+    ap.add_argument("--check-per-class", type=int, default=40)
     args = ap.parse_args()
     global OPTIONS
     OPTIONS = SkeletonOptions(outline_fit=args.outline_fit)
@@ -94,6 +140,8 @@ def main() -> int:
             gm = generate_garment(cls, np.random.default_rng(base + i))
             pairs.append((cls.value, _inferred(gm.image_rgb), f"seed {base + i}"))
         _report(f"generated, seeds {base}+i", pairs, args.verbose)
+    if args.check_roots:
+        _class_check(args.check_roots, args.check_per_class)
     return 0
 
 
