@@ -48,6 +48,15 @@ def skirt_axis(coverage: np.ndarray, frame: Frame2D, fit: OutlineFit) -> tuple[F
     turned_fit = fit_outline(coverage, turned)
     k = CLASSES.index(GarmentClass.SKIRT)
     here, there = float(fit.residual[k].min()), float(turned_fit.residual[k].min())
-    if there * SKIRT_AXIS_TURN_RATIO < here:
-        return turned, turned_fit
-    return frame, fit
+    if there * SKIRT_AXIS_TURN_RATIO >= here:
+        return frame, fit
+    if turned_fit.upside_down(GarmentClass.SKIRT):
+        # Lying across the image's up, the garment has no way up of the image's to keep:
+        # start from the way the fit prefers (the same fit, its two ways swapped).
+        parts = None if turned_fit.parts_xy is None else turned_fit.parts_xy[:, ::-1]
+        return turned.flipped(), OutlineFit(
+            residual=turned_fit.residual[:, ::-1],
+            turn_deg=turned_fit.turn_deg[:, ::-1],
+            parts_xy=parts,
+        )
+    return turned, turned_fit
