@@ -2,13 +2,14 @@
 
 The rule, in the garment frame (u right, v up; :mod:`skeleton.garment_frame`):
 ``left_leg_end`` / ``right_leg_end`` = the lowest end nodes on each side (score ``v +- 0.3 u``),
-moved to the middle of that leg's opening (:func:`leg_opening`); ``crotch`` = the junction on
-the path between them nearest to the axis, moved along the axis to the crotch point of the
-outline, where a fold picks: the top of the leg gap on the strict mask, raised to the apex of
-the V between the inner leg edges read from the photo (a :data:`GapProbe`,
-:mod:`skeleton.leg_gap`) or from the sub-pixel coverage (:func:`crotch_apex`); when the legs lie
-together and hide the gap, ``MIN_INSEAM_FRAC`` above the legs' lowest points (a prior);
-``waist`` = where the ray from the crotch up leaves the mask.
+moved to the middle of that leg's opening, between its hem corners (:func:`leg_opening`);
+``crotch`` = the junction on the path between them nearest to the axis, moved along the axis
+to the crotch point of the outline, where a fold picks: the top of the leg gap on the strict
+mask, raised to the apex of the V between the inner leg edges read from the photo (a
+:data:`GapProbe`, :mod:`skeleton.leg_gap`) or from the sub-pixel coverage
+(:func:`crotch_apex`); when the legs lie together and hide the gap, ``MIN_INSEAM_FRAC`` above
+the legs' lowest points (a prior); ``waist`` = where the ray from the crotch up leaves the
+mask.
 """
 
 from __future__ import annotations
@@ -77,14 +78,15 @@ def leg_opening(
     """Centre [px] of the leg opening on one side (``side`` -1 left, +1 right) of trousers.
 
     The leg is the part of the mask below the crotch (``v < v_crotch``) on that side of the
-    axis. Its opening (the hem of the leg) is the slab of leg pixels farthest along the leg:
-    along the leg's principal axis when the leg is clearly elongated (a trouser leg, which
-    may be splayed), else straight down the garment (a short leg is about as wide as it is
-    long, and its hem runs across the garment's axis). For a trouser leg the slab's mean is
-    returned; for a short leg, whose hem may slant, the middle of its two hem corners
-    (:func:`short_leg_opening`). Either way the middle of the opening, not the corner that
-    Lee's forking branch runs to. ``None`` when there is no leg region of reasonable size.
-    ``pts`` = :func:`mask_points` of ``mask`` and ``uv`` = their garment
+    axis. Its opening (the hem of the leg) is read from its two corners: for a clearly
+    elongated leg (a trouser leg, which may be splayed) the slabs of leg pixels farthest
+    down the leg's principal axis and 45 degrees to either side (0.04 size deep, averaged
+    against ragged real masks), whose middle is the opening's whether the hem runs across
+    the leg or, on a flared leg whose axis leans out, across the garment (the farthest slab
+    along the axis alone is then the outer corner); for a short leg, whose hem may slant,
+    the hem corners of :func:`short_leg_opening`. Either way the middle of the opening, not
+    the corner that Lee's forking branch runs to. ``None`` when there is no leg region of
+    reasonable size. ``pts`` = :func:`mask_points` of ``mask`` and ``uv`` = their garment
     coordinates, when the caller has them.
     """
     if pts is None:
@@ -101,9 +103,11 @@ def leg_opening(
         # Not a long leg (or only a sliver below the crotch: a slanted short hem).
         below, _ = side_region(pts, uv, float(side), 0.0, -math.inf, 0.0)
         return short_leg_opening(below, frame, side) if len(below) >= min_px else None
-    proj = (p - c) @ major
-    slab = p[proj >= proj.max() - 0.04 * frame.size]
-    return np.asarray(slab.mean(axis=0), dtype=float)
+    along = (p - c) @ major
+    across = (p - c) @ np.array([-major[1], major[0]])
+    band = 0.04 * frame.size
+    corners = [p[k >= k.max() - band].mean(axis=0) for k in (along + across, along - across)]
+    return np.asarray(0.5 * (corners[0] + corners[1]), dtype=float)
 
 
 #: How much a short leg's hem corners are sought towards the sides, per unit down: the outer

@@ -11,7 +11,7 @@ from skeleton.canonical import assign_parts
 from skeleton.garment_classes import GarmentClass
 from skeleton.garment_frame import Frame2D, axis_runs, estimate_frame
 from skeleton.leg_parts import crotch_apex, leg_opening
-from skeleton.pipeline import SkeletonOptions, build_graph
+from skeleton.pipeline import SkeletonOptions, build_graph, extract_skeleton
 from skeleton.synthetic import generate_garment
 from skeleton.thinning import crop_and_downscale
 
@@ -97,3 +97,16 @@ def test_without_an_answer_from_the_probe_the_crotch_is_the_masks() -> None:
     parts = assign_parts(g, mask_low, frame, GarmentClass.TROUSERS, gap_probe=lambda *_args: None)
     parts2 = assign_parts(g2, mask_low2, frame2, GarmentClass.TROUSERS)
     assert np.allclose(g.nodes[parts["crotch"]]["xy"], g2.nodes[parts2["crotch"]]["xy"])
+
+
+def test_a_flared_legs_end_is_the_middle_of_its_hem_not_its_outer_corner() -> None:
+    # Extended generator, tuning root 1000, trousers #24: flared legs whose hems run across
+    # the garment; along each leg's leaning axis the farthest pixels are the outer corners.
+    cls = GarmentClass.TROUSERS
+    rng = np.random.default_rng([1000, list(GarmentClass).index(cls), 24])
+    garment = generate_garment(cls, rng, variety="extended")
+    skeleton = extract_skeleton(garment.image_rgb, garment_class=cls)
+    size_px = float(np.sqrt(np.count_nonzero(garment.mask)))
+    for part in ("left_leg_end", "right_leg_end"):
+        node = next(n for n in skeleton.nodes if n.part == part)
+        assert np.hypot(*np.subtract(node.xy, garment.parts_xy[part])) < 0.1 * size_px
