@@ -8,8 +8,10 @@ class; use two seed ranges, one of them not looked at while setting thresholds).
 number right per set and the confusions (true -> inferred).
 
 Run: ``.venv/bin/python benchmarks/class_inference.py [-v] [--photos DIR] [--seeds 6000 8000]
-[--check-roots ROOT ...]``; ``--check-roots`` also measures the trousers, shorts and skirt
-plans' class check on the extended generator (own class accepted, other classes rejected).
+[--extended-roots ROOT ...] [--check-roots ROOT ...]``. ``--extended-roots`` also infers the
+class on the extended generator (the proposal benchmark's garments); ``--check-roots``
+measures the trousers, shorts and skirt plans' class check there (own class accepted, other
+classes rejected).
 """
 
 from __future__ import annotations
@@ -120,7 +122,14 @@ def main() -> int:
         default=[],
         help="also measure the legs and skirt plans' class check on these extended roots",
     )
-    ap.add_argument("--check-per-class", type=int, default=40)
+    ap.add_argument(
+        "--extended-roots",
+        type=int,
+        nargs="*",
+        default=[],
+        help="also infer the class of the extended generator's garments of these roots",
+    )
+    ap.add_argument("--check-per-class", type=int, default=40, help="garments per class")
     args = ap.parse_args()
     global OPTIONS
     OPTIONS = SkeletonOptions(outline_fit=args.outline_fit)
@@ -140,6 +149,14 @@ def main() -> int:
             gm = generate_garment(cls, np.random.default_rng(base + i))
             pairs.append((cls.value, _inferred(gm.image_rgb), f"seed {base + i}"))
         _report(f"generated, seeds {base}+i", pairs, args.verbose)
+    for root in args.extended_roots:
+        pairs = []
+        for cls in GarmentClass:
+            for k in range(args.check_per_class):
+                rng = heldout_garment_rng(cls, k, seed=root)
+                image = generate_garment(cls, rng, variety="extended").image_rgb
+                pairs.append((cls.value, _inferred(image), f"extended root {root} #{k}"))
+        _report(f"generated extended, root {root}", pairs, args.verbose)
     if args.check_roots:
         _class_check(args.check_roots, args.check_per_class)
     return 0
