@@ -32,10 +32,11 @@ floating-point results: the skeleton does not change with them.
 from __future__ import annotations
 
 import itertools
+import logging
 import math
 import os
 import time
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -91,6 +92,9 @@ from skeleton.thinning import (
 MIN_MASK_PX_LOWRES = 60
 
 
+_log = logging.getLogger(__name__)
+
+
 @dataclass(frozen=True)
 class SkeletonOptions:
     """Options of :func:`extract_skeleton` (fractions are of the garment size sqrt(area)).
@@ -125,6 +129,9 @@ class SkeletonOptions:
     outline_fit : bool
         Settle the class and the way up by the parametric outline model as well
         (:mod:`skeleton.outline_model`).
+    second_look : bool
+        When the segmentation's mask fits no garment model (or it finds nothing), segment
+        again by GrabCut and keep the mask that fits better (:mod:`skeleton.second_look`).
     """
 
     max_side_px: int = 112
@@ -137,6 +144,7 @@ class SkeletonOptions:
     outline_tolerance_px: float = 0.75
     segment_side_px: int | None = None
     outline_fit: bool = False
+    second_look: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_side_px, int) or not 16 <= self.max_side_px <= 1024:
@@ -157,8 +165,9 @@ class SkeletonOptions:
             raise InputError(
                 f"segment_side_px must be None or an int in 32..1024, got {self.segment_side_px!r}"
             )
-        if not isinstance(self.outline_fit, bool):
-            raise InputError(f"outline_fit must be a bool, got {self.outline_fit!r}")
+        for flag in ("outline_fit", "second_look", "extend_ends"):
+            if not isinstance(getattr(self, flag), bool):
+                raise InputError(f"{flag} must be a bool, got {getattr(self, flag)!r}")
         if self.along_spacing_frac is not None and not (
             isinstance(self.along_spacing_frac, int | float)
             and 0.02 <= self.along_spacing_frac <= 1
@@ -266,36 +275,148 @@ def _working_mask(
     image_rgb: np.ndarray, mask: np.ndarray | None, options: SkeletonOptions
 ) -> WorkingMask:
     """The garment's :class:`WorkingMask`, from the caller's mask or by segmentation."""
-    max_side_px = options.max_side_px
     if mask is None:
         from skeleton.segmentation import segment_garment_coverage
 
-        seg_side = options.segment_side_px or min(2 * max_side_px, 1024)
-        seg_cov, seg_scale = segment_garment_coverage(image_rgb, max_side_px=seg_side)
-        coverage, kept, crop_scale, (ox, oy), seg_px = _reduce(
-            seg_cov >= 128, max_side_px, coverage=seg_cov
+        seg_cov, seg_scale = segment_garment_coverage(
+            image_rgb, max_side_px=_segment_side_px(options)
         )
-        scale = crop_scale * seg_scale
-        # Crop offset (in segmentation pixels) -> full-resolution pixel corner.
-        offset = (ox / seg_scale, oy / seg_scale)
-        if seg_px is not None:
-            area = round(seg_px / (seg_scale * seg_scale))
-        else:
-            area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
+        return _working_mask_of_coverage(seg_cov, seg_scale, options)
+    if mask.shape[:2] != image_rgb.shape[:2]:
+        raise InputError(
+            f"mask shape {mask.shape[:2]} does not match image shape {image_rgb.shape[:2]}"
+        )
+    full = np.asarray(mask)
+    if full.dtype != np.bool_:
+        full = full > 0
+    coverage, kept, scale, (ox, oy), full_px = _reduce(full, options.max_side_px)
+    if full_px is not None:
+        area = full_px
     else:
-        if mask.shape[:2] != image_rgb.shape[:2]:
-            raise InputError(
-                f"mask shape {mask.shape[:2]} does not match image shape {image_rgb.shape[:2]}"
-            )
-        full = np.asarray(mask)
-        if full.dtype != np.bool_:
-            full = full > 0
-        coverage, kept, scale, (ox, oy), full_px = _reduce(full, max_side_px)
-        offset = (float(ox), float(oy))
-        if full_px is not None:
-            area = full_px
-        else:
-            area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
+        area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
+    return _settled(coverage, kept, float(scale), (float(ox), float(oy)), int(area))
+
+
+def _segment_side_px(options: SkeletonOptions) -> int:
+    """The longest side of the segmentation's grid [px]."""
+    return options.segment_side_px or min(2 * options.max_side_px, 1024)
+
+
+#: An outline whose best model sample (of the given class, or of any class) leaves more
+#: than this ``1 - Dice`` fits no garment: the mask is doubtful and the image gets a second
+#: look. On generated garments (tuning root 1000, 200 garments of the extended variety)
+#: masks within 0.037 were all but one above 0.92 IoU with the truth, and every mask beyond
+#: 0.045 was below 0.9 (a piece of the garment, or the garment and some surface).
+DOUBTFUL_OUTLINE_RESIDUAL = 0.045
+#: The second look's mask replaces the first only when its misfit is below this share of
+#: the first's: a real garment's outline often fits the models a little worse than a
+#: generated one (trousers photos at 0.05-0.10 with right masks), and GrabCut's coarser mask
+#: then fits a few percent better without being better (it fills a narrow leg gap).
+SECOND_LOOK_GAIN = 0.6
+
+
+def _segmented(
+    image_rgb: np.ndarray, garment_class: GarmentClass | None, options: SkeletonOptions
+) -> tuple[WorkingMask, Frame2D, OutlineFit]:
+    """The garment's :class:`WorkingMask` by segmentation, its free frame and outline fit.
+
+    A mask that fits no garment model (:data:`DOUBTFUL_OUTLINE_RESIDUAL`), or none at all,
+    gets a second look (:mod:`skeleton.second_look`); the mask whose outline fits better is
+    kept, so a right first mask stays whatever the second look makes of the image.
+    """
+    from skeleton.segmentation import segment_garment_coverage
+
+    side = _segment_side_px(options)
+    first_cov: np.ndarray | None = None
+    first: tuple[WorkingMask, Frame2D, OutlineFit] | None = None
+    failure: SegmentationError | None = None
+    try:
+        first_cov, seg_scale = segment_garment_coverage(image_rgb, max_side_px=side)
+        first = _fitted(_working_mask_of_coverage(first_cov, seg_scale, options))
+    except SegmentationError as exc:
+        failure = exc
+    if not options.second_look or (
+        first is not None and _misfit(first[2], garment_class) <= DOUBTFUL_OUTLINE_RESIDUAL
+    ):
+        if first is None:
+            raise failure or SegmentationError("no garment found")
+        return first
+    # The bar a second look must pass: a clear gain over the first mask, then the best yet.
+    bar = math.inf if first is None else SECOND_LOOK_GAIN * _misfit(first[2], garment_class)
+    best = first
+    for second in _second_looks(image_rgb, first_cov, side, options):
+        misfit = _misfit(second[2], garment_class)
+        if misfit < bar:
+            _log.debug("second look: GrabCut's mask fits the garment models better")
+            best, bar = second, misfit
+        if misfit <= DOUBTFUL_OUTLINE_RESIDUAL:
+            break
+    if best is not None:
+        return best
+    raise failure or SegmentationError("no garment found")
+
+
+def _second_looks(
+    image_rgb: np.ndarray,
+    first_cov: np.ndarray | None,
+    side: int,
+    options: SkeletonOptions,
+) -> Iterator[tuple[WorkingMask, Frame2D, OutlineFit]]:
+    """GrabCut's masks, fitted: seeded by the first mask (when there is one), then by the
+    whole image inside its frame (when the first mask misled it), lazily: the caller stops
+    at the first that fits."""
+    from skeleton.second_look import grabcut_coverage
+
+    seeds = [first_cov, None] if first_cov is not None else [None]
+    for seed in seeds:
+        found = grabcut_coverage(image_rgb, seed, max_side_px=side)
+        if found is None:
+            continue
+        try:
+            yield _fitted(_working_mask_of_coverage(*found, options))
+        except SegmentationError:
+            continue
+
+
+def _fitted(wm: WorkingMask) -> tuple[WorkingMask, Frame2D, OutlineFit]:
+    """``wm``, its free frame and its outline fit."""
+    frame = estimate_frame(wm.mask)
+    return wm, frame, fit_outline(wm.coverage, frame)
+
+
+def _misfit(fit: OutlineFit, garment_class: GarmentClass | None) -> float:
+    """How badly the outline fits a garment: the given class's model, or the best class's."""
+    if garment_class is not None:
+        return fit.class_residual(garment_class)
+    return fit.class_residual(fit.best_class())
+
+
+def _working_mask_of_coverage(
+    seg_cov: np.ndarray, seg_scale: float, options: SkeletonOptions
+) -> WorkingMask:
+    """The :class:`WorkingMask` of a segmentation's coverage on its grid (``seg_scale``:
+    that grid / full resolution)."""
+    coverage, kept, crop_scale, (ox, oy), seg_px = _reduce(
+        seg_cov >= 128, options.max_side_px, coverage=seg_cov
+    )
+    scale = crop_scale * seg_scale
+    # Crop offset (in segmentation pixels) -> full-resolution pixel corner.
+    offset = (ox / seg_scale, oy / seg_scale)
+    if seg_px is not None:
+        area = round(seg_px / (seg_scale * seg_scale))
+    else:
+        area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
+    return _settled(coverage, kept, float(scale), offset, int(area))
+
+
+def _settled(
+    coverage: np.ndarray,
+    kept: np.ndarray,
+    scale: float,
+    offset: tuple[float, float],
+    area: int,
+) -> WorkingMask:
+    """The :class:`WorkingMask` of a reduced coverage and its kept blob."""
     # A hole makes a ring in the skeleton: the background not connected to the outside
     # becomes garment.
     mask_low = fill_holes(kept).view(np.bool_)
@@ -415,17 +536,23 @@ Lap = Callable[[str], None]
 
 
 def build_graph(
-    mask_low: np.ndarray, options: SkeletonOptions, *, lap: Lap = _no_lap
+    mask_low: np.ndarray,
+    options: SkeletonOptions,
+    *,
+    lap: Lap = _no_lap,
+    frame: Frame2D | None = None,
 ) -> tuple[nx.MultiGraph, Frame2D]:
     """Stages 2-4 on a working-resolution mask: the pruned, extended skeleton graph and the
     class-agnostic garment frame (the ``thin``, ``graph``, ``frame`` and ``extend`` stages
-    of :func:`extract_skeleton_timed`, which reports them through ``lap``)."""
+    of :func:`extract_skeleton_timed`, which reports them through ``lap``); ``frame``: the
+    mask's :func:`~skeleton.garment_frame.estimate_frame` when the caller has it already."""
     skel = thin_lee(mask_low)
     lap("thin")
     g = skeleton_to_graph(skel)
     keep_largest_component(g)
     lap("graph")
-    frame = estimate_frame(mask_low)
+    if frame is None:
+        frame = estimate_frame(mask_low)
     lap("frame")
     prune_spurs(g, min_branch_px=options.min_branch_frac * frame.size)
     contract_short_edges(g, max_edge_px=options.merge_junction_frac * frame.size)
@@ -520,10 +647,13 @@ def extract_skeleton_timed(
             f"expected an (H, W, 3) RGB image of at least {side}x{side} px, got {img.shape}"
         )
     h, w = img.shape[:2]
-    wm = _working_mask(img, mask, opts)
+    if mask is None:
+        wm, seg_frame, seg_fit = _segmented(img, garment_class, opts)
+    else:
+        wm, seg_frame, seg_fit = _working_mask(img, mask, opts), None, None
     lap("mask")
-    g, free_frame = build_graph(wm.mask, opts, lap=lap)
-    fit = fit_outline(wm.coverage, free_frame)
+    g, free_frame = build_graph(wm.mask, opts, lap=lap, frame=seg_frame)
+    fit = seg_fit or fit_outline(wm.coverage, free_frame)
     cls, frame, parts, shape_cls = _class_and_parts(
         g,
         wm,

@@ -397,22 +397,10 @@ def assess_mask(mask: np.ndarray) -> MaskQuality:
 MIN_IMAGE_SIDE_PX = 16
 
 
-# -- internals -----------------------------------------------------------------------------
-def _check_image(image_rgb: np.ndarray) -> np.ndarray:
-    img = np.asarray(image_rgb)
-    if img.ndim != 3 or img.shape[2] != 3:
-        raise InputError(f"expected an (H, W, 3) RGB image, got an array of shape {img.shape}")
-    if img.dtype != np.uint8:
-        raise InputError(f"expected a uint8 image (0-255), got dtype {img.dtype}")
-    side = MIN_IMAGE_SIDE_PX
-    if img.shape[0] < side or img.shape[1] < side:
-        raise InputError(
-            f"image of {img.shape[1]}x{img.shape[0]} px is too small (min {side}x{side})"
-        )
-    return img
-
-
-def _downscale(img: np.ndarray, max_side_px: int) -> tuple[np.ndarray, float]:
+def downscale_image(img: np.ndarray, max_side_px: int) -> tuple[np.ndarray, float]:
+    """``img`` reduced so that its longest side is ``max_side_px`` (never enlarged), and
+    the scale (reduced / original, the mean of the two axes' exact ratios): the grid the
+    segmentation works on, for a second look at the same pixels."""
     if not (isinstance(max_side_px, int) and 32 <= max_side_px <= 1024):
         raise InputError(f"max_side_px must be an int in 32..1024, got {max_side_px!r}")
     h, w = img.shape[:2]
@@ -431,6 +419,21 @@ def _downscale(img: np.ndarray, max_side_px: int) -> tuple[np.ndarray, float]:
     if (small.shape[1], small.shape[0]) != size:
         small = cv2.resize(small, size, interpolation=cv2.INTER_LINEAR)
     return small, 0.5 * (size[0] / w + size[1] / h)
+
+
+# -- internals -----------------------------------------------------------------------------
+def _check_image(image_rgb: np.ndarray) -> np.ndarray:
+    img = np.asarray(image_rgb)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise InputError(f"expected an (H, W, 3) RGB image, got an array of shape {img.shape}")
+    if img.dtype != np.uint8:
+        raise InputError(f"expected a uint8 image (0-255), got dtype {img.dtype}")
+    side = MIN_IMAGE_SIDE_PX
+    if img.shape[0] < side or img.shape[1] < side:
+        raise InputError(
+            f"image of {img.shape[1]}x{img.shape[0]} px is too small (min {side}x{side})"
+        )
+    return img
 
 
 def _kmeans(x: np.ndarray, k: int, iters: int = 8) -> tuple[np.ndarray, np.ndarray]:
@@ -831,7 +834,7 @@ def _segment_soft(
             "need 0 <= min_area_frac < max_area_frac <= 1, got "
             f"{min_area_frac!r} and {max_area_frac!r}"
         )
-    small, scale = _downscale(img, max_side_px)
+    small, scale = downscale_image(img, max_side_px)
     h, w = small.shape[:2]
     lab = _lab(small, opts)
     feat = _features(lab)

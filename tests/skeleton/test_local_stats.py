@@ -8,7 +8,7 @@ import pytest
 
 from skeleton.garment_classes import GarmentClass
 from skeleton.local_stats import lightness_std, nearest_rank
-from skeleton.segmentation import _DEFAULT_OPTIONS, _downscale, _lab
+from skeleton.segmentation import _DEFAULT_OPTIONS, _lab, downscale_image
 from skeleton.synthetic import generate_garment
 
 
@@ -33,7 +33,7 @@ def test_lightness_std_equals_box_filters_on_random_images(radius: int) -> None:
 def test_lightness_std_equals_box_filters_on_garment_photos() -> None:
     for seed in range(5):
         gm = generate_garment(list(GarmentClass)[seed], np.random.default_rng(seed))
-        small, _ = _downscale(gm.image_rgb, 224)
+        small, _ = downscale_image(gm.image_rgb, 224)
         lab = _lab(small, _DEFAULT_OPTIONS)
         np.testing.assert_array_equal(lightness_std(lab, 1 / 0.7, 3), _reference(lab, 1 / 0.7, 3))
 
