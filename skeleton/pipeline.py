@@ -341,8 +341,13 @@ def _segmented(
         if first is None:
             raise failure or SegmentationError("no garment found")
         return first
-    # The bar a second look must pass: a clear gain over the first mask, then the best yet.
-    bar = math.inf if first is None else SECOND_LOOK_GAIN * _misfit(first[2], garment_class)
+    # The bar a second look must pass: a clear gain over the first mask, then the best yet;
+    # without a first mask, the look of a garment (a surface alone must stay "no garment").
+    bar = (
+        DOUBTFUL_OUTLINE_RESIDUAL
+        if first is None
+        else SECOND_LOOK_GAIN * _misfit(first[2], garment_class)
+    )
     best = first
     for second in _second_looks(image_rgb, first_cov, side, options):
         misfit = _misfit(second[2], garment_class)

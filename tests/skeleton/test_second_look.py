@@ -63,6 +63,18 @@ def test_a_mask_that_fits_is_kept_as_it_is() -> None:
     assert [n.xy for n in a.nodes] == [n.xy for n in b.nodes]
 
 
+@pytest.mark.parametrize("surface", ["checkerboard", "planks"])
+def test_a_surface_without_a_garment_stays_no_garment(surface: str) -> None:
+    y, x = np.mgrid[0:480, 0:640].astype(np.float32)
+    if surface == "checkerboard":
+        grey = np.where((x // 80 + y // 80) % 2 == 0, 200.0, 70.0)
+    else:
+        grey = 140 + 25 * np.sin(x / 9.0 + 3 * np.sin(y / 60.0)) - 60 * (x % 128 < 2)
+    rgb = np.stack([grey, 0.8 * grey, 0.6 * grey], axis=-1).clip(0, 255).astype(np.uint8)
+    with pytest.raises(SegmentationError, match="no garment"):
+        extract_skeleton(rgb)
+
+
 def test_grabcut_finds_nothing_on_a_bare_surface_and_repeats_itself() -> None:
     bare = np.full((240, 320, 3), 128, np.uint8)
     assert grabcut_coverage(bare, None, max_side_px=224) is None
