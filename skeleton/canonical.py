@@ -21,7 +21,7 @@ up, as seen on screen), rounded to 5 deg, then by distance from the origin.
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable
+from collections.abc import Hashable, Mapping
 
 import networkx as nx
 import numpy as np
@@ -29,6 +29,7 @@ import numpy as np
 from skeleton.errors import SkeletonError
 from skeleton.garment_classes import PARTS, GarmentClass
 from skeleton.garment_frame import Frame2D
+from skeleton.graph import XY
 from skeleton.leg_parts import GapProbe, assign_legged_parts
 from skeleton.part_nodes import nodes_uv
 from skeleton.pixel_graph import refresh_kinds
@@ -49,6 +50,7 @@ def assign_parts(
     coverage: np.ndarray | None = None,
     pts: np.ndarray | None = None,
     gap_probe: GapProbe | None = None,
+    model_xy: Mapping[str, XY] | None = None,
 ) -> dict[str, Hashable]:
     """Find (or add) the node of every part of ``PARTS[garment_class]``; edits ``g``.
 
@@ -56,12 +58,14 @@ def assign_parts(
     covered, the image the masks were thresholded from) and ``gap_probe`` find the crotch of
     trousers and shorts (:func:`skeleton.leg_parts.assign_legged_parts`); the other classes
     ignore them. ``pts``: :func:`skeleton.garment_frame.mask_points` of ``mask``, when the
-    caller has it. Node kinds are refreshed from the degrees afterwards.
+    caller has it. ``model_xy``: a top's outline-model reading of its parts, taken where
+    the rule's cue is hidden (:func:`skeleton.top_parts.assign_top_parts`). Node kinds are
+    refreshed from the degrees afterwards.
 
     Returns ``{part name: node id}`` covering every part of the class.
     """
     if garment_class in _TOPS:
-        parts = assign_top_parts(g, mask, frame, garment_class, pts=pts)
+        parts = assign_top_parts(g, mask, frame, garment_class, pts=pts, model_xy=model_xy)
     elif garment_class in _LEGGED:
         parts = assign_legged_parts(
             g,

@@ -618,6 +618,9 @@ def _class_and_parts(
     frame = free_frame.flipped() if down else free_frame
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
+    # A top's parts the rule cannot see (no armpit, no sleeve beside the body) are read
+    # from the outline model's best sample (skeleton.top_parts.assign_top_parts).
+    model_xy = fit.model_parts_xy(work_cls, upside_down=down) if work_cls in TOP_CLASSES else None
     parts = assign_parts(
         g,
         mask_low,
@@ -627,6 +630,7 @@ def _class_and_parts(
         coverage=wm.coverage,
         pts=pts,
         gap_probe=probe,
+        model_xy=model_xy,
     )
     if cls is None:
         cls = top_class(

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import statistics
-from collections.abc import Hashable
+from collections.abc import Hashable, Mapping
 
 import networkx as nx
 import numpy as np
@@ -27,6 +27,7 @@ from skeleton.extension import cast_ray, ensure_end_node, move_end_to
 from skeleton.garment_classes import GarmentClass
 from skeleton.garment_frame import Frame2D, axis_point, axis_runs, mask_points, row_widths
 from skeleton.garment_measures import side_region
+from skeleton.graph import XY
 from skeleton.part_nodes import end_tolerances, junction_between, node_xy, nodes_uv, pick_end_pair
 from skeleton.pixel_graph import set_node_xy
 from skeleton.polyline import linspace_values
@@ -40,6 +41,16 @@ CHEST_DEPTH_PRIOR = 0.24
 #: A top's sleeve end lies at least this far [size] beside the up axis; an end nearer to it
 #: is the neck or the hem of a top whose sleeve shows no branch of its own.
 MIN_SLEEVE_END_U = 0.15
+#: Where no sleeve shows beside the body, a sleeve end farther than this [size] from the
+#: outline model's reading is another end (a sleeve is 0.45-0.7 long: a gross
+#: disagreement), and the model's reading is taken.
+HIDDEN_SLEEVE_MODEL_BEYOND_SIZE = 0.3
+#: A long sleeve's measured armpit line this far [size] or more below the neck may lie
+#: under a notch closed above it (tuning roots: 0.3-0.35 gave the same; 0.45 little) ...
+DEEP_ARMPIT_BELOW_NECK = 0.35
+#: ... and the outline model's chest level is taken when it lies more than this [size]
+#: higher (the plans' reseating distance).
+CLOSED_NOTCH_MODEL_ABOVE = 0.08
 
 
 def sleeve_opening(
@@ -206,11 +217,19 @@ def assign_top_parts(
     garment_class: GarmentClass,
     *,
     pts: np.ndarray | None = None,
+    model_xy: Mapping[str, XY] | None = None,
 ) -> dict[str, Hashable]:
     """Find (or add) the nodes of a top's parts (rule in the module docstring); edits ``g``.
 
     ``garment_class`` is ``SHORT_SLEEVE_TOP`` or ``LONG_SLEEVE_TOP``; ``pts``:
     :func:`skeleton.garment_frame.mask_points` of ``mask``, when the caller has it.
+    ``model_xy``: the outline model's reading of the parts [px of ``mask``]
+    (:meth:`skeleton.outline_model.OutlineFit.model_parts_xy`), taken only where the rule's
+    own cue is hidden: the chest's level when neither armpit shows, a sleeve end when no
+    sleeve shows beside the body and the rule's end lies far from the model's
+    (:func:`_hidden_chest_level`, :func:`_closed_notch_chest_level`,
+    :func:`_hidden_sleeves_from_model`). The pipeline keeps the model's reading as the
+    parts' second reading (an independent one, the rule's, cost actions: docs/skeleton.md).
     Returns ``{part name: node id}`` (node kinds are left to the caller to refresh).
     """
     tol, snap = end_tolerances(frame)
@@ -225,15 +244,15 @@ def assign_top_parts(
     chest = junction_between(g, frame, *pair, prefer_high=True)
     on_axis = _sleeve_ends_on_axis(g, frame, parts, v_min=v_min)
     if run is not None:
-        if v_arm is None and on_axis:
-            # No sleeve spreads from the body, so no armpit shows: the chest goes to where
-            # it lies on generated tops (0.14-0.34 of the way from neck to hem, median 0.24).
-            v_arm = _chest_depth_prior(run)
+        if v_arm is None:
+            v_arm = _hidden_chest_level(frame, run, model_xy, on_axis)
+        elif garment_class is GarmentClass.LONG_SLEEVE_TOP:
+            v_arm = _closed_notch_chest_level(v_arm, frame, run, model_xy)
         if v_arm is not None:
             p = axis_point(frame, v_arm)
             set_node_xy(g, chest, (float(p[0]), float(p[1])))
         _side_ends_for_branchless_sleeves(g, mask, frame, chest, parts, on_axis, tol=tol, snap=snap)
-        _sleeve_ends_to_openings(
+        hidden = _sleeve_ends_to_openings(
             g,
             mask,
             frame,
@@ -244,6 +263,8 @@ def assign_top_parts(
             pts=pts,
             short=garment_class is GarmentClass.SHORT_SLEEVE_TOP,
         )
+        if model_xy:
+            _hidden_sleeves_from_model(g, mask, frame, chest, parts, hidden, model_xy)
     parts["chest"] = chest
     taken = frozenset((parts["left_sleeve_end"], parts["right_sleeve_end"]))
     chest_xy = node_xy(g, chest)
@@ -260,6 +281,87 @@ def assign_top_parts(
         exclude=taken | {parts["neck"]},
     )
     return parts
+
+
+def _hidden_chest_level(
+    frame: Frame2D,
+    run: tuple[float, float],
+    model_xy: Mapping[str, XY] | None,
+    on_axis: list[tuple[float, str]],
+) -> float | None:
+    """``v`` of the chest of a top whose armpits do not show (``None``: leave the junction).
+
+    Why: the armpit line is the rule's cue for the chest; a sleeve lying along the body
+    hides it, and Lee's junction between the sleeves then lies at the shoulders or far down
+    the body (generated long sleeves: 0.1-0.5 size off, the model's level within 0.1 on 15
+    of 19 tuning tops). The outline model's level comes from the whole outline. Without a
+    model: where the chest lies on generated tops when no sleeve spreads from the body
+    (0.14-0.34 of the way from neck to hem, median 0.24), else the junction."""
+    model_chest = None if model_xy is None else model_xy.get("chest")
+    if model_chest is None:
+        return _chest_depth_prior(run) if on_axis else None
+    return float(frame.uv(np.asarray(model_chest, dtype=float))[1])
+
+
+def _closed_notch_chest_level(
+    v_arm: float,
+    frame: Frame2D,
+    run: tuple[float, float],
+    model_xy: Mapping[str, XY] | None,
+) -> float:
+    """The chest's ``v`` of a long-sleeved top whose measured armpit line ``v_arm`` lies
+    deep: the outline model's level when that lies clearly higher, else ``v_arm``.
+
+    Why: a long sleeve hanging against the body closes the top of the notch between them
+    (the segmentation fills the narrow V), and the rule measures the armpit where the notch
+    first shows, below the true one. Closing only ever hides the notch's top, so the true
+    armpit lies at or above the measured one: the model's level is taken only when the
+    measured line lies at least :data:`DEEP_ARMPIT_BELOW_NECK` below the neck (the notch
+    may be closed above it) and the model's level lies more than
+    :data:`CLOSED_NOTCH_MODEL_ABOVE` higher (and at least 0.08 size below the neck)."""
+    model_chest = None if model_xy is None else model_xy.get("chest")
+    if model_chest is None or run[0] - v_arm < DEEP_ARMPIT_BELOW_NECK:
+        return v_arm
+    v_model = float(frame.uv(np.asarray(model_chest, dtype=float))[1])
+    if v_model - v_arm <= CLOSED_NOTCH_MODEL_ABOVE or v_model > run[0] - 0.08:
+        return v_arm
+    return v_model
+
+
+def _hidden_sleeves_from_model(
+    g: nx.MultiGraph,
+    mask: np.ndarray,
+    frame: Frame2D,
+    chest: Hashable,
+    parts: dict[str, Hashable],
+    hidden: list[str],
+    model_xy: Mapping[str, XY],
+) -> None:
+    """Re-read the sleeve ends ``hidden`` (no sleeve shows beside the body on their side)
+    that lie farther than :data:`HIDDEN_SLEEVE_MODEL_BEYOND_SIZE` from the model's reading:
+    the end where the ray from the chest towards that reading leaves the mask (edits
+    ``parts``).
+
+    Why: a sleeve lying along the body gives the skeleton no branch into its cuff and the
+    mask no sleeve beside the body; the end the rule took is then another one (a
+    shoulder, the hem's corner, the other sleeve's)."""
+    tol, snap = end_tolerances(frame)
+    chest_xy = node_xy(g, chest)
+    for name in hidden:
+        reading = model_xy.get(name)
+        if reading is None:
+            continue
+        end_xy = node_xy(g, parts[name])
+        target = np.asarray(reading, dtype=float)
+        if float(np.hypot(*(end_xy - target))) <= HIDDEN_SLEEVE_MODEL_BEYOND_SIZE * frame.size:
+            continue
+        direction = target - chest_xy
+        if float(np.hypot(*direction)) < 1e-6:
+            continue
+        taken = frozenset(v for k, v in parts.items() if k != name) | {chest}
+        parts[name] = ensure_end_node(
+            g, mask, chest_xy, direction, tol_px=tol, snap_px=snap, exclude=taken
+        )
 
 
 def _chest_depth_prior(run: tuple[float, float]) -> float:
@@ -295,16 +397,18 @@ def _sleeve_ends_to_openings(
     v_min: float | None,
     pts: np.ndarray | None,
     short: bool,
-) -> None:
+) -> list[str]:
     """Move each sleeve end to the centre of its sleeve's opening (:func:`sleeve_opening`)
     when the sleeve shows beside the body; the body's half-width is the median of the
-    widths across the axis 58-89 % of the way down the axis run."""
+    widths across the axis 58-89 % of the way down the axis run. Returns the sleeve ends
+    whose sleeve does not show beside the body (left where they were)."""
     v_top, v_bottom = run
     vs = np.array(linspace_values(v_top, v_bottom, 20)[11:18])
     body_half_w = 0.5 * float(statistics.median(row_widths(mask, frame, vs).tolist()))
     if pts is None:
         pts = mask_points(mask)
     uv_pts = frame.uv(pts)
+    hidden = []
     for side, name in ((-1.0, "left_sleeve_end"), (1.0, "right_sleeve_end")):
         end = sleeve_opening(
             mask,
@@ -317,5 +421,8 @@ def _sleeve_ends_to_openings(
             uv=uv_pts,
             short=short,
         )
-        if end is not None:
+        if end is None:
+            hidden.append(name)
+        else:
             move_end_to(g, parts[name], end)
+    return hidden

@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from skeleton.garment_classes import GarmentClass
+from skeleton.garment_frame import Frame2D
 from skeleton.pipeline import extract_skeleton
 from skeleton.synthetic import generate_garment
+from skeleton.top_parts import CHEST_DEPTH_PRIOR, _closed_notch_chest_level, _hidden_chest_level
 from tests.skeleton.top_masks import CX, NARROWING_SLEEVE, SUPERSAMPLE, TOP, top_mask
 
 
@@ -118,3 +120,57 @@ def test_tiny_short_sleeves_over_a_flared_hem_are_not_the_hem_corners(
         assert uv[side][1] > uv["chest"][1] - 0.25, side
     assert uv["left_sleeve_end"][0] < -0.3 and uv["right_sleeve_end"][0] > 0.3
     assert uv["neck"][1] > uv["chest"][1] > uv["hem"][1]
+
+
+def _frame_up() -> Frame2D:
+    """An upright frame: origin (100, 100) px, size 100 px (v = (100 - y) / 100)."""
+    return Frame2D(np.array([100.0, 100.0]), np.array([0.0, -1.0]), 100.0)
+
+
+def test_a_deep_armpit_line_rises_to_the_model_level_only_when_the_model_is_higher() -> None:
+    # Run from the neck at v = 0.7 to the hem at v = -0.7. A measured armpit 0.45 below the
+    # neck (v = 0.25) may lie under a notch closed above it: the model's chest at v = 0.5
+    # (y = 50) is taken; a model chest lower than the measured line never is (closing hides
+    # only the notch's top), nor one when the measured line is shallow.
+    frame, run = _frame_up(), (0.7, -0.7)
+    model_high = {"chest": (100.0, 50.0)}
+    model_low = {"chest": (100.0, 90.0)}
+    assert _closed_notch_chest_level(0.25, frame, run, model_high) == pytest.approx(0.5)
+    assert _closed_notch_chest_level(0.25, frame, run, model_low) == pytest.approx(0.25)
+    assert _closed_notch_chest_level(0.45, frame, run, model_high) == pytest.approx(0.45)
+    assert _closed_notch_chest_level(0.25, frame, run, None) == pytest.approx(0.25)
+
+
+def test_a_hidden_armpit_takes_the_model_level_and_without_a_model_the_prior() -> None:
+    frame, run = _frame_up(), (0.7, -0.7)
+    sleeves_on_axis = [(-1.0, "left_sleeve_end")]
+    level = _hidden_chest_level(frame, run, {"chest": (100.0, 60.0)}, [])
+    assert level == pytest.approx(0.4)
+    assert _hidden_chest_level(frame, run, None, []) is None
+    prior = _hidden_chest_level(frame, run, None, sleeves_on_axis)
+    assert prior == pytest.approx(0.7 - CHEST_DEPTH_PRIOR * 1.4)
+
+
+@pytest.mark.parametrize(
+    ("index", "parts"),
+    [
+        # No armpit shows on either side and the left sleeve lies along the body (no sleeve
+        # beside it): the old rule put the chest 0.48 size low and the left end 1.3 away.
+        (3, ("chest", "left_sleeve_end")),
+        # Both armpits measured 0.3 size low under notches closed by the segmentation.
+        (7, ("chest",)),
+    ],
+)
+def test_a_long_sleeve_lying_along_the_body_gets_its_parts_from_the_outline_model(
+    index: int, parts: tuple[str, ...]
+) -> None:
+    cls = GarmentClass.LONG_SLEEVE_TOP
+    # The proposal benchmark's garment `index` of seed root 2000 (a tuning root).
+    rng = np.random.default_rng([2000, list(GarmentClass).index(cls), index])
+    gm = generate_garment(cls, rng, variety="extended")
+    sk = extract_skeleton(gm.image_rgb, garment_class=cls)
+    size_px = math.sqrt(np.count_nonzero(gm.mask))
+    for part in parts:
+        node = sk.node_by_part(part)
+        assert node is not None
+        assert math.dist(node.xy, gm.parts_xy[part]) / size_px < 0.1, part
