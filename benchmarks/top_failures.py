@@ -88,7 +88,11 @@ def main(argv: list[str]) -> int:
                         for a in pr.actions
                     ]
                     totals[p.name] += sum(ok)
-                    outs.append(f"{p.name[-5:]} {sum(ok)}/{len(ok)}")
+                    marks = " ".join(
+                        f"{'+' if o else 'x'}{a.confidence:.2f}"
+                        for o, a in zip(ok, pr.actions, strict=True)
+                    )
+                    outs.append(f"{p.name[-5:]} {sum(ok)}/{len(ok)} [{marks}]")
                     if not all(ok):
                         modes[f"{cls.value[:5]} wrong action"] += len(ok) - sum(ok)
                 print(

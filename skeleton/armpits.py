@@ -98,17 +98,40 @@ def armpit_sides(
     fitting a line to the notch's width over its top 0.12 size and extrapolating it to zero
     width, as for a crotch (:func:`crotch_apex`); at most 0.1 size above the visible notch.
     """
+    left, right = _armpit_readings(mask, frame, v_top, v_bottom)
+    return (left[0], right[0])
+
+
+def sleeves_hang_apart(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float) -> bool:
+    """Whether both sides show a sleeve with a notch under it (a row that leaves the mask
+    beside the body and re-enters it in the sleeve), at a plausible armpit depth.
+
+    Why: that shape belongs to tops (and dresses with sleeves) alone: a skirt's sides run
+    down without re-entering the mask, and the gap of trousers and shorts lies on the axis.
+    It lets the given class of a top stand where the coarse outline fit takes a top whose
+    sleeves hang along the body for a skirt or shorts (the fit's grid, 0.13 size a cell,
+    does not see the notch)."""
+    left, right = _armpit_readings(mask, frame, v_top, v_bottom)
+    return left[0] is not None and right[0] is not None and left[1] and right[1]
+
+
+def _armpit_readings(
+    mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float
+) -> tuple[tuple[float | None, bool], tuple[float | None, bool]]:
+    """Per side (left, right): the armpit's ``v`` of :func:`armpit_sides` (or ``None``) and
+    whether a notch under the sleeve showed."""
+    none = (None, False)
     if not v_top > v_bottom:
-        return (None, None)
+        return (none, none)
     h, w = mask.shape
     corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]) - frame.origin
     reach_px = float(np.abs(corners @ frame.right).max()) + 1.0
     vs = np.arange(v_top, v_bottom, -_ARMPIT_ROW_PX / frame.size)
     n = len(vs)
     if n < 20:
-        return (None, None)
+        return (none, none)
     lo, hi = int(0.55 * n), int(0.9 * n)
-    out: list[float | None] = []
+    out: list[tuple[float | None, bool]] = []
     for side in (-1.0, 1.0):
         half, gap = _side_profile(mask, frame, vs, side, reach_px)
         body = float(statistics.median(half[lo:hi].tolist()))
@@ -118,7 +141,7 @@ def armpit_sides(
         # at the shoulder, where a row can be "wide" by a pixel.
         last = int(sleeve_rows_end(half, body + ARMPIT_STEP_FRAC, n // 2))
         if last < 0:
-            out.append(None)
+            out.append(none)
             continue
         v_arm = 0.5 * float(vs[last] + vs[last + 1])
         apex = _notch_apex(vs, half, gap, body, last)
@@ -130,9 +153,9 @@ def armpit_sides(
         if depth < ARMPIT_MIN_BELOW_NECK_FRAC or depth > ARMPIT_MAX_DEPTH_RATIO * (
             v_top - v_bottom
         ):
-            out.append(None)
+            out.append(none)
             continue
-        out.append(v_arm)
+        out.append((v_arm, apex is not None))
     return (out[0], out[1])
 
 

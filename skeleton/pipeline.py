@@ -86,6 +86,7 @@ from skeleton.thinning import (
     lowres_to_fullres,
     thin_lee,
 )
+from skeleton.top_parts import shows_hanging_sleeves
 
 #: Fewer garment pixels than this at the working resolution is "no garment".
 MIN_MASK_PX_LOWRES = 60
@@ -619,8 +620,9 @@ def _class_and_parts(
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
     # A top's parts the rule cannot see (no armpit, no sleeve beside the body) are read
-    # from the outline model's best sample (skeleton.top_parts.assign_top_parts).
-    model_xy = fit.model_parts_xy(work_cls, upside_down=down) if work_cls in TOP_CLASSES else None
+    # from the outline model's best sample (skeleton.top_parts.assign_top_parts); not while
+    # the top's class is inferred from its sleeves (a short sleeve would read long).
+    model_xy = fit.model_parts_xy(cls, upside_down=down) if cls in TOP_CLASSES else None
     parts = assign_parts(
         g,
         mask_low,
@@ -663,7 +665,7 @@ def _class_and_parts(
             share = photo_gap_share(mask_low, strict, frame, _gap_probe(img, wm))
             if photo_confirms(cls, share):
                 shape_cls = cls
-        return cls, frame, parts, shape_cls
+        return cls, frame, parts, _top_with_sleeves_stands(shape_cls, cls, mask_low, frame)
     if work_cls is GarmentClass.SHORT_SLEEVE_TOP:
         # The sleeves read as the class inference reads them, with a long sleeve's parts:
         # a short sleeve's opening (its longest straight edge) lies near the shoulder on
@@ -691,7 +693,19 @@ def _class_and_parts(
         # A top's shape under another class: its sleeves need a top's part assignment
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
-    return cls, frame, parts, _shape_class_checked(shape_cls, cls, fit)
+    checked = _shape_class_checked(shape_cls, cls, fit)
+    return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame)
+
+
+def _top_with_sleeves_stands(
+    shape_cls: GarmentClass, given: GarmentClass, mask: np.ndarray, frame: Frame2D
+) -> GarmentClass:
+    """``given`` when it is a top, ``shape_cls`` reads another family, and both sleeves
+    hang apart from the body (:func:`skeleton.top_parts.shows_hanging_sleeves`); else
+    ``shape_cls``."""
+    if given not in TOP_CLASSES or _family(shape_cls) == "top":
+        return shape_cls
+    return given if shows_hanging_sleeves(mask, frame) else shape_cls
 
 
 def _gap_probe(img: np.ndarray, wm: WorkingMask) -> GapProbe:

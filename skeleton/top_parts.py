@@ -21,7 +21,7 @@ from collections.abc import Hashable, Mapping
 import networkx as nx
 import numpy as np
 
-from skeleton.armpits import armpit_level
+from skeleton.armpits import armpit_level, sleeves_hang_apart
 from skeleton.errors import SkeletonError
 from skeleton.extension import cast_ray, ensure_end_node, move_end_to
 from skeleton.garment_classes import GarmentClass
@@ -362,6 +362,17 @@ def _hidden_sleeves_from_model(
         parts[name] = ensure_end_node(
             g, mask, chest_xy, direction, tol_px=tol, snap_px=snap, exclude=taken
         )
+
+
+def shows_hanging_sleeves(mask: np.ndarray, frame: Frame2D) -> bool:
+    """Whether the mask, ``frame``'s up as the top's up, shows a sleeve hanging apart from
+    the body on both sides, along the longest run of the up axis
+    (:func:`skeleton.armpits.sleeves_hang_apart`)."""
+    runs = axis_runs(mask, frame)
+    if not runs:
+        return False
+    v_top, v_bottom = max(runs, key=lambda r: r[0] - r[1])
+    return sleeves_hang_apart(mask, frame, v_top, v_bottom)
 
 
 def _chest_depth_prior(run: tuple[float, float]) -> float:

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import cv2
+import numpy as np
 import pytest
 
-from skeleton.armpits import armpit_level, armpit_sides
+from skeleton.armpits import armpit_level, armpit_sides, sleeves_hang_apart
 from tests.skeleton.top_masks import (
     CX,
     HANGING_SLEEVE,
@@ -61,3 +63,22 @@ def test_no_armpit_when_neither_sleeve_is_spread() -> None:
     frame, v_top, v_bottom = frame_and_run(mask)
     assert armpit_sides(mask, frame, v_top, v_bottom) == (None, None)
     assert armpit_level(mask, frame, v_top, v_bottom) is None
+
+
+def test_sleeves_hang_apart_only_where_both_show_a_notch_beside_the_body() -> None:
+    # Hanging sleeves leave a V between each sleeve and the body (rows that leave the mask
+    # and re-enter it); a spread short sleeve shows no notch, nor does a skirt's trapezoid.
+    hanging = top_mask(HANGING_SLEEVE)
+    frame, v_top, v_bottom = frame_and_run(hanging)
+    assert sleeves_hang_apart(hanging, frame, v_top, v_bottom)
+    short = top_mask(NARROWING_SLEEVE)
+    frame, v_top, v_bottom = frame_and_run(short)
+    assert not sleeves_hang_apart(short, frame, v_top, v_bottom)
+    one_side = top_mask(HANGING_SLEEVE, left_sleeve=NARROWING_SLEEVE)
+    frame, v_top, v_bottom = frame_and_run(one_side, upright=True)
+    assert not sleeves_hang_apart(one_side, frame, v_top, v_bottom)
+    skirt = np.zeros((240, 320), np.uint8)
+    trapezoid = np.array([[120, 40], [200, 40], [250, 200], [70, 200]], np.int32)
+    cv2.fillPoly(skirt, [trapezoid], 1)
+    frame, v_top, v_bottom = frame_and_run(skirt.astype(bool))
+    assert not sleeves_hang_apart(skirt.astype(bool), frame, v_top, v_bottom)

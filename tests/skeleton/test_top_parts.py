@@ -174,3 +174,15 @@ def test_a_long_sleeve_lying_along_the_body_gets_its_parts_from_the_outline_mode
         node = sk.node_by_part(part)
         assert node is not None
         assert math.dist(node.xy, gm.parts_xy[part]) / size_px < 0.1, part
+
+
+def test_a_top_whose_sleeves_hang_apart_keeps_its_class_where_the_outline_fit_reads_a_skirt() -> (
+    None
+):
+    # Long sleeves hanging beside the body make a skirt's trapezoid on the fit's coarse grid
+    # (skirt residual 0.011, long sleeve 0.024); the notches under both sleeves say top.
+    cls = GarmentClass.LONG_SLEEVE_TOP
+    rng = np.random.default_rng([1000, list(GarmentClass).index(cls), 7])
+    gm = generate_garment(cls, rng, variety="extended")
+    sk = extract_skeleton(gm.image_rgb, garment_class=cls)
+    assert sk.shape_class is cls
