@@ -79,7 +79,10 @@ def part_agreement(skeleton: SkeletonGraph, node_id: int, part: str | None) -> f
     the node match's confidence 0.84 and 0.74 (docs/skeleton.md)."""
     if part is None or part not in skeleton.outline_parts_xy:
         return None
-    d = math.dist(skeleton.node(node_id).xy, skeleton.outline_parts_xy[part])
+    # A node the rules put on the model's reading (their cue was hidden) agrees with it by
+    # construction; their own reading is then the independent one.
+    reading = skeleton.rule_parts_xy.get(part, skeleton.outline_parts_xy[part])
+    d = math.dist(skeleton.node(node_id).xy, reading)
     d_size = d / skeleton.frame.size_px
     return float(min(1.0, max(0.0, 1.0 - d_size / PART_DISAGREEMENT_AT_ZERO_CONFIDENCE)))
 

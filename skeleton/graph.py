@@ -128,6 +128,10 @@ class SkeletonGraph:
     #: Where that best-fitting model sample puts each part of ``garment_class`` [px]: a
     #: reading of the parts from the whole outline, beside the nodes' (empty = not measured).
     outline_parts_xy: Mapping[str, XY] = field(default_factory=dict, compare=False, repr=False)
+    #: The rules' own reading [px] of the parts whose node was put on that model reading
+    #: because the rule's cue was hidden (a top's armpits, a sleeve lying along the body):
+    #: for those parts the independent second reading (empty = none moved, or not measured).
+    rule_parts_xy: Mapping[str, XY] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for i, node in enumerate(self.nodes):

@@ -86,7 +86,7 @@ from skeleton.thinning import (
     lowres_to_fullres,
     thin_lee,
 )
-from skeleton.top_parts import shows_hanging_sleeves
+from skeleton.top_parts import RULE_XY, shows_hanging_sleeves
 
 #: Fewer garment pixels than this at the working resolution is "no garment".
 MIN_MASK_PX_LOWRES = 60
@@ -546,9 +546,21 @@ def extract_skeleton_timed(
         shape_class=shape_cls,
         outline_residual=residual,
         outline_parts_xy=_fullres_points(model_parts, wm),
+        rule_parts_xy=_fullres_points(_rule_readings(g, parts), wm),
     )
     lap("output")
     return result, times
+
+
+def _rule_readings(g: nx.MultiGraph, parts: dict[str, Hashable]) -> dict[str, XY]:
+    """The rule's own readings of the parts it put on the outline model's
+    (:data:`skeleton.top_parts.RULE_XY`) [working px]."""
+    out = {}
+    for name, node in parts.items():
+        xy = g.nodes[node].get(RULE_XY) if node in g else None
+        if xy is not None:
+            out[name] = (float(xy[0]), float(xy[1]))
+    return out
 
 
 def _fullres_points(points: dict[str, XY], wm: WorkingMask) -> dict[str, XY]:

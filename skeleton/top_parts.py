@@ -45,6 +45,9 @@ MIN_SLEEVE_END_U = 0.15
 #: outline model's reading is another end (a sleeve is 0.45-0.7 long: a gross
 #: disagreement), and the model's reading is taken.
 HIDDEN_SLEEVE_MODEL_BEYOND_SIZE = 0.3
+#: Node attribute: the rule's own reading [px] of a part that was put on the outline
+#: model's reading where the rule's cue is hidden (a second reading for the confidence).
+RULE_XY = "rule_xy"
 #: A long sleeve's measured armpit line this far [size] or more below the neck may lie
 #: under a notch closed above it (tuning roots: 0.3-0.35 gave the same; 0.45 little) ...
 DEEP_ARMPIT_BELOW_NECK = 0.35
@@ -244,13 +247,19 @@ def assign_top_parts(
     chest = junction_between(g, frame, *pair, prefer_high=True)
     on_axis = _sleeve_ends_on_axis(g, frame, parts, v_min=v_min)
     if run is not None:
+        # The rule's own reading of the chest, kept where the model's replaces it.
+        rule_xy = node_xy(g, chest) if v_arm is None else axis_point(frame, v_arm)
         if v_arm is None:
+            if on_axis:
+                rule_xy = axis_point(frame, _chest_depth_prior(run))
             v_arm = _hidden_chest_level(frame, run, model_xy, on_axis)
         elif garment_class is GarmentClass.LONG_SLEEVE_TOP:
             v_arm = _closed_notch_chest_level(v_arm, frame, run, model_xy)
         if v_arm is not None:
             p = axis_point(frame, v_arm)
             set_node_xy(g, chest, (float(p[0]), float(p[1])))
+            if float(np.hypot(*(p - rule_xy))) > 1e-9:
+                g.nodes[chest][RULE_XY] = (float(rule_xy[0]), float(rule_xy[1]))
         _side_ends_for_branchless_sleeves(g, mask, frame, chest, parts, on_axis, tol=tol, snap=snap)
         hidden = _sleeve_ends_to_openings(
             g,
@@ -362,6 +371,7 @@ def _hidden_sleeves_from_model(
         parts[name] = ensure_end_node(
             g, mask, chest_xy, direction, tol_px=tol, snap_px=snap, exclude=taken
         )
+        g.nodes[parts[name]][RULE_XY] = (float(end_xy[0]), float(end_xy[1]))
 
 
 def shows_hanging_sleeves(mask: np.ndarray, frame: Frame2D) -> bool:

@@ -549,3 +549,20 @@ def test_proposals_on_real_photos_are_valid_or_explained_mismatches(real_photos_
     # as skirts, skirts as tops: docs/plans.md, "The class check"). A plan that matches
     # hardly any real garment is broken even if each mismatch is explained.
     assert matched >= 0.8 * len(rows), f"only {matched}/{len(rows)} photos matched their plan"
+
+
+def test_a_part_the_rules_put_on_the_model_reading_is_as_sure_as_their_own_reading() -> None:
+    # The node agrees with the model by construction; the rule's own reading (0.15 size off)
+    # is the second reading, and the node is not reseated to it.
+    plan, sk = _shirt_plan(), shirt()
+    at_nodes = {n.part: n.xy for n in sk.nodes if n.part is not None}
+    part = plan.reference.node(plan.actions[0].pick_node).part
+    assert part is not None
+    x, y = at_nodes[part]
+    rule_reading = {part: (x + 0.15 * sk.frame.size_px, y)}
+    p = propose(plan, replace(sk, outline_parts_xy=at_nodes, rule_parts_xy=rule_reading))
+    agreed = propose(plan, replace(sk, outline_parts_xy=at_nodes))
+    assert p.actions[0].confidence == pytest.approx(
+        1.0 - 0.15 / PART_DISAGREEMENT_AT_ZERO_CONFIDENCE
+    )
+    assert p.node_map == agreed.node_map

@@ -174,6 +174,8 @@ def test_a_long_sleeve_lying_along_the_body_gets_its_parts_from_the_outline_mode
         node = sk.node_by_part(part)
         assert node is not None
         assert math.dist(node.xy, gm.parts_xy[part]) / size_px < 0.1, part
+        # The rule's own reading stays beside it, for the confidence.
+        assert math.dist(node.xy, sk.rule_parts_xy[part]) / size_px > 0.1, part
 
 
 def test_a_top_whose_sleeves_hang_apart_keeps_its_class_where_the_outline_fit_reads_a_skirt() -> (
