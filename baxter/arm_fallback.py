@@ -27,6 +27,10 @@ _LOG = logging.getLogger(__name__)
 
 _ARMS: tuple[Arm, Arm] = ("left", "right")
 
+#: Other postures at the pre-grasp point tried last, with each arm, when neither arm's path
+#: continues from the posture nearest its current joints (``PlanOptions.branch_seeds``).
+BRANCH_SEEDS = 64
+
 
 def plan_fold_either_arm(
     request: FoldRequest,
@@ -41,7 +45,10 @@ def plan_fold_either_arm(
     A request that names its arm is planned for that arm only (the caller decided). Otherwise
     the planner's own choice is tried first; if it raises :class:`IKError` (a point of the
     path, typically the pre-grasp, is out of that arm's reach), the left and then the right arm
-    are planned explicitly and the first that succeeds is returned. ``should_stop``: see
+    are planned explicitly and the first that succeeds is returned; if neither does, each arm
+    again from other postures at the pre-grasp point (:data:`BRANCH_SEEDS`: near the robot's
+    body the posture nearest the current joints can run into a joint limit part way along the
+    fold where another posture follows it all). ``should_stop``: see
     :func:`baxter.trajectory.plan_fold`.
 
     Raises
@@ -50,7 +57,7 @@ def plan_fold_either_arm(
     TrajectoryError : the motion cannot be timed (not retried: timing does not depend on
         reachability).
     """
-    from baxter.trajectory import plan_fold
+    from baxter.trajectory import PlanOptions, plan_fold
 
     try:
         return plan_fold(request, q_current, model=model, options=options, should_stop=should_stop)
@@ -58,17 +65,22 @@ def plan_fold_either_arm(
         if request.arm is not None:
             raise
         reasons = [str(first)]
-        for arm in _ARMS:
+        base = options if options is not None else PlanOptions()
+        tries = [(arm, base) for arm in _ARMS]
+        if base.branch_seeds == 0:
+            tries += [(arm, replace(base, branch_seeds=BRANCH_SEEDS)) for arm in _ARMS]
+        for arm, arm_options in tries:
             try:
                 plan = plan_fold(
                     replace(request, arm=arm),
                     q_current,
                     model=model,
-                    options=options,
+                    options=arm_options,
                     should_stop=should_stop,
                 )
             except IKError as exc:
-                reasons.append(f"{arm} arm: {exc}")
+                if arm_options is base:
+                    reasons.append(f"{arm} arm: {exc}")
                 continue
             _LOG.info("arm choice failed (%s); the %s arm executes the fold", first, arm)
             return plan

@@ -64,6 +64,9 @@ class PlanOptions:
     max_refinements : rounds of adding via points where the path deviates.
     time_budget_s : planning gives up (``TrajectoryError``) after this much wall time [s].
     ik : options of the IK solver.
+    branch_seeds : when the fold's path has no continuous solution from the pre-grasp posture
+        nearest the current joints, this many other postures at the pre-grasp point are tried
+        (0: none; :func:`baxter.arm_fallback.plan_fold_either_arm` tries them last).
     collision : clearances the planned motion must keep from the robot's body, its other arm
         and the table (:mod:`baxter.collision`); ``None`` skips the check.
     """
@@ -78,6 +81,7 @@ class PlanOptions:
     max_refinements: int = 6
     time_budget_s: float = 20.0
     ik: IKOptions = field(default_factory=IKOptions)
+    branch_seeds: int = 0
     collision: CollisionOptions | None = field(default_factory=CollisionOptions)
 
     def __post_init__(self) -> None:
@@ -92,6 +96,8 @@ class PlanOptions:
             raise TrajectoryError("gripper_dwell_s and max_refinements must be >= 0")
         if not self.time_budget_s > 0:
             raise TrajectoryError("PlanOptions.time_budget_s must be positive")
+        if self.branch_seeds < 0:
+            raise TrajectoryError("PlanOptions.branch_seeds must be >= 0")
 
 
 #: No Baxter arm reaches farther than this from the base origin [m]; a point beyond is refused
@@ -631,17 +637,16 @@ def plan_fold(
     # all its via points are solved in one batch (continuation from q_pre, see ik_path) and
     # then split into chains that share their end points.
     q_pre = ik_top_down(arm, pre, q0, options=options.ik, rng=rng)
-    chains: list[_Chain] = [
-        _Chain(["approach"], np.vstack([q0, q_pre]), None, np.array([0.0, 1.0]))
-    ]
     used = [c for c in curves if c.length_m >= 1e-6]
     params = [_sample_curve(c, options.sample_spacing_m) for c in used]
     if used:
         points = [pre[None]] + [c.fn(sp[1:]) for c, sp in zip(used, params, strict=True)]
-        Q_all = ik_path(
-            arm, np.vstack(points), q_pre, options=options.ik, rng=rng, seed_solves_first=True
-        )
+        q_pre, Q_all = _continuous_path(arm, np.vstack(points), q_pre, options, rng)
         budget.check("inverse kinematics")
+    chains: list[_Chain] = [
+        _Chain(["approach"], np.vstack([q0, q_pre]), None, np.array([0.0, 1.0]))
+    ]
+    if used:
         start = 0
         for curve, sp in zip(used, params, strict=True):
             Q = Q_all[start : start + sp.size]
@@ -723,6 +728,48 @@ def plan_fold(
         max_acceleration_ratio=traj.max_acceleration_ratio(arm.a_max),
         p_world_top=(float(top[0]), float(top[1]), float(top[2])),
     )
+
+
+def _continuous_path(
+    arm: ArmModel,
+    p_world_path: np.ndarray,
+    q_pre: np.ndarray,
+    options: PlanOptions,
+    rng: np.random.Generator | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pre-grasp posture and the continuous joint path (N, 7) [rad] through
+    ``p_world_path`` (its first point the pre-grasp point), from ``q_pre`` if the path continues
+    from it, else from another posture at the pre-grasp point.
+
+    Why: the arm has two redundant degrees of freedom at a top-down pose (the elbow's swivel,
+    the gripper's yaw), and the posture nearest the current joints may run into a joint limit
+    part way along the fold (a leg folded onto the other near the robot's body, x about
+    0.22-0.28 m, y about 0: the left arm's path jumps by 0.8 rad) where another posture at the
+    same pre-grasp point follows the whole path. The approach is a joint-space move, so it can
+    start the path from any posture. Postures are tried nearest the current one first, at most
+    ``options.branch_seeds`` of them: a posture far from the current one makes a longer
+    approach, so :func:`baxter.arm_fallback.plan_fold_either_arm` tries the other arm at its
+    nearest posture before this.
+    """
+    ik = options.ik
+    try:
+        return q_pre, ik_path(arm, p_world_path, q_pre, options=ik, rng=rng, seed_solves_first=True)
+    except IKError as exc:
+        if options.branch_seeds == 0:
+            raise
+        first = exc
+    rng = rng if rng is not None else np.random.default_rng(0)
+    n = options.branch_seeds
+    mid, half = 0.5 * (arm.q_min + arm.q_max), 0.45 * (arm.q_max - arm.q_min)
+    seeds = mid + half * rng.uniform(-1.0, 1.0, size=(n, 7))
+    q_alt, ok = solve_batch(arm, np.repeat(p_world_path[:1], n, axis=0), seeds, options=ik)
+    q_alt = q_alt[ok]
+    for q in q_alt[np.argsort(np.max(np.abs(q_alt - q_pre), axis=1))]:
+        try:
+            return q, ik_path(arm, p_world_path, q, options=ik, rng=rng, seed_solves_first=True)
+        except IKError:
+            continue
+    raise first
 
 
 def _other_arm_q(

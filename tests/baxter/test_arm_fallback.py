@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -35,8 +37,6 @@ def test_fold_near_the_robot_is_planned_with_the_other_arm() -> None:
 
 
 def test_a_request_naming_its_arm_is_not_silently_moved_to_the_other_arm() -> None:
-    from dataclasses import replace
-
     with pytest.raises(IKError):
         plan_fold_either_arm(replace(NEAR, arm="left"), Q0, model=MODEL)
 
@@ -46,3 +46,27 @@ def test_a_fold_no_arm_reaches_names_every_arms_reason() -> None:
     with pytest.raises(IKError, match="no arm can execute the fold") as info:
         plan_fold_either_arm(far, Q0, model=MODEL)
     assert "left arm:" in str(info.value) and "right arm:" in str(info.value)
+
+
+# A trouser leg end near the body folded onto the other leg (the IKError of leg onto leg on
+# some seeds): from the posture nearest the park pose neither arm's path is continuous.
+ACROSS = FoldRequest((0.26, 0.0, TABLE_Z), (0.26, -0.2, TABLE_Z), 0.12)
+
+
+def test_a_leg_onto_leg_near_the_body_needs_another_pre_grasp_posture() -> None:
+    for arm in ("left", "right"):
+        with pytest.raises(IKError, match="no continuous top-down solution"):
+            plan_fold(replace(ACROSS, arm=arm), Q0, model=MODEL)
+
+
+def test_a_leg_onto_leg_near_the_body_is_planned_from_another_posture() -> None:
+    plan = plan_fold_either_arm(ACROSS, Q0, model=MODEL)
+    q = plan.trajectory.positions
+    arm = MODEL.arm(plan.arm)
+    assert np.all(q >= arm.q_min - 1e-9) and np.all(q <= arm.q_max + 1e-9)
+    assert plan.gripper_path_deviation_m <= 0.01 + 1e-9
+    assert plan.max_velocity_ratio <= 1.0 + 1e-9
+    # the finger tips pass over the pick and the place points
+    tips = arm.fk_positions(q)
+    for p in (ACROSS.p_world_pick, ACROSS.p_world_place):
+        assert np.min(np.linalg.norm(tips - np.asarray(p), axis=1)) < 0.01
