@@ -30,7 +30,8 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from dataclasses import fields as dataclass_fields
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -145,6 +146,12 @@ class SimOptions:
         seconds per wall second (1.0 = the real robot's pace), so a headset operator watching
         the camera sees the robot move as it would, and has time to press STOP mid-motion.
         ``None`` (default) plays as fast as the physics steps.
+    class_cloth : ``(garment class, ClothParams field, value)`` settings of one class's cloth
+        that differ from ``cloth`` (:meth:`cloth_for`). The skirt's damping is 0.2: its hem
+        is folded onto its waist as one flap 0.4-0.5 m wide, which at 0.1 sank into the layer
+        below after the release (on top 0.41-0.42 at worst on seeds 500-509 and 600-609,
+        0.71-0.88 at 0.2), while 0.2 for every class broke folds onto a stack and a trouser leg
+        onto the waist (``docs/simulation.md``).
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -160,6 +167,13 @@ class SimOptions:
     reach_depth_m: float = 0.48
     fit_to_reach: bool = True
     max_realtime_factor: float | None = None
+    class_cloth: tuple[tuple[str, str, float], ...] = (("skirt", "damping_stiffness", 0.2),)
+
+    def cloth_for(self, garment_class: str) -> ClothParams:
+        """The cloth settings of a garment of ``garment_class``: ``cloth`` with that class's
+        ``class_cloth`` entries."""
+        changes: dict[str, Any] = {n: v for cls, n, v in self.class_cloth if cls == garment_class}
+        return replace(self.cloth, **changes) if changes else self.cloth
 
     def __post_init__(self) -> None:
         if self.max_realtime_factor is not None and not self.max_realtime_factor > 0:
@@ -175,6 +189,15 @@ class SimOptions:
                 raise InputError(f"SimOptions.{name} must be > 0, got {getattr(self, name)}")
         if self.check_every_steps < 1:
             raise InputError(f"check_every_steps must be >= 1, got {self.check_every_steps}")
+        fields = {f.name for f in dataclass_fields(ClothParams)}
+        for cls, name, _value in self.class_cloth:
+            if name not in fields:
+                raise InputError(
+                    f"SimOptions.class_cloth: {cls}'s {name!r} is not a ClothParams setting "
+                    f"(one of {', '.join(sorted(fields))})"
+                )
+        for cls in {cls for cls, _name, _value in self.class_cloth}:
+            self.cloth_for(cls)  # ClothParams checks the values
 
 
 @dataclass
@@ -451,7 +474,7 @@ class PyBulletBackend:
         if z_pick is None or z_place is None:
             return request
         held_below_tip = max(0.0, z_pick - request.p_world_pick[2])
-        spacing = 2.0 * self.options.cloth.collision_margin_m
+        spacing = 2.0 * self.cloth.params.collision_margin_m
         x, y, z = request.p_world_place
         return replace(request, p_world_place=(x, y, max(z, z_place + spacing + held_below_tip)))
 
@@ -539,7 +562,8 @@ class PyBulletBackend:
             texture = fabric_texture(
                 pattern_name, size_m=(float(span[0]), float(span[1])), rgb=rgba[:3], rng=rng
             )
-            lift = 2 * self.options.cloth.collision_margin_m + 0.002
+            params = self.options.cloth_for(shape.garment_class.value)
+            lift = 2 * params.collision_margin_m + 0.002
             T = garment_to_world(
                 p_world_centre=(cx, cy, cfg.table_height_m + lift), yaw_rad=yaw_rad
             )
@@ -548,7 +572,7 @@ class PyBulletBackend:
                 mesh,
                 T_world_garment=T,
                 parts_m=shape.parts_m,
-                params=self.options.cloth,
+                params=params,
                 rgba=(1.0, 1.0, 1.0, 1.0),
                 texture_rgb=texture,
             )

@@ -313,14 +313,20 @@ def report(rows: list[dict[str, Any]]) -> str:
 
 def options_from(settings: list[str]) -> SimOptions:
     """:class:`SimOptions` with ``NAME=VALUE`` overrides: ``mesh_edge_m=0.03``,
-    ``cloth.collision_margin_m=0.006``, ``scene.physics_dt_s=0.00833`` (numbers only)."""
+    ``cloth.collision_margin_m=0.006``, ``scene.physics_dt_s=0.00833``, a class's own cloth
+    setting ``skirt.damping_stiffness=0.3`` (``SimOptions.class_cloth``; numbers only). A
+    ``cloth.`` setting is every class's unless the class has its own."""
     from dataclasses import replace
 
     options = SimOptions()
+    classes = {c.value for c in GarmentClass}
     for setting in settings:
         name, _, value = setting.partition("=")
         group, _, field = name.rpartition(".")
-        if group in ("cloth", "scene"):
+        if group in classes:
+            kept = [e for e in options.class_cloth if e[:2] != (group, field)]
+            options = replace(options, class_cloth=(*kept, (group, field, float(value))))
+        elif group in ("cloth", "scene"):
             sub = replace(getattr(options, group), **{field: float(value)})
             options = replace(options, **{group: sub})
         else:
