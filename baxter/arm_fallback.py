@@ -27,9 +27,27 @@ _LOG = logging.getLogger(__name__)
 
 _ARMS: tuple[Arm, Arm] = ("left", "right")
 
-#: Other postures at the pre-grasp point tried last, with each arm, when neither arm's path
+#: Other postures at the pre-grasp point tried, with each arm, when neither arm's path
 #: continues from the posture nearest its current joints (``PlanOptions.branch_seeds``).
 BRANCH_SEEDS = 64
+#: The pre-grasp and retreat height [m] tried last: close to the robot's body (x below about
+#: 0.27 m, a trouser or shorts leg folded onto the other) the left arm cannot hold the gripper
+#: straight down 10 cm above the table, and the right arm's path from there jumps, while both
+#: reach 5 cm up (a grid of such folds, x 0.20-0.26 m, y 0.10-0.26 m, 0.2-0.3 m across: 9 of
+#: 30 unplannable with the other postures alone, none with them and 5 cm).
+LOW_APPROACH_M = 0.05
+
+
+def _fallbacks(base: PlanOptions) -> list[PlanOptions]:
+    """Plan options to try after ``base`` failed with both arms, least change first: other
+    postures at the pre-grasp point, then also a lower pre-grasp point."""
+    out: list[PlanOptions] = []
+    branches = base if base.branch_seeds > 0 else replace(base, branch_seeds=BRANCH_SEEDS)
+    if branches is not base:
+        out.append(branches)
+    if base.approach_height_m > LOW_APPROACH_M:
+        out.append(replace(branches, approach_height_m=LOW_APPROACH_M))
+    return out
 
 
 def plan_fold_either_arm(
@@ -48,7 +66,8 @@ def plan_fold_either_arm(
     are planned explicitly and the first that succeeds is returned; if neither does, each arm
     again from other postures at the pre-grasp point (:data:`BRANCH_SEEDS`: near the robot's
     body the posture nearest the current joints can run into a joint limit part way along the
-    fold where another posture follows it all). ``should_stop``: see
+    fold where another posture follows it all), then also with the pre-grasp and retreat
+    points lower (:data:`LOW_APPROACH_M`). ``should_stop``: see
     :func:`baxter.trajectory.plan_fold`.
 
     Raises
@@ -67,8 +86,8 @@ def plan_fold_either_arm(
         reasons = [str(first)]
         base = options if options is not None else PlanOptions()
         tries = [(arm, base) for arm in _ARMS]
-        if base.branch_seeds == 0:
-            tries += [(arm, replace(base, branch_seeds=BRANCH_SEEDS)) for arm in _ARMS]
+        for fallback in _fallbacks(base):
+            tries += [(arm, fallback) for arm in _ARMS]
         for arm, arm_options in tries:
             try:
                 plan = plan_fold(

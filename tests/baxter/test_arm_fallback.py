@@ -13,7 +13,7 @@ from baxter.errors import IKError
 from baxter.kinematics import choose_arm
 from baxter.model import default_model
 from baxter.sim_scene import park_q
-from baxter.trajectory import plan_fold
+from baxter.trajectory import PlanOptions, plan_fold
 
 MODEL = default_model()
 TABLE_Z = -0.2
@@ -70,3 +70,19 @@ def test_a_leg_onto_leg_near_the_body_is_planned_from_another_posture() -> None:
     tips = arm.fk_positions(q)
     for p in (ACROSS.p_world_pick, ACROSS.p_world_place):
         assert np.min(np.linalg.norm(tips - np.asarray(p), axis=1)) < 0.01
+
+
+def test_a_pre_grasp_out_of_reach_near_the_body_is_planned_lower() -> None:
+    # A shorts leg end close to the body folded 0.3 m across: no arm holds the gripper
+    # straight down 10 cm above it along a continuous path, whatever the posture.
+    near_body = FoldRequest((0.23, 0.14, TABLE_Z), (0.24, -0.16, TABLE_Z), 0.12)
+    for arm in ("left", "right"):
+        with pytest.raises(IKError):
+            plan_fold(
+                replace(near_body, arm=arm), Q0, model=MODEL, options=PlanOptions(branch_seeds=64)
+            )
+    plan = plan_fold_either_arm(near_body, Q0, model=MODEL)
+    tips = MODEL.arm(plan.arm).fk_positions(plan.trajectory.positions)
+    for p in (near_body.p_world_pick, near_body.p_world_place):
+        assert np.min(np.linalg.norm(tips - np.asarray(p), axis=1)) < 0.01
+    assert tips[:, 2].max() >= TABLE_Z + 0.05
