@@ -621,6 +621,7 @@ class Cloth:
         jaw_direction_xy: np.ndarray | None = None,
         jaw_reach_m: float = 0.5,
         jaw_depth_m: float = 0.02,
+        edge_follow_m: float = 0.0,
     ) -> int:
         """Anchor the cloth a gripper closed at ``p_world_gripper`` holds to ``body_id``'s
         link; returns how many vertices (0: it closed on air).
@@ -643,6 +644,7 @@ class Cloth:
             jaw_reach_m=jaw_reach_m,
             jaw_depth_m=jaw_depth_m,
             band_m=0.9 * self._edge_m,
+            edge_follow_m=edge_follow_m,
         )
         for v in candidates:
             cid = p.createSoftBodyAnchor(

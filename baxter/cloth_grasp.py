@@ -51,6 +51,7 @@ def grasped_vertices(
     jaw_depth_m: float = 0.02,
     band_m: float = 0.035,
     through_layers: bool = True,
+    edge_follow_m: float = 0.0,
 ) -> np.ndarray:
     """Indices of the vertices a gripper closed at ``p_world_tip`` holds.
 
@@ -67,7 +68,9 @@ def grasped_vertices(
     A gap in the garment (between two legs, between a sleeve and the body) ends the hold.
     With ``through_layers`` the jaws also hold every layer lying between them over the stretch
     of the line that held cloth spans, joined to the pinch or not (a folded garment's layers:
-    :func:`_with_layers_between_jaws`).
+    :func:`_with_layers_between_jaws`). With ``edge_follow_m`` the jaws follow an edge that
+    curves away from the line towards the place point by up to that much (a skirt's hem
+    bulging down in an arc, :func:`_along_a_curved_edge`).
 
     Parameters
     ----------
@@ -88,25 +91,89 @@ def grasped_vertices(
         pinch = np.array([nearest])
     if jaw_direction_xy is None:
         return pinch
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     n = np.asarray(jaw_direction_xy, dtype=float)[:2]
     n = n / max(float(np.linalg.norm(n)), 1e-12)
     across = np.abs(rel @ n)
     along = np.abs(rel @ np.array([-n[1], n[0]]))
     band = layers & (across <= band_m) & (along <= jaw_reach_m)
     tri = np.asarray(triangles)
-    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-    e = e[band[e[:, 0]] & band[e[:, 1]]]
-    count = p_world.shape[0]
-    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(count, count))
-    _, label = connected_components(graph, directed=False)
+    label = _components(tri, band)
     held = np.flatnonzero(band & np.isin(label, label[pinch]) & (across <= jaw_depth_m))
     held = np.union1d(held, pinch[across[pinch] <= jaw_depth_m]) if held.size else pinch
+    if edge_follow_m > 0:
+        strip = _Strip(rel, n, layers, jaw_reach_m, band_m, jaw_depth_m, edge_follow_m)
+        held = np.union1d(held, _along_a_curved_edge(strip, tri, pinch))
     if not through_layers:
         return held
     return _with_layers_between_jaws(held, rel, n, layers, jaw_depth_m)
+
+
+@dataclass(frozen=True)
+class _Strip:
+    """The cloth near the jaw line: positions relative to the tip (``rel_xy``, (N, 2) [m]),
+    the fold direction ``n`` and the grasp's extents [m] (:func:`grasped_vertices`)."""
+
+    rel_xy: np.ndarray
+    n: np.ndarray
+    layers: np.ndarray
+    reach_m: float
+    band_m: float
+    depth_m: float
+    follow_m: float
+
+
+def _along_a_curved_edge(strip: _Strip, triangles: np.ndarray, pinch: np.ndarray) -> np.ndarray:
+    """The vertices within the jaw depth of the cloth's edge where that edge lies beyond the
+    jaw line (towards the place point, by up to ``strip.follow_m``), along the stretch of edge
+    that runs on smoothly from the pinch.
+
+    Why: the jaw line is straight, a skirt's hem bulges down in an arc (up to 6 cm between its
+    middle and its corners), so a line through the middle of the hem held only its middle
+    (9-10 vertices on the two worst folds of seeds 500-509, the corners hanging and the flap
+    sinking into the layer below). A hand spread along the hem holds it all. Held cloth moves
+    rigidly, turned over about the jaw line and carried from pick to place, which is the ideal
+    fold's reflection for every held point, wherever it lies, so holding the curved edge keeps
+    the fold exact. Where the cloth already reaches the jaw line (a straight hem, a leg end,
+    the pick inside the cloth) nothing is added.
+    """
+    s = strip.rel_xy @ strip.n  # towards the place point
+    t = strip.rel_xy @ np.array([-strip.n[1], strip.n[0]])  # along the jaw line
+    near = (
+        strip.layers
+        & (s >= -strip.band_m)
+        & (s <= strip.follow_m + strip.depth_m)
+        & (np.abs(t) <= strip.reach_m)
+    )
+    label = _components(triangles, near)
+    piece = near & np.isin(label, label[pinch])
+    bins = np.floor(t / (2 * strip.band_m)).astype(np.int64)  # each holds an edge vertex
+    edge = {int(b): float(s[piece & (bins == b)].min()) for b in np.unique(bins[piece])}
+    followed: set[int] = set()
+    for start in {int(b) for b in bins[pinch]} & edge.keys():
+        for step in (1, -1):
+            b = start
+            while b in edge and (b == start or abs(edge[b] - edge[b - step]) <= strip.band_m):
+                followed.add(b)
+                b += step
+    out = [
+        np.flatnonzero(piece & (bins == b) & (s <= edge[b] + strip.depth_m))
+        for b in followed
+        if edge[b] > 0
+    ]
+    return np.concatenate(out) if out else np.empty(0, dtype=np.int64)
+
+
+def _components(triangles: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """Connected-component label of every vertex over the mesh edges between kept vertices."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    tri = np.asarray(triangles)
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    e = e[keep[e[:, 0]] & keep[e[:, 1]]]
+    count = keep.shape[0]
+    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(count, count))
+    return np.asarray(connected_components(graph, directed=False)[1])
 
 
 def _with_layers_between_jaws(

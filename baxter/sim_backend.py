@@ -131,6 +131,9 @@ class SimOptions:
     jaw_reach_m / jaw_depth_m : the gripper holds the cloth within ``jaw_depth_m`` of the line
         through the pick point across the fold direction, up to ``jaw_reach_m`` from the pick
         along it, as far as the cloth runs on from the pinch (:mod:`baxter.cloth_grasp`).
+    jaw_follow_edge_m : the jaws also hold the cloth's edge where it curves away from the jaw
+        line towards the place point by up to this much (a skirt's hem, whose arc sags up to
+        6 cm; 0 turns it off).
     grasp_radius_m : the cloth within this distance of the pick point is what the gripper
         pinches first (all its layers); the place height and the fold's ideal use it too.
     check_every_steps : the cloth stability guard runs every this many physics steps.
@@ -161,6 +164,7 @@ class SimOptions:
     settle_speed_mps: float = 0.03
     jaw_reach_m: float = 0.5
     jaw_depth_m: float = 0.02
+    jaw_follow_edge_m: float = 0.08
     grasp_radius_m: float = 0.035
     check_every_steps: int = 4
     park_after_fold: bool = True
@@ -184,6 +188,8 @@ class SimOptions:
             raise InputError(f"mesh_edge_m must be in [0.01, 0.2] m, got {self.mesh_edge_m}")
         if self.settle_max_s < 0 or self.settle_speed_mps <= 0:
             raise InputError("settle_max_s must be >= 0 and settle_speed_mps > 0")
+        if not self.jaw_follow_edge_m >= 0:
+            raise InputError(f"jaw_follow_edge_m must be >= 0, got {self.jaw_follow_edge_m}")
         for name in ("jaw_reach_m", "jaw_depth_m", "grasp_radius_m"):
             if not getattr(self, name) > 0:
                 raise InputError(f"SimOptions.{name} must be > 0, got {getattr(self, name)}")
@@ -763,6 +769,7 @@ class PyBulletBackend:
             jaw_direction_xy=direction,
             jaw_reach_m=self.options.jaw_reach_m,
             jaw_depth_m=self.options.jaw_depth_m,
+            edge_follow_m=self.options.jaw_follow_edge_m,
         )
         self.p_world_grasped = cloth.positions_world()[cloth.anchored_vertices]
         self._held_vertices = cloth.anchored_vertices.copy()
