@@ -341,6 +341,40 @@ def test_jaws_hold_the_cloth_along_the_line_across_the_fold_up_to_a_gap() -> Non
     assert np.all(np.linalg.norm(pos[pinched, :2] - tip[:2], axis=1) <= 0.035)
 
 
+def _skirt_like(sag_m: float, cell_m: float = 0.035) -> tuple[np.ndarray, np.ndarray]:
+    """A 0.5 m wide, 0.4 m tall panel whose lower edge (the hem, y <= 0) bulges down by
+    ``sag_m`` in the middle, as a skirt's hem does."""
+    x = np.linspace(0.25, -0.25, 15)
+    hem = np.column_stack([x, -sag_m * (1 - (x / 0.25) ** 2)])
+    outline = np.vstack([[[0.25, 0.4], [-0.25, 0.4]], hem[::-1]])  # anticlockwise from x=-0.25
+    mesh = triangulate_outline(outline, edge_m=cell_m)
+    return np.column_stack([mesh.vertices_m, np.zeros(mesh.n_vertices)]), mesh.triangles
+
+
+def test_jaws_follow_a_hem_that_curves_away_from_the_jaw_line() -> None:
+    from baxter.cloth_grasp import grasped_vertices
+
+    pos, tri = _skirt_like(0.06)
+    tip = np.array([0.0, -0.06, 0.0])  # the middle of the hem, folding it up (+y)
+    kw = {"pinch_m": 0.035, "jaw_direction_xy": np.array([0.0, 1.0]), "band_m": 0.0315}
+    line = grasped_vertices(pos, tri, tip, **kw)
+    curved = grasped_vertices(pos, tri, tip, edge_follow_m=0.08, **kw)
+    # The straight jaw line holds the middle of the hem only; following it, the corners too.
+    assert np.abs(pos[line, 0]).max() < 0.2
+    assert np.abs(pos[curved, 0]).max() > 0.24
+    assert set(line.tolist()) <= set(curved.tolist())
+    # What it adds is the hem: within the jaw depth of the edge, nothing higher up.
+    hem_y = -0.06 * (1 - (pos[curved, 0] / 0.25) ** 2)
+    assert np.all(pos[curved, 1] <= hem_y + 0.02 + 0.01)
+    # A straight hem gains nothing.
+    flat, flat_tri = _skirt_like(0.0)
+    tip = np.array([0.0, 0.0, 0.0])
+    assert np.array_equal(
+        grasped_vertices(flat, flat_tri, tip, **kw),
+        grasped_vertices(flat, flat_tri, tip, edge_follow_m=0.08, **kw),
+    )
+
+
 def test_jaws_hold_every_layer_they_touch_and_nothing_out_of_reach_above() -> None:
     from baxter.cloth_grasp import grasped_vertices
 
