@@ -249,6 +249,24 @@ def test_realtime_factor_must_be_positive() -> None:
         SimOptions(max_realtime_factor=0.0)
 
 
+def test_a_skirt_is_laid_with_its_own_cloth_damping(backend: PyBulletBackend) -> None:
+    # The skirt's damping differs from every other class's (SimOptions.class_cloth).
+    rng = np.random.default_rng(0)
+    backend.reset_garment("skirt", rng)
+    assert backend.cloth is not None
+    assert backend.cloth.params.damping_stiffness == pytest.approx(0.2)
+    backend.reset_garment("trousers", rng)
+    assert backend.cloth is not None
+    assert backend.cloth.params == backend.options.cloth
+
+
+def test_a_class_cloth_setting_must_name_a_cloth_parameter_with_a_valid_value() -> None:
+    with pytest.raises(InputError, match="not a ClothParams setting"):
+        SimOptions(class_cloth=(("skirt", "dampnig", 0.2),))
+    with pytest.raises(InputError, match="damping_stiffness"):
+        SimOptions(class_cloth=(("skirt", "damping_stiffness", -1.0),))
+
+
 def test_a_white_garment_with_a_black_print_gets_a_surface_that_shows_both() -> None:
     # Regression: on the grey table a white shirt's black print merged into the surface at
     # the outline, and the skeleton sprouted spurious branches (Table I's "white" items).
