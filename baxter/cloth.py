@@ -300,7 +300,8 @@ class ClothParams:
       cloth settled slowly and stood off the table. 0.2 slows a skirt's flap sinking into the
       layer below after the release (fresh seeds 500-509: on top 0.71 instead of 0.42 at
       worst, stretch p95 at most 0.045), but on trousers tuning seed 1 the leg onto leg lay only
-      half on top and the fold onto the stack failed (``docs/simulation.md``).
+      half on top and the fold onto the stack failed (``docs/simulation.md``), so 0.2 is the
+      skirt's alone (:attr:`baxter.sim_backend.SimOptions.class_cloth`).
     * ``friction`` 1.0 (cloth on cloth; 2.0 on the table, :class:`~baxter.sim_scene.SceneConfig`):
       the layer below must grip the table harder than the flap grips it, or laying the flap
       down drags the whole garment along.
