@@ -30,7 +30,8 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from dataclasses import fields as dataclass_fields
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -130,6 +131,9 @@ class SimOptions:
     jaw_reach_m / jaw_depth_m : the gripper holds the cloth within ``jaw_depth_m`` of the line
         through the pick point across the fold direction, up to ``jaw_reach_m`` from the pick
         along it, as far as the cloth runs on from the pinch (:mod:`baxter.cloth_grasp`).
+    jaw_follow_edge_m : the jaws also hold the cloth's edge where it curves away from the jaw
+        line towards the place point by up to this much (a skirt's hem, whose arc sags up to
+        6 cm; 0 turns it off).
     grasp_radius_m : the cloth within this distance of the pick point is what the gripper
         pinches first (all its layers); the place height and the fold's ideal use it too.
     check_every_steps : the cloth stability guard runs every this many physics steps.
@@ -145,6 +149,12 @@ class SimOptions:
         seconds per wall second (1.0 = the real robot's pace), so a headset operator watching
         the camera sees the robot move as it would, and has time to press STOP mid-motion.
         ``None`` (default) plays as fast as the physics steps.
+    class_cloth : ``(garment class, ClothParams field, value)`` settings of one class's cloth
+        that differ from ``cloth`` (:meth:`cloth_for`). The skirt's damping is 0.2: its hem
+        is folded onto its waist as one flap 0.4-0.5 m wide, which at 0.1 sank into the layer
+        below after the release (on top 0.41-0.42 at worst on seeds 500-509 and 600-609,
+        0.71-0.88 at 0.2), while 0.2 for every class broke folds onto a stack and a trouser leg
+        onto the waist (``docs/simulation.md``).
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -154,12 +164,20 @@ class SimOptions:
     settle_speed_mps: float = 0.03
     jaw_reach_m: float = 0.5
     jaw_depth_m: float = 0.02
+    jaw_follow_edge_m: float = 0.08
     grasp_radius_m: float = 0.035
     check_every_steps: int = 4
     park_after_fold: bool = True
     reach_depth_m: float = 0.48
     fit_to_reach: bool = True
     max_realtime_factor: float | None = None
+    class_cloth: tuple[tuple[str, str, float], ...] = (("skirt", "damping_stiffness", 0.2),)
+
+    def cloth_for(self, garment_class: str) -> ClothParams:
+        """The cloth settings of a garment of ``garment_class``: ``cloth`` with that class's
+        ``class_cloth`` entries."""
+        changes: dict[str, Any] = {n: v for cls, n, v in self.class_cloth if cls == garment_class}
+        return replace(self.cloth, **changes) if changes else self.cloth
 
     def __post_init__(self) -> None:
         if self.max_realtime_factor is not None and not self.max_realtime_factor > 0:
@@ -170,11 +188,22 @@ class SimOptions:
             raise InputError(f"mesh_edge_m must be in [0.01, 0.2] m, got {self.mesh_edge_m}")
         if self.settle_max_s < 0 or self.settle_speed_mps <= 0:
             raise InputError("settle_max_s must be >= 0 and settle_speed_mps > 0")
+        if not self.jaw_follow_edge_m >= 0:
+            raise InputError(f"jaw_follow_edge_m must be >= 0, got {self.jaw_follow_edge_m}")
         for name in ("jaw_reach_m", "jaw_depth_m", "grasp_radius_m"):
             if not getattr(self, name) > 0:
                 raise InputError(f"SimOptions.{name} must be > 0, got {getattr(self, name)}")
         if self.check_every_steps < 1:
             raise InputError(f"check_every_steps must be >= 1, got {self.check_every_steps}")
+        fields = {f.name for f in dataclass_fields(ClothParams)}
+        for cls, name, _value in self.class_cloth:
+            if name not in fields:
+                raise InputError(
+                    f"SimOptions.class_cloth: {cls}'s {name!r} is not a ClothParams setting "
+                    f"(one of {', '.join(sorted(fields))})"
+                )
+        for cls in {cls for cls, _name, _value in self.class_cloth}:
+            self.cloth_for(cls)  # ClothParams checks the values
 
 
 @dataclass
@@ -451,7 +480,7 @@ class PyBulletBackend:
         if z_pick is None or z_place is None:
             return request
         held_below_tip = max(0.0, z_pick - request.p_world_pick[2])
-        spacing = 2.0 * self.options.cloth.collision_margin_m
+        spacing = 2.0 * self.cloth.params.collision_margin_m
         x, y, z = request.p_world_place
         return replace(request, p_world_place=(x, y, max(z, z_place + spacing + held_below_tip)))
 
@@ -539,7 +568,8 @@ class PyBulletBackend:
             texture = fabric_texture(
                 pattern_name, size_m=(float(span[0]), float(span[1])), rgb=rgba[:3], rng=rng
             )
-            lift = 2 * self.options.cloth.collision_margin_m + 0.002
+            params = self.options.cloth_for(shape.garment_class.value)
+            lift = 2 * params.collision_margin_m + 0.002
             T = garment_to_world(
                 p_world_centre=(cx, cy, cfg.table_height_m + lift), yaw_rad=yaw_rad
             )
@@ -548,7 +578,7 @@ class PyBulletBackend:
                 mesh,
                 T_world_garment=T,
                 parts_m=shape.parts_m,
-                params=self.options.cloth,
+                params=params,
                 rgba=(1.0, 1.0, 1.0, 1.0),
                 texture_rgb=texture,
             )
@@ -739,6 +769,7 @@ class PyBulletBackend:
             jaw_direction_xy=direction,
             jaw_reach_m=self.options.jaw_reach_m,
             jaw_depth_m=self.options.jaw_depth_m,
+            edge_follow_m=self.options.jaw_follow_edge_m,
         )
         self.p_world_grasped = cloth.positions_world()[cloth.anchored_vertices]
         self._held_vertices = cloth.anchored_vertices.copy()
