@@ -31,6 +31,7 @@ floating-point results: the skeleton does not change with them.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import logging
 import math
@@ -275,17 +276,9 @@ def _reduce(
     return coverage, labels == best, scale, offset, None
 
 
-def _working_mask(
-    image_rgb: np.ndarray, mask: np.ndarray | None, options: SkeletonOptions
-) -> WorkingMask:
-    """The garment's :class:`WorkingMask`, from the caller's mask or by segmentation."""
-    if mask is None:
-        from skeleton.segmentation import segment_garment_coverage
-
-        seg_cov, seg_scale = segment_garment_coverage(
-            image_rgb, max_side_px=_segment_side_px(options)
-        )
-        return _working_mask_of_coverage(seg_cov, seg_scale, options)
+def _working_mask(image_rgb: np.ndarray, mask: np.ndarray, options: SkeletonOptions) -> WorkingMask:
+    """The garment's :class:`WorkingMask` from the caller's mask (segmentation:
+    :func:`_segmented`)."""
     if mask.shape[:2] != image_rgb.shape[:2]:
         raise InputError(
             f"mask shape {mask.shape[:2]} does not match image shape {image_rgb.shape[:2]}"
@@ -294,11 +287,7 @@ def _working_mask(
     if full.dtype != np.bool_:
         full = full > 0
     coverage, kept, scale, (ox, oy), full_px = _reduce(full, options.max_side_px)
-    if full_px is not None:
-        area = full_px
-    else:
-        area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
-    return _settled(coverage, kept, float(scale), (float(ox), float(oy)), int(area))
+    return _settled(coverage, kept, float(scale), (float(ox), float(oy)), full_px)
 
 
 def _segment_side_px(options: SkeletonOptions) -> int:
@@ -411,11 +400,8 @@ def _working_mask_of_coverage(
     scale = crop_scale * seg_scale
     # Crop offset (in segmentation pixels) -> full-resolution pixel corner.
     offset = (ox / seg_scale, oy / seg_scale)
-    if seg_px is not None:
-        area = round(seg_px / (seg_scale * seg_scale))
-    else:
-        area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
-    return _settled(coverage, kept, float(scale), offset, int(area))
+    area = None if seg_px is None else round(seg_px / (seg_scale * seg_scale))
+    return _settled(coverage, kept, float(scale), offset, area)
 
 
 def _settled(
@@ -423,9 +409,13 @@ def _settled(
     kept: np.ndarray,
     scale: float,
     offset: tuple[float, float],
-    area: int,
+    area: int | None,
 ) -> WorkingMask:
-    """The :class:`WorkingMask` of a reduced coverage and its kept blob."""
+    """The :class:`WorkingMask` of a reduced coverage and its kept blob; ``area``: the
+    garment's full-resolution pixel count when it is known exactly, else it is read from
+    the coverage."""
+    if area is None:
+        area = round(float(coverage[kept].sum()) / (255.0 * scale * scale))
     # A hole makes a ring in the skeleton: the background not connected to the outside
     # becomes garment.
     mask_low = fill_holes(kept).view(np.bool_)
@@ -753,6 +743,11 @@ def _class_and_parts(
     Either way the fit overrules the class cue's way up when it clearly fits the other way
     (:meth:`OutlineFit.settle_upside_down`)."""
     mask_low, strict = wm.mask, wm.strict
+    # Traced once: it reads both ends of the axis, so the way up the frame settles on below
+    # (this frame or its flip) does not change it.
+    gap_share = functools.cache(
+        functools.partial(photo_gap_share, mask_low, strict, frame, _gap_probe(img, wm))
+    )
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
     coarse = infer_coarse_class(
         mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
@@ -763,7 +758,7 @@ def _class_and_parts(
         over = fit.overruling_class(coarse)
         reading = coarse if over is None else (None if over in TOP_CLASSES else over)
         if garment_class is None and photo_probe and reading is not None and over is None:
-            reading = _legs_or_skirt_from_photo(reading, fit, wm, frame, img)
+            reading = _legs_or_skirt_from_photo(reading, fit, gap_share)
         if garment_class is None:
             reading = model_reading(fit, reading)
     cls = reading if garment_class is None else garment_class
@@ -832,12 +827,10 @@ def _class_and_parts(
     if coarse is not None:
         shape_cls = _shape_class_checked(coarse, cls, fit)
         if photo_probe and is_legs_or_skirt_dispute(shape_cls, cls, fit):
-            share = photo_gap_share(mask_low, strict, frame, _gap_probe(img, wm))
-            if photo_confirms(cls, share):
+            if photo_confirms(cls, gap_share()):
                 shape_cls = cls
         elif photo_probe and shape_cls is GarmentClass.SHORTS:
-            share = photo_gap_share(mask_low, strict, frame, _gap_probe(img, wm))
-            shape_cls = legs_by_gap_share(shape_cls, share)
+            shape_cls = legs_by_gap_share(shape_cls, gap_share())
         return cls, frame, parts, _top_with_sleeves_stands(shape_cls, cls, mask_low, frame)
     if work_cls is GarmentClass.SHORT_SLEEVE_TOP:
         # The sleeves read as the class inference reads them, with a long sleeve's parts:
@@ -888,16 +881,16 @@ def _gap_probe(img: np.ndarray, wm: WorkingMask) -> GapProbe:
 
 
 def _legs_or_skirt_from_photo(
-    reading: GarmentClass, fit: OutlineFit, wm: WorkingMask, frame: Frame2D, img: np.ndarray
+    reading: GarmentClass, fit: OutlineFit, gap_share: Callable[[], float]
 ) -> GarmentClass:
     """The class inferred (no class given) when the cue rule reads a skirt or trousers and
     the fit sides with the other kind (:func:`is_legs_or_skirt_dispute`): the other kind
     when the photo's leg gap confirms it (:func:`photo_confirms`), else the rule's reading;
     shorts whose photo shows long legs are trousers (:func:`legs_by_gap_share`).
-    The other kind of a skirt is the better fitting of trousers and shorts."""
+    The other kind of a skirt is the better fitting of trousers and shorts; ``gap_share``:
+    the photo's :func:`photo_gap_share`."""
     if reading is GarmentClass.SHORTS:
-        share = photo_gap_share(wm.mask, wm.strict, frame, _gap_probe(img, wm))
-        return legs_by_gap_share(reading, share)
+        return legs_by_gap_share(reading, gap_share())
     if reading is GarmentClass.SKIRT:
         other = min((GarmentClass.TROUSERS, GarmentClass.SHORTS), key=fit.class_residual)
     elif reading is GarmentClass.TROUSERS:
@@ -906,8 +899,7 @@ def _legs_or_skirt_from_photo(
         return reading
     if not is_legs_or_skirt_dispute(reading, other, fit):
         return reading
-    share = photo_gap_share(wm.mask, wm.strict, frame, _gap_probe(img, wm))
-    return other if photo_confirms(other, share) else reading
+    return other if photo_confirms(other, gap_share()) else reading
 
 
 def _shape_class_checked(seen: GarmentClass, given: GarmentClass, fit: OutlineFit) -> GarmentClass:
