@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from skeleton.class_model_weights import FEATURE_MEAN, FEATURE_SCALE, WEIGHTS
-from skeleton.garment_classes import TOP_CLASSES, GarmentClass
+from skeleton.garment_classes import TOP_CLASSES, GarmentClass, garment_family
 from skeleton.outline_model import CLASSES, OutlineFit
 
 #: The model's family (tops summed) must be at least this probable to overrule the rule's.
@@ -66,12 +66,6 @@ def model_reading(fit: OutlineFit, rule: GarmentClass | None) -> GarmentClass | 
     return rule
 
 
-def _family(cls: GarmentClass) -> str:
-    if cls in TOP_CLASSES:
-        return "top"
-    return "legged" if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS) else "skirt"
-
-
 def model_shape_class(fit: OutlineFit, *, given: GarmentClass, seen: GarmentClass) -> GarmentClass:
     """The class the shape suggests for the plans' class check: the rules' ``seen``, unless
     the model is at least :data:`OVERRULE_PROBABILITY` sure (summed over the family) of
@@ -84,8 +78,8 @@ def model_shape_class(fit: OutlineFit, *, given: GarmentClass, seen: GarmentClas
     p = class_probabilities(fit)
     by_family: dict[str, float] = {}
     for cls, prob in p.items():
-        by_family[_family(cls)] = by_family.get(_family(cls), 0.0) + prob
+        by_family[garment_family(cls)] = by_family.get(garment_family(cls), 0.0) + prob
     sure = max(by_family, key=by_family.__getitem__)
-    if sure == _family(given) or by_family[sure] < OVERRULE_PROBABILITY:
+    if sure == garment_family(given) or by_family[sure] < OVERRULE_PROBABILITY:
         return seen
-    return max((c for c in CLASSES if _family(c) == sure), key=p.__getitem__)
+    return max((c for c in CLASSES if garment_family(c) == sure), key=p.__getitem__)

@@ -38,6 +38,15 @@ PARTS: dict[GarmentClass, tuple[str, ...]] = {
 TOP_CLASSES = frozenset({GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP})
 
 
+def garment_family(cls: GarmentClass | None) -> str:
+    """``"top"``, ``"legged"`` or ``"skirt"``: the families the class rules and the outline
+    fit tell apart first (the classes of one family differ by a sleeve's or a leg's length).
+    ``None`` is a top whose sleeves are not yet measured."""
+    if cls is None or cls in TOP_CLASSES:
+        return "top"
+    return "legged" if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS) else "skirt"
+
+
 def parse_garment_class(value: str) -> GarmentClass:
     """Parse a class name given by a user, accepting ``-`` for ``_`` and any case."""
     key = value.strip().lower().replace("-", "_").replace(" ", "_")

@@ -48,7 +48,7 @@ import numpy as np
 
 from skeleton import garment_shapes
 from skeleton.errors import SegmentationError
-from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass
+from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass, garment_family
 from skeleton.garment_frame import Frame2D
 from skeleton.garment_shapes import VARIETIES, garment_shape
 from skeleton.graph import XY
@@ -168,7 +168,7 @@ class OutlineFit:
         skirt), and the best fit is then a coin toss between them."""
         if self.within(given, CLASS_CHECK_TOLERANCE):
             return True
-        same = given in TOP_CLASSES if rule is None else _family(rule) == _family(given)
+        same = garment_family(rule) == garment_family(given)
         return same and self.within(given, RULE_TOLERANCE)
 
     def overruling_class(self, rule: GarmentClass | None) -> GarmentClass | None:
@@ -181,11 +181,11 @@ class OutlineFit:
         waist dips read as a neckline, shorts lying sideways read as a top); where both
         families fit alike (trousers with their legs together and a long skirt, a dress and
         a skirt at this grid's scale) the rule's cue is sharper than the grid."""
-        family = "top" if rule is None else _family(rule)
+        family = garment_family(rule)
         best = self.best_class()
-        if _family(best) == family:
+        if garment_family(best) == family:
             return None
-        own = min(self.class_residual(c) for c in CLASSES if _family(c) == family)
+        own = min(self.class_residual(c) for c in CLASSES if garment_family(c) == family)
         return best if own > FAMILY_OVERRULE_RATIO * self.class_residual(best) else None
 
     def prefers(self, cls: GarmentClass, other: GarmentClass) -> bool:
@@ -456,9 +456,3 @@ def fit_outline(mask: np.ndarray, frame: Frame2D) -> OutlineFit:
     sample = local + blocks.shape[3] * np.arange(len(CLASSES))[None, :]
     parts = _parts_in_image(models, sample, turn, frame)
     return OutlineFit(residual=residual, turn_deg=turn.T, parts_xy=parts)
-
-
-def _family(cls: GarmentClass) -> str:
-    if cls in TOP_CLASSES:
-        return "top"
-    return "legs" if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS) else "skirt"

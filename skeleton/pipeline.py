@@ -60,7 +60,7 @@ from skeleton.class_model import model_reading, model_shape_class
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
-from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass
+from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass, garment_family
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
@@ -813,7 +813,7 @@ def _class_and_parts(
     if (
         _cue_is_specific(cls, mask_low, free_frame, boundary)
         and frame.up @ free_frame.up < 0
-        and _family(coarse) != _family(cls)
+        and garment_family(coarse) != garment_family(cls)
     ):
         # The legs' gap turned the garment over: its shape is read that way up too (upside
         # down, the gap looks like a neckline). Not for the other classes' cues: a skirt's
@@ -822,7 +822,7 @@ def _class_and_parts(
         turned = infer_coarse_class(
             mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
         )
-        if _family(turned) == _family(cls):
+        if garment_family(turned) == garment_family(cls):
             coarse = turned
     if coarse is not None:
         shape_cls = _shape_class_checked(coarse, cls, fit)
@@ -869,7 +869,7 @@ def _top_with_sleeves_stands(
     """``given`` when it is a top, ``shape_cls`` reads another family, and both sleeves
     hang apart from the body (:func:`skeleton.top_parts.shows_hanging_sleeves`); else
     ``shape_cls``."""
-    if given not in TOP_CLASSES or _family(shape_cls) == "top":
+    if given not in TOP_CLASSES or garment_family(shape_cls) == "top":
         return shape_cls
     return given if shows_hanging_sleeves(mask, frame) else shape_cls
 
@@ -920,7 +920,11 @@ def _shape_class_checked(seen: GarmentClass, given: GarmentClass, fit: OutlineFi
         # outlines agree at its scale (short shorts and a skirt), so the given class stands
         # when it fits within the class check's tolerance of the best.
         return given if fit.within(given, CLASS_CHECK_TOLERANCE) else over
-    if seen is not given and _family(seen) == _family(given) and not fit.prefers(seen, given):
+    if (
+        seen is not given
+        and garment_family(seen) == garment_family(given)
+        and not fit.prefers(seen, given)
+    ):
         return given
     return seen
 
@@ -953,13 +957,6 @@ NECKLINE_MIN_NOTCH_ASPECT = 1.2
 
 #: The plans' classes whose class check also asks the learned model (skeleton.class_model).
 _LEGS_AND_SKIRT = (GarmentClass.TROUSERS, GarmentClass.SHORTS, GarmentClass.SKIRT)
-
-
-def _family(cls: GarmentClass | None) -> str:
-    """Tops (``None``: a top whose sleeves are not yet measured), legged garments, skirts."""
-    if cls is None or cls in TOP_CLASSES:
-        return "top"
-    return "legged" if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS) else "skirt"
 
 
 __all__ = [
