@@ -745,8 +745,9 @@ def _class_and_parts(
     mask_low, strict = wm.mask, wm.strict
     # Traced once: it reads both ends of the axis, so the way up the frame settles on below
     # (this frame or its flip) does not change it.
+    photo_probe_once = _gap_probe(img, wm)
     gap_share = functools.cache(
-        functools.partial(photo_gap_share, mask_low, strict, frame, _gap_probe(img, wm))
+        functools.partial(photo_gap_share, mask_low, strict, frame, photo_probe_once)
     )
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
     coarse = infer_coarse_class(
@@ -766,7 +767,7 @@ def _class_and_parts(
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
     probe = None
     if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
-        probe = _gap_probe(img, wm)
+        probe = photo_probe_once
     frame = orient_frame(
         g,
         mask_low,
@@ -875,9 +876,25 @@ def _top_with_sleeves_stands(
 
 
 def _gap_probe(img: np.ndarray, wm: WorkingMask) -> GapProbe:
-    """The photo's leg-gap probe at the working mask's scale (a closure: making one costs
-    nothing, each call traces the photo)."""
-    return make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
+    """The photo's leg-gap probe at the working mask's scale, remembering its answers.
+
+    Why remember: each call traces the photo, and a legged garment's photo is asked the same
+    question twice, by the class inference (:func:`photo_gap_share`, at both ends of the
+    axis) and by the legs' parts (the crotch, at the end the frame settled on): the same
+    frame and levels give the same trace, so the second one is read from the first."""
+    probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
+    answers: dict[tuple[bytes, bytes, float, float, float, float], tuple[float, float] | None]
+    answers = {}
+
+    def remembered(
+        frame: Frame2D, v_low: float, v_gap: float, v_max: float
+    ) -> tuple[float, float] | None:
+        key = (frame.origin.tobytes(), frame.up.tobytes(), frame.size, v_low, v_gap, v_max)
+        if key not in answers:
+            answers[key] = probe(frame, v_low, v_gap, v_max)
+        return answers[key]
+
+    return remembered
 
 
 def _legs_or_skirt_from_photo(
