@@ -27,9 +27,13 @@ Matching, in words:
 
 Confidence of a node match is ``(1 - cost / max_cost)`` times an ambiguity factor in
 ``[0.5, 1]`` that falls when another node is almost as good. An action's confidence is the
-smaller of its pick's and place's, each of which is, when the skeleton carries the outline
-model's reading of that part (:attr:`skeleton.graph.SkeletonGraph.outline_parts_xy`), how
-well the two readings agree (:func:`part_agreement`), else the node match's confidence.
+probability that it is right (:mod:`plans.proposal_confidence`: a small model, trained on
+generated garments, of what the extraction measured: how far the action's nodes are from the
+outline model's reading of their parts, how sure the outline is of the class and of the way
+up, how well it fits at all, how many nodes the skeleton has, how clear the node match was).
+A skeleton without those measurements (read from JSON) gets the smaller of its pick's and
+place's agreement with the outline model's reading (:func:`part_agreement`), else the node
+match's confidence. The confidence never changes which action is proposed.
 """
 
 from __future__ import annotations
@@ -42,8 +46,9 @@ from typing import Any, Literal
 import numpy as np
 
 from plans.plan import Arm, FoldingPlan
+from plans.proposal_confidence import action_features, probability_right
 from skeleton.errors import FoldtreeError
-from skeleton.garment_classes import TOP_CLASSES, GarmentClass
+from skeleton.garment_classes import TOP_CLASSES, GarmentClass, garment_family
 from skeleton.graph import XY, SkeletonGraph
 
 Representation = Literal["matched", "mismatch"]
@@ -55,10 +60,12 @@ Method = Literal["adjacency", "matching", "none"]
 
 
 #: An action whose confidence is below this should be shown to the operator for a closer
-#: look (``foldtree propose --overlay`` draws it orange): its node and the outline model's
-#: reading of the part lie more than 0.09 garment sizes apart, about the tolerance within
-#: which a pick counts as on its part (10 % of the size). Measured: docs/skeleton.md, "Two
-#: readings of each part".
+#: look (:attr:`ProposedAction.needs_review`; ``foldtree propose --overlay`` draws it
+#: orange): the confidence model (:mod:`plans.proposal_confidence`) gives it at least a
+#: three-in-ten chance of being wrong. On the tuning roots 1000-3000 (the model trained on
+#: 20000-20009 only) this flagged half of the wrong actions (36/68) and 1.3 % of the right
+#: ones (20/1548); 0.8 flagged 39/68 and 51/1548, 0.5 18/68 and 10/1548. Measured:
+#: docs/skeleton.md, "perc9: a confidence that separates right from wrong".
 REVIEW_BELOW_CONFIDENCE = 0.7
 
 
@@ -183,6 +190,12 @@ class ProposedAction:
     def __post_init__(self) -> None:
         if not (0.0 <= self.confidence <= 1.0):
             raise ValueError(f"confidence = {self.confidence!r} must be in [0, 1]")
+
+    @property
+    def needs_review(self) -> bool:
+        """Whether the operator should look at this action before it runs: its confidence is
+        below :data:`REVIEW_BELOW_CONFIDENCE`."""
+        return self.confidence < REVIEW_BELOW_CONFIDENCE
 
     def to_json_dict(self) -> dict[str, Any]:
         """The action as printed by ``foldtree propose --json``."""
@@ -546,14 +559,18 @@ def _build_actions(
     out = []
     for step, a in enumerate(plan.actions):
         pick, place = node_map[a.pick_node], node_map[a.place_node]
-        confidence = min(
-            _endpoint_confidence(
-                plan, skeleton, a.pick_node, pick, node_confidence.get(a.pick_node, 0.0)
-            ),
-            _endpoint_confidence(
-                plan, skeleton, a.place_node, place, node_confidence.get(a.place_node, 0.0)
-            ),
-        )
+        features = action_features(plan, skeleton, step, pick, place, node_confidence)
+        if features is not None:
+            confidence = probability_right(features, garment_family(plan.garment_class))
+        else:  # a skeleton without the outline's measurements (read from JSON)
+            confidence = min(
+                _endpoint_confidence(
+                    plan, skeleton, a.pick_node, pick, node_confidence.get(a.pick_node, 0.0)
+                ),
+                _endpoint_confidence(
+                    plan, skeleton, a.place_node, place, node_confidence.get(a.place_node, 0.0)
+                ),
+            )
         d_pick = skeleton.frame.offset_to_image(a.pick_offset_uv)
         d_place = skeleton.frame.offset_to_image(a.place_offset_uv)
         p_xy, q_xy = skeleton.nodes[pick].xy, skeleton.nodes[place].xy

@@ -132,6 +132,13 @@ class SkeletonGraph:
     #: because the rule's cue was hidden (a top's armpits, a sleeve lying along the body):
     #: for those parts the independent second reading (empty = none moved, or not measured).
     rule_parts_xy: Mapping[str, XY] = field(default_factory=dict, compare=False, repr=False)
+    #: The residuals of ``garment_class``'s outline model with ``frame`` as it is and turned
+    #: over (its way up reversed): how sure the outline is of the way up the skeleton's
+    #: parts were named in (``None`` = not measured).
+    outline_way_residuals: tuple[float, float] | None = field(default=None, compare=False)
+    #: The best residual of the other classes' models (either way up): how sure the
+    #: outline is of the class (``None`` = not measured).
+    outline_residual_other_class: float | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         for i, node in enumerate(self.nodes):

@@ -128,6 +128,10 @@ class OutlineFit:
             if np.all(np.isfinite(xy[k]))
         }
 
+    def way_residual(self, cls: GarmentClass, *, upside_down: bool) -> float:
+        """The residual of ``cls`` with the frame as given (or turned over)."""
+        return float(self.residual[CLASSES.index(cls), int(upside_down)])
+
     def class_residual(self, cls: GarmentClass) -> float:
         """The residual of ``cls``, the better way up."""
         return float(self.residual[CLASSES.index(cls)].min())

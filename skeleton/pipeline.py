@@ -66,7 +66,7 @@ from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, Skelet
 from skeleton.leg_gap import make_gap_probe
 from skeleton.leg_parts import GapProbe
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
-from skeleton.outline_model import CLASS_CHECK_TOLERANCE, OutlineFit, fit_outline
+from skeleton.outline_model import CLASS_CHECK_TOLERANCE, CLASSES, OutlineFit, fit_outline
 from skeleton.photo_gap_check import (
     is_legs_or_skirt_dispute,
     legs_by_gap_share,
@@ -682,7 +682,8 @@ def extract_skeleton_timed(
     if garment_class in _LEGS_AND_SKIRT and not opts.outline_fit:
         shape_cls = model_shape_class(fit, given=garment_class, seen=shape_cls)
     residual = fit.class_residual(cls)
-    model_parts = fit.model_parts_xy(cls, upside_down=bool(frame.up @ free_frame.up < 0))
+    turned_over = bool(frame.up @ free_frame.up < 0)
+    model_parts = fit.model_parts_xy(cls, upside_down=turned_over)
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)
@@ -691,6 +692,11 @@ def extract_skeleton_timed(
         _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts),
         shape_class=shape_cls,
         outline_residual=residual,
+        outline_way_residuals=(
+            fit.way_residual(cls, upside_down=turned_over),
+            fit.way_residual(cls, upside_down=not turned_over),
+        ),
+        outline_residual_other_class=min(fit.class_residual(c) for c in CLASSES if c is not cls),
         outline_parts_xy=_fullres_points(model_parts, wm),
         rule_parts_xy=_fullres_points(_rule_readings(g, parts), wm),
     )

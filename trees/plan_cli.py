@@ -247,7 +247,6 @@ def _write_proposal_overlay(
     place labelled with its step (1-based, as an operator counts), lift height and
     confidence; actions below :data:`plans.proposal.REVIEW_BELOW_CONFIDENCE` in orange. A
     mismatch shows the skeleton (if any) and the reason."""
-    from plans.proposal import REVIEW_BELOW_CONFIDENCE
     from skeleton.overlay import Arrow, draw_arrows, draw_overlay, write_png
 
     arrows = [
@@ -255,7 +254,7 @@ def _write_proposal_overlay(
             a.pick_xy,
             a.place_xy,
             f"{a.step + 1}: lift {a.lift_height_m:.2f} m, conf {a.confidence:.2f}",
-            flagged=a.confidence < REVIEW_BELOW_CONFIDENCE,
+            flagged=a.needs_review,
         )
         for a in (proposal.actions if proposal is not None else ())
     ]

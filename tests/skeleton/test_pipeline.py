@@ -181,3 +181,30 @@ def test_the_shape_class_names_a_sibling_class_extracted_as_the_other(
         gm = generate_garment(true, np.random.default_rng(seed))
         assert extract_skeleton(gm.image_rgb, garment_class=given).shape_class is true
         assert extract_skeleton(gm.image_rgb, garment_class=true).shape_class is true
+
+
+def test_the_photos_leg_gap_is_traced_once_per_question(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The class inference and the legs' parts ask the photo the same question (same frame,
+    # same levels): the second answer is the first one's, not a second trace.
+    import skeleton.pipeline as pipeline
+    from skeleton.garment_frame import Frame2D
+
+    traced: list[tuple[float, float, float]] = []
+
+    def fake_probe(*_args: object, **_kwargs: object):  # type: ignore[no-untyped-def]
+        def probe(frame: Frame2D, v_low: float, v_gap: float, v_max: float):  # type: ignore[no-untyped-def]
+            traced.append((v_low, v_gap, v_max))
+            return (0.0, v_low + 0.2)
+
+        return probe
+
+    monkeypatch.setattr(pipeline, "make_gap_probe", fake_probe)
+    gm = generate_garment(GarmentClass.TROUSERS, np.random.default_rng(3))
+    wm = pipeline._working_mask(gm.image_rgb, gm.mask, pipeline.SkeletonOptions())
+    probe = pipeline._gap_probe(gm.image_rgb, wm)
+    frame = Frame2D(np.array([50.0, 60.0]), np.array([0.0, -1.0]), 40.0)
+    first = probe(frame, -0.4, 0.0, 0.3)
+    assert probe(frame, -0.4, 0.0, 0.3) == first
+    assert probe(frame.flipped(), -0.4, 0.0, 0.3) == first  # another question: traced
+    assert probe(frame, -0.5, 0.0, 0.3) == (0.0, -0.3)
+    assert len(traced) == 3
