@@ -400,10 +400,22 @@ def test_stop_brakes_from_where_a_lagging_arm_is_not_from_where_it_should_be(
 
         result = backend.execute_plan(plan, progress=progress, stop=stop)
         brake = backend.published[-1]
+        # the brake is published, not yet necessarily received: wait for it to arrive
+        deadline_s = time.monotonic() + 5.0
+        while len(robot.received) < 2 and time.monotonic() < deadline_s:
+            time.sleep(0.01)
         q_arm = robot.joint_positions()
+        fold_received, brake_received = robot.received[0], robot.received[-1]
     assert not result.completed
+    assert brake_received is not fold_received, "the brake never reached the robot"
     t_arm = result.duration_s - brake.duration_s
-    assert t_stop - lag_s - 0.1 < t_arm < t_stop - lag_s + 0.1
+    # Where the arm really was on its fold when the brake reached it, on the robot's own
+    # clock. A correct brake starts from the arm's last reported state, so at most a state
+    # period and a message's transport before that (tenths of a second on a loaded
+    # machine); a brake from the backend's clock would start lag_s (0.3 s) ahead of it.
+    t_arm_robot = brake_received.received_s - fold_received.received_s - lag_s
+    assert -0.2 < t_arm - t_arm_robot < 0.1, (t_arm, t_arm_robot)
+    assert t_arm > t_stop - lag_s - 0.1
     q_left = np.array([q_arm[n] for n in MODEL.left.joint_names])
     # braked from the arm's own state: it comes to rest close to where it was
     assert np.max(np.abs(brake.positions[0] - plan.trajectory.state_at(t_arm)[0])) < 1e-9
