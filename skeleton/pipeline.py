@@ -361,13 +361,22 @@ def _second_looks(
     options: SkeletonOptions,
 ) -> Iterator[tuple[WorkingMask, Frame2D, OutlineFit]]:
     """GrabCut's masks, fitted: seeded by the first mask (when there is one), then by the
-    whole image inside its frame (when the first mask misled it), lazily: the caller stops
-    at the first that fits."""
+    whole image inside its frame (when the first mask misled it), then, when there was no
+    first mask, on the image's texture (:func:`skeleton.second_look.texture_image`), lazily:
+    the caller stops at the first that fits."""
     from skeleton.second_look import grabcut_coverage
 
     seeds = [first_cov, None] if first_cov is not None else [None]
-    for seed in seeds:
-        found = grabcut_coverage(image_rgb, seed, max_side_px=side)
+    # Colour first (seeded by the first mask, then anywhere inside the frame). Texture only
+    # when the first segmentation found nothing at all: a garment of the surface's colours
+    # told apart only by a weave or print finer than the segmentation's grid. Where colour
+    # found a garment, texture finds it with the surface's own grain (denim on a tiled
+    # floor took the floor with it on a tuning photo).
+    looks = [(seed, False) for seed in seeds]
+    if first_cov is None:
+        looks.append((None, True))
+    for seed, texture in looks:
+        found = grabcut_coverage(image_rgb, seed, max_side_px=side, texture=texture)
         if found is None:
             continue
         try:

@@ -36,13 +36,20 @@ GRABCUT_ITERATIONS = 3
 BORDER_FRAC = 0.03
 #: The largest share of the image a garment covers (the segmentation's own limit).
 MAX_GARMENT_FRAC = 0.95
+#: A region found by its texture is a fabric when its median texture exceeds this quantile
+#: of the surface's texture around it.
+WEAVE_OVER_SURFACE_QUANTILE = 0.75
 #: A first mask smaller than this share of the image does not seed GrabCut: the garment is
 #: then sought anywhere inside the frame.
 MIN_SEED_FRAC = 0.01
 
 
 def grabcut_coverage(
-    image_rgb: np.ndarray, first_coverage: np.ndarray | None, *, max_side_px: int
+    image_rgb: np.ndarray,
+    first_coverage: np.ndarray | None,
+    *,
+    max_side_px: int,
+    texture: bool = False,
 ) -> tuple[np.ndarray, float] | None:
     """The garment's coverage (uint8, 0 or 255) on the grid of
     :func:`skeleton.segmentation.segment_garment_coverage` at ``max_side_px``, from GrabCut
@@ -55,7 +62,8 @@ def grabcut_coverage(
     the image.
     """
     seg_img, seg_scale = downscale_image(image_rgb, max_side_px)
-    small, _ = downscale_image(seg_img, min(GRABCUT_SIDE_PX, max(seg_img.shape[:2])))
+    source = texture_image(image_rgb) if texture else seg_img
+    small, _ = downscale_image(source, min(GRABCUT_SIDE_PX, max(seg_img.shape[:2])))
     h, w = small.shape[:2]
     labels = _seed_labels(first_coverage, (w, h))
     bgd_model = np.zeros((1, 65), np.float64)
@@ -64,7 +72,7 @@ def grabcut_coverage(
     # here so that an image always gives the same mask.
     cv2.setRNGSeed(0)
     cv2.grabCut(
-        np.ascontiguousarray(small[..., ::-1]),
+        np.ascontiguousarray(small if texture else small[..., ::-1]),
         labels,
         (0, 0, 0, 0),  # no rectangle: the labels seed it
         bgd_model,
@@ -79,7 +87,26 @@ def grabcut_coverage(
     share = np.count_nonzero(piece) / piece.size
     if not MIN_SEED_FRAC <= share <= MAX_GARMENT_FRAC:
         return None  # nothing, or the surface with it: no garment lying inside the image
-    return np.where(fill_holes(piece).view(np.bool_), 255, 0).astype(np.uint8), seg_scale
+    filled = fill_holes(piece).view(np.bool_)
+    if texture and not _textured_throughout(small, filled):
+        return None  # the surface's own grain (a checkerboard's edges), not a weave
+    return np.where(filled, 255, 0).astype(np.uint8), seg_scale
+
+
+def _textured_throughout(texture_small: np.ndarray, garment: np.ndarray) -> bool:
+    """Whether the region ``garment`` (bool, any grid) is a weave or print: the median
+    texture inside it above most of the surface's (:data:`WEAVE_OVER_SURFACE_QUANTILE`).
+
+    Why: a surface's own pattern has texture too, on lines (a checkerboard's edges, tile
+    grout) that GrabCut may gather into a region whose holes then fill; a fabric is
+    textured all over, the surface only along its lines."""
+    h, w = texture_small.shape[:2]
+    inside = cv2.resize(garment.view(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST) > 0
+    if inside.all() or not inside.any():
+        return False
+    energy = np.maximum(texture_small[..., 1], texture_small[..., 2])
+    surface_level = np.quantile(energy[~inside], WEAVE_OVER_SURFACE_QUANTILE)
+    return bool(np.median(energy[inside]) > surface_level)
 
 
 def _seed_labels(first_coverage: np.ndarray | None, size: tuple[int, int]) -> np.ndarray:
@@ -99,3 +126,26 @@ def _seed_labels(first_coverage: np.ndarray | None, size: tuple[int, int]) -> np
     labels[:b] = labels[-b:] = cv2.GC_BGD
     labels[:, :b] = labels[:, -b:] = cv2.GC_BGD
     return labels
+
+
+def texture_image(image_rgb: np.ndarray) -> np.ndarray:
+    """An 8-bit 3-channel image of smoothed lightness, fine lightness texture and fine
+    chroma texture, read at full resolution.
+
+    Why: a garment woven or printed finer than the segmentation's grid (a small gingham, a
+    pin stripe of two colours of one lightness) in the surface's mean colour is invisible
+    once the image is averaged down; its texture is not. Averaging the texture's energy
+    down keeps it, so GrabCut's mixtures can tell the garment from the surface by it."""
+    lab = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2LAB).astype(np.float32)
+    fine = np.abs(lab - cv2.GaussianBlur(lab, (0, 0), 1.0))
+    energy_l = cv2.GaussianBlur(fine[..., 0], (0, 0), 2.0)
+    energy_ab = cv2.GaussianBlur(fine[..., 1] + fine[..., 2], (0, 0), 2.0)
+    light = cv2.GaussianBlur(lab[..., 0], (0, 0), 2.0)
+    return np.dstack([_stretch(light), _stretch(energy_l), _stretch(energy_ab)])
+
+
+def _stretch(x: np.ndarray) -> np.ndarray:
+    """``x`` mapped to 0-255 between its 1st and 99th percentiles (uint8)."""
+    lo, hi = np.percentile(x[::4, ::4], (1.0, 99.0))
+    scaled = (x - lo) * (255.0 / max(float(hi - lo), 1e-6))
+    return np.clip(scaled, 0.0, 255.0).astype(np.uint8)

@@ -14,10 +14,11 @@ from skeleton.garment_classes import GarmentClass
 from skeleton.graph import SkeletonGraph
 from skeleton.photo_labels import read_labelled_photos
 from skeleton.pipeline import SkeletonOptions, extract_skeleton, load_image
-from skeleton.second_look import grabcut_coverage
+from skeleton.second_look import grabcut_coverage, texture_image
 from skeleton.synthetic import SyntheticGarment, generate_garment
 
 LONG = GarmentClass.LONG_SLEEVE_TOP
+SHORT = GarmentClass.SHORT_SLEEVE_TOP
 WITHOUT = SkeletonOptions(second_look=False)
 
 
@@ -53,6 +54,31 @@ def test_a_garment_the_first_segmentation_misses_entirely_is_found() -> None:
         extract_skeleton(gm.image_rgb, garment_class=LONG, options=WITHOUT)
     sk = extract_skeleton(gm.image_rgb, garment_class=LONG)
     assert _iou(_outline_mask(sk, gm.mask.shape), gm.mask) > 0.85
+
+
+@pytest.mark.parametrize(("cls", "k"), [(SHORT, 39), (LONG, 39)])
+def test_a_garment_told_from_the_surface_only_by_its_fine_weave_is_found(
+    cls: GarmentClass, k: int
+) -> None:
+    # A small gingham in the surface's own colours (a blanket's large checks, a bed sheet):
+    # no colour differs enough at the segmentation's grid, and colour GrabCut's mask fits
+    # no garment; the weave's texture, read at full resolution, does.
+    gm = _garment(cls, k)
+    with pytest.raises(SegmentationError):
+        extract_skeleton(gm.image_rgb, garment_class=cls, options=WITHOUT)
+    sk = extract_skeleton(gm.image_rgb, garment_class=cls)
+    assert _iou(_outline_mask(sk, gm.mask.shape), gm.mask) > 0.85
+
+
+def test_texture_image_shows_a_fine_weave_that_averaging_hides() -> None:
+    y, x = np.mgrid[0:120, 0:160]
+    checks = ((x // 2 + y // 2) % 2).astype(np.float32)  # 2 px squares
+    grey = np.where(x < 80, 100.0 + 60.0 * checks, 130.0)  # both halves average 130
+    rgb = np.stack([grey, grey, grey], axis=-1).astype(np.uint8)
+    tex = texture_image(rgb).astype(float)
+    inner = (slice(10, 110), slice(10, 70)), (slice(10, 110), slice(90, 150))
+    woven, plain = tex[inner[0]], tex[inner[1]]
+    assert woven[..., 1].mean() > plain[..., 1].mean() + 100  # fine lightness texture
 
 
 def test_a_mask_that_fits_is_kept_as_it_is() -> None:
