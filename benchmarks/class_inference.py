@@ -7,7 +7,8 @@ and generated garments (``generate_garment`` with seeds ``BASE + i``, ``--per-cl
 class; use two seed ranges, one of them not looked at while setting thresholds). Prints the
 number right per set and the confusions (true -> inferred).
 
-Run: ``.venv/bin/python benchmarks/class_inference.py [-v] [--photos DIR] [--seeds 6000 8000]
+Run: ``.venv/bin/python benchmarks/class_inference.py [-v] [--photos DIR] [--half tuning]
+[--seeds 6000 8000]
 [--extended-roots ROOT ...] [--check-roots ROOT ...]``. ``--extended-roots`` also infers the
 class on the extended generator (the proposal benchmark's garments); ``--check-roots``
 measures the trousers, shorts and skirt plans' class check there (own class accepted, other
@@ -31,6 +32,7 @@ import numpy as np  # noqa: E402
 from plans.proposal_eval import heldout_garment_rng  # noqa: E402
 from skeleton.errors import FoldtreeError  # noqa: E402
 from skeleton.garment_classes import GarmentClass  # noqa: E402
+from skeleton.photo_labels import HALVES, read_labelled_photos  # noqa: E402
 from skeleton.pipeline import SkeletonOptions, extract_skeleton, load_image  # noqa: E402
 from skeleton.synthetic import generate_garment  # noqa: E402
 
@@ -111,6 +113,11 @@ def _class_check(roots: list[int], per_class: int) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--photos", type=Path, default=PHOTOS)
+    ap.add_argument(
+        "--half",
+        choices=HALVES,
+        help="only this half of the photos' split (skeleton.photo_labels; default: all)",
+    )
     ap.add_argument("--seeds", type=int, nargs="*", default=[6000, 8000])
     ap.add_argument("--per-class", type=int, default=20)
     ap.add_argument("-v", "--verbose", action="store_true")
@@ -136,11 +143,14 @@ def main() -> int:
     if (args.photos / "manifest.csv").is_file():
         with open(args.photos / "manifest.csv", newline="") as f:
             rows = [r for r in csv.DictReader(f) if r["class"] in CLASS_OF]
+        if args.half is not None:
+            half_of = {p.file: p.half for p in read_labelled_photos(args.photos)}
+            rows = [r for r in rows if half_of.get(r["file"]) == args.half]
         pairs = [
             (CLASS_OF[r["class"]].value, _inferred(load_image(args.photos / r["file"])), r["file"])
             for r in rows
         ]
-        _report("photos", pairs, args.verbose)
+        _report("photos" if args.half is None else f"photos, {args.half} half", pairs, args.verbose)
     else:
         print(f"photos: {args.photos} not found, skipped")
     for base in args.seeds:

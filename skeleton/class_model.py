@@ -31,6 +31,13 @@ from skeleton.outline_model import CLASSES, OutlineFit
 #: Tuning roots 1000-3000 of the extended generator (591 garments, no class given), rule
 #: alone 505 right: 0.7 gave 524, 0.8 522, 0.9 509; the tuning photos 28/36 at each.
 OVERRULE_PROBABILITY = 0.8
+#: The model's share of one top within the tops (long / (long + short)) must be at least
+#: this for the model to overrule the sleeve rule's top (:func:`sleeves_by_model`).
+#: Training roots 20000-20009 (775 tops read as tops): rule 702 right, 0.5 770, 0.7 766,
+#: 0.8 763; tuning roots 1000-3000 (233): rule 213, 0.5 233, 0.7 231, 0.8 228. Not 0.5:
+#: on real photos the model is less sure than on rendered garments (tuning t-shirts up to
+#: 0.35 long), and a margin keeps the rule where the two tops fit alike.
+SLEEVE_OVERRULE_PROBABILITY = 0.7
 
 
 def fit_features(residual: np.ndarray) -> np.ndarray:
@@ -63,6 +70,27 @@ def model_reading(fit: OutlineFit, rule: GarmentClass | None) -> GarmentClass | 
         return None
     if p[best] >= OVERRULE_PROBABILITY:
         return best
+    return rule
+
+
+def sleeves_by_model(fit: OutlineFit, rule: GarmentClass) -> GarmentClass:
+    """The top (long- or short-sleeved) the model reads when it is at least
+    :data:`SLEEVE_OVERRULE_PROBABILITY` sure of it among the two tops; else the sleeve
+    rule's ``rule`` (:func:`skeleton.class_inference.top_class`).
+
+    Why: the rule measures two sleeve ends the part assignment picked, and a long sleeve
+    lying along the body defeats it (its end lies beside the hem, no farther out than the
+    torso it lies on, so it reads as a hem corner: 83 of 508 generated long-sleeved tops on
+    the training roots read short); the whole outline still shows it (a body as wide as
+    torso and both arms, no sleeve stubs at the shoulders), which the two tops' residuals
+    tell apart."""
+    p = class_probabilities(fit)
+    short, long = p[GarmentClass.SHORT_SLEEVE_TOP], p[GarmentClass.LONG_SLEEVE_TOP]
+    share = long / max(short + long, 1e-12)
+    if share >= SLEEVE_OVERRULE_PROBABILITY:
+        return GarmentClass.LONG_SLEEVE_TOP
+    if 1.0 - share >= SLEEVE_OVERRULE_PROBABILITY:
+        return GarmentClass.SHORT_SLEEVE_TOP
     return rule
 
 

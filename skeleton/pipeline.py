@@ -56,7 +56,7 @@ from skeleton.class_inference import (
     sleeve_reach_of_parts,
     top_class,
 )
-from skeleton.class_model import model_reading, model_shape_class
+from skeleton.class_model import model_reading, model_shape_class, sleeves_by_model
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
@@ -804,6 +804,9 @@ def _class_and_parts(
             sleeve_reach_of_parts(g, parts, frame),
             protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
         )
+        if not settle_by_fit:
+            # A long sleeve along the body reads short by its ends; the outline still shows it.
+            cls = sleeves_by_model(fit, cls)
     if garment_class is None:
         return cls, frame, parts, cls
     if settle_by_fit:

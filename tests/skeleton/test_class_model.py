@@ -6,10 +6,12 @@ import numpy as np
 
 from skeleton.class_model import (
     OVERRULE_PROBABILITY,
+    SLEEVE_OVERRULE_PROBABILITY,
     class_probabilities,
     fit_features,
     model_reading,
     model_shape_class,
+    sleeves_by_model,
 )
 from skeleton.class_model_weights import FEATURE_MEAN, WEIGHTS
 from skeleton.garment_classes import GarmentClass
@@ -69,3 +71,30 @@ def test_a_sure_model_rejects_another_family_under_a_plan_but_never_its_own() ->
     assert extract_skeleton(image, garment_class=SKIRT).shape_class is cls
     # Under a plan of its own family, the model's sureness changes nothing.
     assert model_shape_class(fit, given=cls, seen=cls) is cls
+
+
+def test_the_sleeve_rule_stands_where_both_tops_fit_alike() -> None:
+    flat = _fit(np.full((len(CLASSES), 2), 0.05))
+    p = class_probabilities(flat)
+    tops = p[GarmentClass.SHORT_SLEEVE_TOP] + p[GarmentClass.LONG_SLEEVE_TOP]
+    assert max(p[GarmentClass.SHORT_SLEEVE_TOP], p[GarmentClass.LONG_SLEEVE_TOP]) < (
+        SLEEVE_OVERRULE_PROBABILITY * tops
+    )
+    for rule in (GarmentClass.SHORT_SLEEVE_TOP, GarmentClass.LONG_SLEEVE_TOP):
+        assert sleeves_by_model(flat, rule) is rule
+
+
+def test_a_long_sleeve_along_the_body_is_read_from_the_outline() -> None:
+    # Extended generator, tuning seed root 1000, long-sleeved top #0: its sleeves hang
+    # along the body, the sleeve rule reads their ends as hem corners (a t-shirt).
+    cls = GarmentClass.LONG_SLEEVE_TOP
+    rng = np.random.default_rng([1000, list(GarmentClass).index(cls), 0])
+    image = generate_garment(cls, rng, variety="extended").image_rgb
+    fit = outline_fit_of_image(image)
+    assert sleeves_by_model(fit, GarmentClass.SHORT_SLEEVE_TOP) is cls
+    assert extract_skeleton(image).garment_class is cls
+    # A t-shirt of the same root stays a t-shirt whatever the rule read.
+    tee = GarmentClass.SHORT_SLEEVE_TOP
+    rng = np.random.default_rng([1000, list(GarmentClass).index(tee), 0])
+    fit = outline_fit_of_image(generate_garment(tee, rng, variety="extended").image_rgb)
+    assert sleeves_by_model(fit, GarmentClass.LONG_SLEEVE_TOP) is tee
