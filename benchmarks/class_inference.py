@@ -79,11 +79,12 @@ def _report(name: str, pairs: list[tuple[str, str, str]], verbose: bool) -> None
 CHECKED = (GarmentClass.TROUSERS, GarmentClass.SHORTS, GarmentClass.SKIRT)
 
 
-def _class_check(roots: list[int], per_class: int) -> None:
-    """Extended generator garments of every class extracted as each class of
-    :data:`CHECKED`: how often the shape class (what a plan's class check compares) is the
-    given class, for the garment's own class and for the others (which a plan should
-    reject)."""
+def _class_check(
+    roots: list[int], per_class: int, checked: tuple[GarmentClass, ...] = CHECKED
+) -> None:
+    """Extended generator garments of every class extracted as each class of ``checked``:
+    how often the shape class (what a plan's class check compares) is the given class, for
+    the garment's own class and for the others (which a plan should reject)."""
     own: dict[str, list[bool]] = collections.defaultdict(list)
     other: dict[str, list[bool]] = collections.defaultdict(list)
     for root in roots:
@@ -91,14 +92,14 @@ def _class_check(roots: list[int], per_class: int) -> None:
             for k in range(per_class):
                 rng = heldout_garment_rng(cls, k, seed=root)
                 image = generate_garment(cls, rng, variety="extended").image_rgb
-                for given in CHECKED:
+                for given in checked:
                     try:
                         sk = extract_skeleton(image, garment_class=given, options=OPTIONS)
                     except FoldtreeError:
                         continue
                     (own if cls is given else other)[given.value].append(sk.shape_class is given)
     print(f"class check, extended roots {roots}, {per_class} per class (shape class = given):")
-    for given in CHECKED:
+    for given in checked:
         o, x = own[given.value], other[given.value]
         print(
             f"  under {given.value:<9} own class {sum(o)}/{len(o)} accepted, "
@@ -137,6 +138,12 @@ def main() -> int:
         help="also infer the class of the extended generator's garments of these roots",
     )
     ap.add_argument("--check-per-class", type=int, default=40, help="garments per class")
+    ap.add_argument(
+        "--check-classes",
+        nargs="*",
+        choices=[c.value for c in GarmentClass],
+        help="the plans' classes --check-roots measures (default: trousers, shorts, skirt)",
+    )
     args = ap.parse_args()
     global OPTIONS
     OPTIONS = SkeletonOptions(outline_fit=args.outline_fit)
@@ -168,7 +175,10 @@ def main() -> int:
                 pairs.append((cls.value, _inferred(image), f"extended root {root} #{k}"))
         _report(f"generated extended, root {root}", pairs, args.verbose)
     if args.check_roots:
-        _class_check(args.check_roots, args.check_per_class)
+        checked = (
+            CHECKED if not args.check_classes else tuple(map(GarmentClass, args.check_classes))
+        )
+        _class_check(args.check_roots, args.check_per_class, checked)
     return 0
 
 

@@ -862,6 +862,9 @@ def _class_and_parts(
         # A top's shape under another class: its sleeves need a top's part assignment
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
+    if work_cls in TOP_CLASSES:
+        # The sleeves as the class inference reads them: the rule, then the outline.
+        shape_cls = sleeves_by_model(fit, shape_cls)
     checked = _shape_class_checked(shape_cls, cls, fit)
     return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame)
 

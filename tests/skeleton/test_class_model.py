@@ -93,6 +93,9 @@ def test_a_long_sleeve_along_the_body_is_read_from_the_outline() -> None:
     fit = outline_fit_of_image(image)
     assert sleeves_by_model(fit, GarmentClass.SHORT_SLEEVE_TOP) is cls
     assert extract_skeleton(image).garment_class is cls
+    # Under a t-shirt plan its shape is a long-sleeved top (a mismatch); under its own, too.
+    for given in (GarmentClass.SHORT_SLEEVE_TOP, cls):
+        assert extract_skeleton(image, garment_class=given).shape_class is cls
     # A t-shirt of the same root stays a t-shirt whatever the rule read.
     tee = GarmentClass.SHORT_SLEEVE_TOP
     rng = np.random.default_rng([1000, list(GarmentClass).index(tee), 0])
