@@ -56,7 +56,7 @@ from skeleton.class_inference import (
     sleeve_reach_of_parts,
     top_class,
 )
-from skeleton.class_model import model_reading, model_shape_class
+from skeleton.class_model import model_reading, model_shape_class, sleeves_by_model
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
@@ -813,6 +813,9 @@ def _class_and_parts(
             sleeve_reach_of_parts(g, parts, frame),
             protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
         )
+        if not settle_by_fit:
+            # A long sleeve along the body reads short by its ends; the outline still shows it.
+            cls = sleeves_by_model(fit, cls)
     if garment_class is None:
         return cls, frame, parts, cls
     if settle_by_fit:
@@ -868,6 +871,9 @@ def _class_and_parts(
         # A top's shape under another class: its sleeves need a top's part assignment
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
+    if work_cls in TOP_CLASSES:
+        # The sleeves as the class inference reads them: the rule, then the outline.
+        shape_cls = sleeves_by_model(fit, shape_cls)
     checked = _shape_class_checked(shape_cls, cls, fit)
     return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame)
 
