@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 import statistics
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -18,6 +20,9 @@ from skeleton.garment_frame import Frame2D
 from skeleton.garment_measures import notch_rows, row_exits, sleeve_rows_end
 from skeleton.polyline import line_zero_crossing
 
+if TYPE_CHECKING:
+    from skeleton.leg_parts import GapProbe
+
 #: A row reaches into a sleeve when its half-width exceeds the body's by this [size units].
 ARMPIT_STEP_FRAC = 0.04
 #: An armpit lies at least this far [size units] below the neck's point on the axis ...
@@ -25,9 +30,20 @@ ARMPIT_MIN_BELOW_NECK_FRAC = 0.08
 #: ... and at most this fraction of the axis run (neck to hem) below it.
 ARMPIT_MAX_DEPTH_RATIO = 0.55
 _ARMPIT_ROW_PX = 0.5
+#: The photo's probe reads a notch from this far [size] below where the mask's notch shows
+#: (:func:`photo_notch_apex`; the probe starts tracing 0.03 above its low end, where the
+#: notch is open, a few working pixels wide).
+PHOTO_NOTCH_LOW_BELOW = 0.06
 
 
-def armpit_level(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float) -> float | None:
+def armpit_level(
+    mask: np.ndarray,
+    frame: Frame2D,
+    v_top: float,
+    v_bottom: float,
+    *,
+    gap_probe: GapProbe | None = None,
+) -> float | None:
     """``v`` of a top's armpit line (where its chest point lies on the axis), or ``None``.
 
     Each side is measured on its own (:func:`armpit_sides`) and the chest is the mean of the
@@ -38,8 +54,16 @@ def armpit_level(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float
     On a real garment the two sides often disagree (sleeves at different angles, one lying
     against the body); the mean halves the error of a side that is wrong. ``None`` when
     neither side shows a sleeve (sleeves lying along the body, not spread).
+
+    ``gap_probe``: the photo's view of a gap (:func:`skeleton.leg_gap.make_gap_probe`), asked
+    on each side whose notch shows (:func:`photo_notch_apex`).
     """
-    sides = [v for v in armpit_sides(mask, frame, v_top, v_bottom) if v is not None]
+    readings = _armpit_readings(mask, frame, v_top, v_bottom)
+    read = [
+        photo_notch_apex(r, frame, v_top, gap_probe) if gap_probe is not None else r.v_arm
+        for r in readings
+    ]
+    sides = [v for v in read if v is not None]
     if not sides:
         return None
     # np.mean of one or two values: a running sum from 0 (numpy's for fewer than 8), divided.
@@ -99,7 +123,7 @@ def armpit_sides(
     width, as for a crotch (:func:`crotch_apex`); at most 0.1 size above the visible notch.
     """
     left, right = _armpit_readings(mask, frame, v_top, v_bottom)
-    return (left[0], right[0])
+    return (left.v_arm, right.v_arm)
 
 
 def sleeves_hang_apart(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float) -> bool:
@@ -112,15 +136,58 @@ def sleeves_hang_apart(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom:
     sleeves hang along the body for a skirt or shorts (the fit's grid, 0.13 size a cell,
     does not see the notch)."""
     left, right = _armpit_readings(mask, frame, v_top, v_bottom)
-    return left[0] is not None and right[0] is not None and left[1] and right[1]
+    return left.v_arm is not None and right.v_arm is not None and left.notch and right.notch
+
+
+@dataclass(frozen=True)
+class SideReading:
+    """One side's armpit as the mask shows it.
+
+    ``v_arm``: the armpit's ``v`` of :func:`armpit_sides` (``None``: no sleeve seen);
+    ``notch``: whether a notch under the sleeve showed; then ``notch_top_v`` is where the
+    notch first shows [size] and ``notch_u`` its middle across the axis there [size]."""
+
+    v_arm: float | None
+    notch: bool = False
+    notch_top_v: float = math.nan
+    notch_u: float = math.nan
+
+
+_NO_SIDE = SideReading(None)
+
+
+def photo_notch_apex(
+    reading: SideReading, frame: Frame2D, v_top: float, gap_probe: GapProbe
+) -> float | None:
+    """The side's armpit ``v``, raised to the apex of its notch as the photo shows it.
+
+    Why: the notch under a long sleeve hanging against the body is a narrow V whose top the
+    working-resolution mask closes, so the mask's armpit lies below the true one (generated
+    long sleeves: 0.1-0.2 size). The photo at full resolution still shows the V, as it shows
+    a leg gap: the probe traces it up from just below where the mask's notch shows, in a
+    band centred on the notch (a frame moved sideways to it). Closing only ever hides the
+    notch's top, so the photo's apex is taken only above the mask's reading, and at least
+    :data:`ARMPIT_MIN_BELOW_NECK_FRAC` below the neck."""
+    if reading.v_arm is None or not reading.notch:
+        return reading.v_arm
+    side_frame = Frame2D(
+        frame.origin + reading.notch_u * frame.size * frame.right, frame.up, frame.size
+    )
+    v_low = reading.notch_top_v - PHOTO_NOTCH_LOW_BELOW
+    v_max = v_top - ARMPIT_MIN_BELOW_NECK_FRAC
+    if v_max <= reading.v_arm:
+        return reading.v_arm
+    seen = gap_probe(side_frame, v_low, reading.notch_top_v, v_max)
+    if seen is None or not reading.v_arm < seen[1] <= v_max:
+        return reading.v_arm
+    return seen[1]
 
 
 def _armpit_readings(
     mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float
-) -> tuple[tuple[float | None, bool], tuple[float | None, bool]]:
-    """Per side (left, right): the armpit's ``v`` of :func:`armpit_sides` (or ``None``) and
-    whether a notch under the sleeve showed."""
-    none = (None, False)
+) -> tuple[SideReading, SideReading]:
+    """Per side (left, right): what the mask shows of the armpit (:class:`SideReading`)."""
+    none = _NO_SIDE
     if not v_top > v_bottom:
         return (none, none)
     h, w = mask.shape
@@ -131,7 +198,7 @@ def _armpit_readings(
     if n < 20:
         return (none, none)
     lo, hi = int(0.55 * n), int(0.9 * n)
-    out: list[tuple[float | None, bool]] = []
+    out: list[SideReading] = []
     for side in (-1.0, 1.0):
         half, gap = _side_profile(mask, frame, vs, side, reach_px)
         body = float(statistics.median(half[lo:hi].tolist()))
@@ -144,7 +211,8 @@ def _armpit_readings(
             out.append(none)
             continue
         v_arm = 0.5 * float(vs[last] + vs[last + 1])
-        apex = _notch_apex(vs, half, gap, body, last)
+        notch = _notch_apex(vs, half, gap, body, last)
+        apex = None if notch is None else notch[0]
         if apex is not None:
             v_arm = max(v_arm, apex)
         # Implausible depths (a "sleeve" that is the collar, or that ends at the hem) say
@@ -155,14 +223,19 @@ def _armpit_readings(
         ):
             out.append(none)
             continue
-        out.append((v_arm, apex is not None))
+        if notch is None:
+            out.append(SideReading(v_arm))
+        else:
+            out.append(SideReading(v_arm, True, notch[1], side * notch[2]))
     return (out[0], out[1])
 
 
 def _notch_apex(
     vs: np.ndarray, half: np.ndarray, gap: np.ndarray, body: float, last: int
-) -> float | None:
-    """Apex ``v`` of the notch under a sleeve whose rows end at row ``last`` (or ``None``)."""
+) -> tuple[float, float, float] | None:
+    """The notch under a sleeve whose rows end at row ``last``: its apex ``v``, the ``v``
+    where it first shows and its middle's distance from the axis there [size] (or
+    ``None``)."""
     step_v = float(vs[0] - vs[1])
     # The notch starts within a few rows of the end of the sleeve's rows.
     a, end = notch_rows(half, gap, body, last, round(0.12 / step_v))
@@ -171,6 +244,9 @@ def _notch_apex(
     x, y = vs[a:end], gap[a:end]
     zero = line_zero_crossing(x, y)
     top = float(vs[a]) + 0.5 * step_v
+    # Its middle a few rows down, where it is open.
+    k = min(a + 3, end - 1)
+    middle = float(half[k] + 0.5 * gap[k])
     if zero is None:
-        return top
-    return float(min(max(zero, top), top + 0.1))
+        return top, float(vs[a]), middle
+    return float(min(max(zero, top), top + 0.1)), float(vs[a]), middle

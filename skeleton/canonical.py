@@ -56,8 +56,9 @@ def assign_parts(
 
     ``strict_mask`` (pixels fully covered by the garment), ``coverage`` (uint8, 255 =
     covered, the image the masks were thresholded from) and ``gap_probe`` find the crotch of
-    trousers and shorts (:func:`skeleton.leg_parts.assign_legged_parts`); the other classes
-    ignore them. ``pts``: :func:`skeleton.garment_frame.mask_points` of ``mask``, when the
+    trousers and shorts (:func:`skeleton.leg_parts.assign_legged_parts`); ``gap_probe`` also
+    a long sleeve's armpit notch (:func:`skeleton.top_parts.assign_top_parts`); the other
+    classes ignore them. ``pts``: :func:`skeleton.garment_frame.mask_points` of ``mask``, when the
     caller has it. ``model_xy``: a top's outline-model reading of its parts, taken where
     the rule's cue is hidden (:func:`skeleton.top_parts.assign_top_parts`). Node kinds are
     refreshed from the degrees afterwards.
@@ -65,7 +66,9 @@ def assign_parts(
     Returns ``{part name: node id}`` covering every part of the class.
     """
     if garment_class in _TOPS:
-        parts = assign_top_parts(g, mask, frame, garment_class, pts=pts, model_xy=model_xy)
+        parts = assign_top_parts(
+            g, mask, frame, garment_class, pts=pts, model_xy=model_xy, gap_probe=gap_probe
+        )
     elif garment_class in _LEGGED:
         parts = assign_legged_parts(
             g,

@@ -28,6 +28,7 @@ from skeleton.garment_classes import GarmentClass
 from skeleton.garment_frame import Frame2D, axis_point, axis_runs, mask_points, row_widths
 from skeleton.garment_measures import side_region
 from skeleton.graph import XY
+from skeleton.leg_parts import GapProbe
 from skeleton.part_nodes import end_tolerances, junction_between, node_xy, nodes_uv, pick_end_pair
 from skeleton.pixel_graph import set_node_xy
 from skeleton.polyline import linspace_values
@@ -221,6 +222,7 @@ def assign_top_parts(
     *,
     pts: np.ndarray | None = None,
     model_xy: Mapping[str, XY] | None = None,
+    gap_probe: GapProbe | None = None,
 ) -> dict[str, Hashable]:
     """Find (or add) the nodes of a top's parts (rule in the module docstring); edits ``g``.
 
@@ -233,12 +235,27 @@ def assign_top_parts(
     (:func:`_hidden_chest_level`, :func:`_closed_notch_chest_level`,
     :func:`_hidden_sleeves_from_model`). The pipeline keeps the model's reading as the
     parts' second reading (an independent one, the rule's, cost actions: docs/skeleton.md).
+    ``gap_probe``: the photo's view of a gap (:func:`skeleton.leg_gap.make_gap_probe`), asked
+    for a long sleeve's armpit notches (:func:`skeleton.armpits.photo_notch_apex`) when the
+    mask's armpit line lies :data:`DEEP_ARMPIT_BELOW_NECK` or more below the neck, where the
+    segmentation may have closed the notch's narrow top; higher, the mask's reading was
+    right on the tuning roots and the photo's trace could run on up a fold or a seam. A
+    short sleeve's notch is short and shows on the mask.
     Returns ``{part name: node id}`` (node kinds are left to the caller to refresh).
     """
     tol, snap = end_tolerances(frame)
     runs = axis_runs(mask, frame)
     run = max(runs, key=lambda r: r[0] - r[1]) if runs else None
     v_arm = None if run is None else armpit_level(mask, frame, run[0], run[1])
+    if (
+        run is not None
+        and v_arm is not None
+        and gap_probe is not None
+        and garment_class is GarmentClass.LONG_SLEEVE_TOP
+        and run[0] - v_arm >= DEEP_ARMPIT_BELOW_NECK
+    ):
+        # The notch may be closed above the measured line: the photo shows it higher up.
+        v_arm = armpit_level(mask, frame, run[0], run[1], gap_probe=gap_probe)
     v_min = _short_sleeve_min_v(garment_class, run, v_arm)
     pair = pick_end_pair(g, frame, 1.0, -1.0, -0.25, v_min=v_min)
     if pair is None:

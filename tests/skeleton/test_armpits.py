@@ -6,7 +6,13 @@ import cv2
 import numpy as np
 import pytest
 
-from skeleton.armpits import armpit_level, armpit_sides, sleeves_hang_apart
+from skeleton.armpits import (
+    ARMPIT_MIN_BELOW_NECK_FRAC,
+    armpit_level,
+    armpit_sides,
+    sleeves_hang_apart,
+)
+from skeleton.garment_frame import Frame2D
 from tests.skeleton.top_masks import (
     CX,
     HANGING_SLEEVE,
@@ -82,3 +88,51 @@ def test_sleeves_hang_apart_only_where_both_show_a_notch_beside_the_body() -> No
     cv2.fillPoly(skirt, [trapezoid], 1)
     frame, v_top, v_bottom = frame_and_run(skirt.astype(bool))
     assert not sleeves_hang_apart(skirt.astype(bool), frame, v_top, v_bottom)
+
+
+def _closed_notch_top() -> tuple[np.ndarray, Frame2D, float, float, float]:
+    """A top whose right notch's top 12 px (0.08 size) are closed, its frame and run, and
+    the true apex's ``v``."""
+    apex = (CX + 50.0, TOP + 40.0)
+    fill = [apex, (apex[0], apex[1] + 12.0), (apex[0] + 11.0, apex[1] + 12.0)]
+    mask = top_mask(HANGING_SLEEVE, fill=fill)
+    frame, v_top, v_bottom = frame_and_run(mask, upright=True)
+    return mask, frame, v_top, v_bottom, v_of(frame, (CX, apex[1]))
+
+
+@pytest.mark.parametrize(
+    ("photo_above", "taken"),
+    [(0.05, True), (-0.05, False), (10.0, False)],
+)
+def test_the_photo_raises_a_notch_only_above_the_masks_reading_and_below_the_neck(
+    photo_above: float, taken: bool
+) -> None:
+    # The probe is asked once per side with a notch, in a frame moved sideways onto the
+    # notch (the body's edge is 50 px = 0.35 size from the axis), from below where the
+    # mask's notch shows up to just under the neck. Its apex is the side's armpit only
+    # where it lies higher than the mask's (closing hides only the notch's top).
+    mask, frame, v_top, v_bottom, _ = _closed_notch_top()
+    mask_sides = armpit_sides(mask, frame, v_top, v_bottom)
+    asked: list[tuple[Frame2D, float, float, float]] = []
+
+    def probe(f: Frame2D, v_low: float, v_gap: float, v_max: float) -> tuple[float, float]:
+        asked.append((f, v_low, v_gap, v_max))
+        side = 0 if frame.uv(f.origin)[0] < 0 else 1
+        return (0.0, float(mask_sides[side]) + photo_above)
+
+    level = armpit_level(mask, frame, v_top, v_bottom, gap_probe=probe)
+    assert len(asked) == 2
+    for f, v_low, v_gap, v_max in asked:
+        u_notch = abs(float(frame.uv(f.origin)[0]))
+        assert 0.3 < u_notch < 0.45
+        assert v_low < v_gap < v_max == pytest.approx(v_top - ARMPIT_MIN_BELOW_NECK_FRAC)
+    expected = [float(v) + (photo_above if taken else 0.0) for v in mask_sides]
+    assert level == pytest.approx(sum(expected) / 2)
+
+
+def test_a_silent_photo_leaves_the_masks_armpits() -> None:
+    mask, frame, v_top, v_bottom, _ = _closed_notch_top()
+    left, right = armpit_sides(mask, frame, v_top, v_bottom)
+    assert left is not None and right is not None
+    level = armpit_level(mask, frame, v_top, v_bottom, gap_probe=lambda *_: None)
+    assert level == pytest.approx(0.5 * (left + right))

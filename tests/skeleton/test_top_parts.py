@@ -157,8 +157,6 @@ def test_a_hidden_armpit_takes_the_model_level_and_without_a_model_the_prior() -
         # No armpit shows on either side and the left sleeve lies along the body (no sleeve
         # beside it): the old rule put the chest 0.48 size low and the left end 1.3 away.
         (3, ("chest", "left_sleeve_end")),
-        # Both armpits measured 0.3 size low under notches closed by the segmentation.
-        (7, ("chest",)),
     ],
 )
 def test_a_long_sleeve_lying_along_the_body_gets_its_parts_from_the_outline_model(
@@ -176,6 +174,25 @@ def test_a_long_sleeve_lying_along_the_body_gets_its_parts_from_the_outline_mode
         assert math.dist(node.xy, gm.parts_xy[part]) / size_px < 0.1, part
         # The rule's own reading stays beside it, for the confidence.
         assert math.dist(node.xy, sk.rule_parts_xy[part]) / size_px > 0.1, part
+
+
+@pytest.mark.parametrize(("root", "index"), [(1000, 25), (2000, 7), (2000, 17)])
+def test_a_long_sleeves_chest_is_read_from_the_photo_where_the_mask_closed_the_notch(
+    root: int, index: int
+) -> None:
+    # Sleeves hanging against the body: the segmentation closed the notches' narrow tops,
+    # the mask's armpit line lies 0.4 size below the neck and 0.1-0.3 below the true one
+    # (the outline model's level, which was taken instead, lies 0.08-0.11 below it on two).
+    # The photo shows the notches' apexes.
+    cls = GarmentClass.LONG_SLEEVE_TOP
+    # The proposal benchmark's garment `index` of seed root `root` (tuning roots).
+    rng = np.random.default_rng([root, list(GarmentClass).index(cls), index])
+    gm = generate_garment(cls, rng, variety="extended")
+    sk = extract_skeleton(gm.image_rgb, garment_class=cls)
+    size_px = math.sqrt(np.count_nonzero(gm.mask))
+    chest = sk.node_by_part("chest")
+    assert chest is not None
+    assert math.dist(chest.xy, gm.parts_xy["chest"]) / size_px < 0.05
 
 
 def test_a_top_whose_sleeves_hang_apart_keeps_its_class_where_the_outline_fit_reads_a_skirt() -> (
