@@ -30,6 +30,13 @@ ARMPIT_MIN_BELOW_NECK_FRAC = 0.08
 #: ... and at most this fraction of the axis run (neck to hem) below it.
 ARMPIT_MAX_DEPTH_RATIO = 0.55
 _ARMPIT_ROW_PX = 0.5
+#: Both sides' gaps beside the body this long [size] say long sleeves lie along it
+#: (:func:`sleeves_lie_along_body`). Tuning (extended roots 1000-3000, class given as a long
+#: sleeve; the tuning photos), on the shorter side: long-sleeved tops the class check
+#: rejected 0.24 and 0.32 (a generated top, a photo), 0-0.05 on the rest; other classes'
+#: garments at most 0.09 (photos) and 0.17 (237 generated; two more at 0.21 and 0.29 that
+#: the armpit rule already took for tops).
+SLEEVE_ALONG_BODY_MIN_RUN = 0.2
 #: The photo's probe reads a notch from this far [size] below where the mask's notch shows
 #: (:func:`photo_notch_apex`; the probe starts tracing 0.03 above its low end, where the
 #: notch is open, a few working pixels wide).
@@ -137,6 +144,41 @@ def sleeves_hang_apart(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom:
     does not see the notch)."""
     left, right = _armpit_readings(mask, frame, v_top, v_bottom)
     return left.v_arm is not None and right.v_arm is not None and left.notch and right.notch
+
+
+def sleeves_lie_along_body(mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float) -> bool:
+    """Whether both sides show a gap beside the body (rows that leave the mask beside the
+    axis and re-enter it within 0.3 size) over at least :data:`SLEEVE_ALONG_BODY_MIN_RUN`
+    along the axis: long sleeves lying along the body.
+
+    Why: such a sleeve is no wider than the body there (the lower rows' width includes it),
+    so :func:`sleeves_hang_apart` reads no armpit, and the outline is a skirt's or
+    trousers' on the fit's grid; the long gap beside the body still shows, and only a long
+    sleeve makes it."""
+    return min(_notch_runs(mask, frame, v_top, v_bottom)) >= SLEEVE_ALONG_BODY_MIN_RUN
+
+
+def _notch_runs(
+    mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float
+) -> tuple[float, float]:
+    """Per side (left, right): the longest stretch [size] of consecutive rows across the
+    axis that leave the mask beside it and re-enter it within 0.3 size."""
+    if not v_top > v_bottom:
+        return (0.0, 0.0)
+    h, w = mask.shape
+    corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]) - frame.origin
+    reach_px = float(np.abs(corners @ frame.right).max()) + 1.0
+    vs = np.arange(v_top, v_bottom, -_ARMPIT_ROW_PX / frame.size)
+    if len(vs) < 2:
+        return (0.0, 0.0)
+    runs = []
+    for side in (-1.0, 1.0):
+        half, gap = _side_profile(mask, frame, vs, side, reach_px)
+        notched = np.concatenate([[False], (half > 0) & (gap < 0.3), [False]])
+        edges = np.flatnonzero(np.diff(notched.astype(np.int8)))
+        longest = int((edges[1::2] - edges[::2]).max()) if len(edges) else 0
+        runs.append(longest * _ARMPIT_ROW_PX / frame.size)
+    return (runs[0], runs[1])
 
 
 @dataclass(frozen=True)

@@ -91,7 +91,7 @@ from skeleton.thinning import (
     lowres_to_fullres,
     thin_lee,
 )
-from skeleton.top_parts import RULE_XY, shows_hanging_sleeves
+from skeleton.top_parts import RULE_XY, shows_hanging_sleeves, shows_sleeves_along_body
 
 #: Fewer garment pixels than this at the working resolution is "no garment".
 MIN_MASK_PX_LOWRES = 60
@@ -880,11 +880,17 @@ def _top_with_sleeves_stands(
     shape_cls: GarmentClass, given: GarmentClass, mask: np.ndarray, frame: Frame2D
 ) -> GarmentClass:
     """``given`` when it is a top, ``shape_cls`` reads another family, and both sleeves
-    hang apart from the body (:func:`skeleton.top_parts.shows_hanging_sleeves`); else
-    ``shape_cls``."""
+    hang apart from the body (:func:`skeleton.top_parts.shows_hanging_sleeves`); a long
+    sleeve's class when both lie along the body instead
+    (:func:`skeleton.top_parts.shows_sleeves_along_body`: under a t-shirt's plan that is
+    the sibling class, a mismatch); else ``shape_cls``."""
     if given not in TOP_CLASSES or garment_family(shape_cls) == "top":
         return shape_cls
-    return given if shows_hanging_sleeves(mask, frame) else shape_cls
+    if shows_hanging_sleeves(mask, frame):
+        return given
+    if shows_sleeves_along_body(mask, frame):
+        return GarmentClass.LONG_SLEEVE_TOP
+    return shape_cls
 
 
 def _gap_probe(img: np.ndarray, wm: WorkingMask) -> GapProbe:

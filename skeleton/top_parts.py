@@ -21,7 +21,7 @@ from collections.abc import Hashable, Mapping
 import networkx as nx
 import numpy as np
 
-from skeleton.armpits import armpit_level, sleeves_hang_apart
+from skeleton.armpits import armpit_level, sleeves_hang_apart, sleeves_lie_along_body
 from skeleton.errors import SkeletonError
 from skeleton.extension import cast_ray, ensure_end_node, move_end_to
 from skeleton.garment_classes import GarmentClass
@@ -400,6 +400,16 @@ def shows_hanging_sleeves(mask: np.ndarray, frame: Frame2D) -> bool:
         return False
     v_top, v_bottom = max(runs, key=lambda r: r[0] - r[1])
     return sleeves_hang_apart(mask, frame, v_top, v_bottom)
+
+
+def shows_sleeves_along_body(mask: np.ndarray, frame: Frame2D) -> bool:
+    """Whether the mask, ``frame``'s up as the top's up, shows long sleeves lying along the
+    body on both sides (:func:`skeleton.armpits.sleeves_lie_along_body`)."""
+    runs = axis_runs(mask, frame)
+    if not runs:
+        return False
+    v_top, v_bottom = max(runs, key=lambda r: r[0] - r[1])
+    return sleeves_lie_along_body(mask, frame, v_top, v_bottom)
 
 
 def _chest_depth_prior(run: tuple[float, float]) -> float:

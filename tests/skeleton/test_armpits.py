@@ -11,6 +11,7 @@ from skeleton.armpits import (
     armpit_level,
     armpit_sides,
     sleeves_hang_apart,
+    sleeves_lie_along_body,
 )
 from skeleton.garment_frame import Frame2D
 from tests.skeleton.top_masks import (
@@ -88,6 +89,44 @@ def test_sleeves_hang_apart_only_where_both_show_a_notch_beside_the_body() -> No
     cv2.fillPoly(skirt, [trapezoid], 1)
     frame, v_top, v_bottom = frame_and_run(skirt.astype(bool))
     assert not sleeves_hang_apart(skirt.astype(bool), frame, v_top, v_bottom)
+
+
+#: A long sleeve lying along the body, a 4 px gap beside it from 30 px below the shoulder
+#: to the cuff (``(out, down)`` px from the body's top corner, as ``top_mask`` takes them).
+ALONG_BODY_SLEEVE = [
+    (-2.0, 0.0),
+    (4.0, 4.0),
+    (4.0, 30.0),
+    (5.0, 30.0),
+    (5.0, 160.0),
+    (28.0, 160.0),
+    (28.0, 6.0),
+    (-2.0, -2.0),
+]
+
+
+def test_sleeves_lie_along_the_body_where_both_gaps_beside_it_show() -> None:
+    # No row of the sleeve is wider than the body there (the sleeves are part of the lower
+    # rows' width), so no armpit is read; the gaps beside the body run 0.8 size down.
+    along = top_mask(ALONG_BODY_SLEEVE, fill=None)
+    frame, v_top, v_bottom = frame_and_run(along, upright=True)
+    assert armpit_sides(along, frame, v_top, v_bottom) == (None, None)
+    assert not sleeves_hang_apart(along, frame, v_top, v_bottom)
+    assert sleeves_lie_along_body(along, frame, v_top, v_bottom)
+    # The left gap closed, as a segmentation may: one side is not enough.
+    closed = [
+        (CX - 56.0, TOP),
+        (CX - 50.0, TOP),
+        (CX - 50.0, TOP + 160.0),
+        (CX - 56.0, TOP + 160.0),
+    ]
+    one_side = top_mask(ALONG_BODY_SLEEVE, fill=closed)
+    frame, v_top, v_bottom = frame_and_run(one_side, upright=True)
+    assert not sleeves_lie_along_body(one_side, frame, v_top, v_bottom)
+    skirt = np.zeros((240, 320), np.uint8)
+    cv2.fillPoly(skirt, [np.array([[120, 40], [200, 40], [250, 200], [70, 200]], np.int32)], 1)
+    frame, v_top, v_bottom = frame_and_run(skirt.astype(bool))
+    assert not sleeves_lie_along_body(skirt.astype(bool), frame, v_top, v_bottom)
 
 
 def _closed_notch_top() -> tuple[np.ndarray, Frame2D, float, float, float]:

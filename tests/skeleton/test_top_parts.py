@@ -205,3 +205,14 @@ def test_a_top_whose_sleeves_hang_apart_keeps_its_class_where_the_outline_fit_re
     gm = generate_garment(cls, rng, variety="extended")
     sk = extract_skeleton(gm.image_rgb, garment_class=cls)
     assert sk.shape_class is cls
+
+
+def test_long_sleeves_lying_along_the_body_keep_their_class_and_fail_a_t_shirts() -> None:
+    # The sleeves hang beside the body past the hem with a gap beside it on both sides,
+    # no wider than the body: the fit reads trousers and no armpit shows.
+    cls = GarmentClass.LONG_SLEEVE_TOP
+    rng = np.random.default_rng([3000, list(GarmentClass).index(cls), 0])
+    gm = generate_garment(cls, rng, variety="extended")
+    assert extract_skeleton(gm.image_rgb, garment_class=cls).shape_class is cls
+    as_short = extract_skeleton(gm.image_rgb, garment_class=GarmentClass.SHORT_SLEEVE_TOP)
+    assert as_short.shape_class is cls
