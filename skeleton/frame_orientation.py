@@ -122,34 +122,20 @@ def _legs_end_from_photo(
     return frame
 
 
-def top_neckline_way(mask: np.ndarray, frame: Frame2D, boundary: np.ndarray | None) -> bool | None:
-    """Whether a top's neckline says it lies upside down (``True``), upright (``False``), or
-    nothing (``None``: no neckline either way, e.g. a V-neck the mask filled or a neckline the
-    segmentation closed); rule in :func:`orient_frame`.
-
-    Why separate: the pipeline trusts a neckline's reading over the outline fit's, but the
-    fallback :func:`orient_frame` uses without one (where the sleeves' junction lies) much
-    less (:data:`skeleton.outline_model.SILENT_CUE_ORIENTATION_MARGIN`)."""
-    uv = outline_uv(mask, frame, boundary)
-    dip_here = neck_dip_from_uv(mask, frame, uv)
-    dip_there = neck_dip_from_uv(mask, frame.flipped(), -uv)
-    if dip_there >= TOP_NECKLINE_DIP and dip_there > dip_here + TOP_DIP_MARGIN:
-        return True
-    if dip_here >= TOP_MIN_NECK_DIP and dip_here > dip_there + TOP_DIP_MARGIN:
-        return False
-    return None
-
-
 def _top_way_up(
     g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D, boundary: np.ndarray | None
 ) -> Frame2D:
     """``frame`` or its flip, for a top (rule in :func:`orient_frame`)."""
-    neckline_down = top_neckline_way(mask, frame, boundary)
-    if neckline_down is not None:
-        return frame.flipped() if neckline_down else frame
+    flipped = frame.flipped()
+    uv = outline_uv(mask, frame, boundary)
+    dip_here, dip_there = neck_dip_from_uv(mask, frame, uv), neck_dip_from_uv(mask, flipped, -uv)
+    if dip_there >= TOP_NECKLINE_DIP and dip_there > dip_here + TOP_DIP_MARGIN:
+        return flipped
+    if dip_here >= TOP_MIN_NECK_DIP and dip_here > dip_there + TOP_DIP_MARGIN:
+        return frame
     # No neckline either way (a V-neck the mask filled): the sleeves' junction lies above
     # the centroid.
     chest_xy = top_chest_xy(g, frame)
     if chest_xy is not None and frame.uv(chest_xy)[1] < -TOP_CHEST_LOW:
-        return frame.flipped()
+        return flipped
     return frame

@@ -88,17 +88,6 @@ ORIENTATION_OVERRIDE_MARGIN = 0.7
 #: generator (legged garments whose cue and fit disagree): 0.2-0.25 turned 12 right and 1
 #: wrong, 0.3 10 right and none wrong, 0.5 5, 0.7 none.
 LEGGED_ORIENTATION_OVERRIDE_MARGIN = 0.3
-#: The same for a top whose neckline shows neither way
-#: (:func:`skeleton.frame_orientation.top_neckline_way` is ``None``) and whose outline fits
-#: the given class's model within :data:`CLASS_CHECK_TOLERANCE` of the best class: the cue
-#: left is where Lee's junction lies, which sleeves hanging along the body put anywhere.
-#: The legs' margin. Tuning (extended roots 1000, 2000, long sleeves): of the tops whose
-#: cue was silent and the fit said the other way, 3 lay upside down (fit margins 0.53-0.64)
-#: and none upright; on the tuning photos (all upright) the fit disagreed on 12, tops of
-#: the other top class, dresses and skirts under a top's class (margins 0.32-0.74), each
-#: fitting the given class's model 1.6-3.4 times worse than the best class: hence the
-#: condition, which keeps 1 of the 3 generated turns (the other two fit a skirt best).
-SILENT_CUE_ORIENTATION_MARGIN = 0.3
 #: The fit overrules the cue rule's family (:meth:`OutlineFit.overruling_class`) when the best
 #: model of that family fits more than this many times worse than the best model of another
 #: family: twice as bad, so that only an outline the rule's family clearly cannot describe
@@ -219,14 +208,10 @@ class OutlineFit:
         r = self.residual[CLASSES.index(cls)]
         return float(abs(r[1] - r[0]) / max(float(r.max()), 1e-9))
 
-    def settle_upside_down(
-        self, cls: GarmentClass, *, cue_upside_down: bool, cue_silent: bool = False
-    ) -> bool:
+    def settle_upside_down(self, cls: GarmentClass, *, cue_upside_down: bool) -> bool:
         """Whether the garment lies upside down, from a class cue and this fit: the cue
         stands unless the fit says otherwise by :data:`ORIENTATION_OVERRIDE_MARGIN`
-        (:data:`LEGGED_ORIENTATION_OVERRIDE_MARGIN` for trousers and shorts;
-        :data:`SILENT_CUE_ORIENTATION_MARGIN` for a top whose neckline is silent,
-        ``cue_silent``, and whose outline is the given class's).
+        (:data:`LEGGED_ORIENTATION_OVERRIDE_MARGIN` for trousers and shorts).
 
         Why not the fit alone: laundry is mostly laid out upright, and a cue (a neckline, the
         legs' gap read from the photo) is sharper than the grid; on the tuning photos (all
@@ -238,12 +223,7 @@ class OutlineFit:
         if fit_says == cue_upside_down:
             return fit_says
         legged = cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS)
-        if legged:
-            margin = LEGGED_ORIENTATION_OVERRIDE_MARGIN
-        elif cue_silent and self.within(cls, CLASS_CHECK_TOLERANCE):
-            margin = SILENT_CUE_ORIENTATION_MARGIN
-        else:
-            margin = ORIENTATION_OVERRIDE_MARGIN
+        margin = LEGGED_ORIENTATION_OVERRIDE_MARGIN if legged else ORIENTATION_OVERRIDE_MARGIN
         return fit_says if self.orientation_margin(cls) >= margin else cue_upside_down
 
     def margin(self, cls: GarmentClass, others: tuple[GarmentClass, ...]) -> float:

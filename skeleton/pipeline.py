@@ -59,7 +59,7 @@ from skeleton.class_inference import (
 from skeleton.class_model import model_reading, model_shape_class
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
-from skeleton.frame_orientation import orient_frame, top_neckline_way
+from skeleton.frame_orientation import orient_frame
 from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass, garment_family
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
@@ -787,13 +787,7 @@ def _class_and_parts(
     # The class cue's way up stands unless the whole outline clearly fits the other way
     # (ORIENTATION_OVERRIDE_MARGIN: laundry mostly lies upright; at any angle a cue can hide).
     cue_down = bool(frame.up @ free_frame.up < 0)
-    # A top's silent neckline matters only where the fit disagrees with the cue.
-    silent = (
-        work_cls in TOP_CLASSES
-        and fit.upside_down(work_cls) != cue_down
-        and top_neckline_way(mask_low, free_frame, boundary) is None
-    )
-    down = fit.settle_upside_down(work_cls, cue_upside_down=cue_down, cue_silent=silent)
+    down = fit.settle_upside_down(work_cls, cue_upside_down=cue_down)
     frame = free_frame.flipped() if down else free_frame
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)

@@ -5,11 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from skeleton.class_inference import leg_gap_fraction
-from skeleton.frame_orientation import orient_frame, top_neckline_way
+from skeleton.frame_orientation import orient_frame
 from skeleton.garment_classes import GarmentClass
 from skeleton.garment_frame import estimate_frame
 from skeleton.pipeline import SkeletonOptions, build_graph
-from tests.skeleton.top_masks import NARROWING_SLEEVE, frame_and_run, top_mask
 
 
 def test_a_notch_down_the_waist_of_the_strict_mask_does_not_turn_trousers_upside_down() -> None:
@@ -49,14 +48,3 @@ def test_long_legged_trousers_whose_centroid_lies_in_the_gap_are_turned_the_righ
     g2, frame2 = build_graph(upside_down, SkeletonOptions())
     assert frame2.up[1] < 0  # the class-agnostic frame points to image -y ...
     assert orient_frame(g2, upside_down, frame2, GarmentClass.TROUSERS).up[1] > 0  # ... turned
-
-
-def test_a_tops_neckline_says_its_way_up_and_a_plain_block_says_nothing() -> None:
-    top = top_mask(NARROWING_SLEEVE)  # neckline 10 px deep at the top
-    frame, _, _ = frame_and_run(top, upright=True)
-    assert top_neckline_way(top, frame, None) is False
-    assert top_neckline_way(top, frame.flipped(), None) is True
-    block = np.zeros((200, 200), bool)
-    block[40:160, 50:150] = True
-    frame, _, _ = frame_and_run(block, upright=True)
-    assert top_neckline_way(block, frame, None) is None

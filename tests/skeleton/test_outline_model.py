@@ -144,22 +144,6 @@ def test_a_legged_cue_gives_way_at_a_smaller_margin_than_a_tops() -> None:
     assert not fit.settle_upside_down(GarmentClass.LONG_SLEEVE_TOP, cue_upside_down=False)
 
 
-def test_a_tops_silent_neckline_gives_way_to_the_fit_where_the_outline_is_the_given_class() -> None:
-    # Margin 0.5: the top's cue stands while a neckline speaks; with none (the junction's
-    # fallback) the fit's way up wins, but only when the given class's model fits like the
-    # best class (a long-sleeved photo under a t-shirt's class is not turned over).
-    residual = np.full((len(CLASSES), 2), 0.2)
-    residual[CLASSES.index(GarmentClass.LONG_SLEEVE_TOP)] = (0.030, 0.015)
-    residual[CLASSES.index(GarmentClass.SHORT_SLEEVE_TOP)] = (0.030, 0.015)
-    fit = OutlineFit(residual=residual, turn_deg=np.zeros_like(residual))
-    long_top = GarmentClass.LONG_SLEEVE_TOP
-    assert not fit.settle_upside_down(long_top, cue_upside_down=False)
-    assert fit.settle_upside_down(long_top, cue_upside_down=False, cue_silent=True)
-    residual[CLASSES.index(GarmentClass.SKIRT)] = (0.010, 0.030)
-    fit = OutlineFit(residual=residual, turn_deg=np.zeros_like(residual))
-    assert not fit.settle_upside_down(long_top, cue_upside_down=False, cue_silent=True)
-
-
 @pytest.mark.parametrize("outline_fit", [False, True])
 def test_the_skeleton_carries_the_residual_of_its_class(outline_fit: bool) -> None:
     gm = generate_garment(GarmentClass.SHORTS, np.random.default_rng(5))
