@@ -56,7 +56,7 @@ from skeleton.class_inference import (
     sleeve_reach_of_parts,
     top_class,
 )
-from skeleton.class_model import model_reading, model_shape_class
+from skeleton.class_model import model_reading, model_shape_class, sleeves_by_model
 from skeleton.errors import InputError, SegmentationError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
@@ -361,13 +361,22 @@ def _second_looks(
     options: SkeletonOptions,
 ) -> Iterator[tuple[WorkingMask, Frame2D, OutlineFit]]:
     """GrabCut's masks, fitted: seeded by the first mask (when there is one), then by the
-    whole image inside its frame (when the first mask misled it), lazily: the caller stops
-    at the first that fits."""
+    whole image inside its frame (when the first mask misled it), then, when there was no
+    first mask, on the image's texture (:func:`skeleton.second_look.texture_image`), lazily:
+    the caller stops at the first that fits."""
     from skeleton.second_look import grabcut_coverage
 
     seeds = [first_cov, None] if first_cov is not None else [None]
-    for seed in seeds:
-        found = grabcut_coverage(image_rgb, seed, max_side_px=side)
+    # Colour first (seeded by the first mask, then anywhere inside the frame). Texture only
+    # when the first segmentation found nothing at all: a garment of the surface's colours
+    # told apart only by a weave or print finer than the segmentation's grid. Where colour
+    # found a garment, texture finds it with the surface's own grain (denim on a tiled
+    # floor took the floor with it on a tuning photo).
+    looks = [(seed, False) for seed in seeds]
+    if first_cov is None:
+        looks.append((None, True))
+    for seed, texture in looks:
+        found = grabcut_coverage(image_rgb, seed, max_side_px=side, texture=texture)
         if found is None:
             continue
         try:
@@ -811,6 +820,9 @@ def _class_and_parts(
             sleeve_reach_of_parts(g, parts, frame),
             protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
         )
+        if not settle_by_fit:
+            # A long sleeve along the body reads short by its ends; the outline still shows it.
+            cls = sleeves_by_model(fit, cls)
     if garment_class is None:
         return cls, frame, parts, cls
     if settle_by_fit:
@@ -866,6 +878,9 @@ def _class_and_parts(
         # A top's shape under another class: its sleeves need a top's part assignment
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
+    if work_cls in TOP_CLASSES:
+        # The sleeves as the class inference reads them: the rule, then the outline.
+        shape_cls = sleeves_by_model(fit, shape_cls)
     checked = _shape_class_checked(shape_cls, cls, fit)
     return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame)
 
