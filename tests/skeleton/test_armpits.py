@@ -6,7 +6,14 @@ import cv2
 import numpy as np
 import pytest
 
-from skeleton.armpits import armpit_level, armpit_sides, sleeves_hang_apart
+from skeleton.armpits import (
+    ARMPIT_MIN_BELOW_NECK_FRAC,
+    armpit_level,
+    armpit_sides,
+    sleeves_hang_apart,
+    sleeves_lie_along_body,
+)
+from skeleton.garment_frame import Frame2D
 from tests.skeleton.top_masks import (
     CX,
     HANGING_SLEEVE,
@@ -82,3 +89,89 @@ def test_sleeves_hang_apart_only_where_both_show_a_notch_beside_the_body() -> No
     cv2.fillPoly(skirt, [trapezoid], 1)
     frame, v_top, v_bottom = frame_and_run(skirt.astype(bool))
     assert not sleeves_hang_apart(skirt.astype(bool), frame, v_top, v_bottom)
+
+
+#: A long sleeve lying along the body, a 4 px gap beside it from 30 px below the shoulder
+#: to the cuff (``(out, down)`` px from the body's top corner, as ``top_mask`` takes them).
+ALONG_BODY_SLEEVE = [
+    (-2.0, 0.0),
+    (4.0, 4.0),
+    (4.0, 30.0),
+    (5.0, 30.0),
+    (5.0, 160.0),
+    (28.0, 160.0),
+    (28.0, 6.0),
+    (-2.0, -2.0),
+]
+
+
+def test_sleeves_lie_along_the_body_where_both_gaps_beside_it_show() -> None:
+    # No row of the sleeve is wider than the body there (the sleeves are part of the lower
+    # rows' width), so no armpit is read; the gaps beside the body run 0.8 size down.
+    along = top_mask(ALONG_BODY_SLEEVE, fill=None)
+    frame, v_top, v_bottom = frame_and_run(along, upright=True)
+    assert armpit_sides(along, frame, v_top, v_bottom) == (None, None)
+    assert not sleeves_hang_apart(along, frame, v_top, v_bottom)
+    assert sleeves_lie_along_body(along, frame, v_top, v_bottom)
+    # The left gap closed, as a segmentation may: one side is not enough.
+    closed = [
+        (CX - 56.0, TOP),
+        (CX - 50.0, TOP),
+        (CX - 50.0, TOP + 160.0),
+        (CX - 56.0, TOP + 160.0),
+    ]
+    one_side = top_mask(ALONG_BODY_SLEEVE, fill=closed)
+    frame, v_top, v_bottom = frame_and_run(one_side, upright=True)
+    assert not sleeves_lie_along_body(one_side, frame, v_top, v_bottom)
+    skirt = np.zeros((240, 320), np.uint8)
+    cv2.fillPoly(skirt, [np.array([[120, 40], [200, 40], [250, 200], [70, 200]], np.int32)], 1)
+    frame, v_top, v_bottom = frame_and_run(skirt.astype(bool))
+    assert not sleeves_lie_along_body(skirt.astype(bool), frame, v_top, v_bottom)
+
+
+def _closed_notch_top() -> tuple[np.ndarray, Frame2D, float, float, float]:
+    """A top whose right notch's top 12 px (0.08 size) are closed, its frame and run, and
+    the true apex's ``v``."""
+    apex = (CX + 50.0, TOP + 40.0)
+    fill = [apex, (apex[0], apex[1] + 12.0), (apex[0] + 11.0, apex[1] + 12.0)]
+    mask = top_mask(HANGING_SLEEVE, fill=fill)
+    frame, v_top, v_bottom = frame_and_run(mask, upright=True)
+    return mask, frame, v_top, v_bottom, v_of(frame, (CX, apex[1]))
+
+
+@pytest.mark.parametrize(
+    ("photo_above", "taken"),
+    [(0.05, True), (-0.05, False), (10.0, False)],
+)
+def test_the_photo_raises_a_notch_only_above_the_masks_reading_and_below_the_neck(
+    photo_above: float, taken: bool
+) -> None:
+    # The probe is asked once per side with a notch, in a frame moved sideways onto the
+    # notch (the body's edge is 50 px = 0.35 size from the axis), from below where the
+    # mask's notch shows up to just under the neck. Its apex is the side's armpit only
+    # where it lies higher than the mask's (closing hides only the notch's top).
+    mask, frame, v_top, v_bottom, _ = _closed_notch_top()
+    mask_sides = armpit_sides(mask, frame, v_top, v_bottom)
+    asked: list[tuple[Frame2D, float, float, float]] = []
+
+    def probe(f: Frame2D, v_low: float, v_gap: float, v_max: float) -> tuple[float, float]:
+        asked.append((f, v_low, v_gap, v_max))
+        side = 0 if frame.uv(f.origin)[0] < 0 else 1
+        return (0.0, float(mask_sides[side]) + photo_above)
+
+    level = armpit_level(mask, frame, v_top, v_bottom, gap_probe=probe)
+    assert len(asked) == 2
+    for f, v_low, v_gap, v_max in asked:
+        u_notch = abs(float(frame.uv(f.origin)[0]))
+        assert 0.3 < u_notch < 0.45
+        assert v_low < v_gap < v_max == pytest.approx(v_top - ARMPIT_MIN_BELOW_NECK_FRAC)
+    expected = [float(v) + (photo_above if taken else 0.0) for v in mask_sides]
+    assert level == pytest.approx(sum(expected) / 2)
+
+
+def test_a_silent_photo_leaves_the_masks_armpits() -> None:
+    mask, frame, v_top, v_bottom, _ = _closed_notch_top()
+    left, right = armpit_sides(mask, frame, v_top, v_bottom)
+    assert left is not None and right is not None
+    level = armpit_level(mask, frame, v_top, v_bottom, gap_probe=lambda *_: None)
+    assert level == pytest.approx(0.5 * (left + right))
