@@ -13,8 +13,11 @@ remapped and traced, at both ends).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
+from skeleton.class_model import class_probabilities
 from skeleton.garment_classes import TOP_CLASSES, GarmentClass
 from skeleton.garment_frame import Frame2D, mask_points
 from skeleton.leg_parts import GapProbe, photo_inseam
@@ -28,6 +31,22 @@ PHOTO_MIN_GAP_SHARE = 0.05
 #: 0.1-0.56 of the length; real shorts' inseams are shorter than their rise); a longer
 #: "gap" under a shorts plan is trousers' or a skirt's folds.
 SHORTS_MAX_GAP_SHARE = 0.6
+#: Under the trousers plan, a garment whose photo shows no leg gap is a skirt when the skirt
+#: model fits its outline at least this many times better than the trousers model.
+#: Garments the trousers plan accepted (extended roots 1000-3000 / training roots
+#: 20000-20009): 1.0 rejected 10/28 and 33/83 of the other classes for 1 and 3 own
+#: trousers, 1.1 8 and 24 for 0 and 2, 1.2 6 and 17 for none.
+SKIRT_OVER_TROUSERS_RATIO = 1.2
+#: Under the skirt plan, a garment whose photo shows a leg gap of at least this share of its
+#: height (and shorter than shorts' legs, :data:`SHORTS_MAX_GAP_SHARE`), and whose outline
+#: the learned read-out gives shorts with at least :data:`SHORTS_OVER_SKIRT_PROBABILITY`, is
+#: shorts. Garments the skirt plan accepted (roots as above): gap 0.1 / 0.2 with 0.5: 10 and
+#: 18 / 8 and 11 of the other classes rejected for 0 and 4 / 0 and 1 own skirts; 0.2 with
+#: 0.6: 6 and 8 for none (a skirt's folds and pleats show gaps of 0.1-0.35 in the photo too,
+#: so the gap alone does not decide). Without the upper bound one real skirt of the tuning
+#: photos, whose folds run most of its height, was rejected; generated figures the same.
+SKIRT_MAX_GAP_SHARE = 0.2
+SHORTS_OVER_SKIRT_PROBABILITY = 0.6
 
 
 def is_legs_or_skirt_dispute(seen: GarmentClass, given: GarmentClass, fit: OutlineFit) -> bool:
@@ -91,3 +110,36 @@ def photo_confirms(given: GarmentClass, gap_share: float) -> bool:
     if given is GarmentClass.SHORTS:
         return PHOTO_MIN_GAP_SHARE <= gap_share < SHORTS_MAX_GAP_SHARE
     return gap_share >= PHOTO_MIN_GAP_SHARE
+
+
+def photo_class_check(
+    shape: GarmentClass, given: GarmentClass, fit: OutlineFit, gap_share: Callable[[], float]
+) -> GarmentClass:
+    """The class the shape suggests for the plans' class check once the photo's leg gap
+    (``gap_share``: :func:`photo_gap_share`, traced only when the outline asks) is asked of a
+    garment the rules accepted as ``given`` (``shape is given``); anything else stays
+    ``shape``. Under the trousers plan a garment whose photo shows no gap (below
+    :data:`PHOTO_MIN_GAP_SHARE`) and whose outline the skirt model fits
+    :data:`SKIRT_OVER_TROUSERS_RATIO` times better is a skirt. Under the skirt plan one whose
+    photo shows a gap of :data:`SKIRT_MAX_GAP_SHARE`, short enough for shorts' legs (below
+    :data:`SHORTS_MAX_GAP_SHARE`), and whose outline the learned read-out calls shorts
+    (:data:`SHORTS_OVER_SKIRT_PROBABILITY`) is shorts.
+
+    Why two cues together: each alone is shared by the two classes. A long pencil skirt
+    passes the rule's trousers test by its aspect alone (it measures no gap), and trousers
+    with their legs together or flared can fit the skirt model as well; a skirt's folds and
+    pleats show short gaps in the photo, and short shorts fit the skirt model as well. A
+    garment of the other class shows both; one of the plan's own class rarely does."""
+    if shape is not given:
+        return shape
+    if given is GarmentClass.TROUSERS:
+        skirt = fit.class_residual(GarmentClass.SKIRT) * SKIRT_OVER_TROUSERS_RATIO
+        if skirt < fit.class_residual(GarmentClass.TROUSERS) and gap_share() < PHOTO_MIN_GAP_SHARE:
+            return GarmentClass.SKIRT
+    elif (
+        given is GarmentClass.SKIRT
+        and class_probabilities(fit)[GarmentClass.SHORTS] >= SHORTS_OVER_SKIRT_PROBABILITY
+        and SKIRT_MAX_GAP_SHARE <= gap_share() < SHORTS_MAX_GAP_SHARE
+    ):
+        return GarmentClass.SHORTS
+    return shape

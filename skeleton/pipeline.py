@@ -70,6 +70,7 @@ from skeleton.outline_model import CLASS_CHECK_TOLERANCE, OutlineFit, fit_outlin
 from skeleton.photo_gap_check import (
     is_legs_or_skirt_dispute,
     legs_by_gap_share,
+    photo_class_check,
     photo_confirms,
     photo_gap_share,
 )
@@ -306,16 +307,31 @@ DOUBTFUL_OUTLINE_RESIDUAL = 0.045
 #: generated one (trousers photos at 0.05-0.10 with right masks), and GrabCut's coarser mask
 #: then fits a few percent better without being better (it fills a narrow leg gap).
 SECOND_LOOK_GAIN = 0.6
+#: Under a given class, a first mask whose outline another class's model fits within this
+#: ``1 - Dice`` (well inside :data:`DOUBTFUL_OUTLINE_RESIDUAL`) was a garment already: the
+#: second look it got because the given class fits it badly makes a mask that fits the
+#: given class, and the plans' class check reads the first mask's class instead
+#: (:func:`_segmented`). Extended tuning roots 1000-3000, garments the trousers, shorts and
+#: skirt plans accepted: 0.015 / 0.02 / 0.025 / 0.03 rejected 14 / 16 / 18 / 20 of the other
+#: classes' (trousers and skirts under the shorts plan 11-12), each for 1 own pair of
+#: trousers (its first mask had lost the legs' lower half); 0.035 also 1 own shorts, 1 skirt.
+FIRST_MASK_CLEAR_FIT = 0.03
 
 
 def _segmented(
     image_rgb: np.ndarray, garment_class: GarmentClass | None, options: SkeletonOptions
-) -> tuple[WorkingMask, Frame2D, OutlineFit]:
-    """The garment's :class:`WorkingMask` by segmentation, its free frame and outline fit.
+) -> tuple[WorkingMask, Frame2D, OutlineFit, GarmentClass | None]:
+    """The garment's :class:`WorkingMask` by segmentation, its free frame and outline fit,
+    and the class of a replaced first mask that fit another class clearly.
 
     A mask that fits no garment model (:data:`DOUBTFUL_OUTLINE_RESIDUAL`), or none at all,
     gets a second look (:mod:`skeleton.second_look`); the mask whose outline fits better is
-    kept, so a right first mask stays whatever the second look makes of the image.
+    kept, so a right first mask stays whatever the second look makes of the image. "Fits" is
+    judged by the given class's model: under a plan, a first mask that fits another class
+    clearly (:data:`FIRST_MASK_CLEAR_FIT`) gets a second look too, which then finds a
+    coarser mask shaped like the given class (GrabCut fills a leg gap: trousers become
+    shorts). When that mask replaces the first, the first's best class is returned for the
+    class check; else ``None``.
     """
     from skeleton.segmentation import segment_garment_coverage
 
@@ -333,7 +349,7 @@ def _segmented(
     ):
         if first is None:
             raise failure or SegmentationError("no garment found")
-        return first
+        return (*first, None)
     # The bar a second look must pass: a clear gain over the first mask, then the best yet;
     # without a first mask, the look of a garment (a surface alone must stay "no garment").
     bar = (
@@ -349,9 +365,14 @@ def _segmented(
             best, bar = second, misfit
         if misfit <= DOUBTFUL_OUTLINE_RESIDUAL:
             break
-    if best is not None:
-        return best
-    raise failure or SegmentationError("no garment found")
+    if best is None:
+        raise failure or SegmentationError("no garment found")
+    first_class = None
+    if first is not None and best is not first:
+        clear = first[2].best_class()
+        if clear is not garment_class and first[2].class_residual(clear) <= FIRST_MASK_CLEAR_FIT:
+            first_class = clear
+    return (*best, first_class)
 
 
 def _second_looks(
@@ -669,8 +690,9 @@ def extract_skeleton_timed(
             f"expected an (H, W, 3) RGB image of at least {side}x{side} px, got {img.shape}"
         )
     h, w = img.shape[:2]
+    first_class = None
     if mask is None:
-        wm, seg_frame, seg_fit = _segmented(img, garment_class, opts)
+        wm, seg_frame, seg_fit, first_class = _segmented(img, garment_class, opts)
     else:
         wm, seg_frame, seg_fit = _working_mask(img, mask, opts), None, None
     lap("mask")
@@ -690,6 +712,8 @@ def extract_skeleton_timed(
     )
     if garment_class in _LEGS_AND_SKIRT and not opts.outline_fit:
         shape_cls = model_shape_class(fit, given=garment_class, seen=shape_cls)
+        # The second look made the mask fit the plan's class; the first mask showed another.
+        shape_cls = first_class or shape_cls
     residual = fit.class_residual(cls)
     model_parts = fit.model_parts_xy(cls, upside_down=bool(frame.up @ free_frame.up < 0))
     if opts.along_spacing_frac is not None:
@@ -843,6 +867,8 @@ def _class_and_parts(
                 shape_cls = cls
         elif photo_probe and shape_cls is GarmentClass.SHORTS:
             shape_cls = legs_by_gap_share(shape_cls, gap_share())
+        if photo_probe:
+            shape_cls = photo_class_check(shape_cls, cls, fit, gap_share)
         return cls, frame, parts, _top_with_sleeves_stands(shape_cls, cls, mask_low, frame)
     if work_cls is GarmentClass.SHORT_SLEEVE_TOP:
         # The sleeves read as the class inference reads them, with a long sleeve's parts:
@@ -875,6 +901,8 @@ def _class_and_parts(
         # The sleeves as the class inference reads them: the rule, then the outline.
         shape_cls = sleeves_by_model(fit, shape_cls)
     checked = _shape_class_checked(shape_cls, cls, fit)
+    if photo_probe:
+        checked = photo_class_check(checked, cls, fit, gap_share)
     return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame)
 
 

@@ -8,8 +8,10 @@ from skeleton.garment_classes import GarmentClass
 from skeleton.outline_model import CLASSES, OutlineFit
 from skeleton.photo_gap_check import (
     SHORTS_MAX_GAP_SHARE,
+    SKIRT_MAX_GAP_SHARE,
     is_legs_or_skirt_dispute,
     legs_by_gap_share,
+    photo_class_check,
     photo_confirms,
 )
 from skeleton.pipeline import extract_skeleton
@@ -78,3 +80,75 @@ def test_flared_trousers_read_as_shorts_by_masks_and_fit_are_inferred_trousers()
     rng = np.random.default_rng([1000, list(GarmentClass).index(TROUSERS), 5])
     garment = generate_garment(TROUSERS, rng, variety="extended")
     assert extract_skeleton(garment.image_rgb).garment_class is TROUSERS
+
+
+#: Outline fits (residual per class of CLASSES, both ways up) of two extended garments of
+#: tuning root 1000 (the pipeline's own fits, rounded): shorts #18, which reads as shorts to
+#: the learned read-out, and a long pencil skirt, #11, which the skirt model fits best.
+WIDE_SHORTS_FIT = [
+    [0.0434, 0.0598],
+    [0.0637, 0.0479],
+    [0.1227, 0.1195],
+    [0.0126, 0.0069],
+    [0.0155, 0.008],
+]
+PENCIL_SKIRT_FIT = [
+    [0.0261, 0.0207],
+    [0.0549, 0.0544],
+    [0.011, 0.0109],
+    [0.0896, 0.0886],
+    [0.0091, 0.0072],
+]
+
+
+def _fit_of(residual: list[list[float]]) -> OutlineFit:
+    r = np.array(residual)
+    return OutlineFit(residual=r, turn_deg=np.zeros_like(r))
+
+
+def test_under_the_trousers_plan_a_skirt_shaped_outline_with_no_photo_gap_is_a_skirt() -> None:
+    fit = _fit_of(PENCIL_SKIRT_FIT)
+    assert photo_class_check(TROUSERS, TROUSERS, fit, lambda: 0.0) is SKIRT
+    # The photo shows legs: the outline alone does not make trousers a skirt.
+    assert photo_class_check(TROUSERS, TROUSERS, fit, lambda: 0.5) is TROUSERS
+
+
+def test_under_the_skirt_plan_a_shorts_outline_with_a_photo_gap_is_shorts() -> None:
+    fit = _fit_of(WIDE_SHORTS_FIT)
+    assert photo_class_check(SKIRT, SKIRT, fit, lambda: SKIRT_MAX_GAP_SHARE + 0.05) is SHORTS
+    # A skirt's folds show short gaps in the photo: those do not make it shorts.
+    assert photo_class_check(SKIRT, SKIRT, fit, lambda: SKIRT_MAX_GAP_SHARE - 0.1) is SKIRT
+    # Nor do folds that run longer than shorts' legs could.
+    assert photo_class_check(SKIRT, SKIRT, fit, lambda: SHORTS_MAX_GAP_SHARE + 0.1) is SKIRT
+
+
+def test_the_photo_is_asked_only_when_the_outline_points_to_the_other_class() -> None:
+    def untraced() -> float:
+        raise AssertionError("the photo's gap was traced")
+
+    # Trousers the trousers model fits best, a skirt the skirt model fits best: no trace.
+    assert photo_class_check(TROUSERS, TROUSERS, _fit(trousers=0.01, skirt=0.02), untraced) is (
+        TROUSERS
+    )
+    assert photo_class_check(SKIRT, SKIRT, _fit_of(PENCIL_SKIRT_FIT), untraced) is SKIRT
+    # A garment the rules already rejected, or a plan of another class, stays as read.
+    assert photo_class_check(SKIRT, TROUSERS, _fit_of(PENCIL_SKIRT_FIT), untraced) is SKIRT
+    assert photo_class_check(SHORTS, SHORTS, _fit_of(WIDE_SHORTS_FIT), untraced) is SHORTS
+
+
+def test_a_long_pencil_skirt_under_the_trousers_plan_is_a_class_mismatch() -> None:
+    # Extended generator, tuning root 1000, skirt #11: as tall as trousers (the rule's
+    # aspect cue reads trousers), no leg gap in the photo, the skirt model fits best.
+    rng = np.random.default_rng([1000, list(GarmentClass).index(SKIRT), 11])
+    g = generate_garment(SKIRT, rng, variety="extended")
+    assert extract_skeleton(g.image_rgb, garment_class=TROUSERS).shape_class is SKIRT
+    assert extract_skeleton(g.image_rgb, garment_class=SKIRT).shape_class is SKIRT
+
+
+def test_wide_shorts_under_the_skirt_plan_are_a_class_mismatch() -> None:
+    # Extended generator, tuning root 1000, shorts #18: no gap on the working masks (the
+    # rule reads a skirt), the photo shows one, the outline reads as shorts.
+    rng = np.random.default_rng([1000, list(GarmentClass).index(SHORTS), 18])
+    g = generate_garment(SHORTS, rng, variety="extended")
+    assert extract_skeleton(g.image_rgb, garment_class=SKIRT).shape_class is SHORTS
+    assert extract_skeleton(g.image_rgb, garment_class=SHORTS).shape_class is SHORTS

@@ -141,3 +141,20 @@ def test_on_photos_a_doubtful_right_mask_stays_and_a_wrong_one_is_replaced(
     second = extract_skeleton(img, garment_class=short)
     assert box_iou(first, shirt.box_px) < 0.7
     assert box_iou(second, shirt.box_px) > 0.9
+
+
+@pytest.mark.parametrize(
+    ("true_class", "index"),
+    [(GarmentClass.TROUSERS, 26), (GarmentClass.SKIRT, 11)],
+)
+def test_a_second_look_under_the_shorts_plan_does_not_make_another_garment_shorts(
+    true_class: GarmentClass, index: int
+) -> None:
+    # Extended tuning root 1000: the first mask fits its own class's model clearly (trousers
+    # 0.011, skirt 0.007), the shorts model badly; GrabCut's second look then fills the leg
+    # gap (or cuts the skirt) into a mask that fits shorts. The class check reads the first.
+    image = generate_garment(
+        true_class, heldout_garment_rng(true_class, index, seed=1000), variety="extended"
+    ).image_rgb
+    assert extract_skeleton(image, garment_class=GarmentClass.SHORTS).shape_class is true_class
+    assert extract_skeleton(image, garment_class=true_class).shape_class is true_class
