@@ -45,6 +45,11 @@ SKIRT_OVER_TROUSERS_RATIO = 1.2
 #: 0.6: 6 and 8 for none (a skirt's folds and pleats show gaps of 0.1-0.35 in the photo too,
 #: so the gap alone does not decide). Without the upper bound one real skirt of the tuning
 #: photos, whose folds run most of its height, was rejected; generated figures the same.
+#: A gap of trousers' legs (:data:`SHORTS_MAX_GAP_SHARE` or more) makes the garment trousers
+#: in the same way when the read-out gives trousers that probability: roots as above, 3/38
+#: and 2/84 more of the other classes rejected, no own skirt; with no class given, a skirt
+#: reading so corrected (both rules) 557 -> 561/600 and 1111 -> 1114/1200 of the garments
+#: right (legs and skirts confused 27 -> 23, 41 -> 38), none lost.
 SKIRT_MAX_GAP_SHARE = 0.2
 SHORTS_OVER_SKIRT_PROBABILITY = 0.6
 
@@ -123,7 +128,9 @@ def photo_class_check(
     :data:`SKIRT_OVER_TROUSERS_RATIO` times better is a skirt. Under the skirt plan one whose
     photo shows a gap of :data:`SKIRT_MAX_GAP_SHARE`, short enough for shorts' legs (below
     :data:`SHORTS_MAX_GAP_SHARE`), and whose outline the learned read-out calls shorts
-    (:data:`SHORTS_OVER_SKIRT_PROBABILITY`) is shorts.
+    (:data:`SHORTS_OVER_SKIRT_PROBABILITY`) is shorts; one whose gap is as long as trousers'
+    legs and whose outline the read-out calls trousers as surely is trousers. The class
+    inference asks the same of a skirt reading (``given`` = ``shape`` = skirt).
 
     Why two cues together: each alone is shared by the two classes. A long pencil skirt
     passes the rule's trousers test by its aspect alone (it measures no gap), and trousers
@@ -136,10 +143,12 @@ def photo_class_check(
         skirt = fit.class_residual(GarmentClass.SKIRT) * SKIRT_OVER_TROUSERS_RATIO
         if skirt < fit.class_residual(GarmentClass.TROUSERS) and gap_share() < PHOTO_MIN_GAP_SHARE:
             return GarmentClass.SKIRT
-    elif (
-        given is GarmentClass.SKIRT
-        and class_probabilities(fit)[GarmentClass.SHORTS] >= SHORTS_OVER_SKIRT_PROBABILITY
-        and SKIRT_MAX_GAP_SHARE <= gap_share() < SHORTS_MAX_GAP_SHARE
-    ):
-        return GarmentClass.SHORTS
+    elif given is GarmentClass.SKIRT:
+        p = class_probabilities(fit)
+        legged = [c for c in LEGGED if p[c] >= SHORTS_OVER_SKIRT_PROBABILITY]
+        share = gap_share() if legged else 0.0
+        if share >= SKIRT_MAX_GAP_SHARE:
+            # The legs' length in the photo says which: shorts', or trousers' (long legs).
+            by_gap = legs_by_gap_share(GarmentClass.SHORTS, share)
+            return by_gap if by_gap in legged else shape
     return shape

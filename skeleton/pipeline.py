@@ -792,6 +792,10 @@ def _class_and_parts(
         reading = coarse if over is None else (None if over in TOP_CLASSES else over)
         if garment_class is None and photo_probe and reading is not None and over is None:
             reading = _legs_or_skirt_from_photo(reading, fit, gap_share)
+        elif garment_class is None and photo_probe and reading is GarmentClass.SKIRT:
+            # The fit overruled the rule's family with a skirt: the photo's legs may still
+            # say otherwise, as for the rule's own skirt (_legs_or_skirt_from_photo).
+            reading = photo_class_check(reading, reading, fit, gap_share)
         if garment_class is None:
             reading = model_reading(fit, reading)
     cls = reading if garment_class is None else garment_class
@@ -929,7 +933,9 @@ def _legs_or_skirt_from_photo(
     """The class inferred (no class given) when the cue rule reads a skirt or trousers and
     the fit sides with the other kind (:func:`is_legs_or_skirt_dispute`): the other kind
     when the photo's leg gap confirms it (:func:`photo_confirms`), else the rule's reading;
-    shorts whose photo shows long legs are trousers (:func:`legs_by_gap_share`).
+    shorts whose photo shows long legs are trousers (:func:`legs_by_gap_share`); where the
+    two do not dispute, a reading the photo's gap and the read-out together contradict is
+    the class they name (:func:`photo_class_check`: a skirt whose photo shows legs).
     The other kind of a skirt is the better fitting of trousers and shorts; ``gap_share``:
     the photo's :func:`photo_gap_share`."""
     if reading is GarmentClass.SHORTS:
@@ -941,7 +947,8 @@ def _legs_or_skirt_from_photo(
     else:
         return reading
     if not is_legs_or_skirt_dispute(reading, other, fit):
-        return reading
+        # A skirt whose photo shows legs and whose outline the read-out calls legged.
+        return photo_class_check(reading, reading, fit, gap_share)
     return other if photo_confirms(other, gap_share()) else reading
 
 

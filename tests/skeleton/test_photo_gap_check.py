@@ -84,7 +84,9 @@ def test_flared_trousers_read_as_shorts_by_masks_and_fit_are_inferred_trousers()
 
 #: Outline fits (residual per class of CLASSES, both ways up) of two extended garments of
 #: tuning root 1000 (the pipeline's own fits, rounded): shorts #18, which reads as shorts to
-#: the learned read-out, and a long pencil skirt, #11, which the skirt model fits best.
+#: the learned read-out, a long pencil skirt, #11, which the skirt model fits best, and
+#: trousers #7, lying with their legs together (the skirt model fits best, the read-out
+#: says trousers).
 WIDE_SHORTS_FIT = [
     [0.0434, 0.0598],
     [0.0637, 0.0479],
@@ -98,6 +100,14 @@ PENCIL_SKIRT_FIT = [
     [0.011, 0.0109],
     [0.0896, 0.0886],
     [0.0091, 0.0072],
+]
+
+TROUSERS_TOGETHER_FIT = [
+    [0.0159, 0.0623],
+    [0.0686, 0.0176],
+    [0.0638, 0.0088],
+    [0.0443, 0.0111],
+    [0.0257, 0.0062],
 ]
 
 
@@ -120,6 +130,15 @@ def test_under_the_skirt_plan_a_shorts_outline_with_a_photo_gap_is_shorts() -> N
     assert photo_class_check(SKIRT, SKIRT, fit, lambda: SKIRT_MAX_GAP_SHARE - 0.1) is SKIRT
     # Nor do folds that run longer than shorts' legs could.
     assert photo_class_check(SKIRT, SKIRT, fit, lambda: SHORTS_MAX_GAP_SHARE + 0.1) is SKIRT
+
+
+def test_under_the_skirt_plan_a_trousers_outline_with_long_legs_in_the_photo_is_trousers() -> None:
+    # Trousers lying with their legs together: the skirt model fits best, the read-out says
+    # trousers (the residuals of extended root 1000 trousers #7, rounded).
+    fit = _fit_of(TROUSERS_TOGETHER_FIT)
+    assert photo_class_check(SKIRT, SKIRT, fit, lambda: SHORTS_MAX_GAP_SHARE + 0.02) is TROUSERS
+    # A gap of shorts' length does not fit a trousers outline: the skirt stands.
+    assert photo_class_check(SKIRT, SKIRT, fit, lambda: SKIRT_MAX_GAP_SHARE + 0.1) is SKIRT
 
 
 def test_the_photo_is_asked_only_when_the_outline_points_to_the_other_class() -> None:
