@@ -66,7 +66,7 @@ from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, Skelet
 from skeleton.leg_gap import make_gap_probe
 from skeleton.leg_parts import GapProbe
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
-from skeleton.outline_model import CLASS_CHECK_TOLERANCE, OutlineFit, fit_outline
+from skeleton.outline_model import CLASS_CHECK_TOLERANCE, CLASSES, OutlineFit, fit_outline
 from skeleton.photo_gap_check import (
     is_legs_or_skirt_dispute,
     legs_by_gap_share,
@@ -92,7 +92,7 @@ from skeleton.thinning import (
     lowres_to_fullres,
     thin_lee,
 )
-from skeleton.top_parts import RULE_XY, shows_hanging_sleeves
+from skeleton.top_parts import RULE_XY, shows_hanging_sleeves, shows_sleeves_along_body
 
 #: Fewer garment pixels than this at the working resolution is "no garment".
 MIN_MASK_PX_LOWRES = 60
@@ -715,7 +715,8 @@ def extract_skeleton_timed(
         # The second look made the mask fit the plan's class; the first mask showed another.
         shape_cls = first_class or shape_cls
     residual = fit.class_residual(cls)
-    model_parts = fit.model_parts_xy(cls, upside_down=bool(frame.up @ free_frame.up < 0))
+    turned_over = bool(frame.up @ free_frame.up < 0)
+    model_parts = fit.model_parts_xy(cls, upside_down=turned_over)
     if opts.along_spacing_frac is not None:
         add_along_nodes(g, spacing_px=opts.along_spacing_frac * frame.size)
     order = canonical_order(g, parts, frame, cls)
@@ -724,6 +725,11 @@ def extract_skeleton_timed(
         _skeleton_graph(g, order, parts, frame, cls, wm, (w, h), opts),
         shape_class=shape_cls,
         outline_residual=residual,
+        outline_way_residuals=(
+            fit.way_residual(cls, upside_down=turned_over),
+            fit.way_residual(cls, upside_down=not turned_over),
+        ),
+        outline_residual_other_class=min(fit.class_residual(c) for c in CLASSES if c is not cls),
         outline_parts_xy=_fullres_points(model_parts, wm),
         rule_parts_xy=_fullres_points(_rule_readings(g, parts), wm),
     )
@@ -778,8 +784,9 @@ def _class_and_parts(
     mask_low, strict = wm.mask, wm.strict
     # Traced once: it reads both ends of the axis, so the way up the frame settles on below
     # (this frame or its flip) does not change it.
+    photo_probe_once = _gap_probe(img, wm)
     gap_share = functools.cache(
-        functools.partial(photo_gap_share, mask_low, strict, frame, _gap_probe(img, wm))
+        functools.partial(photo_gap_share, mask_low, strict, frame, photo_probe_once)
     )
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
     coarse = infer_coarse_class(
@@ -803,7 +810,12 @@ def _class_and_parts(
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
     probe = None
     if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
-        probe = _gap_probe(img, wm)
+        probe = photo_probe_once
+    # A given long-sleeved top's armpit notches are read from the photo too; not while the
+    # class is inferred from the sleeves (their reach is measured from the chest).
+    top_probe = (
+        photo_probe_once if photo_probe and garment_class is GarmentClass.LONG_SLEEVE_TOP else probe
+    )
     frame = orient_frame(
         g,
         mask_low,
@@ -833,7 +845,7 @@ def _class_and_parts(
         strict_mask=strict,
         coverage=wm.coverage,
         pts=pts,
-        gap_probe=probe,
+        gap_probe=top_probe,
         model_xy=model_xy,
     )
     if cls is None:
@@ -914,17 +926,39 @@ def _top_with_sleeves_stands(
     shape_cls: GarmentClass, given: GarmentClass, mask: np.ndarray, frame: Frame2D
 ) -> GarmentClass:
     """``given`` when it is a top, ``shape_cls`` reads another family, and both sleeves
-    hang apart from the body (:func:`skeleton.top_parts.shows_hanging_sleeves`); else
-    ``shape_cls``."""
+    hang apart from the body (:func:`skeleton.top_parts.shows_hanging_sleeves`); a long
+    sleeve's class when both lie along the body instead
+    (:func:`skeleton.top_parts.shows_sleeves_along_body`: under a t-shirt's plan that is
+    the sibling class, a mismatch); else ``shape_cls``."""
     if given not in TOP_CLASSES or garment_family(shape_cls) == "top":
         return shape_cls
-    return given if shows_hanging_sleeves(mask, frame) else shape_cls
+    if shows_hanging_sleeves(mask, frame):
+        return given
+    if shows_sleeves_along_body(mask, frame):
+        return GarmentClass.LONG_SLEEVE_TOP
+    return shape_cls
 
 
 def _gap_probe(img: np.ndarray, wm: WorkingMask) -> GapProbe:
-    """The photo's leg-gap probe at the working mask's scale (a closure: making one costs
-    nothing, each call traces the photo)."""
-    return make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
+    """The photo's leg-gap probe at the working mask's scale, remembering its answers.
+
+    Why remember: each call traces the photo, and a legged garment's photo is asked the same
+    question twice, by the class inference (:func:`photo_gap_share`, at both ends of the
+    axis) and by the legs' parts (the crotch, at the end the frame settled on): the same
+    frame and levels give the same trace, so the second one is read from the first."""
+    probe = make_gap_probe(img, wm.coverage, scale=wm.scale, offset_xy=wm.offset_xy)
+    answers: dict[tuple[bytes, bytes, float, float, float, float], tuple[float, float] | None]
+    answers = {}
+
+    def remembered(
+        frame: Frame2D, v_low: float, v_gap: float, v_max: float
+    ) -> tuple[float, float] | None:
+        key = (frame.origin.tobytes(), frame.up.tobytes(), frame.size, v_low, v_gap, v_max)
+        if key not in answers:
+            answers[key] = probe(frame, v_low, v_gap, v_max)
+        return answers[key]
+
+    return remembered
 
 
 def _legs_or_skirt_from_photo(
