@@ -41,6 +41,17 @@ SLEEVE_ALONG_BODY_MIN_RUN = 0.2
 #: (:func:`photo_notch_apex`; the probe starts tracing 0.03 above its low end, where the
 #: notch is open, a few working pixels wide).
 PHOTO_NOTCH_LOW_BELOW = 0.06
+#: A short sleeve's trace in the photo (:func:`photo_wedge_apex`) must end this close [size]
+#: to where it was asked (the body's edge, or the notch's middle): the wedge under a sleeve
+#: runs along the body's side. Tuning (extended roots 1000-3000, 20000-20003, short
+#: sleeves): traces that found the true armpit ended 0.00-0.05 from it; those that ran on
+#: into the body or past the sleeve (chest 0.1-0.2 size high) 0.10-0.16.
+WEDGE_MAX_OFF_EDGE = 0.08
+#: ... and end at least this far [size] below where it was told to stop: a trace that runs
+#: on to its limit (0.08 size under the neck) was stopped there, not at an apex: it followed
+#: something that goes on up (a fold, a seam, the shoulder's outline). Tuning (as above):
+#: such traces ended 0.004-0.017 under the limit, with the chest then 0.1-0.27 size high.
+TRACE_STOPPED_MARGIN = 0.03
 
 
 def armpit_level(
@@ -50,6 +61,7 @@ def armpit_level(
     v_bottom: float,
     *,
     gap_probe: GapProbe | None = None,
+    closed_wedges: bool = False,
 ) -> float | None:
     """``v`` of a top's armpit line (where its chest point lies on the axis), or ``None``.
 
@@ -63,13 +75,16 @@ def armpit_level(
     neither side shows a sleeve (sleeves lying along the body, not spread).
 
     ``gap_probe``: the photo's view of a gap (:func:`skeleton.leg_gap.make_gap_probe`), asked
-    on each side whose notch shows (:func:`photo_notch_apex`).
+    on each side whose notch shows (:func:`photo_notch_apex`: a long sleeve); with
+    ``closed_wedges`` on every side (:func:`photo_wedge_apex`: a short sleeve).
     """
     readings = _armpit_readings(mask, frame, v_top, v_bottom)
-    read = [
-        photo_notch_apex(r, frame, v_top, gap_probe) if gap_probe is not None else r.v_arm
-        for r in readings
-    ]
+    if gap_probe is None:
+        read = [r.v_arm for r in readings]
+    elif closed_wedges:
+        read = [photo_wedge_apex(r, frame, v_top, gap_probe) for r in readings]
+    else:
+        read = [photo_notch_apex(r, frame, v_top, gap_probe) for r in readings]
     sides = [v for v in read if v is not None]
     if not sides:
         return None
@@ -187,12 +202,15 @@ class SideReading:
 
     ``v_arm``: the armpit's ``v`` of :func:`armpit_sides` (``None``: no sleeve seen);
     ``notch``: whether a notch under the sleeve showed; then ``notch_top_v`` is where the
-    notch first shows [size] and ``notch_u`` its middle across the axis there [size]."""
+    notch first shows [size] and ``notch_u`` its middle across the axis there [size];
+    without a notch, ``edge_u`` is the body's edge [size, signed] on the row below the
+    sleeve's rows."""
 
     v_arm: float | None
     notch: bool = False
     notch_top_v: float = math.nan
     notch_u: float = math.nan
+    edge_u: float = math.nan
 
 
 _NO_SIDE = SideReading(None)
@@ -221,6 +239,43 @@ def photo_notch_apex(
         return reading.v_arm
     seen = gap_probe(side_frame, v_low, reading.notch_top_v, v_max)
     if seen is None or not reading.v_arm < seen[1] <= v_max:
+        return reading.v_arm
+    return seen[1]
+
+
+def photo_wedge_apex(
+    reading: SideReading, frame: Frame2D, v_top: float, gap_probe: GapProbe
+) -> float | None:
+    """A short sleeve's armpit ``v``, raised to the apex of the wedge under the sleeve as
+    the photo shows it.
+
+    Why: a short sleeve hanging steeply lies against the body: its inner edge runs up along
+    the body's side to the armpit, a few millimetres from it (generated: 2-25 mm at the
+    opening). The working mask closes that wedge, so either no notch shows and the sleeve's
+    rows end at the opening's inner corner, or only the wedge's open end shows; either way
+    the mask's armpit lies below the true one (the tuning roots' confident misses: the
+    chest 0.10-0.17 size low). At full resolution the wedge still shows: the probe traces
+    it up from just under the mask's reading, in a band centred on the body's edge (no
+    notch) or the notch's middle. The apex is taken only above the mask's reading (closing
+    only hides a wedge's top) and only when the trace ended like a wedge's apex: on the
+    body's edge (within :data:`WEDGE_MAX_OFF_EDGE` of where it was asked; a trace that
+    wanders off it followed a fold in the body or the floor past the sleeve) and short of
+    where it was told to stop (:data:`TRACE_STOPPED_MARGIN` under the limit 0.08 size below
+    the neck; a trace stopped there followed something that goes on up)."""
+    centre = reading.notch_u if reading.notch else reading.edge_u
+    if reading.v_arm is None or math.isnan(centre):
+        return reading.v_arm
+    v_max = v_top - ARMPIT_MIN_BELOW_NECK_FRAC
+    if v_max - TRACE_STOPPED_MARGIN <= reading.v_arm:
+        return reading.v_arm
+    side_frame = Frame2D(frame.origin + centre * frame.size * frame.right, frame.up, frame.size)
+    # The probe starts tracing 0.03 above its low end: just above the mask's reading.
+    seen = gap_probe(side_frame, reading.v_arm - 0.02, reading.v_arm, v_max)
+    if (
+        seen is None
+        or abs(seen[0]) > WEDGE_MAX_OFF_EDGE
+        or not reading.v_arm < seen[1] <= v_max - TRACE_STOPPED_MARGIN
+    ):
         return reading.v_arm
     return seen[1]
 
@@ -266,7 +321,8 @@ def _armpit_readings(
             out.append(none)
             continue
         if notch is None:
-            out.append(SideReading(v_arm))
+            edge = side * float(half[min(last + 1, n - 1)])
+            out.append(SideReading(v_arm, edge_u=edge))
         else:
             out.append(SideReading(v_arm, True, notch[1], side * notch[2]))
     return (out[0], out[1])

@@ -811,11 +811,10 @@ def _class_and_parts(
     probe = None
     if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         probe = photo_probe_once
-    # A given long-sleeved top's armpit notches are read from the photo too; not while the
-    # class is inferred from the sleeves (their reach is measured from the chest).
-    top_probe = (
-        photo_probe_once if photo_probe and garment_class is GarmentClass.LONG_SLEEVE_TOP else probe
-    )
+    # A given top's armpit notches (long sleeves) and closed wedges (short sleeves) are read
+    # from the photo too; not while the class is inferred from the sleeves (their reach is
+    # measured from the chest).
+    top_probe = photo_probe_once if photo_probe and garment_class in TOP_CLASSES else probe
     frame = orient_frame(
         g,
         mask_low,

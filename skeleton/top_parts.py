@@ -240,7 +240,8 @@ def assign_top_parts(
     mask's armpit line lies :data:`DEEP_ARMPIT_BELOW_NECK` or more below the neck, where the
     segmentation may have closed the notch's narrow top; higher, the mask's reading was
     right on the tuning roots and the photo's trace could run on up a fold or a seam. A
-    short sleeve's notch is short and shows on the mask.
+    short sleeve's notch is short and shows on the mask; its sides without a notch are
+    asked for a closed wedge (:func:`skeleton.armpits.photo_wedge_apex`).
     Returns ``{part name: node id}`` (node kinds are left to the caller to refresh).
     """
     tol, snap = end_tolerances(frame)
@@ -256,6 +257,14 @@ def assign_top_parts(
     ):
         # The notch may be closed above the measured line: the photo shows it higher up.
         v_arm = armpit_level(mask, frame, run[0], run[1], gap_probe=gap_probe)
+    elif (
+        run is not None
+        and v_arm is not None
+        and gap_probe is not None
+        and garment_class is GarmentClass.SHORT_SLEEVE_TOP
+    ):
+        # A sleeve lying against the body closes the wedge under it: the photo shows it.
+        v_arm = armpit_level(mask, frame, run[0], run[1], gap_probe=gap_probe, closed_wedges=True)
     v_min = _short_sleeve_min_v(garment_class, run, v_arm)
     pair = pick_end_pair(g, frame, 1.0, -1.0, -0.25, v_min=v_min)
     if pair is None:

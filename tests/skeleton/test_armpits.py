@@ -8,6 +8,8 @@ import pytest
 
 from skeleton.armpits import (
     ARMPIT_MIN_BELOW_NECK_FRAC,
+    TRACE_STOPPED_MARGIN,
+    WEDGE_MAX_OFF_EDGE,
     armpit_level,
     armpit_sides,
     sleeves_hang_apart,
@@ -174,4 +176,72 @@ def test_a_silent_photo_leaves_the_masks_armpits() -> None:
     left, right = armpit_sides(mask, frame, v_top, v_bottom)
     assert left is not None and right is not None
     level = armpit_level(mask, frame, v_top, v_bottom, gap_probe=lambda *_: None)
+    assert level == pytest.approx(0.5 * (left + right))
+
+
+#: A short sleeve hanging steeply, its inner edge lying against the body down to 50 px below
+#: the shoulder line: the wedge between them is closed on the mask (no notch shows), and
+#: the sleeve's rows end at the opening's inner corner, below the true armpit.
+SLEEVE_AGAINST_BODY = [(-2.0, 0.0), (35.0, 15.0), (20.0, 50.0), (0.0, 50.0)]
+
+
+def _wedge_top() -> tuple[np.ndarray, Frame2D, float, float]:
+    mask = top_mask(SLEEVE_AGAINST_BODY)
+    frame, v_top, v_bottom = frame_and_run(mask, upright=True)
+    return mask, frame, v_top, v_bottom
+
+
+@pytest.mark.parametrize(
+    ("off_edge", "apex_dy", "taken"),
+    [
+        (0.01, 25.0, True),  # the wedge's apex, on the body's edge
+        (WEDGE_MAX_OFF_EDGE + 0.04, 25.0, False),  # wandered off the edge: a fold, the floor
+        (0.01, None, False),  # ran on to where it was told to stop
+        (0.01, 60.0, False),  # below the mask's reading
+    ],
+)
+def test_a_short_sleeves_closed_wedge_is_read_from_the_photo_only_where_it_ends_like_an_apex(
+    off_edge: float, apex_dy: float | None, taken: bool
+) -> None:
+    # No notch shows on the mask: the probe is asked on the body's edge (50 px = 0.35 size
+    # from the axis), from just under the mask's armpit up to just under the neck.
+    mask, frame, v_top, v_bottom = _wedge_top()
+    mask_left, mask_right = armpit_sides(mask, frame, v_top, v_bottom)
+    assert mask_left is not None and mask_right is not None
+    assert mask_left < v_of(frame, (CX, TOP + 40.0))  # read at the opening's corner, low
+    asked: list[tuple[Frame2D, float, float]] = []
+
+    def probe(f: Frame2D, v_low: float, _v_gap: float, v_max: float) -> tuple[float, float]:
+        asked.append((f, v_low, v_max))
+        apex = (
+            v_max - 0.5 * TRACE_STOPPED_MARGIN
+            if apex_dy is None
+            else v_of(frame, (CX, TOP + apex_dy))
+        )
+        return (off_edge, apex)
+
+    level = armpit_level(mask, frame, v_top, v_bottom, gap_probe=probe, closed_wedges=True)
+    assert len(asked) == 2
+    for f, v_low, v_max in asked:
+        assert 0.3 < abs(float(frame.uv(f.origin)[0])) < 0.4
+        assert v_low < min(mask_left, mask_right) + 0.01
+        assert v_max == pytest.approx(v_top - ARMPIT_MIN_BELOW_NECK_FRAC)
+    if taken:
+        assert level == pytest.approx(v_of(frame, (CX, TOP + 25.0)))
+    else:
+        assert level == pytest.approx(0.5 * (mask_left + mask_right))
+
+
+def test_without_closed_wedges_a_side_with_no_notch_is_not_asked() -> None:
+    mask, frame, v_top, v_bottom = _wedge_top()
+    asked: list[float] = []
+
+    def probe(_f: Frame2D, v_low: float, _v_gap: float, _v_max: float) -> tuple[float, float]:
+        asked.append(v_low)
+        return (0.0, v_top - 0.2)
+
+    left, right = armpit_sides(mask, frame, v_top, v_bottom)
+    assert left is not None and right is not None
+    level = armpit_level(mask, frame, v_top, v_bottom, gap_probe=probe)
+    assert not asked
     assert level == pytest.approx(0.5 * (left + right))
