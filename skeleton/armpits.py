@@ -50,7 +50,7 @@ WEDGE_MAX_OFF_EDGE = 0.08
 #: ... and end at least this far [size] below where it was told to stop: a trace that runs
 #: on to its limit (0.08 size under the neck) was stopped there, not at an apex: it followed
 #: something that goes on up (a fold, a seam, the shoulder's outline). Tuning (as above):
-#: such traces ended 0.004-0.017 under the limit, with the chest then 0.1-0.27 size high.
+#: such traces ended 0.004-0.017 under the limit, with the chest then 0.10-0.17 size high.
 TRACE_STOPPED_MARGIN = 0.03
 
 
