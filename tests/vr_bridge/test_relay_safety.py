@@ -28,6 +28,15 @@ def relay() -> Iterator[BridgeRelay]:
     r.close()
 
 
+@pytest.fixture
+def slow_refill_relay() -> Iterator[BridgeRelay]:
+    """A relay whose decision bucket refills slowly (0.5/s instead of 20/s): how many of a
+    burst it refuses then does not depend on how fast a loaded machine gets through it."""
+    r = BridgeRelay(ServerConfig(port=0, decision_rate_hz=0.5), node_name="safety_bridge")
+    yield r
+    r.close()
+
+
 def start_run(relay: BridgeRelay, name: str) -> tuple[RosOperatorChannel, int]:
     """A tree's channel whose session the relay has taken up, with a prompt shown."""
     channel = RosOperatorChannel(node_name=name)
@@ -124,7 +133,10 @@ def test_a_burst_the_relay_accepts_arrives_whole_and_in_order(relay: BridgeRelay
         channel.close()
 
 
-def test_a_burst_beyond_the_limit_is_refused_never_lost_silently(relay: BridgeRelay) -> None:
+def test_a_burst_beyond_the_limit_is_refused_never_lost_silently(
+    slow_refill_relay: BridgeRelay,
+) -> None:
+    relay = slow_refill_relay
     channel, pid = start_run(relay, "flood_run")
     c = Headset(relay.port)
     try:
