@@ -327,7 +327,9 @@ def options_from(settings: list[str]) -> SimOptions:
             kept = [e for e in options.class_cloth if e[:2] != (group, field)]
             options = replace(options, class_cloth=(*kept, (group, field, float(value))))
         elif group in ("cloth", "scene"):
-            sub = replace(getattr(options, group), **{field: float(value)})
+            old = getattr(getattr(options, group), field)
+            typed: float | int = int(value) if isinstance(old, int) else float(value)
+            sub = replace(getattr(options, group), **{field: typed})
             options = replace(options, **{group: sub})
         else:
             options = replace(options, **{name: float(value)})
