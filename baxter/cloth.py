@@ -310,15 +310,7 @@ class ClothParams:
       the margin; ``btSoftBody::applyRepulsionForce``). At 0.5 N/m that is a few mN, less than
       a vertex's weight (about 11 mN), so it cannot hold a flap up by itself; 5 N/m was tried
       on the skirt's flap sinking into the layer below and changed it within the scatter of
-      the process history (``docs/simulation.md``), so the default stays. A flap lying still
-      on a layer sinks by exactly this shortfall: the contact solve only stops a vertex moving
-      into the face below, nothing else pushes it back out of the margin, so it creeps down
-      through the margin under its weight until it crosses the face, whose contact normal then
-      flips. The trousers and shorts, whose legs are folded onto each other and grasped
-      together again, have 5 N/m (``SimOptions.class_cloth``; 5 N/m x 6 mm = 30 mN, about
-      three times a vertex's weight): a leg onto the other leg then stays on top at rest
-      (tuning seeds 20-25, 4 s after the fold: no flap sank, against one at 0.5 N/m and two at
-      3 N/m); 10 N/m made a shorts fold diverge.
+      the process history (``docs/simulation.md``), so the default stays.
     """
 
     mass_kg: float = 0.2

@@ -154,11 +154,7 @@ class SimOptions:
         is folded onto its waist as one flap 0.4-0.5 m wide, which at 0.1 sank into the layer
         below after the release (on top 0.41-0.42 at worst on seeds 500-509 and 600-609,
         0.71-0.88 at 0.2), while 0.2 for every class broke folds onto a stack and a trouser leg
-        onto the waist (``docs/simulation.md``). The trousers' and shorts' self-collision
-        repulsion is 5 N/m: a leg folded onto the other leg, at rest, is held up only by that
-        spring once the contact solve has stopped its fall (:class:`~baxter.cloth.ClothParams`),
-        and at 0.5 N/m it sank into the lower leg 2-3 s after the release (trousers tuning seed
-        20: on top 1.00 -> 0.42 before the next grasp, which then held interleaved layers).
+        onto the waist (``docs/simulation.md``).
     """
 
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -175,11 +171,7 @@ class SimOptions:
     reach_depth_m: float = 0.48
     fit_to_reach: bool = True
     max_realtime_factor: float | None = None
-    class_cloth: tuple[tuple[str, str, float], ...] = (
-        ("skirt", "damping_stiffness", 0.2),
-        ("trousers", "repulsion_stiffness", 5.0),
-        ("shorts", "repulsion_stiffness", 5.0),
-    )
+    class_cloth: tuple[tuple[str, str, float], ...] = (("skirt", "damping_stiffness", 0.2),)
 
     def cloth_for(self, garment_class: str) -> ClothParams:
         """The cloth settings of a garment of ``garment_class``: ``cloth`` with that class's

@@ -255,19 +255,9 @@ def test_a_skirt_is_laid_with_its_own_cloth_damping(backend: PyBulletBackend) ->
     backend.reset_garment("skirt", rng)
     assert backend.cloth is not None
     assert backend.cloth.params.damping_stiffness == pytest.approx(0.2)
-    backend.reset_garment("long_sleeve_top", rng)
+    backend.reset_garment("trousers", rng)
     assert backend.cloth is not None
     assert backend.cloth.params == backend.options.cloth
-
-
-def test_trousers_and_shorts_layers_repel_harder_than_the_default(backend: PyBulletBackend) -> None:
-    # Their legs lie folded onto each other and are grasped together again; at the default
-    # repulsion a resting leg sank into the other (docs/simulation.md, fold7).
-    rng = np.random.default_rng(0)
-    for cls in ("trousers", "shorts"):
-        backend.reset_garment(cls, rng)
-        assert backend.cloth is not None
-        assert backend.cloth.params.repulsion_stiffness > backend.options.cloth.repulsion_stiffness
 
 
 def test_a_class_cloth_setting_must_name_a_cloth_parameter_with_a_valid_value() -> None:
