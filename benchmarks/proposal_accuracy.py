@@ -51,6 +51,11 @@ def main(argv: list[str]) -> int:
         help="settle class, way up and class check with the outline models "
         "(SkeletonOptions(outline_fit=True))",
     )
+    ap.add_argument(
+        "--infer-class",
+        action="store_true",
+        help="extract the skeletons without their class (the command line's default path)",
+    )
     args = ap.parse_args(argv)
     paths = [Path(p) for p in args.plans] or sorted(PLANS_DIR.glob("*.json"))
     plans = [load_plan(p) for p in paths]
@@ -61,10 +66,11 @@ def main(argv: list[str]) -> int:
         seed=args.seed,
         variety=args.variety,
         outline_fit=args.outline_fit,
+        infer_class=args.infer_class,
     )
     print(
         f"variety {args.variety}, seed root {args.seed}, {args.garments} garments per class, "
-        f"outline_fit={args.outline_fit}"
+        f"outline_fit={args.outline_fit}, infer_class={args.infer_class}"
     )
     wall = time.perf_counter() - t0
 

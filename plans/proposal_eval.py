@@ -92,10 +92,13 @@ def evaluate_plans(
     methods: dict[str, Proposer] | None = None,
     variety: Variety = "standard",
     outline_fit: bool = False,
+    infer_class: bool = False,
 ) -> list[PlanScore]:
     """Propose every plan on ``garments_per_class`` held-out garments of its class (drawn
     from the generator's ``variety`` of shapes and scenes); ``outline_fit``: the skeletons'
-    :class:`skeleton.pipeline.SkeletonOptions` option of that name."""
+    :class:`skeleton.pipeline.SkeletonOptions` option of that name. ``infer_class``: the
+    skeletons are extracted without their class, as the command line does by default (a
+    class read wrong then fails the plan's class check)."""
     from skeleton.pipeline import SkeletonOptions, extract_skeleton
     from skeleton.synthetic import generate_garment
 
@@ -111,7 +114,7 @@ def evaluate_plans(
             try:
                 skeleton: SkeletonGraph | None = extract_skeleton(
                     garment.image_rgb,
-                    garment_class=cls,
+                    garment_class=None if infer_class else cls,
                     options=SkeletonOptions(outline_fit=outline_fit),
                 )
             except FoldtreeError as exc:
