@@ -130,7 +130,10 @@ def _evaluate(
     inferred: dict[str, GarmentClass | None],
     options: MatchOptions,
     verbose: bool,
+    free: dict[str, SkeletonGraph | None] | None = None,
 ) -> tuple[Results, dict[str, FoldingPlan]]:
+    """``free``: the photos' skeletons extracted without their class, to propose on
+    (``--infer-class``); the references are always extracted with theirs."""
     res = Results({(f, h): Tally() for f in CLASSES for h in HALVES})
     plans = {}
     for folder, (cls, steps) in CLASSES.items():
@@ -149,7 +152,7 @@ def _evaluate(
                 continue
             judged = judged_steps(ph, steps)
             t.actions += len(judged)
-            sk = skeletons[ph.file]
+            sk = skeletons[ph.file] if free is None else free[ph.file]
             if sk is None:
                 if verbose:
                     print(f"  {ph.file}: no skeleton")
@@ -219,6 +222,12 @@ def main(argv: list[str]) -> int:
         action="store_true",
         help="settle class, way up and class check with the outline models",
     )
+    ap.add_argument(
+        "--infer-class",
+        action="store_true",
+        help="propose on skeletons extracted without their class (the command line's "
+        "default path; the plans' references keep theirs)",
+    )
     args = ap.parse_args(argv)
     global OPTIONS
     OPTIONS = SkeletonOptions(outline_fit=args.outline_fit)
@@ -230,6 +239,7 @@ def main(argv: list[str]) -> int:
         photos = [p for p in photos if p.half == "tuning"]
     skeletons: dict[str, SkeletonGraph | None] = {}
     inferred: dict[str, GarmentClass | None] = {}
+    free_skeletons: dict[str, SkeletonGraph | None] = {}
     seconds: dict[str, float] = {}
     for ph in photos:
         image = load_image(args.photos / ph.file)
@@ -238,8 +248,16 @@ def main(argv: list[str]) -> int:
         seconds[ph.file] = time.perf_counter() - t0
         free = _extract(image, None)
         inferred[ph.file] = None if free is None else free.garment_class
+        free_skeletons[ph.file] = free
     options = MatchOptions(class_check=args.class_check)
-    res, plans = _evaluate(photos, skeletons, inferred, options, args.verbose)
+    res, plans = _evaluate(
+        photos,
+        skeletons,
+        inferred,
+        options,
+        args.verbose,
+        free_skeletons if args.infer_class else None,
+    )
     _print_report(res.tally, res.references, res.conf_right, res.conf_wrong, seconds)
     if not args.no_cross:
         matched, tried = _cross_class(args.photos, photos, plans, options, verbose=args.verbose)

@@ -37,7 +37,7 @@ import logging
 import math
 import os
 import time
-from collections.abc import Callable, Hashable, Iterator
+from collections.abc import Callable, Hashable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -57,7 +57,7 @@ from skeleton.class_inference import (
     top_class,
 )
 from skeleton.class_model import model_reading, model_shape_class, sleeves_by_model
-from skeleton.errors import InputError, SegmentationError
+from skeleton.errors import InputError, SegmentationError, SkeletonError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame
 from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass, garment_family
@@ -811,10 +811,10 @@ def _class_and_parts(
     probe = None
     if photo_probe and work_cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         probe = photo_probe_once
-    # A given top's armpit notches (long sleeves) and closed wedges (short sleeves) are read
-    # from the photo too; not while the class is inferred from the sleeves (their reach is
-    # measured from the chest).
-    top_probe = photo_probe_once if photo_probe and garment_class in TOP_CLASSES else probe
+    # A top's armpit notches (long sleeves) and closed wedges (short sleeves) are read from
+    # the photo too, once its class is known (given, or read from the shape); not while the
+    # class is inferred from the sleeves (their reach is measured from the chest).
+    top_probe = photo_probe_once if photo_probe and cls in TOP_CLASSES else probe
     frame = orient_frame(
         g,
         mask_low,
@@ -834,27 +834,47 @@ def _class_and_parts(
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
     # A top's parts the rule cannot see (no armpit, no sleeve beside the body) are read
     # from the outline model's best sample (skeleton.top_parts.assign_top_parts); not while
-    # the top's class is inferred from its sleeves (a short sleeve would read long).
+    # the top's class is inferred from its sleeves (a short sleeve would read long), only
+    # once it is read.
     model_xy = fit.model_parts_xy(cls, upside_down=down) if cls in TOP_CLASSES else None
-    parts = assign_parts(
-        g,
-        mask_low,
-        frame,
-        work_cls,
-        strict_mask=strict,
-        coverage=wm.coverage,
-        pts=pts,
-        gap_probe=top_probe,
-        model_xy=model_xy,
-    )
     if cls is None:
+        # The sleeves' reach says the top's class, from parts assigned on a copy; the parts
+        # are then assigned as that class's, as for a class given (a short sleeve's own
+        # ends and chest, the model's reading of hidden parts, the photo's armpits).
+        h = g.copy()
+        first = assign_parts(
+            h, mask_low, frame, work_cls, strict_mask=strict, coverage=wm.coverage, pts=pts
+        )
         cls = top_class(
-            sleeve_reach_of_parts(g, parts, frame),
-            protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
+            sleeve_reach_of_parts(h, first, frame),
+            protrusion=sleeve_protrusion_of_parts(h, first, mask_low, frame),
         )
         if not settle_by_fit:
             # A long sleeve along the body reads short by its ends; the outline still shows it.
             cls = sleeves_by_model(fit, cls)
+        parts = _top_parts_as_class(
+            g,
+            h,
+            first,
+            cls,
+            wm,
+            frame,
+            pts=pts,
+            gap_probe=photo_probe_once if photo_probe else None,
+            model_xy=fit.model_parts_xy(cls, upside_down=down),
+        )
+    else:
+        parts = assign_parts(
+            g,
+            mask_low,
+            frame,
+            work_cls,
+            strict_mask=strict,
+            coverage=wm.coverage,
+            pts=pts,
+            gap_probe=top_probe,
+            model_xy=model_xy,
+        )
     if garment_class is None:
         return cls, frame, parts, cls
     if settle_by_fit:
@@ -919,6 +939,46 @@ def _class_and_parts(
     if photo_probe:
         checked = photo_class_check(checked, cls, fit, gap_share)
     return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame)
+
+
+def _top_parts_as_class(
+    g: nx.MultiGraph,
+    classified: nx.MultiGraph,
+    classified_parts: dict[str, Hashable],
+    cls: GarmentClass,
+    wm: WorkingMask,
+    frame: Frame2D,
+    *,
+    pts: np.ndarray | None,
+    gap_probe: GapProbe | None,
+    model_xy: Mapping[str, XY] | None,
+) -> dict[str, Hashable]:
+    """A top's parts assigned on ``g`` as ``cls``'s, the class its sleeves were read as
+    from ``classified_parts`` (assigned as a long sleeve's on the copy ``classified``).
+
+    Why again: the parts the class was read from are a long sleeve's, and a short sleeve
+    assigned so loses its own ends and chest rule, the outline model's reading of hidden
+    parts and the photo's armpits (tuning roots 1000-3000, class inferred: the top plans
+    820 -> 924 of 1080 actions). Where that assignment fails, ``g`` takes the classified
+    copy and its parts (what the class was read from)."""
+    try:
+        return assign_parts(
+            g,
+            wm.mask,
+            frame,
+            cls,
+            strict_mask=wm.strict,
+            coverage=wm.coverage,
+            pts=pts,
+            gap_probe=gap_probe,
+            model_xy=model_xy,
+        )
+    except SkeletonError:
+        g.clear()
+        g.graph.update(classified.graph)
+        g.add_nodes_from(classified.nodes(data=True))
+        g.add_edges_from(classified.edges(keys=True, data=True))
+        return classified_parts
 
 
 def _top_with_sleeves_stands(

@@ -208,3 +208,50 @@ def test_the_photos_leg_gap_is_traced_once_per_question(monkeypatch: pytest.Monk
     assert probe(frame.flipped(), -0.4, 0.0, 0.3) == first  # another question: traced
     assert probe(frame, -0.5, 0.0, 0.3) == (0.0, -0.3)
     assert len(traced) == 3
+
+
+def _parts_xy(sk: SkeletonGraph) -> dict[str, np.ndarray]:
+    return {n.part: np.array(n.xy) for n in sk.nodes if n.part}
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_short_sleeved_top_without_its_class_gets_the_parts_it_gets_with_it(seed: int) -> None:
+    # The class is read from parts assigned as a long sleeve's; the parts are then assigned
+    # as the class read (a short sleeve's ends and chest, the model, the photo's armpits).
+    gm = generate_garment(
+        GarmentClass.SHORT_SLEEVE_TOP, np.random.default_rng(seed), variety="extended"
+    )
+    size = float(np.sqrt(np.count_nonzero(gm.mask)))
+    given = extract_skeleton(gm.image_rgb, garment_class=GarmentClass.SHORT_SLEEVE_TOP)
+    free = extract_skeleton(gm.image_rgb)
+    assert free.garment_class is GarmentClass.SHORT_SLEEVE_TOP
+    a, b = _parts_xy(given), _parts_xy(free)
+    assert set(a) == set(b) == set(PARTS[GarmentClass.SHORT_SLEEVE_TOP])
+    for part in a:
+        assert float(np.hypot(*(a[part] - b[part]))) < 0.01 * size, part
+
+
+def test_a_top_whose_parts_fail_as_the_class_read_keeps_the_parts_it_was_read_from(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import skeleton.pipeline as pipeline
+    from skeleton.errors import SkeletonError
+
+    gm = generate_garment(
+        GarmentClass.SHORT_SLEEVE_TOP, np.random.default_rng(0), variety="extended"
+    )
+    real = pipeline.assign_parts
+    calls: list[GarmentClass] = []
+
+    def failing_second(g, mask, frame, garment_class, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(garment_class)
+        if len(calls) == 2:
+            g.remove_nodes_from(list(g.nodes)[:3])  # a failed assignment may leave g edited
+            raise SkeletonError("no sleeves found")
+        return real(g, mask, frame, garment_class, **kwargs)
+
+    monkeypatch.setattr(pipeline, "assign_parts", failing_second)
+    free = extract_skeleton(gm.image_rgb)
+    assert calls[:2] == [GarmentClass.LONG_SLEEVE_TOP, GarmentClass.SHORT_SLEEVE_TOP]
+    assert free.garment_class is GarmentClass.SHORT_SLEEVE_TOP
+    assert set(_parts_xy(free)) == set(PARTS[GarmentClass.SHORT_SLEEVE_TOP])
