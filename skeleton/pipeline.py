@@ -852,6 +852,10 @@ def _class_and_parts(
         if not settle_by_fit:
             # A long sleeve along the body reads short by its ends; the outline still shows it.
             cls = sleeves_by_model(fit, cls)
+        if cls is not work_cls:
+            frame, down = _way_up_as_class(
+                g, wm, free_frame, fit, cls, boundary=boundary, strict_boundary=strict_boundary
+            )
         parts = _top_parts_as_class(
             g,
             h,
@@ -939,6 +943,35 @@ def _class_and_parts(
     if photo_probe:
         checked = photo_class_check(checked, cls, fit, gap_share)
     return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame)
+
+
+def _way_up_as_class(
+    g: nx.MultiGraph,
+    wm: WorkingMask,
+    free_frame: Frame2D,
+    fit: OutlineFit,
+    cls: GarmentClass,
+    *,
+    boundary: np.ndarray,
+    strict_boundary: np.ndarray,
+) -> tuple[Frame2D, bool]:
+    """The frame settled as for ``cls`` given, and whether it lies upside down: the class
+    cue of ``cls``, then its outline model (:meth:`OutlineFit.settle_upside_down`).
+
+    Why again once a top's class is read: the way up was settled with a long sleeve's
+    model while the sleeves were unread, and a short-sleeved top that model fits the other
+    way came out upside down where the class given reads it upright."""
+    cued = orient_frame(
+        g,
+        wm.mask,
+        free_frame,
+        cls,
+        strict_mask=wm.strict,
+        boundary=boundary,
+        strict_boundary=strict_boundary,
+    )
+    down = fit.settle_upside_down(cls, cue_upside_down=bool(cued.up @ free_frame.up < 0))
+    return (free_frame.flipped() if down else free_frame), down
 
 
 def _top_parts_as_class(
