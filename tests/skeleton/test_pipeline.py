@@ -231,6 +231,21 @@ def test_a_short_sleeved_top_without_its_class_gets_the_parts_it_gets_with_it(se
         assert float(np.hypot(*(a[part] - b[part]))) < 0.01 * size, part
 
 
+@pytest.mark.parametrize("k", [14, 16, 21])
+def test_a_short_sleeved_top_without_its_class_lies_the_way_up_it_lies_with_it(k: int) -> None:
+    # Tops of tuning root 1000 that a long sleeve's outline model fits the other way up:
+    # once the sleeves read short, the way up is settled again as a short sleeve's.
+    from plans.proposal_eval import heldout_garment_rng
+
+    cls = GarmentClass.SHORT_SLEEVE_TOP
+    gm = generate_garment(cls, heldout_garment_rng(cls, k, seed=1000), variety="extended")
+    given = extract_skeleton(gm.image_rgb, garment_class=cls)
+    free = extract_skeleton(gm.image_rgb)
+    assert free.garment_class is cls
+    assert np.cos(free.frame.angle_rad - given.frame.angle_rad) > 0.99
+    assert set(_parts_xy(free)) == set(_parts_xy(given))
+
+
 def test_a_top_whose_parts_fail_as_the_class_read_keeps_the_parts_it_was_read_from(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
