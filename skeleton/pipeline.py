@@ -815,21 +815,16 @@ def _class_and_parts(
     # the photo too, once its class is known (given, or read from the shape); not while the
     # class is inferred from the sleeves (their reach is measured from the chest).
     top_probe = photo_probe_once if photo_probe and cls in TOP_CLASSES else probe
-    frame = orient_frame(
+    frame, down = _way_up_as_class(
         g,
-        mask_low,
-        frame,
+        wm,
+        free_frame,
+        fit,
         work_cls,
-        strict_mask=strict,
         boundary=boundary,
         strict_boundary=strict_boundary,
         gap_probe=probe,
     )
-    # The class cue's way up stands unless the whole outline clearly fits the other way
-    # (ORIENTATION_OVERRIDE_MARGIN: laundry mostly lies upright; at any angle a cue can hide).
-    cue_down = bool(frame.up @ free_frame.up < 0)
-    down = fit.settle_upside_down(work_cls, cue_upside_down=cue_down)
-    frame = free_frame.flipped() if down else free_frame
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
     # A top's parts the rule cannot see (no armpit, no sleeve beside the body) are read
@@ -954,13 +949,16 @@ def _way_up_as_class(
     *,
     boundary: np.ndarray,
     strict_boundary: np.ndarray,
+    gap_probe: GapProbe | None = None,
 ) -> tuple[Frame2D, bool]:
-    """The frame settled as for ``cls`` given, and whether it lies upside down: the class
-    cue of ``cls``, then its outline model (:meth:`OutlineFit.settle_upside_down`).
+    """The frame settled as for ``cls``, and whether it lies upside down: the class cue of
+    ``cls``, which stands unless the whole outline clearly fits the other way
+    (:meth:`OutlineFit.settle_upside_down`, ORIENTATION_OVERRIDE_MARGIN: laundry mostly lies
+    upright; at any angle a cue can hide).
 
-    Why again once a top's class is read: the way up was settled with a long sleeve's
-    model while the sleeves were unread, and a short-sleeved top that model fits the other
-    way came out upside down where the class given reads it upright."""
+    Asked again once an inferred top's class is read: the way up was settled with a long
+    sleeve's model while the sleeves were unread, and a short-sleeved top that model fits
+    the other way came out upside down where the class given reads it upright."""
     cued = orient_frame(
         g,
         wm.mask,
@@ -969,6 +967,7 @@ def _way_up_as_class(
         strict_mask=wm.strict,
         boundary=boundary,
         strict_boundary=strict_boundary,
+        gap_probe=gap_probe,
     )
     down = fit.settle_upside_down(cls, cue_upside_down=bool(cued.up @ free_frame.up < 0))
     return (free_frame.flipped() if down else free_frame), down
