@@ -435,6 +435,7 @@ class Cloth:
         self._last_positions = self.p_world_rest.copy()
         self._last_time_s: float | None = None
         self._anchors: list[int] = []
+        self._pins: list[int] = []
         self.anchored_vertices: np.ndarray = np.empty(0, dtype=np.int64)
         self._part_vertex: dict[str, int] = {}
         self._part_weights: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -635,6 +636,7 @@ class Cloth:
         p = self._p
         if self._anchors:
             self.release()
+        self.unpin()
         candidates = grasped_vertices(
             self.positions_world(),
             self.mesh.triangles,
@@ -666,7 +668,48 @@ class Cloth:
         self._anchors = []
         self.anchored_vertices = np.empty(0, dtype=np.int64)
 
+    # -- at rest -------------------------------------------------------------------------------
+
+    @property
+    def is_pinned(self) -> bool:
+        return bool(self._pins)
+
+    def pin(self, body_id: int) -> None:
+        """Hold every vertex where it lies, anchored to ``body_id`` (a static body: the table),
+        until :meth:`unpin` or the next :meth:`grasp`.
+
+        Why: a cloth lying still on a table stays where it is, but PyBullet's does not: a flap
+        laid on a layer creeps down through it while nothing touches it. Bullet's
+        self-collision only stops a vertex moving into a face; what pushes it back out of the
+        collision margin is the repulsion spring (``ClothParams.repulsion_stiffness``), 3 mN
+        at the full 6 mm margin at 0.5 N/m, less than a vertex's weight (5-11 mN), so a vertex
+        at rest sinks through the margin until it crosses the face, whose normal then flips
+        and pushes it on through (``docs/simulation.md``, fold7). A stiffer spring or a
+        lighter cloth holds it but changes the folds themselves, and PyBullet cannot change
+        a soft body's springs, margin or mass after loading it; an anchor per vertex holds
+        the resting cloth as static friction and the table hold a real one. Pinning does not
+        move a vertex: the cloth is what it was when it came to rest.
+        """
+        if self._pins:
+            return
+        p = self._p
+        self._pins = [
+            int(
+                p.createSoftBodyAnchor(
+                    self.body_id, int(node), body_id, -1, physicsClientId=self._cid
+                )
+            )
+            for node in range(self._raw_nodes().shape[0])
+        ]
+
+    def unpin(self) -> None:
+        """Let the vertices :meth:`pin` held move again."""
+        for cid in self._pins:
+            self._p.removeConstraint(cid, physicsClientId=self._cid)
+        self._pins = []
+
     def remove(self) -> None:
         """Delete the soft body from the simulation."""
         self.release()
+        self.unpin()
         self._p.removeBody(self.body_id, physicsClientId=self._cid)

@@ -138,6 +138,12 @@ class SimOptions:
         pinches first (all its layers); the place height and the fold's ideal use it too.
     check_every_steps : the cloth stability guard runs every this many physics steps.
     park_after_fold : return the arm to its park pose (out of the camera's view) after a fold.
+    pin_at_rest / rest_still_s : once the gripper has let go of the cloth and no vertex has
+        moved faster than ``settle_speed_mps`` for ``rest_still_s`` [s], the cloth is held
+        where it lies (:meth:`baxter.cloth.Cloth.pin`) until the gripper next closes on it:
+        PyBullet's flap laid on a layer otherwise creeps through it while it lies still
+        (trousers, a leg onto the other: on top 1.00 after the release, 0.60 after the
+        parking, 0.42 when the next fold's jaws closed; ``docs/simulation.md``).
     reach_depth_m / fit_to_reach : Baxter's top-down reach on the table spans only about 0.55 m
         in x (towards/away from it, x = 0.22..0.78 m), and skeleton end nodes sit on the
         outline a few cm beyond the parts, so with ``fit_to_reach`` a garment longer than
@@ -168,6 +174,8 @@ class SimOptions:
     grasp_radius_m: float = 0.035
     check_every_steps: int = 4
     park_after_fold: bool = True
+    pin_at_rest: bool = True
+    rest_still_s: float = 0.3
     reach_depth_m: float = 0.48
     fit_to_reach: bool = True
     max_realtime_factor: float | None = None
@@ -193,6 +201,8 @@ class SimOptions:
         for name in ("jaw_reach_m", "jaw_depth_m", "grasp_radius_m"):
             if not getattr(self, name) > 0:
                 raise InputError(f"SimOptions.{name} must be > 0, got {getattr(self, name)}")
+        if not self.rest_still_s >= 0:
+            raise InputError(f"rest_still_s must be >= 0, got {self.rest_still_s}")
         if self.check_every_steps < 1:
             raise InputError(f"check_every_steps must be >= 1, got {self.check_every_steps}")
         fields = {f.name for f in dataclass_fields(ClothParams)}
@@ -303,6 +313,9 @@ class PyBulletBackend:
         #: what the workcell reports (joint states, trajectories, grippers, frames, truth)
         self.reporter = SimReporter(self.scene, cloth=lambda: self.cloth)
         self._grasp_failure = ""
+        #: since the gripper let go: the vertices at the last check and how long [s] no vertex
+        #: has moved faster than ``settle_speed_mps`` (None: not watching for rest)
+        self._rest_watch: tuple[np.ndarray, float] | None = None
         self._lock = threading.RLock()
 
     # -- ExecutionBackend -----------------------------------------------------------------------
@@ -551,6 +564,7 @@ class PyBulletBackend:
             if self.cloth is not None:
                 self.cloth.remove()
                 self.cloth = None
+            self._rest_watch = None
             for arm in ("left", "right"):
                 self.scene.set_arm_state(arm, park_q(arm))
                 self.scene.set_gripper(arm, closed=False)
@@ -630,6 +644,7 @@ class PyBulletBackend:
                 self._step(n_check)
                 t += n_check * self.scene.dt_s
                 pos = self.cloth.check_stable(self.scene.sim_time_s)
+                self._watch_rest(pos, n_check)
                 speed = float(np.linalg.norm(pos - prev, axis=1).max()) / (
                     n_check * self.scene.dt_s
                 )
@@ -701,13 +716,30 @@ class PyBulletBackend:
             self._step(1)
             self.reporter.stepped(arm, v)
             if self.cloth is not None and k % check == 0:
-                self.cloth.check_stable(self.scene.sim_time_s)
+                self._watch_rest(self.cloth.check_stable(self.scene.sim_time_s), check)
             phase = traj.phase_at(t)
             if phase != last_phase or k % 12 == 0 or k == n_steps:
                 progress(phase, t / duration)
                 last_phase = phase
         self.reporter.motion_done()
         return None
+
+    def _watch_rest(self, pos: np.ndarray, steps: int) -> None:
+        """Pin the cloth (:meth:`Cloth.pin`) once it has lain still for ``rest_still_s``
+        since the gripper let go; ``pos`` are its vertices now, ``steps`` physics steps after
+        the last call."""
+        if self._rest_watch is None or self.cloth is None:
+            return
+        prev, still_s = self._rest_watch
+        dt = steps * self.scene.dt_s
+        speed = float(np.linalg.norm(pos - prev, axis=1).max()) / dt
+        still_s = still_s + dt if speed < self.options.settle_speed_mps else 0.0
+        if still_s >= self.options.rest_still_s:
+            self.cloth.pin(self.scene.table_id)
+            self._rest_watch = None
+            _log.debug("cloth pinned at rest at t=%.2f s", self.scene.sim_time_s)
+        else:
+            self._rest_watch = (pos, still_s)
 
     def _brake(
         self, arm: Arm, traj: JointTrajectory, t_s: float, progress: ProgressCallback
@@ -737,6 +769,7 @@ class PyBulletBackend:
             return
         tip = self.scene.gripper_position(arm)
         if close:
+            self._rest_watch = None
             self._close_on_cloth(tip)
             return
         held = self.cloth.anchored_vertices
@@ -749,6 +782,8 @@ class PyBulletBackend:
                 )
         self.cloth.release()
         self._fold_grasp = None
+        if self.options.pin_at_rest:
+            self._rest_watch = (self.cloth.positions_world(), 0.0)
 
     def _close_on_cloth(self, tip: np.ndarray) -> None:
         """Anchor the cloth the closing fingers at ``tip`` hold to the grasp proxy."""

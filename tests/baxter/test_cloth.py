@@ -9,6 +9,7 @@ from collections.abc import Iterator
 import networkx as nx
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from baxter.cloth import (
     Cloth,
@@ -436,6 +437,57 @@ def test_held_cloth_turns_over_with_the_fold() -> None:
     )
     assert R @ np.array([1.0, 0.0, 0.0]) == pytest.approx([0.0, 0.0, -1.0], abs=1e-12)
     assert R @ np.array([0.0, 1.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0], abs=1e-12)
+
+
+class _FoldedStrip(Cloth):
+    """A cloth laid folded in half: its x > 0 half turned over onto the other round a half
+    circle at x = 0, one layer (twice the collision margin) above it, as a fold leaves it."""
+
+    def _load(self, p_world: np.ndarray) -> int:
+        x, y = self.mesh.vertices_m.T
+        r = self.params.collision_margin_m
+        turn = np.clip(x / r, 0.0, np.pi)  # the crease's arc, as long as the cloth it holds
+        gx = np.where(x <= 0, x, np.where(turn < np.pi, r * np.sin(turn), np.pi * r - x))
+        gz = r - r * np.cos(turn)
+        T = self.T_world_garment
+        self.p_world_rest = (T[:3, :3] @ np.column_stack([gx, y, gz]).T).T + T[:3, 3]
+        return super()._load(self.p_world_rest)
+
+
+@pytest.mark.sim
+def test_a_flap_laid_on_a_layer_stays_on_top_at_rest_and_lifts_when_grasped(
+    scene: SimScene,
+) -> None:
+    # PyBullet's flap at rest creeps down through the layer below (its repulsion spring holds
+    # less than a vertex's weight: docs/simulation.md, fold7); pinned, the cloth at rest stays
+    # as it came to rest. A 0.6 x 0.3 m strip folded in half, 90 vertices in either layer.
+    outline = np.array([[-0.3, -0.15], [0.3, -0.15], [0.3, 0.15], [-0.3, 0.15]])
+    mesh = triangulate_outline(outline, edge_m=0.035)
+    gx, gy = scene.config.garment_centre_m
+    T = garment_to_world(p_world_centre=(gx, gy, scene.config.table_height_m + 0.002))
+    cloth = _FoldedStrip(scene.client_id, mesh, T_world_garment=T)
+    margin = cloth.params.collision_margin_m
+    flap, layer = mesh.vertices_m[:, 0] > 0.05, mesh.vertices_m[:, 0] < -0.05
+    _run(scene, cloth, 0.5)  # drops the 2 mm onto the table
+    cloth.pin(scene.table_id)
+    at_rest = cloth.positions_world()
+    pos = _run(scene, cloth, 6.0)
+    _, below = cKDTree(pos[layer, :2]).query(pos[flap, :2])
+    assert np.all(pos[flap, 2] > pos[layer, 2][below] + margin)  # every flap vertex on top
+    assert np.abs(pos - at_rest).max() < 1e-3
+    # Grasping lets go of the pins: the cloth round the flap's free end rises with the
+    # gripper, not just the vertices the gripper holds.
+    u, v = mesh.vertices_m.T
+    tip = pos[int(np.argmax(np.where(flap, u - np.abs(v), -np.inf)))]
+    scene.move_grasp_proxy(tip)
+    assert cloth.grasp(tip, body_id=scene.grasp_proxy_id, link_index=-1) >= 1
+    assert not cloth.is_pinned
+    for k in range(1, 121):
+        scene.move_grasp_proxy(tip + np.array([0.0, 0.0, 0.1 * min(1.0, k / 60)]))
+        scene.step(1)
+    lifted = cloth.positions_world()
+    near = np.linalg.norm(pos[:, :2] - tip[:2], axis=1) < 0.08
+    assert np.mean(lifted[near, 2] - pos[near, 2] > 0.02) > 0.5
 
 
 def test_a_fold_needs_a_direction() -> None:

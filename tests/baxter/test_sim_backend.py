@@ -88,6 +88,11 @@ def _fold_left_sleeve(backend: PyBulletBackend, seed: int) -> None:
     assert np.mean(dz > 0.001) > 0.5 and np.median(dz) > 0.005
     # The arm went back to its park pose, out of the camera view.
     assert backend.scene.arm_q("left") == pytest.approx(park_q("left"), abs=1e-6)
+    # The cloth came to rest while the arm parked and is held as it lies until the next
+    # grasp (PyBullet's flap at rest creeps through the layer below: docs/simulation.md).
+    assert backend.cloth.is_pinned
+    backend.scene.step(240)
+    assert np.abs(backend.cloth.positions_world() - pos).max() < 1e-3
 
 
 def test_stop_mid_motion_brakes_to_rest_and_reports_an_incomplete_fold(
