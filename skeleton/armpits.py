@@ -178,14 +178,10 @@ def _notch_runs(
 ) -> tuple[float, float]:
     """Per side (left, right): the longest stretch [size] of consecutive rows across the
     axis that leave the mask beside it and re-enter it within 0.3 size."""
-    if not v_top > v_bottom:
+    rows = _rows_across(mask, frame, v_top, v_bottom)
+    if rows is None or len(rows[0]) < 2:
         return (0.0, 0.0)
-    h, w = mask.shape
-    corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]) - frame.origin
-    reach_px = float(np.abs(corners @ frame.right).max()) + 1.0
-    vs = np.arange(v_top, v_bottom, -_ARMPIT_ROW_PX / frame.size)
-    if len(vs) < 2:
-        return (0.0, 0.0)
+    vs, reach_px = rows
     runs = []
     for side in (-1.0, 1.0):
         half, gap = _side_profile(mask, frame, vs, side, reach_px)
@@ -194,6 +190,20 @@ def _notch_runs(
         longest = int((edges[1::2] - edges[::2]).max()) if len(edges) else 0
         runs.append(longest * _ARMPIT_ROW_PX / frame.size)
     return (runs[0], runs[1])
+
+
+def _rows_across(
+    mask: np.ndarray, frame: Frame2D, v_top: float, v_bottom: float
+) -> tuple[np.ndarray, float] | None:
+    """The rows ``v`` across the axis from the neck ``v_top`` down to ``v_bottom`` (every
+    :data:`_ARMPIT_ROW_PX`) and how far [px] a row may run from the axis (to the image's
+    farthest corner), or ``None`` when the span is empty."""
+    if not v_top > v_bottom:
+        return None
+    h, w = mask.shape
+    corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]) - frame.origin
+    reach_px = float(np.abs(corners @ frame.right).max()) + 1.0
+    return np.arange(v_top, v_bottom, -_ARMPIT_ROW_PX / frame.size), reach_px
 
 
 @dataclass(frozen=True)
@@ -230,17 +240,15 @@ def photo_notch_apex(
     :data:`ARMPIT_MIN_BELOW_NECK_FRAC` below the neck."""
     if reading.v_arm is None or not reading.notch:
         return reading.v_arm
-    side_frame = Frame2D(
-        frame.origin + reading.notch_u * frame.size * frame.right, frame.up, frame.size
+    return _traced_apex(
+        reading.v_arm,
+        frame,
+        reading.notch_u,
+        gap_probe,
+        v_low=reading.notch_top_v - PHOTO_NOTCH_LOW_BELOW,
+        v_start=reading.notch_top_v,
+        v_max=v_top - ARMPIT_MIN_BELOW_NECK_FRAC,
     )
-    v_low = reading.notch_top_v - PHOTO_NOTCH_LOW_BELOW
-    v_max = v_top - ARMPIT_MIN_BELOW_NECK_FRAC
-    if v_max <= reading.v_arm:
-        return reading.v_arm
-    seen = gap_probe(side_frame, v_low, reading.notch_top_v, v_max)
-    if seen is None or not reading.v_arm < seen[1] <= v_max:
-        return reading.v_arm
-    return seen[1]
 
 
 def photo_wedge_apex(
@@ -265,18 +273,47 @@ def photo_wedge_apex(
     centre = reading.notch_u if reading.notch else reading.edge_u
     if reading.v_arm is None or math.isnan(centre):
         return reading.v_arm
-    v_max = v_top - ARMPIT_MIN_BELOW_NECK_FRAC
-    if v_max - TRACE_STOPPED_MARGIN <= reading.v_arm:
-        return reading.v_arm
-    side_frame = Frame2D(frame.origin + centre * frame.size * frame.right, frame.up, frame.size)
     # The probe starts tracing 0.03 above its low end: just above the mask's reading.
-    seen = gap_probe(side_frame, reading.v_arm - 0.02, reading.v_arm, v_max)
-    if (
-        seen is None
-        or abs(seen[0]) > WEDGE_MAX_OFF_EDGE
-        or not reading.v_arm < seen[1] <= v_max - TRACE_STOPPED_MARGIN
-    ):
-        return reading.v_arm
+    return _traced_apex(
+        reading.v_arm,
+        frame,
+        centre,
+        gap_probe,
+        v_low=reading.v_arm - 0.02,
+        v_start=reading.v_arm,
+        v_max=v_top - ARMPIT_MIN_BELOW_NECK_FRAC,
+        max_off_u=WEDGE_MAX_OFF_EDGE,
+        stopped_margin=TRACE_STOPPED_MARGIN,
+    )
+
+
+def _traced_apex(
+    v_arm: float,
+    frame: Frame2D,
+    centre_u: float,
+    gap_probe: GapProbe,
+    *,
+    v_low: float,
+    v_start: float,
+    v_max: float,
+    max_off_u: float = math.inf,
+    stopped_margin: float = 0.0,
+) -> float:
+    """The apex ``v`` the photo's probe traces in a band centred ``centre_u`` [size] off the
+    axis, or the mask's ``v_arm`` where the trace is not an apex above it.
+
+    Why one function: a long sleeve's notch and a short sleeve's closed wedge are the same
+    reading (a V the working mask closed at its top, traced up at full resolution), and
+    closing only ever hides a V's top, so the photo's apex counts only above the mask's
+    reading and at most ``v_max - stopped_margin``; a trace ending more than ``max_off_u``
+    across from where it was asked followed something else."""
+    v_limit = v_max - stopped_margin
+    if v_limit <= v_arm:
+        return v_arm
+    side_frame = Frame2D(frame.origin + centre_u * frame.size * frame.right, frame.up, frame.size)
+    seen = gap_probe(side_frame, v_low, v_start, v_max)
+    if seen is None or abs(seen[0]) > max_off_u or not v_arm < seen[1] <= v_limit:
+        return v_arm
     return seen[1]
 
 
@@ -285,15 +322,11 @@ def _armpit_readings(
 ) -> tuple[SideReading, SideReading]:
     """Per side (left, right): what the mask shows of the armpit (:class:`SideReading`)."""
     none = _NO_SIDE
-    if not v_top > v_bottom:
+    rows = _rows_across(mask, frame, v_top, v_bottom)
+    if rows is None or len(rows[0]) < 20:
         return (none, none)
-    h, w = mask.shape
-    corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]) - frame.origin
-    reach_px = float(np.abs(corners @ frame.right).max()) + 1.0
-    vs = np.arange(v_top, v_bottom, -_ARMPIT_ROW_PX / frame.size)
+    vs, reach_px = rows
     n = len(vs)
-    if n < 20:
-        return (none, none)
     lo, hi = int(0.55 * n), int(0.9 * n)
     out: list[SideReading] = []
     for side in (-1.0, 1.0):
