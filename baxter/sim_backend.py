@@ -143,7 +143,10 @@ class SimOptions:
         where it lies (:meth:`baxter.cloth.Cloth.pin`) until the gripper next closes on it:
         PyBullet's flap laid on a layer otherwise creeps through it while it lies still
         (trousers, a leg onto the other: on top 1.00 after the release, 0.60 after the
-        parking, 0.42 when the next fold's jaws closed; ``docs/simulation.md``).
+        parking, 0.42 when the next fold's jaws closed; ``docs/simulation.md``). 0.2 s: a
+        trouser leg folded onto its waist (tuning seed 21) lay still for 0.2 s after the
+        release and then sank through the waist within a second (on top 1.00 -> 0.67 with
+        0.3 s, the sinking vertices moving faster than 3 cm/s).
     reach_depth_m / fit_to_reach : Baxter's top-down reach on the table spans only about 0.55 m
         in x (towards/away from it, x = 0.22..0.78 m), and skeleton end nodes sit on the
         outline a few cm beyond the parts, so with ``fit_to_reach`` a garment longer than
@@ -175,7 +178,7 @@ class SimOptions:
     check_every_steps: int = 4
     park_after_fold: bool = True
     pin_at_rest: bool = True
-    rest_still_s: float = 0.3
+    rest_still_s: float = 0.2
     reach_depth_m: float = 0.48
     fit_to_reach: bool = True
     max_realtime_factor: float | None = None
