@@ -62,13 +62,27 @@ def model_reading(fit: OutlineFit, rule: GarmentClass | None) -> GarmentClass | 
     """The class reading ``rule`` (trousers, shorts, skirt, or ``None`` for a top whose
     sleeves are measured later) unless the model is sure of another: a class of the legs
     and skirts with at least :data:`OVERRULE_PROBABILITY`, or the tops together
-    (``None``: the sleeves then decide which top)."""
+    (``None``: the sleeves then decide which top); a top of the rule's is also overruled
+    when the model is that sure the garment is no top (legs and skirt together), by the
+    likeliest of those classes.
+
+    Why the tops' complement: whether the garment is a top at all is the rule's first
+    question, and the model answers it as surely for legs and skirt together as for the two
+    tops together; a pencil skirt or trousers with their legs together, drawn tall and
+    narrow, may split the model between trousers and skirt (0.57 and 0.29) while giving the
+    tops 0.1, and the rule, reading a hem's flare as shoulders, called it a top. Tuning
+    roots 1000-3000 and 20000-20002 (1200 garments), garments read as tops whose tops the
+    model gives less than 1 - 0.8: 7 of 10 were no top and became right, 2 (long sleeves
+    along the body, which :func:`skeleton.pipeline._long_sleeves_along_body` then reads)
+    and 1 stayed wrong; no tuning photo is read so."""
     p = class_probabilities(fit)
     top = sum(p[c] for c in TOP_CLASSES)
     best = max((c for c in CLASSES if c not in TOP_CLASSES), key=p.__getitem__)
     if top >= OVERRULE_PROBABILITY:
         return None
     if p[best] >= OVERRULE_PROBABILITY:
+        return best
+    if (rule is None or rule in TOP_CLASSES) and 1.0 - top >= OVERRULE_PROBABILITY:
         return best
     return rule
 

@@ -804,7 +804,7 @@ def _class_and_parts(
             # say otherwise, as for the rule's own skirt (_legs_or_skirt_from_photo).
             reading = photo_class_check(reading, reading, fit, gap_share)
         if garment_class is None:
-            reading = model_reading(fit, reading)
+            reading = _long_sleeves_along_body(model_reading(fit, reading), mask_low, frame)
     cls = reading if garment_class is None else garment_class
     free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
@@ -1028,6 +1028,26 @@ def _top_with_sleeves_stands(
     if shows_sleeves_along_body(mask, frame):
         return GarmentClass.LONG_SLEEVE_TOP
     return shape_cls
+
+
+def _long_sleeves_along_body(
+    reading: GarmentClass | None, mask: np.ndarray, frame: Frame2D
+) -> GarmentClass | None:
+    """The class inferred (no class given) from the shape's ``reading``: a long-sleeved top
+    where the reading is legs or a skirt and the mask shows long sleeves lying along the
+    body on both sides (:func:`skeleton.top_parts.shows_sleeves_along_body`); else
+    ``reading``.
+
+    Why: such a top's outline is a rectangle without shoulders or a neckline, which the
+    rule reads as a skirt and the outline fit does not contradict (a skirt's grid cells),
+    while the long slit between each sleeve and the body is a shape only long sleeves make
+    (the class check of the long-sleeve plan reads the same cue). Tuning roots 1000-3000
+    and 20000-20002 and the tuning photos, 713 garments read as legs or skirts: 3 long
+    sleeves show it (slits 0.31-0.36 size), one skirt (0.21, already read as trousers), no
+    garment read right."""
+    if reading is None or reading in TOP_CLASSES:
+        return reading
+    return GarmentClass.LONG_SLEEVE_TOP if shows_sleeves_along_body(mask, frame) else reading
 
 
 def _gap_probe(img: np.ndarray, wm: WorkingMask) -> GapProbe:

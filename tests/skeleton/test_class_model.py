@@ -101,3 +101,19 @@ def test_a_long_sleeve_along_the_body_is_read_from_the_outline() -> None:
     rng = np.random.default_rng([1000, list(GarmentClass).index(tee), 0])
     fit = outline_fit_of_image(generate_garment(tee, rng, variety="extended").image_rgb)
     assert sleeves_by_model(fit, GarmentClass.LONG_SLEEVE_TOP) is tee
+
+
+def test_a_top_of_the_rules_is_overruled_when_the_model_is_sure_it_is_no_top() -> None:
+    # The tops fit far worse than trousers and a skirt, which fit alike: no single class is
+    # sure, the legs and skirt together are.
+    residual = np.full((len(CLASSES), 2), 0.2)
+    for cls in (GarmentClass.TROUSERS, SKIRT):
+        residual[CLASSES.index(cls)] = (0.01, 0.05)
+    fit = _fit(residual)
+    p = class_probabilities(fit)
+    tops = p[GarmentClass.SHORT_SLEEVE_TOP] + p[GarmentClass.LONG_SLEEVE_TOP]
+    assert 1.0 - tops >= OVERRULE_PROBABILITY and max(p.values()) < OVERRULE_PROBABILITY
+    best = max((GarmentClass.TROUSERS, GarmentClass.SHORTS, SKIRT), key=p.__getitem__)
+    assert model_reading(fit, None) is best
+    # A reading of the legs or skirt is not overruled by the sum (the classes disagree).
+    assert model_reading(fit, GarmentClass.SHORTS) is GarmentClass.SHORTS

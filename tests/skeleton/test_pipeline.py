@@ -270,3 +270,35 @@ def test_a_top_whose_parts_fail_as_the_class_read_keeps_the_parts_it_was_read_fr
     assert calls[:2] == [GarmentClass.LONG_SLEEVE_TOP, GarmentClass.SHORT_SLEEVE_TOP]
     assert free.garment_class is GarmentClass.SHORT_SLEEVE_TOP
     assert set(_parts_xy(free)) == set(PARTS[GarmentClass.SHORT_SLEEVE_TOP])
+
+
+def test_legs_or_a_skirt_whose_mask_shows_long_sleeves_along_the_body_are_a_long_sleeve() -> None:
+    import cv2
+
+    from skeleton.pipeline import _long_sleeves_along_body
+    from tests.skeleton.test_armpits import ALONG_BODY_SLEEVE
+    from tests.skeleton.top_masks import frame_and_run, top_mask
+
+    # Both sleeves lie along the body with a gap beside it: no shape of legs or a skirt.
+    along = top_mask(ALONG_BODY_SLEEVE, fill=None)
+    frame, _, _ = frame_and_run(along, upright=True)
+    for reading in (GarmentClass.SKIRT, GarmentClass.TROUSERS, GarmentClass.SHORTS):
+        assert _long_sleeves_along_body(reading, along, frame) is GarmentClass.LONG_SLEEVE_TOP
+    # A top's reading (its sleeves still to be read) and a plain skirt stand.
+    assert _long_sleeves_along_body(None, along, frame) is None
+    skirt = np.zeros((240, 320), np.uint8)
+    cv2.fillPoly(skirt, [np.array([[120, 40], [200, 40], [250, 200], [70, 200]], np.int32)], 1)
+    frame, _, _ = frame_and_run(skirt.astype(bool))
+    assert _long_sleeves_along_body(GarmentClass.SKIRT, skirt.astype(bool), frame) is (
+        GarmentClass.SKIRT
+    )
+
+
+def test_a_long_sleeved_top_whose_outline_reads_as_a_skirt_is_inferred_long_sleeved() -> None:
+    # Extended generator, tuning root 1000, long-sleeved top #7: its sleeves lie along the
+    # body and the outline fit calls the rectangle a skirt; the slits beside the body show.
+    from plans.proposal_eval import heldout_garment_rng
+
+    cls = GarmentClass.LONG_SLEEVE_TOP
+    gm = generate_garment(cls, heldout_garment_rng(cls, 7, seed=1000), variety="extended")
+    assert extract_skeleton(gm.image_rgb).garment_class is cls
