@@ -71,10 +71,11 @@ def model_reading(fit: OutlineFit, rule: GarmentClass | None) -> GarmentClass | 
     tops together; a pencil skirt or trousers with their legs together, drawn tall and
     narrow, may split the model between trousers and skirt (0.57 and 0.29) while giving the
     tops 0.1, and the rule, reading a hem's flare as shoulders, called it a top. Tuning
-    roots 1000-3000 and 20000-20002 (1200 garments), garments read as tops whose tops the
-    model gives less than 1 - 0.8: 7 of 10 were no top and became right, 2 (long sleeves
-    along the body, which :func:`skeleton.pipeline._long_sleeves_along_body` then reads)
-    and 1 stayed wrong; no tuning photo is read so."""
+    roots 1000-3000 and 20000-20002 (1200 garments): of the 10 garments read as tops to
+    which the model gives the tops less than 1 - 0.8, 8 were no top (7 now right, a skirt
+    now read as trousers) and 2 long-sleeved tops whose sleeves lie along the body (read
+    as such again by :func:`skeleton.pipeline._long_sleeves_along_body`); no tuning photo
+    is read so."""
     p = class_probabilities(fit)
     top = sum(p[c] for c in TOP_CLASSES)
     best = max((c for c in CLASSES if c not in TOP_CLASSES), key=p.__getitem__)

@@ -1043,8 +1043,8 @@ def _long_sleeves_along_body(
     while the long slit between each sleeve and the body is a shape only long sleeves make
     (the class check of the long-sleeve plan reads the same cue). Tuning roots 1000-3000
     and 20000-20002 and the tuning photos, 713 garments read as legs or skirts: 3 long
-    sleeves show it (slits 0.31-0.36 size), one skirt (0.21, already read as trousers), no
-    garment read right."""
+    sleeves show it (slits 0.31-0.36 size) and one skirt (0.21, read as trousers before),
+    none that was read right."""
     if reading is None or reading in TOP_CLASSES:
         return reading
     return GarmentClass.LONG_SLEEVE_TOP if shows_sleeves_along_body(mask, frame) else reading
