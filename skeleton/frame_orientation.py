@@ -77,13 +77,7 @@ def orient_frame(
     """
     flipped = frame.flipped()
     if cls in (GarmentClass.SKIRT,):
-        uv = outline_uv(mask, frame, boundary)
-        f_up = shape_features_from_uv(mask, frame, uv)
-        f_down = shape_features_from_uv(mask, flipped, -uv)
-        # A skirt's waist (top) is narrower than its hem: width_ratio < 1 when upright.
-        if f_up.width_ratio > SKIRT_FLIP_RATIO and f_down.width_ratio < 1.0 / SKIRT_FLIP_RATIO:
-            return flipped
-        return frame
+        return flipped if skirt_way_from_outline(mask, frame, boundary) < 0 else frame
     if cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS):
         m, mb = (mask, boundary) if strict_mask is None else (strict_mask, strict_boundary)
         uv = outline_uv(m, frame, mb)
@@ -104,6 +98,22 @@ def orient_frame(
         return frame if loose_up > loose_down + LEGS_FLIP_MARGIN else flipped
     # Tops: the neckline dips into the outline, the hem does not.
     return _top_way_up(g, mask, frame, boundary)
+
+
+def skirt_way_from_outline(mask: np.ndarray, frame: Frame2D, boundary: np.ndarray | None) -> int:
+    """A skirt's way up by its outline: -1 when its top end is :data:`SKIRT_FLIP_RATIO`
+    wider than its bottom and the bottom as much narrower (lying upside down: the waist is
+    narrower than the hem), +1 when the other way round, 0 when the outline cannot say (a
+    straight skirt, equally wide at both ends; the photo's waistband may,
+    :mod:`skeleton.waistband`)."""
+    uv = outline_uv(mask, frame, boundary)
+    f_up = shape_features_from_uv(mask, frame, uv)
+    f_down = shape_features_from_uv(mask, frame.flipped(), -uv)
+    if f_up.width_ratio > SKIRT_FLIP_RATIO and f_down.width_ratio < 1.0 / SKIRT_FLIP_RATIO:
+        return -1
+    if f_down.width_ratio > SKIRT_FLIP_RATIO and f_up.width_ratio < 1.0 / SKIRT_FLIP_RATIO:
+        return 1
+    return 0
 
 
 def _legs_end_from_photo(

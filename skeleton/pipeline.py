@@ -59,7 +59,7 @@ from skeleton.class_inference import (
 from skeleton.class_model import model_reading, model_shape_class, sleeves_by_model
 from skeleton.errors import InputError, SegmentationError, SkeletonError
 from skeleton.extension import extend_ends_to_outline
-from skeleton.frame_orientation import orient_frame
+from skeleton.frame_orientation import orient_frame, skirt_way_from_outline
 from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass, garment_family
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
@@ -93,6 +93,7 @@ from skeleton.thinning import (
     thin_lee,
 )
 from skeleton.top_parts import RULE_XY, shows_hanging_sleeves, shows_sleeves_along_body
+from skeleton.waistband import waistband_end
 
 #: Fewer garment pixels than this at the working resolution is "no garment".
 MIN_MASK_PX_LOWRES = 60
@@ -824,6 +825,7 @@ def _class_and_parts(
         boundary=boundary,
         strict_boundary=strict_boundary,
         gap_probe=probe,
+        image=img,
     )
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
@@ -950,11 +952,16 @@ def _way_up_as_class(
     boundary: np.ndarray,
     strict_boundary: np.ndarray,
     gap_probe: GapProbe | None = None,
+    image: np.ndarray | None = None,
 ) -> tuple[Frame2D, bool]:
     """The frame settled as for ``cls``, and whether it lies upside down: the class cue of
     ``cls``, which stands unless the whole outline clearly fits the other way
     (:meth:`OutlineFit.settle_upside_down`, ORIENTATION_OVERRIDE_MARGIN: laundry mostly lies
     upright; at any angle a cue can hide).
+
+    ``image``: the photo, whose waistband settles a skirt whose ends the outline cannot tell
+    apart (:func:`skeleton.waistband.waistband_end`; where the cloth shows no band either,
+    the fit's preferred way does).
 
     Asked again once an inferred top's class is read: the way up was settled with a long
     sleeve's model while the sleeves were unread, and a short-sleeved top that model fits
@@ -969,6 +976,21 @@ def _way_up_as_class(
         strict_boundary=strict_boundary,
         gap_probe=gap_probe,
     )
+    if (
+        cls is GarmentClass.SKIRT
+        and image is not None
+        and skirt_way_from_outline(wm.mask, free_frame, boundary) == 0
+    ):
+        # A straight skirt's outline has no way up; its waistband may show one.
+        band = waistband_end(image, wm.coverage, free_frame, scale=wm.scale, offset_xy=wm.offset_xy)
+        if not band:
+            # Neither the outline's ends nor the cloth say: the whole outline's fit does,
+            # however slightly it prefers one way (tuning roots 1000-3000: of the 21 skirts
+            # whose ends are equally wide, the fit's way was right for 18; the image's up,
+            # kept below the fit's margin, for about half).
+            down = fit.upside_down(cls)
+            return (free_frame.flipped() if down else free_frame), down
+        cued = free_frame if band > 0 else free_frame.flipped()
     down = fit.settle_upside_down(cls, cue_upside_down=bool(cued.up @ free_frame.up < 0))
     return (free_frame.flipped() if down else free_frame), down
 

@@ -37,6 +37,7 @@ import numpy as np
 from skeleton.errors import InputError
 from skeleton.garment_classes import GarmentClass
 from skeleton.garment_shapes import VARIETIES, GarmentShape, Variety, garment_shape
+from skeleton.garment_trims import WAISTED_CLASSES, Trims, draw_trims, paint_trims
 
 XY = tuple[float, float]
 Pattern = Literal["plain", "stripes", "dots", "print", "gingham", "floral"]
@@ -80,6 +81,9 @@ class SyntheticGarment:
     garment_class, rotation_deg, scale_px_per_m, centre_xy, pattern, background:
         The pose and scene that were drawn; ``centre_xy`` is the image position of the
         shape's origin (its area centroid).
+    trims:
+        The waistband and hem line painted on (:mod:`skeleton.garment_trims`; the extended
+        variety's skirts, trousers and shorts), else ``None``.
     """
 
     image_rgb: np.ndarray = field(repr=False)
@@ -93,6 +97,7 @@ class SyntheticGarment:
     centre_xy: XY
     pattern: str
     background: str
+    trims: Trims | None = None
 
     @property
     def image_size(self) -> tuple[int, int]:
@@ -148,6 +153,7 @@ def generate_garment(
     blur: bool | None = None,
     noise_sigma: float | None = None,
     variety: Variety = "standard",
+    trims: bool | None = None,
 ) -> SyntheticGarment:
     """Render one random flat garment on a random surface.
 
@@ -184,7 +190,13 @@ def generate_garment(
         :func:`skeleton.garment_shapes.garment_shape`'s extended variety, rotations of
         +-180 deg, gingham and floral patterns besides the others, and in
         :data:`LOW_CONTRAST_SHARE` of the scenes a main colour only :data:`LOW_CONTRAST_LAB`
-        from the surface's. A draw of the standard variety is the same as before this option.
+        from the surface's; its skirts, trousers and shorts wear a waistband (and often a
+        stitched hem, :mod:`skeleton.garment_trims`). A draw of the standard variety is the
+        same as before this option.
+    trims:
+        Whether a skirt, trousers or shorts wear a waistband and hem line (default: in the
+        extended variety). ``False`` draws the scene as it was before garments wore them
+        (every other draw is the same either way: the trims come from a child of ``rng``).
     """
     # Longer than the stages it calls only by its parameters' documentation.
     w, h = _check_image_size(image_size)
@@ -208,6 +220,8 @@ def generate_garment(
         shape, centre_xy=centre_xy, rotation_deg=rotation_deg, scale_px_per_m=scale_px_per_m
     )
     mask, alpha_u8 = _rasterise(outline_xy, w, h)
+    wear_trims = extended if trims is None else trims
+    trim = _trims(rng, GarmentClass(garment_class)) if wear_trims else None
     low_contrast = extended and colour_rgb is None and bool(rng.random() < LOW_CONTRAST_SHARE)
     bg_low, bg_palette, colour, background_name = _surface_and_colour(
         rng,
@@ -225,7 +239,9 @@ def generate_garment(
         pattern_name,
         colour,
         alpha_u8,
-        _GarmentPlacement(outline_xy, parts_xy, centre_xy, rotation_deg, scale_px_per_m),
+        _GarmentPlacement(
+            outline_xy, parts_xy, centre_xy, rotation_deg, scale_px_per_m, shape, trim
+        ),
     )
     image_rgb = _photograph(rng, img, alpha_u8, shadow=shadow, blur=blur, noise_sigma=noise_sigma)
     return SyntheticGarment(
@@ -240,10 +256,25 @@ def generate_garment(
         centre_xy=(float(centre_xy[0]), float(centre_xy[1])),
         pattern=pattern_name,
         background=background_name,
+        trims=trim,
     )
 
 
-# -- the stages of a scene ------------------------------------------------------------------
+# -- the stages of a scene
+def _trims(rng: np.random.Generator, garment_class: GarmentClass) -> Trims | None:
+    """A waisted garment's trims, drawn from a child of ``rng`` (:meth:`Generator.spawn`):
+    the parent's own stream is left where it was, so every other draw of the scene (shape,
+    colours, pattern, light, noise) is the one it was before garments wore trims, and a
+    comparison with and without them is on the same garments."""
+    if garment_class not in WAISTED_CLASSES:
+        return None
+    try:
+        child = rng.spawn(1)[0]
+    except TypeError:  # a bit generator without a seed sequence: draw from it directly
+        child = rng
+    return draw_trims(child, garment_class)
+
+
 def _choose(
     rng: np.random.Generator,
     value: str | None,
@@ -368,6 +399,8 @@ class _GarmentPlacement:
     centre_xy: XY
     rotation_deg: float
     scale_px_per_m: float
+    shape: GarmentShape | None = None
+    trims: Trims | None = None
 
 
 def _lay_garment(
@@ -405,6 +438,7 @@ def _lay_garment(
             at.parts_xy,
             at.rotation_deg,
             at.scale_px_per_m,
+            trims=None if at.trims is None or at.shape is None else (at.shape, at.trims),
         )
         if f > 1:
             look = cv2.resize(look_low, ((lx1 - lx0) * f, (ly1 - ly0) * f))
@@ -742,10 +776,14 @@ def _paint_garment(
     parts_xy: dict[str, XY],
     rotation_deg: float,
     scale_px_per_m: float,
+    *,
+    trims: tuple[GarmentShape, Trims] | None = None,
 ) -> np.ndarray:
     """The garment's appearance over ``view`` (composited through its alpha later).
 
-    Patterns are defined in the garment's own frame [m], so they move with the garment."""
+    Patterns are defined in the garment's own frame [m], so they move with the garment, and
+    so are the ``trims`` (a waistband, a hem line) of the shape, painted over the pattern and
+    under the wrinkles' shading."""
     w, h = view.w, view.h
     xx, yy = _pixel_grid(w, h)
     cx, cy = view.to_view(centre_xy)
@@ -787,6 +825,11 @@ def _paint_garment(
             img = np.ascontiguousarray(img)
             parts_view = {n: tuple(view.to_view(np.array(p))) for n, p in parts_xy.items()}
             _draw_logo(rng, img, parts_view, rotation_deg, scale_px_per_m / view.f, bg_palette)
+    if trims is not None:
+        shape, trim = trims
+        img = paint_trims(
+            img, u_m, v_m, trim, shape.outline_m, colour, px_per_m=scale_px_per_m / view.f
+        )
     wrinkles = 1.0 + 0.06 * _smooth_noise(rng, w, h, float(rng.uniform(5, 12)))
     return img * wrinkles[..., None]
 

@@ -153,8 +153,12 @@ def test_a_second_look_under_the_shorts_plan_does_not_make_another_garment_short
     # Extended tuning root 1000: the first mask fits its own class's model clearly (trousers
     # 0.011, skirt 0.007), the shorts model badly; GrabCut's second look then fills the leg
     # gap (or cuts the skirt) into a mask that fits shorts. The class check reads the first.
+    # The scene as it was found, before generated garments wore a waistband.
     image = generate_garment(
-        true_class, heldout_garment_rng(true_class, index, seed=1000), variety="extended"
+        true_class,
+        heldout_garment_rng(true_class, index, seed=1000),
+        variety="extended",
+        trims=False,
     ).image_rgb
     assert extract_skeleton(image, garment_class=GarmentClass.SHORTS).shape_class is true_class
     assert extract_skeleton(image, garment_class=true_class).shape_class is true_class
