@@ -95,6 +95,11 @@ from skeleton.thinning import (
 from skeleton.top_parts import RULE_XY, shows_hanging_sleeves, shows_sleeves_along_body
 from skeleton.waistband import waistband_end
 
+#: A straight skirt's fit overrules its waistband from this orientation margin on
+#: (:func:`_straight_skirt_upside_down`; the legs' LEGGED_ORIENTATION_OVERRIDE_MARGIN, a cue
+#: as weak). Tuning roots 1000-3000: of the 5 bands read where the outline could not decide,
+#: 4 were right; the fit was right on all 5, and its margin reached 0.3 on the wrong one only.
+WAISTBAND_FIT_MARGIN = 0.3
 #: Fewer garment pixels than this at the working resolution is "no garment".
 MIN_MASK_PX_LOWRES = 60
 
@@ -959,13 +964,19 @@ def _way_up_as_class(
     (:meth:`OutlineFit.settle_upside_down`, ORIENTATION_OVERRIDE_MARGIN: laundry mostly lies
     upright; at any angle a cue can hide).
 
-    ``image``: the photo, whose waistband settles a skirt whose ends the outline cannot tell
-    apart (:func:`skeleton.waistband.waistband_end`; where the cloth shows no band either,
-    the fit's preferred way does).
+    ``image``: the photo; a skirt whose ends the outline cannot tell apart is settled by its
+    waistband and the fit instead (:func:`_straight_skirt_upside_down`).
 
     Asked again once an inferred top's class is read: the way up was settled with a long
     sleeve's model while the sleeves were unread, and a short-sleeved top that model fits
     the other way came out upside down where the class given reads it upright."""
+    if (
+        cls is GarmentClass.SKIRT
+        and image is not None
+        and skirt_way_from_outline(wm.mask, free_frame, boundary) == 0
+    ):
+        down = _straight_skirt_upside_down(image, wm, free_frame, fit)
+        return (free_frame.flipped() if down else free_frame), down
     cued = orient_frame(
         g,
         wm.mask,
@@ -976,23 +987,27 @@ def _way_up_as_class(
         strict_boundary=strict_boundary,
         gap_probe=gap_probe,
     )
-    if (
-        cls is GarmentClass.SKIRT
-        and image is not None
-        and skirt_way_from_outline(wm.mask, free_frame, boundary) == 0
-    ):
-        # A straight skirt's outline has no way up; its waistband may show one.
-        band = waistband_end(image, wm.coverage, free_frame, scale=wm.scale, offset_xy=wm.offset_xy)
-        if not band:
-            # Neither the outline's ends nor the cloth say: the whole outline's fit does,
-            # however slightly it prefers one way (tuning roots 1000-3000: of the 21 skirts
-            # whose ends are equally wide, the fit's way was right for 18; the image's up,
-            # kept below the fit's margin, for about half).
-            down = fit.upside_down(cls)
-            return (free_frame.flipped() if down else free_frame), down
-        cued = free_frame if band > 0 else free_frame.flipped()
     down = fit.settle_upside_down(cls, cue_upside_down=bool(cued.up @ free_frame.up < 0))
     return (free_frame.flipped() if down else free_frame), down
+
+
+def _straight_skirt_upside_down(
+    image: np.ndarray, wm: WorkingMask, frame: Frame2D, fit: OutlineFit
+) -> bool:
+    """Whether a skirt whose two ends are equally wide lies upside down in ``frame``: the
+    photo's waistband (:func:`skeleton.waistband.waistband_end`) says so unless the outline's
+    fit prefers the other way by :data:`WAISTBAND_FIT_MARGIN`; without a band, the fit's way,
+    however slight its preference.
+
+    Why the fit at any margin: the image's up, which a silent cue keeps elsewhere, was right
+    for 11 of the 21 such skirts on tuning roots 1000-3000, the fit's way for 18. Why a lower
+    margin than a neckline's or a skirt's flare (ORIENTATION_OVERRIDE_MARGIN 0.7): a band is a
+    weak cue; on the real tuning photos of skirts, trousers and shorts it named 6 ends, 3 of
+    them hems (a denim skirt's frayed hem, a pair of shorts' folded one)."""
+    band = waistband_end(image, wm.coverage, frame, scale=wm.scale, offset_xy=wm.offset_xy)
+    if band and fit.orientation_margin(GarmentClass.SKIRT) < WAISTBAND_FIT_MARGIN:
+        return band < 0
+    return fit.upside_down(GarmentClass.SKIRT)
 
 
 def _top_parts_as_class(

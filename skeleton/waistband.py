@@ -26,6 +26,8 @@ other cues.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
@@ -46,8 +48,41 @@ AGREE_SHARE = 0.6
 BAND_MIN_STEP = 2.0
 #: ... and this many times the other end's and the middle's.
 BAND_RATIO = 2.0
+#: A plain band on patterned cloth: just inside one end (from BAND_DEPTHS[0] to PLAIN_DEPTH
+#: [size]) the cloth spreads at most PLAIN_SHARE of the middle's spread, inside the other end
+#: at least PATTERNED_SHARE, and the middle's is at least PATTERN_MIN_SPREAD [Lab].
+PLAIN_DEPTH = 0.05
+PLAIN_SHARE = 0.35
+PATTERNED_SHARE = 0.7
+PATTERN_MIN_SPREAD = 6.0
 #: Rows through the middle (v from -MIDDLE_HALF to +MIDDLE_HALF [size]) read for the guard.
 MIDDLE_HALF = 0.2
+
+
+@dataclass(frozen=True)
+class BandReading:
+    """What :func:`waistband_end` compares: the coherent steps [Lab] at the top end, the
+    bottom end and through the middle, and the cloth's spread across the columns [Lab] just
+    inside each end and through the middle."""
+
+    steps: tuple[float, float, float]
+    spreads: tuple[float, float, float]
+
+    def end(self) -> int:
+        """+1 / -1 / 0 as :func:`waistband_end`."""
+        top, bottom, middle = self.steps
+        if top >= BAND_MIN_STEP and top >= BAND_RATIO * max(bottom, middle):
+            return 1
+        if bottom >= BAND_MIN_STEP and bottom >= BAND_RATIO * max(top, middle):
+            return -1
+        # A plain band on patterned cloth: the pattern stops just inside one end only.
+        s_top, s_bottom, s_middle = self.spreads
+        if s_middle >= PATTERN_MIN_SPREAD:
+            if s_top <= PLAIN_SHARE * s_middle and s_bottom >= PATTERNED_SHARE * s_middle:
+                return 1
+            if s_bottom <= PLAIN_SHARE * s_middle and s_top >= PATTERNED_SHARE * s_middle:
+                return -1
+        return 0
 
 
 def waistband_end(
@@ -73,33 +108,31 @@ def waistband_end(
         Working / full resolution, and the working crop's top-left corner [full px]
         (:class:`skeleton.pipeline.WorkingMask`).
     """
-    top, bottom, middle = waistband_scores(
-        image_rgb, coverage, frame, scale=scale, offset_xy=offset_xy
-    )
-    if top >= BAND_MIN_STEP and top >= BAND_RATIO * max(bottom, middle):
-        return 1
-    if bottom >= BAND_MIN_STEP and bottom >= BAND_RATIO * max(top, middle):
-        return -1
-    return 0
+    return read_waistband(image_rgb, coverage, frame, scale=scale, offset_xy=offset_xy).end()
 
 
-def waistband_scores(
+def read_waistband(
     image_rgb: np.ndarray,
     coverage: np.ndarray,
     frame: Frame2D,
     *,
     scale: float,
     offset_xy: tuple[float, float],
-) -> tuple[float, float, float]:
-    """The coherent steps [Lab] :func:`waistband_end` compares: at the top end, at the bottom
-    end, and through the middle (parameters as there)."""
+) -> BandReading:
+    """The measures :func:`waistband_end` decides by (parameters as there)."""
     pts = mask_points(coverage >= 128)
     if len(pts) < 30:
-        return 0.0, 0.0, 0.0
+        return BandReading((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     uv = frame.uv(pts)
     sampler = _Sampler(image_rgb, coverage, frame, scale, offset_xy)
-    top, bottom = (_end_score(sampler, uv, sign) for sign in (1.0, -1.0))
-    return top, bottom, _middle_score(sampler, uv)
+    ends = [_end_profile(sampler, uv, sign) for sign in (1.0, -1.0)]
+    middle = _middle_profile(sampler, uv)
+    top, bottom = (0.0 if p is None else _coherent_step(p) for p in ends)
+    inner = round((PLAIN_DEPTH - BAND_DEPTHS[0]) / SAMPLE_STEP) + STEP_HALF
+    s_top, s_bottom = (0.0 if p is None else _spread(p[STEP_HALF:inner]) for p in ends)
+    if middle is None:
+        return BandReading((top, bottom, 0.0), (s_top, s_bottom, 0.0))
+    return BandReading((top, bottom, _coherent_step(middle)), (s_top, s_bottom, _spread(middle)))
 
 
 class _Sampler:
@@ -159,8 +192,10 @@ def _columns(uv: np.ndarray, near: np.ndarray) -> np.ndarray:
     return np.linspace(lo + pad, hi - pad, COLUMNS)
 
 
-def _end_score(sampler: _Sampler, uv: np.ndarray, sign: float) -> float:
-    """The largest coherent step within :data:`BAND_DEPTHS` of the end ``sign`` (+1: +v)."""
+def _end_profile(sampler: _Sampler, uv: np.ndarray, sign: float) -> np.ndarray | None:
+    """The photo (Lab, ``(rows, cols, 3)``) along columns from :data:`BAND_DEPTHS` below the
+    outline of the end ``sign`` (+1: +v), widened by the step filter's half length; ``None``
+    when too few columns cross the end."""
     v_end = float((sign * uv[:, 1]).max())
     cols = _columns(uv, sign * uv[:, 1] > v_end - 0.06)
     # Each column's outline: where the coverage first reaches one half, coming in from
@@ -172,7 +207,7 @@ def _end_score(sampler: _Sampler, uv: np.ndarray, sign: float) -> float:
     first = np.argmax(inside, axis=0)
     ok = inside.any(axis=0)
     if ok.sum() < COLUMNS // 2:
-        return 0.0
+        return None
     edge_t = t[first]
     # A column entering far below the others runs into a gap (the legs'), not the waist.
     median_edge = float(np.median(edge_t[ok]))
@@ -181,19 +216,29 @@ def _end_score(sampler: _Sampler, uv: np.ndarray, sign: float) -> float:
     depth = np.arange(lo - STEP_HALF * SAMPLE_STEP, hi + (STEP_HALF + 1) * SAMPLE_STEP, SAMPLE_STEP)
     along = edge_t[ok][None, :] - depth[:, None]
     grid = np.stack(np.broadcast_arrays(cols[ok][None, :], sign * along), axis=-1)
-    return _coherent_step(sampler.colour(grid))
+    return sampler.colour(grid)
 
 
-def _middle_score(sampler: _Sampler, uv: np.ndarray) -> float:
-    """The largest coherent step on straight rows through the garment's middle."""
+def _middle_profile(sampler: _Sampler, uv: np.ndarray) -> np.ndarray | None:
+    """The photo (Lab) on straight rows through the garment's middle (``None``: too few
+    columns lie inside it)."""
     cols = _columns(uv, np.abs(uv[:, 1]) < 0.05)
     v = np.arange(MIDDLE_HALF, -MIDDLE_HALF, -SAMPLE_STEP)
     grid = np.stack(np.broadcast_arrays(cols[None, :], v[:, None]), axis=-1)
     inside = sampler.cover(grid) >= 127.5
     keep = inside.mean(axis=0) > 0.9
     if keep.sum() < COLUMNS // 4:
+        return None
+    return sampler.colour(grid[:, keep])
+
+
+def _spread(profile: np.ndarray) -> float:
+    """The cloth's spread across the columns [Lab]: per row, the median distance of the
+    columns' colours from the row's median colour; the median over the rows."""
+    if profile.size == 0:
         return 0.0
-    return _coherent_step(sampler.colour(grid[:, keep]))
+    med = np.median(profile, axis=1, keepdims=True)
+    return float(np.median(np.median(np.linalg.norm(profile - med, axis=2), axis=1)))
 
 
 def _coherent_step(profile: np.ndarray) -> float:
