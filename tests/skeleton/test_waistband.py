@@ -69,9 +69,7 @@ def test_plain_cloth_without_a_band_names_no_end() -> None:
 def test_stripes_across_the_cloth_do_not_fake_a_waistband() -> None:
     cov, frame = _coverage_and_frame((0.0, -1.0))
     img = _straight_skirt(seam_at_top=True, stripes=True)
-    top, _bottom, middle = read_waistband(
-        img, cov, frame, scale=1.0, offset_xy=(0.0, 0.0)
-    ).steps
+    top, _bottom, middle = read_waistband(img, cov, frame, scale=1.0, offset_xy=(0.0, 0.0)).steps
     assert middle > 0.5 * top  # the stripes step as strongly in the middle as at the seam
     assert waistband_end(img, cov, frame, scale=1.0, offset_xy=(0.0, 0.0)) == 0
 
