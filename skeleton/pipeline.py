@@ -65,6 +65,7 @@ from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mas
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
 from skeleton.leg_parts import GapProbe
+from skeleton.long_bodied_top import shows_long_bodied_top
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
 from skeleton.outline_model import CLASS_CHECK_TOLERANCE, CLASSES, OutlineFit, fit_outline
 from skeleton.photo_gap_check import (
@@ -894,6 +895,11 @@ def _class_and_parts(
         )
         if garment_family(turned) == garment_family(cls):
             coarse = turned
+
+    def sleeves() -> GarmentClass:
+        # A top's class by its sleeves, for a dress the shape rules read as another family.
+        return _sleeves_read(g, parts, cls, wm, frame, fit, pts=pts)
+
     if coarse is not None:
         shape_cls = _shape_class_checked(coarse, cls, fit)
         if photo_probe and is_legs_or_skirt_dispute(shape_cls, cls, fit):
@@ -903,41 +909,51 @@ def _class_and_parts(
             shape_cls = legs_by_gap_share(shape_cls, gap_share())
         if photo_probe:
             shape_cls = photo_class_check(shape_cls, cls, fit, gap_share)
-        return cls, frame, parts, _top_with_sleeves_stands(shape_cls, cls, mask_low, frame)
-    if work_cls is GarmentClass.SHORT_SLEEVE_TOP:
-        # The sleeves read as the class inference reads them, with a long sleeve's parts:
-        # a short sleeve's opening (its longest straight edge) lies near the shoulder on
-        # any sleeve, and a long-sleeved top under a t-shirt plan then reads short-sleeved.
-        h = g.copy()
-        long_parts = assign_parts(
-            h,
-            mask_low,
-            frame,
-            GarmentClass.LONG_SLEEVE_TOP,
-            strict_mask=strict,
-            coverage=wm.coverage,
-            pts=pts,
-        )
-        shape_cls = top_class(
-            sleeve_reach_of_parts(h, long_parts, frame),
-            protrusion=sleeve_protrusion_of_parts(h, long_parts, mask_low, frame),
-        )
-    elif work_cls in TOP_CLASSES:
-        shape_cls = top_class(
-            sleeve_reach_of_parts(g, parts, frame),
-            protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
-        )
+        return cls, frame, parts, _top_with_sleeves_stands(shape_cls, cls, mask_low, frame, sleeves)
+    if work_cls in TOP_CLASSES:
+        shape_cls = _sleeves_read(g, parts, work_cls, wm, frame, fit, pts=pts)
     else:
         # A top's shape under another class: its sleeves need a top's part assignment
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
-    if work_cls in TOP_CLASSES:
-        # The sleeves as the class inference reads them: the rule, then the outline.
-        shape_cls = sleeves_by_model(fit, shape_cls)
     checked = _shape_class_checked(shape_cls, cls, fit)
     if photo_probe:
         checked = photo_class_check(checked, cls, fit, gap_share)
-    return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame)
+    return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame, sleeves)
+
+
+def _sleeves_read(
+    g: nx.MultiGraph,
+    parts: dict[str, Hashable],
+    cls: GarmentClass,
+    wm: WorkingMask,
+    frame: Frame2D,
+    fit: OutlineFit,
+    *,
+    pts: np.ndarray | None,
+) -> GarmentClass:
+    """The class a top's sleeves say, of a garment whose parts were assigned as the top
+    class ``cls``: the rule on the sleeves' reach and protrusion, then the outline
+    (:func:`skeleton.class_model.sleeves_by_model`: a long sleeve along the body reads short
+    by its ends). Under a short-sleeved top's parts they are read from a long sleeve's, on a
+    copy: a short sleeve's opening (its longest straight edge) lies near the shoulder on any
+    sleeve, and a long-sleeved top under a t-shirt plan then reads short-sleeved."""
+    if cls is GarmentClass.SHORT_SLEEVE_TOP:
+        g = g.copy()
+        parts = assign_parts(
+            g,
+            wm.mask,
+            frame,
+            GarmentClass.LONG_SLEEVE_TOP,
+            strict_mask=wm.strict,
+            coverage=wm.coverage,
+            pts=pts,
+        )
+    read = top_class(
+        sleeve_reach_of_parts(g, parts, frame),
+        protrusion=sleeve_protrusion_of_parts(g, parts, wm.mask, frame),
+    )
+    return sleeves_by_model(fit, read)
 
 
 def _way_up_as_class(
@@ -1014,19 +1030,30 @@ def _top_parts_as_class(
 
 
 def _top_with_sleeves_stands(
-    shape_cls: GarmentClass, given: GarmentClass, mask: np.ndarray, frame: Frame2D
+    shape_cls: GarmentClass,
+    given: GarmentClass,
+    mask: np.ndarray,
+    frame: Frame2D,
+    sleeves: Callable[[], GarmentClass],
 ) -> GarmentClass:
     """``given`` when it is a top, ``shape_cls`` reads another family, and both sleeves
     hang apart from the body (:func:`skeleton.top_parts.shows_hanging_sleeves`); a long
     sleeve's class when both lie along the body instead
     (:func:`skeleton.top_parts.shows_sleeves_along_body`: under a t-shirt's plan that is
-    the sibling class, a mismatch); else ``shape_cls``."""
+    the sibling class, a mismatch); the class its sleeves say (``sleeves()``, asked only
+    then; a dress without sleeves reads short-sleeved) when it is a long-bodied top, a dress
+    (:func:`skeleton.long_bodied_top.shows_long_bodied_top`); else ``shape_cls``."""
     if given not in TOP_CLASSES or garment_family(shape_cls) == "top":
         return shape_cls
     if shows_hanging_sleeves(mask, frame):
         return given
     if shows_sleeves_along_body(mask, frame):
         return GarmentClass.LONG_SLEEVE_TOP
+    if shows_long_bodied_top(mask, frame):
+        try:
+            return sleeves()
+        except SkeletonError:
+            return shape_cls
     return shape_cls
 
 
