@@ -65,7 +65,6 @@ from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mas
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
 from skeleton.leg_gap import make_gap_probe
 from skeleton.leg_parts import GapProbe
-from skeleton.long_bodied_top import shows_long_bodied_top
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
 from skeleton.outline_model import CLASS_CHECK_TOLERANCE, CLASSES, OutlineFit, fit_outline
 from skeleton.photo_gap_check import (
@@ -93,6 +92,7 @@ from skeleton.thinning import (
     lowres_to_fullres,
     thin_lee,
 )
+from skeleton.top_by_neckline import shows_top_by_neckline
 from skeleton.top_parts import RULE_XY, shows_hanging_sleeves, shows_sleeves_along_body
 
 #: Fewer garment pixels than this at the working resolution is "no garment".
@@ -897,7 +897,7 @@ def _class_and_parts(
             coarse = turned
 
     def sleeves() -> GarmentClass:
-        # A top's class by its sleeves, for a dress the shape rules read as another family.
+        # A top's class by its sleeves, for a top the shape rules read as another family.
         return _sleeves_read(g, parts, cls, wm, frame, fit, pts=pts)
 
     if coarse is not None:
@@ -1041,15 +1041,16 @@ def _top_with_sleeves_stands(
     sleeve's class when both lie along the body instead
     (:func:`skeleton.top_parts.shows_sleeves_along_body`: under a t-shirt's plan that is
     the sibling class, a mismatch); the class its sleeves say (``sleeves()``, asked only
-    then; a dress without sleeves reads short-sleeved) when it is a long-bodied top, a dress
-    (:func:`skeleton.long_bodied_top.shows_long_bodied_top`); else ``shape_cls``."""
+    then; a dress without sleeves reads short-sleeved) when it shows a top's neckline over
+    a body its sleeves do not widen (:func:`skeleton.top_by_neckline.shows_top_by_neckline`:
+    a dress, long sleeves lying along the body); else ``shape_cls``."""
     if given not in TOP_CLASSES or garment_family(shape_cls) == "top":
         return shape_cls
     if shows_hanging_sleeves(mask, frame):
         return given
     if shows_sleeves_along_body(mask, frame):
         return GarmentClass.LONG_SLEEVE_TOP
-    if shows_long_bodied_top(mask, frame):
+    if shows_top_by_neckline(mask, frame):
         try:
             return sleeves()
         except SkeletonError:

@@ -1,4 +1,4 @@
-"""A dress under a top's plan: the long-bodied top test on hand-drawn masks."""
+"""A dress under a top's plan: the test of a top by its neckline on hand-drawn masks."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import pytest
 
 from skeleton.garment_classes import GarmentClass
 from skeleton.garment_frame import Frame2D
-from skeleton.long_bodied_top import shows_long_bodied_top
 from skeleton.pipeline import extract_skeleton, load_image
+from skeleton.top_by_neckline import shows_top_by_neckline
 
 #: (x, y) outlines [px] of working-resolution masks (y down), each 60 px wide at most.
 #: Straps, a scoop neckline between them, a body flaring to a hem, twice as tall as wide.
@@ -31,8 +31,20 @@ _DRESS = [
     (16, 50),
     (14, 40),
 ]
+#: A top whose long sleeves lie along its body down to the hem, a little wider than tall.
+_SLEEVES_ALONG_BODY = [
+    (12, 14),
+    (26, 10),
+    (31, 17),
+    (35, 18),
+    (39, 17),
+    (44, 10),
+    (58, 14),
+    (64, 62),
+    (6, 62),
+]
 _SKIRT = [(20, 10), (50, 10), (64, 70), (6, 70)]  # a waist over a flared hem: wider than long
-_PENCIL_SKIRT = [(15, 10), (55, 10), (60, 110), (10, 110)]  # as tall, but a straight waist
+_PENCIL_SKIRT = [(15, 10), (55, 10), (60, 110), (10, 110)]  # long, with a straight waist
 _TROUSERS_UPSIDE_DOWN = [(6, 10), (30, 10), (34, 70), (38, 10), (62, 10), (60, 110), (10, 110)]
 
 
@@ -45,13 +57,19 @@ def _mask(outline: list[tuple[int, int]]) -> tuple[np.ndarray, Frame2D]:
     return m.astype(bool), frame
 
 
-def test_dress_with_straps_and_a_neckline_is_a_long_bodied_top() -> None:
-    assert shows_long_bodied_top(*_mask(_DRESS))
+def test_dress_with_straps_and_a_neckline_is_a_top_by_its_neckline() -> None:
+    assert shows_top_by_neckline(*_mask(_DRESS))
+
+
+def test_top_with_its_sleeves_along_the_body_is_a_top_by_its_neckline() -> None:
+    """Shoulders sloping down to the cuffs at the hem: the outline narrows upward as a
+    skirt's does, and only the neckline says top."""
+    assert shows_top_by_neckline(*_mask(_SLEEVES_ALONG_BODY))
 
 
 def test_dress_lying_upside_down_is_not_read_so_that_way_up() -> None:
     mask, frame = _mask(_DRESS)
-    assert not shows_long_bodied_top(mask, frame.flipped())
+    assert not shows_top_by_neckline(mask, frame.flipped())
 
 
 @pytest.mark.parametrize(
@@ -59,8 +77,8 @@ def test_dress_lying_upside_down_is_not_read_so_that_way_up() -> None:
     [_SKIRT, _PENCIL_SKIRT, _TROUSERS_UPSIDE_DOWN],
     ids=["skirt", "long pencil skirt", "trousers upside down"],
 )
-def test_skirts_and_legs_are_no_long_bodied_top(outline: list[tuple[int, int]]) -> None:
-    assert not shows_long_bodied_top(*_mask(outline))
+def test_skirts_and_legs_are_no_top_by_a_neckline(outline: list[tuple[int, int]]) -> None:
+    assert not shows_top_by_neckline(*_mask(outline))
 
 
 @pytest.mark.photos
