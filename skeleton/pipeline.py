@@ -59,7 +59,7 @@ from skeleton.class_inference import (
 from skeleton.class_model import model_reading, model_shape_class, sleeves_by_model
 from skeleton.errors import InputError, SegmentationError, SkeletonError
 from skeleton.extension import extend_ends_to_outline
-from skeleton.frame_orientation import orient_frame
+from skeleton.frame_orientation import orient_frame, skirt_way_from_outline
 from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass, garment_family
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
@@ -92,8 +92,15 @@ from skeleton.thinning import (
     lowres_to_fullres,
     thin_lee,
 )
+from skeleton.top_by_neckline import shows_top_by_neckline
 from skeleton.top_parts import RULE_XY, shows_hanging_sleeves, shows_sleeves_along_body
+from skeleton.waistband import waistband_end
 
+#: A straight skirt's fit overrules its waistband from this orientation margin on
+#: (:func:`_straight_skirt_upside_down`; the legs' LEGGED_ORIENTATION_OVERRIDE_MARGIN, a cue
+#: as weak). Tuning roots 1000-3000: of the 5 bands read where the outline could not decide,
+#: 4 were right; the fit was right on all 5, and its margin reached 0.3 on the wrong one only.
+WAISTBAND_FIT_MARGIN = 0.3
 #: Fewer garment pixels than this at the working resolution is "no garment".
 MIN_MASK_PX_LOWRES = 60
 
@@ -824,6 +831,7 @@ def _class_and_parts(
         boundary=boundary,
         strict_boundary=strict_boundary,
         gap_probe=probe,
+        image=img,
     )
     # The mask's pixels: the sleeves' and legs' openings are read from them (not a skirt's).
     pts = None if work_cls is GarmentClass.SKIRT else mask_points(mask_low)
@@ -894,6 +902,11 @@ def _class_and_parts(
         )
         if garment_family(turned) == garment_family(cls):
             coarse = turned
+
+    def sleeves() -> GarmentClass:
+        # A top's class by its sleeves, for a top the shape rules read as another family.
+        return _sleeves_read(g, parts, cls, wm, frame, fit, pts=pts)
+
     if coarse is not None:
         shape_cls = _shape_class_checked(coarse, cls, fit)
         if photo_probe and is_legs_or_skirt_dispute(shape_cls, cls, fit):
@@ -903,41 +916,51 @@ def _class_and_parts(
             shape_cls = legs_by_gap_share(shape_cls, gap_share())
         if photo_probe:
             shape_cls = photo_class_check(shape_cls, cls, fit, gap_share)
-        return cls, frame, parts, _top_with_sleeves_stands(shape_cls, cls, mask_low, frame)
-    if work_cls is GarmentClass.SHORT_SLEEVE_TOP:
-        # The sleeves read as the class inference reads them, with a long sleeve's parts:
-        # a short sleeve's opening (its longest straight edge) lies near the shoulder on
-        # any sleeve, and a long-sleeved top under a t-shirt plan then reads short-sleeved.
-        h = g.copy()
-        long_parts = assign_parts(
-            h,
-            mask_low,
-            frame,
-            GarmentClass.LONG_SLEEVE_TOP,
-            strict_mask=strict,
-            coverage=wm.coverage,
-            pts=pts,
-        )
-        shape_cls = top_class(
-            sleeve_reach_of_parts(h, long_parts, frame),
-            protrusion=sleeve_protrusion_of_parts(h, long_parts, mask_low, frame),
-        )
-    elif work_cls in TOP_CLASSES:
-        shape_cls = top_class(
-            sleeve_reach_of_parts(g, parts, frame),
-            protrusion=sleeve_protrusion_of_parts(g, parts, mask_low, frame),
-        )
+        return cls, frame, parts, _top_with_sleeves_stands(shape_cls, cls, mask_low, frame, sleeves)
+    if work_cls in TOP_CLASSES:
+        shape_cls = _sleeves_read(g, parts, work_cls, wm, frame, fit, pts=pts)
     else:
         # A top's shape under another class: its sleeves need a top's part assignment
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
-    if work_cls in TOP_CLASSES:
-        # The sleeves as the class inference reads them: the rule, then the outline.
-        shape_cls = sleeves_by_model(fit, shape_cls)
     checked = _shape_class_checked(shape_cls, cls, fit)
     if photo_probe:
         checked = photo_class_check(checked, cls, fit, gap_share)
-    return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame)
+    return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame, sleeves)
+
+
+def _sleeves_read(
+    g: nx.MultiGraph,
+    parts: dict[str, Hashable],
+    cls: GarmentClass,
+    wm: WorkingMask,
+    frame: Frame2D,
+    fit: OutlineFit,
+    *,
+    pts: np.ndarray | None,
+) -> GarmentClass:
+    """The class a top's sleeves say, of a garment whose parts were assigned as the top
+    class ``cls``: the rule on the sleeves' reach and protrusion, then the outline
+    (:func:`skeleton.class_model.sleeves_by_model`: a long sleeve along the body reads short
+    by its ends). Under a short-sleeved top's parts they are read from a long sleeve's, on a
+    copy: a short sleeve's opening (its longest straight edge) lies near the shoulder on any
+    sleeve, and a long-sleeved top under a t-shirt plan then reads short-sleeved."""
+    if cls is GarmentClass.SHORT_SLEEVE_TOP:
+        g = g.copy()
+        parts = assign_parts(
+            g,
+            wm.mask,
+            frame,
+            GarmentClass.LONG_SLEEVE_TOP,
+            strict_mask=wm.strict,
+            coverage=wm.coverage,
+            pts=pts,
+        )
+    read = top_class(
+        sleeve_reach_of_parts(g, parts, frame),
+        protrusion=sleeve_protrusion_of_parts(g, parts, wm.mask, frame),
+    )
+    return sleeves_by_model(fit, read)
 
 
 def _way_up_as_class(
@@ -950,15 +973,26 @@ def _way_up_as_class(
     boundary: np.ndarray,
     strict_boundary: np.ndarray,
     gap_probe: GapProbe | None = None,
+    image: np.ndarray | None = None,
 ) -> tuple[Frame2D, bool]:
     """The frame settled as for ``cls``, and whether it lies upside down: the class cue of
     ``cls``, which stands unless the whole outline clearly fits the other way
     (:meth:`OutlineFit.settle_upside_down`, ORIENTATION_OVERRIDE_MARGIN: laundry mostly lies
     upright; at any angle a cue can hide).
 
+    ``image``: the photo; a skirt whose ends the outline cannot tell apart is settled by its
+    waistband and the fit instead (:func:`_straight_skirt_upside_down`).
+
     Asked again once an inferred top's class is read: the way up was settled with a long
     sleeve's model while the sleeves were unread, and a short-sleeved top that model fits
     the other way came out upside down where the class given reads it upright."""
+    if (
+        cls is GarmentClass.SKIRT
+        and image is not None
+        and skirt_way_from_outline(wm.mask, free_frame, boundary) == 0
+    ):
+        down = _straight_skirt_upside_down(image, wm, free_frame, fit)
+        return (free_frame.flipped() if down else free_frame), down
     cued = orient_frame(
         g,
         wm.mask,
@@ -971,6 +1005,25 @@ def _way_up_as_class(
     )
     down = fit.settle_upside_down(cls, cue_upside_down=bool(cued.up @ free_frame.up < 0))
     return (free_frame.flipped() if down else free_frame), down
+
+
+def _straight_skirt_upside_down(
+    image: np.ndarray, wm: WorkingMask, frame: Frame2D, fit: OutlineFit
+) -> bool:
+    """Whether a skirt whose two ends are equally wide lies upside down in ``frame``: the
+    photo's waistband (:func:`skeleton.waistband.waistband_end`) says so unless the outline's
+    fit prefers the other way by :data:`WAISTBAND_FIT_MARGIN`; without a band, the fit's way,
+    however slight its preference.
+
+    Why the fit at any margin: the image's up, which a silent cue keeps elsewhere, was right
+    for 11 of the 21 such skirts on tuning roots 1000-3000, the fit's way for 18. Why a lower
+    margin than a neckline's or a skirt's flare (ORIENTATION_OVERRIDE_MARGIN 0.7): a band is a
+    weak cue; on the real tuning photos of skirts, trousers and shorts it named 6 ends, 3 of
+    them hems (a denim skirt's frayed hem, a pair of shorts' folded one)."""
+    band = waistband_end(image, wm.coverage, frame, scale=wm.scale, offset_xy=wm.offset_xy)
+    if band and fit.orientation_margin(GarmentClass.SKIRT) < WAISTBAND_FIT_MARGIN:
+        return band < 0
+    return fit.upside_down(GarmentClass.SKIRT)
 
 
 def _top_parts_as_class(
@@ -1014,19 +1067,31 @@ def _top_parts_as_class(
 
 
 def _top_with_sleeves_stands(
-    shape_cls: GarmentClass, given: GarmentClass, mask: np.ndarray, frame: Frame2D
+    shape_cls: GarmentClass,
+    given: GarmentClass,
+    mask: np.ndarray,
+    frame: Frame2D,
+    sleeves: Callable[[], GarmentClass],
 ) -> GarmentClass:
     """``given`` when it is a top, ``shape_cls`` reads another family, and both sleeves
     hang apart from the body (:func:`skeleton.top_parts.shows_hanging_sleeves`); a long
     sleeve's class when both lie along the body instead
     (:func:`skeleton.top_parts.shows_sleeves_along_body`: under a t-shirt's plan that is
-    the sibling class, a mismatch); else ``shape_cls``."""
+    the sibling class, a mismatch); the class its sleeves say (``sleeves()``, asked only
+    then; a dress without sleeves reads short-sleeved) when it shows a top's neckline over
+    a body its sleeves do not widen (:func:`skeleton.top_by_neckline.shows_top_by_neckline`:
+    a dress, long sleeves lying along the body); else ``shape_cls``."""
     if given not in TOP_CLASSES or garment_family(shape_cls) == "top":
         return shape_cls
     if shows_hanging_sleeves(mask, frame):
         return given
     if shows_sleeves_along_body(mask, frame):
         return GarmentClass.LONG_SLEEVE_TOP
+    if shows_top_by_neckline(mask, frame):
+        try:
+            return sleeves()
+        except SkeletonError:
+            return shape_cls
     return shape_cls
 
 
