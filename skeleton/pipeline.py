@@ -63,6 +63,7 @@ from skeleton.frame_orientation import orient_frame, skirt_way_from_outline
 from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass, garment_family
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
+from skeleton.hem_notch import shows_two_hems
 from skeleton.leg_gap import make_gap_probe
 from skeleton.leg_parts import GapProbe
 from skeleton.mask_ops import cc_stats8, fill_holes, largest_component, settle_coverage
@@ -795,6 +796,7 @@ def _class_and_parts(
     gap_share = functools.cache(
         functools.partial(photo_gap_share, mask_low, strict, frame, photo_probe_once)
     )
+    photo_share = gap_share if photo_probe else None
     boundary, strict_boundary = boundary_points(mask_low), boundary_points(strict)
     coarse = infer_coarse_class(
         mask_low, frame, strict_mask=strict, boundary=boundary, strict_boundary=strict_boundary
@@ -812,6 +814,8 @@ def _class_and_parts(
             reading = photo_class_check(reading, reading, fit, gap_share)
         if garment_class is None:
             reading = _long_sleeves_along_body(model_reading(fit, reading), mask_low, frame)
+            if reading is not None:
+                reading = _two_hems_are_legs(reading, wm, frame, photo_share)
     cls = reading if garment_class is None else garment_class
     free_frame = frame
     work_cls = GarmentClass.LONG_SLEEVE_TOP if cls is None else cls
@@ -916,6 +920,10 @@ def _class_and_parts(
             shape_cls = legs_by_gap_share(shape_cls, gap_share())
         if photo_probe:
             shape_cls = photo_class_check(shape_cls, cls, fit, gap_share)
+        if cls in _LEGS_AND_SKIRT:
+            shape_cls = _two_hems_are_legs(
+                shape_cls, wm, free_frame, gap_share if photo_probe else None
+            )
         return cls, frame, parts, _top_with_sleeves_stands(shape_cls, cls, mask_low, frame, sleeves)
     if work_cls in TOP_CLASSES:
         shape_cls = _sleeves_read(g, parts, work_cls, wm, frame, fit, pts=pts)
@@ -926,6 +934,8 @@ def _class_and_parts(
     checked = _shape_class_checked(shape_cls, cls, fit)
     if photo_probe:
         checked = photo_class_check(checked, cls, fit, gap_share)
+    if cls in _LEGS_AND_SKIRT:
+        checked = _two_hems_are_legs(checked, wm, free_frame, photo_share)
     return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame, sleeves)
 
 
@@ -1160,6 +1170,28 @@ def _legs_or_skirt_from_photo(
         # A skirt whose photo shows legs and whose outline the read-out calls legged.
         return photo_class_check(reading, reading, fit, gap_share)
     return other if photo_confirms(other, gap_share()) else reading
+
+
+def _two_hems_are_legs(
+    reading: GarmentClass,
+    wm: WorkingMask,
+    frame: Frame2D,
+    gap_share: Callable[[], float] | None,
+) -> GarmentClass:
+    """A skirt reading whose outline shows two hems meeting at the axis
+    (:func:`skeleton.hem_notch.shows_two_hems`) is shorts, or trousers when the photo's leg
+    gap (``gap_share``, :func:`photo_gap_share`; ``None``: no photo to ask) runs as long as
+    trousers' legs (:func:`legs_by_gap_share`); any other reading stays.
+
+    Why: legs lying together close the gap on the masks and short shorts then have a skirt's
+    outline, so the rules and the fit read a skirt; the notch where the legs' hems meet
+    survives (a skirt's hem runs on across the axis), and the photo's gap, when it shows
+    one, says how long the legs are."""
+    if reading is not GarmentClass.SKIRT or not shows_two_hems(wm.coverage, wm.mask, frame):
+        return reading
+    if gap_share is None:
+        return GarmentClass.SHORTS
+    return legs_by_gap_share(GarmentClass.SHORTS, gap_share())
 
 
 def _shape_class_checked(seen: GarmentClass, given: GarmentClass, fit: OutlineFit) -> GarmentClass:
