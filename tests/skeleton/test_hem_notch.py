@@ -69,7 +69,8 @@ def test_a_wavy_hem_dipping_at_the_axis_is_no_crotch() -> None:
     mask, cov = _mask([(8, 20), (120, 20), *hem])
     (axis, others), _ = end_notches(cov, mask, _frame(mask))
     assert axis > 0.5  # the axis does dip ...
-    assert not shows_two_hems(cov, mask, _frame(mask))  # ... but no more than the rest
+    assert 2 * others > axis  # ... but no deeper than the rest of the hem
+    assert not shows_two_hems(cov, mask, _frame(mask))
 
 
 def test_generated_shorts_and_skirts_through_the_pipeline() -> None:
