@@ -227,3 +227,19 @@ def row_widths(mask: np.ndarray, frame: Frame2D, vs: np.ndarray) -> np.ndarray:
         t,
     )
     return np.asarray(widths / frame.size)
+
+
+def across_symmetry_ratio(mask: np.ndarray, frame: Frame2D) -> float:
+    """How mirror-symmetric the outline is about the axis across ``frame``'s (its ``right``)
+    against about its own axis: the ratio of the two mean mirrored distances, without the
+    prior for image vertical (< 1: the other axis is the more symmetric one).
+
+    Why: :func:`estimate_frame` chooses between two axes the outline tells apart; a rectangle
+    (a pencil skirt, trousers with their legs together, a square skirt) is as symmetric
+    about both, and the prior for image vertical then chooses, wrong for a garment lying
+    across the image. A ratio near 1 says the outline has not chosen; the cloth may
+    (:mod:`skeleton.garment_axis`)."""
+    m = mask.astype(np.uint8)
+    pts, dist = _symmetry_field(m)
+    own, across = _symmetry_costs(pts, dist, frame.origin, np.stack([frame.up, frame.right]))
+    return float(across) / max(float(own), 1e-9)

@@ -60,6 +60,7 @@ from skeleton.class_model import model_reading, model_shape_class, sleeves_by_mo
 from skeleton.errors import InputError, SegmentationError, SkeletonError
 from skeleton.extension import extend_ends_to_outline
 from skeleton.frame_orientation import orient_frame, skirt_way_from_outline
+from skeleton.garment_axis import cloth_axis
 from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass, garment_family
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
 from skeleton.graph import XY, GarmentFrame, SkeletonEdge, SkeletonGraph, SkeletonNode
@@ -705,6 +706,13 @@ def extract_skeleton_timed(
     lap("mask")
     g, free_frame = build_graph(wm.mask, opts, lap=lap, frame=seg_frame)
     fit = seg_fit or fit_outline(wm.coverage, free_frame)
+    if (garment_class is None or garment_class in _LEGS_AND_SKIRT) and not opts.outline_fit:
+        # A rectangle's axis from the seams across its ends (skeleton.garment_axis).
+        axis = cloth_axis(
+            img, wm.mask, wm.coverage, free_frame, scale=wm.scale, offset_xy=wm.offset_xy
+        )
+        if axis is not free_frame:
+            free_frame, fit = axis, fit_outline(wm.coverage, axis)
     if garment_class is GarmentClass.SKIRT and not opts.outline_fit:
         free_frame, fit = skirt_axis(wm.coverage, free_frame, fit)
     cls, frame, parts, shape_cls = _class_and_parts(
