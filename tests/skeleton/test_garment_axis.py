@@ -41,9 +41,9 @@ def _lying_skirt(*, seams: bool, stripes_along: bool = False) -> np.ndarray:
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
-def _masks() -> tuple[np.ndarray, np.ndarray]:
+def _masks(half_width: float = 55.0) -> tuple[np.ndarray, np.ndarray]:
     a, c = _garment_coords()
-    inside = (np.abs(a) < 100) & (np.abs(c) < 55)
+    inside = (np.abs(a) < 100) & (np.abs(c) < half_width)
     return inside, np.where(inside, 255, 0).astype(np.uint8)
 
 
@@ -80,3 +80,13 @@ def test_an_outline_symmetric_about_one_axis_only_keeps_its_frame() -> None:
     assert across_symmetry_ratio(mask, frame) > 1.5
     img = _lying_skirt(seams=True)
     assert cloth_axis(img, mask, cov, frame, scale=1.0, offset_xy=(0, 0)) is frame
+
+
+def test_a_rectangle_lying_twice_as_long_as_wide_across_the_image_lies_across() -> None:
+    # 200 x 90 px: no seam needed, no garment of ours lies upright so wide.
+    mask, cov = _masks(half_width=45.0)
+    frame = estimate_frame(mask)
+    assert abs(frame.up[1]) > 0.95
+    img = _lying_skirt(seams=False)
+    axis = cloth_axis(img, mask, cov, frame, scale=1.0, offset_xy=(0, 0))
+    assert abs(axis.up @ np.array([np.cos(TILT), np.sin(TILT)])) > 0.99
