@@ -20,10 +20,10 @@ Rule: a garment lying at least :data:`ACROSS_ASPECT` times as wide as tall in a 
 axis its outline does not prefer lies across (no garment of ours lies upright so wide when
 its outline is as symmetric both ways). Else, only where the outline has not chosen (the
 across axis at most :data:`AXIS_TIE_RATIO` times less symmetric than the frame's: the prior
-decided), the frame turns a quarter when, read in the turned frame, an end shows a coherent step of at least
-:data:`END_SEAM_MIN_STEP` and :data:`END_SEAM_RATIO` times both the frame's own ends' and the
-turned frame's middle rows' (stripes and checks step everywhere). Which way up the turned
-frame points is left to the class cues, as for any frame.
+decided), the frame turns a quarter when, read in the turned frame, an end shows a coherent
+step of at least :data:`END_SEAM_MIN_STEP` and :data:`END_SEAM_RATIO` times both the frame's
+own ends' and the turned frame's middle rows' (stripes and checks step everywhere). Which way
+up the turned frame points is left to the class cues, as for any frame.
 """
 
 from __future__ import annotations
