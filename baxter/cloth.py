@@ -310,7 +310,10 @@ class ClothParams:
       the margin; ``btSoftBody::applyRepulsionForce``). At 0.5 N/m that is a few mN, less than
       a vertex's weight (about 11 mN), so it cannot hold a flap up by itself; 5 N/m was tried
       on the skirt's flap sinking into the layer below and changed it within the scatter of
-      the process history (``docs/simulation.md``), so the default stays.
+      the process history (``docs/simulation.md``), so the default stays; 5 N/m for the
+      trousers and shorts kept their flaps on top at rest but changed the folds themselves
+      (fold7), and a lighter cloth is stiffer springs and repulsion together (fold9). A cloth
+      at rest is held by :meth:`Cloth.pin` instead.
     """
 
     mass_kg: float = 0.2
