@@ -132,6 +132,26 @@ def _legs_end_from_photo(
     return frame
 
 
+def top_shallow_neckline_below(
+    mask: np.ndarray, frame: Frame2D, boundary: np.ndarray | None
+) -> bool:
+    """Whether the bottom end of ``frame``'s axis dips like a shallow neckline: at least
+    ``TOP_MIN_NECK_DIP`` of the height, :data:`TOP_DIP_MARGIN` more than the top end, but
+    less than the ``TOP_NECKLINE_DIP`` that turns a top over on its own.
+
+    Why: a real shirt's curved hem dips up to 0.05, so a dip that shallow does not turn a
+    top by itself (:func:`_top_way_up` keeps the image's up); but a generated long sleeve
+    lying upside down, its neckline partly filled by the segmentation of a patterned cloth,
+    shows just such a dip at its bottom end (0.03-0.045 on 5 of the 8 upside-down tops of
+    the tuning roots), and the whole outline's fit then says the same. The caller lets the
+    fit decide at a lower margin then (two weak cues agreeing)."""
+    uv = outline_uv(mask, frame, boundary)
+    dip_here = neck_dip_from_uv(mask, frame, uv)
+    dip_there = neck_dip_from_uv(mask, frame.flipped(), -uv)
+    shallow = TOP_MIN_NECK_DIP <= dip_there < TOP_NECKLINE_DIP
+    return shallow and dip_there > dip_here + TOP_DIP_MARGIN
+
+
 def _top_way_up(
     g: nx.MultiGraph, mask: np.ndarray, frame: Frame2D, boundary: np.ndarray | None
 ) -> Frame2D:

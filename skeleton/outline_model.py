@@ -212,7 +212,9 @@ class OutlineFit:
         r = self.residual[CLASSES.index(cls)]
         return float(abs(r[1] - r[0]) / max(float(r.max()), 1e-9))
 
-    def settle_upside_down(self, cls: GarmentClass, *, cue_upside_down: bool) -> bool:
+    def settle_upside_down(
+        self, cls: GarmentClass, *, cue_upside_down: bool, margin: float | None = None
+    ) -> bool:
         """Whether the garment lies upside down, from a class cue and this fit: the cue
         stands unless the fit says otherwise by :data:`ORIENTATION_OVERRIDE_MARGIN`
         (:data:`LEGGED_ORIENTATION_OVERRIDE_MARGIN` for trousers and shorts).
@@ -222,12 +224,14 @@ class OutlineFit:
         upright) the fit alone turned 5 of 35 over (dresses, which no model describes, and
         ragged trouser masks), each with a margin below 0.7, while on generated garments
         lying at any angle the fit corrects the cue where the cue is hidden (a shallow
-        neckline, legs together)."""
+        neckline, legs together). ``margin``: the caller's margin instead of the class's,
+        for a cue it knows to be weak."""
         fit_says = self.upside_down(cls)
         if fit_says == cue_upside_down:
             return fit_says
-        legged = cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS)
-        margin = LEGGED_ORIENTATION_OVERRIDE_MARGIN if legged else ORIENTATION_OVERRIDE_MARGIN
+        if margin is None:
+            legged = cls in (GarmentClass.TROUSERS, GarmentClass.SHORTS)
+            margin = LEGGED_ORIENTATION_OVERRIDE_MARGIN if legged else ORIENTATION_OVERRIDE_MARGIN
         return fit_says if self.orientation_margin(cls) >= margin else cue_upside_down
 
     def margin(self, cls: GarmentClass, others: tuple[GarmentClass, ...]) -> float:

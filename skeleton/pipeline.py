@@ -59,7 +59,11 @@ from skeleton.class_inference import (
 from skeleton.class_model import model_reading, model_shape_class, sleeves_by_model
 from skeleton.errors import InputError, SegmentationError, SkeletonError
 from skeleton.extension import extend_ends_to_outline
-from skeleton.frame_orientation import orient_frame, skirt_way_from_outline
+from skeleton.frame_orientation import (
+    orient_frame,
+    skirt_way_from_outline,
+    top_shallow_neckline_below,
+)
 from skeleton.garment_axis import cloth_axis
 from skeleton.garment_classes import PARTS, TOP_CLASSES, GarmentClass, garment_family
 from skeleton.garment_frame import Frame2D, boundary_points, estimate_frame, mask_points
@@ -103,6 +107,12 @@ from skeleton.waistband import waistband_end
 #: as weak). Tuning roots 1000-3000: of the 5 bands read where the outline could not decide,
 #: 4 were right; the fit was right on all 5, and its margin reached 0.3 on the wrong one only.
 WAISTBAND_FIT_MARGIN = 0.3
+#: A top whose bottom end dips like a shallow neckline, which does not turn it on its own
+#: (:func:`skeleton.frame_orientation.top_shallow_neckline_below`), is turned when the
+#: outline's fit says so from this margin on (the legs' margin, for a cue as weak). Tuning
+#: extended roots 1000-3000 and 20000-20002, long sleeves: of the 8 tops left upside down,
+#: 4 had such a dip and a fit saying "turned" at 0.33-0.65; no upright top had both.
+SHALLOW_NECKLINE_FIT_MARGIN = 0.3
 #: Fewer garment pixels than this at the working resolution is "no garment".
 MIN_MASK_PX_LOWRES = 60
 
@@ -1021,7 +1031,15 @@ def _way_up_as_class(
         strict_boundary=strict_boundary,
         gap_probe=gap_probe,
     )
-    down = fit.settle_upside_down(cls, cue_upside_down=bool(cued.up @ free_frame.up < 0))
+    cue_down = bool(cued.up @ free_frame.up < 0)
+    margin = None
+    if (
+        cls in TOP_CLASSES
+        and not cue_down
+        and top_shallow_neckline_below(wm.mask, free_frame, boundary)
+    ):
+        margin = SHALLOW_NECKLINE_FIT_MARGIN
+    down = fit.settle_upside_down(cls, cue_upside_down=cue_down, margin=margin)
     return (free_frame.flipped() if down else free_frame), down
 
 
