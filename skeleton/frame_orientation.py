@@ -142,7 +142,7 @@ def top_shallow_neckline_below(
     Why: a real shirt's curved hem dips up to 0.05, so a dip that shallow does not turn a
     top by itself (:func:`_top_way_up` keeps the image's up); but a generated long sleeve
     lying upside down, its neckline partly filled by the segmentation of a patterned cloth,
-    shows just such a dip at its bottom end (0.03-0.045 on 5 of the 8 upside-down tops of
+    shows just such a dip at its bottom end (0.037-0.045 on 4 of the 7 upside-down tops of
     the tuning roots), and the whole outline's fit then says the same. The caller lets the
     fit decide at a lower margin then (two weak cues agreeing)."""
     uv = outline_uv(mask, frame, boundary)

@@ -110,7 +110,7 @@ WAISTBAND_FIT_MARGIN = 0.3
 #: A top whose bottom end dips like a shallow neckline, which does not turn it on its own
 #: (:func:`skeleton.frame_orientation.top_shallow_neckline_below`), is turned when the
 #: outline's fit says so from this margin on (the legs' margin, for a cue as weak). Tuning
-#: extended roots 1000-3000 and 20000-20002, long sleeves: of the 8 tops left upside down,
+#: extended roots 1000-3000 and 20000-20002, long sleeves: of the 7 tops left upside down,
 #: 4 had such a dip and a fit saying "turned" at 0.33-0.65; no upright top had both.
 SHALLOW_NECKLINE_FIT_MARGIN = 0.3
 #: Fewer garment pixels than this at the working resolution is "no garment".
