@@ -4,7 +4,11 @@ a clear error."""
 
 from __future__ import annotations
 
+import re
+import subprocess
+import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
@@ -15,13 +19,12 @@ from baxter.cloth import (
     Cloth,
     ClothMesh,
     ClothParams,
-    ClothSimulationError,
     garment_to_world,
     polygon_area_m2,
     triangulate_outline,
 )
 from baxter.sim_backend import PyBulletBackend
-from baxter.sim_scene import SceneConfig, SimScene
+from baxter.sim_scene import SimScene
 from skeleton.errors import InputError
 from skeleton.garment_classes import PARTS, GarmentClass
 from skeleton.garment_shapes import garment_shape
@@ -242,12 +245,37 @@ def test_gripper_closing_on_air_grasps_nothing(scene: SimScene) -> None:
     assert not cloth.is_grasped
 
 
+_EXPLODING_CLOTH = """
+import sys
+sys.path.insert(0, sys.argv[1])
+from test_cloth import _lay, _run
+from baxter.cloth import ClothParams, ClothSimulationError
+from baxter.sim_scene import SceneConfig, SimScene
+from skeleton.garment_classes import GarmentClass
+with SimScene(SceneConfig(physics_dt_s=1 / 120)) as scene:
+    cloth = _lay(scene, GarmentClass.SHORTS, ClothParams(elastic_stiffness=5000.0))
+    try:
+        _run(scene, cloth, 2.0)
+    except ClothSimulationError as exc:
+        print(exc)
+"""
+
+
 @pytest.mark.sim
 def test_stability_guard_stops_an_exploding_cloth_with_a_clear_error() -> None:
-    with SimScene(SceneConfig(physics_dt_s=1 / 120)) as scene:
-        cloth = _lay(scene, GarmentClass.SHORTS, ClothParams(elastic_stiffness=5000.0))
-        with pytest.raises(ClothSimulationError, match=r"diverged.*reduce the time step"):
-            _run(scene, cloth, 2.0)
+    # In a process of its own: in the suite's process, after some orders of other PyBullet
+    # tests, this cloth once ran 2 s without diverging (PyBullet's soft bodies depend on what
+    # the process simulated before: docs/simulation.md), so the guard went unexercised.
+    here = str(Path(__file__).parent)
+    done = subprocess.run(
+        [sys.executable, "-c", _EXPLODING_CLOTH, here],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert re.search(r"diverged.*reduce the time step", done.stdout), done.stdout[-2000:]
 
 
 @pytest.mark.sim
