@@ -929,6 +929,15 @@ def _class_and_parts(
         # A top's class by its sleeves, for a top the shape rules read as another family.
         return _sleeves_read(g, parts, cls, wm, frame, fit, pts=pts)
 
+    def checked(shape_cls: GarmentClass) -> GarmentClass:
+        # The shape's class as the plans' class check reads it, asked of the photo's gap and
+        # of the hems too, whichever rule read the shape.
+        if photo_probe:
+            shape_cls = photo_class_check(shape_cls, cls, fit, gap_share)
+        if cls in _LEGS_AND_SKIRT:
+            shape_cls = _two_hems_are_legs(shape_cls, wm, free_frame, photo_share)
+        return _top_with_sleeves_stands(shape_cls, cls, mask_low, frame, sleeves)
+
     if coarse is not None:
         shape_cls = _shape_class_checked(coarse, cls, fit)
         if photo_probe and is_legs_or_skirt_dispute(shape_cls, cls, fit):
@@ -936,25 +945,14 @@ def _class_and_parts(
                 shape_cls = cls
         elif photo_probe and shape_cls is GarmentClass.SHORTS:
             shape_cls = legs_by_gap_share(shape_cls, gap_share())
-        if photo_probe:
-            shape_cls = photo_class_check(shape_cls, cls, fit, gap_share)
-        if cls in _LEGS_AND_SKIRT:
-            shape_cls = _two_hems_are_legs(
-                shape_cls, wm, free_frame, gap_share if photo_probe else None
-            )
-        return cls, frame, parts, _top_with_sleeves_stands(shape_cls, cls, mask_low, frame, sleeves)
+        return cls, frame, parts, checked(shape_cls)
     if work_cls in TOP_CLASSES:
         shape_cls = _sleeves_read(g, parts, work_cls, wm, frame, fit, pts=pts)
     else:
         # A top's shape under another class: its sleeves need a top's part assignment
         # (on a copy; only a garment that is no top pays for it).
         shape_cls = infer_garment_class(g.copy(), mask_low, free_frame, strict_mask=strict)
-    checked = _shape_class_checked(shape_cls, cls, fit)
-    if photo_probe:
-        checked = photo_class_check(checked, cls, fit, gap_share)
-    if cls in _LEGS_AND_SKIRT:
-        checked = _two_hems_are_legs(checked, wm, free_frame, photo_share)
-    return cls, frame, parts, _top_with_sleeves_stands(checked, cls, mask_low, frame, sleeves)
+    return cls, frame, parts, checked(_shape_class_checked(shape_cls, cls, fit))
 
 
 def _sleeves_read(
